@@ -1,0 +1,1 @@
+"""twr.identify"""

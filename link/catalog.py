@@ -1,0 +1,308 @@
+"""The message catalog: the single source of truth for the twr wire protocol.
+
+Every message both robots and the PC exchange is declared here once, as data.
+The binary packing (:mod:`link.frame`), the text dialect's field order, the JSON
+schemas of MCAP channels and the C header for the firmware
+(:mod:`link.cheader`) are all derived from this table, never written by hand.
+
+Values on the wire are already in SI units (rad, rad/s, m, m/s, A, V, N·m, s),
+except where a field's unit says ``count`` (raw sensor or encoder counts).
+"""
+
+from __future__ import annotations
+
+import binascii
+import struct
+from dataclasses import dataclass, field
+from typing import Mapping
+
+PROTOCOL_VERSION = 1
+MAX_FRAME = 256  # bytes of an unstuffed binary frame, header and CRC included
+HEADER = struct.Struct("<BBHI")  # version, msg_id, seq, t_us
+CRC_SIZE = 2
+
+# wire type -> (struct code, C type, JSON type)
+WIRE_TYPES: dict[str, tuple[str, str, str]] = {
+    "u8": ("B", "uint8_t", "integer"),
+    "i8": ("b", "int8_t", "integer"),
+    "u16": ("H", "uint16_t", "integer"),
+    "i16": ("h", "int16_t", "integer"),
+    "u32": ("I", "uint32_t", "integer"),
+    "i32": ("i", "int32_t", "integer"),
+    "u64": ("Q", "uint64_t", "integer"),
+    "f32": ("f", "float", "number"),
+    "f64": ("d", "double", "number"),
+}
+
+DEVICE_TO_PC = "device->pc"
+PC_TO_DEVICE = "pc->device"
+
+
+@dataclass(frozen=True)
+class Field:
+    """One field of a message.
+
+    ``wire`` is a key of :data:`WIRE_TYPES`, ``"enum"`` (one byte holding an
+    index into ``labels``) or ``"str<N>"`` (N bytes of NUL-padded ASCII).
+    """
+
+    name: str
+    wire: str
+    unit: str
+    meaning: str
+    labels: tuple[str, ...] = ()
+
+    @property
+    def struct_code(self) -> str:
+        if self.wire == "enum":
+            return "B"
+        if self.wire.startswith("str"):
+            return f"{self.str_len}s"
+        return WIRE_TYPES[self.wire][0]
+
+    @property
+    def str_len(self) -> int:
+        return int(self.wire[3:])
+
+    @property
+    def is_float(self) -> bool:
+        return self.wire in ("f32", "f64")
+
+
+@dataclass(frozen=True)
+class MessageDef:
+    """One message: its numeric id, name, direction and ordered fields."""
+
+    msg_id: int
+    name: str
+    direction: str
+    doc: str
+    fields: tuple[Field, ...]
+    payload: struct.Struct = field(init=False, repr=False, compare=False)
+    schema_byte: int = field(init=False, repr=False, compare=False)
+    plain: bool = field(init=False, repr=False, compare=False)  # only numeric fields
+    field_names: tuple = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "field_names", tuple(f.name for f in self.fields))
+        fmt = "<" + "".join(f.struct_code for f in self.fields)
+        object.__setattr__(self, "payload", struct.Struct(fmt))
+        object.__setattr__(self, "schema_byte", _schema_byte(self))
+        object.__setattr__(self, "plain", all(f.wire in WIRE_TYPES for f in self.fields))
+        reserved = {"seq", "t_us"} & set(self.field_names)
+        if reserved or len(set(self.field_names)) != len(self.fields):
+            raise ValueError(f"{self.name}: field names must be unique and not seq or t_us")
+        if self.frame_size > MAX_FRAME:
+            raise ValueError(f"{self.name}: frame of {self.frame_size} B exceeds {MAX_FRAME} B")
+
+    @property
+    def schema_bytes(self) -> bytes:
+        return bytes((self.schema_byte,))
+
+    @property
+    def frame_size(self) -> int:
+        """Bytes of the unstuffed binary frame (header + payload + CRC)."""
+        return HEADER.size + self.payload.size + CRC_SIZE
+
+    def json_schema(self) -> dict:
+        """JSON Schema (draft 2020-12) of the message as logged to MCAP."""
+        props: dict[str, dict] = {
+            "seq": {"type": "integer", "description": "frame counter per message id, wraps at 65536"},
+            "t_us": {"type": "integer", "description": "device time [us]"},
+        }
+        for f in self.fields:
+            if f.wire == "enum":
+                prop = {"type": "string", "enum": list(f.labels)}
+            elif f.wire.startswith("str"):
+                prop = {"type": "string", "maxLength": f.str_len}
+            else:
+                prop = {"type": WIRE_TYPES[f.wire][2]}
+            prop["description"] = f"{f.meaning} [{f.unit}]"
+            props[f.name] = prop
+        return {
+            "$schema": "https://json-schema.org/draft/2020-12/schema",
+            "title": f"twr.{self.name}",
+            "description": self.doc,
+            "type": "object",
+            "properties": props,
+            "required": list(props),
+        }
+
+
+def _schema_byte(m: MessageDef) -> int:
+    """Digest of a message definition, folded into its CRC but never sent (MAVLink CRC_EXTRA)."""
+    text = f"{m.name} " + "".join(f"{f.wire} {f.name} {','.join(f.labels)} " for f in m.fields)
+    crc = binascii.crc_hqx(text.encode("ascii"), 0xFFFF)
+    return (crc & 0xFF) ^ (crc >> 8)
+
+
+def F(name: str, wire: str, unit: str, meaning: str, labels: tuple[str, ...] = ()) -> Field:
+    return Field(name, wire, unit, meaning, labels)
+
+
+ROBOTS = ("twmr", "twip", "motor-rig")
+BOARDS = ("arduino-due", "stm32f407", "pc")
+STATES = ("idle", "running", "calibrating", "fault", "watchdog")
+MODES = ("idle", "run", "calibrate", "motor_test")
+CONTROLLERS = ("twmr_smc", "twip_smc", "pid")
+
+_T = (
+    MessageDef(0x01, "hello", DEVICE_TO_PC, "Sent at boot and on request: who is talking.", (
+        F("robot", "enum", "-", "robot kind", ROBOTS),
+        F("board", "enum", "-", "controller board", BOARDS),
+        F("firmware", "str12", "-", "firmware version string"),
+        F("protocol", "u8", "-", "protocol version the firmware was built against"),
+        F("serial", "u32", "-", "device serial number"),
+    )),
+    MessageDef(0x02, "heartbeat", DEVICE_TO_PC, "Liveness, once per system period (100 ms).", (
+        F("uptime_s", "f32", "s", "time since boot"),
+        F("state", "enum", "-", "device state", STATES),
+        F("watchdog_ms", "u16", "ms", "command watchdog timeout; motors stop if no command arrives in time"),
+    )),
+    MessageDef(0x03, "imu_raw", DEVICE_TO_PC, "Raw MPU9250 gyro and accelerometer counts.", (
+        F("gx", "i16", "count", "gyro x"),
+        F("gy", "i16", "count", "gyro y"),
+        F("gz", "i16", "count", "gyro z"),
+        F("ax", "i16", "count", "accelerometer x"),
+        F("ay", "i16", "count", "accelerometer y"),
+        F("az", "i16", "count", "accelerometer z"),
+        F("gyro_fs_dps", "u16", "deg/s", "gyro full scale (250, 500, 1000 or 2000)"),
+        F("accel_fs_g", "u8", "g", "accelerometer full scale (2, 4, 8 or 16)"),
+    )),
+    MessageDef(0x04, "encoders", DEVICE_TO_PC, "Wheel encoder counts, 1920 per output-shaft revolution.", (
+        F("left", "i32", "count", "left wheel encoder count"),
+        F("right", "i32", "count", "right wheel encoder count"),
+    )),
+    MessageDef(0x05, "motor", DEVICE_TO_PC, "Applied PWM duty and measured armature current of both motors.", (
+        F("duty_left", "f32", "-", "left PWM duty, -1..1"),
+        F("duty_right", "f32", "-", "right PWM duty, -1..1"),
+        F("current_left", "f32", "A", "left armature current"),
+        F("current_right", "f32", "A", "right armature current"),
+    )),
+    MessageDef(0x06, "motor_sample", DEVICE_TO_PC, "One sample of the motor identification rig.", (
+        F("duty", "f32", "-", "PWM duty, -1..1"),
+        F("current", "f32", "A", "armature current"),
+        F("count", "i32", "count", "encoder count, 1920 per output-shaft revolution"),
+        F("supply_v", "f32", "V", "H-bridge supply voltage"),
+    )),
+    MessageDef(0x07, "attitude", DEVICE_TO_PC, "On-board attitude estimate, sensor to earth (ENU), w first.", (
+        F("qw", "f32", "-", "quaternion w"),
+        F("qx", "f32", "-", "quaternion x"),
+        F("qy", "f32", "-", "quaternion y"),
+        F("qz", "f32", "-", "quaternion z"),
+        F("roll", "f32", "rad", "roll angle"),
+        F("pitch", "f32", "rad", "pitch angle"),
+        F("yaw", "f32", "rad", "yaw angle"),
+    )),
+    MessageDef(0x08, "twmr_pose", DEVICE_TO_PC, "Differential-drive robot pose tracking (thesis eq. 4.18-4.41).", (
+        F("x", "f32", "m", "actual x position x_G"),
+        F("y", "f32", "m", "actual y position y_G"),
+        F("theta", "f32", "rad", "actual heading"),
+        F("x_d", "f32", "m", "desired x position"),
+        F("y_d", "f32", "m", "desired y position"),
+        F("theta_d", "f32", "rad", "desired heading"),
+        F("v", "f32", "m/s", "actual linear velocity"),
+        F("omega", "f32", "rad/s", "actual angular velocity"),
+        F("v_d", "f32", "m/s", "desired linear velocity"),
+        F("omega_d", "f32", "rad/s", "desired angular velocity"),
+        F("u1", "f32", "m/s", "SMC output, linear velocity command"),
+        F("u2", "f32", "rad/s", "SMC output, angular velocity command"),
+    )),
+    MessageDef(0x09, "twip_state", DEVICE_TO_PC, "Inverted pendulum state and SMC output (thesis eq. 5.3, 5.29).", (
+        F("x1", "f32", "rad", "wheel angle Psi_W"),
+        F("x2", "f32", "rad/s", "wheel angular rate"),
+        F("x3", "f32", "rad", "pitch angle theta_p"),
+        F("x4", "f32", "rad/s", "pitch rate"),
+        F("sigma", "f32", "-", "sliding (switching) function value"),
+        F("u", "f32", "N*m", "control torque"),
+    )),
+    MessageDef(0x0A, "system", DEVICE_TO_PC, "CPU load and per-task utilisation of the cooperative RTOS (thesis 5.4).", (
+        F("cpu_load", "f32", "-", "fraction of CPU time busy, 0..1"),
+        F("task_gyro", "f32", "-", "utilisation of the 125 us gyro task, 0..1"),
+        F("task_accel", "f32", "-", "utilisation of the 1 ms accelerometer task, 0..1"),
+        F("task_attitude", "f32", "-", "utilisation of the 10 ms attitude task, 0..1"),
+        F("task_control", "f32", "-", "utilisation of the 10 ms control task, 0..1"),
+        F("task_telemetry", "f32", "-", "utilisation of the 50 ms telemetry task, 0..1"),
+        F("task_system", "f32", "-", "utilisation of the 100 ms system task, 0..1"),
+        F("overruns", "u32", "count", "task deadline overruns since boot"),
+    )),
+    MessageDef(0x0B, "device_stats", DEVICE_TO_PC, "Link health as seen by the device.", (
+        F("frames_sent", "u32", "count", "frames sent since boot"),
+        F("frames_dropped", "u32", "count", "frames dropped because the TX buffer was full"),
+        F("watchdog_trips", "u32", "count", "command watchdog expiries since boot"),
+        F("rx_errors", "u32", "count", "received frames rejected (CRC, framing)"),
+    )),
+    MessageDef(0x0C, "pong", DEVICE_TO_PC, "Reply to ping; echoes its nonce and PC time.", (
+        F("nonce", "u32", "-", "nonce of the ping"),
+        F("pc_t_us", "u64", "us", "PC time carried by the ping"),
+    )),
+    MessageDef(0x0D, "ack", DEVICE_TO_PC, "Reply to a PC->device command.", (
+        F("cmd_id", "u8", "-", "id of the command acknowledged"),
+        F("cmd_seq", "u16", "-", "seq of the command acknowledged"),
+        F("status", "enum", "-", "outcome", ("ok", "rejected", "bad_value", "unsupported")),
+    )),
+    MessageDef(0x40, "ping", PC_TO_DEVICE, "Round-trip probe; the device answers with pong.", (
+        F("nonce", "u32", "-", "arbitrary number echoed back"),
+        F("pc_t_us", "u64", "us", "PC time when sent"),
+    )),
+    MessageDef(0x41, "set_mode", PC_TO_DEVICE, "Change the device mode.", (
+        F("mode", "enum", "-", "requested mode", MODES),
+    )),
+    MessageDef(0x42, "set_duty", PC_TO_DEVICE, "Open-loop PWM duty; also feeds the command watchdog.", (
+        F("duty_left", "f32", "-", "left (or rig) PWM duty, -1..1"),
+        F("duty_right", "f32", "-", "right PWM duty, -1..1"),
+    )),
+    MessageDef(0x43, "set_stream_rate", PC_TO_DEVICE, "Set how often one message is streamed (0 stops it).", (
+        F("msg_id", "u8", "-", "id of the streamed message"),
+        F("rate_hz", "f32", "Hz", "stream rate"),
+    )),
+    MessageDef(0x44, "set_calibration", PC_TO_DEVICE,
+               "IMU sensor error model (imu_tk: x = K T (raw - b)) and the gyro biquad.", (
+        F("acc_scale_x", "f32", "(m/s^2)/count", "accelerometer scale x"),
+        F("acc_scale_y", "f32", "(m/s^2)/count", "accelerometer scale y"),
+        F("acc_scale_z", "f32", "(m/s^2)/count", "accelerometer scale z"),
+        F("acc_mis_yz", "f32", "rad", "accelerometer misalignment, y axis about z"),
+        F("acc_mis_zy", "f32", "rad", "accelerometer misalignment, z axis about y"),
+        F("acc_mis_zx", "f32", "rad", "accelerometer misalignment, z axis about x"),
+        F("acc_bias_x", "f32", "count", "accelerometer bias x"),
+        F("acc_bias_y", "f32", "count", "accelerometer bias y"),
+        F("acc_bias_z", "f32", "count", "accelerometer bias z"),
+        F("gyro_scale_x", "f32", "(rad/s)/count", "gyro scale x"),
+        F("gyro_scale_y", "f32", "(rad/s)/count", "gyro scale y"),
+        F("gyro_scale_z", "f32", "(rad/s)/count", "gyro scale z"),
+        F("gyro_mis_yz", "f32", "rad", "gyro misalignment, y axis about z"),
+        F("gyro_mis_zy", "f32", "rad", "gyro misalignment, z axis about y"),
+        F("gyro_mis_xz", "f32", "rad", "gyro misalignment, x axis about z"),
+        F("gyro_mis_zx", "f32", "rad", "gyro misalignment, z axis about x"),
+        F("gyro_mis_xy", "f32", "rad", "gyro misalignment, x axis about y"),
+        F("gyro_mis_yx", "f32", "rad", "gyro misalignment, y axis about x"),
+        F("gyro_bias_x", "f32", "count", "gyro bias x"),
+        F("gyro_bias_y", "f32", "count", "gyro bias y"),
+        F("gyro_bias_z", "f32", "count", "gyro bias z"),
+        F("bq_b0", "f32", "-", "biquad numerator b0"),
+        F("bq_b1", "f32", "-", "biquad numerator b1"),
+        F("bq_b2", "f32", "-", "biquad numerator b2"),
+        F("bq_a1", "f32", "-", "biquad denominator a1 (a0 = 1)"),
+        F("bq_a2", "f32", "-", "biquad denominator a2"),
+    )),
+    MessageDef(0x45, "set_gains", PC_TO_DEVICE, "Controller gains (thesis Tables 4.2 and 5.x).", (
+        F("controller", "enum", "-", "which controller the gains are for", CONTROLLERS),
+        F("k1", "f32", "-", "TWMR sliding surface gain K1"),
+        F("k2", "f32", "-", "TWMR sliding surface gain K2"),
+        F("rho", "f32", "-", "reaching gain rho"),
+        F("delta", "f32", "-", "TWMR boundary layer width delta"),
+        F("delta1", "f32", "-", "TWIP sliding surface coefficient delta1"),
+        F("delta2", "f32", "-", "TWIP sliding surface coefficient delta2"),
+        F("delta3", "f32", "-", "TWIP sliding surface coefficient delta3"),
+        F("kp", "f32", "-", "PID proportional gain"),
+        F("ki", "f32", "-", "PID integral gain"),
+        F("kd", "f32", "-", "PID derivative gain"),
+    )),
+)
+
+#: Every message, by name, in id order.
+CATALOG: Mapping[str, MessageDef] = {m.name: m for m in _T}
+#: Every message, by numeric id.
+BY_ID: Mapping[int, MessageDef] = {m.msg_id: m for m in _T}
+
+assert len(BY_ID) == len(CATALOG), "duplicate message id"

@@ -1,0 +1,180 @@
+"""``twr decode`` and ``twr demo``."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import os
+import sys
+import tempfile
+from pathlib import Path
+
+from rich.console import Console
+from rich.table import Table
+
+from .catalog import CATALOG
+from .errors import UserError
+from .decoder import Decoder
+from .frame import encode
+
+CHUNK = 1 << 16
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "decode", help="decode a raw capture file and count its messages and errors",
+        description="Decode a file of raw bytes captured from a robot's port (either dialect) and "
+                    "print the count of every message and every error counter.")
+    p.add_argument("capture", type=Path, help="file of raw bytes as read from the serial port")
+    p.add_argument("--dialect", choices=("auto", "binary", "text"), default="auto",
+                   help="wire dialect; 'auto' locks onto the first valid frame or line (default)")
+    p.add_argument("--json", action="store_true",
+                   help="print the counters as one JSON object instead of a table")
+    p.add_argument("--csv", type=Path, metavar="DIR",
+                   help="also write DIR/<message>.csv per message: seq, t_us [us], then the "
+                        "catalog fields in SI units")
+    p.set_defaults(func=cmd_decode)
+
+    p = sub.add_parser("demo", help="run the toolkit end to end on built-in virtual devices",
+                       description="Encode a burst of every catalog message in both dialects, "
+                                   "mix in line noise, decode it back and print what came back.")
+    p.add_argument("--rounds", type=int, default=20, help="messages of each kind to send (default 20)")
+    p.set_defaults(func=cmd_demo)
+
+
+def read_capture(path: Path) -> bytes:
+    if not path.exists():
+        raise UserError(f"{path}: no such file; pass the path of a raw capture "
+                        "(for example one written by `twr sim --capture`)")
+    if path.is_dir():
+        raise UserError(f"{path} is a directory; pass a capture file")
+    data = path.read_bytes()
+    if not data:
+        raise UserError(f"{path} is empty; nothing was captured, check the port and capture again")
+    return data
+
+
+def cmd_decode(args) -> int:
+    data = read_capture(args.capture)
+    dec = Decoder(args.dialect)
+    rows: dict[str, list] = {}
+    keep = args.csv is not None
+    for i in range(0, len(data), CHUNK):
+        msgs = dec.feed(data[i:i + CHUNK])
+        if keep:
+            for m in msgs:
+                rows.setdefault(m.name, []).append(m)
+    stats = dec.stats
+    if stats["frames"] == 0:
+        errors = ", ".join(f"{k} {stats[k]}" for k in ("crc_errors", "framing_errors", "oversize",
+                                                         "unknown_ids") if stats[k])
+        raise UserError(f"{args.capture}: no valid {args.dialect if args.dialect != 'auto' else ''}"
+                        f"{' ' if args.dialect != 'auto' else ''}frame in {len(data)} bytes"
+                        f"{' (' + errors + ')' if errors else ''}; is it a twr capture "
+                        "(truncated or in the other dialect)? try --dialect binary or text")
+    if dec.pending:
+        print(f"twr decode: warning: the last {dec.pending} bytes are an incomplete frame "
+              "(capture cut off mid-frame); they were not decoded", file=sys.stderr)
+    if keep:
+        write_csvs(args.csv, rows)
+    if args.json:
+        print(json.dumps(stats, sort_keys=False))
+    else:
+        print_stats(stats, title=str(args.capture))
+    return 0
+
+
+def write_csvs(directory: Path, rows: dict[str, list]) -> None:
+    try:
+        directory.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise UserError(f"cannot create {directory}: {exc.strerror}; choose a writable --csv DIR")
+    for name, msgs in rows.items():
+        fields = CATALOG[name].field_names
+        buf = io.StringIO()
+        w = csv.writer(buf, lineterminator="\n")
+        w.writerow(("seq", "t_us", *fields))
+        for m in msgs:
+            w.writerow((m.seq, m.t_us, *(m.fields[f] for f in fields)))
+        atomic_write(directory / f"{name}.csv", buf.getvalue().encode())
+
+
+def atomic_write(path: Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` so that readers see the old file or the whole new one."""
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+        raise
+
+
+def print_stats(stats: dict, title: str, console: Console | None = None) -> None:
+    console = console or Console()
+    t = Table(title=f"{title} — {stats['dialect']} dialect")
+    t.add_column("message")
+    t.add_column("id", justify="right")
+    t.add_column("frames", justify="right")
+    t.add_column("lost", justify="right")
+    for name, n in stats["by_message"].items():
+        t.add_row(name, f"0x{CATALOG[name].msg_id:02x}", str(n),
+                  str(stats["lost_by_message"].get(name, 0)))
+    console.print(t)
+    console.print(
+        "frames {frames}   crc_errors {crc_errors}   framing_errors {framing_errors}   "
+        "oversize {oversize}   unknown_ids {unknown_ids}   lost {lost}   duplicates {duplicates}   "
+        "reorders {reorders}".format(**stats), highlight=False)
+
+
+def example_fields(name: str, i: int = 0) -> dict:
+    """Plausible values for every field of a message (used by the demo and tests)."""
+    out = {}
+    for k, f in enumerate(CATALOG[name].fields):
+        if f.wire == "enum":
+            out[f.name] = f.labels[(i + k) % len(f.labels)]
+        elif f.wire.startswith("str"):
+            out[f.name] = f"v0.{i % 100}"[: f.str_len]
+        elif f.is_float:
+            out[f.name] = round(0.125 * ((i * 7 + k * 3) % 17 - 8), 6)
+        elif f.wire.startswith("u"):
+            out[f.name] = (i * 31 + k) % 250
+        else:
+            out[f.name] = (i * 31 + k) % 250 - 125
+    return out
+
+
+def cmd_demo(args) -> int:
+    import random
+
+    rng = random.Random(7)
+    console = Console()
+    ok = True
+    for dialect in ("binary", "text"):
+        sent, stream = [], bytearray()
+        for i in range(args.rounds):
+            for name in CATALOG:
+                fields = example_fields(name, i)
+                sent.append((name, fields))
+                stream += encode(name, fields, seq=i, t_us=1000 * i, dialect=dialect)
+                if rng.random() < 0.05:  # a burst of line noise between frames
+                    stream += bytes(rng.randrange(1, 256) for _ in range(rng.randrange(1, 8)))
+                    stream += b"\x00" if dialect == "binary" else b"\r\n"
+        dec = Decoder()
+        got = []
+        for j in range(0, len(stream), 64):
+            got += dec.feed(bytes(stream[j:j + 64]))
+        back = [(m.name, m.fields) for m in got]
+        same = back == sent
+        ok &= same
+        print_stats(dec.stats, title=f"demo burst, {len(stream)} bytes in 64-byte chunks", console=console)
+        console.print(f"{dialect}: {len(back)}/{len(sent)} messages back, "
+                      f"{'identical to what was sent' if same else 'MISMATCH'}\n", highlight=False)
+    return 0 if ok else 1

@@ -1,0 +1,207 @@
+"""A sans-I/O streaming decoder for both dialects.
+
+Feed it bytes in any chunking; it returns the messages completed so far and
+never raises on bad input.  It knows nothing of ports or files (the h11 way):
+:mod:`link.transport` and ``twr decode`` do the I/O.
+"""
+
+from __future__ import annotations
+
+from . import frame as fr
+from .frame import Message
+
+_ERROR_KEYS = ("crc_errors", "framing_errors", "oversize", "unknown_ids")
+_OUTCOME_KEY = {fr.CRC: "crc_errors", fr.FRAMING: "framing_errors",
+                fr.UNKNOWN: "unknown_ids", fr.OVERSIZE: "oversize"}
+
+
+class _BinaryParser:
+    """Splits at 0x00, bounds the pending frame, decodes each COBS frame."""
+
+    def __init__(self) -> None:
+        self.errors = dict.fromkeys(_ERROR_KEYS, 0)
+        self._pending = b""
+        self._skipping = False  # inside an oversize frame: drop until the next delimiter
+
+    def feed(self, data: bytes, out: list) -> None:
+        parts = data.split(b"\x00")
+        if self._pending:
+            parts[0] = self._pending + parts[0]
+        self._pending = parts.pop()
+        errors = self.errors
+        decode = fr.decode_frame
+        for p in parts:
+            if self._skipping:
+                self._skipping = False
+                continue
+            if not p:
+                continue
+            status, msg, _ = decode(p)
+            if status == fr.OK:
+                out.append(msg)
+                continue
+            errors[_OUTCOME_KEY[status]] += 1
+            # line noise with no delimiter after it glues itself to the front of the next
+            # frame: look for a whole frame at the end of the rejected bytes
+            for size in fr.STUFFED_SIZES:
+                if size >= len(p):
+                    break
+                status, msg, _ = decode(p[-size:])
+                if status == fr.OK:
+                    out.append(msg)
+                    break
+        if len(self._pending) > fr.MAX_STUFFED:
+            if not self._skipping:
+                errors["oversize"] += 1
+            self._pending = b""
+            self._skipping = True
+
+
+class _TextParser:
+    """Finds ``$ ... \\n`` lines, resynchronising at every ``$``."""
+
+    def __init__(self) -> None:
+        self.errors = dict.fromkeys(_ERROR_KEYS, 0)
+        self._buf = b""
+        self._skipping = False  # inside an oversize line: drop until the next '$'
+
+    def feed(self, data: bytes, out: list) -> None:
+        buf = self._buf + data
+        errors = self.errors
+        pos = 0
+        n = len(buf)
+        while pos < n:
+            start = buf.find(b"$", pos)
+            if start < 0:
+                if not self._skipping and buf[pos:].strip():
+                    errors["framing_errors"] += 1
+                pos = n
+                break
+            if start > pos and not self._skipping and buf[pos:start].strip():
+                errors["framing_errors"] += 1
+            self._skipping = False
+            end = buf.find(b"\n", start)
+            nxt = buf.find(b"$", start + 1, end if end >= 0 else n)
+            if nxt >= 0:  # a new line began before this one ended: it was cut short
+                errors["framing_errors"] += 1
+                pos = nxt
+                continue
+            if end < 0:
+                if n - start > fr.MAX_LINE:
+                    errors["oversize"] += 1
+                    self._skipping = True
+                    pos = n
+                else:
+                    pos = start
+                break
+            status, msg, _ = fr.decode_line(buf[start + 1:end].rstrip(b"\r"))
+            if status == fr.OK:
+                out.append(msg)
+            else:
+                errors[_OUTCOME_KEY[status]] += 1
+            pos = end + 1
+        self._buf = buf[pos:]
+
+
+class Decoder:
+    """Streaming decoder of twr telemetry.
+
+    ``dialect`` is ``"auto"`` (lock onto whichever dialect yields the first
+    valid message), ``"binary"`` or ``"text"``.  ``feed(data)`` returns the
+    messages completed by ``data``; ``stats`` reports what was seen.
+    """
+
+    def __init__(self, dialect: str = "auto") -> None:
+        if dialect not in ("auto", "binary", "text"):
+            raise ValueError(f"unknown dialect {dialect!r}; use auto, binary or text")
+        self._parsers: dict[str, _BinaryParser | _TextParser] = {}
+        if dialect in ("auto", "binary"):
+            self._parsers["binary"] = _BinaryParser()
+        if dialect in ("auto", "text"):
+            self._parsers["text"] = _TextParser()
+        self.dialect: str | None = None if dialect == "auto" else dialect
+        self._frames = 0
+        self._bytes = 0
+        self._by_message: dict[str, int] = {}
+        self._lost_by_message: dict[str, int] = {}
+        self._lost = self._dup = self._reorder = 0
+        self._last_seq: dict[str, int] = {}
+
+    def feed(self, data: bytes) -> list[Message]:
+        """Consume ``data``; return every message it completed, in arrival order."""
+        data = bytes(data)
+        self._bytes += len(data)
+        if self.dialect is None:
+            results = {}
+            for name, p in self._parsers.items():
+                out: list[Message] = []
+                p.feed(data, out)
+                results[name] = out
+            for name in ("binary", "text"):
+                if results[name]:
+                    self.dialect = name
+                    self._parsers = {name: self._parsers[name]}
+                    msgs = results[name]
+                    break
+            else:
+                return []
+        else:
+            msgs = []
+            self._parsers[self.dialect].feed(data, msgs)
+        self._track(msgs)
+        return msgs
+
+    def _track(self, msgs: list[Message]) -> None:
+        by_message = self._by_message
+        last_seq = self._last_seq
+        for msg in msgs:
+            name = msg.name
+            by_message[name] = by_message.get(name, 0) + 1
+            if name == "hello":  # the device (re)booted: its counters restart
+                last_seq.clear()
+            last = last_seq.get(name)
+            if last is not None:
+                d = (msg.seq - last) & 0xFFFF
+                if d == 1:
+                    pass
+                elif d == 0:
+                    self._dup += 1
+                    continue
+                elif d < 0x8000:
+                    self._lost += d - 1
+                    self._lost_by_message[name] = self._lost_by_message.get(name, 0) + d - 1
+                else:  # older than the newest seen: it arrived late, it was not lost
+                    self._reorder += 1
+                    if self._lost_by_message.get(name, 0) > 0:
+                        self._lost -= 1
+                        self._lost_by_message[name] -= 1
+                    continue
+            last_seq[name] = msg.seq
+        self._frames += len(msgs)
+
+    @property
+    def stats(self) -> dict:
+        """Counters: ``frames``, ``by_message``, ``crc_errors``, ``framing_errors``,
+        ``lost`` and also ``oversize``, ``unknown_ids``, ``duplicates``, ``reorders``,
+        ``lost_by_message``, ``bytes`` and the detected ``dialect``."""
+        errors = dict.fromkeys(_ERROR_KEYS, 0)
+        for p in self._parsers.values():
+            for k, v in p.errors.items():
+                errors[k] += v
+        return {
+            "frames": self._frames,
+            "by_message": dict(self._by_message),
+            **errors,
+            "lost": self._lost,
+            "duplicates": self._dup,
+            "reorders": self._reorder,
+            "lost_by_message": dict(self._lost_by_message),
+            "bytes": self._bytes,
+            "dialect": self.dialect,
+        }
+
+    @property
+    def pending(self) -> int:
+        """Bytes held back waiting for the end of a frame or line."""
+        return sum(len(getattr(p, "_pending", b"")) + len(getattr(p, "_buf", b""))
+                   for p in self._parsers.values())

@@ -1,0 +1,1 @@
+"""twr.sim_devices"""

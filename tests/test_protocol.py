@@ -1,0 +1,191 @@
+"""The catalog, both dialects and the decoder's counters, against hand-computed values."""
+
+import json
+
+import numpy as np
+import pytest
+
+import link
+from link import frame as fr
+from link.catalog import CATALOG, HEADER
+from link.commands import example_fields
+
+
+def test_crc_is_ccitt_false():
+    assert fr.crc16(b"123456789") == 0x29B1
+
+
+def test_cobs_known_vectors():
+    # vectors from the COBS paper / Wikipedia
+    assert fr.cobs_encode(b"\x00") == b"\x01\x01"
+    assert fr.cobs_encode(b"\x00\x00") == b"\x01\x01\x01"
+    assert fr.cobs_encode(b"\x11\x22\x00\x33") == b"\x03\x11\x22\x02\x33"
+    assert fr.cobs_encode(b"\x11\x00\x00\x00") == b"\x02\x11\x01\x01\x01"
+    data = bytes(range(1, 256))
+    assert fr.cobs_encode(data) == b"\xff" + bytes(range(1, 255)) + b"\x02\xff"
+    for v in (b"", b"\x00", b"\x11\x22\x00\x33", data, bytes(254), bytes(range(1, 255)) + b"\x00"):
+        assert fr.cobs_decode(fr.cobs_encode(v)) == v
+
+
+def test_catalog_has_every_required_message_with_units():
+    required = {"hello", "heartbeat", "imu_raw", "encoders", "motor", "motor_sample", "attitude",
+                "twmr_pose", "twip_state", "system", "device_stats", "ping", "pong", "set_mode",
+                "set_duty", "set_stream_rate", "set_calibration", "set_gains"}
+    assert required <= set(CATALOG)
+    ids = [m.msg_id for m in CATALOG.values()]
+    assert len(set(ids)) == len(ids)
+    for m in CATALOG.values():
+        assert m.frame_size <= 256
+        assert m.direction in ("device->pc", "pc->device")
+        for f in m.fields:
+            assert f.unit and f.meaning
+    assert CATALOG["ping"].direction == "pc->device"
+    assert CATALOG["imu_raw"].field_names == ("gx", "gy", "gz", "ax", "ay", "az", "gyro_fs_dps",
+                                              "accel_fs_g")
+
+
+def test_binary_frame_layout_by_hand():
+    raw = link.encode("encoders", {"left": -2, "right": 1920}, seq=0x1234, t_us=0x01020304)
+    assert raw.endswith(b"\x00") and b"\x00" not in raw[:-1]
+    body = fr.cobs_decode(raw[:-1])
+    m = CATALOG["encoders"]
+    assert body[:8] == bytes([1, m.msg_id, 0x34, 0x12, 0x04, 0x03, 0x02, 0x01])
+    assert body[8:16] == (-2).to_bytes(4, "little", signed=True) + (1920).to_bytes(4, "little")
+    crc = fr.crc16(body[:-2] + bytes([m.schema_byte]))
+    assert body[-2:] == crc.to_bytes(2, "little")
+    assert len(body) == m.frame_size == HEADER.size + 8 + 2
+
+
+def test_text_line_by_hand():
+    line = link.encode("encoders", {"left": -2, "right": 1920}, seq=7, t_us=42, dialect="text")
+    body = b"encoders,7,42,-2,1920"
+    x = 0
+    for c in body:
+        x ^= c
+    assert line == b"$" + body + b"*%02X\r\n" % x
+
+
+@pytest.mark.parametrize("dialect", ["binary", "text"])
+@pytest.mark.parametrize("name", list(CATALOG))
+def test_every_message_round_trips(name, dialect):
+    fields = example_fields(name, 3)
+    msgs = link.Decoder(dialect).feed(link.encode(name, fields, seq=9, t_us=123456, dialect=dialect))
+    assert msgs == [link.Message(name, 9, 123456, fields)]
+
+
+def test_schema_byte_mismatch_is_rejected_loudly():
+    m = CATALOG["motor"]
+    body = fr.cobs_decode(link.encode("motor", example_fields("motor"))[:-1])
+    # the same bytes with a CRC computed without the schema byte: a firmware built from another definition
+    forged = body[:-2] + fr.crc16(body[:-2]).to_bytes(2, "little")
+    dec = link.Decoder("binary")
+    assert dec.feed(fr.cobs_encode(forged) + b"\x00") == []
+    assert dec.stats["crc_errors"] == 1
+    assert m.schema_byte != 0
+
+
+def test_counters_for_each_kind_of_bad_frame():
+    good = link.encode("encoders", {"left": 1, "right": 2}, seq=0)
+    body = bytearray(fr.cobs_decode(good[:-1]))
+    bad_crc = bytearray(body); bad_crc[9] ^= 0x40
+    unknown = bytearray(body); unknown[1] = 0x7F
+    short = body[:-3]
+    stream = (good + fr.cobs_encode(bytes(bad_crc)) + b"\x00" + fr.cobs_encode(bytes(unknown)) + b"\x00"
+              + fr.cobs_encode(bytes(short)) + b"\x00" + b"\x01" * 400 + b"\x00"
+              + link.encode("encoders", {"left": 1, "right": 2}, seq=5))
+    dec = link.Decoder("binary")
+    msgs = dec.feed(stream)
+    s = dec.stats
+    assert [m.seq for m in msgs] == [0, 5]
+    assert (s["frames"], s["crc_errors"], s["unknown_ids"], s["framing_errors"], s["oversize"],
+            s["lost"]) == (2, 1, 1, 1, 1, 4)
+    assert s["by_message"] == {"encoders": 2}
+
+
+def test_sequence_counters_wrap_duplicate_reorder():
+    def frames(seqs):
+        return b"".join(link.encode("encoders", {"left": 0, "right": 0}, seq=s) for s in seqs)
+    dec = link.Decoder()
+    dec.feed(frames([65534, 65535, 0, 1, 1, 4, 3, 5]))
+    s = dec.stats
+    assert s["duplicates"] == 1
+    assert s["reorders"] == 1
+    assert s["lost"] == 1  # 2 is missing; 3 came late and is not lost
+    assert s["lost_by_message"] == {"encoders": 1}
+
+
+def test_seq_counters_are_per_message():
+    dec = link.Decoder()
+    stream = b"".join(link.encode(n, example_fields(n), seq=i) for i in range(5)
+                      for n in ("encoders", "motor"))
+    dec.feed(stream)
+    assert dec.stats["lost"] == 0 and dec.stats["frames"] == 10
+
+
+def test_text_rejects_lowercase_checksum_and_cut_lines():
+    line = link.encode("encoders", {"left": 10, "right": 20}, dialect="text")
+    lower = line.replace(line[-4:-2], line[-4:-2].lower())
+    dec = link.Decoder("text")
+    got = dec.feed(b"$encoders,1,2,3" + line + (lower if lower != line else b"$x*00\r\n"))
+    assert len(got) == 1
+    assert dec.stats["framing_errors"] >= 1
+
+
+def test_text_out_of_range_value_is_a_framing_error():
+    body = b"imu_raw,0,0,40000,0,0,0,0,0,250,2"
+    x = 0
+    for c in body:
+        x ^= c
+    dec = link.Decoder("text")
+    assert dec.feed(b"$" + body + b"*%02X\r\n" % x) == []
+    assert dec.stats["framing_errors"] == 1
+
+
+def test_auto_detects_each_dialect():
+    for dialect in ("binary", "text"):
+        dec = link.Decoder()
+        msgs = dec.feed(b"\x13\x37garbage" + link.encode("heartbeat", example_fields("heartbeat"),
+                                                          dialect=dialect))
+        assert len(msgs) == 1 and dec.dialect == dialect
+
+
+def test_encode_rejects_bad_input_clearly():
+    with pytest.raises(ValueError, match="unknown message"):
+        link.encode("nope", {})
+    with pytest.raises(ValueError, match="missing field"):
+        link.encode("encoders", {"left": 1})
+    with pytest.raises(ValueError, match="not one of"):
+        link.encode("set_mode", {"mode": "fly"})
+    with pytest.raises(ValueError, match="does not fit"):
+        link.encode("imu_raw", {**example_fields("imu_raw"), "gx": 40000})
+
+
+def test_json_schema_lists_fields_with_units():
+    schema = CATALOG["motor"].json_schema()
+    json.dumps(schema)
+    assert schema["properties"]["current_left"]["type"] == "number"
+    assert "[A]" in schema["properties"]["current_left"]["description"]
+    assert schema["required"][:2] == ["seq", "t_us"]
+    assert CATALOG["hello"].json_schema()["properties"]["robot"]["enum"] == ["twmr", "twip", "motor-rig"]
+
+
+def test_batch_matches_streaming():
+    rng = np.random.default_rng(4)
+    stream = bytearray()
+    for i in range(300):
+        name = list(CATALOG)[int(rng.integers(len(CATALOG)))]
+        if name == "hello":
+            continue
+        stream += link.encode(name, example_fields(name, i), seq=i, t_us=i * 1000)
+        if rng.random() < 0.1:
+            stream += bytes(rng.integers(0, 256, 20, dtype=np.uint8))
+    dec = link.Decoder("binary")
+    msgs = dec.feed(bytes(stream))
+    batch = link.decode_batch(bytes(stream))
+    assert batch.stats["frames"] == dec.stats["frames"] == len(msgs)
+    for key in ("crc_errors", "by_message", "lost"):
+        assert batch.stats[key] == dec.stats[key], key
+    motor = [m for m in msgs if m.name == "motor"]
+    cols = batch["motor"]
+    assert list(cols["seq"]) == [m.seq for m in motor]
+    assert np.allclose(cols["current_left"], [m.fields["current_left"] for m in motor])
