@@ -79,6 +79,7 @@ class MessageDef:
     doc: str
     fields: tuple[Field, ...]
     payload: struct.Struct = field(init=False, repr=False, compare=False)
+    frame_struct: struct.Struct = field(init=False, repr=False, compare=False)  # header+payload+crc
     schema_byte: int = field(init=False, repr=False, compare=False)
     plain: bool = field(init=False, repr=False, compare=False)  # only numeric fields
     field_names: tuple = field(init=False, repr=False, compare=False)
@@ -87,6 +88,7 @@ class MessageDef:
         object.__setattr__(self, "field_names", tuple(f.name for f in self.fields))
         fmt = "<" + "".join(f.struct_code for f in self.fields)
         object.__setattr__(self, "payload", struct.Struct(fmt))
+        object.__setattr__(self, "frame_struct", struct.Struct(HEADER.format + fmt[1:] + "H"))
         object.__setattr__(self, "schema_byte", _schema_byte(self))
         object.__setattr__(self, "plain", all(f.wire in WIRE_TYPES for f in self.fields))
         reserved = {"seq", "t_us"} & set(self.field_names)

@@ -36,18 +36,18 @@ class _BinaryParser:
                 continue
             if not p:
                 continue
-            status, msg, _ = decode(p)
-            if status == fr.OK:
+            msg = decode(p)
+            if msg.__class__ is Message:
                 out.append(msg)
                 continue
-            errors[_OUTCOME_KEY[status]] += 1
+            errors[_OUTCOME_KEY[msg]] += 1
             # line noise with no delimiter after it glues itself to the front of the next
             # frame: look for a whole frame at the end of the rejected bytes
             for size in fr.STUFFED_SIZES:
                 if size >= len(p):
                     break
-                status, msg, _ = decode(p[-size:])
-                if status == fr.OK:
+                msg = decode(p[-size:])
+                if msg.__class__ is Message:
                     out.append(msg)
                     break
         if len(self._pending) > fr.MAX_STUFFED:
@@ -94,11 +94,11 @@ class _TextParser:
                 else:
                     pos = start
                 break
-            status, msg, _ = fr.decode_line(buf[start + 1:end].rstrip(b"\r"))
-            if status == fr.OK:
+            msg = fr.decode_line(buf[start + 1:end].rstrip(b"\r"))
+            if msg.__class__ is Message:
                 out.append(msg)
             else:
-                errors[_OUTCOME_KEY[status]] += 1
+                errors[_OUTCOME_KEY[msg]] += 1
             pos = end + 1
         self._buf = buf[pos:]
 

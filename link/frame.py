@@ -18,6 +18,8 @@ from __future__ import annotations
 
 import binascii
 import struct
+
+from cobs import cobs as _cobs
 from typing import Any, Mapping, NamedTuple
 
 from .catalog import BY_ID, CATALOG, HEADER, MAX_FRAME, PROTOCOL_VERSION, MessageDef
@@ -48,32 +50,15 @@ def crc16(data: bytes, crc: int = 0xFFFF) -> int:
 
 def cobs_encode(data: bytes) -> bytes:
     """COBS-stuff ``data`` (no delimiter appended)."""
-    out = bytearray()
-    for block in data.split(b"\x00"):
-        while len(block) >= 254:
-            out.append(0xFF)
-            out += block[:254]
-            block = block[254:]
-        out.append(len(block) + 1)
-        out += block
-    return bytes(out)
+    return _cobs.encode(data)
 
 
 def cobs_decode(enc: bytes) -> bytes | None:
     """Undo COBS stuffing; ``None`` when ``enc`` is not a valid COBS block."""
-    n = len(enc)
-    out = bytearray()
-    i = 0
-    while i < n:
-        code = enc[i]
-        j = i + code
-        if code == 0 or j > n:
-            return None
-        out += enc[i + 1:j]
-        if code != 0xFF and j < n:
-            out.append(0)
-        i = j
-    return bytes(out)
+    try:
+        return _cobs.decode(enc)
+    except _cobs.DecodeError:
+        return None
 
 
 # ---------------------------------------------------------------- values
@@ -164,50 +149,57 @@ def _xor(data: bytes) -> int:
 # ---------------------------------------------------------------- decode one unit
 
 # Outcomes of decoding one frame or line, used by the streaming decoder's counters.
-OK, CRC, FRAMING, UNKNOWN, OVERSIZE = range(5)
+CRC, FRAMING, UNKNOWN, OVERSIZE = range(1, 5)
 
 
-def decode_frame(stuffed: bytes) -> tuple[int, Message | None, MessageDef | None]:
-    """Decode one COBS frame (delimiter removed)."""
+_new_message = tuple.__new__  # skips NamedTuple's Python-level __new__ on the hot path
+
+
+def decode_frame(stuffed: bytes) -> Message | int:
+    """Decode one COBS frame (delimiter removed): the Message, or CRC/FRAMING/UNKNOWN/OVERSIZE."""
     if len(stuffed) > MAX_STUFFED:
-        return OVERSIZE, None, None
-    raw = cobs_decode(stuffed)
-    if raw is None or len(raw) < HEADER.size + 2 or raw[0] != PROTOCOL_VERSION:
-        return FRAMING, None, None
+        return OVERSIZE
+    try:
+        raw = _cobs.decode(stuffed)
+    except _cobs.DecodeError:
+        return FRAMING
+    n = len(raw)
+    if n < 10 or raw[0] != PROTOCOL_VERSION:
+        return FRAMING
     m = BY_ID.get(raw[1])
     if m is None:
-        return UNKNOWN, None, None
-    if len(raw) != m.frame_size:
-        return FRAMING, None, m
-    if crc16(m.schema_bytes, crc16(raw[:-2])) != int.from_bytes(raw[-2:], "little"):
-        return CRC, None, m
-    _, _, seq, t_us = HEADER.unpack_from(raw)
-    vals = m.payload.unpack_from(raw, HEADER.size)
-    fields = dict(zip(m.field_names, vals)) if m.plain else _python_values(m, vals)
-    return OK, Message(m.name, seq, t_us, fields), m
+        return UNKNOWN
+    if n != m.frame_size:
+        return FRAMING
+    vals = m.frame_struct.unpack(raw)
+    if binascii.crc_hqx(m.schema_bytes, binascii.crc_hqx(raw[:-2], 0xFFFF)) != vals[-1]:
+        return CRC
+    values = vals[4:-1]
+    fields = dict(zip(m.field_names, values)) if m.plain else _python_values(m, values)
+    return _new_message(Message, (m.name, vals[2], vals[3], fields))
 
 
-def decode_line(line: bytes) -> tuple[int, Message | None, MessageDef | None]:
-    """Decode one text line starting after ``$`` and ending before CR/LF."""
+def decode_line(line: bytes) -> Message | int:
+    """Decode one text line (after ``$``, before CR/LF): the Message, or CRC/FRAMING/UNKNOWN."""
     star = line.rfind(b"*")
     if star < 0 or len(line) - star != 3:
-        return FRAMING, None, None
+        return FRAMING
     body = line[:star]
     hh = line[star + 1:]
     if not all(c in _HEX for c in hh):
-        return FRAMING, None, None
+        return FRAMING
     want = int(hh, 16)
     if _xor(body) != want:
-        return CRC, None, None
+        return CRC
     try:
         parts = body.decode("ascii").split(",")
     except UnicodeDecodeError:
-        return FRAMING, None, None
+        return FRAMING
     m = CATALOG.get(parts[0])
     if m is None:
-        return UNKNOWN, None, None
+        return UNKNOWN
     if len(parts) != 3 + len(m.fields):
-        return FRAMING, None, m
+        return FRAMING
     try:
         seq, t_us = int(parts[1]), int(parts[2])
         fields = {}
@@ -225,5 +217,5 @@ def decode_line(line: bytes) -> tuple[int, Message | None, MessageDef | None]:
             fields[f.name] = v
         m.payload.pack(*_wire_values(m, fields))  # every value within its wire range
     except (ValueError, OverflowError, struct.error):
-        return FRAMING, None, m
-    return OK, Message(m.name, seq & 0xFFFF, t_us & 0xFFFFFFFF, fields), m
+        return FRAMING
+    return Message(m.name, seq & 0xFFFF, t_us & 0xFFFFFFFF, fields)
