@@ -1,0 +1,68 @@
+"""``twr sim``: run a virtual device on a real port."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from link.errors import UserError
+
+from .device import KINDS, Device
+from .ports import Faults, Link, serve_pty
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "sim", help="run a virtual robot, motor rig or HC-05 on a pseudo-terminal",
+        description="Run a virtual device that speaks the twr protocol. The first line on stdout "
+                    "is `port: <path>`; connect any serial tool to that path.")
+    p.add_argument("device", choices=KINDS, help="which device to emulate")
+    p.add_argument("--pty", action="store_true", help="serve on a pseudo-terminal (default)")
+    p.add_argument("--no-port", action="store_true",
+                   help="run without a port (with --capture: write a capture as fast as possible)")
+    p.add_argument("--baud", type=int, default=115200,
+                   help="UART rate [bit/s], 8N1; output is paced to baud/10 bytes per second")
+    p.add_argument("--dialect", choices=("binary", "text"),
+                   help="wire dialect (default: text for twmr, binary otherwise)")
+    p.add_argument("--trajectory", choices=("line", "circle", "lemniscate"), default="circle",
+                   help="twmr reference trajectory (thesis 4.50-4.52)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the sensor errors and noise")
+    p.add_argument("--speed", type=float, default=1.0, help="device seconds per wall-clock second")
+    p.add_argument("--fast", action="store_true", help="run as fast as the CPU allows, no pacing")
+    p.add_argument("--duration", type=float, help="stop after this much device time [s]")
+    p.add_argument("--capture", type=Path, metavar="FILE",
+                   help="write the exact bytes sent to FILE and the ground truth to FILE.json")
+    p.add_argument("--drop-bytes", type=float, default=0.0, metavar="P",
+                   help="drop each byte with probability P")
+    p.add_argument("--flip-bits", type=float, default=0.0, metavar="P",
+                   help="flip each bit with probability P")
+    p.add_argument("--burst-loss", type=float, default=0.0, metavar="P",
+                   help="start a burst of 2-19 lost frames before a frame with probability P")
+    p.add_argument("--disconnect-at", type=float, metavar="S", help="close the port at device time S [s]")
+    p.add_argument("--garbage", type=float, default=0.0, metavar="S",
+                   help="send S seconds of noise before the first frame, as a booting module does")
+    p.set_defaults(func=cmd_sim)
+
+
+def cmd_sim(args) -> int:
+    for name in ("drop_bytes", "flip_bits", "burst_loss"):
+        v = getattr(args, name)
+        if not 0.0 <= v <= 1.0:
+            raise UserError(f"--{name.replace('_', '-')} is a probability; give a value in 0..1")
+    if args.baud <= 0 or args.speed <= 0:
+        raise UserError("--baud and --speed must be positive")
+    if args.no_port and not args.fast and args.duration is None:
+        raise UserError("--no-port runs until --duration; give --duration S (and usually --fast)")
+    if args.capture is not None and not args.capture.parent.exists():
+        raise UserError(f"{args.capture.parent} does not exist; create it or choose another --capture")
+    device = Device(args.device, seed=args.seed, dialect=args.dialect, trajectory=args.trajectory)
+    faults = Faults(args.seed, args.drop_bytes, args.flip_bits, args.burst_loss, args.garbage)
+    link = Link(device, faults, args.baud)
+    truth = serve_pty(link, speed=args.speed, fast=args.fast, duration=args.duration,
+                      capture=args.capture, no_port=args.no_port, disconnect_at=args.disconnect_at)
+    sent = sum(truth["frames_sent"].values())
+    intact = sum(truth["frames_intact"].values())
+    print(f"twr sim: {args.device} stopped at t = {truth['t_s']:.3f} s: {sent} frames sent, "
+          f"{intact} intact, {sum(truth['frames_dropped_tx_full'].values())} dropped (TX full), "
+          f"{truth['bytes_written']} bytes written", file=sys.stderr)
+    return 0

@@ -1,0 +1,342 @@
+"""The firmware of a virtual device, sans I/O: ``advance(dt)`` returns the frames it sent.
+
+One :class:`Device` plays the Arduino Due robot (``twmr``), the STM32 pendulum (``twip``)
+or the motor rig (``motor-rig``).  Physics runs in 1 ms ticks; the STM32's cooperative
+scheduler (Section 5.4: gyro 125 µs, accelerometer 1 ms, attitude and control 10 ms,
+telemetry 50 ms, system 100 ms) decides what is measured and when.  The eight 125 µs gyro
+reads of each tick are represented by one read with the noise of their mean.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import Counter
+
+import numpy as np
+
+from calibrate.mahony import Mahony
+from link import Decoder, encode
+from link.catalog import BY_ID, CATALOG
+
+from .imu import ImuErrorModel, Imu, TriadModel
+from .motor import COUNTS_PER_REV, CurrentSensor, MotorParams
+from .programme import CalibrationProgramme
+from .robots import (TRAJECTORIES, Rig, Twip, TwipSmc, Twmr, TwmrParams, WheelPid, reference,
+                     torque_to_duty, twmr_smc)
+
+KINDS = ("twmr", "twip", "motor-rig")
+TICK = 1e-3  # physics and accelerometer task period [s]
+
+DEFAULT_RATES = {  # Hz
+    "twip": {"imu_raw": 100, "attitude": 20, "twip_state": 20, "encoders": 20, "motor": 20,
+             "system": 10, "heartbeat": 1, "device_stats": 1},
+    "twmr": {"imu_raw": 50, "twmr_pose": 20, "encoders": 20, "motor": 20, "attitude": 10,
+             "heartbeat": 1, "device_stats": 1},
+    "motor-rig": {"motor_sample": 100, "heartbeat": 1, "device_stats": 1},
+}
+# modelled execution time of each RTOS task on the 168 MHz STM32 [s]
+TASK_COST = {"gyro": 18e-6, "accel": 12e-6, "attitude": 160e-6, "control": 110e-6,
+             "telemetry": 900e-6, "system": 25e-6}
+TASK_PERIOD = {"gyro": 125e-6, "accel": 1e-3, "attitude": 10e-3, "control": 10e-3,
+               "telemetry": 50e-3, "system": 100e-3}
+
+
+class Device:
+    def __init__(self, kind: str, seed: int = 0, dialect: str | None = None,
+                 trajectory: str = "circle", motor: MotorParams | None = None,
+                 rates: dict | None = None, watchdog_s: float = 0.5, pwm_hz: float = 490.0,
+                 serial: int | None = None) -> None:
+        if kind not in KINDS:
+            raise ValueError(f"unknown device {kind!r}; use one of {', '.join(KINDS)}")
+        self.kind = kind
+        self.seed = seed
+        self.rng = np.random.default_rng(seed)
+        self.dialect = dialect or ("text" if kind == "twmr" else "binary")
+        self.motor_params = motor or MotorParams()
+        self.rates = dict(DEFAULT_RATES[kind] if rates is None else rates)
+        self._next = {name: 0.0 for name in self.rates}
+        self.watchdog_s = watchdog_s
+        self.serial = serial if serial is not None else 1000 + seed
+        self.t = 0.0
+        self.seq: Counter = Counter()
+        self.sent: Counter = Counter()
+        self.frames_dropped = 0  # TX buffer full (counted by the transport)
+        self.watchdog_trips = 0
+        self.rx_errors = 0
+        self.state = "running" if kind != "motor-rig" else "idle"
+        self.mode = "run" if kind != "motor-rig" else "idle"
+        self._last_cmd: float | None = None
+        self._rx = Decoder(self.dialect)
+        self._out: list[tuple[str, bytes]] = []
+        self.imu_model = ImuErrorModel.draw(self.rng)
+        self.imu = Imu(self.imu_model, self.rng)
+        self.current_sensor = CurrentSensor()
+        self.calibration: dict | None = None
+        self.programme: CalibrationProgramme | None = None
+        self.duty = [0.0, 0.0]
+        self.gains: dict = {}
+        self._imu_last = (np.zeros(3, np.int16), np.zeros(3, np.int16))
+        self.fusion = Mahony(kp=2.0, ki=0.02)
+        self._gyro_bias = np.zeros(3)
+        self.trajectory = trajectory
+        if kind == "twip":
+            self.plant = Twip(motor=self.motor_params)
+            self.smc = TwipSmc(self.plant.p)
+            self.fusion.q = _q_pitch(self.plant.x[2])
+            self.sigma = 0.0
+            self.u = 0.0
+        elif kind == "twmr":
+            qd0, q0 = TRAJECTORIES[trajectory]
+            self.plant = Twmr(motor=self.motor_params, q0=q0)
+            self.twmr_p = TwmrParams()
+            self.q_d = np.array(qd0, dtype=float)
+            self.q_est = np.array(q0, dtype=float)  # odometry + fused heading
+            self.pids = [WheelPid(self.twmr_p, self.motor_params) for _ in range(2)]
+            self.u_cmd = np.zeros(2)
+            self.fusion.q = _q_yaw(q0[2])
+            self._enc_prev = [0, 0]
+            self.v_d, self.w_d = reference(trajectory, 0.0)
+        else:
+            self.plant = Rig(self.motor_params, pwm_hz=pwm_hz)
+        self.emit("hello", self._hello())
+
+    # ----------------------------------------------------------- output
+    def emit(self, name: str, fields: dict) -> None:
+        frame = encode(name, fields, seq=self.seq[name], t_us=int(self.t * 1e6), dialect=self.dialect)
+        self.seq[name] = (self.seq[name] + 1) & 0xFFFF
+        self.sent[name] += 1
+        self._out.append((name, frame))
+
+    def _hello(self) -> dict:
+        board = "arduino-due" if self.kind == "twmr" else "stm32f407"
+        return {"robot": self.kind, "board": board, "firmware": "twr-sim-1.0", "protocol": 1,
+                "serial": self.serial}
+
+    # ----------------------------------------------------------- input
+    def receive(self, data: bytes) -> None:
+        before = self._rx.stats
+        for msg in self._rx.feed(data):
+            self._command(msg)
+        after = self._rx.stats
+        self.rx_errors += sum(after[k] - before[k] for k in ("crc_errors", "framing_errors", "unknown_ids"))
+
+    def _command(self, msg) -> None:
+        m = CATALOG[msg.name]
+        if m.direction != "pc->device":
+            return
+        self._last_cmd = self.t
+        if self.state == "watchdog":
+            self.state = "running" if self.mode != "idle" else "idle"
+        f = msg.fields
+        status = "ok"
+        if msg.name == "ping":
+            self.emit("pong", {"nonce": f["nonce"], "pc_t_us": f["pc_t_us"]})
+            return
+        if msg.name == "set_mode":
+            self.mode = f["mode"]
+            if self.mode == "calibrate":
+                self.programme = CalibrationProgramme(self.rng, start=self.t)
+                self.state = "calibrating"
+            else:
+                self.programme = None
+                self.state = "idle" if self.mode == "idle" else "running"
+            if self.mode == "idle":
+                self.duty = [0.0, 0.0]
+        elif msg.name == "set_duty":
+            duties = [f["duty_left"], f["duty_right"]]
+            if not all(-1.0 <= d <= 1.0 for d in duties):
+                status = "bad_value"
+            else:
+                self.duty = duties
+                if self.mode == "idle":
+                    self.mode, self.state = "motor_test", "running"
+        elif msg.name == "set_stream_rate":
+            target = BY_ID.get(f["msg_id"])
+            if target is None or f["rate_hz"] < 0 or f["rate_hz"] > 1000:
+                status = "bad_value"
+            else:
+                self.rates[target.name] = f["rate_hz"]
+                self._next[target.name] = self.t
+        elif msg.name == "set_gains":
+            self.gains = dict(f)
+            if f["controller"] == "twip_smc" and self.kind == "twip":
+                for k in ("delta1", "delta2", "delta3", "rho"):
+                    setattr(self.smc, k, f[k])
+            elif f["controller"] == "twmr_smc" and self.kind == "twmr":
+                self.twmr_p = TwmrParams(K1=f["k1"], K2=f["k2"], rho=f["rho"], delta=f["delta"])
+            elif f["controller"] == "pid" and self.kind == "twmr":
+                self.twmr_p = TwmrParams(kp=f["kp"], ki=f["ki"], kd=f["kd"])
+                self.pids = [WheelPid(self.twmr_p, self.motor_params) for _ in range(2)]
+            else:
+                status = "unsupported"
+        elif msg.name == "set_calibration":
+            self.calibration = dict(f)
+        self.emit("ack", {"cmd_id": m.msg_id, "cmd_seq": msg.seq, "status": status})
+
+    # ----------------------------------------------------------- time
+    def advance(self, dt: float) -> list[tuple[str, bytes]]:
+        """Run ``dt`` seconds of device time; return the (message, frame) pairs sent."""
+        end = self.t + dt
+        while self.t + TICK <= end + 1e-12:
+            self._tick()
+        out, self._out = self._out, []
+        return out
+
+    def _tick(self) -> None:
+        t = self.t
+        watchdog = (self._last_cmd is not None and self.state != "watchdog"
+                    and t - self._last_cmd > self.watchdog_s)
+        if watchdog:
+            self.state = "watchdog"
+            self.watchdog_trips += 1
+            self.duty = [0.0, 0.0]
+        k = round(t / TICK)
+        if self.programme is not None:
+            omega, force = self.programme.truth(t)
+            if self.programme.done(t):
+                self.programme, self.mode, self.state = None, "idle", "idle"
+        elif self.kind == "twip":
+            omega, force = self.plant.imu_truth()
+        elif self.kind == "twmr":
+            omega, force = np.array([0.0, 0.0, self.plant.w]), np.array([0.0, 0.0, 9.81])
+        else:
+            omega, force = np.zeros(3), np.array([0.0, 0.0, 9.81])
+        self._imu_last = self.imu.sample(omega, force, TICK, average_over=8)
+        if k % 10 == 0:
+            self._control()
+        self._physics()
+        self.t = (k + 1) * TICK
+        self._telemetry()
+
+    def _imu_si(self) -> tuple[np.ndarray, np.ndarray]:
+        """Gyro [rad/s] and accel [m/s²] as the firmware sees them (calibrated if told so)."""
+        g, a = self._imu_last
+        cal = self.calibration
+        if cal is None:
+            nom = ImuErrorModel.nominal(self.imu_model.gyro_fs_dps, self.imu_model.accel_fs_g)
+            return nom.gyro.apply(g) - self._gyro_bias, nom.accel.apply(a)
+        acc = TriadModel((cal["acc_scale_x"], cal["acc_scale_y"], cal["acc_scale_z"]),
+                         (cal["acc_mis_yz"], cal["acc_mis_zy"], cal["acc_mis_zx"]),
+                         (cal["acc_bias_x"], cal["acc_bias_y"], cal["acc_bias_z"]))
+        gyr = TriadModel((cal["gyro_scale_x"], cal["gyro_scale_y"], cal["gyro_scale_z"]),
+                         tuple(cal[k] for k in ("gyro_mis_yz", "gyro_mis_zy", "gyro_mis_xz",
+                                                "gyro_mis_zx", "gyro_mis_xy", "gyro_mis_yx")),
+                         (cal["gyro_bias_x"], cal["gyro_bias_y"], cal["gyro_bias_z"]))
+        return gyr.apply(g), acc.apply(a)
+
+    def _control(self) -> None:
+        """The 10 ms attitude and control tasks."""
+        gyro, accel = self._imu_si()
+        self.fusion.update(gyro, accel, 10 * TICK)
+        active = self.state == "running" and self.programme is None
+        if self.kind == "twip":
+            x = self.plant.x.copy()
+            _, pitch, _ = self.fusion.euler
+            x[2], x[3] = pitch, gyro[1]  # attitude from the filter, rate from the gyro
+            self.u, self.sigma = self.smc(x)
+            d = torque_to_duty(self.u, x[1] - x[3], self.motor_params)
+            self.duty = [d, d] if active and self.mode == "run" else (self.duty if active else [0.0, 0.0])
+        elif self.kind == "twmr":
+            p = self.twmr_p
+            enc = [m.count for m in self.plant.motors]
+            rates = [(e - e0) * 2 * math.pi / COUNTS_PER_REV / (10 * TICK) for e, e0 in zip(enc, self._enc_prev)]
+            self._enc_prev = enc
+            v = p.d * (rates[0] + rates[1]) / 4
+            th = self.fusion.euler[2]
+            self.q_est += 10 * TICK * np.array([v * math.cos(th), v * math.sin(th), 0.0])
+            self.q_est[2] = th
+            v_d, w_d = reference(self.trajectory, self.t)
+            if active and self.mode == "run":
+                self.u_cmd, _, _ = twmr_smc(self.q_est, self.q_d, v_d, w_d, p)
+                refs = self.plant.wheel_refs(self.u_cmd)
+                self.duty = [pid(r, w, 10 * TICK) for pid, r, w in zip(self.pids, refs, rates)]
+            elif not active:
+                self.duty = [0.0, 0.0]
+            self.q_d += 10 * TICK * np.array([v_d * math.cos(self.q_d[2]), v_d * math.sin(self.q_d[2]), w_d])
+            self.v_d, self.w_d = v_d, w_d
+
+    def _physics(self) -> None:
+        if self.programme is not None:
+            return  # the robot is in someone's hands
+        if self.kind == "motor-rig":
+            self.plant.step(self.duty[0], TICK)
+        else:
+            self.plant.step(tuple(self.duty), TICK)
+
+    # ----------------------------------------------------------- telemetry
+    def _telemetry(self) -> None:
+        for name, hz in self.rates.items():
+            if hz <= 0 or self.t + 1e-9 < self._next[name]:
+                continue
+            self._next[name] += 1.0 / hz
+            if self._next[name] < self.t:
+                self._next[name] = self.t + 1.0 / hz
+            fields = self._fields(name)
+            if fields is not None:
+                self.emit(name, fields)
+
+    def _fields(self, name: str) -> dict | None:
+        rng = self.rng
+        if name == "heartbeat":
+            return {"uptime_s": self.t, "state": self.state, "watchdog_ms": int(self.watchdog_s * 1000)}
+        if name == "device_stats":
+            return {"frames_sent": sum(self.sent.values()), "frames_dropped": self.frames_dropped,
+                    "watchdog_trips": self.watchdog_trips, "rx_errors": self.rx_errors}
+        if name == "imu_raw":
+            g, a = self._imu_last
+            return {"gx": int(g[0]), "gy": int(g[1]), "gz": int(g[2]), "ax": int(a[0]),
+                    "ay": int(a[1]), "az": int(a[2]), "gyro_fs_dps": self.imu_model.gyro_fs_dps,
+                    "accel_fs_g": self.imu_model.accel_fs_g}
+        if name == "attitude":
+            q = self.fusion.q
+            r, p, y = self.fusion.euler
+            return {"qw": q[0], "qx": q[1], "qy": q[2], "qz": q[3], "roll": r, "pitch": p, "yaw": y}
+        if name == "motor_sample":
+            m = self.plant.motor
+            return {"duty": self.duty[0], "current": self.current_sensor.read(m.current, rng),
+                    "count": m.count, "supply_v": m.params.supply_v - 0.05 * abs(m.current)}
+        if self.kind == "motor-rig":
+            return None
+        motors = self.plant.motors
+        if name == "encoders":
+            return {"left": motors[0].count, "right": motors[1].count}
+        if name == "motor":
+            return {"duty_left": self.duty[0], "duty_right": self.duty[1],
+                    "current_left": self.current_sensor.read(motors[0].current, rng),
+                    "current_right": self.current_sensor.read(motors[1].current, rng)}
+        if name == "twip_state" and self.kind == "twip":
+            x = self.plant.x
+            return {"x1": x[0], "x2": x[1], "x3": x[2], "x4": x[3], "sigma": self.sigma, "u": self.u}
+        if name == "twmr_pose" and self.kind == "twmr":
+            q, qd = self.q_est, self.q_d
+            return {"x": q[0], "y": q[1], "theta": q[2], "x_d": qd[0], "y_d": qd[1], "theta_d": qd[2],
+                    "v": self.plant.v, "omega": self.plant.w, "v_d": self.v_d, "omega_d": self.w_d,
+                    "u1": float(self.u_cmd[0]), "u2": float(self.u_cmd[1])}
+        if name == "system" and self.kind == "twip":
+            util = {k: TASK_COST[k] / TASK_PERIOD[k] * (1 + 0.05 * rng.standard_normal()) for k in TASK_COST}
+            return {"cpu_load": min(1.0, sum(util.values())), "task_gyro": util["gyro"],
+                    "task_accel": util["accel"], "task_attitude": util["attitude"],
+                    "task_control": util["control"], "task_telemetry": util["telemetry"],
+                    "task_system": util["system"], "overruns": 0}
+        return None
+
+    # ----------------------------------------------------------- ground truth
+    def truth(self) -> dict:
+        out = {"device": self.kind, "seed": self.seed, "dialect": self.dialect, "t_s": self.t,
+               "frames_sent": dict(self.sent), "imu": self.imu_model.as_dict(),
+               "motor": {**self.motor_params.as_dict(), "shaft": "output"},
+               "watchdog_trips": self.watchdog_trips}
+        if self.kind == "twip":
+            out["state"] = [float(v) for v in self.plant.x]
+        elif self.kind == "twmr":
+            out["pose"] = [float(v) for v in self.plant.q]
+            out["pose_desired"] = [float(v) for v in self.q_d]
+        return out
+
+
+def _q_pitch(th: float) -> np.ndarray:
+    return np.array([math.cos(th / 2), 0.0, math.sin(th / 2), 0.0])
+
+
+def _q_yaw(th: float) -> np.ndarray:
+    return np.array([math.cos(th / 2), 0.0, 0.0, math.sin(th / 2)])

@@ -1,0 +1,133 @@
+"""MPU9250 gyro and accelerometer through a sensor error model (thesis Table B.2, Appendix C.2.1).
+
+The error model is imu_tk's: a calibrated vector is ``x = K T (raw − b)`` with ``K`` the
+diagonal scale [SI/count], ``T`` the misalignment (accelerometer: 3 angles, upper
+triangular; gyro: 6 angles) and ``b`` the bias [count].  The simulated sensor inverts it:
+``raw = (K T)⁻¹ x_true + b + noise``, quantised to int16 and saturated.  Tolerances and noise
+densities are the MPU9250 datasheet's (PS-MPU-9250A-01).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+G = 9.80665
+GYRO_LSB_PER_DPS = {250: 131.0, 500: 65.5, 1000: 32.8, 2000: 16.4}
+ACCEL_LSB_PER_G = {2: 16384.0, 4: 8192.0, 8: 4096.0, 16: 2048.0}
+
+# datasheet figures
+GYRO_NOISE_DPS_RTHZ = 0.01       # rate noise spectral density
+ACCEL_NOISE_UG_RTHZ = 300.0      # accelerometer noise density
+SCALE_TOL = 0.03                 # sensitivity scale factor tolerance, ±3 %
+CROSS_AXIS = 0.02                # cross-axis sensitivity, ±2 %
+GYRO_OFFSET_DPS = 5.0            # zero-rate output tolerance, ±5 °/s
+ACCEL_OFFSET_MG = 80.0           # zero-g output tolerance, ±80 mg
+BANDWIDTH_HZ = 92.0              # DLPF setting used by both firmwares
+
+
+def accel_misalignment(a_yz: float, a_zy: float, a_zx: float) -> np.ndarray:
+    """imu_tk accelerometer misalignment matrix T_a."""
+    return np.array([[1.0, -a_yz, a_zy], [0.0, 1.0, -a_zx], [0.0, 0.0, 1.0]])
+
+
+def gyro_misalignment(g_yz: float, g_zy: float, g_xz: float, g_zx: float, g_xy: float,
+                      g_yx: float) -> np.ndarray:
+    """imu_tk gyroscope misalignment matrix T_g."""
+    return np.array([[1.0, -g_yz, g_zy], [g_xz, 1.0, -g_zx], [-g_xy, g_yx, 1.0]])
+
+
+@dataclass(frozen=True)
+class TriadModel:
+    """One triad's error model: x = K T (raw − b)."""
+
+    scale: tuple      # K diagonal [SI/count]
+    misalignment: tuple  # angles [rad], imu_tk order (3 for accel, 6 for gyro)
+    bias: tuple       # [count]
+
+    @property
+    def T(self) -> np.ndarray:
+        m = self.misalignment
+        return accel_misalignment(*m) if len(m) == 3 else gyro_misalignment(*m)
+
+    @property
+    def KT(self) -> np.ndarray:
+        return np.diag(self.scale) @ self.T
+
+    def apply(self, raw: np.ndarray) -> np.ndarray:
+        """Calibrated SI vector(s) from raw counts (…, 3)."""
+        return (np.asarray(raw, float) - np.asarray(self.bias)) @ self.KT.T
+
+    def as_dict(self) -> dict:
+        return {"scale": list(self.scale), "misalignment": list(self.misalignment),
+                "bias": list(self.bias)}
+
+
+@dataclass(frozen=True)
+class ImuErrorModel:
+    accel: TriadModel
+    gyro: TriadModel
+    gyro_fs_dps: int = 500
+    accel_fs_g: int = 4
+
+    @staticmethod
+    def nominal(gyro_fs_dps: int = 500, accel_fs_g: int = 4) -> "ImuErrorModel":
+        ka = G / ACCEL_LSB_PER_G[accel_fs_g]
+        kg = math.radians(1.0) / GYRO_LSB_PER_DPS[gyro_fs_dps]
+        return ImuErrorModel(TriadModel((ka,) * 3, (0.0,) * 3, (0.0,) * 3),
+                             TriadModel((kg,) * 3, (0.0,) * 6, (0.0,) * 3), gyro_fs_dps, accel_fs_g)
+
+    @staticmethod
+    def draw(rng: np.random.Generator, gyro_fs_dps: int = 500, accel_fs_g: int = 4) -> "ImuErrorModel":
+        """A sensor drawn uniformly within the datasheet tolerances."""
+        ka = G / ACCEL_LSB_PER_G[accel_fs_g]
+        kg = math.radians(1.0) / GYRO_LSB_PER_DPS[gyro_fs_dps]
+
+        def u(lim, n):
+            return tuple(float(x) for x in rng.uniform(-lim, lim, n))
+
+        a_bias = tuple(x * ACCEL_LSB_PER_G[accel_fs_g] / 1000.0 for x in u(ACCEL_OFFSET_MG, 3))
+        g_bias = tuple(x * GYRO_LSB_PER_DPS[gyro_fs_dps] for x in u(GYRO_OFFSET_DPS, 3))
+        accel = TriadModel(tuple(ka * (1 + e) for e in u(SCALE_TOL, 3)), u(CROSS_AXIS, 3), a_bias)
+        gyro = TriadModel(tuple(kg * (1 + e) for e in u(SCALE_TOL, 3)), u(CROSS_AXIS, 6), g_bias)
+        return ImuErrorModel(accel, gyro, gyro_fs_dps, accel_fs_g)
+
+    def as_dict(self) -> dict:
+        return {"accel": self.accel.as_dict(), "gyro": self.gyro.as_dict(),
+                "gyro_fs_dps": self.gyro_fs_dps, "accel_fs_g": self.accel_fs_g,
+                "model": "x = K T (raw - b); K [SI/count], T imu_tk misalignment [rad], b [count]"}
+
+
+class Imu:
+    """Produces raw int16 counts from true body rate [rad/s] and specific force [m/s²]."""
+
+    def __init__(self, model: ImuErrorModel, rng: np.random.Generator,
+                 gyro_bias_walk_dps_rths: float = 0.002) -> None:
+        self.model = model
+        self.rng = rng
+        self._inv_a = np.linalg.inv(model.accel.KT)
+        self._inv_g = np.linalg.inv(model.gyro.KT)
+        lsb_g = GYRO_LSB_PER_DPS[model.gyro_fs_dps]
+        lsb_a = ACCEL_LSB_PER_G[model.accel_fs_g]
+        self._g_noise = GYRO_NOISE_DPS_RTHZ * math.sqrt(BANDWIDTH_HZ) * lsb_g  # counts rms
+        self._a_noise = ACCEL_NOISE_UG_RTHZ * 1e-6 * math.sqrt(BANDWIDTH_HZ) * lsb_a
+        self._walk = gyro_bias_walk_dps_rths * lsb_g  # counts / sqrt(s)
+        self.bias_drift = np.zeros(3)  # gyro bias random walk on top of the model [count]
+
+    def sample(self, omega_body: np.ndarray, specific_force: np.ndarray, dt: float = 0.0,
+               average_over: int = 1) -> tuple[np.ndarray, np.ndarray]:
+        """(gyro, accel) int16 counts; ``average_over`` reduces noise as a mean of n samples."""
+        if dt > 0:
+            self.bias_drift += self._walk * math.sqrt(dt) * self.rng.standard_normal(3)
+        k = 1.0 / math.sqrt(max(1, average_over))
+        g = self._inv_g @ omega_body + self.model.gyro.bias + self.bias_drift
+        a = self._inv_a @ specific_force + self.model.accel.bias
+        g = g + k * self._g_noise * self.rng.standard_normal(3)
+        a = a + k * self._a_noise * self.rng.standard_normal(3)
+        return _int16(g), _int16(a)
+
+
+def _int16(x: np.ndarray) -> np.ndarray:
+    return np.clip(np.rint(x), -32768, 32767).astype(np.int16)

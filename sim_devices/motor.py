@@ -1,0 +1,123 @@
+"""A 12 V brushed DC motor with its 30:1 gearbox, PWM bridge, Hall current sensor and encoder.
+
+Every parameter refers to the **output shaft** of the gearbox (thesis Table B.1 and
+Appendix C.2.2), the shaft the wheel sits on and the encoder is counted against.
+
+Model (thesis eq. C.4, C.5 with the load torque of C.12)::
+
+    J_M dω/dt = K_T i − B_M ω − sgn(ω)(T_c + C_M ω²) − T_load
+    L_M di/dt = V − R_M i − K_E ω
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+COUNTS_PER_REV = 1920  # 64 CPR quadrature encoder x 30:1 gearbox
+
+
+@dataclass(frozen=True)
+class MotorParams:
+    """Motor parameters on the output shaft, SI units."""
+
+    K_T: float = 0.1653       # torque constant [N·m/A], output shaft
+    K_E: float = 0.2996       # back-EMF constant [V·s/rad], output shaft
+    R: float = 3.4            # armature resistance [Ω]
+    L: float = 1.78e-3        # armature inductance [H]
+    B_M: float = 5.85e-4      # viscous friction [N·m·s/rad], output shaft (C.12)
+    J_M: float = 1.032e-3     # inertia [kg·m²], output shaft, wheel included (C.15)
+    T_c: float = 0.028        # Coulomb (intrinsic) friction torque [N·m], output shaft
+    C_M: float = -8.295e-6    # quadratic friction term [N·m·s²/rad²], output shaft (C.12)
+    supply_v: float = 12.0    # H-bridge supply [V]
+
+    def as_dict(self) -> dict:
+        return {k: getattr(self, k) for k in self.__dataclass_fields__}
+
+    def no_load_speed(self, duty: float = 1.0) -> float:
+        """Steady speed [rad/s] at ``duty`` with no load, from C.4 = 0 and averaged C.5."""
+        v = duty * self.supply_v
+        # K_T (V - K_E w)/R = B w + T_c + C w²  ->  C w² + (B + K_T K_E / R) w + T_c - K_T V / R = 0
+        a, b, c = self.C_M, self.B_M + self.K_T * self.K_E / self.R, self.T_c - self.K_T * v / self.R
+        if c >= 0:
+            return 0.0
+        if abs(a) < 1e-15:
+            return -c / b
+        return (-b + math.sqrt(b * b - 4 * a * c)) / (2 * a)
+
+    def with_(self, **changes) -> "MotorParams":
+        return replace(self, **changes)
+
+
+@dataclass
+class CurrentSensor:
+    """Hall-effect current sensor (ACS712-like) read by a 12-bit ADC."""
+
+    offset_a: float = 0.02
+    noise_a: float = 0.01
+    lsb_a: float = 3.3 / 4096 / 0.185  # 185 mV/A behind a 3.3 V 12-bit ADC
+
+    def read(self, current_a: float, rng: np.random.Generator) -> float:
+        value = current_a + self.offset_a + self.noise_a * rng.standard_normal()
+        return round(value / self.lsb_a) * self.lsb_a
+
+
+@dataclass
+class Motor:
+    """Motor state integrated with the exact exponential of the electrical pole (L/R ≈ 0.5 ms).
+
+    ``pwm_hz`` > 0 resolves the bridge's on/off phases (current ripple is real at 490 Hz);
+    ``pwm_hz`` = 0 applies the average voltage (fast path for whole robots).
+    """
+
+    params: MotorParams = field(default_factory=MotorParams)
+    pwm_hz: float = 0.0
+    theta: float = 0.0   # output shaft angle [rad]
+    omega: float = 0.0   # output shaft speed [rad/s]
+    current: float = 0.0  # armature current [A]
+    _pwm_phase: float = 0.0
+
+    def step(self, duty: float, dt: float, load_torque: float = 0.0) -> None:
+        """Advance by ``dt`` seconds at PWM ``duty`` (−1…1) against ``load_torque`` [N·m]."""
+        duty = max(-1.0, min(1.0, duty))
+        if self.pwm_hz <= 0:
+            self._advance(duty * self.params.supply_v, dt, load_torque)
+            return
+        period = 1.0 / self.pwm_hz
+        v_on = math.copysign(self.params.supply_v, duty)
+        on = abs(duty) * period
+        remaining = dt
+        while remaining > 1e-12:
+            phase = self._pwm_phase
+            if phase < on:  # high side conducting
+                seg, v = min(on - phase, remaining), v_on
+            else:  # both low sides on: the winding is shorted (slow decay)
+                seg, v = min(period - phase, remaining), 0.0
+            seg = min(seg, 2e-4)  # keep the mechanical Euler step small
+            self._advance(v, seg, load_torque)
+            remaining -= seg
+            self._pwm_phase = (phase + seg) % period
+
+    def _advance(self, v: float, dt: float, load: float) -> None:
+        p = self.params
+        # electrical: exact solution of C.5 with ω frozen over dt
+        i_ss = (v - p.K_E * self.omega) / p.R
+        self.current = i_ss + (self.current - i_ss) * math.exp(-dt * p.R / p.L)
+        drive = p.K_T * self.current - p.B_M * self.omega - load
+        w = self.omega
+        if w == 0.0 and abs(drive) <= p.T_c:  # stiction: stays put
+            return
+        sgn = math.copysign(1.0, w if w != 0.0 else drive)
+        fric = sgn * (p.T_c + p.C_M * w * w)
+        w_new = w + dt * (drive - fric) / p.J_M
+        if w != 0.0 and (w_new > 0) != (w > 0) and abs(drive) <= p.T_c:
+            w_new = 0.0  # friction cannot reverse the motion
+        self.theta += 0.5 * (w + w_new) * dt
+        self.omega = w_new
+
+    @property
+    def count(self) -> int:
+        """Quadrature encoder count (quantised angle, 1920 per output revolution)."""
+        return math.floor(self.theta / (2 * math.pi) * COUNTS_PER_REV)

@@ -1,0 +1,285 @@
+"""Where a virtual device meets the PC: fault injection, a TX buffer, and the ports.
+
+* :class:`SimPort` — the in-process port behind ``sim:twip?seed=3&drop=0.01``; it quacks
+  like ``serial.Serial`` (``read``, ``write``, ``in_waiting``, ``close``).
+* :func:`serve_pty` — a pseudo-terminal paced like an 8N1 UART at the given baud rate.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import select
+import signal
+import sys
+import time
+import tty
+from collections import Counter
+from pathlib import Path
+from urllib.parse import parse_qsl
+
+import numpy as np
+
+from .device import Device
+
+TX_BUFFER = 2048  # bytes of the firmware's UART TX ring buffer
+
+
+class Faults:
+    """Per-frame fault injection; every altered frame is counted per message."""
+
+    def __init__(self, seed: int = 0, drop_bytes: float = 0.0, flip_bits: float = 0.0,
+                 burst_loss: float = 0.0, garbage_s: float = 0.0) -> None:
+        self.rng = np.random.default_rng(seed + 7919)
+        self.drop_bytes, self.flip_bits, self.burst_loss = drop_bytes, flip_bits, burst_loss
+        self.garbage_s = garbage_s
+        self.dropped: Counter = Counter()    # whole frames lost
+        self.corrupted: Counter = Counter()  # frames with bytes dropped or bits flipped
+        self.garbage_bytes = 0
+        self._burst_left = 0
+
+    def apply(self, name: str, frame: bytes) -> bytes:
+        if self._burst_left > 0:
+            self._burst_left -= 1
+            self.dropped[name] += 1
+            return b""
+        if self.burst_loss and self.rng.random() < self.burst_loss:
+            self._burst_left = int(self.rng.integers(2, 20)) - 1
+            self.dropped[name] += 1
+            return b""
+        out = frame
+        if self.drop_bytes:
+            keep = self.rng.random(len(out)) >= self.drop_bytes
+            if not keep.all():
+                out = bytes(np.frombuffer(out, np.uint8)[keep])
+        if self.flip_bits:
+            bits = self.rng.random(len(out) * 8) < self.flip_bits
+            if bits.any():
+                arr = np.frombuffer(out, np.uint8).copy()
+                arr ^= np.packbits(bits)
+                out = arr.tobytes()
+        if out != frame:
+            self.corrupted[name] += 1
+        return out
+
+    def garbage(self, baud: int) -> bytes:
+        """Noise a module sends while it boots, before the first frame."""
+        n = int(self.garbage_s * baud / 10)
+        self.garbage_bytes = n
+        return self.rng.integers(1, 256, n, dtype=np.uint8).tobytes()
+
+    def as_dict(self) -> dict:
+        return {"dropped": dict(self.dropped), "corrupted": dict(self.corrupted),
+                "garbage_bytes": self.garbage_bytes,
+                "settings": {"drop_bytes": self.drop_bytes, "flip_bits": self.flip_bits,
+                             "burst_loss": self.burst_loss, "garbage_s": self.garbage_s}}
+
+
+class Link:
+    """A device, its faults and its TX buffer; ``pull(dt)`` gives the bytes it put out."""
+
+    def __init__(self, device: Device, faults: Faults, baud: int = 115200,
+                 tx_buffer: int = TX_BUFFER) -> None:
+        self.device, self.faults, self.baud, self.tx_buffer = device, faults, baud, tx_buffer
+        self.tx = bytearray(faults.garbage(baud))
+        self.dropped_tx: Counter = Counter()
+
+    def run(self, dt: float, bounded: bool = True) -> None:
+        for name, frame in self.device.advance(dt):
+            data = self.faults.apply(name, frame)
+            if bounded and len(self.tx) + len(data) > self.tx_buffer:
+                self.dropped_tx[name] += 1
+                self.device.frames_dropped += 1
+                continue
+            self.tx += data
+
+    def take(self, n: int | None = None) -> bytes:
+        n = len(self.tx) if n is None else min(n, len(self.tx))
+        out = bytes(self.tx[:n])
+        del self.tx[:n]
+        return out
+
+    def truth(self) -> dict:
+        t = self.device.truth()
+        sent = t["frames_sent"]
+        lost = Counter(self.faults.dropped) + Counter(self.faults.corrupted) + self.dropped_tx
+        t["frames_dropped_tx_full"] = dict(self.dropped_tx)
+        t["faults"] = self.faults.as_dict()
+        t["frames_intact"] = {k: v - lost.get(k, 0) for k, v in sent.items()}
+        t["baud"] = self.baud
+        return t
+
+
+def parse_sim_url(url: str) -> tuple[str, dict]:
+    """``sim:twip?seed=3&drop=0.01`` -> ("twip", {"seed": "3", "drop": "0.01"})."""
+    body = url[len("sim:"):]
+    kind, _, query = body.partition("?")
+    return kind, dict(parse_qsl(query))
+
+
+def make_link(kind: str, opts: dict) -> Link:
+    """A Link from ``sim:`` query options (all optional): seed, dialect, trajectory, drop,
+    flip, burst, garbage (s), baud."""
+    known = {"seed", "dialect", "trajectory", "drop", "flip", "burst", "garbage", "baud", "speed",
+             "fast"}
+    unknown = set(opts) - known
+    if unknown:
+        raise ValueError(f"unknown sim option(s) {', '.join(sorted(unknown))}; known: "
+                         f"{', '.join(sorted(known))}")
+    seed = int(opts.get("seed", 0))
+    dev = Device(kind, seed=seed, dialect=opts.get("dialect"),
+                 trajectory=opts.get("trajectory", "circle"))
+    faults = Faults(seed, float(opts.get("drop", 0)), float(opts.get("flip", 0)),
+                    float(opts.get("burst", 0)), float(opts.get("garbage", 0)))
+    return Link(dev, faults, int(opts.get("baud", 115200)))
+
+
+class SimPort:
+    """An in-process virtual device with the parts of ``serial.Serial`` the toolkit uses.
+
+    Device time follows the wall clock (times ``speed``), or with ``fast=1`` advances
+    50 ms per ``read`` call, as fast as the caller reads.
+    """
+
+    def __init__(self, url: str, timeout: float | None = 0.1) -> None:
+        kind, opts = parse_sim_url(url)
+        self.link = make_link(kind, opts)
+        self.port = url
+        self.timeout = timeout
+        self.speed = float(opts.get("speed", 1.0))
+        self.fast = opts.get("fast", "0") not in ("0", "false", "")
+        self._t0 = time.monotonic()
+        self.is_open = True
+
+    def _pump(self) -> None:
+        if self.fast:
+            self.link.run(0.05, bounded=False)
+            return
+        due = (time.monotonic() - self._t0) * self.speed
+        dt = due - self.link.device.t
+        if dt >= 1e-3:
+            self.link.run(dt)
+
+    @property
+    def in_waiting(self) -> int:
+        self._pump()
+        return len(self.link.tx)
+
+    def read(self, size: int = 1) -> bytes:
+        if not self.is_open:
+            raise OSError("port is closed")
+        deadline = time.monotonic() + (self.timeout or 0)
+        while True:
+            self._pump()
+            if self.link.tx or self.timeout == 0 or time.monotonic() >= deadline:
+                return self.link.take(size)
+            time.sleep(0.002)
+
+    def write(self, data: bytes) -> int:
+        if not self.is_open:
+            raise OSError("port is closed")
+        self.link.device.receive(bytes(data))
+        return len(data)
+
+    def flush(self) -> None:
+        pass
+
+    def close(self) -> None:
+        self.is_open = False
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+def write_sidecar(capture: Path, truth: dict) -> None:
+    from link.commands import atomic_write
+
+    atomic_write(Path(str(capture) + ".json"), json.dumps(truth, indent=1).encode())
+
+
+def serve_pty(link: Link, *, speed: float = 1.0, fast: bool = False, duration: float | None = None,
+              capture: Path | None = None, no_port: bool = False, disconnect_at: float | None = None,
+              out=sys.stdout) -> dict:
+    """Run the device on a pseudo-terminal (or on no port at all) until done or signalled."""
+    stop = {"flag": False}
+
+    def on_signal(signum, frame):
+        stop["flag"] = True
+
+    old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    master = slave = None
+    cap = open(capture, "wb") if capture else None
+    written = 0
+    try:
+        if not no_port:
+            master, slave = os.openpty()
+            tty.setraw(slave)
+            tty.setraw(master)
+            print(f"port: {os.ttyname(slave)}", file=out, flush=True)
+            os.set_blocking(master, False)
+        else:
+            print("port: none", file=out, flush=True)
+        start = time.monotonic()
+        byte_time = 10.0 / link.baud  # 8N1: 10 bits per byte
+        while not stop["flag"]:
+            dev_t = link.device.t
+            if duration is not None and dev_t >= duration - 1e-9:
+                break
+            if disconnect_at is not None and dev_t >= disconnect_at:
+                break
+            if fast:
+                step = 0.05 if duration is None else min(0.05, duration - dev_t)
+                link.run(step, bounded=False)
+                data = link.take()
+            else:
+                now = time.monotonic()
+                due = (now - start) * speed
+                if due - dev_t >= 1e-3:
+                    link.run(due - dev_t)
+                budget = int((now - start) / byte_time) - written
+                data = link.take(max(0, budget))
+            if data:
+                if master is not None:
+                    _write_all(master, data, block=fast)
+                if cap:
+                    cap.write(data)
+                written += len(data)
+            if master is not None:
+                r, _, _ = select.select([master], [], [], 0 if fast else 0.002)
+                if r:
+                    try:
+                        link.device.receive(os.read(master, 4096))
+                    except OSError:
+                        pass
+            elif not fast:
+                time.sleep(0.002)
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
+        truth = link.truth()
+        truth["bytes_written"] = written
+        if cap:
+            cap.close()
+            write_sidecar(capture, truth)
+        if master is not None:
+            os.close(master)
+            os.close(slave)
+    return truth
+
+
+def _write_all(fd: int, data: bytes, block: bool) -> None:
+    """Write to the pty master.  Paced (``block`` False): like a UART with nobody listening,
+    bytes the reader's buffer cannot take are lost on the wire (the capture keeps them)."""
+    view = memoryview(data)
+    while view:
+        try:
+            n = os.write(fd, view)
+        except BlockingIOError:
+            if not block:
+                return
+            select.select([], [fd], [], 0.01)
+            continue
+        view = view[n:]

@@ -1,0 +1,266 @@
+"""Plants and on-board controllers of the three devices, with the thesis's numbers.
+
+* :class:`Twip` — inverted pendulum, dynamics (5.1)/(5.3), state-feedback SMC (5.29) with
+  the design of Section 5.5 (δ = 6.9, 2.2, 13.7; ρ = 5).
+* :class:`Twmr` — differential-drive robot, kinematics (4.4)/(4.5), actuator map
+  (4.15–4.17), tracking SMC (4.31–4.44) with K1 7, K2 10, ρ 4, δ 0.6 and bounds
+  (4.55–4.56), wheel-speed PID Kp 30, Ki 5, Kd 2.5 (Table 4.1), references (4.50–4.54).
+* :class:`Rig` — one motor on the bench of Figure C.8.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .motor import Motor, MotorParams
+
+GRAVITY = 9.81
+
+
+# ------------------------------------------------------------------------- TWIP
+
+@dataclass(frozen=True)
+class TwipParams:
+    """Table 5.1."""
+
+    M_B: float = 1.008      # body mass [kg]
+    M_W: float = 0.179      # wheel mass [kg]
+    R: float = 0.06         # wheel radius [m]
+    L: float = 0.09         # wheel axis to body CoG [m]
+    J_W: float = 0.001032   # wheel inertia [kg·m²]
+    J_P: float = 0.0027     # body pitch inertia [kg·m²]
+
+    @property
+    def n(self) -> tuple[float, float, float, float]:
+        """n1…n4 of (5.2)."""
+        n1 = self.M_B * self.L ** 2 + self.J_P
+        n2 = 2 * self.M_B * self.L * self.R
+        n3 = self.M_B * GRAVITY * self.L
+        n4 = 4 * (self.M_B + self.M_W) * self.R ** 2 + self.J_W
+        return n1, n2, n3, n4
+
+
+@dataclass
+class TwipSmc:
+    """State-feedback SMC (5.18), (5.29) for x_d = 0, with a boundary layer ``eps``."""
+
+    params: TwipParams
+    delta1: float = 6.9
+    delta2: float = 2.2
+    delta3: float = 13.7
+    rho: float = 5.0
+    eps: float = 0.05  # σ/(|σ|+eps) replaces sgn(σ) against chattering (Remark 4.6 applied here)
+
+    def __call__(self, x: np.ndarray) -> tuple[float, float]:
+        """(u [N·m] total wheel torque, σ) for state x = [Ψ_W, Ψ̇_W, θ_p, θ̇_p]."""
+        n1, n2, n3, n4 = self.params.n
+        det = n1 * n4 - n2 * n2
+        c = (n1 + n2) / (n2 + n4)
+        b2 = -(n2 + n4) / det
+        w1, w2, w3, w4 = x[0], x[1] + c * x[3], x[2], x[3]  # ω = T_r e (5.12, 5.13)
+        sigma = self.delta1 * w1 + self.delta2 * w2 + self.delta3 * w3 + w4
+        beta = abs(x[3]) / 40 + 7 / 200 * math.sin(x[3]) ** 2          # (5.35)
+        gamma = 217.6284 * (11 / 200 * abs(x[1]) + 6 / 125 * math.sin(x[1]) ** 2) + 5.0
+        gain = abs(b2) * beta + (abs(self.delta2) + 1) * gamma + self.rho
+        inner = (self.delta1 * w2 + (n3 * n4 / det + n3 / (n2 + n4) * self.delta2) * w3
+                 + (self.delta3 - c * self.delta1) * w4 + gain * sigma / (abs(sigma) + self.eps))
+        return -inner / b2, sigma
+
+
+class Twip:
+    """Plant (5.1) driven by two motors; ``step(duties, dt)`` integrates it."""
+
+    def __init__(self, params: TwipParams | None = None, motor: MotorParams | None = None,
+                 x0=(0.0, 0.0, 0.4363, 0.0), tau_w: float = 0.0) -> None:
+        self.p = params or TwipParams()
+        self.motor_params = motor or MotorParams()
+        self.x = np.array(x0, dtype=float)
+        self.motors = [Motor(self.motor_params), Motor(self.motor_params)]
+        self.tau_w = tau_w  # ground friction torque (unmatched uncertainty of (5.4))
+        self.theta_ddot = 0.0
+        self.psi_ddot = 0.0
+
+    def step(self, duties: tuple[float, float], dt: float) -> None:
+        x1, x2, x3, x4 = self.x
+        rel = x2 - x4  # motor shaft speed relative to the body
+        u = 0.0
+        for m, d in zip(self.motors, duties):
+            m.omega = rel
+            p = m.params
+            v = max(-1.0, min(1.0, d)) * p.supply_v
+            i_ss = (v - p.K_E * rel) / p.R
+            m.current = i_ss + (m.current - i_ss) * math.exp(-dt * p.R / p.L)
+            fric = p.B_M * rel + (math.copysign(p.T_c + p.C_M * rel * rel, rel) if rel else 0.0)
+            u += p.K_T * m.current - fric
+        n1, n2, n3, n4 = self.p.n
+        c = math.cos(x3)
+        s = math.sin(x3)
+        # (5.1): [n1, n2 c; n2 c, n4] [θ̈; Ψ̈] = [n3 s − u; u − τ_W + n2 s θ̇²]
+        det = n1 * n4 - (n2 * c) ** 2
+        r1 = n3 * s - u
+        r2 = u - self.tau_w + n2 * s * x4 * x4
+        th_dd = (n4 * r1 - n2 * c * r2) / det
+        ps_dd = (n1 * r2 - n2 * c * r1) / det
+        x4 += th_dd * dt
+        x2 += ps_dd * dt
+        x3 += x4 * dt
+        x1 += x2 * dt
+        self.x[:] = (x1, x2, x3, x4)
+        self.theta_ddot, self.psi_ddot = th_dd, ps_dd
+        for m in self.motors:
+            m.theta = x1 - x3
+
+    def imu_truth(self) -> tuple[np.ndarray, np.ndarray]:
+        """Body rate [rad/s] and specific force [m/s²] at the IMU (on the axis, pitch about y)."""
+        th, w = self.x[2], self.x[3]
+        a_fwd = self.p.R * self.psi_ddot  # axle acceleration
+        # specific force = a − g, in the body frame pitched by θ about y
+        f_earth = np.array([a_fwd, 0.0, GRAVITY])
+        c, s = math.cos(th), math.sin(th)
+        f_body = np.array([c * f_earth[0] - s * f_earth[2], 0.0, s * f_earth[0] + c * f_earth[2]])
+        return np.array([0.0, w, 0.0]), f_body
+
+
+def torque_to_duty(u_total: float, rel_speed: float, motor: MotorParams) -> float:
+    """Firmware's inversion of (C.1), (C.5) at steady current: duty for half of ``u_total``."""
+    v = motor.R * (0.5 * u_total) / motor.K_T + motor.K_E * rel_speed
+    return max(-1.0, min(1.0, v / motor.supply_v))
+
+
+# ------------------------------------------------------------------------- TWMR
+
+@dataclass(frozen=True)
+class TwmrParams:
+    """Table 4.1 and the robot's mass (Section 4.4)."""
+
+    d: float = 0.12        # wheel diameter [m]
+    W: float = 0.23        # wheel separation [m]
+    mass: float = 0.674    # [kg]
+    K1: float = 7.0
+    K2: float = 10.0
+    rho: float = 4.0
+    delta: float = 0.6
+    kp: float = 30.0       # wheel-speed PID, output in 8-bit PWM counts per rad/s
+    ki: float = 5.0
+    kd: float = 2.5
+    pwm_full: float = 4095.0  # PID output unit: counts of the Due's 12-bit PWM (analogWriteResolution(12))
+
+
+TRAJECTORIES = {
+    # name: (q_d(0), q(0)) — initial postures of Section 4.5.1
+    "line": ((0.0, 0.0, 0.7854), (-0.2, -0.2, 1.5708)),
+    "circle": ((0.0, 0.0, 1.5708), (0.28, -0.25, 2.18)),
+    "lemniscate": ((0.0, 0.0, 1.3963), (-0.6, -0.5, 0.7854)),
+}
+
+
+def reference(name: str, t: float) -> tuple[float, float]:
+    """(v_d [m/s], ω_d [rad/s]) from (4.50)–(4.54), (4.57)–(4.58)."""
+    if name == "line":
+        f = 0.1414
+        return math.hypot(f, f), 0.0
+    if name == "circle":
+        f = 0.8
+        return 0.25 * f, f
+    if name == "lemniscate":
+        f = 0.6
+        c2, c1 = math.cos(0.2 * t), math.cos(0.1 * t)
+        s2, s1 = math.sin(0.2 * t), math.sin(0.1 * t)
+        v = f * math.sqrt(0.04 * c2 ** 2 + 0.01 * c1 ** 2)
+        w = (4 * s2 * c1 - 2 * s1 * c2) / (40 * c2 ** 2 + 10 * c1 ** 2)
+        return v, w
+    raise ValueError(f"unknown trajectory {name!r}; use line, circle or lemniscate")
+
+
+def twmr_smc(q: np.ndarray, q_d: np.ndarray, v_d: float, w_d: float, p: TwmrParams):
+    """Tracking SMC (4.41); returns (u = [v, ω], q_e, σ)."""
+    th = q[2]
+    c, s = math.cos(th), math.sin(th)
+    dx, dy = q_d[0] - q[0], q_d[1] - q[1]
+    th_e = math.atan2(math.sin(q_d[2] - th), math.cos(q_d[2] - th))
+    xe, ye = c * dx + s * dy, -s * dx + c * dy                      # (4.22)
+    k = p.K2 / (1 + ye * ye)
+    sigma = np.array([xe, p.K1 * th_e + p.K2 * math.atan(ye)])      # (4.31)
+    gamma_m = np.array([[1, 0, 0], [0, k, p.K1]])                   # (4.42)
+    lam = np.array([[-1, ye], [0, -(p.K1 + k * xe)]])               # (4.43)
+    a = q_d[2] - th_e
+    xi = np.array([[-math.cos(a), -math.sin(a), 0],
+                   [k * math.sin(a), -k * math.cos(a), -p.K1]])     # (4.44)
+    qe = np.array([xe, ye, th_e])
+    varpi = 0.8 * np.linalg.norm(qe) + 0.5 * abs(v_d * w_d)         # (4.55)
+    gamma = 0.1 * math.sin(th_e) ** 2                               # (4.56)
+    gain = np.linalg.norm(lam, 2) * varpi + np.linalg.norm(xi, 2) * gamma + p.rho
+    drift = gamma_m @ np.array([v_d * math.cos(th_e), v_d * math.sin(th_e), w_d])
+    u = -np.linalg.solve(lam, drift + gain * sigma / (np.linalg.norm(sigma) + p.delta))
+    return u, qe, sigma
+
+
+class WheelPid:
+    """Wheel-speed PID (Table 4.1) on top of the motor model's feed-forward duty.
+
+    The PID output is in 8-bit PWM counts (Arduino ``analogWrite``) per rad/s of error;
+    the feed-forward (C.5 at steady state, C.12 friction) carries the bulk of the duty.
+    """
+
+    def __init__(self, p: TwmrParams, motor: MotorParams) -> None:
+        self.p = p
+        self.m = motor
+        self.integral = 0.0
+        self.prev: float | None = None
+
+    def __call__(self, ref: float, omega: float, dt: float) -> float:
+        err = ref - omega
+        self.integral = max(-50.0, min(50.0, self.integral + err * dt))  # anti-windup
+        # derivative on the measurement: a step in the reference gives no kick
+        deriv = 0.0 if self.prev is None else -(omega - self.prev) / dt
+        self.prev = omega
+        pid = (self.p.kp * err + self.p.ki * self.integral + self.p.kd * deriv) / self.p.pwm_full
+        m = self.m
+        ff = (m.K_E * ref + m.R / m.K_T * (m.B_M * ref + math.copysign(m.T_c, ref))) / m.supply_v
+        return max(-1.0, min(1.0, ff + pid))
+
+
+class Twmr:
+    """Unicycle (4.4) on two motors; the robot's mass loads each wheel."""
+
+    def __init__(self, p: TwmrParams | None = None, motor: MotorParams | None = None,
+                 q0=(0.0, 0.0, 0.0)) -> None:
+        self.p = p or TwmrParams()
+        base = motor or MotorParams()
+        r = self.p.d / 2
+        loaded = base.with_(J_M=base.J_M + 0.5 * self.p.mass * r * r)
+        self.motors = [Motor(loaded), Motor(loaded)]  # left, right
+        self.q = np.array(q0, dtype=float)
+        self.v = self.w = 0.0  # linear [m/s] and angular [rad/s] velocity
+
+    def step(self, duties: tuple[float, float], dt: float, slip: np.ndarray | None = None) -> None:
+        for m, d in zip(self.motors, duties):
+            m.step(d, dt)
+        wl, wr = self.motors[0].omega, self.motors[1].omega
+        v = self.p.d * (wr + wl) / 4                      # (4.13)
+        w = self.p.d * (wr - wl) / (2 * self.p.W)         # (4.14)
+        th = self.q[2]
+        self.q += dt * np.array([v * math.cos(th), v * math.sin(th), w])
+        if slip is not None:
+            self.q += dt * slip                           # unmatched Ψ of (4.5)
+        self.v, self.w = v, w
+
+    def wheel_refs(self, u: np.ndarray) -> tuple[float, float]:
+        """Actuator map (4.17): wheel rates [rad/s] for u = [v, ω]."""
+        d, W = self.p.d, self.p.W
+        return (2 * u[0] - W * u[1]) / d, (2 * u[0] + W * u[1]) / d
+
+
+# ------------------------------------------------------------------------- rig
+
+class Rig:
+    """One motor on the bench (Figure C.8), PWM-resolved."""
+
+    def __init__(self, motor: MotorParams | None = None, pwm_hz: float = 490.0) -> None:
+        self.motor = Motor(motor or MotorParams(), pwm_hz=pwm_hz)
+
+    def step(self, duty: float, dt: float) -> None:
+        self.motor.step(duty, dt)

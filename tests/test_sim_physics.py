@@ -1,0 +1,100 @@
+"""The virtual devices' physics against the thesis's numbers."""
+
+import math
+
+import numpy as np
+
+import link
+from sim_devices.device import Device
+from sim_devices.imu import ImuErrorModel
+from sim_devices.motor import COUNTS_PER_REV, MotorParams
+from sim_devices.ports import SimPort
+from sim_devices.robots import (TRAJECTORIES, Twip, TwipSmc, Twmr, WheelPid, reference,
+                                torque_to_duty, twmr_smc)
+
+
+def test_pendulum_balances_from_thesis_initial_tilt():
+    plant = Twip(x0=(0.0, 0.0, 0.4363, 0.0))
+    smc = TwipSmc(plant.p)
+    pitch = []
+    for k in range(5000):  # 5 s at 1 ms, control every 10 ms (Section 5.4)
+        if k % 10 == 0:
+            u, _ = smc(plant.x)
+            d = torque_to_duty(u, plant.x[1] - plant.x[3], plant.motor_params)
+        plant.step((d, d), 1e-3)
+        pitch.append(plant.x[2])
+    pitch = np.array(pitch)
+    assert pitch[0] > 0.43
+    assert np.abs(pitch[3000:]).max() < 0.05  # Figure 5.9: balanced within 3 s
+
+
+def test_robot_tracks_the_circle_within_2cm_from_8s():
+    qd0, q0 = TRAJECTORIES["circle"]
+    robot = Twmr(q0=q0)
+    pids = [WheelPid(robot.p, robot.motors[0].params) for _ in range(2)]
+    q_d = np.array(qd0)
+    err = []
+    for k in range(15000):
+        t = k * 1e-3
+        v_d, w_d = reference("circle", t)
+        if k % 10 == 0:
+            u, _, _ = twmr_smc(robot.q, q_d, v_d, w_d, robot.p)
+            refs = robot.wheel_refs(u)
+            duties = [pid(r, m.omega, 0.01) for pid, r, m in zip(pids, refs, robot.motors)]
+        robot.step(duties, 1e-3)
+        q_d += 1e-3 * np.array([v_d * math.cos(q_d[2]), v_d * math.sin(q_d[2]), w_d])
+        err.append(math.hypot(q_d[0] - robot.q[0], q_d[1] - robot.q[1]))
+    err = np.array(err)
+    assert err[0] > 0.3
+    assert err[8000:].max() < 0.02
+
+
+def test_rig_full_duty_settles_at_no_load_speed():
+    p = MotorParams()
+    w_nl = p.no_load_speed(1.0)
+    i_nl = (p.B_M * w_nl + p.T_c + p.C_M * w_nl ** 2) / p.K_T
+    assert 35 < w_nl < 40  # ≈ 357 rpm at the output shaft
+    port = SimPort("sim:motor-rig?seed=2&fast=1", timeout=0)
+    port.write(link.encode("set_duty", {"duty_left": 1.0, "duty_right": 0.0}))
+    dec = link.Decoder()
+    samples = []
+    for _ in range(80):  # 4 s of device time
+        port.write(link.encode("ping", {"nonce": 1, "pc_t_us": 0}))  # feeds the watchdog
+        samples += [m for m in dec.feed(port.read(1 << 20)) if m.name == "motor_sample"]
+    late = [m for m in samples if m.t_us > 2_000_000]
+    counts = np.array([m.fields["count"] for m in late])
+    t = np.array([m.t_us for m in late]) * 1e-6
+    speed = np.polyfit(t, counts * 2 * math.pi / COUNTS_PER_REV, 1)[0]
+    current = np.mean([m.fields["current"] for m in late]) - 0.02  # minus the sensor offset
+    print(f"no-load: {speed:.2f} rad/s (model {w_nl:.2f}), {current:.3f} A (model {i_nl:.3f})")
+    assert abs(speed - w_nl) / w_nl < 0.01
+    assert abs(current - i_nl) < 0.01
+
+
+def test_imu_error_model_is_within_datasheet_and_invertible():
+    dev = Device("twmr", seed=5)
+    model = dev.imu_model
+    nominal = ImuErrorModel.nominal()
+    for got, nom in zip(model.accel.scale + model.gyro.scale, nominal.accel.scale + nominal.gyro.scale):
+        assert abs(got / nom - 1) <= 0.03
+    assert all(abs(m) <= 0.02 for m in model.accel.misalignment + model.gyro.misalignment)
+    raw = np.array([dev.imu.sample(np.zeros(3), np.array([0, 0, 9.81]))[1] for _ in range(500)])
+    a = model.accel.apply(raw.mean(axis=0))
+    assert np.allclose(a, [0, 0, 9.81], atol=0.02)
+
+
+def test_watchdog_stops_the_motor_and_reports_it():
+    port = SimPort("sim:motor-rig?fast=1", timeout=0)
+    port.write(link.encode("set_duty", {"duty_left": 0.5, "duty_right": 0.0}))
+    dec = link.Decoder()
+    msgs = []
+    for _ in range(40):  # 2 s with no further command
+        msgs += dec.feed(port.read(1 << 20))
+    duty = [(m.t_us, m.fields["duty"]) for m in msgs if m.name == "motor_sample"]
+    assert all(d == 0.5 for t, d in duty if t < 450_000)
+    assert all(d == 0.0 for t, d in duty if t > 600_000)
+    beats = [m.fields["state"] for m in msgs if m.name == "heartbeat" and m.t_us > 600_000]
+    assert beats and all(s == "watchdog" for s in beats)
+    stats = [m.fields for m in msgs if m.name == "device_stats"][-1]
+    assert stats["watchdog_trips"] == 1
+    assert any(m.name == "ack" for m in msgs)

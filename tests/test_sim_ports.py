@@ -1,0 +1,94 @@
+"""`twr sim` on a real pseudo-terminal, opened with pyserial as a user would."""
+
+import json
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+import serial
+
+import link
+from conftest import ROOT, run_twr
+
+
+def _start(*args):
+    proc = subprocess.Popen([sys.executable, "-m", "link", "sim", *args], cwd=ROOT,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    line = proc.stdout.readline()
+    assert line.startswith("port: "), (line, proc.stderr.read() if proc.poll() is not None else "")
+    return proc, line.split(" ", 1)[1].strip()
+
+
+def _read_until(port, dec, pred, timeout=5.0):
+    got = []
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        got += dec.feed(port.read(4096))
+        if pred(got):
+            return got
+    raise AssertionError(f"timed out; got {[m.name for m in got][:20]}")
+
+
+def test_pty_hello_stream_and_commands():
+    proc, path = _start("motor-rig", "--seed", "4")
+    try:
+        with serial.Serial(path, 115200, timeout=0.05) as port:
+            dec = link.Decoder()
+            got = _read_until(port, dec, lambda g: any(m.name == "heartbeat" for m in g))
+            assert got[0].name == "hello" and got[0].fields["robot"] == "motor-rig"
+            port.write(link.encode("set_duty", {"duty_left": 0.4, "duty_right": 0.0}, seq=1))
+            port.write(link.encode("ping", {"nonce": 77, "pc_t_us": 123}))
+            got = _read_until(port, dec, lambda g: any(m.name == "pong" for m in g)
+                              and any(m.name == "motor_sample" and abs(m.fields["duty"] - 0.4) < 1e-6 for m in g))
+            pong = [m for m in got if m.name == "pong"][0]
+            assert pong.fields == {"nonce": 77, "pc_t_us": 123}
+            ack = [m for m in got if m.name == "ack"][0]
+            assert ack.fields == {"cmd_id": 0x42, "cmd_seq": 1, "status": "ok"}
+    finally:
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=10)
+    assert proc.returncode == 0
+    assert "frames sent" in err
+
+
+def test_pty_pacing_matches_115200_baud():
+    proc, path = _start("twip", "--baud", "115200")
+    try:
+        with serial.Serial(path, 115200, timeout=0.05) as port:
+            # ask for more than the UART can carry: imu_raw at 1 kHz is ~25 kB/s
+            port.write(link.encode("set_stream_rate", {"msg_id": 0x03, "rate_hz": 1000.0}))
+            time.sleep(0.5)
+            port.reset_input_buffer()
+            t0 = time.monotonic()
+            n = 0
+            while time.monotonic() - t0 < 3.0:
+                n += len(port.read(8192))
+            rate = n / (time.monotonic() - t0)
+    finally:
+        proc.send_signal(signal.SIGTERM)
+        proc.communicate(timeout=10)
+    assert abs(rate - 11520) / 11520 < 0.05, rate
+
+
+@pytest.mark.parametrize("faults", [(), ("--drop-bytes", "0.002", "--burst-loss", "0.01")])
+def test_capture_sidecar_matches_decode(tmp_path, faults):
+    cap = tmp_path / "twip.bin"
+    r = run_twr("sim", "twip", "--no-port", "--fast", "--duration", "20", "--seed", "9",
+                "--capture", cap, "--garbage", "0.05", *faults)
+    assert r.returncode == 0, r.stderr
+    truth = json.loads((tmp_path / "twip.bin.json").read_text())
+    r = run_twr("decode", cap, "--json")
+    assert r.returncode == 0, r.stderr
+    found = json.loads(r.stdout)["by_message"]
+    assert found == {k: v for k, v in truth["frames_intact"].items() if v}
+    lost = sum(truth["faults"]["dropped"].values()) + sum(truth["faults"]["corrupted"].values())
+    assert (lost > 0) == bool(faults)
+    assert sum(truth["frames_sent"].values()) - sum(found.values()) == lost
+    assert truth["imu"]["gyro"]["bias"] and truth["motor"]["shaft"] == "output"
+
+
+def test_sim_rejects_bad_options_in_one_line(tmp_path):
+    r = run_twr("sim", "twip", "--drop-bytes", "2")
+    assert r.returncode != 0 and r.stderr.count("\n") == 1 and "probability" in r.stderr
