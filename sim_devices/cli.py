@@ -8,6 +8,7 @@ from pathlib import Path
 from link.errors import UserError
 
 from .device import KINDS, Device
+from .hc05 import Hc05
 from .ports import Faults, Link, serve_pty
 
 
@@ -41,6 +42,13 @@ def register(sub) -> None:
     p.add_argument("--disconnect-at", type=float, metavar="S", help="close the port at device time S [s]")
     p.add_argument("--garbage", type=float, default=0.0, metavar="S",
                    help="send S seconds of noise before the first frame, as a booting module does")
+    p.add_argument("--hc05", action="store_true",
+                   help="put a virtual HC-05 Bluetooth module in front of the device")
+    p.add_argument("--at", action="store_true",
+                   help="with --hc05: start the module in AT mode (KEY pin high, 38400 baud); "
+                        "AT+RESET enters data mode")
+    p.add_argument("--dropouts", type=float, default=0.0, metavar="R",
+                   help="with --hc05: 'out of range' drop-outs per second of link time (0.5-2 s each)")
     p.set_defaults(func=cmd_sim)
 
 
@@ -58,8 +66,15 @@ def cmd_sim(args) -> int:
     device = Device(args.device, seed=args.seed, dialect=args.dialect, trajectory=args.trajectory)
     faults = Faults(args.seed, args.drop_bytes, args.flip_bits, args.burst_loss, args.garbage)
     link = Link(device, faults, args.baud)
+    hc05 = None
+    if args.hc05:
+        hc05 = Hc05(at_mode=args.at, seed=args.seed, dropout_per_s=args.dropouts)
+        hc05.uart = (args.baud, 0, 0)
+    elif args.at or args.dropouts:
+        raise UserError("--at and --dropouts configure the HC-05; add --hc05")
     truth = serve_pty(link, speed=args.speed, fast=args.fast, duration=args.duration,
-                      capture=args.capture, no_port=args.no_port, disconnect_at=args.disconnect_at)
+                      capture=args.capture, no_port=args.no_port, disconnect_at=args.disconnect_at,
+                      hc05=hc05)
     sent = sum(truth["frames_sent"].values())
     intact = sum(truth["frames_intact"].values())
     print(f"twr sim: {args.device} stopped at t = {truth['t_s']:.3f} s: {sent} frames sent, "

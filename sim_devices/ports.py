@@ -202,7 +202,7 @@ def write_sidecar(capture: Path, truth: dict) -> None:
 
 def serve_pty(link: Link, *, speed: float = 1.0, fast: bool = False, duration: float | None = None,
               capture: Path | None = None, no_port: bool = False, disconnect_at: float | None = None,
-              out=sys.stdout) -> dict:
+              hc05=None, out=sys.stdout) -> dict:
     """Run the device on a pseudo-terminal (or on no port at all) until done or signalled."""
     stop = {"flag": False}
 
@@ -222,8 +222,8 @@ def serve_pty(link: Link, *, speed: float = 1.0, fast: bool = False, duration: f
             os.set_blocking(master, False)
         else:
             print("port: none", file=out, flush=True)
-        start = time.monotonic()
-        byte_time = 10.0 / link.baud  # 8N1: 10 bits per byte
+        last = t_start = time.monotonic()
+        tokens = 0.0  # UART byte budget, 8N1: baud / 10 bytes per second
         while not stop["flag"]:
             dev_t = link.device.t
             if duration is not None and dev_t >= duration - 1e-9:
@@ -236,11 +236,18 @@ def serve_pty(link: Link, *, speed: float = 1.0, fast: bool = False, duration: f
                 data = link.take()
             else:
                 now = time.monotonic()
-                due = (now - start) * speed
-                if due - dev_t >= 1e-3:
-                    link.run(due - dev_t)
-                budget = int((now - start) / byte_time) - written
-                data = link.take(max(0, budget))
+                baud = hc05.baud if hc05 is not None else link.baud
+                tokens = min(tokens + (now - last) * baud / 10, max(64.0, baud / 10 * 0.05))
+                last = now
+                if not link.tx:
+                    tokens = min(tokens, 64.0)
+                due = (now - t_start) * speed - link.device.t
+                if due >= 1e-3:
+                    link.run(due)
+                data = link.take(int(tokens))
+                tokens -= len(data)
+            if hc05 is not None:
+                data = hc05.to_pc(data, link.device.t)
             if data:
                 if master is not None:
                     _write_all(master, data, block=fast)
@@ -251,9 +258,14 @@ def serve_pty(link: Link, *, speed: float = 1.0, fast: bool = False, duration: f
                 r, _, _ = select.select([master], [], [], 0 if fast else 0.002)
                 if r:
                     try:
-                        link.device.receive(os.read(master, 4096))
+                        incoming = os.read(master, 4096)
                     except OSError:
-                        pass
+                        incoming = b""
+                    if hc05 is not None:
+                        incoming, reply = hc05.from_pc(incoming)
+                        if reply:
+                            _write_all(master, reply, block=True)
+                    link.device.receive(incoming)
             elif not fast:
                 time.sleep(0.002)
     finally:
