@@ -177,4 +177,28 @@ def cmd_demo(args) -> int:
         print_stats(dec.stats, title=f"demo burst, {len(stream)} bytes in 64-byte chunks", console=console)
         console.print(f"{dialect}: {len(back)}/{len(sent)} messages back, "
                       f"{'identical to what was sent' if same else 'MISMATCH'}\n", highlight=False)
+    ok &= _demo_virtual_devices(console)
     return 0 if ok else 1
+
+
+def _demo_virtual_devices(console: Console) -> bool:
+    """Each virtual device for 10 s of device time, decoded and checked against its ground truth."""
+    from sim_devices.ports import make_link
+
+    ok = True
+    for kind in ("twip", "twmr", "motor-rig"):
+        link = make_link(kind, {"seed": "1", "drop": "0.001"})
+        dec = Decoder()
+        for _ in range(200):
+            link.run(0.05, bounded=False)
+            dec.feed(link.take())
+        truth = link.truth()
+        expected = {k: v for k, v in truth["frames_intact"].items() if v}
+        same = dec.stats["by_message"] == expected
+        ok &= same
+        print_stats(dec.stats, title=f"virtual {kind}, 10 s, 0.1 % of bytes dropped", console=console)
+        damaged = sum(truth["faults"]["corrupted"].values())
+        console.print(f"{kind}: {dec.stats['frames']} frames decoded, {damaged} damaged by the "
+                      f"injected faults; {'matches the ground truth' if same else 'MISMATCH'}\n",
+                      highlight=False)
+    return ok

@@ -58,7 +58,7 @@ class Faults:
                 arr = np.frombuffer(out, np.uint8).copy()
                 arr ^= np.packbits(bits)
                 out = arr.tobytes()
-        if out != frame:
+        if out != frame and not _still_intact(frame, out):
             self.corrupted[name] += 1
         return out
 
@@ -73,6 +73,13 @@ class Faults:
                 "garbage_bytes": self.garbage_bytes,
                 "settings": {"drop_bytes": self.drop_bytes, "flip_bits": self.flip_bits,
                              "burst_loss": self.burst_loss, "garbage_s": self.garbage_s}}
+
+
+def _still_intact(frame: bytes, damaged: bytes) -> bool:
+    """Whether a damaged frame still decodes to the same message (a lost CR in a text line)."""
+    from link import Decoder
+
+    return Decoder().feed(damaged) == Decoder().feed(frame)
 
 
 class Link:
