@@ -91,9 +91,8 @@ def main() -> None:
         assert got == n, got
         rows.append(("pymavlink parse_buffer, 64-B chunks", n, t_mav, len(mbuf)))
 
-    nb = args.batch_frames
-    big = buf * (nb // n) + buf[: 0]
-    nb = (nb // n) * n
+    nb = (args.batch_frames // n) * n
+    big = buf * (nb // n)
     t_batch, res = _best(lambda: link.decode_batch(big))
     assert res.stats["frames"] == nb, res.stats
     rows.append(("twr decode_batch -> numpy columns", nb, t_batch, len(big)))

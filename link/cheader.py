@@ -198,7 +198,7 @@ def _message(m: MessageDef) -> str:
         body.append(f"    {stmt} i += {size};")
         i += size
     lines += [
-        f"/* Write one stuffed frame with its delimiter to out (TWR_MAX_ENCODED bytes); returns its length. */",
+        "/* Write one stuffed frame with its delimiter to out (TWR_MAX_ENCODED bytes); returns its length. */",
         f"static inline size_t twr_pack_{m.name}(uint8_t *out, uint16_t seq, uint32_t t_us, const twr_{m.name}_t *m)",
         "{",
         f"    uint8_t raw[TWR_SIZE_{up}];",

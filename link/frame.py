@@ -18,11 +18,11 @@ from __future__ import annotations
 
 import binascii
 import struct
-
-from cobs import cobs as _cobs
 from typing import Any, Mapping, NamedTuple
 
-from .catalog import BY_ID, CATALOG, HEADER, MAX_FRAME, PROTOCOL_VERSION, MessageDef
+from cobs import cobs as _cobs
+
+from .catalog import BY_ID, CATALOG, CRC_SIZE, HEADER, MAX_FRAME, PROTOCOL_VERSION, MessageDef
 
 MAX_STUFFED = MAX_FRAME + MAX_FRAME // 254 + 1  # COBS overhead, delimiter excluded
 MAX_LINE = 1024
@@ -152,6 +152,7 @@ def _xor(data: bytes) -> int:
 CRC, FRAMING, UNKNOWN, OVERSIZE = range(1, 5)
 
 
+_MIN_FRAME = HEADER.size + CRC_SIZE
 _new_message = tuple.__new__  # skips NamedTuple's Python-level __new__ on the hot path
 
 
@@ -164,7 +165,7 @@ def decode_frame(stuffed: bytes) -> Message | int:
     except _cobs.DecodeError:
         return FRAMING
     n = len(raw)
-    if n < 10 or raw[0] != PROTOCOL_VERSION:
+    if n < _MIN_FRAME or raw[0] != PROTOCOL_VERSION:
         return FRAMING
     m = BY_ID.get(raw[1])
     if m is None:

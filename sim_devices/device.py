@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 from collections import Counter
+from dataclasses import replace
 
 import numpy as np
 
@@ -62,7 +63,6 @@ class Device:
         self.sent: Counter = Counter()
         self.frames_dropped = 0  # TX buffer full (counted by the transport)
         self.watchdog_trips = 0
-        self.rx_errors = 0
         self.state = "running" if kind != "motor-rig" else "idle"
         self.mode = "run" if kind != "motor-rig" else "idle"
         self._last_cmd: float | None = None
@@ -72,12 +72,13 @@ class Device:
         self.imu = Imu(self.imu_model, self.rng)
         self.current_sensor = CurrentSensor()
         self.calibration: dict | None = None
+        nominal = ImuErrorModel.nominal(self.imu_model.gyro_fs_dps, self.imu_model.accel_fs_g)
+        self._triads = (nominal.gyro, nominal.accel)  # what the firmware applies to raw counts
         self.programme: CalibrationProgramme | None = None
         self.duty = [0.0, 0.0]
         self.gains: dict = {}
         self._imu_last = (np.zeros(3, np.int16), np.zeros(3, np.int16))
         self.fusion = Mahony(kp=2.0, ki=0.02)
-        self._gyro_bias = np.zeros(3)
         self.trajectory = trajectory
         if kind == "twip":
             self.plant = Twip(motor=self.motor_params)
@@ -114,11 +115,14 @@ class Device:
 
     # ----------------------------------------------------------- input
     def receive(self, data: bytes) -> None:
-        before = self._rx.stats
         for msg in self._rx.feed(data):
             self._command(msg)
-        after = self._rx.stats
-        self.rx_errors += sum(after[k] - before[k] for k in ("crc_errors", "framing_errors", "unknown_ids"))
+
+    @property
+    def rx_errors(self) -> int:
+        """Received frames rejected (CRC, framing, unknown id), as the decoder counted them."""
+        s = self._rx.stats
+        return s["crc_errors"] + s["framing_errors"] + s["unknown_ids"]
 
     def _command(self, msg) -> None:
         m = CATALOG[msg.name]
@@ -163,14 +167,15 @@ class Device:
                 for k in ("delta1", "delta2", "delta3", "rho"):
                     setattr(self.smc, k, f[k])
             elif f["controller"] == "twmr_smc" and self.kind == "twmr":
-                self.twmr_p = TwmrParams(K1=f["k1"], K2=f["k2"], rho=f["rho"], delta=f["delta"])
+                self.twmr_p = replace(self.twmr_p, K1=f["k1"], K2=f["k2"], rho=f["rho"], delta=f["delta"])
             elif f["controller"] == "pid" and self.kind == "twmr":
-                self.twmr_p = TwmrParams(kp=f["kp"], ki=f["ki"], kd=f["kd"])
+                self.twmr_p = replace(self.twmr_p, kp=f["kp"], ki=f["ki"], kd=f["kd"])
                 self.pids = [WheelPid(self.twmr_p, self.motor_params) for _ in range(2)]
             else:
                 status = "unsupported"
         elif msg.name == "set_calibration":
             self.calibration = dict(f)
+            self._triads = _triads_from(f)
         self.emit("ack", {"cmd_id": m.msg_id, "cmd_seq": msg.seq, "status": status})
 
     # ----------------------------------------------------------- time
@@ -211,18 +216,8 @@ class Device:
     def _imu_si(self) -> tuple[np.ndarray, np.ndarray]:
         """Gyro [rad/s] and accel [m/s²] as the firmware sees them (calibrated if told so)."""
         g, a = self._imu_last
-        cal = self.calibration
-        if cal is None:
-            nom = ImuErrorModel.nominal(self.imu_model.gyro_fs_dps, self.imu_model.accel_fs_g)
-            return nom.gyro.apply(g) - self._gyro_bias, nom.accel.apply(a)
-        acc = TriadModel((cal["acc_scale_x"], cal["acc_scale_y"], cal["acc_scale_z"]),
-                         (cal["acc_mis_yz"], cal["acc_mis_zy"], cal["acc_mis_zx"]),
-                         (cal["acc_bias_x"], cal["acc_bias_y"], cal["acc_bias_z"]))
-        gyr = TriadModel((cal["gyro_scale_x"], cal["gyro_scale_y"], cal["gyro_scale_z"]),
-                         tuple(cal[k] for k in ("gyro_mis_yz", "gyro_mis_zy", "gyro_mis_xz",
-                                                "gyro_mis_zx", "gyro_mis_xy", "gyro_mis_yx")),
-                         (cal["gyro_bias_x"], cal["gyro_bias_y"], cal["gyro_bias_z"]))
-        return gyr.apply(g), acc.apply(a)
+        gyro, accel = self._triads
+        return gyro.apply(g), accel.apply(a)
 
     def _control(self) -> None:
         """The 10 ms attitude and control tasks."""
@@ -332,6 +327,17 @@ class Device:
             out["pose"] = [float(v) for v in self.plant.q]
             out["pose_desired"] = [float(v) for v in self.q_d]
         return out
+
+
+def _triads_from(cal: dict) -> tuple[TriadModel, TriadModel]:
+    """(gyro, accel) error models from the fields of a ``set_calibration`` message."""
+    acc = TriadModel(tuple(cal[f"acc_scale_{a}"] for a in "xyz"),
+                     tuple(cal[f"acc_mis_{k}"] for k in ("yz", "zy", "zx")),
+                     tuple(cal[f"acc_bias_{a}"] for a in "xyz"))
+    gyr = TriadModel(tuple(cal[f"gyro_scale_{a}"] for a in "xyz"),
+                     tuple(cal[f"gyro_mis_{k}"] for k in ("yz", "zy", "xz", "zx", "xy", "yx")),
+                     tuple(cal[f"gyro_bias_{a}"] for a in "xyz"))
+    return gyr, acc
 
 
 def _q_pitch(th: float) -> np.ndarray:

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -47,12 +48,12 @@ class TriadModel:
     misalignment: tuple  # angles [rad], imu_tk order (3 for accel, 6 for gyro)
     bias: tuple       # [count]
 
-    @property
+    @cached_property
     def T(self) -> np.ndarray:
         m = self.misalignment
         return accel_misalignment(*m) if len(m) == 3 else gyro_misalignment(*m)
 
-    @property
+    @cached_property
     def KT(self) -> np.ndarray:
         return np.diag(self.scale) @ self.T
 

@@ -47,6 +47,12 @@ class MotorParams:
             return -c / b
         return (-b + math.sqrt(b * b - 4 * a * c)) / (2 * a)
 
+    def friction_torque(self, omega: float) -> float:
+        """Load torque of (C.12) at speed ``omega`` [rad/s]: viscous, Coulomb and quadratic [N·m]."""
+        if omega == 0.0:
+            return 0.0
+        return self.B_M * omega + math.copysign(self.T_c + self.C_M * omega * omega, omega)
+
     def with_(self, **changes) -> "MotorParams":
         return replace(self, **changes)
 
@@ -100,19 +106,25 @@ class Motor:
             remaining -= seg
             self._pwm_phase = (phase + seg) % period
 
-    def _advance(self, v: float, dt: float, load: float) -> None:
+    def electrical_step(self, v: float, dt: float) -> None:
+        """Armature current after ``dt`` at voltage ``v``: exact solution of C.5 with ω frozen."""
         p = self.params
-        # electrical: exact solution of C.5 with ω frozen over dt
         i_ss = (v - p.K_E * self.omega) / p.R
         self.current = i_ss + (self.current - i_ss) * math.exp(-dt * p.R / p.L)
-        drive = p.K_T * self.current - p.B_M * self.omega - load
+
+    def _advance(self, v: float, dt: float, load: float) -> None:
+        p = self.params
+        self.electrical_step(v, dt)
+        applied = p.K_T * self.current - load
         w = self.omega
-        if w == 0.0 and abs(drive) <= p.T_c:  # stiction: stays put
-            return
-        sgn = math.copysign(1.0, w if w != 0.0 else drive)
-        fric = sgn * (p.T_c + p.C_M * w * w)
-        w_new = w + dt * (drive - fric) / p.J_M
-        if w != 0.0 and (w_new > 0) != (w > 0) and abs(drive) <= p.T_c:
+        if w == 0.0:
+            if abs(applied) <= p.T_c:  # stiction: stays put
+                return
+            net = applied - math.copysign(p.T_c, applied)
+        else:
+            net = applied - p.friction_torque(w)
+        w_new = w + dt * net / p.J_M
+        if w != 0.0 and (w_new > 0) != (w > 0) and abs(applied - p.B_M * w) <= p.T_c:
             w_new = 0.0  # friction cannot reverse the motion
         self.theta += 0.5 * (w + w_new) * dt
         self.omega = w_new

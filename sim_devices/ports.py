@@ -100,6 +100,12 @@ class Link:
                 continue
             self.tx += data
 
+    def catch_up(self, device_time: float) -> None:
+        """Run the device (TX buffer bounded) until ``device_time`` [s], in whole 1 ms ticks."""
+        dt = device_time - self.device.t
+        if dt >= 1e-3:
+            self.run(dt)
+
     def take(self, n: int | None = None) -> bytes:
         n = len(self.tx) if n is None else min(n, len(self.tx))
         out = bytes(self.tx[:n])
@@ -162,10 +168,7 @@ class SimPort:
         if self.fast:
             self.link.run(0.05, bounded=False)
             return
-        due = (time.monotonic() - self._t0) * self.speed
-        dt = due - self.link.device.t
-        if dt >= 1e-3:
-            self.link.run(dt)
+        self.link.catch_up((time.monotonic() - self._t0) * self.speed)
 
     @property
     def in_waiting(self) -> int:
@@ -248,9 +251,7 @@ def serve_pty(link: Link, *, speed: float = 1.0, fast: bool = False, duration: f
                 last = now
                 if not link.tx:
                     tokens = min(tokens, 64.0)
-                due = (now - t_start) * speed - link.device.t
-                if due >= 1e-3:
-                    link.run(due)
+                link.catch_up((now - t_start) * speed)
                 data = link.take(int(tokens))
                 tokens -= len(data)
             if hc05 is not None:

@@ -90,11 +90,8 @@ class Twip:
         for m, d in zip(self.motors, duties):
             m.omega = rel
             p = m.params
-            v = max(-1.0, min(1.0, d)) * p.supply_v
-            i_ss = (v - p.K_E * rel) / p.R
-            m.current = i_ss + (m.current - i_ss) * math.exp(-dt * p.R / p.L)
-            fric = p.B_M * rel + (math.copysign(p.T_c + p.C_M * rel * rel, rel) if rel else 0.0)
-            u += p.K_T * m.current - fric
+            m.electrical_step(max(-1.0, min(1.0, d)) * p.supply_v, dt)
+            u += p.K_T * m.current - p.friction_torque(rel)
         n1, n2, n3, n4 = self.p.n
         c = math.cos(x3)
         s = math.sin(x3)
@@ -202,7 +199,7 @@ class WheelPid:
     """Wheel-speed PID (Table 4.1) on top of the motor model's feed-forward duty.
 
     The PID output is in 8-bit PWM counts (Arduino ``analogWrite``) per rad/s of error;
-    the feed-forward (C.5 at steady state, C.12 friction) carries the bulk of the duty.
+    the feed-forward (C.5 at steady state against the C.12 friction) carries the bulk of the duty.
     """
 
     def __init__(self, p: TwmrParams, motor: MotorParams) -> None:
@@ -219,7 +216,7 @@ class WheelPid:
         self.prev = omega
         pid = (self.p.kp * err + self.p.ki * self.integral + self.p.kd * deriv) / self.p.pwm_full
         m = self.m
-        ff = (m.K_E * ref + m.R / m.K_T * (m.B_M * ref + math.copysign(m.T_c, ref))) / m.supply_v
+        ff = (m.K_E * ref + m.R / m.K_T * m.friction_torque(ref)) / m.supply_v
         return max(-1.0, min(1.0, ff + pid))
 
 
