@@ -728,12 +728,12 @@ static inline int twr_text_ack(char *out, size_t cap, uint16_t seq, uint32_t t_u
     return twr_text_finish(out, cap, n);
 }
 
-/* ---- ping (0x40, pc->device): Round-trip probe; the device answers with pong. */
+/* ---- ping (0x40, pc->device): Round-trip probe; the device answers with pong (nonce 0: hello, then pong). */
 #define TWR_ID_PING 0x40
 #define TWR_SIZE_PING 22  /* unstuffed frame bytes */
 #define TWR_SCHEMA_PING 0xd6
 typedef struct {
-    uint32_t nonce;  /* arbitrary number echoed back [-] */
+    uint32_t nonce;  /* number echoed back; 0 also requests hello [-] */
     uint64_t pc_t_us;  /* PC time when sent [us] */
 } twr_ping_t;
 /* Write one stuffed frame with its delimiter to out (TWR_MAX_ENCODED bytes); returns its length. */

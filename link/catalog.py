@@ -243,8 +243,8 @@ _T = (
         F("cmd_seq", "u16", "-", "seq of the command acknowledged"),
         F("status", "enum", "-", "outcome", ("ok", "rejected", "bad_value", "unsupported")),
     )),
-    MessageDef(0x40, "ping", PC_TO_DEVICE, "Round-trip probe; the device answers with pong.", (
-        F("nonce", "u32", "-", "arbitrary number echoed back"),
+    MessageDef(0x40, "ping", PC_TO_DEVICE, "Round-trip probe; the device answers with pong (nonce 0: hello, then pong).", (
+        F("nonce", "u32", "-", "number echoed back; 0 also requests hello"),
         F("pc_t_us", "u64", "us", "PC time when sent"),
     )),
     MessageDef(0x41, "set_mode", PC_TO_DEVICE, "Change the device mode.", (

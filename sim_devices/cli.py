@@ -9,7 +9,8 @@ from link.errors import UserError
 
 from .device import KINDS, Device
 from .hc05 import Hc05
-from .ports import Faults, Link, serve_pty
+from .endpoints import PtyEndpoint, SlcanEndpoint, TcpEndpoint
+from .ports import Faults, Link, serve
 
 
 def register(sub) -> None:
@@ -18,8 +19,15 @@ def register(sub) -> None:
         description="Run a virtual device that speaks the twr protocol. The first line on stdout "
                     "is `port: <path>`; connect any serial tool to that path.")
     p.add_argument("device", choices=KINDS, help="which device to emulate")
-    p.add_argument("--pty", action="store_true", help="serve on a pseudo-terminal (default)")
-    p.add_argument("--no-port", action="store_true",
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--pty", action="store_true", help="serve on a pseudo-terminal (default)")
+    where.add_argument("--tcp", metavar="HOST:PORT",
+                       help="listen for one TCP client at a time (HOST defaults to 127.0.0.1; "
+                            "PORT 0 picks a free one); first line `port: socket://HOST:PORT`")
+    where.add_argument("--can", choices=("slcan",),
+                       help="a pseudo-terminal speaking Lawicel SLCAN, like a USB-CAN adapter with "
+                            "the device on its bus; first line `port: can:slcan:<path>`")
+    where.add_argument("--no-port", action="store_true",
                    help="run without a port (with --capture: write a capture as fast as possible)")
     p.add_argument("--baud", type=int, default=115200,
                    help="UART rate [bit/s], 8N1; output is paced to baud/10 bytes per second")
@@ -27,6 +35,11 @@ def register(sub) -> None:
                    help="wire dialect (default: text for twmr, binary otherwise)")
     p.add_argument("--trajectory", choices=("line", "circle", "lemniscate"), default="circle",
                    help="twmr reference trajectory (thesis 4.50-4.52)")
+    p.add_argument("--disturb", type=float, default=0.0, metavar="F",
+                   help="twmr: matched and unmatched disturbances at F (0..1) of their bounds "
+                        "(thesis 4.55-4.56)")
+    p.add_argument("--slope", type=float, default=0.0, metavar="DEG",
+                   help="twip: drive on a slope of DEG degrees, uphill ahead (thesis 6.1)")
     p.add_argument("--seed", type=int, default=0, help="seed of the sensor errors and noise")
     p.add_argument("--speed", type=float, default=1.0, help="device seconds per wall-clock second")
     p.add_argument("--fast", action="store_true", help="run as fast as the CPU allows, no pacing")
@@ -39,7 +52,9 @@ def register(sub) -> None:
                    help="flip each bit with probability P")
     p.add_argument("--burst-loss", type=float, default=0.0, metavar="P",
                    help="start a burst of 2-19 lost frames before a frame with probability P")
-    p.add_argument("--disconnect-at", type=float, metavar="S", help="close the port at device time S [s]")
+    p.add_argument("--disconnect-at", type=float, metavar="S",
+                   help="at device time S [s] vanish (pty, slcan) or drop the TCP client and wait "
+                        "for the next one")
     p.add_argument("--garbage", type=float, default=0.0, metavar="S",
                    help="send S seconds of noise before the first frame, as a booting module does")
     p.add_argument("--hc05", action="store_true",
@@ -63,21 +78,45 @@ def cmd_sim(args) -> int:
         raise UserError("--no-port runs until --duration; give --duration S (and usually --fast)")
     if args.capture is not None and not args.capture.parent.exists():
         raise UserError(f"{args.capture.parent} does not exist; create it or choose another --capture")
-    device = Device(args.device, seed=args.seed, dialect=args.dialect, trajectory=args.trajectory)
+    if not 0.0 <= args.disturb <= 1.0:
+        raise UserError("--disturb is a fraction of the thesis's bounds; give a value in 0..1")
+    if not -30.0 <= args.slope <= 30.0:
+        raise UserError("--slope is an inclination in degrees; give a value in -30..30")
+    device = Device(args.device, seed=args.seed, dialect=args.dialect, trajectory=args.trajectory,
+                    disturbance=args.disturb, slope_deg=args.slope)
     faults = Faults(args.seed, args.drop_bytes, args.flip_bits, args.burst_loss, args.garbage)
     link = Link(device, faults, args.baud)
     hc05 = None
     if args.hc05:
         hc05 = Hc05(at_mode=args.at, seed=args.seed, dropout_per_s=args.dropouts)
         hc05.uart = (args.baud, 0, 0)
+        if args.tcp or args.can:
+            raise UserError("--hc05 is a serial module; use it with --pty, not --tcp or --can")
     elif args.at or args.dropouts:
         raise UserError("--at and --dropouts configure the HC-05; add --hc05")
-    truth = serve_pty(link, speed=args.speed, fast=args.fast, duration=args.duration,
-                      capture=args.capture, no_port=args.no_port, disconnect_at=args.disconnect_at,
-                      hc05=hc05)
+    endpoint = _endpoint(args, device)
+    truth = serve(link, endpoint, speed=args.speed, fast=args.fast, duration=args.duration,
+                  capture=args.capture, disconnect_at=args.disconnect_at, hc05=hc05)
     sent = sum(truth["frames_sent"].values())
     intact = sum(truth["frames_intact"].values())
     print(f"twr sim: {args.device} stopped at t = {truth['t_s']:.3f} s: {sent} frames sent, "
           f"{intact} intact, {sum(truth['frames_dropped_tx_full'].values())} dropped (TX full), "
           f"{truth['bytes_written']} bytes written", file=sys.stderr)
     return 0
+
+
+def _endpoint(args, device):
+    if args.no_port:
+        return None
+    if args.can:
+        return SlcanEndpoint()
+    if args.tcp:
+        host, sep, port = args.tcp.rpartition(":")
+        if not sep or not port.isdigit() or int(port) > 65535:
+            raise UserError(f"--tcp {args.tcp}: give HOST:PORT, e.g. 127.0.0.1:5760 or :0")
+        try:
+            return TcpEndpoint(host or "127.0.0.1", int(port), args.baud,
+                               on_connect=lambda: device.emit("hello", device.hello()))
+        except OSError as e:
+            raise UserError(f"cannot listen on {args.tcp}: {e.strerror}; choose another port") from None
+    return PtyEndpoint(args.baud)

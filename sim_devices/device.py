@@ -22,7 +22,8 @@ from link.catalog import BY_ID, CATALOG
 from .imu import ImuErrorModel, Imu, TriadModel
 from .motor import COUNTS_PER_REV, CurrentSensor, MotorParams
 from .programme import CalibrationProgramme
-from .robots import (TRAJECTORIES, Rig, Twip, TwipSmc, Twmr, TwmrParams, WheelPid, reference,
+from .robots import (TRAJECTORIES, Rig, Twip, TwipParams, TwipSmc, Twmr, TwmrDisturbance,
+                     TwmrParams, WheelPid, reference, tracking_error,
                      torque_to_duty, twmr_smc)
 
 KINDS = ("twmr", "twip", "motor-rig")
@@ -46,7 +47,8 @@ class Device:
     def __init__(self, kind: str, seed: int = 0, dialect: str | None = None,
                  trajectory: str = "circle", motor: MotorParams | None = None,
                  rates: dict | None = None, watchdog_s: float = 0.5, pwm_hz: float = 490.0,
-                 serial: int | None = None) -> None:
+                 serial: int | None = None, disturbance: float = 0.0,
+                 slope_deg: float = 0.0) -> None:
         if kind not in KINDS:
             raise ValueError(f"unknown device {kind!r}; use one of {', '.join(KINDS)}")
         self.kind = kind
@@ -80,8 +82,9 @@ class Device:
         self._imu_last = (np.zeros(3, np.int16), np.zeros(3, np.int16))
         self.fusion = Mahony(kp=2.0, ki=0.02)
         self.trajectory = trajectory
+        self.disturbance_level, self.slope_deg = disturbance, slope_deg
         if kind == "twip":
-            self.plant = Twip(motor=self.motor_params)
+            self.plant = Twip(TwipParams(alpha=math.radians(slope_deg)), motor=self.motor_params)
             self.smc = TwipSmc(self.plant.p)
             self.fusion.q = _q_pitch(self.plant.x[2])
             self.sigma = 0.0
@@ -93,13 +96,15 @@ class Device:
             self.q_d = np.array(qd0, dtype=float)
             self.q_est = np.array(q0, dtype=float)  # odometry + fused heading
             self.pids = [WheelPid(self.twmr_p, self.motor_params) for _ in range(2)]
+            self.disturb = TwmrDisturbance(self.rng, disturbance) if disturbance else None
+            self._phi_psi = (None, None)
             self.u_cmd = np.zeros(2)
             self.fusion.q = _q_yaw(q0[2])
             self._enc_prev = [0, 0]
             self.v_d, self.w_d = reference(trajectory, 0.0)
         else:
             self.plant = Rig(self.motor_params, pwm_hz=pwm_hz)
-        self.emit("hello", self._hello())
+        self.emit("hello", self.hello())
 
     # ----------------------------------------------------------- output
     def emit(self, name: str, fields: dict) -> None:
@@ -108,7 +113,7 @@ class Device:
         self.sent[name] += 1
         self._out.append((name, frame))
 
-    def _hello(self) -> dict:
+    def hello(self) -> dict:
         board = "arduino-due" if self.kind == "twmr" else "stm32f407"
         return {"robot": self.kind, "board": board, "firmware": "twr-sim-1.0", "protocol": 1,
                 "serial": self.serial}
@@ -134,6 +139,8 @@ class Device:
         f = msg.fields
         status = "ok"
         if msg.name == "ping":
+            if f["nonce"] == 0:  # a ping with nonce 0 also asks who is talking
+                self.emit("hello", self.hello())
             self.emit("pong", {"nonce": f["nonce"], "pc_t_us": f["pc_t_us"]})
             return
         if msg.name == "set_mode":
@@ -241,6 +248,9 @@ class Device:
             self.q_est += 10 * TICK * np.array([v * math.cos(th), v * math.sin(th), 0.0])
             self.q_est[2] = th
             v_d, w_d = reference(self.trajectory, self.t)
+            if self.disturb is not None:
+                self._phi_psi = self.disturb(self.t, tracking_error(self.plant.q, self.q_d),
+                                             v_d, w_d)
             if active and self.mode == "run":
                 self.u_cmd, _, _ = twmr_smc(self.q_est, self.q_d, v_d, w_d, p)
                 refs = self.plant.wheel_refs(self.u_cmd)
@@ -255,6 +265,8 @@ class Device:
             return  # the robot is in someone's hands
         if self.kind == "motor-rig":
             self.plant.step(self.duty[0], TICK)
+        elif self.kind == "twmr":
+            self.plant.step(tuple(self.duty), TICK, *self._phi_psi)
         else:
             self.plant.step(tuple(self.duty), TICK)
 
@@ -320,7 +332,8 @@ class Device:
         out = {"device": self.kind, "seed": self.seed, "dialect": self.dialect, "t_s": self.t,
                "frames_sent": dict(self.sent), "imu": self.imu_model.as_dict(),
                "motor": {**self.motor_params.as_dict(), "shaft": "output"},
-               "watchdog_trips": self.watchdog_trips}
+               "watchdog_trips": self.watchdog_trips,
+               "disturbance_level": self.disturbance_level, "slope_deg": self.slope_deg}
         if self.kind == "twip":
             out["state"] = [float(v) for v in self.plant.x]
         elif self.kind == "twmr":
@@ -346,3 +359,4 @@ def _q_pitch(th: float) -> np.ndarray:
 
 def _q_yaw(th: float) -> np.ndarray:
     return np.array([math.cos(th / 2), 0.0, 0.0, math.sin(th / 2)])
+

@@ -2,18 +2,16 @@
 
 * :class:`SimPort` — the in-process port behind ``sim:twip?seed=3&drop=0.01``; it quacks
   like ``serial.Serial`` (``read``, ``write``, ``in_waiting``, ``close``).
-* :func:`serve_pty` — a pseudo-terminal paced like an 8N1 UART at the given baud rate.
+* :func:`serve` — the device on a pseudo-terminal, TCP or SLCAN endpoint, paced like the
+  wire it sits on (an 8N1 UART at the given baud rate, or the CAN bit rate).
 """
 
 from __future__ import annotations
 
 import json
-import os
-import select
 import signal
 import sys
 import time
-import tty
 from collections import Counter
 from pathlib import Path
 from urllib.parse import parse_qsl
@@ -132,16 +130,17 @@ def parse_sim_url(url: str) -> tuple[str, dict]:
 
 def make_link(kind: str, opts: dict) -> Link:
     """A Link from ``sim:`` query options (all optional): seed, dialect, trajectory, drop,
-    flip, burst, garbage (s), baud."""
+    flip, burst, garbage (s), baud, disturb (0…1 of the bounds 4.55–4.56), slope (deg)."""
     known = {"seed", "dialect", "trajectory", "drop", "flip", "burst", "garbage", "baud", "speed",
-             "fast"}
+             "fast", "disturb", "slope"}
     unknown = set(opts) - known
     if unknown:
         raise ValueError(f"unknown sim option(s) {', '.join(sorted(unknown))}; known: "
                          f"{', '.join(sorted(known))}")
     seed = int(opts.get("seed", 0))
     dev = Device(kind, seed=seed, dialect=opts.get("dialect"),
-                 trajectory=opts.get("trajectory", "circle"))
+                 trajectory=opts.get("trajectory", "circle"),
+                 disturbance=float(opts.get("disturb", 0)), slope_deg=float(opts.get("slope", 0)))
     faults = Faults(seed, float(opts.get("drop", 0)), float(opts.get("flip", 0)),
                     float(opts.get("burst", 0)), float(opts.get("garbage", 0)))
     return Link(dev, faults, int(opts.get("baud", 115200)))
@@ -210,44 +209,42 @@ def write_sidecar(capture: Path, truth: dict) -> None:
     atomic_write(Path(str(capture) + ".json"), json.dumps(truth, indent=1).encode())
 
 
-def serve_pty(link: Link, *, speed: float = 1.0, fast: bool = False, duration: float | None = None,
-              capture: Path | None = None, no_port: bool = False, disconnect_at: float | None = None,
-              hc05=None, out=sys.stdout) -> dict:
-    """Run the device on a pseudo-terminal (or on no port at all) until done or signalled."""
+def serve(link: Link, endpoint=None, *, speed: float = 1.0, fast: bool = False,
+          duration: float | None = None, capture: Path | None = None,
+          disconnect_at: float | None = None, hc05=None, out=sys.stdout) -> dict:
+    """Run the device on an endpoint (``sim_devices.endpoints``; None: no port at all)
+    until its duration ends, it is signalled, or ``disconnect_at`` ends a port that cannot
+    lose its client alone (a pty; a TCP listener drops the client and keeps serving)."""
     stop = {"flag": False}
 
     def on_signal(signum, frame):
         stop["flag"] = True
 
     old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
-    master = slave = None
     cap = open(capture, "wb") if capture else None
-    written = 0
+    written = lost_on_wire = 0
     try:
-        if not no_port:
-            master, slave = os.openpty()
-            tty.setraw(slave)
-            tty.setraw(master)
-            print(f"port: {os.ttyname(slave)}", file=out, flush=True)
-            os.set_blocking(master, False)
-        else:
-            print("port: none", file=out, flush=True)
+        print(f"port: {endpoint.announce if endpoint is not None else 'none'}", file=out,
+              flush=True)
         last = t_start = time.monotonic()
-        tokens = 0.0  # UART byte budget, 8N1: baud / 10 bytes per second
+        tokens = 0.0  # byte budget of the wire (a UART: baud / 10 bytes per second)
         while not stop["flag"]:
             dev_t = link.device.t
             if duration is not None and dev_t >= duration - 1e-9:
                 break
             if disconnect_at is not None and dev_t >= disconnect_at:
-                break
+                if endpoint is None or not endpoint.drop_client():
+                    break
+                disconnect_at = None
             if fast:
                 step = 0.05 if duration is None else min(0.05, duration - dev_t)
                 link.run(step, bounded=False)
                 data = link.take()
             else:
                 now = time.monotonic()
-                baud = hc05.baud if hc05 is not None else link.baud
-                tokens = min(tokens + (now - last) * baud / 10, max(64.0, baud / 10 * 0.05))
+                rate = hc05.baud / 10 if hc05 is not None else (
+                    endpoint.payload_rate if endpoint is not None else link.baud / 10)
+                tokens = min(tokens + (now - last) * rate, max(64.0, rate * 0.05))
                 last = now
                 if not link.tx:
                     tokens = min(tokens, 64.0)
@@ -257,22 +254,18 @@ def serve_pty(link: Link, *, speed: float = 1.0, fast: bool = False, duration: f
             if hc05 is not None:
                 data = hc05.to_pc(data, link.device.t)
             if data:
-                if master is not None:
-                    _write_all(master, data, block=fast)
+                if endpoint is not None:
+                    lost_on_wire += endpoint.send(data, block=fast)
                 if cap:
                     cap.write(data)
                 written += len(data)
-            if master is not None:
-                r, _, _ = select.select([master], [], [], 0 if fast else 0.002)
-                if r:
-                    try:
-                        incoming = os.read(master, 4096)
-                    except OSError:
-                        incoming = b""
-                    if hc05 is not None:
-                        incoming, reply = hc05.from_pc(incoming)
-                        if reply:
-                            _write_all(master, reply, block=True)
+            if endpoint is not None:
+                incoming = endpoint.poll(0 if fast else 0.002)
+                if hc05 is not None and incoming:
+                    incoming, answer = hc05.from_pc(incoming)
+                    if answer:
+                        endpoint.send(answer, block=True)
+                if incoming:
                     link.device.receive(incoming)
             elif not fast:
                 time.sleep(0.002)
@@ -281,25 +274,11 @@ def serve_pty(link: Link, *, speed: float = 1.0, fast: bool = False, duration: f
             signal.signal(s, h)
         truth = link.truth()
         truth["bytes_written"] = written
+        # bytes the wire lost because nobody read them in time (no client, full buffers)
+        truth["bytes_lost_on_wire"] = lost_on_wire
         if cap:
             cap.close()
             write_sidecar(capture, truth)
-        if master is not None:
-            os.close(master)
-            os.close(slave)
+        if endpoint is not None:
+            endpoint.close()
     return truth
-
-
-def _write_all(fd: int, data: bytes, block: bool) -> None:
-    """Write to the pty master.  Paced (``block`` False): like a UART with nobody listening,
-    bytes the reader's buffer cannot take are lost on the wire (the capture keeps them)."""
-    view = memoryview(data)
-    while view:
-        try:
-            n = os.write(fd, view)
-        except BlockingIOError:
-            if not block:
-                return
-            select.select([], [fd], [], 0.01)
-            continue
-        view = view[n:]

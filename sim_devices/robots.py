@@ -32,6 +32,10 @@ class TwipParams:
     L: float = 0.09         # wheel axis to body CoG [m]
     J_W: float = 0.001032   # wheel inertia [kg·m²]
     J_P: float = 0.0027     # body pitch inertia [kg·m²]
+    # Chapter 6's extensions of (5.1) to (6.1); zero gives (5.1) back
+    alpha: float = 0.0      # slope inclination [rad], positive uphill ahead
+    c_b: float = 0.0        # body driving friction [N·m·s/rad]
+    c_r: float = 0.0        # wheel rolling friction [N·m·s/rad]
 
     @property
     def n(self) -> tuple[float, float, float, float]:
@@ -71,7 +75,8 @@ class TwipSmc:
 
 
 class Twip:
-    """Plant (5.1) driven by two motors; ``step(duties, dt)`` integrates it."""
+    """Plant (6.1) driven by two motors — (5.1) on flat ground without body and rolling
+    friction; ``step(duties, dt)`` integrates it."""
 
     def __init__(self, params: TwipParams | None = None, motor: MotorParams | None = None,
                  x0=(0.0, 0.0, 0.4363, 0.0), tau_w: float = 0.0) -> None:
@@ -92,13 +97,16 @@ class Twip:
             p = m.params
             m.electrical_step(max(-1.0, min(1.0, d)) * p.supply_v, dt)
             u += p.K_T * m.current - p.friction_torque(rel)
-        n1, n2, n3, n4 = self.p.n
-        c = math.cos(x3)
-        s = math.sin(x3)
-        # (5.1): [n1, n2 c; n2 c, n4] [θ̈; Ψ̈] = [n3 s − u; u − τ_W + n2 s θ̇²]
+        p = self.p
+        n1, n2, n3, n4 = p.n
+        c = math.cos(x3 + p.alpha)
+        s = math.sin(x3 + p.alpha)
+        c5 = 2 * GRAVITY * p.R * (p.M_B + p.M_W) * math.sin(p.alpha)  # (6.2)
+        # (6.1): [c1, c2 c; c2 c, c4] [θ̈; Ω̈] = [c3 sin θ − u − c_b θ̇;
+        #        u + c_b θ̇ − c_r Ω̇ − τ_W + c2 s θ̇² − c5]  (the motors' τ_M is inside u)
         det = n1 * n4 - (n2 * c) ** 2
-        r1 = n3 * s - u
-        r2 = u - self.tau_w + n2 * s * x4 * x4
+        r1 = n3 * math.sin(x3) - u - p.c_b * x4
+        r2 = u + p.c_b * x4 - p.c_r * x2 - self.tau_w + n2 * s * x4 * x4 - c5
         th_dd = (n4 * r1 - n2 * c * r2) / det
         ps_dd = (n1 * r2 - n2 * c * r1) / det
         x4 += th_dd * dt
@@ -113,9 +121,10 @@ class Twip:
     def imu_truth(self) -> tuple[np.ndarray, np.ndarray]:
         """Body rate [rad/s] and specific force [m/s²] at the IMU (on the axis, pitch about y)."""
         th, w = self.x[2], self.x[3]
-        a_fwd = self.p.R * self.psi_ddot  # axle acceleration
+        a_fwd = self.p.R * self.psi_ddot  # axle acceleration, along the slope
         # specific force = a − g, in the body frame pitched by θ about y
-        f_earth = np.array([a_fwd, 0.0, GRAVITY])
+        al = self.p.alpha
+        f_earth = np.array([a_fwd * math.cos(al), 0.0, GRAVITY + a_fwd * math.sin(al)])
         c, s = math.cos(th), math.sin(th)
         f_body = np.array([c * f_earth[0] - s * f_earth[2], 0.0, s * f_earth[0] + c * f_earth[2]])
         return np.array([0.0, w, 0.0]), f_body
@@ -172,13 +181,24 @@ def reference(name: str, t: float) -> tuple[float, float]:
     raise ValueError(f"unknown trajectory {name!r}; use line, circle or lemniscate")
 
 
+def tracking_error(q: np.ndarray, q_d: np.ndarray) -> np.ndarray:
+    """q_e = [x_e, y_e, θ_e] of (4.22): the reference posture in the robot's frame."""
+    c, s = math.cos(q[2]), math.sin(q[2])
+    dx, dy = q_d[0] - q[0], q_d[1] - q[1]
+    th_e = math.atan2(math.sin(q_d[2] - q[2]), math.cos(q_d[2] - q[2]))
+    return np.array([c * dx + s * dy, -s * dx + c * dy, th_e])
+
+
+def uncertainty_bounds(qe: np.ndarray, v_d: float, w_d: float) -> tuple[float, float]:
+    """ϖ of (4.55) bounding ‖Φ‖ and γ of (4.56) bounding ‖Ψ‖."""
+    return (0.8 * float(np.linalg.norm(qe)) + 0.5 * abs(v_d * w_d),
+            0.1 * math.sin(qe[2]) ** 2)
+
+
 def twmr_smc(q: np.ndarray, q_d: np.ndarray, v_d: float, w_d: float, p: TwmrParams):
     """Tracking SMC (4.41); returns (u = [v, ω], q_e, σ)."""
-    th = q[2]
-    c, s = math.cos(th), math.sin(th)
-    dx, dy = q_d[0] - q[0], q_d[1] - q[1]
-    th_e = math.atan2(math.sin(q_d[2] - th), math.cos(q_d[2] - th))
-    xe, ye = c * dx + s * dy, -s * dx + c * dy                      # (4.22)
+    qe = tracking_error(q, q_d)
+    xe, ye, th_e = qe
     k = p.K2 / (1 + ye * ye)
     sigma = np.array([xe, p.K1 * th_e + p.K2 * math.atan(ye)])      # (4.31)
     gamma_m = np.array([[1, 0, 0], [0, k, p.K1]])                   # (4.42)
@@ -186,13 +206,29 @@ def twmr_smc(q: np.ndarray, q_d: np.ndarray, v_d: float, w_d: float, p: TwmrPara
     a = q_d[2] - th_e
     xi = np.array([[-math.cos(a), -math.sin(a), 0],
                    [k * math.sin(a), -k * math.cos(a), -p.K1]])     # (4.44)
-    qe = np.array([xe, ye, th_e])
-    varpi = 0.8 * np.linalg.norm(qe) + 0.5 * abs(v_d * w_d)         # (4.55)
-    gamma = 0.1 * math.sin(th_e) ** 2                               # (4.56)
+    varpi, gamma = uncertainty_bounds(qe, v_d, w_d)
     gain = np.linalg.norm(lam, 2) * varpi + np.linalg.norm(xi, 2) * gamma + p.rho
     drift = gamma_m @ np.array([v_d * math.cos(th_e), v_d * math.sin(th_e), w_d])
     u = -np.linalg.solve(lam, drift + gain * sigma / (np.linalg.norm(sigma) + p.delta))
     return u, qe, sigma
+
+
+class TwmrDisturbance:
+    """Matched Φ and unmatched Ψ of (4.5) at ``level`` (0…1) of their bounds (4.55–4.56),
+    in slowly turning directions drawn from ``rng``."""
+
+    def __init__(self, rng: np.random.Generator, level: float) -> None:
+        self.level = level
+        self.rate = rng.uniform(0.2, 1.0, 3)       # direction turn rates [rad/s]
+        self.phase = rng.uniform(0, 2 * math.pi, 3)
+
+    def __call__(self, t: float, qe: np.ndarray, v_d: float, w_d: float):
+        a = self.rate * t + self.phase
+        varpi, gamma = uncertainty_bounds(qe, v_d, w_d)
+        phi = self.level * varpi * np.array([math.cos(a[0]), math.sin(a[0])])
+        u = np.array([math.cos(a[1]) * math.cos(a[2]), math.sin(a[1]) * math.cos(a[2]),
+                      math.sin(a[2])])
+        return phi, self.level * gamma * u
 
 
 class WheelPid:
@@ -233,9 +269,18 @@ class Twmr:
         self.q = np.array(q0, dtype=float)
         self.v = self.w = 0.0  # linear [m/s] and angular [rad/s] velocity
 
-    def step(self, duties: tuple[float, float], dt: float, slip: np.ndarray | None = None) -> None:
-        for m, d in zip(self.motors, duties):
-            m.step(d, dt)
+    def step(self, duties: tuple[float, float], dt: float, matched: np.ndarray | None = None,
+             slip: np.ndarray | None = None) -> None:
+        """``matched``: Φ of (4.5) [m/s, rad/s], entering where u does — through the wheels,
+        as the load torque that would shift each wheel's steady speed by (4.17)·Φ;
+        ``slip``: Ψ of (4.5) [m/s, m/s, rad/s], straight on the posture, unseen by the encoders."""
+        loads = (0.0, 0.0)
+        if matched is not None:
+            m = self.motors[0].params
+            stiffness = m.B_M + m.K_T * m.K_E / m.R  # steady-state dT/dω at fixed voltage
+            loads = tuple(-stiffness * dw for dw in self.wheel_refs(matched))
+        for m, d, load in zip(self.motors, duties, loads):
+            m.step(d, dt, load)
         wl, wr = self.motors[0].omega, self.motors[1].omega
         v = self.p.d * (wr + wl) / 4                      # (4.13)
         w = self.p.d * (wr - wl) / (2 * self.p.W)         # (4.14)

@@ -9,8 +9,8 @@ from sim_devices.device import Device
 from sim_devices.imu import ImuErrorModel
 from sim_devices.motor import COUNTS_PER_REV, MotorParams
 from sim_devices.ports import SimPort
-from sim_devices.robots import (TRAJECTORIES, Twip, TwipSmc, Twmr, WheelPid, reference,
-                                torque_to_duty, twmr_smc)
+from sim_devices.robots import (TRAJECTORIES, Twip, TwipSmc, Twmr, TwmrDisturbance, WheelPid,
+                                reference, torque_to_duty, twmr_smc, uncertainty_bounds)
 
 
 def test_pendulum_balances_from_thesis_initial_tilt():
@@ -47,6 +47,44 @@ def test_robot_tracks_the_circle_within_2cm_from_8s():
     err = np.array(err)
     assert err[0] > 0.3
     assert err[8000:].max() < 0.02
+
+
+def test_circle_tracking_survives_disturbances_at_their_bounds():
+    qd0, q0 = TRAJECTORIES["circle"]
+    robot = Twmr(q0=q0)
+    pids = [WheelPid(robot.p, robot.motors[0].params) for _ in range(2)]
+    disturb = TwmrDisturbance(np.random.default_rng(1), level=1.0)
+    q_d = np.array(qd0)
+    err, use = [], []
+    for k in range(15000):
+        t = k * 1e-3
+        v_d, w_d = reference("circle", t)
+        if k % 10 == 0:
+            u, qe, _ = twmr_smc(robot.q, q_d, v_d, w_d, robot.p)
+            duties = [pid(r, m.omega, 0.01) for pid, r, m in zip(pids, robot.wheel_refs(u), robot.motors)]
+            phi, psi = disturb(t, qe, v_d, w_d)
+            varpi, gamma = uncertainty_bounds(qe, v_d, w_d)
+            use.append((np.linalg.norm(phi) - varpi, np.linalg.norm(psi) - gamma))
+        robot.step(duties, 1e-3, matched=phi, slip=psi)
+        q_d += 1e-3 * np.array([v_d * math.cos(q_d[2]), v_d * math.sin(q_d[2]), w_d])
+        err.append(math.hypot(q_d[0] - robot.q[0], q_d[1] - robot.q[1]))
+    assert np.max(use) <= 1e-12  # at, never above, the bounds (4.55-4.56)
+    assert max(err[8000:]) < 0.02
+
+
+def test_pendulum_on_a_slope_stays_up_and_leans():
+    def run(slope_deg):
+        d = Device("twip", seed=3, slope_deg=slope_deg)
+        pitch = []
+        for _ in range(100):
+            d.advance(0.1)
+            pitch.append(d.plant.x[2])
+        return np.array(pitch)
+
+    flat, uphill = run(0.0), run(5.0)
+    assert np.abs(flat[30:]).max() < 0.1
+    assert np.abs(uphill[30:]).max() < 0.3          # balanced on 5°, thesis (6.1)
+    assert uphill[50:].mean() > flat[50:].mean() + 0.03  # leaning into the slope
 
 
 def test_rig_full_duty_settles_at_no_load_speed():

@@ -92,3 +92,68 @@ def test_capture_sidecar_matches_decode(tmp_path, faults):
 def test_sim_rejects_bad_options_in_one_line(tmp_path):
     r = run_twr("sim", "twip", "--drop-bytes", "2")
     assert r.returncode != 0 and r.stderr.count("\n") == 1 and "probability" in r.stderr
+
+
+def test_tcp_serves_a_new_client_after_disconnect_at():
+    proc, url = _start("motor-rig", "--tcp", "127.0.0.1:0", "--disconnect-at", "1.5")
+    assert url.startswith("socket://127.0.0.1:")
+    try:
+        names = []
+        for _ in range(2):  # the device drops the first client at 1.5 s; the second stays
+            port = serial.serial_for_url(url, timeout=0.05)
+            dec, got, end = link.Decoder(), [], time.monotonic() + 4
+            try:
+                while time.monotonic() < end:
+                    got += dec.feed(port.read(4096))
+                    if any(m.name == "heartbeat" for m in got) and got[-1].t_us > 2.2e6:
+                        break
+            except serial.SerialException:  # the first client is dropped
+                pass
+            port.close()
+            names.append([m.name for m in got])
+            # a client that joins mid-stream may see the tail of one frame, nothing worse
+            assert dec.stats["crc_errors"] == 0 and dec.stats["framing_errors"] <= 1
+        assert "hello" in names[1]  # a new client is greeted
+        assert names[0].count("motor_sample") > 50 and names[1].count("motor_sample") > 20
+    finally:
+        proc.send_signal(signal.SIGTERM)
+        out, err = proc.communicate(timeout=10)
+    assert proc.returncode == 0, err
+
+
+def test_python_can_slcan_interface_talks_to_can_slcan():
+    can = pytest.importorskip("can")
+    from link.transport import CAN_ID_FROM_DEVICE, CAN_ID_TO_DEVICE
+
+    proc, url = _start("motor-rig", "--can", "slcan", "--seed", "2")
+    assert url.startswith("can:slcan:/dev/")
+    try:
+        bus = can.Bus(interface="slcan", channel=url.split(":", 2)[2], bitrate=500000,
+                      sleep_after_open=0)
+        try:
+            for payload in (link.encode("ping", {"nonce": 0, "pc_t_us": 9}),
+                            link.encode("set_duty", {"duty_left": 0.3, "duty_right": 0.0}, seq=5)):
+                for i in range(0, len(payload), 8):
+                    bus.send(can.Message(arbitration_id=CAN_ID_TO_DEVICE, data=payload[i:i + 8],
+                                         is_extended_id=False))
+            dec, got, end = link.Decoder(), [], time.monotonic() + 5
+            ids = set()
+            while time.monotonic() < end and not (
+                    any(m.name == "ack" for m in got) and len([m for m in got if m.name == "motor_sample"]) > 20):
+                msg = bus.recv(0.1)
+                if msg is not None:
+                    ids.add(msg.arbitration_id)
+                    assert msg.dlc <= 8
+                    got += dec.feed(bytes(msg.data))
+        finally:
+            bus.shutdown()
+    finally:
+        proc.send_signal(signal.SIGINT)
+        proc.communicate(timeout=10)
+    assert ids == {CAN_ID_FROM_DEVICE}
+    by = {m.name: m for m in got}
+    assert by["hello"].fields["robot"] == "motor-rig" and by["pong"].fields["pc_t_us"] == 9
+    assert by["ack"].fields == {"cmd_id": 0x42, "cmd_seq": 5, "status": "ok"}
+    assert any(abs(m.fields["duty"] - 0.3) < 1e-6 for m in got if m.name == "motor_sample")
+    # the adapter goes on the bus mid-stream: at most the tail of one frame is cut
+    assert dec.stats["crc_errors"] == 0 and dec.stats["framing_errors"] <= 1

@@ -1,0 +1,204 @@
+"""Transports: one small interface that moves bytes, and a port string that picks one.
+
+=============================  ==============================================
+port string                    transport
+=============================  ==============================================
+``/dev/ttyUSB0``, ``COM7``     :class:`SerialTransport` (pyserial)
+``/dev/rfcomm0``               the same: an HC-05 bound with BlueZ ``rfcomm``
+``socket://host:port``, ...    :class:`SerialTransport` via ``serial_for_url``
+``can:slcan:/dev/pts/4``       :class:`CanTransport` (python-can ``slcan``)
+``can:socketcan:can0``         :class:`CanTransport` (any python-can interface)
+``sim:twip?seed=3``            :class:`SimTransport`, a virtual device in this process
+=============================  ==============================================
+
+``read(timeout)`` blocks in the OS (select/poll inside pyserial or python-can) for at
+most ``timeout`` seconds and returns ``b""`` when nothing came; a port that vanishes
+raises :class:`Disconnected` from ``read`` or ``write``, never a crash.
+"""
+
+from __future__ import annotations
+
+import errno
+from abc import ABC, abstractmethod
+
+import serial
+
+from .errors import UserError
+
+# The byte stream on a CAN bus travels in standard frames of up to 8 bytes with these
+# ids (PC <- device, PC -> device); a device on the bus uses the same two.
+CAN_ID_FROM_DEVICE = 0x1F0
+CAN_ID_TO_DEVICE = 0x1F1
+CAN_DEFAULT_BITRATE = 500_000
+CAN_DRAIN_MAX = 256  # frames taken per read after the first, so one read stays short
+
+
+class Disconnected(Exception):
+    """The port went away (cable pulled, Bluetooth dropped, device powered off)."""
+
+
+class Transport(ABC):
+    """Open on construction; ``read``, ``write``, ``close``; a context manager."""
+
+    port: str
+
+    @abstractmethod
+    def read(self, timeout: float) -> bytes:
+        """Bytes received, waiting at most ``timeout`` s for the first; b"" if none."""
+
+    @abstractmethod
+    def write(self, data: bytes) -> None:
+        """Send all of ``data``."""
+
+    @abstractmethod
+    def close(self) -> None:
+        ...
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+class SerialTransport(Transport):
+    """A serial port or any pyserial URL (``socket://``, ``rfc2217://``, ``loop://``)."""
+
+    def __init__(self, port: str, baud: int = 115200) -> None:
+        self.port = port
+        try:
+            self.ser = serial.serial_for_url(port, baudrate=baud, timeout=0.1, write_timeout=2.0)
+        except (serial.SerialException, OSError, ValueError) as e:
+            raise UserError(_open_error(port, e)) from None
+        self._timeout = 0.1
+
+    def read(self, timeout: float) -> bytes:
+        try:
+            if timeout != self._timeout:
+                self.ser.timeout = self._timeout = timeout
+            data = self.ser.read(1)
+            if data:
+                n = self.ser.in_waiting
+                if n:
+                    data += self.ser.read(n)
+            return data
+        except (serial.SerialException, OSError) as e:
+            raise Disconnected(f"{self.port}: {e}") from None
+
+    def write(self, data: bytes) -> None:
+        try:
+            self.ser.write(data)
+        except (serial.SerialException, OSError) as e:
+            raise Disconnected(f"{self.port}: {e}") from None
+
+    def close(self) -> None:
+        try:
+            self.ser.close()
+        except (serial.SerialException, OSError):
+            pass
+
+
+class CanTransport(Transport):
+    """The byte stream over a CAN bus through python-can: ``can:<interface>:<channel>``."""
+
+    def __init__(self, port: str, baud: int = 115200, bitrate: int = CAN_DEFAULT_BITRATE) -> None:
+        import can
+
+        self.port = port
+        self._can = can
+        _, interface, channel = (port.split(":", 2) + ["", ""])[:3]
+        if not interface or not channel:
+            raise UserError(f"{port}: a CAN port is can:<interface>:<channel>, "
+                            "e.g. can:slcan:/dev/ttyACM0 or can:socketcan:can0")
+        kwargs = {"bitrate": bitrate}
+        if interface == "slcan":
+            kwargs.update(tty_baudrate=baud, sleep_after_open=0.05)
+        elif interface == "virtual":
+            kwargs = {}
+        try:
+            self.bus = can.Bus(interface=interface, channel=channel, **kwargs)
+        except (can.CanError, OSError, ValueError, ImportError) as e:
+            raise UserError(_open_error(port, e)) from None
+
+    def read(self, timeout: float) -> bytes:
+        out = bytearray()
+        try:
+            msg = self.bus.recv(timeout)
+            n = 0
+            while msg is not None:
+                if msg.arbitration_id == CAN_ID_FROM_DEVICE and not msg.is_remote_frame:
+                    out += msg.data
+                n += 1
+                if n >= CAN_DRAIN_MAX:
+                    break
+                msg = self.bus.recv(0)
+        except (self._can.CanError, OSError, serial.SerialException) as e:
+            raise Disconnected(f"{self.port}: {e}") from None
+        return bytes(out)
+
+    def write(self, data: bytes) -> None:
+        try:
+            for i in range(0, len(data), 8):
+                self.bus.send(self._can.Message(arbitration_id=CAN_ID_TO_DEVICE,
+                                                data=data[i:i + 8], is_extended_id=False))
+        except (self._can.CanError, OSError, serial.SerialException) as e:
+            raise Disconnected(f"{self.port}: {e}") from None
+
+    def close(self) -> None:
+        try:
+            self.bus.shutdown()
+        except (self._can.CanError, OSError, serial.SerialException):
+            pass
+
+
+class SimTransport(Transport):
+    """A virtual device of ``sim_devices`` running inside this process."""
+
+    def __init__(self, port: str, baud: int = 115200) -> None:
+        from sim_devices.ports import SimPort
+
+        self.port = port
+        try:
+            self.sim = SimPort(port)
+        except (ValueError, KeyError) as e:
+            raise UserError(f"{port}: {e}") from None
+
+    def read(self, timeout: float) -> bytes:
+        self.sim.timeout = timeout
+        try:
+            return self.sim.read(65536)
+        except OSError as e:
+            raise Disconnected(f"{self.port}: {e}") from None
+
+    def write(self, data: bytes) -> None:
+        try:
+            self.sim.write(data)
+        except OSError as e:
+            raise Disconnected(f"{self.port}: {e}") from None
+
+    def close(self) -> None:
+        self.sim.close()
+
+
+def open_transport(port: str, baud: int = 115200) -> Transport:
+    """The transport a port string names (see the module docstring)."""
+    if port.startswith("sim:"):
+        return SimTransport(port, baud)
+    if port.startswith("can:"):
+        return CanTransport(port, baud)
+    return SerialTransport(port, baud)
+
+
+def _open_error(port: str, e: BaseException) -> str:
+    err = getattr(e, "errno", None)
+    text = str(e)
+    if err == errno.ENOENT or "No such file" in text:
+        return f"cannot open {port}: no such port; `twr ports` lists the serial ports found"
+    if err in (errno.EACCES, errno.EPERM) or "Permission denied" in text:
+        return (f"cannot open {port}: permission denied; add yourself to the port's group "
+                "(`sudo usermod -aG dialout $USER`, then log in again)")
+    if err == errno.EBUSY or "busy" in text.lower():
+        return f"cannot open {port}: it is in use by another program; close that program"
+    if "Connection refused" in text:
+        return f"cannot open {port}: connection refused; is the device (or `twr sim --tcp`) running?"
+    return f"cannot open {port}: {text.splitlines()[0] if text else type(e).__name__}"
