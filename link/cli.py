@@ -16,6 +16,7 @@ from .errors import UserError
 # in the order they appear in `twr --help`
 COMMAND_MODULES = (
     "link.commands",
+    "link.logcmd",
     "sim_devices.cli",
     "calibrate.cli",
     "identify.cli",

@@ -157,7 +157,7 @@ class Decoder:
         for msg in msgs:
             name = msg.name
             by_message[name] = by_message.get(name, 0) + 1
-            if name == "hello":  # the device (re)booted: its counters restart
+            if name == "hello" and msg.seq == 0:  # the device (re)booted: counters restart
                 last_seq.clear()
             last = last_seq.get(name)
             if last is not None:

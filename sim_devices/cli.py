@@ -57,6 +57,9 @@ def register(sub) -> None:
                         "for the next one")
     p.add_argument("--garbage", type=float, default=0.0, metavar="S",
                    help="send S seconds of noise before the first frame, as a booting module does")
+    p.add_argument("--boot-on-open", action="store_true",
+                   help="with --pty: hold the device in reset until a program opens the port, "
+                        "then boot (an Arduino's DTR reset), so the PC sees every byte")
     p.add_argument("--hc05", action="store_true",
                    help="put a virtual HC-05 Bluetooth module in front of the device")
     p.add_argument("--at", action="store_true",
@@ -94,9 +97,12 @@ def cmd_sim(args) -> int:
             raise UserError("--hc05 is a serial module; use it with --pty, not --tcp or --can")
     elif args.at or args.dropouts:
         raise UserError("--at and --dropouts configure the HC-05; add --hc05")
+    if args.boot_on_open and (args.tcp or args.can or args.no_port):
+        raise UserError("--boot-on-open needs a pty (the port a program opens); drop --tcp/--can/--no-port")
     endpoint = _endpoint(args, device)
     truth = serve(link, endpoint, speed=args.speed, fast=args.fast, duration=args.duration,
-                  capture=args.capture, disconnect_at=args.disconnect_at, hc05=hc05)
+                  capture=args.capture, disconnect_at=args.disconnect_at, hc05=hc05,
+                  boot_on_open=args.boot_on_open)
     sent = sum(truth["frames_sent"].values())
     intact = sum(truth["frames_intact"].values())
     print(f"twr sim: {args.device} stopped at t = {truth['t_s']:.3f} s: {sent} frames sent, "

@@ -10,9 +10,14 @@ PC sent, ``payload_rate`` is how many device bytes per second the wire carries, 
 from __future__ import annotations
 
 import errno
+import fcntl
 import os
+import random
 import select
 import socket
+import struct
+import termios
+import time
 import tty
 
 from link.transport import CAN_ID_FROM_DEVICE, CAN_ID_TO_DEVICE
@@ -54,20 +59,55 @@ class _Pty:
 
 
 class PtyEndpoint(_Pty):
-    """The device's UART on a pseudo-terminal."""
+    """The device's UART on a pseudo-terminal.  A PC that sets another baud rate on the
+    port reads garbage, as it would from a real UART."""
 
     connected = True
 
     def __init__(self, baud: int) -> None:
         super().__init__()
+        self._garble = random.Random(baud)
+        self._speed = None
+        self.set_line_baud(baud)
+        if self._speed is not None:  # the port opens at the device's rate, as a USB bridge would
+            attrs = termios.tcgetattr(self.slave)
+            attrs[4] = attrs[5] = self._speed
+            termios.tcsetattr(self.slave, termios.TCSANOW, attrs)
+        self._attrs0 = termios.tcgetattr(self.slave)
+
+    def opened(self) -> bool:
+        """Whether a program has opened and configured the port (pyserial sets the line
+        settings on open), which resets an Arduino through DTR."""
+        try:
+            return termios.tcgetattr(self.slave) != self._attrs0
+        except termios.error:
+            return False
+
+    def set_line_baud(self, baud: int) -> None:
+        """The device side's UART rate (an HC-05 changes it between AT and data mode)."""
         self.payload_rate = baud / 10  # 8N1: ten bit times per byte
+        self._speed = getattr(termios, f"B{baud}", None)
 
     @property
     def announce(self) -> str:
         return self.path
 
+    def _baud_mismatch(self) -> bool:
+        if self._speed is None:
+            return False
+        try:
+            return termios.tcgetattr(self.slave)[5] != self._speed
+        except termios.error:
+            return False
+
     def send(self, data: bytes, block: bool) -> int:
+        if self._baud_mismatch():  # framing at the wrong bit time: noise, no delimiters
+            data = bytes(self._garble.randrange(1, 256) for _ in data)
         return _write_fd(self.master, data, block)
+
+    def close(self) -> None:
+        _drain(self.slave)
+        super().close()
 
     def poll(self, timeout: float) -> bytes:
         return self._read(timeout)
@@ -181,6 +221,10 @@ class SlcanEndpoint(_Pty):
     def connected(self) -> bool:
         return self.state != "closed"
 
+    def close(self) -> None:
+        _drain(self.slave)
+        super().close()
+
     def send(self, data: bytes, block: bool) -> int:
         if self.state == "closed" or not data:
             return len(data)  # the adapter is off the bus: nothing of the device reaches the PC
@@ -248,6 +292,20 @@ class SlcanEndpoint(_Pty):
             return (b"z\r" if c == "t" else b"Z\r"), (data if can_id == CAN_ID_TO_DEVICE else b"")
         self.errors += 1
         return err, b""
+
+def _drain(slave: int, timeout: float = 0.5) -> None:
+    """Give a reader up to ``timeout`` s to take what is still queued for it before the
+    port vanishes (closing the master discards it)."""
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        try:
+            waiting = struct.unpack("i", fcntl.ioctl(slave, termios.FIONREAD, b"\0" * 4))[0]
+        except OSError:
+            return
+        if waiting == 0:
+            return
+        time.sleep(0.01)
+
 
 def _parse_data_frame(cmd: str) -> tuple[int, bytes] | None:
     n_id = 3 if cmd[0] == "t" else 8

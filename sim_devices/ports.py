@@ -18,9 +18,12 @@ from urllib.parse import parse_qsl
 
 import numpy as np
 
+from link import Decoder
+
 from .device import Device
 
 TX_BUFFER = 2048  # bytes of the firmware's UART TX ring buffer
+BOOT_DELAY_S = 0.3  # --boot-on-open: bootloader time after the DTR reset
 
 
 class Faults:
@@ -60,6 +63,10 @@ class Faults:
             self.corrupted[name] += 1
         return out
 
+    @property
+    def active(self) -> bool:
+        return bool(self.drop_bytes or self.flip_bits or self.burst_loss or self.garbage_s)
+
     def garbage(self, baud: int) -> bytes:
         """Noise a module sends while it boots, before the first frame."""
         n = int(self.garbage_s * baud / 10)
@@ -75,8 +82,6 @@ class Faults:
 
 def _still_intact(frame: bytes, damaged: bytes) -> bool:
     """Whether a damaged frame still decodes to the same message (a lost CR in a text line)."""
-    from link import Decoder
-
     return Decoder().feed(damaged) == Decoder().feed(frame)
 
 
@@ -88,6 +93,12 @@ class Link:
         self.device, self.faults, self.baud, self.tx_buffer = device, faults, baud, tx_buffer
         self.tx = bytearray(faults.garbage(baud))
         self.dropped_tx: Counter = Counter()
+        # with faults on, a reference receiver decodes exactly the bytes put on the wire, so
+        # the truth says what any correct receiver must count (a lost delimiter merges two
+        # damaged frames into one error; frames lost after a message's last one are silent)
+        self.receiver = Decoder() if faults.active else None
+        if self.receiver is not None:
+            self.receiver.feed(bytes(self.tx))
 
     def run(self, dt: float, bounded: bool = True) -> None:
         for name, frame in self.device.advance(dt):
@@ -97,6 +108,8 @@ class Link:
                 self.device.frames_dropped += 1
                 continue
             self.tx += data
+            if self.receiver is not None:
+                self.receiver.feed(data)
 
     def catch_up(self, device_time: float) -> None:
         """Run the device (TX buffer bounded) until ``device_time`` [s], in whole 1 ms ticks."""
@@ -118,6 +131,10 @@ class Link:
         t["faults"] = self.faults.as_dict()
         t["frames_intact"] = {k: v - lost.get(k, 0) for k, v in sent.items()}
         t["baud"] = self.baud
+        if self.receiver is not None:
+            r = self.receiver.stats
+            t["receiver"] = {k: r[k] for k in ("frames", "by_message", "crc_errors",
+                                               "framing_errors", "lost")}
         return t
 
 
@@ -211,7 +228,8 @@ def write_sidecar(capture: Path, truth: dict) -> None:
 
 def serve(link: Link, endpoint=None, *, speed: float = 1.0, fast: bool = False,
           duration: float | None = None, capture: Path | None = None,
-          disconnect_at: float | None = None, hc05=None, out=sys.stdout) -> dict:
+          disconnect_at: float | None = None, hc05=None, boot_on_open: bool = False,
+          out=sys.stdout) -> dict:
     """Run the device on an endpoint (``sim_devices.endpoints``; None: no port at all)
     until its duration ends, it is signalled, or ``disconnect_at`` ends a port that cannot
     lose its client alone (a pty; a TCP listener drops the client and keeps serving)."""
@@ -226,11 +244,21 @@ def serve(link: Link, endpoint=None, *, speed: float = 1.0, fast: bool = False,
     try:
         print(f"port: {endpoint.announce if endpoint is not None else 'none'}", file=out,
               flush=True)
+        if boot_on_open:
+            while not endpoint.opened() and not stop["flag"]:
+                time.sleep(0.005)
+            time.sleep(BOOT_DELAY_S)  # the device has not run yet: it boots now
         last = t_start = time.monotonic()
         tokens = 0.0  # byte budget of the wire (a UART: baud / 10 bytes per second)
         while not stop["flag"]:
             dev_t = link.device.t
             if duration is not None and dev_t >= duration - 1e-9:
+                rest = link.take()  # the UART finishes sending its TX buffer
+                if rest and endpoint is not None:
+                    lost_on_wire += endpoint.send(rest, block=True)
+                if rest and cap:
+                    cap.write(rest)
+                written += len(rest)
                 break
             if disconnect_at is not None and dev_t >= disconnect_at:
                 if endpoint is None or not endpoint.drop_client():
@@ -253,6 +281,8 @@ def serve(link: Link, endpoint=None, *, speed: float = 1.0, fast: bool = False,
                 tokens -= len(data)
             if hc05 is not None:
                 data = hc05.to_pc(data, link.device.t)
+                if endpoint is not None:
+                    endpoint.set_line_baud(hc05.baud)
             if data:
                 if endpoint is not None:
                     lost_on_wire += endpoint.send(data, block=fast)

@@ -66,6 +66,7 @@ def test_hc05_in_front_of_a_device_over_the_pty():
             assert port.read(20) == b"+NAME:HC-05\r\nOK\r\n"
             port.write(b"AT+RESET\r\n")
             assert port.read(4) == b"OK\r\n"
+            port.baudrate = 115200  # data mode runs at the module's UART setting
             dec = link.Decoder()
             end = time.monotonic() + 5
             got = []

@@ -1,0 +1,271 @@
+"""``twr log``, ``twr recover`` and ``twr export``."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import os
+import signal
+import socket
+import sys
+import time
+from pathlib import Path
+
+from rich.console import Console
+from rich.live import Live
+from rich.table import Table
+
+from .catalog import CATALOG
+from .commands import atomic_write
+from .errors import UserError
+from .mcaplog import RAW_ENCODING, McapLog, check_mcap, read_records, recover, toolkit_version
+from .session import Session
+
+LIVE_REFRESH_HZ = 4
+STATS_PERIOD_S = 1.0
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "log", help="log a live device to MCAP (survives disconnects, Ctrl-C and crashes)",
+        description="Connect to PORT (serial device, socket://, can:<iface>:<chan> or sim:<device>), "
+                    "identify the robot, and log every message, the raw bytes and the link "
+                    "statistics to an MCAP file until --duration, Ctrl-C or SIGTERM.")
+    p.add_argument("port", help="port string: /dev/ttyUSB0, COM7, /dev/rfcomm0, socket://host:port, "
+                                "can:slcan:/dev/ttyACM0, sim:twip?seed=3 …")
+    p.add_argument("--out", type=Path, required=True, metavar="FILE.mcap", help="log file to write")
+    p.add_argument("--duration", type=float, metavar="S", help="stop after S seconds")
+    p.add_argument("--baud", type=int, default=115200, help="serial baud rate (default 115200)")
+    p.add_argument("--dialect", choices=("auto", "binary", "text"), default="auto",
+                   help="wire dialect (default: detect)")
+    p.add_argument("--no-reconnect", action="store_true",
+                   help="end the log when the device goes away instead of waiting for it")
+    p.add_argument("--quiet", action="store_true", help="no live table and no summary table")
+    p.add_argument("--json", action="store_true",
+                   help="print the final summary as one JSON object on stdout")
+    p.set_defaults(func=cmd_log)
+
+    p = sub.add_parser("recover", help="rescue what is readable of a log cut short (SIGKILL, power loss)",
+                       description="Rewrite every readable record of a damaged or unfinished MCAP "
+                                   "log into a valid, finished file.")
+    p.add_argument("broken", type=Path, help="the damaged .mcap")
+    p.add_argument("--out", type=Path, required=True, metavar="FIXED.mcap")
+    p.set_defaults(func=cmd_recover)
+
+    p = sub.add_parser("export", help="export an MCAP log to one CSV per channel",
+                       description="Write DIR/<channel>.csv for each channel of a twr log: host and "
+                                   "device time in seconds, seq, then the message fields (SI units).")
+    p.add_argument("log", type=Path, help="an .mcap written by `twr log`")
+    p.add_argument("--csv", type=Path, required=True, metavar="DIR", help="output folder")
+    p.add_argument("--topics", nargs="+", metavar="TOPIC",
+                   help="only these channels (full topic like /twip/imu_raw, or the message name)")
+    p.set_defaults(func=cmd_export)
+
+
+# ---------------------------------------------------------------- twr log
+
+def check_writable(path: Path, flag: str = "--out") -> None:
+    if path.is_dir():
+        raise UserError(f"{flag} {path} is a directory; give a file name")
+    parent = path.parent if str(path.parent) else Path(".")
+    if not parent.is_dir():
+        raise UserError(f"{flag} {path}: folder {parent} does not exist; create it first")
+    if not os.access(parent, os.W_OK) or (path.exists() and not os.access(path, os.W_OK)):
+        raise UserError(f"{flag} {path}: permission denied; choose a writable location")
+
+
+class _Stop:
+    def __init__(self) -> None:
+        self.reason: str | None = None
+
+    def __call__(self, signum, frame) -> None:
+        self.reason = "Ctrl-C" if signum == signal.SIGINT else "SIGTERM"
+
+
+def cmd_log(args) -> int:
+    check_writable(args.out)
+    if args.duration is not None and args.duration <= 0:
+        raise UserError("--duration must be positive")
+    stop = _Stop()
+    old = {s: signal.signal(s, stop) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        return _log(args, stop)
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
+
+
+def _log(args, stop: _Stop) -> int:
+    session = Session(args.port, baud=args.baud, dialect=args.dialect,
+                      reconnect=not args.no_reconnect)
+    hello = session.open()
+    meta = {"port": args.port, "baud": args.baud, "dialect_requested": args.dialect,
+            "robot": hello["robot"], "board": hello["board"], "firmware": hello["firmware"],
+            "protocol": hello["protocol"], "serial": hello["serial"],
+            "toolkit": f"twr-toolkit {toolkit_version()}", "host": socket.gethostname(),
+            "started_ns": time.time_ns()}
+    log = McapLog(args.out, hello["robot"], meta)
+    console = Console(stderr=True)
+    live = Live(console=console, refresh_per_second=LIVE_REFRESH_HZ, transient=False) \
+        if console.is_terminal and not args.quiet else None
+    t0 = time.monotonic()
+    start_ns = time.time_ns()
+    next_stats = t0 + STATS_PERIOD_S
+    prev_counts: dict[str, int] = {}
+    rates: dict[str, float] = {}
+    reason = None
+    try:
+        if live:
+            live.start()
+        while True:
+            if stop.reason:
+                reason = stop.reason
+                break
+            if args.duration is not None and time.monotonic() - t0 >= args.duration:
+                reason = f"duration reached ({args.duration:g} s)"
+                break
+            if session.ended:
+                reason = session.ended
+                break
+            chunk = session.poll(0.05)
+            if chunk is not None:
+                log.raw(chunk.raw, chunk.host_ns)
+                to_host = session.clock.to_host_ns
+                for m, dev in zip(chunk.messages, chunk.device_us):
+                    log.add(m, dev, chunk.host_ns, to_host(dev))
+            now = time.monotonic()
+            if now >= next_stats:
+                counts = session.decoder.stats["by_message"]
+                span = now - next_stats + STATS_PERIOD_S
+                rates = {k: (v - prev_counts.get(k, 0)) / span for k, v in counts.items()}
+                prev_counts = dict(counts)
+                next_stats = now + STATS_PERIOD_S
+                log.stats(_stats_record(session, rates), time.time_ns())
+                if live:
+                    live.update(_live_table(session, rates, args.out, now - t0))
+            log.tick(time.time_ns())
+    finally:
+        if live:
+            live.stop()
+        try:
+            log.stats(_stats_record(session, rates), time.time_ns())
+        finally:
+            log.close()
+            session.close()
+    summary = _summary(session, args, start_ns, reason, log.messages)
+    print(f"twr log: stopped: {reason}; {log.messages} messages in {args.out}", file=sys.stderr)
+    if args.json:
+        print(json.dumps(summary))
+    elif not args.quiet:
+        Console().print(_summary_table(summary))
+    return 0
+
+
+def _stats_record(session: Session, rates: dict) -> dict:
+    s = session.stats()
+    s["rates_hz"] = {k: round(v, 3) for k, v in rates.items()}
+    return s
+
+
+def _summary(session: Session, args, start_ns: int, reason: str, logged: int) -> dict:
+    s = session.stats()
+    end_ns = time.time_ns()
+    span = max((end_ns - start_ns) / 1e9, 1e-9)
+    s.update({
+        "out": str(args.out), "port": args.port, "robot": session.hello["robot"],
+        "stopped": reason, "duration_s": round(span, 3), "messages_logged": logged,
+        "rates_hz": {k: round(v / span, 3) for k, v in s["by_message"].items()},
+        "gaps": [{"start_s": round((g.start_ns - start_ns) / 1e9, 3),
+                  "end_s": None if g.end_ns is None else round((g.end_ns - start_ns) / 1e9, 3),
+                  "reason": g.reason} for g in session.gaps],
+    })
+    s["reconnects"] = session.reconnects
+    return s
+
+
+def _live_table(session: Session, rates: dict, out: Path, elapsed: float) -> Table:
+    s = session.stats()
+    t = Table(title=f"twr log → {out}   {elapsed:6.1f} s   {session.hello['robot']} on {session.port}")
+    t.add_column("message")
+    t.add_column("rate [Hz]", justify="right")
+    t.add_column("frames", justify="right")
+    t.add_column("lost", justify="right")
+    for name, n in s["by_message"].items():
+        t.add_row(name, f"{rates.get(name, 0):.1f}", str(n), str(s["lost_by_message"].get(name, 0)))
+    rtt = "-" if s["rtt_ms"] is None else f"{s['rtt_ms']:.1f} ms"
+    age = "-" if s["age_s"] is None else f"{s['age_s']:.2f} s"
+    t.caption = (f"crc {s['crc_errors']}  framing {s['framing_errors']}  lost {s['lost']}  "
+                 f"reconnects {s['reconnects']}  rtt {rtt}  last frame {age} ago")
+    return t
+
+
+def _summary_table(s: dict) -> Table:
+    t = Table(title=f"{s['out']}: {s['messages_logged']} messages, {s['duration_s']:.1f} s ({s['stopped']})")
+    t.add_column("message")
+    t.add_column("frames", justify="right")
+    t.add_column("mean rate [Hz]", justify="right")
+    t.add_column("lost", justify="right")
+    for name, n in s["by_message"].items():
+        t.add_row(name, str(n), f"{s['rates_hz'][name]:.2f}", str(s["lost_by_message"].get(name, 0)))
+    t.caption = (f"crc_errors {s['crc_errors']}  framing_errors {s['framing_errors']}  lost {s['lost']}  "
+                 f"reconnects {s['reconnects']}  gaps {len(s['gaps'])}")
+    return t
+
+
+# ---------------------------------------------------------------- recover, export
+
+def cmd_recover(args) -> int:
+    check_mcap(args.broken)
+    check_writable(args.out)
+    if args.out.resolve() == args.broken.resolve():
+        raise UserError("--out must differ from the damaged file; it is kept as it is")
+    result = recover(args.broken, args.out)
+    n = sum(result["messages"].values())
+    if n == 0:
+        args.out.unlink(missing_ok=True)
+        raise UserError(f"{args.broken}: no readable message; nothing to recover")
+    print(f"twr recover: {n} messages on {len(result['messages'])} channels written to {args.out}")
+    return 0
+
+
+def cmd_export(args) -> int:
+    check_mcap(args.log)
+    wanted = set(args.topics or ())
+    rows: dict[str, list] = {}
+    headers: dict[str, list[str]] = {}
+    for item in read_records(args.log):
+        if not isinstance(item, tuple):
+            continue
+        _, ch, msg = item
+        name = ch.topic.rsplit("/", 1)[-1]
+        if wanted and ch.topic not in wanted and name not in wanted:
+            continue
+        if ch.message_encoding == RAW_ENCODING:
+            continue  # raw bytes: `twr decode` reads them, a CSV cannot
+        doc = json.loads(msg.data)
+        if ch.topic not in headers:
+            fields = list(CATALOG[name].field_names) if name in CATALOG else \
+                [k for k, v in doc.items() if not isinstance(v, (dict, list))]
+            headers[ch.topic] = fields
+            rows[ch.topic] = []
+        dev = doc.get("t_us")
+        rows[ch.topic].append([f"{msg.log_time / 1e9:.9f}",
+                               "" if dev is None else f"{dev / 1e6:.6f}",
+                               f"{msg.publish_time / 1e9:.9f}", doc.get("seq", msg.sequence),
+                               *(doc.get(f) for f in headers[ch.topic])])
+    if not rows:
+        raise UserError(f"{args.log}: no message on {'those topics' if wanted else 'any channel'}"
+                        f"{' (' + ', '.join(sorted(wanted)) + ')' if wanted else ''}")
+    try:
+        args.csv.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise UserError(f"cannot create {args.csv}: {e.strerror}; choose a writable --csv DIR") from None
+    for topic, body in rows.items():
+        buf = io.StringIO()
+        w = csv.writer(buf, lineterminator="\n")
+        w.writerow(["host_time_s", "device_time_s", "publish_time_s", "seq", *headers[topic]])
+        w.writerows(body)
+        atomic_write(args.csv / f"{topic.strip('/').replace('/', '_')}.csv", buf.getvalue().encode())
+    print(f"twr export: {sum(len(b) for b in rows.values())} rows in {len(rows)} files under {args.csv}")
+    return 0

@@ -1,0 +1,223 @@
+"""MCAP logs: the writer ``twr log`` uses, and the tolerant reader behind ``twr recover``
+and ``twr export``.
+
+Layout of a log (Foxglove plots every field):
+
+* ``/<robot>/<message>``: one channel per catalog message, schema encoding ``jsonschema``
+  (from the catalog), message encoding ``json``: ``{"seq", "t_us", <fields>}`` where
+  ``t_us`` is the device time unwrapped to 64 bits; ``log_time`` = host receive time,
+  ``publish_time`` = device time mapped to host time (:mod:`link.clock`).
+* ``/<robot>/raw``: the exact bytes received, message encoding ``application/octet-stream``,
+  so a later decoder can decode the log again.
+* ``/link/stats``: the session counters once a second (``twr decode --json`` keys).
+* metadata ``twr``: port, baud, device identity, toolkit version.
+
+Chunks are zstd-compressed and closed, flushed and fsynced at least once a second, so a
+SIGKILL or a power cut loses at most the last second and ``twr recover`` gets the rest.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from importlib import metadata as _md
+from pathlib import Path
+from typing import Iterator
+
+from mcap.exceptions import McapError
+from mcap.records import Channel, Message, Metadata, Schema
+from mcap.stream_reader import StreamReader
+from mcap.writer import CompressionType, Writer
+
+from .catalog import CATALOG
+from .errors import UserError
+
+MAGIC = b"\x89MCAP0\r\n"
+FLUSH_S = 1.0
+CHUNK_BYTES = 4 << 20  # upper bound; chunks are closed by time (FLUSH_S) long before
+RAW_ENCODING = "application/octet-stream"
+STATS_SCHEMA = {
+    "$schema": "https://json-schema.org/draft/2020-12/schema",
+    "title": "twr.link_stats",
+    "description": "Link counters since the log started (twr decode --json keys) and link health",
+    "type": "object",
+    "properties": {
+        "frames": {"type": "integer"}, "by_message": {"type": "object"},
+        "crc_errors": {"type": "integer"}, "framing_errors": {"type": "integer"},
+        "lost": {"type": "integer"}, "bytes": {"type": "integer"},
+        "rates_hz": {"type": "object", "description": "messages per second, last second"},
+        "reconnects": {"type": "integer"}, "rtt_ms": {"type": ["number", "null"]},
+        "age_s": {"type": ["number", "null"], "description": "age of the last frame [s]"},
+    },
+}
+
+
+def toolkit_version() -> str:
+    try:
+        return _md.version("twr-toolkit")
+    except _md.PackageNotFoundError:
+        return "unknown"
+
+
+class McapLog:
+    """``add(...)`` messages, ``raw(...)`` bytes, ``stats(...)``; ``tick(now_ns)`` flushes
+    once a second; ``close()`` finishes the file (call it on every exit path)."""
+
+    def __init__(self, path: Path, robot: str, meta: dict, flush_s: float = FLUSH_S) -> None:
+        self.path = Path(path)
+        self.robot = robot
+        self._f = open(self.path, "wb")
+        self._w = Writer(self._f, chunk_size=CHUNK_BYTES, compression=CompressionType.ZSTD)
+        self._w.start(profile="", library=f"twr-toolkit {toolkit_version()}")
+        self._w.add_metadata("twr", {k: str(v) for k, v in meta.items()})
+        self._channels: dict[str, int] = {}
+        self._flush_ns = int(flush_s * 1e9)
+        self._last_flush: int | None = None
+        self._raw = self._w.register_channel(f"/{robot}/raw", RAW_ENCODING, 0)
+        self._raw_seq = 0
+        sid = self._w.register_schema("twr.link_stats", "jsonschema",
+                                      json.dumps(STATS_SCHEMA).encode())
+        self._stats = self._w.register_channel("/link/stats", "json", sid)
+        self.messages = 0
+        self.closed = False
+
+    def _channel(self, name: str) -> int:
+        cid = self._channels.get(name)
+        if cid is None:
+            m = CATALOG[name]
+            sid = self._w.register_schema(f"twr.{name}", "jsonschema",
+                                          json.dumps(m.json_schema()).encode())
+            cid = self._w.register_channel(f"/{self.robot}/{name}", "json", sid,
+                                           {"msg_id": f"0x{m.msg_id:02x}"})
+            self._channels[name] = cid
+        return cid
+
+    def add(self, msg, device_us: int, log_ns: int, publish_ns: int) -> None:
+        doc = {"seq": msg.seq, "t_us": device_us, **msg.fields}
+        text = json.dumps(doc, separators=(",", ":"))
+        if "NaN" in text or "Infinity" in text:  # not JSON: Foxglove would reject the record
+            text = json.dumps({k: (None if isinstance(v, float) and not math.isfinite(v) else v)
+                               for k, v in doc.items()}, separators=(",", ":"))
+        self._w.add_message(self._channel(msg.name), log_time=log_ns, data=text.encode(),
+                            publish_time=publish_ns, sequence=msg.seq)
+        self.messages += 1
+
+    def raw(self, data: bytes, log_ns: int) -> None:
+        self._w.add_message(self._raw, log_time=log_ns, data=data, publish_time=log_ns,
+                            sequence=self._raw_seq)
+        self._raw_seq = (self._raw_seq + 1) & 0xFFFFFFFF
+
+    def stats(self, stats: dict, log_ns: int) -> None:
+        self._w.add_message(self._stats, log_time=log_ns, publish_time=log_ns,
+                            data=json.dumps(stats, separators=(",", ":")).encode())
+
+    def tick(self, now_ns: int) -> None:
+        if self._last_flush is None:
+            self._last_flush = now_ns
+        elif now_ns - self._last_flush >= self._flush_ns:
+            self.flush()
+            self._last_flush = now_ns
+
+    def flush(self) -> None:
+        """Close the chunk, write it out and fsync: what is written survives a power cut."""
+        self._w.flush()
+        os.fsync(self._f.fileno())
+
+    def close(self) -> None:
+        if self.closed:
+            return
+        self.closed = True
+        try:
+            self._w.finish()
+            self._f.flush()
+            os.fsync(self._f.fileno())
+        finally:
+            self._f.close()
+
+
+# ---------------------------------------------------------------- reading
+
+def check_mcap(path: Path) -> None:
+    """One clear line when ``path`` is not something an MCAP reader can open."""
+    if not path.exists():
+        raise UserError(f"{path}: no such file")
+    if path.is_dir():
+        raise UserError(f"{path} is a directory; pass an .mcap file")
+    with open(path, "rb") as f:
+        head = f.read(len(MAGIC))
+    if head != MAGIC:
+        raise UserError(f"{path} is not an MCAP file (it does not start with the MCAP magic); "
+                        "pass a log written by `twr log`")
+
+
+def read_records(path: Path, tolerant: bool = False) -> Iterator[tuple[Schema | None, Channel, Message | None] | Metadata]:
+    """Metadata records, and (schema, channel, message) for every message, in file order.
+
+    ``tolerant``: stop quietly at the first unreadable record (a log cut by SIGKILL);
+    otherwise an unreadable record is a UserError that points at ``twr recover``.
+    """
+    check_mcap(path)
+    schemas: dict[int, Schema] = {}
+    channels: dict[int, Channel] = {}
+    with open(path, "rb") as f:
+        records = StreamReader(f, validate_crcs=True).records
+        while True:
+            try:
+                rec = next(records)
+            except StopIteration:
+                return
+            except (McapError, ValueError, EOFError, OSError, KeyError) as e:
+                if tolerant:
+                    return
+                raise UserError(f"{path} is cut short or damaged ({type(e).__name__}); "
+                                f"rescue it with `twr recover {path} --out FIXED.mcap`") from None
+            if isinstance(rec, Schema):
+                schemas[rec.id] = rec
+            elif isinstance(rec, Channel):
+                channels[rec.id] = rec
+            elif isinstance(rec, Message):
+                ch = channels.get(rec.channel_id)
+                if ch is not None:
+                    yield schemas.get(ch.schema_id), ch, rec
+            elif isinstance(rec, Metadata):
+                yield rec
+
+
+def recover(src: Path, dst: Path) -> dict:
+    """Rewrite every readable record of ``src`` into a finished MCAP at ``dst`` (atomic)."""
+    tmp = dst.with_name(f".{dst.name}.partial")
+    counts: dict[str, int] = {}
+    last_ns = None
+    try:
+        with open(tmp, "wb") as f:
+            w = Writer(f, compression=CompressionType.ZSTD)
+            w.start(profile="", library=f"twr-toolkit {toolkit_version()} (recovered)")
+            sids: dict[int, int] = {}
+            cids: dict[int, int] = {}
+            for item in read_records(src, tolerant=True):
+                if isinstance(item, Metadata):
+                    w.add_metadata(item.name, item.metadata)
+                    continue
+                schema, ch, msg = item
+                if ch.id not in cids:
+                    sid = 0
+                    if schema is not None:
+                        if schema.id not in sids:
+                            sids[schema.id] = w.register_schema(schema.name, schema.encoding,
+                                                                schema.data)
+                        sid = sids[schema.id]
+                    cids[ch.id] = w.register_channel(ch.topic, ch.message_encoding, sid,
+                                                     ch.metadata)
+                w.add_message(cids[ch.id], log_time=msg.log_time, data=msg.data,
+                              publish_time=msg.publish_time, sequence=msg.sequence)
+                counts[ch.topic] = counts.get(ch.topic, 0) + 1
+                last_ns = msg.log_time if last_ns is None else max(last_ns, msg.log_time)
+            w.finish()
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, dst)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    return {"messages": counts, "last_log_time_ns": last_ns}

@@ -1,0 +1,270 @@
+"""A live session with one device: handshake, heartbeat, commands, clock, reconnects.
+
+    with Session("/dev/ttyUSB0", baud=115200) as s:
+        hello = s.open()                  # ping, wait for hello, check the protocol
+        while True:
+            chunk = s.poll(0.05)          # Chunk(raw, host_ns, messages, device_us) or None
+            ...
+        s.command("set_duty", {"duty_left": 0.3, "duty_right": 0.0})  # -> ack fields
+
+The session keeps the device's 500 ms watchdog fed with a ``ping`` every
+``heartbeat_s`` (the pongs also give the round-trip time and the clock fit), and after
+a disconnect reopens the same port string with back-off, recording every gap.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+from .catalog import CATALOG, PROTOCOL_VERSION
+from .clock import DeviceClock
+from .decoder import Decoder
+from .errors import UserError
+from .frame import Message, encode
+from .transport import Disconnected, Transport, open_transport
+
+HEARTBEAT_S = 0.2   # well inside the device's 500 ms watchdog
+HELLO_TIMEOUT_S = 3.0
+HELLO_RETRY_S = 0.5
+BACKOFF_S = (0.1, 0.2, 0.5, 1.0, 2.0)  # reconnect delays; the last one repeats
+PENDING_PINGS_MAX = 32
+
+
+@dataclass
+class Chunk:
+    """Bytes read at once, when they arrived, and the messages they completed."""
+
+    raw: bytes
+    host_ns: int
+    messages: list[Message] = field(default_factory=list)
+    device_us: list[int] = field(default_factory=list)  # unwrapped device time per message
+
+
+@dataclass
+class Gap:
+    start_ns: int
+    end_ns: int | None
+    reason: str
+
+
+class Session:
+    def __init__(self, port: str, baud: int = 115200, dialect: str = "auto", *,
+                 reconnect: bool = True, heartbeat_s: float = HEARTBEAT_S,
+                 hello_timeout_s: float = HELLO_TIMEOUT_S, opener=open_transport) -> None:
+        self.port, self.baud, self.dialect = port, baud, dialect
+        self.reconnect = reconnect
+        self.heartbeat_s = heartbeat_s
+        self.hello_timeout_s = hello_timeout_s
+        self._opener = opener
+        self.transport: Transport | None = None
+        self.decoder = Decoder(dialect)
+        self.clock = DeviceClock()
+        self.hello: dict | None = None
+        self.gaps: list[Gap] = []
+        self.reconnects = 0
+        self.ended: str | None = None  # why the session stopped for good
+        self.rtt_ms: float | None = None
+        self.rtt_min_ms: float | None = None
+        self.last_frame_ns: int | None = None
+        self._backlog: list[Chunk] = []
+        self._pings: dict[int, int] = {}  # nonce -> host ns sent
+        self._nonce = 0
+        self._next_ping = 0.0
+        self._cmd_seq = 0
+        self._retry = 0
+        self._retry_at = 0.0
+
+    # ------------------------------------------------------------ lifecycle
+    def open(self) -> dict:
+        """Open the port and wait for ``hello``; returns its fields.  Raises UserError."""
+        self.transport = self._opener(self.port, self.baud)
+        deadline = time.monotonic() + self.hello_timeout_s
+        ask = 0.0
+        while self.hello is None:
+            now = time.monotonic()
+            if now >= deadline:
+                self.close()
+                raise UserError(self._no_hello_message())
+            if now >= ask:
+                self._send_ping(nonce=0)
+                ask = now + HELLO_RETRY_S
+            try:
+                chunk = self._read(min(0.05, deadline - now))
+            except Disconnected as e:
+                self.close()
+                raise UserError(f"{self.port} went away during the handshake ({e}); "
+                                "check the cable or the Bluetooth pairing") from None
+            if chunk is not None:
+                self._backlog.append(chunk)
+        return self.hello
+
+    def _no_hello_message(self) -> str:
+        s = self.decoder.stats
+        if s["frames"] == 0:
+            junk = f" ({s['bytes']} bytes of garbage)" if s["bytes"] else " (nothing received)"
+            return (f"no valid frames in {self.hello_timeout_s:g} s on {self.port} at {self.baud} "
+                    f"baud{junk}: check the baud rate (--baud) and that the device is on")
+        return (f"{self.port}: {s['frames']} frames but no hello in {self.hello_timeout_s:g} s; "
+                "the device does not answer ping, is it a twr firmware?")
+
+    def close(self) -> None:
+        if self.transport is not None:
+            self.transport.close()
+            self.transport = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    # ------------------------------------------------------------ streaming
+    def poll(self, timeout: float = 0.05) -> Chunk | None:
+        """The next chunk of bytes and messages (None if nothing came within ``timeout``).
+        Never raises on a disconnect: with ``reconnect`` it reopens the port with
+        back-off, otherwise it sets ``ended`` and returns None from then on."""
+        if self._backlog:
+            return self._backlog.pop(0)
+        if self.ended:
+            time.sleep(timeout)
+            return None
+        if self.transport is None:
+            self._try_reconnect(timeout)
+            return None
+        return self._read_guarded(timeout)
+
+    def _read(self, timeout: float) -> Chunk | None:
+        raw = self.transport.read(timeout)
+        if not raw:
+            return None
+        now = time.time_ns()
+        msgs = self.decoder.feed(raw)
+        chunk = Chunk(raw, now, msgs)
+        if msgs:
+            self.last_frame_ns = now
+        clock = self.clock
+        for m in msgs:
+            if m.name == "hello":
+                self._on_hello(m)
+            dev = clock.unwrap(m.t_us)
+            clock.arrival(dev, now)
+            chunk.device_us.append(dev)
+            if m.name == "pong":
+                sent = self._pings.pop(m.fields["nonce"], None)
+                if sent is not None:
+                    clock.pong(dev, sent, now)
+                    self.rtt_ms = (now - sent) / 1e6
+                    self.rtt_min_ms = min(self.rtt_ms, self.rtt_min_ms or self.rtt_ms)
+        return chunk
+
+    def _on_hello(self, m: Message) -> None:
+        f = m.fields
+        if f["protocol"] != PROTOCOL_VERSION:
+            self.close()
+            raise UserError(f"{self.port}: the device speaks protocol {f['protocol']} "
+                            f"({f['firmware']}); this twr speaks {PROTOCOL_VERSION}: update "
+                            "the firmware or install a matching twr-toolkit")
+        if m.seq == 0:
+            self.clock.reset()  # a boot hello: the device clock restarted
+        self.hello = dict(f)
+
+    def _heartbeat(self) -> None:
+        now = time.monotonic()
+        if now >= self._next_ping:
+            self._nonce = self._nonce % 0xFFFFFFFE + 1  # 0 is reserved: it asks for hello
+            self._send_ping(self._nonce)
+            self._next_ping = now + self.heartbeat_s
+
+    def _send_ping(self, nonce: int) -> None:
+        t = time.time_ns()
+        if len(self._pings) >= PENDING_PINGS_MAX:
+            self._pings.pop(next(iter(self._pings)))
+        self._pings[nonce] = t
+        self.transport.write(encode("ping", {"nonce": nonce, "pc_t_us": t // 1000}))
+
+    # ------------------------------------------------------------ disconnects
+    def _lost_port(self, why: str) -> None:
+        self.close()
+        self.gaps.append(Gap(time.time_ns(), None, why))
+        self._flush_decoder()
+        if not self.reconnect:
+            self.ended = f"the device went away ({why})"
+        self._retry = 0
+        self._retry_at = time.monotonic() + BACKOFF_S[0]
+
+    def _flush_decoder(self) -> None:
+        """A frame cut by the disconnect must not glue itself to the first one after it."""
+        self.decoder.feed(b"\x00" if self.decoder.dialect != "text" else b"\n")
+
+    def _try_reconnect(self, timeout: float) -> None:
+        wait = self._retry_at - time.monotonic()
+        if wait > 0:
+            time.sleep(min(wait, timeout))
+            return
+        try:
+            self.transport = self._opener(self.port, self.baud)
+        except UserError:
+            self._retry += 1
+            self._retry_at = time.monotonic() + BACKOFF_S[min(self._retry, len(BACKOFF_S) - 1)]
+            return
+        self.reconnects += 1
+        self.gaps[-1].end_ns = time.time_ns()
+        self._next_ping = 0.0
+
+    # ------------------------------------------------------------ commands
+    def send(self, name: str, fields: dict) -> int:
+        """Send a PC -> device message; returns the seq it carries."""
+        if CATALOG[name].direction != "pc->device":
+            raise ValueError(f"{name} is not a command")
+        if self.transport is None:
+            raise UserError(f"{self.port} is not connected; cannot send {name}")
+        self._cmd_seq = (self._cmd_seq + 1) & 0xFFFF
+        try:
+            self.transport.write(encode(name, fields, seq=self._cmd_seq))
+        except Disconnected as e:
+            self._lost_port(str(e))
+            raise UserError(f"{self.port} went away while sending {name}") from None
+        return self._cmd_seq
+
+    def command(self, name: str, fields: dict, timeout: float = 1.0) -> dict:
+        """Send a command and wait for its ``ack``; returns the ack's fields.  Messages that
+        arrive meanwhile are kept for the next ``poll``."""
+        seq = self.send(name, fields)
+        want = CATALOG[name].msg_id
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            chunk = self._read_guarded(0.02)
+            if chunk is None:
+                continue
+            self._backlog.append(chunk)
+            for m in chunk.messages:
+                if m.name == "ack" and m.fields["cmd_id"] == want and m.fields["cmd_seq"] == seq:
+                    return dict(m.fields)
+        raise UserError(f"{self.port}: no ack for {name} within {timeout:g} s")
+
+    def _read_guarded(self, timeout: float) -> Chunk | None:
+        if self.transport is None:
+            return None
+        try:
+            self._heartbeat()
+            return self._read(timeout)
+        except Disconnected as e:
+            self._lost_port(str(e))
+            return None
+
+    # ------------------------------------------------------------ statistics
+    def stats(self) -> dict:
+        """Decoder counters (the keys of ``twr decode --json``) plus link health."""
+        s = self.decoder.stats
+        now = time.time_ns()
+        s.update({
+            "reconnects": self.reconnects,
+            "gaps": len(self.gaps),
+            "rtt_ms": self.rtt_ms,
+            "rtt_min_ms": self.rtt_min_ms,
+            "age_s": None if self.last_frame_ns is None else (now - self.last_frame_ns) / 1e9,
+            "clock_drift_ppm": self.clock.drift * 1e6,
+            "device_resets": self.clock.resets,
+        })
+        return s
