@@ -17,6 +17,7 @@ from .errors import UserError
 COMMAND_MODULES = (
     "link.commands",
     "link.logcmd",
+    "link.portcmds",
     "sim_devices.cli",
     "calibrate.cli",
     "identify.cli",

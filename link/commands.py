@@ -40,6 +40,10 @@ def register(sub) -> None:
                        description="Encode a burst of every catalog message in both dialects, "
                                    "mix in line noise, decode it back and print what came back.")
     p.add_argument("--rounds", type=int, default=20, help="messages of each kind to send (default 20)")
+    p.add_argument("--out", type=Path, default=Path("twr-demo.mcap"), metavar="FILE.mcap",
+                   help="where the demo writes its 10 s log of a virtual twip (default ./twr-demo.mcap)")
+    p.add_argument("--log-seconds", type=float, default=10.0, metavar="S",
+                   help="how long to log the virtual twip (default 10)")
     p.set_defaults(func=cmd_demo)
 
 
@@ -178,7 +182,32 @@ def cmd_demo(args) -> int:
         console.print(f"{dialect}: {len(back)}/{len(sent)} messages back, "
                       f"{'identical to what was sent' if same else 'MISMATCH'}\n", highlight=False)
     ok &= _demo_virtual_devices(console)
+    ok &= _demo_log(console, args.out, args.log_seconds)
     return 0 if ok else 1
+
+
+def _demo_log(console: Console, out: Path, seconds: float) -> bool:
+    """Log an in-process twip through the live link, as `twr log sim:twip` does."""
+    import argparse
+
+    from .logcmd import check_writable, log_session
+    from .mcaplog import read_records
+
+    check_writable(out)
+    console.print(f"logging a virtual twip for {seconds:g} s to {out} …", highlight=False)
+    summary = log_session(argparse.Namespace(
+        port="sim:twip?seed=1", out=out, duration=seconds, baud=115200, dialect="auto",
+        no_reconnect=True, quiet=True, json=False))
+    topics: dict[str, int] = {}
+    for item in read_records(out):
+        if isinstance(item, tuple):
+            topics[item[1].topic] = topics.get(item[1].topic, 0) + 1
+    json_msgs = sum(n for t, n in topics.items() if t.startswith("/twip/") and t != "/twip/raw")
+    same = json_msgs == summary["frames"] and summary["lost"] == summary["crc_errors"] == 0
+    console.print(f"log: {out.resolve()} — {json_msgs} messages on {len(topics)} channels, "
+                  f"{'every frame received is in it' if same else 'MISMATCH'}; open it in Foxglove "
+                  f"or run `twr export {out} --csv DIR`", highlight=False)
+    return same
 
 
 def _demo_virtual_devices(console: Console) -> bool:

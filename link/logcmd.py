@@ -87,6 +87,17 @@ def cmd_log(args) -> int:
     check_writable(args.out)
     if args.duration is not None and args.duration <= 0:
         raise UserError("--duration must be positive")
+    summary = log_session(args)
+    if args.json:
+        print(json.dumps(summary))
+    elif not args.quiet:
+        Console().print(_summary_table(summary))
+    return 0
+
+
+def log_session(args) -> dict:
+    """Log ``args.port`` to ``args.out`` until the duration, a signal, or the device leaves;
+    returns the summary.  The file is finished on every exit path."""
     stop = _Stop()
     old = {s: signal.signal(s, stop) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
@@ -96,7 +107,7 @@ def cmd_log(args) -> int:
             signal.signal(s, h)
 
 
-def _log(args, stop: _Stop) -> int:
+def _log(args, stop: _Stop) -> dict:
     session = Session(args.port, baud=args.baud, dialect=args.dialect,
                       reconnect=not args.no_reconnect)
     hello = session.open()
@@ -153,13 +164,8 @@ def _log(args, stop: _Stop) -> int:
         finally:
             log.close()
             session.close()
-    summary = _summary(session, args, start_ns, reason, log.messages)
     print(f"twr log: stopped: {reason}; {log.messages} messages in {args.out}", file=sys.stderr)
-    if args.json:
-        print(json.dumps(summary))
-    elif not args.quiet:
-        Console().print(_summary_table(summary))
-    return 0
+    return _summary(session, args, start_ns, reason, log.messages)
 
 
 def _stats_record(session: Session, rates: dict) -> dict:

@@ -181,7 +181,13 @@ class Session:
         if len(self._pings) >= PENDING_PINGS_MAX:
             self._pings.pop(next(iter(self._pings)))
         self._pings[nonce] = t
-        self.transport.write(encode("ping", {"nonce": nonce, "pc_t_us": t // 1000}))
+        self.transport.write(encode("ping", {"nonce": nonce, "pc_t_us": t // 1000},
+                                    dialect=self._tx_dialect))
+
+    @property
+    def _tx_dialect(self) -> str:
+        """Commands go out in the dialect the device speaks (binary until it is known)."""
+        return self.decoder.dialect or (self.dialect if self.dialect != "auto" else "binary")
 
     # ------------------------------------------------------------ disconnects
     def _lost_port(self, why: str) -> None:
@@ -221,7 +227,7 @@ class Session:
             raise UserError(f"{self.port} is not connected; cannot send {name}")
         self._cmd_seq = (self._cmd_seq + 1) & 0xFFFF
         try:
-            self.transport.write(encode(name, fields, seq=self._cmd_seq))
+            self.transport.write(encode(name, fields, seq=self._cmd_seq, dialect=self._tx_dialect))
         except Disconnected as e:
             self._lost_port(str(e))
             raise UserError(f"{self.port} went away while sending {name}") from None

@@ -68,7 +68,7 @@ class Device:
         self.state = "running" if kind != "motor-rig" else "idle"
         self.mode = "run" if kind != "motor-rig" else "idle"
         self._last_cmd: float | None = None
-        self._rx = Decoder(self.dialect)
+        self._rx = Decoder("auto")  # the firmware accepts commands in either dialect
         self._out: list[tuple[str, bytes]] = []
         self.imu_model = ImuErrorModel.draw(self.rng)
         self.imu = Imu(self.imu_model, self.rng)

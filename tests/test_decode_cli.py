@@ -72,10 +72,14 @@ def test_decode_truncated_tail_warns_but_keeps_what_decoded(twr, tmp_path):
     assert "incomplete frame" in r.stderr
 
 
-def test_demo_round_trips(twr):
-    r = twr("demo")
+def test_demo_round_trips_and_logs_a_virtual_twip(twr, tmp_path):
+    out = tmp_path / "demo.mcap"
+    r = twr("demo", "--out", out, "--log-seconds", "3")
     assert r.returncode == 0, r.stderr
     assert "identical to what was sent" in r.stdout and "MISMATCH" not in r.stdout
+    text = " ".join(r.stdout.split())  # rich wraps long lines
+    assert "every frame received is in it" in text and "demo.mcap" in text
+    assert out.stat().st_size > 10000
 
 
 def test_console_script_help():

@@ -1,0 +1,198 @@
+"""``twr info``, ``twr ports`` and ``twr bt setup``."""
+
+from __future__ import annotations
+
+import json
+import re
+import time
+
+from rich.console import Console
+from rich.table import Table
+
+from .errors import UserError
+from .session import Session
+from .transport import Disconnected, SerialTransport
+
+AT_BAUD = 38400          # HC-05 AT mode (KEY pin high at power-on)
+AT_TIMEOUT_S = 1.0
+BT_HINTS = ("bluetooth", "bthenum", "rfcomm")
+SIM_PORTS = ("sim:twip", "sim:twmr", "sim:motor-rig")
+
+
+def register(sub) -> None:
+    p = sub.add_parser("info", help="identify the device on a port and show one second of rates",
+                       description="Connect, print the device's hello, and count one second of "
+                                   "telemetry per message.")
+    p.add_argument("port", help="port string (see `twr log --help`)")
+    p.add_argument("--baud", type=int, default=115200)
+    p.add_argument("--seconds", type=float, default=1.0, help="how long to count rates (default 1)")
+    p.add_argument("--json", action="store_true", help="one JSON object on stdout")
+    p.set_defaults(func=cmd_info)
+
+    p = sub.add_parser("ports", help="list the serial ports found, Bluetooth ones marked",
+                       description="List serial ports (pyserial), marking Bluetooth ones "
+                                   "(BlueZ rfcomm, Windows BTHENUM, macOS Bluetooth).")
+    p.add_argument("--json", action="store_true", help="one JSON list on stdout")
+    p.set_defaults(func=cmd_ports)
+
+    p = sub.add_parser("bt", help="Bluetooth module set-up")
+    bt = p.add_subparsers(dest="bt_command", metavar="COMMAND", required=True)
+    s = bt.add_parser("setup", help="configure an HC-05 in AT mode: name, UART rate, PIN",
+                      description="Configure an HC-05 Bluetooth module in AT mode (KEY pin high at "
+                                  "power-on, 38400 baud) and verify every answer.")
+    s.add_argument("port", help="the USB-serial adapter the module is wired to")
+    s.add_argument("--name", required=True, help="Bluetooth name (up to 32 characters)")
+    s.add_argument("--baud", type=int, default=115200, help="UART rate for data mode (default 115200)")
+    s.add_argument("--pin", help="pairing PIN, 4 digits (default: leave as is)")
+    s.add_argument("--at-baud", type=int, default=AT_BAUD, help=f"AT mode rate (default {AT_BAUD})")
+    s.set_defaults(func=cmd_bt_setup)
+
+
+# ---------------------------------------------------------------- info
+
+def cmd_info(args) -> int:
+    if args.seconds <= 0:
+        raise UserError("--seconds must be positive")
+    with Session(args.port, baud=args.baud, reconnect=False) as s:
+        hello = s.open()
+        start = dict(s.decoder.stats["by_message"])
+        t0 = time.monotonic()
+        while time.monotonic() - t0 < args.seconds and not s.ended:
+            s.poll(0.05)
+        elapsed = time.monotonic() - t0
+        stats = s.stats()
+    rates = {k: (v - start.get(k, 0)) / elapsed for k, v in stats["by_message"].items()
+             if k not in ("pong", "hello")}
+    if args.json:
+        print(json.dumps({"port": args.port, "hello": hello, "rates_hz": rates,
+                          "rtt_ms": stats["rtt_ms"], "crc_errors": stats["crc_errors"],
+                          "framing_errors": stats["framing_errors"], "lost": stats["lost"],
+                          "dialect": stats["dialect"]}))
+        return 0
+    console = Console()
+    rtt = "-" if stats["rtt_ms"] is None else f"{stats['rtt_ms']:.1f} ms"
+    console.print(f"[bold]{hello['robot']}[/] on {args.port}: board {hello['board']}, firmware "
+                  f"{hello['firmware']}, protocol {hello['protocol']}, serial {hello['serial']}, "
+                  f"{stats['dialect']} dialect, round trip {rtt}", highlight=False)
+    t = Table(title=f"rates over {elapsed:.1f} s")
+    t.add_column("message")
+    t.add_column("rate [Hz]", justify="right")
+    for k, v in rates.items():
+        t.add_row(k, f"{v:.1f}")
+    console.print(t)
+    return 0
+
+
+# ---------------------------------------------------------------- ports
+
+def list_ports() -> list[dict]:
+    from serial.tools import list_ports as lp
+
+    out = []
+    for p in sorted(lp.comports(), key=lambda p: p.device):
+        text = f"{p.device} {p.description} {p.hwid}".lower()
+        out.append({"port": p.device, "description": p.description, "hwid": p.hwid,
+                    "bluetooth": any(h in text for h in BT_HINTS)})
+    return out
+
+
+def cmd_ports(args) -> int:
+    ports = list_ports()
+    if args.json:
+        print(json.dumps(ports))
+        return 0
+    console = Console()
+    if not ports:
+        console.print("no serial ports found (plug the adapter in; for an HC-05 on Linux bind it "
+                      "with `sudo rfcomm bind 0 <address>` to get /dev/rfcomm0)")
+    else:
+        t = Table(title="serial ports")
+        for c in ("port", "bluetooth", "description", "hwid"):
+            t.add_column(c)
+        for p in ports:
+            t.add_row(p["port"], "yes" if p["bluetooth"] else "", p["description"], p["hwid"])
+        console.print(t)
+    console.print(f"virtual devices, no hardware needed: {', '.join(SIM_PORTS)}", highlight=False)
+    return 0
+
+
+# ---------------------------------------------------------------- bt setup
+
+class AtPort:
+    """Line-oriented AT exchange with an HC-05: command + CR LF, replies end in OK or ERROR."""
+
+    def __init__(self, port: str, baud: int) -> None:
+        self.port, self.baud = port, baud
+        self.t = SerialTransport(port, baud)
+
+    def ask(self, cmd: str, timeout: float = AT_TIMEOUT_S) -> list[str]:
+        self.t.write(cmd.encode("ascii") + b"\r\n")
+        buf = b""
+        deadline = time.monotonic() + timeout
+        try:
+            while time.monotonic() < deadline:
+                buf += self.t.read(0.05)
+                lines = buf.decode("ascii", "replace").split("\r\n")
+                done = [x for x in lines[:-1] if x == "OK" or x.startswith("ERROR")]
+                if done:
+                    return [x for x in lines[:-1] if x]
+        except Disconnected as e:
+            raise UserError(f"{self.port} went away during the AT session ({e})") from None
+        return [x for x in buf.decode("ascii", "replace").split("\r\n") if x] or []
+
+    def must(self, cmd: str) -> list[str]:
+        reply = self.ask(cmd)
+        if not reply or reply[-1] != "OK":
+            raise UserError(f"{cmd} was answered {' / '.join(reply) or 'with nothing'}; "
+                            f"{_hc05_error_hint(reply)}")
+        return reply[:-1]
+
+    def close(self) -> None:
+        self.t.close()
+
+
+def _hc05_error_hint(reply: list[str]) -> str:
+    codes = {"3": "the name is too long (32 characters at most)",
+             "4": "the name is empty", "F": "the PIN is empty", "10": "the PIN is too long",
+             "12": "that baud rate is not one the module supports (4800 … 1382400)",
+             "0": "the module does not know this command (an HC-06 or another firmware?)"}
+    m = re.match(r"ERROR:\((\w+)\)", reply[-1]) if reply else None
+    return codes.get(m.group(1).upper(), f"module error {m.group(1)}") if m else \
+        "the module did not answer; is it still in AT mode?"
+
+
+def cmd_bt_setup(args) -> int:
+    if len(args.name) > 32 or not args.name:
+        raise UserError("--name must be 1 to 32 characters")
+    if args.pin is not None and not re.fullmatch(r"\d{4}", args.pin):
+        raise UserError("--pin must be 4 digits, e.g. --pin 1234")
+    at = AtPort(args.port, args.at_baud)
+    console = Console()
+    try:
+        if not any(at.ask("AT")[-1:] == ["OK"] for _ in range(3)):
+            raise UserError(
+                f"no answer to AT on {args.port} at {args.at_baud} baud: the module is not in AT "
+                "mode; power it off, hold its KEY/EN button (or pin 34 high) while powering it "
+                "on, wait for the LED to blink slowly (every 2 s), and run this again")
+        version = at.must("AT+VERSION?")
+        console.print(f"HC-05 found: {' '.join(version)}", highlight=False)
+        at.must(f"AT+NAME={args.name}")
+        at.must(f"AT+UART={args.baud},0,0")
+        if args.pin is not None:
+            at.must(f"AT+PSWD={args.pin}")
+        checks = [("AT+NAME?", f"+NAME:{args.name}"), ("AT+UART?", f"+UART:{args.baud},0,0")]
+        if args.pin is not None:
+            checks.append(("AT+PSWD?", f"+PSWD:{args.pin}"))
+        for cmd, want in checks:
+            got = at.must(cmd)
+            if got != [want]:
+                raise UserError(f"{cmd} reads back {' '.join(got) or 'nothing'} instead of {want}; "
+                                "the setting did not stick, run the set-up again")
+            console.print(f"  {want[1:]}  ✓", highlight=False)
+    finally:
+        at.close()
+    console.print(f"configured: name {args.name}, UART {args.baud} 8N1"
+                  f"{', PIN ' + args.pin if args.pin else ''}. Power-cycle the module without "
+                  f"KEY to leave AT mode; the robot's port then runs at {args.baud} baud.",
+                  highlight=False)
+    return 0
