@@ -94,13 +94,9 @@ class McapLog:
         return cid
 
     def add(self, msg, device_us: int, log_ns: int, publish_ns: int) -> None:
-        doc = {"seq": msg.seq, "t_us": device_us, **msg.fields}
-        text = json.dumps(doc, separators=(",", ":"))
-        if "NaN" in text or "Infinity" in text:  # not JSON: Foxglove would reject the record
-            text = json.dumps({k: (None if isinstance(v, float) and not math.isfinite(v) else v)
-                               for k, v in doc.items()}, separators=(",", ":"))
-        self._w.add_message(self._channel(msg.name), log_time=log_ns, data=text.encode(),
-                            publish_time=publish_ns, sequence=msg.seq)
+        self._w.add_message(self._channel(msg.name), log_time=log_ns,
+                            data=to_json(msg, device_us), publish_time=publish_ns,
+                            sequence=msg.seq)
         self.messages += 1
 
     def raw(self, data: bytes, log_ns: int) -> None:
@@ -134,6 +130,42 @@ class McapLog:
             os.fsync(self._f.fileno())
         finally:
             self._f.close()
+
+
+def _json_encoder(m):
+    """A printf template per message: the same text as ``json.dumps`` with compact
+    separators, at a third of its cost (the logger's hot path)."""
+    parts, kinds = ['{"seq":%d,"t_us":%d'], []
+    for f in m.fields:
+        kind = "s" if f.wire == "enum" or f.wire.startswith("str") else "f" if f.is_float else "i"
+        parts.append(f',"{f.name}":%{"r" if kind == "f" else "s" if kind == "s" else "d"}')
+        kinds.append(kind)
+    fmt = "".join(parts) + "}"
+    names = m.field_names
+    strings = [i for i, k in enumerate(kinds) if k == "s"]
+    floats = "f" in kinds
+
+    def encode(msg, device_us: int) -> bytes:
+        f = msg.fields
+        vals = [f[n] for n in names]
+        for i in strings:
+            vals[i] = json.dumps(vals[i])
+        text = fmt % (msg.seq, device_us, *vals)
+        if floats and ("nan" in text or "inf" in text):  # not JSON: write null instead
+            doc = {"seq": msg.seq, "t_us": device_us,
+                   **{k: (None if isinstance(v, float) and not math.isfinite(v) else v)
+                      for k, v in f.items()}}
+            text = json.dumps(doc, separators=(",", ":"))
+        return text.encode()
+    return encode
+
+
+_ENCODERS = {name: _json_encoder(m) for name, m in CATALOG.items()}
+
+
+def to_json(msg, device_us: int) -> bytes:
+    """``{"seq", "t_us", <fields>}`` of a decoded message, as logged (compact JSON)."""
+    return _ENCODERS[msg.name](msg, device_us)
 
 
 # ---------------------------------------------------------------- reading

@@ -19,6 +19,7 @@ raises :class:`Disconnected` from ``read`` or ``write``, never a crash.
 from __future__ import annotations
 
 import errno
+import time
 from abc import ABC, abstractmethod
 
 import serial
@@ -31,6 +32,9 @@ CAN_ID_FROM_DEVICE = 0x1F0
 CAN_ID_TO_DEVICE = 0x1F1
 CAN_DEFAULT_BITRATE = 500_000
 CAN_DRAIN_MAX = 256  # frames taken per read after the first, so one read stays short
+# While data flows, let this much gather before each read: one wake-up per batch instead of
+# per frame keeps a 1 kHz stream under 5 % of a core (bench_logger), for 10 ms of latency.
+COALESCE_S = 0.010
 
 
 class Disconnected(Exception):
@@ -71,13 +75,21 @@ class SerialTransport(Transport):
         except (serial.SerialException, OSError, ValueError) as e:
             raise UserError(_open_error(port, e)) from None
         self._timeout = 0.1
+        self._streaming = False
 
     def read(self, timeout: float) -> bytes:
         try:
+            if self._streaming:  # data was flowing: let more gather, wake up once per batch
+                time.sleep(min(COALESCE_S, timeout))
+            n = self.ser.in_waiting
+            if n:
+                return self.ser.read(n)
             if timeout != self._timeout:
                 self.ser.timeout = self._timeout = timeout
-            data = self.ser.read(1)
+            data = self.ser.read(1)  # blocks in select until a byte or the timeout
+            self._streaming = bool(data)
             if data:
+                time.sleep(min(COALESCE_S, timeout))
                 n = self.ser.in_waiting
                 if n:
                     data += self.ser.read(n)
