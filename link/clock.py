@@ -18,7 +18,8 @@ import numpy as np
 
 WRAP_US = 1 << 32
 RESET_JUMP_US = 1_000_000  # time going back by more than this (and not a wrap) is a reset
-SYNC_WINDOW = 64           # ping/pong pairs kept for the offset and drift fit
+SYNC_BUCKET_US = 1_000_000  # of the pongs in each second of device time keep the fastest
+SYNC_WINDOW = 300           # seconds (buckets) kept for the offset and drift fit
 MIN_DRIFT_SPAN_US = 2_000_000  # device time the pairs must span before drift is fitted
 
 
@@ -27,7 +28,7 @@ class DeviceClock:
         self.resets = 0
         self._last_raw: int | None = None
         self._base = 0  # added to raw stamps: wraps so far, in us
-        self._pairs: deque = deque(maxlen=SYNC_WINDOW)  # (device_us, host_mid_ns, rtt_ns)
+        self._pairs: deque = deque(maxlen=SYNC_WINDOW)  # [device_us, host_mid_ns, rtt_ns]
         self._arrival_offset: float | None = None  # min over arrivals of host_ns - device_ns
         self.offset_ns = 0.0
         self.drift = 0.0  # host seconds per device second, minus 1
@@ -62,14 +63,20 @@ class DeviceClock:
                 self.offset_ns, self.drift = off, 0.0
 
     def pong(self, device_us: int, sent_ns: int, received_ns: int) -> None:
-        self._pairs.append((device_us, (sent_ns + received_ns) / 2, received_ns - sent_ns))
+        pair = [device_us, (sent_ns + received_ns) / 2, received_ns - sent_ns]
+        last = self._pairs[-1] if self._pairs else None
+        if last is not None and last[0] // SYNC_BUCKET_US == device_us // SYNC_BUCKET_US:
+            if pair[2] < last[2]:  # the quickest round trip of the second bounds best
+                self._pairs[-1] = pair
+        else:
+            self._pairs.append(pair)
         self._fit()
 
     def _fit(self) -> None:
         dev = np.array([p[0] for p in self._pairs], float)
         mid = np.array([p[1] for p in self._pairs], float)
         rtt = np.array([p[2] for p in self._pairs], float)
-        good = rtt <= np.median(rtt)  # queued pongs only add noise
+        good = rtt <= np.median(rtt)  # slow round trips (queued pongs) only add noise
         dev, mid = dev[good], mid[good]
         if dev.max() - dev.min() >= MIN_DRIFT_SPAN_US and len(dev) >= 3:
             t0, m0 = dev.mean(), mid.mean()  # centred: host times are ~1.7e18 ns
