@@ -878,7 +878,7 @@ static inline int twr_text_set_stream_rate(char *out, size_t cap, uint16_t seq, 
     return twr_text_finish(out, cap, n);
 }
 
-/* ---- set_calibration (0x44, pc->device): IMU sensor error model (imu_tk: x = K T (raw - b)) and the gyro biquad. */
+/* ---- set_calibration (0x44, pc->device): IMU sensor error model (imu_tk: x = T K (raw - b)) and the gyro biquad. */
 #define TWR_ID_SET_CALIBRATION 0x44
 #define TWR_SIZE_SET_CALIBRATION 114  /* unstuffed frame bytes */
 #define TWR_SCHEMA_SET_CALIBRATION 0x71

@@ -259,7 +259,7 @@ _T = (
         F("rate_hz", "f32", "Hz", "stream rate"),
     )),
     MessageDef(0x44, "set_calibration", PC_TO_DEVICE,
-               "IMU sensor error model (imu_tk: x = K T (raw - b)) and the gyro biquad.", (
+               "IMU sensor error model (imu_tk: x = T K (raw - b)) and the gyro biquad.", (
         F("acc_scale_x", "f32", "(m/s^2)/count", "accelerometer scale x"),
         F("acc_scale_y", "f32", "(m/s^2)/count", "accelerometer scale y"),
         F("acc_scale_z", "f32", "(m/s^2)/count", "accelerometer scale z"),

@@ -19,7 +19,7 @@ from calibrate.mahony import Mahony
 from link import Decoder, encode
 from link.catalog import BY_ID, CATALOG
 
-from .imu import ImuErrorModel, Imu, TriadModel
+from .imu import G, ImuErrorModel, Imu, TriadModel
 from .motor import COUNTS_PER_REV, CurrentSensor, MotorParams
 from .programme import CalibrationProgramme
 from .robots import (TRAJECTORIES, Rig, Twip, TwipParams, TwipSmc, Twmr, TwmrDisturbance,
@@ -210,9 +210,9 @@ class Device:
         elif self.kind == "twip":
             omega, force = self.plant.imu_truth()
         elif self.kind == "twmr":
-            omega, force = np.array([0.0, 0.0, self.plant.w]), np.array([0.0, 0.0, 9.81])
+            omega, force = np.array([0.0, 0.0, self.plant.w]), np.array([0.0, 0.0, G])
         else:
-            omega, force = np.zeros(3), np.array([0.0, 0.0, 9.81])
+            omega, force = np.zeros(3), np.array([0.0, 0.0, G])
         self._imu_last = self.imu.sample(omega, force, TICK, average_over=8)
         if k % 10 == 0:
             self._control()

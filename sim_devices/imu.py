@@ -1,9 +1,9 @@
 """MPU9250 gyro and accelerometer through a sensor error model (thesis Table B.2, Appendix C.2.1).
 
-The error model is imu_tk's: a calibrated vector is ``x = K T (raw − b)`` with ``K`` the
+The error model is imu_tk's: a calibrated vector is ``x = T K (raw − b)`` with ``K`` the
 diagonal scale [SI/count], ``T`` the misalignment (accelerometer: 3 angles, upper
 triangular; gyro: 6 angles) and ``b`` the bias [count].  The simulated sensor inverts it:
-``raw = (K T)⁻¹ x_true + b + noise``, quantised to int16 and saturated.  Tolerances and noise
+``raw = (T K)⁻¹ x_true + b + noise``, quantised to int16 and saturated.  Tolerances and noise
 densities are the MPU9250 datasheet's (PS-MPU-9250A-01).
 """
 
@@ -42,7 +42,7 @@ def gyro_misalignment(g_yz: float, g_zy: float, g_xz: float, g_zx: float, g_xy: 
 
 @dataclass(frozen=True)
 class TriadModel:
-    """One triad's error model: x = K T (raw − b)."""
+    """One triad's error model: x = T K (raw − b) (imu_tk's order: scale, then misalignment)."""
 
     scale: tuple      # K diagonal [SI/count]
     misalignment: tuple  # angles [rad], imu_tk order (3 for accel, 6 for gyro)
@@ -54,12 +54,12 @@ class TriadModel:
         return accel_misalignment(*m) if len(m) == 3 else gyro_misalignment(*m)
 
     @cached_property
-    def KT(self) -> np.ndarray:
-        return np.diag(self.scale) @ self.T
+    def TK(self) -> np.ndarray:
+        return self.T @ np.diag(self.scale)
 
     def apply(self, raw: np.ndarray) -> np.ndarray:
         """Calibrated SI vector(s) from raw counts (…, 3)."""
-        return (np.asarray(raw, float) - np.asarray(self.bias)) @ self.KT.T
+        return (np.asarray(raw, float) - np.asarray(self.bias)) @ self.TK.T
 
     def as_dict(self) -> dict:
         return {"scale": list(self.scale), "misalignment": list(self.misalignment),
@@ -98,7 +98,7 @@ class ImuErrorModel:
     def as_dict(self) -> dict:
         return {"accel": self.accel.as_dict(), "gyro": self.gyro.as_dict(),
                 "gyro_fs_dps": self.gyro_fs_dps, "accel_fs_g": self.accel_fs_g,
-                "model": "x = K T (raw - b); K [SI/count], T imu_tk misalignment [rad], b [count]"}
+                "model": "x = T K (raw - b); K [SI/count], T imu_tk misalignment [rad], b [count]"}
 
 
 class Imu:
@@ -108,8 +108,8 @@ class Imu:
                  gyro_bias_walk_dps_rths: float = 0.002) -> None:
         self.model = model
         self.rng = rng
-        self._inv_a = np.linalg.inv(model.accel.KT)
-        self._inv_g = np.linalg.inv(model.gyro.KT)
+        self._inv_a = np.linalg.inv(model.accel.TK)
+        self._inv_g = np.linalg.inv(model.gyro.TK)
         lsb_g = GYRO_LSB_PER_DPS[model.gyro_fs_dps]
         lsb_a = ACCEL_LSB_PER_G[model.accel_fs_g]
         self._g_noise = GYRO_NOISE_DPS_RTHZ * math.sqrt(BANDWIDTH_HZ) * lsb_g  # counts rms

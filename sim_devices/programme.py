@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-GRAVITY = 9.81
+from .imu import G as GRAVITY  # standard gravity [m/s²], one value for the whole simulator
 
 
 def _qmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:

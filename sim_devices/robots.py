@@ -15,9 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .imu import G as GRAVITY  # standard gravity [m/s²], one value for the whole simulator
 from .motor import Motor, MotorParams
-
-GRAVITY = 9.81
 
 
 # ------------------------------------------------------------------------- TWIP

@@ -6,7 +6,7 @@ import numpy as np
 
 import link
 from sim_devices.device import Device
-from sim_devices.imu import ImuErrorModel
+from sim_devices.imu import G, ImuErrorModel
 from sim_devices.motor import COUNTS_PER_REV, MotorParams
 from sim_devices.ports import SimPort
 from sim_devices.robots import (TRAJECTORIES, Twip, TwipSmc, Twmr, TwmrDisturbance, WheelPid,
@@ -116,9 +116,9 @@ def test_imu_error_model_is_within_datasheet_and_invertible():
     for got, nom in zip(model.accel.scale + model.gyro.scale, nominal.accel.scale + nominal.gyro.scale):
         assert abs(got / nom - 1) <= 0.03
     assert all(abs(m) <= 0.02 for m in model.accel.misalignment + model.gyro.misalignment)
-    raw = np.array([dev.imu.sample(np.zeros(3), np.array([0, 0, 9.81]))[1] for _ in range(500)])
+    raw = np.array([dev.imu.sample(np.zeros(3), np.array([0, 0, G]))[1] for _ in range(500)])
     a = model.accel.apply(raw.mean(axis=0))
-    assert np.allclose(a, [0, 0, 9.81], atol=0.02)
+    assert np.allclose(a, [0, 0, G], atol=0.02)
 
 
 def test_watchdog_stops_the_motor_and_reports_it():
