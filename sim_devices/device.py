@@ -80,7 +80,7 @@ class Device:
         self.duty = [0.0, 0.0]
         self.gains: dict = {}
         self._imu_last = (np.zeros(3, np.int16), np.zeros(3, np.int16))
-        self.fusion = Mahony(kp=2.0, ki=0.02)
+        self.fusion = Mahony.plain(kp=2.0, ki=0.02)  # the firmware runs the paper's filter
         self.trajectory = trajectory
         self.disturbance_level, self.slope_deg = disturbance, slope_deg
         if kind == "twip":
@@ -183,6 +183,7 @@ class Device:
         elif msg.name == "set_calibration":
             self.calibration = dict(f)
             self._triads = _triads_from(f)
+            self.fusion.reset_bias()  # the old bias estimate belongs to the old model
         self.emit("ack", {"cmd_id": m.msg_id, "cmd_seq": msg.seq, "status": status})
 
     # ----------------------------------------------------------- time
@@ -205,8 +206,10 @@ class Device:
         k = round(t / TICK)
         if self.programme is not None:
             omega, force = self.programme.truth(t)
-            if self.programme.done(t):
-                self.programme, self.mode, self.state = None, "idle", "idle"
+            if self.programme.done(t) and self.state == "calibrating":
+                # done: the person puts it down in the last pose and lets go of nothing
+                # until the PC changes mode (the robot is still in their hands)
+                self.mode, self.state = "idle", "idle"
         elif self.kind == "twip":
             omega, force = self.plant.imu_truth()
         elif self.kind == "twmr":

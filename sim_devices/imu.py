@@ -15,9 +15,7 @@ from functools import cached_property
 
 import numpy as np
 
-G = 9.80665
-GYRO_LSB_PER_DPS = {250: 131.0, 500: 65.5, 1000: 32.8, 2000: 16.4}
-ACCEL_LSB_PER_G = {2: 16384.0, 4: 8192.0, 8: 4096.0, 16: 2048.0}
+from calibrate.mpu9250 import ACCEL_LSB_PER_G, G, GYRO_LSB_PER_DPS
 
 # datasheet figures
 GYRO_NOISE_DPS_RTHZ = 0.01       # rate noise spectral density

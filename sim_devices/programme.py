@@ -2,7 +2,8 @@
 
 Like a hand-held session for imu_tk-style calibration: a long still period first, then
 static poses held a few seconds each (the six faces and tilted poses, in random order,
-each a few degrees off), joined by smooth rotations at constant body rate.
+each a few degrees off), joined by rotations about a fixed axis with a minimum-jerk angle
+profile, so the rate starts and ends at zero as a hand's does.
 """
 
 from __future__ import annotations
@@ -81,7 +82,9 @@ class CalibrationProgramme:
         axis = rel[1:] / (np.linalg.norm(rel[1:]) or 1.0)
         dur = t1 - t0
         s = (t - t0) / dur
-        return _qmul(qa, _axis_angle(axis, angle * s)), axis * angle / dur
+        shape = s * s * s * (10 - 15 * s + 6 * s * s)  # minimum jerk: 0 → 1, zero rate at ends
+        rate = 30 * s * s * (1 - s) * (1 - s) / dur
+        return _qmul(qa, _axis_angle(axis, angle * shape)), axis * angle * rate
 
     def truth(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """(body rate [rad/s], specific force in the sensor frame [m/s²])."""

@@ -1,0 +1,288 @@
+"""``twr calibrate imu|apply|live|export`` and ``twr fuse``."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from link.commands import atomic_write
+from link.errors import UserError
+
+from . import allan, ferraris, inputs, multipos
+from .biquad import Biquad, design
+from .mahony import Mahony, euler
+from .model import ImuCalibration
+from .mpu9250 import G, accel_si_per_count, gyro_si_per_count
+
+NOISE_MIN_S = 20.0   # a still period this long is used for the Allan deviation
+
+
+def register(sub) -> None:
+    p = sub.add_parser("calibrate", help="IMU calibration: fit, apply, live session, firmware export")
+    cs = p.add_subparsers(dest="calibrate_command", metavar="COMMAND", required=True)
+
+    c = cs.add_parser("imu", help="fit the sensor error model to a recording",
+                      description="Fit calibrated = T·K·(raw − b) for the accelerometer and the "
+                                  "gyroscope (imu_tk model) to a hand-turned session or a six-face "
+                                  "session; static intervals are found in the data.")
+    c.add_argument("input", type=Path, help="MCAP log with imu_raw, or CSV t,ax,ay,az,gx,gy,gz")
+    c.add_argument("--out", type=Path, required=True, metavar="CALIB.json")
+    c.add_argument("--report", type=Path, metavar="DIR", help="write figures (PNG) and summary.md here")
+    c.add_argument("--method", choices=("auto", "multipos", "ferraris"), default="auto",
+                   help="auto: multi-position when the poses allow it, else six faces + turns")
+    c.add_argument("--sections", type=Path, metavar="FILE.json",
+                   help="for ferraris: the sample ranges of x_p … z_a and x_rot … z_rot (imucal format)")
+    c.add_argument("--noise", type=Path, metavar="STATIC",
+                   help="a long still recording (same format) for the Allan deviation")
+    c.add_argument("--gravity", type=float, default=G, help=f"local gravity [m/s²] (default {G})")
+    inputs.add_unit_options(c)
+    c.set_defaults(func=cmd_imu)
+
+    c = cs.add_parser("apply", help="apply a calibration to a recording; writes SI CSV")
+    c.add_argument("calib", type=Path, metavar="CALIB.json")
+    c.add_argument("input", type=Path)
+    c.add_argument("--out", type=Path, required=True, metavar="OUT.csv",
+                   help="t,ax,ay,az,gx,gy,gz in s, m/s², rad/s")
+    c.add_argument("--filter-hz", type=float, metavar="HZ", help="also low-pass with a biquad at HZ")
+    inputs.add_unit_options(c)
+    c.set_defaults(func=cmd_apply)
+
+    c = cs.add_parser("live", help="guided calibration on a live device, optionally uploaded to it")
+    c.add_argument("port", help="port string, e.g. /dev/rfcomm0 or sim:twip?fast=1")
+    c.add_argument("--out", type=Path, required=True, metavar="CALIB.json")
+    c.add_argument("--poses", type=int, default=18, help="static poses to capture (default 18)")
+    c.add_argument("--baud", type=int, default=115200)
+    c.add_argument("--upload", action="store_true",
+                   help="send the result to the robot (set_calibration) and check what it then reports")
+    c.add_argument("--timeout", type=float, default=600.0, help="give up after S seconds (default 600)")
+    c.set_defaults(func=cmd_live)
+
+    c = cs.add_parser("export", help="write a calibration as a C header for the firmware")
+    c.add_argument("calib", type=Path, metavar="CALIB.json")
+    c.add_argument("--c-header", type=Path, required=True, metavar="FILE.h")
+    c.add_argument("--accel-fs", type=int, choices=(2, 4, 8, 16), help="if not recorded in the calibration")
+    c.add_argument("--gyro-fs", type=int, choices=(250, 500, 1000, 2000))
+    c.add_argument("--filter-hz", type=float, default=20.0, help="biquad cut-off (default 20 Hz)")
+    c.add_argument("--sample-rate", type=float, default=1000.0, help="firmware IMU rate (default 1000 Hz)")
+    c.set_defaults(func=cmd_export)
+
+    f = sub.add_parser("fuse", help="attitude from gyroscope and accelerometer (Mahony)",
+                       description="Run the Mahony filter over a recording; writes "
+                                   "t,qw,qx,qy,qz,roll,pitch,yaw (quaternion sensor→earth, z up; "
+                                   "angles intrinsic z-y-x in rad).")
+    f.add_argument("input", type=Path, help="MCAP log, CSV t,ax,ay,az,gx,gy,gz, or a BROAD .mat trial")
+    f.add_argument("--out", type=Path, required=True, metavar="ATTITUDE.csv")
+    f.add_argument("--calib", type=Path, metavar="CALIB.json", help="calibrate first")
+    f.add_argument("--kp", type=float, default=0.15, help="proportional gain [1/s] (default 0.15)")
+    f.add_argument("--ki", type=float, default=0.001, help="integral gain [1/s²] (default 0.001)")
+    f.add_argument("--sample-rate", type=float, metavar="HZ", help="override the rate found in the data")
+    f.add_argument("--plain", action="store_true", help="the paper's filter: no rest detection, no start-up schedule")
+    inputs.add_unit_options(f)
+    f.set_defaults(func=cmd_fuse)
+
+
+# ---------------------------------------------------------------- imu
+
+def _progress(msg: str) -> None:
+    print(f"twr calibrate: {msg}", file=sys.stderr, flush=True)
+
+
+def fit(rec: inputs.Recording, method: str = "auto", sections=None, gravity: float = G,
+        progress=_progress) -> ImuCalibration:
+    if method == "ferraris" or sections is not None:
+        cal = ferraris.calibrate(rec.t, rec.acc, rec.gyr, gravity, sections)
+    elif method == "multipos":
+        cal = multipos.calibrate(rec.t, rec.acc, rec.gyr, gravity, progress)
+    else:
+        try:
+            cal = multipos.calibrate(rec.t, rec.acc, rec.gyr, gravity, progress)
+        except UserError as e:
+            if "distinct orientations" not in str(e):
+                raise
+            progress(f"{e}; trying six faces and three turns")
+            cal = ferraris.calibrate(rec.t, rec.acc, rec.gyr, gravity)
+    return cal
+
+
+def _with_noise(cal: ImuCalibration, rec: inputs.Recording, noise_rec: inputs.Recording | None):
+    from dataclasses import replace
+
+    from .static import detect
+
+    src = noise_rec
+    if src is None:  # the longest still period of the session itself, if long enough
+        ivs = detect(rec.t, rec.acc, 5.0)
+        best = max(ivs, key=len, default=None)
+        if best is None or rec.t[best.stop - 1] - rec.t[best.start] < NOISE_MIN_S:
+            return cal
+        sl = slice(best.start, best.stop)
+        acc, gyr, fs = rec.acc[sl], rec.gyr[sl], rec.sample_rate
+    else:
+        acc, gyr, fs = noise_rec.acc, noise_rec.gyr, noise_rec.sample_rate
+    acc_c, gyr_c = cal.apply(acc, gyr)
+    noise = {"gyro": allan.noise_parameters(gyr_c, fs), "accel": allan.noise_parameters(acc_c, fs),
+             "duration_s": len(acc) / fs,
+             "units": {"gyro_random_walk": "rad/s/sqrt(Hz) (= rad/sqrt(s))",
+                       "accel_random_walk": "m/s^2/sqrt(Hz)", "bias_instability": "rad/s, m/s^2"}}
+    return replace(cal, noise=noise)
+
+
+def cmd_imu(args) -> int:
+    rec = inputs.read(args.input, args)
+    noise_rec = inputs.read(args.noise, args) if args.noise else None
+    sections = None
+    if args.sections:
+        try:
+            doc = json.loads(args.sections.read_text())
+        except (OSError, json.JSONDecodeError) as e:
+            raise UserError(f"--sections {args.sections}: {e}") from None
+        sections = ferraris.sections_from_list(doc, len(rec.t))
+    _progress(f"{len(rec.t)} samples at {rec.sample_rate:.1f} Hz from {args.input}")
+    cal = fit(rec, args.method, sections, args.gravity)
+    cal = _with_noise(cal, rec, noise_rec)
+    from dataclasses import replace
+
+    cal = replace(cal, source=rec.source)
+    atomic_write(args.out, cal.to_json().encode())
+    q = cal.quality
+    print(f"{cal.method}: |g| error RMS {q['g_error_rms_before_mps2']:.4f} -> "
+          f"{q['g_error_rms_after_mps2']:.5f} m/s²; gravity direction through the motions "
+          f"{q['gravity_direction_rms_before_deg']:.3f} -> {q['gravity_direction_rms_after_deg']:.4f}°; "
+          f"written to {args.out}")
+    for w in cal.warnings:
+        print(f"warning: {w}", file=sys.stderr)
+    if args.report:
+        from . import report
+
+        files = report.write(args.report, rec, cal)
+        print(f"report: {len(files)} files in {args.report} ({args.report / 'summary.md'})")
+    return 0
+
+
+# ---------------------------------------------------------------- apply, fuse
+
+def cmd_apply(args) -> int:
+    cal = ImuCalibration.load(args.calib)
+    rec = inputs.read(args.input, args)
+    acc, gyr = cal.apply(rec.acc, rec.gyr)
+    if args.filter_hz:
+        try:
+            d = design(args.filter_hz, rec.sample_rate)
+        except ValueError as e:
+            raise UserError(f"--filter-hz: {e}") from None
+        acc, gyr = Biquad(d)(acc), Biquad(d)(gyr)
+    inputs.write_csv(args.out, inputs.CSV_COLUMNS, np.column_stack([rec.t, acc, gyr]))
+    print(f"twr calibrate apply: {len(rec.t)} samples written to {args.out} (m/s², rad/s)")
+    return 0
+
+
+def cmd_fuse(args) -> int:
+    if args.input.suffix.lower() == ".mat":
+        from . import broad
+
+        if not args.input.exists():
+            raise UserError(f"{args.input}: no such file")
+        trial = broad.load(args.input)
+        t = np.arange(len(trial.gyr)) / trial.sample_rate
+        acc, gyr, fs = trial.acc, trial.gyr, trial.sample_rate
+    else:
+        rec = inputs.read(args.input, args)
+        t, acc, gyr, fs = rec.t, rec.acc, rec.gyr, rec.sample_rate
+    if args.calib:
+        acc, gyr = ImuCalibration.load(args.calib).apply(acc, gyr)
+    fs = args.sample_rate or fs
+    f = Mahony.plain(args.kp, args.ki, fs) if args.plain else Mahony(args.kp, args.ki, fs)
+    dt = np.diff(t, prepend=t[0] - 1.0 / fs) if args.sample_rate is None else None
+    q = f.run(gyr, acc, dt)
+    inputs.write_csv(args.out, ("t", "qw", "qx", "qy", "qz", "roll", "pitch", "yaw"),
+                     np.column_stack([t, q, euler(q)]))
+    print(f"twr fuse: {len(t)} attitudes written to {args.out}")
+    return 0
+
+
+# ---------------------------------------------------------------- export
+
+def counts_model(cal: ImuCalibration, accel_fs: int | None, gyro_fs: int | None):
+    accel_fs = accel_fs or cal.source.get("accel_fs_g")
+    gyro_fs = gyro_fs or cal.source.get("gyro_fs_dps")
+    if not accel_fs or not gyro_fs:
+        raise UserError("the calibration does not record the full-scale ranges; give --accel-fs and --gyro-fs")
+    return (cal.accel.for_counts(accel_si_per_count(accel_fs)),
+            cal.gyro.for_counts(gyro_si_per_count(gyro_fs)), accel_fs, gyro_fs)
+
+
+def set_calibration_fields(cal: ImuCalibration, accel_fs=None, gyro_fs=None, filter_hz=20.0,
+                           sample_rate=1000.0) -> dict:
+    """The ``set_calibration`` message for a device reporting raw counts."""
+    a, g, _, _ = counts_model(cal, accel_fs, gyro_fs)
+    bq = design(filter_hz, sample_rate).coefficients
+    out = {}
+    for k, axis in enumerate("xyz"):
+        out[f"acc_scale_{axis}"] = a.scale[k]
+        out[f"acc_bias_{axis}"] = a.bias[k]
+        out[f"gyro_scale_{axis}"] = g.scale[k]
+        out[f"gyro_bias_{axis}"] = g.bias[k]
+    for name, v in zip(("yz", "zy", "zx"), a.misalignment):
+        out[f"acc_mis_{name}"] = v
+    for name, v in zip(("yz", "zy", "xz", "zx", "xy", "yx"), g.misalignment):
+        out[f"gyro_mis_{name}"] = v
+    out.update({f"bq_{k}": v for k, v in bq.items()})
+    return out
+
+
+def cmd_export(args) -> int:
+    cal = ImuCalibration.load(args.calib)
+    a, g, afs, gfs = counts_model(cal, args.accel_fs, args.gyro_fs)
+    try:
+        bq = design(args.filter_hz, args.sample_rate)
+    except ValueError as e:
+        raise UserError(f"--filter-hz: {e}") from None
+
+    def mat(m):
+        return "{" + ", ".join("{" + ", ".join(f"{x:.9g}f" for x in row) + "}" for row in m) + "}"
+
+    def vec(v):
+        return "{" + ", ".join(f"{x:.9g}f" for x in v) + "}"
+
+    c = bq.coefficients
+    text = f"""/* IMU calibration for the MPU9250 at ±{afs} g and ±{gfs} °/s, generated by
+ * `twr calibrate export` from {args.calib.name} ({cal.method}).
+ * Model (imu_tk): calibrated = T K (raw - b); raw in counts, output in m/s^2 and rad/s. */
+#ifndef TWR_IMU_CALIBRATION_H
+#define TWR_IMU_CALIBRATION_H
+#include <stdint.h>
+
+static const float TWR_ACC_TK[3][3] = {mat(a.TK)};
+static const float TWR_ACC_BIAS[3] = {vec(a.bias)};   /* counts */
+static const float TWR_GYRO_TK[3][3] = {mat(g.TK)};
+static const float TWR_GYRO_BIAS[3] = {vec(g.bias)};  /* counts */
+
+/* 2nd-order Butterworth low-pass, {bq.cutoff_hz:g} Hz at {bq.sample_rate_hz:g} Hz, adds
+ * {bq.group_delay_s() * 1e3:.2f} ms of delay at DC; y = b0 x + b1 x1 + b2 x2 - a1 y1 - a2 y2 */
+static const float TWR_BQ_B0 = {c['b0']:.9g}f, TWR_BQ_B1 = {c['b1']:.9g}f, TWR_BQ_B2 = {c['b2']:.9g}f;
+static const float TWR_BQ_A1 = {c['a1']:.9g}f, TWR_BQ_A2 = {c['a2']:.9g}f;
+
+static inline void twr_calibrate3(const float TK[3][3], const float bias[3],
+                                  const int16_t raw[3], float out[3]) {{
+  float d0 = raw[0] - bias[0], d1 = raw[1] - bias[1], d2 = raw[2] - bias[2];
+  for (int i = 0; i < 3; i++) out[i] = TK[i][0] * d0 + TK[i][1] * d1 + TK[i][2] * d2;
+}}
+#define twr_calibrate_accel(raw, out) twr_calibrate3(TWR_ACC_TK, TWR_ACC_BIAS, (raw), (out))
+#define twr_calibrate_gyro(raw, out) twr_calibrate3(TWR_GYRO_TK, TWR_GYRO_BIAS, (raw), (out))
+
+#endif
+"""
+    atomic_write(args.c_header, text.encode())
+    print(f"twr calibrate export: {args.c_header} (±{afs} g, ±{gfs} °/s, biquad {bq.cutoff_hz:g} Hz)")
+    return 0
+
+
+# ---------------------------------------------------------------- live
+
+def cmd_live(args) -> int:
+    from .live import run_live
+
+    return run_live(args)

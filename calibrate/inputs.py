@@ -1,0 +1,151 @@
+"""IMU recordings in: MCAP logs (``imu_raw``), CSV files, BROAD trials.  Raw counts and
+non-SI units are converted here, once, with the full-scale range named.
+
+CSV: a header ``t,ax,ay,az,gx,gy,gz`` (t in seconds), then one row per sample.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from link.errors import UserError
+
+from .mpu9250 import ACCEL_LSB_PER_G, G, GYRO_LSB_PER_DPS, accel_si_per_count, gyro_si_per_count
+
+CSV_COLUMNS = ("t", "ax", "ay", "az", "gx", "gy", "gz")
+ACCEL_UNITS = ("m/s2", "g", "counts")
+GYRO_UNITS = ("rad/s", "deg/s", "counts")
+
+
+@dataclass
+class Recording:
+    """``t`` (N,) s from the first sample; ``acc`` (N, 3) m/s², ``gyr`` (N, 3) rad/s in
+    nominal units (counts times the datasheet sensitivity), sensor frame."""
+
+    t: np.ndarray
+    acc: np.ndarray
+    gyr: np.ndarray
+    source: dict = field(default_factory=dict)
+
+    @property
+    def sample_rate(self) -> float:
+        return (len(self.t) - 1) / (self.t[-1] - self.t[0]) if len(self.t) > 1 else float("nan")
+
+
+def add_unit_options(p) -> None:
+    p.add_argument("--accel-unit", choices=ACCEL_UNITS, default="m/s2",
+                   help="CSV accelerometer unit (default m/s2)")
+    p.add_argument("--gyro-unit", choices=GYRO_UNITS, default="rad/s",
+                   help="CSV gyroscope unit (default rad/s)")
+    p.add_argument("--accel-fs", type=int, choices=sorted(ACCEL_LSB_PER_G), metavar="G",
+                   help="accelerometer full scale ±G g, for --accel-unit counts")
+    p.add_argument("--gyro-fs", type=int, choices=sorted(GYRO_LSB_PER_DPS), metavar="DPS",
+                   help="gyroscope full scale ±DPS °/s, for --gyro-unit counts")
+
+
+def read(path: Path, args=None) -> Recording:
+    """An MCAP log or a CSV (units from ``args``: accel_unit, gyro_unit, accel_fs, gyro_fs)."""
+    path = Path(path)
+    if not path.exists():
+        raise UserError(f"{path}: no such file")
+    if path.is_dir():
+        raise UserError(f"{path} is a directory; pass an .mcap log or a .csv file")
+    with open(path, "rb") as f:
+        head = f.read(8)
+    from link.mcaplog import MAGIC
+
+    rec = read_mcap(path) if head == MAGIC else read_csv(path, args)
+    _check(rec, path)
+    return rec
+
+
+def read_mcap(path: Path) -> Recording:
+    import json
+
+    from link.mcaplog import read_records
+
+    rows, fs = [], None
+    for item in read_records(path):
+        if not isinstance(item, tuple) or not item[1].topic.endswith("/imu_raw"):
+            continue
+        d = json.loads(item[2].data)
+        rows.append((d["t_us"], d["ax"], d["ay"], d["az"], d["gx"], d["gy"], d["gz"]))
+        fs = (d["accel_fs_g"], d["gyro_fs_dps"])
+    if not rows:
+        raise UserError(f"{path}: no imu_raw channel; log a device that streams imu_raw "
+                        "(`twr log PORT --out FILE.mcap`)")
+    a = np.array(rows, float)
+    ka, kg = accel_si_per_count(fs[0]), gyro_si_per_count(fs[1])
+    return Recording((a[:, 0] - a[0, 0]) / 1e6, a[:, 1:4] * ka, a[:, 4:7] * kg,
+                     {"file": str(path), "format": "mcap", "accel_fs_g": fs[0], "gyro_fs_dps": fs[1]})
+
+
+def read_csv(path: Path, args=None) -> Recording:
+    accel_unit = getattr(args, "accel_unit", "m/s2")
+    gyro_unit = getattr(args, "gyro_unit", "rad/s")
+    accel_fs = getattr(args, "accel_fs", None)
+    gyro_fs = getattr(args, "gyro_fs", None)
+    if accel_unit == "counts" and accel_fs is None:
+        raise UserError("--accel-unit counts needs the full-scale range: add --accel-fs 2|4|8|16")
+    if gyro_unit == "counts" and gyro_fs is None:
+        raise UserError("--gyro-unit counts needs the full-scale range: add --gyro-fs 250|500|1000|2000")
+    with open(path, newline="") as f:
+        reader = csv.reader(f)
+        try:
+            header = [h.strip() for h in next(reader)]
+        except StopIteration:
+            raise UserError(f"{path} is empty") from None
+        except UnicodeDecodeError:
+            raise UserError(f"{path} is neither an MCAP log nor a text CSV") from None
+        if header[:7] != list(CSV_COLUMNS):
+            raise UserError(f"{path}: the header is {','.join(header[:7]) or 'empty'}; a CSV needs the "
+                            f"columns {','.join(CSV_COLUMNS)} (t in s)")
+        rows = []
+        for line, row in enumerate(reader, start=2):
+            if not row:
+                continue
+            if len(row) < 7:
+                raise UserError(f"{path}: line {line} has {len(row)} of the 7 columns; the file is "
+                                "truncated or damaged there")
+            try:
+                rows.append([float(x) for x in row[:7]])
+            except ValueError:
+                raise UserError(f"{path}: line {line} is not numeric ({','.join(row[:7])[:60]})") from None
+    if not rows:
+        raise UserError(f"{path}: a header but no samples")
+    a = np.array(rows)
+    ka = {"m/s2": 1.0, "g": G}.get(accel_unit) or accel_si_per_count(accel_fs)
+    kg = {"rad/s": 1.0, "deg/s": math.radians(1.0)}.get(gyro_unit) or gyro_si_per_count(gyro_fs)
+    src = {"file": str(path), "format": "csv", "accel_unit": accel_unit, "gyro_unit": gyro_unit}
+    if accel_fs:
+        src["accel_fs_g"] = accel_fs
+    if gyro_fs:
+        src["gyro_fs_dps"] = gyro_fs
+    return Recording(a[:, 0] - a[0, 0], a[:, 1:4] * ka, a[:, 4:7] * kg, src)
+
+
+def _check(rec: Recording, path: Path) -> None:
+    bad = ~np.isfinite(np.column_stack([rec.t, rec.acc, rec.gyr])).all(axis=1)
+    if bad.any():
+        first = int(np.flatnonzero(bad)[0])
+        raise UserError(f"{path}: {int(bad.sum())} samples hold NaN or infinite values (the first at "
+                        f"t = {rec.t[first] if np.isfinite(rec.t[first]) else first}); remove them")
+    if len(rec.t) > 1 and np.any(np.diff(rec.t) <= 0):
+        raise UserError(f"{path}: time must increase from sample to sample; check the t column (s)")
+
+
+def write_csv(path: Path, header: tuple, columns: np.ndarray) -> None:
+    """Atomic CSV of (N, len(header)) values."""
+    import io
+
+    from link.commands import atomic_write
+
+    buf = io.StringIO()
+    buf.write(",".join(header) + "\n")
+    np.savetxt(buf, columns, delimiter=",", fmt="%.9g")
+    atomic_write(Path(path), buf.getvalue().encode())
