@@ -1,8 +1,8 @@
 """Six faces and three turns (Ferraris, Grimaldi & Parvis 1995), for users with a jig.
 
 The six faces (each axis up, then down) give the accelerometer in closed form:
-``raw = S·f + b`` with ``b`` the mean of the six face means and the columns of ``S`` the
-half-differences of opposite faces over g.  A full turn about each axis gives the
+``raw = S·f + b`` with ``b_i`` the mean of axis i's readings up and down and the columns
+of ``S`` the half-differences of opposite faces over g.  A full turn about each axis gives the
 gyroscope: the integral of the bias-free rate over turn i is ``S_g · (±2π e_i)``.
 ``S⁻¹`` is split into a rotation (the jig's frame, dropped) and the upper-triangular
 ``T K`` of the imu_tk model, and the gyroscope is expressed in the accelerometer's frame,
@@ -92,7 +92,9 @@ def calibrate(t: np.ndarray, acc: np.ndarray, gyr: np.ndarray, gravity: float = 
     found = sections is None
     sec = find_sections(t, acc, gyr) if found else sections
     face = {k: acc[a:b].mean(axis=0) for k, (a, b) in sec.items() if k in FACES}
-    b_a = np.mean(list(face.values()), axis=0)
+    # offset of axis i: the mean of its readings with i up and i down (Ferraris eq. 20);
+    # the other faces' readings of axis i hold cross-axis terms, not only offset
+    b_a = np.array([(face[f"{c}_p"][i] + face[f"{c}_a"][i]) / 2 for i, c in enumerate("xyz")])
     S_a = np.column_stack([(face[f"{c}_p"] - face[f"{c}_a"]) / (2 * gravity) for c in "xyz"])
     Q, U = np.linalg.qr(np.linalg.inv(S_a))
     signs = np.sign(np.diag(U))

@@ -17,6 +17,9 @@ NOISE_FLOOR_PERCENTILE = 10    # at least this % of a session is still
 THRESHOLD_MULTIPLES = (2.0, 3.0, 5.0, 8.0, 12.0, 20.0)
 WINDOW_S = 1.0
 MIN_STATIC_S = 1.0
+# whatever the noise floor, a window whose variance (summed over axes) exceeds this is not
+# still: (0.2 m/s²)², five times the MPU9250's noise at its widest filter setting
+STILL_VARIANCE_MAX = 0.04
 
 
 @dataclass(frozen=True)
@@ -51,7 +54,7 @@ def detect(t: np.ndarray, acc: np.ndarray, multiple: float, window_s: float = WI
     window = max(3, int(round(window_s * fs)))
     var = moving_variance(acc, window) if variance is None else variance
     floor = np.percentile(var, NOISE_FLOOR_PERCENTILE)
-    still = var <= multiple * max(floor, 1e-12)
+    still = var <= min(multiple * max(floor, 1e-12), STILL_VARIANCE_MAX)
     edges = np.flatnonzero(np.diff(np.concatenate([[0], still.astype(np.int8), [0]])))
     out = []
     trim = window // 4  # the centred window already flags motion within half a window

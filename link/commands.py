@@ -182,8 +182,44 @@ def cmd_demo(args) -> int:
         console.print(f"{dialect}: {len(back)}/{len(sent)} messages back, "
                       f"{'identical to what was sent' if same else 'MISMATCH'}\n", highlight=False)
     ok &= _demo_virtual_devices(console)
+    ok &= _demo_calibration(console)
     ok &= _demo_log(console, args.out, args.log_seconds)
     return 0 if ok else 1
+
+
+def _demo_calibration(console: Console) -> bool:
+    """Calibrate the virtual pendulum's IMU from a hand-turned session; error before/after."""
+    import numpy as np
+
+    from calibrate import multipos
+    from calibrate.mpu9250 import G, accel_si_per_count, gyro_si_per_count
+    from sim_devices.ports import make_link
+
+    lk = make_link("twip", {"seed": "7"})
+    lk.device.receive(encode("set_mode", {"mode": "calibrate"}))
+    dec, rows = Decoder(), []
+    while not lk.device.programme.done(lk.device.t):
+        lk.run(0.5, bounded=False)
+        rows += [(m.t_us / 1e6, *(m.fields[k] for k in ("ax", "ay", "az", "gx", "gy", "gz")))
+                 for m in dec.feed(lk.take()) if m.name == "imu_raw"]
+    a = np.array(rows, float)
+    true = lk.device.imu_model
+    ka, kg = accel_si_per_count(true.accel_fs_g), gyro_si_per_count(true.gyro_fs_dps)
+    cal = multipos.calibrate(a[:, 0], a[:, 1:4] * ka, a[:, 4:7] * kg)
+    rng = np.random.default_rng(0)  # new poses: what the calibrated sensor reads
+    u = rng.normal(size=(1000, 3))
+    f = G * u / np.linalg.norm(u, axis=1, keepdims=True)
+    raw = (f @ np.linalg.inv(true.accel.TK).T + np.array(true.accel.bias)) * ka
+    before = np.abs(np.linalg.norm(raw, axis=1) - G).max()
+    after = np.abs(np.linalg.norm(cal.accel.apply(raw), axis=1) - G).max()
+    gscale = np.abs(np.array(cal.gyro.scale) * kg / np.array(true.gyro.scale) - 1).max()
+    q = cal.quality
+    console.print(f"IMU calibration of the virtual twip ({len(q['static_intervals'])} hand-turned "
+                  f"poses): |a| error on 1000 new poses {before:.3f} -> {after:.4f} m/s²; gravity "
+                  f"carried through the motions {q['gravity_direction_rms_before_deg']:.2f}° -> "
+                  f"{q['gravity_direction_rms_after_deg']:.3f}°; gyro scale error {gscale * 100:.3f} %\n",
+                  highlight=False)
+    return after < 0.01
 
 
 def _demo_log(console: Console, out: Path, seconds: float) -> bool:

@@ -79,6 +79,7 @@ def test_demo_round_trips_and_logs_a_virtual_twip(twr, tmp_path):
     assert "identical to what was sent" in r.stdout and "MISMATCH" not in r.stdout
     text = " ".join(r.stdout.split())  # rich wraps long lines
     assert "every frame received is in it" in text and "demo.mcap" in text
+    assert "IMU calibration of the virtual twip" in text
     assert out.stat().st_size > 10000
 
 

@@ -1,0 +1,31 @@
+"""Hand-turned calibration sessions recorded from the virtual IMU, with their ground truth."""
+
+from functools import lru_cache
+
+import numpy as np
+
+import link
+from calibrate.mpu9250 import accel_si_per_count, gyro_si_per_count
+from sim_devices.ports import make_link
+
+
+@lru_cache(maxsize=None)
+def session(seed: int, kind: str = "twip"):
+    """(t s, acc_counts (N,3), gyr_counts (N,3), error model) of one calibration programme."""
+    lk = make_link(kind, {"seed": str(seed)})
+    lk.device.receive(link.encode("set_mode", {"mode": "calibrate"}))
+    dec, rows = link.Decoder(), []
+    while not lk.device.programme.done(lk.device.t) or not rows:
+        lk.run(0.5, bounded=False)
+        for m in dec.feed(lk.take()):
+            if m.name == "imu_raw":
+                f = m.fields
+                rows.append((m.t_us / 1e6, f["ax"], f["ay"], f["az"], f["gx"], f["gy"], f["gz"]))
+    a = np.array(rows, float)
+    return a[:, 0], a[:, 1:4], a[:, 4:7], lk.device.imu_model
+
+
+def nominal_si(seed: int):
+    t, ac, gc, model = session(seed)
+    return (t, ac * accel_si_per_count(model.accel_fs_g), gc * gyro_si_per_count(model.gyro_fs_dps),
+            model)

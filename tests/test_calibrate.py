@@ -1,0 +1,190 @@
+"""IMU calibration against the virtual IMU's true errors and the real imucal session."""
+
+import json
+import math
+import shutil
+import subprocess
+
+import numpy as np
+import pytest
+
+from calibrate import ferraris, multipos
+from calibrate.model import ImuCalibration
+from calibrate.mpu9250 import G, accel_si_per_count, gyro_si_per_count
+from conftest import SHARED_DATA, run_twr
+from imu_sessions import nominal_si, session
+
+IMUCAL = SHARED_DATA / "imucal"
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2, 3])
+def test_multiposition_recovers_the_true_sensor_errors(seed):
+    t, acc, gyr, true = nominal_si(seed)
+    cal = multipos.calibrate(t, acc, gyr)
+    ka, kg = accel_si_per_count(true.accel_fs_g), gyro_si_per_count(true.gyro_fs_dps)
+    acc_scale = np.array(cal.accel.scale) * ka / np.array(true.accel.scale) - 1
+    gyr_scale = np.array(cal.gyro.scale) * kg / np.array(true.gyro.scale) - 1
+    assert np.abs(acc_scale).max() < 0.0005                                  # 0.05 %
+    assert np.abs(gyr_scale).max() < 0.001                                   # 0.1 %
+    assert np.degrees(np.abs(np.subtract(cal.accel.misalignment, true.accel.misalignment))).max() < 0.05
+    assert np.degrees(np.abs(np.subtract(cal.gyro.misalignment, true.gyro.misalignment))).max() < 0.05
+    # new poses, never seen by the fit: the calibrated norm reads g
+    rng = np.random.default_rng(100 + seed)
+    u = rng.normal(size=(500, 3))
+    f = G * u / np.linalg.norm(u, axis=1, keepdims=True)
+    raw_counts = f @ np.linalg.inv(true.accel.TK).T + np.array(true.accel.bias)
+    err = np.linalg.norm(cal.accel.apply(raw_counts * ka), axis=1) - G
+    assert np.abs(err).max() < 0.01
+    q = cal.quality
+    assert q["g_error_rms_after_mps2"] < q["g_error_rms_before_mps2"] / 100
+    assert q["gravity_direction_rms_after_deg"] < 0.1 < q["gravity_direction_rms_before_deg"]
+
+
+def test_twr_calibrate_imu_on_a_csv_in_counts_writes_the_model_and_the_report(tmp_path):
+    t, ac, gc, true = session(0)
+    csv = tmp_path / "session.csv"
+    np.savetxt(csv, np.column_stack([t, ac, gc]), delimiter=",", header="t,ax,ay,az,gx,gy,gz",
+               comments="", fmt="%.6f")
+    out, rep = tmp_path / "calib.json", tmp_path / "report"
+    r = run_twr("calibrate", "imu", csv, "--out", out, "--report", rep, "--accel-unit", "counts",
+                "--accel-fs", "4", "--gyro-unit", "counts", "--gyro-fs", "500")
+    assert r.returncode == 0, r.stderr
+    cal = ImuCalibration.load(out)
+    doc = json.loads(out.read_text())
+    assert doc["model"].startswith("imu_tk") and doc["source"]["accel_fs_g"] == 4
+    assert len(doc["accel"]["std"]["scale"]) == 3 and doc["quality"]["motions"]
+    counts = cal.accel.for_counts(accel_si_per_count(4))
+    assert np.allclose(counts.scale, true.accel.scale, rtol=5e-4)
+    assert np.allclose(counts.bias, true.accel.bias, atol=2.0)  # counts
+    assert {p.name for p in rep.iterdir()} >= {"signals.png", "residuals.png", "allan.png", "summary.md"}
+    md = (rep / "summary.md").read_text()
+    assert "|g| error RMS" in md and "angle random walk" in md
+    # the 30 s initial still period gave the noise. The simulator samples white noise of
+    # σ = density·√(92 Hz)/√8 (8 gyro samples averaged) plus quantisation (1 LSB/√12), and
+    # imu_raw takes one sample in ten: at 100 Hz the random walk is σ/√(100 Hz)
+    lsb_dps = 1 / 65.5
+    expected_dps = math.sqrt((0.01 * math.sqrt(92 / 8)) ** 2 + lsb_dps ** 2 / 12) / 10
+    arw = np.degrees(doc["noise"]["gyro"]["random_walk"])
+    assert np.all(np.abs(arw / expected_dps - 1) < 0.15), arw
+
+
+def test_calibrate_apply_writes_si_equal_to_the_model(tmp_path):
+    t, acc, gyr, _ = nominal_si(1)
+    cal = multipos.calibrate(t, acc, gyr)
+    (tmp_path / "c.json").write_text(cal.to_json())
+    src = tmp_path / "in.csv"
+    np.savetxt(src, np.column_stack([t, acc / G, np.degrees(gyr)])[:2000], delimiter=",",
+               header="t,ax,ay,az,gx,gy,gz", comments="", fmt="%.10g")
+    r = run_twr("calibrate", "apply", tmp_path / "c.json", src, "--out", tmp_path / "out.csv",
+                "--accel-unit", "g", "--gyro-unit", "deg/s")
+    assert r.returncode == 0, r.stderr
+    got = np.loadtxt(tmp_path / "out.csv", delimiter=",", skiprows=1)
+    a, g = cal.apply(acc[:2000], gyr[:2000])
+    assert np.allclose(got[:, 1:4], a, rtol=1e-6, atol=1e-6) and np.allclose(got[:, 4:7], g, atol=1e-8)
+
+
+@pytest.mark.skipif(not IMUCAL.is_dir(), reason="../shared/data/imucal is absent")
+def test_real_imucal_session_without_the_section_list():
+    d = np.loadtxt(IMUCAL / "example_ferraris_session.csv", delimiter=",", skiprows=1)
+    t, gyr, acc = d[:, 0] / 102.4, np.radians(d[:, 1:4]), d[:, 4:7]
+    listed = {k: (v["start"], v["end"]) for k, v in
+              json.loads((IMUCAL / "example_ferraris_session_list.json").read_text()).items()}
+    found = ferraris.find_sections(t, acc, gyr)
+    for k in ferraris.TURNS:  # each turn found lies in the listed one and covers most of it
+        (a, b), (c, e) = found[k], listed[k]
+        assert c - 20 <= a and b <= e + 20 and (min(b, e) - max(a, c)) / (e - c) > 0.85, k
+    for k in ferraris.FACES:  # every face found is still and has that axis up/down
+        a, b = found[k]
+        m = acc[a:b].mean(axis=0)
+        axis = "xyz".index(k[0])
+        assert np.sign(m[axis]) == (1 if k.endswith("_p") else -1) and abs(m[axis]) > 9.0
+    auto = ferraris.calibrate(t, acc, gyr)
+    with_list = ferraris.calibrate(t, acc, gyr, sections=listed)
+    for cal in (auto, with_list):
+        q = cal.quality
+        assert q["g_error_rms_after_mps2"] < q["g_error_rms_before_mps2"] / 20
+        assert q["gravity_direction_rms_after_deg"] < 1.0 < q["gravity_direction_rms_before_deg"]
+    assert np.allclose(auto.accel.scale, with_list.accel.scale, atol=1e-3)
+    assert np.allclose(auto.gyro.scale, with_list.gyro.scale, atol=0.01)
+
+
+@pytest.mark.skipif(not IMUCAL.is_dir(), reason="../shared/data/imucal is absent")
+def test_twr_calibrate_imu_falls_back_to_six_faces_on_the_imucal_session(tmp_path):
+    d = np.loadtxt(IMUCAL / "example_ferraris_session.csv", delimiter=",", skiprows=1)
+    csv = tmp_path / "s.csv"
+    np.savetxt(csv, np.column_stack([d[:, 0] / 102.4, d[:, 4:7], d[:, 1:4]]), delimiter=",",
+               header="t,ax,ay,az,gx,gy,gz", comments="", fmt="%.9g")
+    r = run_twr("calibrate", "imu", csv, "--out", tmp_path / "c.json", "--gyro-unit", "deg/s")
+    assert r.returncode == 0, r.stderr
+    assert "six faces" in r.stdout and "distinct orientations" in r.stderr
+
+
+def _csv(path, rows):
+    path.write_text("t,ax,ay,az,gx,gy,gz\n" + "\n".join(",".join(f"{v:.6g}" for v in r) for r in rows) + "\n")
+
+
+@pytest.mark.parametrize("case, expect", [
+    ("moving", "no static interval"),
+    ("one_pose", "one orientation"),
+    ("nan", "NaN"),
+    ("wrong_unit", "--accel-unit"),
+    ("truncated", "truncated"),
+])
+def test_calibrate_bad_input_is_one_line_and_writes_nothing(tmp_path, case, expect):
+    rng = np.random.default_rng(0)
+    n = 6000
+    t = np.arange(n) / 100.0
+    acc = np.tile([0.0, 0.0, G], (n, 1)) + rng.normal(0, 0.02, (n, 3))
+    gyr = rng.normal(0, 0.01, (n, 3))
+    if case == "moving":  # never still: shaken all the time
+        acc += 3.0 * np.sin(np.outer(t, [7.0, 11.0, 13.0]))
+    rows = np.column_stack([t, acc, gyr])
+    if case == "nan":
+        rows[100, 2] = np.nan
+    if case == "wrong_unit":
+        rows[:, 1:4] /= G  # the file is in g, the command says m/s2
+    path = tmp_path / "bad.csv"
+    _csv(path, rows)
+    if case == "truncated":
+        text = path.read_text()
+        path.write_text(text[: len(text) // 2].rsplit(",", 3)[0] + "\n")
+    out = tmp_path / "c.json"
+    r = run_twr("calibrate", "imu", path, "--out", out)
+    assert r.returncode == 2 and r.stderr.strip().count("\n") == 0, r.stderr
+    assert expect in r.stderr
+    assert not out.exists() and [p.name for p in tmp_path.iterdir()] == ["bad.csv"]
+
+
+def test_calibrate_live_uploads_and_the_device_reports_calibrated(tmp_path):
+    out = tmp_path / "live.json"
+    r = run_twr("calibrate", "live", "sim:twip?fast=1&seed=5", "--out", out, "--upload", timeout=180)
+    assert r.returncode == 0, r.stderr
+    assert "captured 18/18" in r.stderr and "uploaded and verified" in r.stdout
+    t, acc, gyr, true = nominal_si(5)
+    cal = ImuCalibration.load(out)
+    counts = cal.accel.for_counts(accel_si_per_count(true.accel_fs_g))
+    assert np.allclose(counts.scale, true.accel.scale, rtol=1e-3)
+
+
+def test_export_c_header_computes_what_python_computes(tmp_path):
+    t, acc, gyr, true = nominal_si(2)
+    cal = multipos.calibrate(t, acc, gyr)
+    from dataclasses import replace
+
+    cal = replace(cal, source={"accel_fs_g": 4, "gyro_fs_dps": 500})
+    (tmp_path / "c.json").write_text(cal.to_json())
+    r = run_twr("calibrate", "export", tmp_path / "c.json", "--c-header", tmp_path / "imu_cal.h")
+    assert r.returncode == 0, r.stderr
+    cc = shutil.which("cc")
+    if cc is None:
+        pytest.skip("no C compiler")
+    (tmp_path / "main.c").write_text('#include <stdio.h>\n#include "imu_cal.h"\n'
+                                     "int main(void){int16_t r[3]={1200,-800,8100};float o[3];"
+                                     'twr_calibrate_accel(r,o);printf("%.6f %.6f %.6f\\n",o[0],o[1],o[2]);'
+                                     "twr_calibrate_gyro(r,o);printf(\"%.6f %.6f %.6f\\n\",o[0],o[1],o[2]);return 0;}\n")
+    subprocess.run([cc, "-std=c99", "-O1", "-o", tmp_path / "m", tmp_path / "main.c"], check=True)
+    got = np.array(subprocess.run([tmp_path / "m"], capture_output=True, text=True).stdout.split(), float)
+    raw = np.array([1200, -800, 8100.0])
+    a = cal.accel.apply(raw * accel_si_per_count(4))
+    g = cal.gyro.apply(raw * gyro_si_per_count(500))
+    assert np.allclose(got[:3], a, rtol=1e-5) and np.allclose(got[3:], g, rtol=1e-5)
