@@ -71,6 +71,8 @@ class Session:
         self._pings: dict[int, int] = {}  # nonce -> host ns sent
         self._nonce = 0
         self._next_ping = 0.0
+        self._dev_us = 0          # device time of the newest frame (unwrapped)
+        self._dev_ping_us = 0     # device time when the last heartbeat went out
         self._cmd_seq = 0
         self._retry = 0
         self._retry_at = 0.0
@@ -150,6 +152,7 @@ class Session:
             dev = clock.unwrap(m.t_us)
             clock.arrival(dev, now)
             chunk.device_us.append(dev)
+            self._dev_us = dev
             if m.name == "pong":
                 sent = self._pings.pop(m.fields["nonce"], None)
                 if sent is not None:
@@ -170,8 +173,13 @@ class Session:
         self.hello = dict(f)
 
     def _heartbeat(self) -> None:
+        """A ping every ``heartbeat_s`` of host time, or of device time when the device runs
+        faster than the wall clock (a virtual device with fast=1): the watchdog counts
+        device time."""
         now = time.monotonic()
-        if now >= self._next_ping:
+        due_device = self._dev_us - self._dev_ping_us >= self.heartbeat_s * 1e6
+        if now >= self._next_ping or due_device or self._dev_us < self._dev_ping_us:
+            self._dev_ping_us = self._dev_us
             self._nonce = self._nonce % 0xFFFFFFFE + 1  # 0 is reserved: it asks for hello
             self._send_ping(self._nonce)
             self._next_ping = now + self.heartbeat_s

@@ -104,6 +104,7 @@ class Device:
             self.v_d, self.w_d = reference(trajectory, 0.0)
         else:
             self.plant = Rig(self.motor_params, pwm_hz=pwm_hz)
+            self._charge_mark = (0.0, 0.0)
         self.emit("hello", self.hello())
 
     # ----------------------------------------------------------- output
@@ -303,8 +304,13 @@ class Device:
             return {"qw": q[0], "qx": q[1], "qy": q[2], "qz": q[3], "roll": r, "pitch": p, "yaw": y}
         if name == "motor_sample":
             m = self.plant.motor
-            return {"duty": self.duty[0], "current": self.current_sensor.read(m.current, rng),
-                    "count": m.count, "supply_v": m.params.supply_v - 0.05 * abs(m.current)}
+            # the firmware averages the ADC over the sample period (oversampling behind an
+            # anti-alias filter), so the 490 Hz ripple does not alias into the reading
+            q0, t0 = self._charge_mark
+            mean_i = (m.charge - q0) / (self.t - t0) if self.t > t0 else m.current
+            self._charge_mark = (m.charge, self.t)
+            return {"duty": self.duty[0], "current": self.current_sensor.read(mean_i, rng),
+                    "count": m.count, "supply_v": m.params.supply_v}
         if self.kind == "motor-rig":
             return None
         motors = self.plant.motors

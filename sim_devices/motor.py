@@ -83,6 +83,7 @@ class Motor:
     theta: float = 0.0   # output shaft angle [rad]
     omega: float = 0.0   # output shaft speed [rad/s]
     current: float = 0.0  # armature current [A]
+    charge: float = 0.0   # ∫ current dt [C]: the firmware averages the current over a sample
     _pwm_phase: float = 0.0
 
     def step(self, duty: float, dt: float, load_torque: float = 0.0) -> None:
@@ -114,8 +115,11 @@ class Motor:
 
     def _advance(self, v: float, dt: float, load: float) -> None:
         p = self.params
+        i_before = self.current
         self.electrical_step(v, dt)
-        applied = p.K_T * self.current - load
+        i_mean = 0.5 * (i_before + self.current)  # the same current for torque and for charge
+        self.charge += i_mean * dt
+        applied = p.K_T * i_mean - load
         w = self.omega
         if w == 0.0:
             if abs(applied) <= p.T_c:  # stiction: stays put

@@ -1,0 +1,218 @@
+"""One identification: a recording and a datasheet in, every method's estimate out.
+
+The chosen value of each parameter (``params.json``):
+
+* K_T — datasheet (C.8) (torque cannot be told from friction without a torque sensor);
+* K_E — the steady-state slope fit V = R i + K_E ω when the voltage is known, else (C.9);
+* B_M, T_i, C_M — the friction law with the lowest BIC over the steady segments;
+* J_M — the output-error fit of the whole model to the measured angle over every
+  acceleration stage, mean ± standard error over the stages; the thesis's integral
+  method (C.14), the coast-down fit and the Kalman cross-check are reported beside it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from link.errors import UserError
+
+from . import data, fit
+from .datasheet import Datasheet
+
+MIN_STAGE_DUTY = 0.15  # below, a step barely breaks away: friction, not inertia, shapes it
+PARAM_UNITS = {"K_T": "N·m/A", "K_E": "V·s/rad", "B_M": "N·m·s/rad", "J_M": "kg·m²",
+               "T_i": "N·m", "C_M": "N·m·s²/rad²"}
+
+
+@dataclass
+class Identification:
+    params: dict
+    methods: dict
+    warnings: list
+    evidence: dict
+
+
+def identify(rec: data.Recording, sheet: Datasheet, seed: int = 0, progress=lambda s: None) -> Identification:
+    rng = np.random.default_rng(seed)
+    warnings = list(sheet.warnings())
+    offset = data.current_offset(rec)
+    if abs(offset) > 1e-6:
+        warnings.append(f"current sensor offset {offset * 1000:.1f} mA (read at rest with the bridge "
+                        "off) removed from every sample")
+    floor = fit.quantisation_floor(rec.cpr, rec.dt)
+    segs = data.steady_segments(rec)
+    if len(segs) < 4:
+        raise UserError(f"{len(segs)} steady segments found; the friction fit needs constant duties "
+                        "held until the speed settles (at least 1.1 s each, four or more duties)")
+    pts = fit.steady_points(rec, segs, offset)
+    slow = np.abs(pts.omega) < 2 * floor
+    if slow.any():
+        warnings.append(f"{int(slow.sum())} steady segment(s) turn slower than twice the quantisation "
+                        f"floor ({floor:.3f} rad/s) or sit at breakaway: dropped from the friction fit")
+    keep = ~slow
+    pts = fit.SteadyPoints(pts.omega[keep], pts.current[keep], pts.voltage[keep], pts.n_samples[keep])
+    progress(f"{len(pts.omega)} steady segments; friction fits")
+
+    methods: dict = {}
+    K_T, K_T_method = sheet.K_T, "datasheet (C.8)" if sheet.torque_constant_nm_per_a is None else "datasheet"
+    elec = fit.electrical(pts)
+    if elec is not None:
+        K_E, K_E_std, K_E_method = elec["K_E"], elec["K_E_std"], "steady-state slope fit V = R i + K_E ω"
+        R = elec["R"]
+        methods["electrical"] = {**elec, "L": "not identifiable from 100 Hz samples (L/R ≈ 0.5 ms)"}
+    else:
+        K_E, K_E_std, K_E_method = sheet.K_E, float("nan"), "datasheet (C.9)"
+        R = sheet.resistance_ohm
+        warnings.append("no voltage in the data: R and K_E from the datasheet")
+
+    torque = K_T * pts.current
+    fr = fit.friction_fits(pts.omega, torque, rng)
+    methods["friction"] = fr
+    group = "both directions" if any(v["group"] == "both directions" for v in fr.values()) else "positive speeds"
+    best_name = min((k for k, v in fr.items() if v["group"] == group), key=lambda k: fr[k]["bic"])
+    best = fr[best_name]
+    B, T_i = best["params"]["B_M"], best["params"]["T_i"]
+    C = best["params"].get("C_M", 0.0)
+    thesis_fr = fr.get("parabolic (C.12)")
+    m = fit.Motor(K_T, K_E, R, B, T_i, C)
+
+    stages = [k for k in data.acceleration_stages(rec) if abs(rec.duty[k]) >= MIN_STAGE_DUTY]
+    if not stages:
+        raise UserError("no acceleration stage (a step from duty 0 with the shaft at rest, held "
+                        f"{data.ACCEL_WINDOW_S:g} s): the inertia cannot be identified")
+    progress(f"{len(stages)} acceleration stages; inertia")
+    J0 = float(np.median([_first_guess(rec, k, m) for k in stages]))
+    oe = [fit.inertia_output_error(rec, m, k, False, J0) for k in stages]
+    J_oe = np.array([r["J"] for r in oe])
+    coast_idx = [k for k in data.coasts(rec) if abs(rec.duty[k - 1]) >= MIN_STAGE_DUTY]
+    cd = [fit.inertia_output_error(rec, m, k, True, J0) for k in coast_idx]
+    J_cd = np.array([r["J"] for r in cd])
+    if thesis_fr is not None:
+        p = thesis_fr["params"]
+        m_thesis = fit.Motor(K_T, K_E, R, p["B_M"], p["T_i"], p["C_M"])
+    else:
+        m_thesis = m
+    J_th = np.array([fit.inertia_thesis(rec, m_thesis, k, offset) for k in stages])
+    methods["inertia"] = {
+        "output-error fit per stage": _summary(J_oe),
+        "coast-down fit (no current)": _summary(J_cd) if len(J_cd) else None,
+        "thesis integral (C.14)": _summary(J_th),
+        "per_stage": {"output_error": J_oe.tolist(), "thesis": J_th.tolist(), "coast_down": J_cd.tolist(),
+                      "stage_t_s": [float(rec.t[k]) for k in stages],
+                      "coast_t_s": [float(rec.t[k]) for k in coast_idx],
+                      "fit_rms_counts": [r["rms_counts"] for r in oe]},
+    }
+    kal = kalman_check(rec, m, stages, offset)
+    if kal is not None:
+        methods["inertia"]["augmented-state Kalman filter (filterpy)"] = kal
+    if len(J_oe) < 5:
+        warnings.append(f"only {len(J_oe)} acceleration stages: the spread over runs is a weak "
+                        "uncertainty; repeat the steps (the thesis used 45)")
+    J = float(J_oe.mean())
+    J_scatter = float(J_oe.std(ddof=1) / math.sqrt(len(J_oe))) if len(J_oe) > 1 else 0.0
+    # every stage shares the friction law and K_E, R: their uncertainty moves all the
+    # stages together, which the scatter over stages cannot show; propagate it
+    J_shared = _shared_uncertainty(rec, m, stages, J, best, elec)
+    J_std = math.sqrt(J_scatter ** 2 + J_shared ** 2)
+    methods["inertia"]["output-error fit per stage"]["uncertainty"] = {
+        "scatter_over_stages": J_scatter, "from_friction_and_electrical": J_shared}
+
+    def entry(value, std, method, shaft="output"):
+        return {"value": float(value), "std": None if std is None or not math.isfinite(std) else float(std),
+                "unit": None, "shaft": shaft, "method": method}
+
+    params = {
+        "K_T": entry(K_T, None, K_T_method),
+        "K_E": entry(K_E, K_E_std, K_E_method),
+        "B_M": entry(B, best["std"]["B_M"], f"friction fit: {best_name}, lowest BIC; std by bootstrap over segments"),
+        "J_M": entry(J, J_std, f"output-error fit over {len(J_oe)} acceleration stages; mean ± standard error"),
+        "T_i": entry(T_i, best["std"]["T_i"], f"friction fit: {best_name}"),
+        "C_M": entry(C, best["std"].get("C_M", 0.0), f"friction fit: {best_name}"),
+    }
+    n = sheet.gear_ratio
+    for k, v in params.items():
+        v["unit"] = PARAM_UNITS[k]
+        div = n if k in ("K_T", "K_E") else (n * n if k in ("B_M", "J_M") else n if k == "T_i" else n ** 3)
+        v["motor_side"] = v["value"] / div  # referred to the motor shaft through the 30:1 gearbox
+    evidence = {"offset_a": offset, "quantisation_floor_rad_s": floor, "steady": pts, "segments": segs,
+                "stages": stages, "coasts": coast_idx, "model": m, "best_friction": best_name,
+                "datasheet": sheet.table()}
+    return Identification(params, methods, warnings, evidence)
+
+
+SENSITIVITY_STAGES = 5
+
+
+def _shared_uncertainty(rec, m: fit.Motor, stages, J: float, best: dict, elec: dict | None) -> float:
+    """1-σ of J from the parameters all stages share: gᵀ Σ g, g = ∂J/∂p by finite
+    differences over a few stages, Σ the bootstrap covariance of the friction law (and
+    the slope fit's variances of K_E and R)."""
+    from dataclasses import replace
+
+    names = best["names"]
+    attr = {"B_M": "B", "T_i": "T_i", "C_M": "C"}
+    sigma = np.array(best["boot_cov"], float)
+    std = np.sqrt(np.diag(sigma))
+    picks = stages[:: max(1, len(stages) // SENSITIVITY_STAGES)][:SENSITIVITY_STAGES]
+    base = np.mean([fit.inertia_output_error(rec, m, k, False, J)["J"] for k in picks])
+    grad = []
+    for name, sd in zip(names, std):
+        h = sd if sd > 0 else 1e-9
+        mm = replace(m, **{attr[name]: getattr(m, attr[name]) + h})
+        grad.append((np.mean([fit.inertia_output_error(rec, mm, k, False, J)["J"] for k in picks]) - base) / h)
+    grad = np.array(grad)
+    var = float(grad @ sigma @ grad)
+    if elec is not None:
+        for name, key in (("K_E", "K_E_std"), ("R", "R_std")):
+            h = elec[key]
+            mm = replace(m, **{name: getattr(m, name) + h})
+            dJ = np.mean([fit.inertia_output_error(rec, mm, k, False, J)["J"] for k in picks]) - base
+            var += dJ * dJ
+    return math.sqrt(max(var, 0.0))
+
+
+def _summary(x: np.ndarray) -> dict:
+    return {"mean": float(x.mean()), "std": float(x.std(ddof=1)) if len(x) > 1 else None,
+            "stderr": float(x.std(ddof=1) / math.sqrt(len(x))) if len(x) > 1 else None, "n": int(len(x))}
+
+
+def _first_guess(rec, k, m) -> float:
+    """J from the initial slope: the stall torque over the speed reached after 3 samples."""
+    w = fit.central_difference(rec.angle, rec.t)
+    v = rec.voltage[k] if rec.voltage is not None else rec.duty[k] * 12.0
+    torque = m.K_T * v / m.R
+    dw = max(w[k + 3] - w[k - 1], 1e-3)
+    return float(np.clip(torque * 3.5 * rec.dt / dw, 1e-6, 1.0))
+
+
+def kalman_check(rec, m: fit.Motor, stages, offset) -> dict | None:
+    """Augmented-state EKF [θ, ω, 1/J] on the measured current (filterpy), over the steps."""
+    from filterpy.kalman import ExtendedKalmanFilter
+
+    dt = rec.dt
+    est = []
+    for k in stages:
+        sl = slice(k - 1, k + int(0.6 / dt))
+        th, cur = rec.angle[sl], rec.current[sl] - offset
+        ekf = ExtendedKalmanFilter(dim_x=3, dim_z=1)
+        ekf.x = np.array([th[0], 0.0, 1.0 / 2e-3])
+        ekf.P = np.diag([1e-6, 1e-4, (1.0 / 5e-4) ** 2])
+        ekf.R = np.array([[(2 * math.pi / rec.cpr) ** 2 / 12]])
+        ekf.Q = np.diag([1e-10, 2.0 * dt, 1e-2])
+        for j in range(1, len(th)):
+            x = ekf.x
+            w, g = x[1], x[2]
+            tq = m.K_T * cur[j - 1] - fit.friction_torque(w, m.B, m.T_i, m.C)
+            ekf.x = np.array([x[0] + w * dt, w + dt * g * tq, g])
+            dtq = -(m.B + np.sign(w) * 2 * m.C * w)
+            ekf.F = np.array([[1, dt, 0], [0, 1 + dt * g * dtq, dt * tq], [0, 0, 1]])
+            ekf.P = ekf.F @ ekf.P @ ekf.F.T + ekf.Q
+            ekf.update(np.array([th[j]]), lambda s: np.array([[1.0, 0, 0]]), lambda s: np.array([s[0]]))
+        est.append(1.0 / ekf.x[2])
+    est = np.array(est)
+    if not np.isfinite(est).all():
+        return None
+    return _summary(est)

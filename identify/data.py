@@ -1,0 +1,198 @@
+"""Motor-rig recordings in, checked, and cut into the segments the fits use.
+
+A recording is ``t`` [s], ``duty`` (−1…1), ``current`` [A], ``count`` (encoder) and,
+when known, the terminal ``voltage`` [V] (a ``voltage`` CSV column, or duty × the
+``supply_v`` an MCAP log's ``motor_sample`` carries).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from link.errors import UserError
+
+STEADY_SKIP_S = 0.5      # after a duty change, at least 7 mechanical time constants
+MIN_STEADY_S = 0.6       # of settled data per steady segment
+ACCEL_WINDOW_S = 0.6     # acceleration stage fitted after a 0 -> duty step
+COAST_WINDOW_S = 0.6
+REST_RAD_S = 0.05
+
+
+@dataclass
+class Recording:
+    t: np.ndarray
+    duty: np.ndarray
+    current: np.ndarray
+    count: np.ndarray
+    voltage: np.ndarray | None
+    cpr: int
+    source: dict = field(default_factory=dict)
+
+    @property
+    def angle(self) -> np.ndarray:
+        """Output-shaft angle [rad]."""
+        return self.count * (2 * math.pi / self.cpr)
+
+    @property
+    def dt(self) -> float:
+        return float(np.median(np.diff(self.t)))
+
+
+@dataclass(frozen=True)
+class Run:
+    """Samples ``start`` … ``stop − 1`` at one constant duty."""
+
+    start: int
+    stop: int
+    duty: float
+
+
+def read(path: Path, cpr: int = 1920) -> Recording:
+    path = Path(path)
+    if not path.exists():
+        raise UserError(f"{path}: no such file")
+    if path.is_dir():
+        raise UserError(f"{path} is a directory; pass an .mcap log or a .csv file")
+    from link.mcaplog import MAGIC, read_records
+
+    with open(path, "rb") as f:
+        head = f.read(8)
+    if head == MAGIC:
+        rows = []
+        for item in read_records(path):
+            if isinstance(item, tuple) and item[1].topic.endswith("/motor_sample"):
+                d = json.loads(item[2].data)
+                rows.append((d["t_us"] / 1e6, d["duty"], d["current"], d["count"], d["supply_v"]))
+        if not rows:
+            raise UserError(f"{path}: no motor_sample channel; log a motor rig "
+                            "(`twr identify run PORT --out DIR` does it for you)")
+        a = np.array(rows, float)
+        rec = Recording(a[:, 0] - a[0, 0], a[:, 1], a[:, 2], a[:, 3], a[:, 1] * a[:, 4], cpr,
+                        {"file": str(path), "format": "mcap"})
+    else:
+        rec = _read_csv(path, cpr)
+    check(rec, path)
+    return rec
+
+
+def _read_csv(path: Path, cpr: int) -> Recording:
+    with open(path, newline="") as f:
+        reader = csv.reader(f)
+        try:
+            header = [h.strip() for h in next(reader)]
+        except (StopIteration, UnicodeDecodeError):
+            raise UserError(f"{path} is neither an MCAP log nor a CSV with a header") from None
+        need = ["t", "duty", "current", "count"]
+        if header[:4] != need:
+            raise UserError(f"{path}: the header is {','.join(header) or 'empty'}; a CSV needs "
+                            "t,duty,current,count (s, -1..1, A, counts) and optionally voltage")
+        has_v = len(header) > 4 and header[4] == "voltage"
+        width = 5 if has_v else 4
+        rows = []
+        for line, row in enumerate(reader, start=2):
+            if not row:
+                continue
+            if len(row) < width:
+                raise UserError(f"{path}: line {line} has {len(row)} of {width} columns; the file "
+                                "is truncated or damaged there")
+            try:
+                rows.append([float(x) for x in row[:width]])
+            except ValueError:
+                raise UserError(f"{path}: line {line} is not numeric") from None
+    if len(rows) < 50:
+        raise UserError(f"{path}: only {len(rows)} samples; record the whole protocol")
+    a = np.array(rows)
+    return Recording(a[:, 0] - a[0, 0], a[:, 1], a[:, 2], a[:, 3], a[:, 4] if has_v else None, cpr,
+                     {"file": str(path), "format": "csv"})
+
+
+def check(rec: Recording, path) -> None:
+    cols = [rec.t, rec.duty, rec.current, rec.count] + ([rec.voltage] if rec.voltage is not None else [])
+    if not np.isfinite(np.column_stack(cols)).all():
+        raise UserError(f"{path}: NaN or infinite values; remove the damaged samples")
+    if np.any(np.diff(rec.t) <= 0):
+        raise UserError(f"{path}: time must increase from sample to sample (t in s)")
+    if np.abs(rec.duty).max() > 1.0 + 1e-9:
+        raise UserError(f"{path}: duty goes beyond ±1; give it as a fraction (-1..1), not percent")
+    # the shaft cannot change speed by more than its torque allows: a jump of many counts
+    # between neighbours that come back is a glitch, a steady excess is the wrong --cpr
+    dc = np.diff(rec.count)
+    speed = np.abs(dc) / np.diff(rec.t) * 2 * math.pi / rec.cpr
+    if speed.max() > 150.0:
+        raise UserError(f"{path}: the encoder implies {speed.max():.0f} rad/s at the output shaft, "
+                        f"beyond any 12 V gearmotor: counts jump (noise) or --cpr {rec.cpr} is wrong")
+    dd = np.diff(dc)
+    if np.abs(dd).max() * 2 * math.pi / rec.cpr / rec.dt ** 2 > 5000.0:
+        raise UserError(f"{path}: the encoder count jumps (an acceleration beyond 5000 rad/s² "
+                        "between samples): check the encoder wiring and noise")
+    moving = np.abs(rec.duty) > 0.15
+    if moving.sum() > 20:
+        corr = float(np.mean(np.sign(rec.duty[moving]) * rec.current[moving]))
+        if corr < 0:
+            raise UserError(f"{path}: the current runs against the duty (mean {corr:.3f} A); the "
+                            "sensor is wired the other way round: negate the current column")
+
+
+def current_offset(rec: Recording) -> float:
+    """Sensor offset [A]: the mean reading while the bridge is off and the shaft at rest."""
+    w = np.gradient(rec.angle, rec.t)
+    rest = (rec.duty == 0) & (np.abs(w) < REST_RAD_S)
+    rest &= np.convolve(rest, np.ones(21) / 21, mode="same") > 0.999  # well inside rest periods
+    return float(np.mean(rec.current[rest])) if rest.sum() >= 20 else 0.0
+
+
+def runs(rec: Recording) -> list[Run]:
+    edges = np.flatnonzero(np.diff(rec.duty) != 0) + 1
+    bounds = np.concatenate([[0], edges, [len(rec.t)]])
+    return [Run(int(a), int(b), float(rec.duty[a])) for a, b in zip(bounds[:-1], bounds[1:])]
+
+
+def steady_segments(rec: Recording) -> list[tuple[int, int, float]]:
+    """(start, stop, duty) of the settled part of every nonzero-duty run."""
+    out = []
+    for r in runs(rec):
+        if r.duty == 0:
+            continue
+        a = r.start + int(math.ceil(STEADY_SKIP_S / rec.dt))
+        if (r.stop - a) * rec.dt < MIN_STEADY_S:
+            continue
+        th = rec.angle
+        mid = (a + r.stop) // 2
+        w1 = (th[mid] - th[a]) / (rec.t[mid] - rec.t[a])
+        w2 = (th[r.stop - 1] - th[mid]) / (rec.t[r.stop - 1] - rec.t[mid])
+        quant = 2 * math.pi / rec.cpr / ((r.stop - a) * rec.dt / 2)
+        if abs(w1 - w2) > max(0.02 * abs(w2), 4 * quant):
+            continue  # still accelerating
+        if abs(w2) < 4 * quant:
+            continue  # not turning (below breakaway)
+        out.append((a, r.stop, r.duty))
+    return out
+
+
+def acceleration_stages(rec: Recording) -> list[int]:
+    """Sample index of every step from duty 0 (shaft at rest) to a nonzero duty."""
+    rs = runs(rec)
+    out = []
+    for prev, r in zip(rs, rs[1:]):
+        at_rest = r.start >= 6 and rec.count[r.start - 1] == rec.count[r.start - 6]
+        if prev.duty == 0 and r.duty != 0 and (r.stop - r.start) * rec.dt >= ACCEL_WINDOW_S and at_rest:
+            out.append(r.start)
+    return out
+
+
+def coasts(rec: Recording) -> list[int]:
+    """Sample index of every step from a nonzero duty down to 0 with the shaft turning."""
+    rs = runs(rec)
+    w = np.gradient(rec.angle, rec.t)
+    out = []
+    for prev, r in zip(rs, rs[1:]):
+        if prev.duty != 0 and r.duty == 0 and (r.stop - r.start) * rec.dt >= COAST_WINDOW_S \
+                and abs(w[r.start - 2]) > 3.0:
+            out.append(r.start)
+    return out

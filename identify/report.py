@@ -1,0 +1,225 @@
+"""``DIR/params.json``, ``DIR/report.md`` and a self-contained ``DIR/report.html``."""
+
+from __future__ import annotations
+
+import base64
+import html
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from link.commands import atomic_write
+
+from . import fit
+from .analysis import Identification
+from .data import ACCEL_WINDOW_S, Recording
+from .datasheet import Datasheet
+
+THESIS = {"K_T": 0.1653, "K_E": 0.2996, "B_M": 0.000585, "J_M": 0.001032, "T_i": 0.03144, "C_M": -8.295e-6}
+
+
+def params_json(res: Identification) -> dict:
+    methods = json.loads(json.dumps(res.methods, default=_plain))
+    for v in methods.get("friction", {}).values():
+        for k in ("omega", "torque", "residuals", "cov"):
+            v.pop(k, None)
+    return {**res.params, "methods": methods, "warnings": res.warnings,
+            "shafts": "every value refers to the output shaft; motor_side = output / gear ratio "
+                      "(K_T, K_E, T_i), / N² (B_M, J_M), / N³ (C_M)"}
+
+
+def _plain(x):
+    if isinstance(x, np.ndarray):
+        return x.tolist()
+    if isinstance(x, (np.floating, np.integer)):
+        return x.item()
+    return str(x)
+
+
+def write(folder: Path, rec: Recording, res: Identification, sheet: Datasheet) -> list[Path]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    folder.mkdir(parents=True, exist_ok=True)
+    ev = res.evidence
+    figs = {}
+    fr = res.methods["friction"]
+
+    fig, ax = plt.subplots(1, 2, figsize=(11, 4.2))
+    p = ev["steady"]
+    T = ev["model"].K_T * p.current
+    ax[0].plot(p.omega, T, "k.", ms=4, label="steady segments")
+    ws = np.linspace(p.omega.min(), p.omega.max(), 200)
+    from .fit import FRICTION_MODELS
+
+    for name, r in fr.items():
+        design, _ = FRICTION_MODELS[name]
+        wr = ws if r["group"] == "both directions" else ws[ws > 0]
+        X = design(wr)
+        beta = np.array([r["params"][n] for n in r["names"]])
+        y = X @ beta
+        band = 2 * np.sqrt(np.einsum("ij,jk,ik->i", X, np.array(r["cov"]), X))
+        line, = ax[0].plot(wr, y, lw=1.2, label=f"{name} (BIC {r['bic']:.0f})")
+        ax[0].fill_between(wr, y - band, y + band, color=line.get_color(), alpha=0.15)
+    ax[0].set_xlabel("ω, output shaft [rad/s]")
+    ax[0].set_ylabel("K_T·i [N·m]")
+    ax[0].set_title("Torque–speed with the fits and 95 % bands (Figure C.9)")
+    ax[0].legend(fontsize=7)
+    best = fr[ev["best_friction"]]
+    ax[1].plot(best["omega"], np.array(best["residuals"]) * 1e3, "k.")
+    ax[1].axhline(0, color="k", lw=0.5)
+    ax[1].set_xlabel("ω [rad/s]")
+    ax[1].set_ylabel("residual [mN·m]")
+    ax[1].set_title(f"Residuals of {ev['best_friction']}")
+    figs["friction.png"] = fig
+
+    inert = res.methods["inertia"]["per_stage"]
+    fig, ax = plt.subplots(1, 2, figsize=(11, 4.2))
+    w = fit.central_difference(rec.angle, rec.t)
+    for k in ev["stages"][:6]:
+        sl = slice(k - 2, k + int(ACCEL_WINDOW_S / rec.dt))
+        ax[0].plot(rec.t[sl] - rec.t[k], w[sl], lw=0.8)
+    ax[0].set_xlabel("time from the step [s]")
+    ax[0].set_ylabel("ω by central difference [rad/s]")
+    ax[0].set_title("Acceleration stages (Figure C.10)")
+    runs = np.arange(1, len(inert["thesis"]) + 1)
+    ax[1].plot(runs, np.array(inert["thesis"]) * 1e3, "o", ms=3, label="thesis integral (C.14)")
+    ax[1].plot(runs, np.array(inert["output_error"]) * 1e3, "s", ms=3, label="output-error fit")
+    if inert["coast_down"]:
+        ax[1].plot(np.arange(1, len(inert["coast_down"]) + 1), np.array(inert["coast_down"]) * 1e3, "^",
+                   ms=3, label="coast-down fit")
+    ax[1].axhline(res.params["J_M"]["value"] * 1e3, color="k", lw=0.8)
+    ax[1].set_xlabel("run")
+    ax[1].set_ylabel("J_M [10⁻³ kg·m²]")
+    ax[1].set_title("J over all runs (Figure C.11)")
+    ax[1].legend(fontsize=8)
+    figs["inertia.png"] = fig
+
+    val = validation(rec, res)
+    if val is not None:
+        fig, ax = plt.subplots(figsize=(7, 4))
+        ax.plot(val["t"], val["measured"], "k.", ms=3, label="measured (central difference)")
+        ax.plot(val["t"], val["simulated"], lw=1.2, label="simulated with the identified model")
+        ax.set_xlabel("time from the step [s]")
+        ax.set_ylabel("ω [rad/s]")
+        ax.set_title(f"A step the fit did not see: angle RMS {val['rms_counts']:.2f} counts")
+        ax.legend()
+        figs["validation.png"] = fig
+
+    files = []
+    for name, f in figs.items():
+        f.tight_layout()
+        f.savefig(folder / name, dpi=110)
+        plt.close(f)
+        files.append(folder / name)
+    md = markdown(res, sheet, val, list(figs))
+    atomic_write(folder / "report.md", md.encode())
+    atomic_write(folder / "report.html", html_page(md, folder, list(figs)).encode())
+    atomic_write(folder / "params.json", json.dumps(params_json(res), indent=1, default=_plain).encode())
+    return files + [folder / "report.md", folder / "report.html", folder / "params.json"]
+
+
+def validation(rec: Recording, res: Identification) -> dict | None:
+    """The last acceleration stage, simulated with J from all the others."""
+    inert = res.methods["inertia"]["per_stage"]["output_error"]
+    stages = res.evidence["stages"]
+    if len(stages) < 2:
+        return None
+    J = float(np.mean(inert[:-1]))
+    k = stages[-1]
+    m = res.evidence["model"]
+    n = int(ACCEL_WINDOW_S / rec.dt)
+    sl = slice(k - 1, k + n + 1)
+    t, th = rec.t[sl], rec.angle[sl]
+    v = rec.voltage[sl] if rec.voltage is not None else rec.duty[sl] * 12.0
+    frac = 0.5
+    sim = fit.simulate(t, v, m, J, 0.0, th[0], t[0] + frac * (t[1] - t[0]), float(v[0]))
+    rms = float(np.sqrt(np.mean(((sim - th) / (2 * math.pi / rec.cpr)) ** 2)))
+    return {"t": t - rec.t[k], "measured": np.gradient(th, t), "simulated": np.gradient(sim, t),
+            "rms_counts": rms, "J_without": J}
+
+
+def markdown(res: Identification, sheet: Datasheet, val, figures) -> str:
+    P = res.params
+    rows = ["| parameter | value | std | unit | shaft | method | motor side | thesis |", "|---|---:|---:|---|---|---|---:|---:|"]
+    for k, v in P.items():
+        std = "–" if v["std"] is None else f"{v['std']:.3g}"
+        rows.append(f"| {k} | {v['value']:.5g} | {std} | {v['unit']} | {v['shaft']} | {v['method']} | "
+                    f"{v['motor_side']:.4g} | {THESIS[k]:.4g} |")
+    inert = res.methods["inertia"]
+    jrows = ["| method | J_M mean [kg·m²] | std over runs | n |", "|---|---:|---:|---:|"]
+    for name, s in inert.items():
+        if name == "per_stage" or s is None:
+            continue
+        spread = "–" if s["std"] is None else f"{s['std']:.3g}"
+        jrows.append(f"| {name} | {s['mean']:.5g} | {spread} | {s['n']} |")
+    frows = ["| friction law | B_M | T_i | C_M | BIC | AIC | points |", "|---|---:|---:|---:|---:|---:|---:|"]
+    for name, r in res.methods["friction"].items():
+        p = r["params"]
+        frows.append(f"| {name} | {p['B_M']:.4g} | {p['T_i']:.4g} | {p.get('C_M', 0):.4g} | {r['bic']:.1f} | "
+                     f"{r['aic']:.1f} | {r['n']} ({r['group']}) |")
+    ds = sheet.table()
+    drows = ["| constant | datasheet | identified |", "|---|---:|---:|",
+             f"| K_T [N·m/A] (C.8) | {ds['K_T']['output']:.4g} | {P['K_T']['value']:.4g} |",
+             f"| K_E [V·s/rad] (C.9) | {ds['K_E']['output']:.4g} | {P['K_E']['value']:.4g} |"]
+    el = res.methods.get("electrical")
+    if el:
+        drows.append(f"| R [Ω] | {sheet.resistance_ohm:.4g} | {el['R']:.4g} ± {el['R_std']:.2g} |")
+        drows.append(f"| L [H] | {sheet.inductance_h:.3g} | {el['L']} |")
+    lines = ["# DC motor identification", "",
+             f"Datasheet: {sheet.source}. Quantisation floor of a central difference: "
+             f"{res.evidence['quantisation_floor_rad_s']:.3f} rad/s.", "",
+             "## Parameters (params.json)", "", *rows, "",
+             "## Friction (steady segments)", "", *frows, "",
+             f"Chosen: {res.evidence['best_friction']} (lowest BIC among the laws fitted to the same points).", "",
+             "## Inertia", "", *jrows, ""]
+    if val is not None:
+        lines += [f"Held-out step: simulated with J = {val['J_without']:.5g} (all other stages), the angle "
+                  f"matches the measurement to {val['rms_counts']:.2f} counts RMS.", ""]
+    lines += ["## Datasheet comparison", "", *drows, ""]
+    lines += ["## Data-quality warnings", ""] + ([f"- {w}" for w in res.warnings] or ["- none"]) + [""]
+    lines += ["## Figures", ""] + [f"![{f}]({f})" for f in figures] + [""]
+    return "\n".join(lines)
+
+
+def html_page(md: str, folder: Path, figures) -> str:
+    """Self-contained HTML: the markdown's tables rendered, the PNGs embedded as data URIs."""
+    body = []
+    in_table = False
+    for line in md.splitlines():
+        if line.startswith("|"):
+            cells = [c.strip() for c in line.strip("|").split("|")]
+            if set("".join(cells)) <= set("-:"):
+                continue
+            if not in_table:
+                body.append("<table>")
+                in_table = True
+                body.append("<tr>" + "".join(f"<th>{html.escape(c)}</th>" for c in cells) + "</tr>")
+            else:
+                body.append("<tr>" + "".join(f"<td>{html.escape(c)}</td>" for c in cells) + "</tr>")
+            continue
+        if in_table:
+            body.append("</table>")
+            in_table = False
+        if line.startswith("# "):
+            body.append(f"<h1>{html.escape(line[2:])}</h1>")
+        elif line.startswith("## "):
+            body.append(f"<h2>{html.escape(line[3:])}</h2>")
+        elif line.startswith("- "):
+            body.append(f"<li>{html.escape(line[2:])}</li>")
+        elif line.startswith("!["):
+            name = line[line.index("(") + 1:-1]
+            data = base64.b64encode((folder / name).read_bytes()).decode()
+            body.append(f'<p><img alt="{html.escape(name)}" src="data:image/png;base64,{data}"></p>')
+        elif line:
+            body.append(f"<p>{html.escape(line)}</p>")
+    if in_table:
+        body.append("</table>")
+    style = ("body{font-family:sans-serif;max-width:1100px;margin:2em auto}table{border-collapse:collapse}"
+             "td,th{border:1px solid #bbb;padding:3px 8px;font-size:90%}img{max-width:100%}")
+    return f"<!doctype html><html><head><meta charset='utf-8'><title>Motor identification</title>" \
+           f"<style>{style}</style></head><body>{''.join(body)}</body></html>"

@@ -1,0 +1,143 @@
+"""Motor identification against the virtual rig's true parameters."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from conftest import run_twr
+from identify import analysis, fit
+from identify.datasheet import Datasheet
+from motor_sessions import record, write_csv
+from sim_devices.motor import MotorParams
+
+
+def _truth(p: MotorParams) -> dict:
+    return {"B_M": p.B_M, "J_M": p.J_M, "T_i": p.T_c, "C_M": p.C_M}
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_full_protocol_recovers_the_rig_within_tolerance_and_the_std_covers_it(seed):
+    rec, truth = record(seed)
+    res = analysis.identify(rec, Datasheet())
+    t = _truth(truth)
+    tol = {"B_M": 0.05, "J_M": 0.02, "T_i": 0.05}
+    for k, rel in tol.items():
+        v = res.params[k]
+        assert abs(v["value"] / t[k] - 1) < rel, (k, v["value"], t[k])
+        assert abs(v["value"] - t[k]) <= 2 * v["std"], (k, v["value"], v["std"], t[k])  # 95 % interval
+        assert v["shaft"] == "output"
+    # the thesis's method is reproduced beside it, and is worse
+    inert = res.methods["inertia"]
+    thesis = inert["thesis integral (C.14)"]
+    assert abs(thesis["mean"] / truth.J_M - 1) > abs(res.params["J_M"]["value"] / truth.J_M - 1)
+    assert {"linear (C.11)", "parabolic (C.12)"} <= set(res.methods["friction"])
+    assert abs(inert["coast-down fit (no current)"]["mean"] / truth.J_M - 1) < 0.02
+
+
+def test_a_different_motor_is_identified_as_well(tmp_path):
+    other = MotorParams(K_T=0.1653 * 1.3, K_E=0.2996 * 0.75, R=3.4 * 1.2, B_M=5.85e-4 * 1.3,
+                        J_M=1.032e-3 * 0.7, T_c=0.028 * 0.7, C_M=-8.295e-6 * 1.3)
+    rec, truth = record(4, "thesis", other)
+    sheet = tmp_path / "other.toml"
+    sheet.write_text("[motor]\nvoltage_v = 12.0\nno_load_speed_rpm = 420.0\nno_load_current_a = 0.25\n"
+                     "stall_current_a = 2.9\nstall_torque_nm = 0.55\nresistance_ohm = 4.08\n"
+                     "inductance_h = 0.002\ngear_ratio = 30\n"
+                     f"torque_constant_nm_per_a = {other.K_T}\n")
+    write_csv(tmp_path / "other.csv", rec)
+    r = run_twr("identify", "motor", tmp_path / "other.csv", "--out", tmp_path / "rep", "--datasheet", sheet)
+    assert r.returncode == 0, r.stderr
+    p = json.loads((tmp_path / "rep" / "params.json").read_text())
+    t = _truth(truth)
+    assert abs(p["B_M"]["value"] / t["B_M"] - 1) < 0.05
+    assert abs(p["J_M"]["value"] / t["J_M"] - 1) < 0.02
+    assert abs(p["T_i"]["value"] / t["T_i"] - 1) < 0.05
+    assert abs(p["K_E"]["value"] / other.K_E - 1) < 0.01  # from the data, not the datasheet
+    assert abs(p["methods"]["electrical"]["R"] / other.R - 1) < 0.02
+
+
+def test_identify_motor_writes_params_and_a_self_contained_report(tmp_path):
+    rec, truth = record(0)
+    write_csv(tmp_path / "rig.csv", rec, voltage=False)
+    out = tmp_path / "report"
+    r = run_twr("identify", "motor", tmp_path / "rig.csv", "--out", out)
+    assert r.returncode == 0, r.stderr
+    p = json.loads((out / "params.json").read_text())
+    for k in ("K_T", "K_E", "B_M", "J_M", "T_i", "C_M"):
+        assert set(p[k]) >= {"value", "std", "unit", "shaft", "method"} and p[k]["shaft"] == "output"
+    assert p["K_E"]["method"] == "datasheet (C.9)"  # no voltage column
+    assert p["J_M"]["motor_side"] == pytest.approx(p["J_M"]["value"] / 900)
+    assert "thesis integral (C.14)" in p["methods"]["inertia"]
+    assert {"friction.png", "inertia.png", "validation.png", "report.md", "report.html"} <= \
+        {f.name for f in out.iterdir()}
+    page = (out / "report.html").read_text()
+    assert page.count("data:image/png;base64,") == 3 and 'src="http' not in page
+    md = (out / "report.md").read_text()
+    assert "K_T/K_E = 0.55" in md and "3.53 A" in md  # the datasheet's inconsistencies
+    assert "Held-out step" in md
+
+
+def test_identify_run_drives_the_virtual_rig_and_refuses_a_robot(tmp_path):
+    out = tmp_path / "run"
+    r = run_twr("identify", "run", "sim:motor-rig?fast=1&seed=6", "--out", out, "--protocol", "quick",
+                timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert {"run.mcap", "params.json", "report.html"} <= {f.name for f in out.iterdir()}
+    p = json.loads((out / "params.json").read_text())
+    assert abs(p["J_M"]["value"] / 1.032e-3 - 1) < 0.03
+    r = run_twr("identify", "run", "sim:twip", "--out", tmp_path / "no")
+    assert r.returncode == 2 and "not a motor rig" in r.stderr and not (tmp_path / "no").exists()
+
+
+def test_velocity_estimators_and_the_quantisation_floor():
+    assert fit.quantisation_floor(1920, 0.01) == pytest.approx(0.1636, abs=1e-4)
+    t = np.arange(0, 20, 0.01)
+    true_w = 0.05  # below the floor
+    counts = np.floor(true_w * t / (2 * math.pi) * 1920)
+    angle = counts * 2 * math.pi / 1920
+    cd = fit.central_difference(angle, t)
+    assert set(np.round(np.unique(cd), 4)) <= {0.0, 0.1636}
+    rts = fit.rts_speed(angle, 0.01, 1920, accel_std=0.5)
+    assert abs(np.median(rts[200:-200]) - true_w) < 0.01
+
+
+def _bad(tmp_path, kind):
+    rec, _ = record(0, "quick")
+    t, duty, cur, cnt = rec.t.copy(), rec.duty.copy(), rec.current.copy(), rec.count.copy()
+    if kind == "no_steady":
+        duty = np.linspace(0.2, 0.8, len(t))  # a ramp: never constant
+    elif kind == "no_stage":
+        keep = slice(np.flatnonzero(duty > 0)[0] + 1, None)
+        duty[duty == 0] = 0.05  # never a step from rest
+        t, duty, cur, cnt = t[keep], duty[keep], cur[keep], cnt[keep]
+    elif kind == "jumps":
+        cnt[500] += 4000
+    elif kind == "sign":
+        cur = -cur
+    path = tmp_path / f"{kind}.csv"
+    np.savetxt(path, np.column_stack([t, duty, cur, cnt]), delimiter=",", header="t,duty,current,count",
+               comments="", fmt="%.9g")
+    return path
+
+
+@pytest.mark.parametrize("kind, expect", [("no_steady", "steady segments"), ("no_stage", "acceleration stage"),
+                                          ("jumps", "encoder"), ("sign", "against the duty"),
+                                          ("datasheet", "missing stall_torque_nm")])
+def test_identify_bad_input_is_one_line_and_leaves_no_report(tmp_path, kind, expect):
+    args = []
+    if kind == "datasheet":
+        rec, _ = record(0, "quick")
+        write_csv(tmp_path / "ok.csv", rec)
+        path = tmp_path / "ok.csv"
+        sheet = tmp_path / "sheet.json"
+        sheet.write_text(json.dumps({k: v for k, v in Datasheet().to_dict().items()
+                                     if k not in ("stall_torque_nm", "source", "torque_constant_nm_per_a",
+                                                  "back_emf_v_s_per_rad")}))
+        args = ["--datasheet", sheet]
+    else:
+        path = _bad(tmp_path, kind)
+    r = run_twr("identify", "motor", path, "--out", tmp_path / "rep", *args)
+    assert r.returncode == 2 and r.stderr.strip().count("\n") == 0, r.stderr
+    assert expect in r.stderr
+    assert not (tmp_path / "rep").exists() and not list(tmp_path.glob(".rep*"))
