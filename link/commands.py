@@ -183,8 +183,25 @@ def cmd_demo(args) -> int:
                       f"{'identical to what was sent' if same else 'MISMATCH'}\n", highlight=False)
     ok &= _demo_virtual_devices(console)
     ok &= _demo_calibration(console)
+    ok &= _demo_identification(console, args.out.with_name(args.out.stem + "-motor"))
     ok &= _demo_log(console, args.out, args.log_seconds)
     return 0 if ok else 1
+
+
+def _demo_identification(console: Console, out: Path) -> bool:
+    """`twr identify run sim:motor-rig?fast=1 --protocol quick`: drive, log, fit, report."""
+    import argparse
+
+    from identify.cli import cmd_run
+
+    console.print(f"identifying the virtual motor rig (quick protocol) into {out}/ …", highlight=False)
+    cmd_run(argparse.Namespace(port="sim:motor-rig?fast=1&seed=1", out=out, protocol="quick",
+                               baud=115200, datasheet=None, cpr=1920))
+    params = json.loads((out / "params.json").read_text())
+    ok = abs(params["J_M"]["value"] / 1.032e-3 - 1) < 0.03 and abs(params["B_M"]["value"] / 5.85e-4 - 1) < 0.15
+    console.print(f"the rig's true J_M 1.032e-3 kg·m², B_M 5.85e-4 N·m·s/rad: "
+                  f"{'recovered' if ok else 'MISMATCH'}\n", highlight=False)
+    return ok
 
 
 def _demo_calibration(console: Console) -> bool:

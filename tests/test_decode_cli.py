@@ -80,6 +80,7 @@ def test_demo_round_trips_and_logs_a_virtual_twip(twr, tmp_path):
     text = " ".join(r.stdout.split())  # rich wraps long lines
     assert "every frame received is in it" in text and "demo.mcap" in text
     assert "IMU calibration of the virtual twip" in text
+    assert "J_M" in text and "recovered" in text and (tmp_path / "demo-motor" / "report.html").exists()
     assert out.stat().st_size > 10000
 
 
