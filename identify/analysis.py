@@ -95,12 +95,14 @@ def identify(rec: data.Recording, sheet: Datasheet, seed: int = 0, progress=lamb
         m_thesis = fit.Motor(K_T, K_E, R, p["B_M"], p["T_i"], p["C_M"])
     else:
         m_thesis = m
-    J_th = np.array([fit.inertia_thesis(rec, m_thesis, k, offset) for k in stages])
+    th_pairs = np.array([fit.inertia_thesis(rec, m_thesis, k, offset) for k in stages])
+    J_th = th_pairs[:, 0] / th_pairs[:, 1]
     methods["inertia"] = {
         "output-error fit per stage": _summary(J_oe),
         "coast-down fit (no current)": _summary(J_cd) if len(J_cd) else None,
         "thesis integral (C.14)": _summary(J_th),
         "per_stage": {"output_error": J_oe.tolist(), "thesis": J_th.tolist(), "coast_down": J_cd.tolist(),
+                      "thesis_integral_nms": th_pairs[:, 0].tolist(), "thesis_delta_omega": th_pairs[:, 1].tolist(),
                       "stage_t_s": [float(rec.t[k]) for k in stages],
                       "coast_t_s": [float(rec.t[k]) for k in coast_idx],
                       "fit_rms_counts": [r["rms_counts"] for r in oe]},

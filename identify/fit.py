@@ -217,13 +217,13 @@ def inertia_output_error(rec: Recording, m: Motor, index: int, coast: bool, J0: 
             "rms_counts": float(np.sqrt(np.mean(sol.fun ** 2))), "t0": float(t[0])}
 
 
-def inertia_thesis(rec: Recording, m: Motor, index: int, offset_a: float, window: int = 9) -> float:
+def inertia_thesis(rec: Recording, m: Motor, index: int, offset_a: float, window: int = 9) -> tuple[float, float]:
     """(C.13)–(C.14): J = ∫ (K_T i − T_i − B ω − C ω²) dt / (ω2 − ω1) over the acceleration
     stage, ω by central differences (C.10), from the first sample after the step (where
-    the current rise is not yet resolved) for ``window`` samples (90 ms as in Figure C.10)."""
+    the current rise is not yet resolved) for ``window`` samples (90 ms as in Figure C.10).
+    Returns (∫T dt [N·m·s], ω2 − ω1 [rad/s]); J is their ratio."""
     w = central_difference(rec.angle, rec.t)
     a, b = index + 1, index + 1 + window
     i = rec.current[a:b + 1] - offset_a
     T = m.K_T * i - (m.T_i + m.B * w[a:b + 1] + m.C * w[a:b + 1] ** 2)
-    integral = float(np.trapezoid(T, rec.t[a:b + 1]))
-    return integral / (w[b] - w[a])
+    return float(np.trapezoid(T, rec.t[a:b + 1])), float(w[b] - w[a])

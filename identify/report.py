@@ -78,7 +78,7 @@ def write(folder: Path, rec: Recording, res: Identification, sheet: Datasheet) -
     figs["friction.png"] = fig
 
     inert = res.methods["inertia"]["per_stage"]
-    fig, ax = plt.subplots(1, 2, figsize=(11, 4.2))
+    fig, ax = plt.subplots(1, 3, figsize=(15, 4.2))
     w = fit.central_difference(rec.angle, rec.t)
     for k in ev["stages"][:6]:
         sl = slice(k - 2, k + int(ACCEL_WINDOW_S / rec.dt))
@@ -86,6 +86,14 @@ def write(folder: Path, rec: Recording, res: Identification, sheet: Datasheet) -
     ax[0].set_xlabel("time from the step [s]")
     ax[0].set_ylabel("ω by central difference [rad/s]")
     ax[0].set_title("Acceleration stages (Figure C.10)")
+    dw, integ = np.array(inert["thesis_delta_omega"]), np.array(inert["thesis_integral_nms"])
+    ax[2].plot(dw, integ * 1e3, "o", ms=3, label="stages: thesis window (C.14)")
+    xs = np.linspace(min(0.0, dw.min()) * 1.05, max(0.0, dw.max()) * 1.05, 10)
+    ax[2].plot(xs, res.params["J_M"]["value"] * xs * 1e3, "k-", lw=0.8, label="slope = identified J_M")
+    ax[2].set_xlabel("ω2 − ω1 [rad/s]")
+    ax[2].set_ylabel("∫T dt [mN·m·s]")
+    ax[2].set_title("∫T dt against Δω")
+    ax[2].legend(fontsize=8)
     runs = np.arange(1, len(inert["thesis"]) + 1)
     ax[1].plot(runs, np.array(inert["thesis"]) * 1e3, "o", ms=3, label="thesis integral (C.14)")
     ax[1].plot(runs, np.array(inert["output_error"]) * 1e3, "s", ms=3, label="output-error fit")
