@@ -84,10 +84,7 @@ def run_twr(data: bytes, path: Path, live: bool) -> tuple[float, float, int]:
         chunk = s.poll(0)
         if chunk is None:
             break
-        log.raw(chunk.raw, chunk.host_ns)
-        to_host = s.clock.to_host_ns
-        for m, dev in zip(chunk.messages, chunk.device_us):
-            log.add(m, dev, chunk.host_ns, to_host(dev))
+        log.chunk(chunk, s.clock.to_host_ns)
         now = time.perf_counter()
         if now >= next_stats:
             log.stats(logcmd._stats_record(s, {}), time.time_ns())

@@ -50,16 +50,10 @@ def add_unit_options(p) -> None:
 
 def read(path: Path, args=None) -> Recording:
     """An MCAP log or a CSV (units from ``args``: accel_unit, gyro_unit, accel_fs, gyro_fs)."""
-    path = Path(path)
-    if not path.exists():
-        raise UserError(f"{path}: no such file")
-    if path.is_dir():
-        raise UserError(f"{path} is a directory; pass an .mcap log or a .csv file")
-    with open(path, "rb") as f:
-        head = f.read(8)
-    from link.mcaplog import MAGIC
+    from link.mcaplog import is_mcap
 
-    rec = read_mcap(path) if head == MAGIC else read_csv(path, args)
+    path = Path(path)
+    rec = read_mcap(path) if is_mcap(path) else read_csv(path, args)
     _check(rec, path)
     return rec
 

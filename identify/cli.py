@@ -130,9 +130,8 @@ def cmd_run(args) -> int:
                         raise UserError(f"{args.port}: {s.ended}")
                     if chunk is None:
                         continue
-                    log.raw(chunk.raw, chunk.host_ns)
+                    log.chunk(chunk, s.clock.to_host_ns)
                     for m, dev in zip(chunk.messages, chunk.device_us):
-                        log.add(m, dev, chunk.host_ns, s.clock.to_host_ns(dev))
                         if m.name == "motor_sample":
                             f = m.fields
                             t_dev = dev / 1e6

@@ -54,16 +54,10 @@ class Run:
 
 
 def read(path: Path, cpr: int = 1920) -> Recording:
-    path = Path(path)
-    if not path.exists():
-        raise UserError(f"{path}: no such file")
-    if path.is_dir():
-        raise UserError(f"{path} is a directory; pass an .mcap log or a .csv file")
-    from link.mcaplog import MAGIC, read_records
+    from link.mcaplog import is_mcap, read_records
 
-    with open(path, "rb") as f:
-        head = f.read(8)
-    if head == MAGIC:
+    path = Path(path)
+    if is_mcap(path):
         rows = []
         for item in read_records(path):
             if isinstance(item, tuple) and item[1].topic.endswith("/motor_sample"):

@@ -141,10 +141,7 @@ def _log(args, stop: _Stop) -> dict:
                 break
             chunk = session.poll(0.05)
             if chunk is not None:
-                log.raw(chunk.raw, chunk.host_ns)
-                to_host = session.clock.to_host_ns
-                for m, dev in zip(chunk.messages, chunk.device_us):
-                    log.add(m, dev, chunk.host_ns, to_host(dev))
+                log.chunk(chunk, session.clock.to_host_ns)
             now = time.monotonic()
             if now >= next_stats:
                 counts = session.decoder.stats["by_message"]

@@ -99,6 +99,13 @@ class McapLog:
                             sequence=msg.seq)
         self.messages += 1
 
+    def chunk(self, chunk, to_host_ns) -> None:
+        """A session's :class:`~link.session.Chunk`: its raw bytes and every message, with
+        ``publish_time = to_host_ns(device_us)``."""
+        self.raw(chunk.raw, chunk.host_ns)
+        for m, dev in zip(chunk.messages, chunk.device_us):
+            self.add(m, dev, chunk.host_ns, to_host_ns(dev))
+
     def raw(self, data: bytes, log_ns: int) -> None:
         self._w.add_message(self._raw, log_time=log_ns, data=data, publish_time=log_ns,
                             sequence=self._raw_seq)
@@ -169,6 +176,18 @@ def to_json(msg, device_us: int) -> bytes:
 
 
 # ---------------------------------------------------------------- reading
+
+def is_mcap(path: Path, what: str = "an .mcap log or a .csv file") -> bool:
+    """Whether an input file is an MCAP log (by its magic); one clear line when it is not
+    a file at all."""
+    path = Path(path)
+    if not path.exists():
+        raise UserError(f"{path}: no such file")
+    if path.is_dir():
+        raise UserError(f"{path} is a directory; pass {what}")
+    with open(path, "rb") as f:
+        return f.read(len(MAGIC)) == MAGIC
+
 
 def check_mcap(path: Path) -> None:
     """One clear line when ``path`` is not something an MCAP reader can open."""

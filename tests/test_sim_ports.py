@@ -99,13 +99,14 @@ def test_tcp_serves_a_new_client_after_disconnect_at():
     assert url.startswith("socket://127.0.0.1:")
     try:
         names = []
-        for _ in range(2):  # the device drops the first client at 1.5 s; the second stays
+        for client in range(2):  # the device drops the first client at 1.5 s; the second stays
             port = serial.serial_for_url(url, timeout=0.05)
             dec, got, end = link.Decoder(), [], time.monotonic() + 4
             try:
                 while time.monotonic() < end:
                     got += dec.feed(port.read(4096))
-                    if any(m.name == "heartbeat" for m in got) and got[-1].t_us > 2.2e6:
+                    n = sum(m.name == "motor_sample" for m in got)
+                    if client == 1 and n > 50 and any(m.name == "hello" for m in got):
                         break
             except serial.SerialException:  # the first client is dropped
                 pass
