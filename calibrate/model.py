@@ -19,7 +19,8 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
@@ -41,8 +42,9 @@ def gyro_T(yz: float, zy: float, xz: float, zx: float, xy: float, yx: float) -> 
 
 @dataclass(frozen=True)
 class TriadCalibration:
-    """One triad: ``scale`` (3, -), ``misalignment`` angles [rad] (3 or 6, imu_tk order),
-    ``bias`` (3) in the raw unit; ``std`` the 1-σ uncertainty of each, same layout."""
+    """One triad: ``scale`` (3) [output unit per raw unit], ``misalignment`` angles [rad]
+    (3 or 6, imu_tk order), ``bias`` (3) in the raw unit; ``std`` the 1-σ uncertainty of
+    each, same layout.  The simulator's true sensor errors use it too, on raw counts."""
 
     scale: tuple
     misalignment: tuple
@@ -50,12 +52,12 @@ class TriadCalibration:
     unit: str  # SI unit of the calibrated output: "m/s^2" or "rad/s"
     std: dict = field(default_factory=dict)
 
-    @property
+    @cached_property
     def T(self) -> np.ndarray:
         m = self.misalignment
         return accel_T(*m) if len(m) == 3 else gyro_T(*m)
 
-    @property
+    @cached_property
     def TK(self) -> np.ndarray:
         return self.T @ np.diag(self.scale)
 
@@ -143,4 +145,4 @@ def _plain(x):
     return x
 
 
-__all__ = ["ImuCalibration", "TriadCalibration", "accel_T", "gyro_T", "asdict"]
+__all__ = ["ImuCalibration", "TriadCalibration", "accel_T", "gyro_T"]

@@ -19,7 +19,9 @@ from calibrate.mahony import Mahony
 from link import Decoder, encode
 from link.catalog import BY_ID, CATALOG
 
-from .imu import G, ImuErrorModel, Imu, TriadModel
+from calibrate.model import TriadCalibration
+
+from .imu import G, ImuErrorModel, Imu
 from .motor import COUNTS_PER_REV, CurrentSensor, MotorParams
 from .programme import CalibrationProgramme
 from .robots import (TRAJECTORIES, Rig, Twip, TwipParams, TwipSmc, Twmr, TwmrDisturbance,
@@ -351,14 +353,14 @@ class Device:
         return out
 
 
-def _triads_from(cal: dict) -> tuple[TriadModel, TriadModel]:
+def _triads_from(cal: dict) -> tuple[TriadCalibration, TriadCalibration]:
     """(gyro, accel) error models from the fields of a ``set_calibration`` message."""
-    acc = TriadModel(tuple(cal[f"acc_scale_{a}"] for a in "xyz"),
-                     tuple(cal[f"acc_mis_{k}"] for k in ("yz", "zy", "zx")),
-                     tuple(cal[f"acc_bias_{a}"] for a in "xyz"))
-    gyr = TriadModel(tuple(cal[f"gyro_scale_{a}"] for a in "xyz"),
-                     tuple(cal[f"gyro_mis_{k}"] for k in ("yz", "zy", "xz", "zx", "xy", "yx")),
-                     tuple(cal[f"gyro_bias_{a}"] for a in "xyz"))
+    acc = TriadCalibration(tuple(cal[f"acc_scale_{a}"] for a in "xyz"),
+                           tuple(cal[f"acc_mis_{k}"] for k in ("yz", "zy", "zx")),
+                           tuple(cal[f"acc_bias_{a}"] for a in "xyz"), "m/s^2")
+    gyr = TriadCalibration(tuple(cal[f"gyro_scale_{a}"] for a in "xyz"),
+                           tuple(cal[f"gyro_mis_{k}"] for k in ("yz", "zy", "xz", "zx", "xy", "yx")),
+                           tuple(cal[f"gyro_bias_{a}"] for a in "xyz"), "rad/s")
     return gyr, acc
 
 

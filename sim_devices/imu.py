@@ -11,10 +11,10 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from functools import cached_property
 
 import numpy as np
 
+from calibrate.model import TriadCalibration
 from calibrate.mpu9250 import ACCEL_LSB_PER_G, G, GYRO_LSB_PER_DPS
 
 # datasheet figures
@@ -27,47 +27,10 @@ ACCEL_OFFSET_MG = 80.0           # zero-g output tolerance, ±80 mg
 BANDWIDTH_HZ = 92.0              # DLPF setting used by both firmwares
 
 
-def accel_misalignment(a_yz: float, a_zy: float, a_zx: float) -> np.ndarray:
-    """imu_tk accelerometer misalignment matrix T_a."""
-    return np.array([[1.0, -a_yz, a_zy], [0.0, 1.0, -a_zx], [0.0, 0.0, 1.0]])
-
-
-def gyro_misalignment(g_yz: float, g_zy: float, g_xz: float, g_zx: float, g_xy: float,
-                      g_yx: float) -> np.ndarray:
-    """imu_tk gyroscope misalignment matrix T_g."""
-    return np.array([[1.0, -g_yz, g_zy], [g_xz, 1.0, -g_zx], [-g_xy, g_yx, 1.0]])
-
-
-@dataclass(frozen=True)
-class TriadModel:
-    """One triad's error model: x = T K (raw − b) (imu_tk's order: scale, then misalignment)."""
-
-    scale: tuple      # K diagonal [SI/count]
-    misalignment: tuple  # angles [rad], imu_tk order (3 for accel, 6 for gyro)
-    bias: tuple       # [count]
-
-    @cached_property
-    def T(self) -> np.ndarray:
-        m = self.misalignment
-        return accel_misalignment(*m) if len(m) == 3 else gyro_misalignment(*m)
-
-    @cached_property
-    def TK(self) -> np.ndarray:
-        return self.T @ np.diag(self.scale)
-
-    def apply(self, raw: np.ndarray) -> np.ndarray:
-        """Calibrated SI vector(s) from raw counts (…, 3)."""
-        return (np.asarray(raw, float) - np.asarray(self.bias)) @ self.TK.T
-
-    def as_dict(self) -> dict:
-        return {"scale": list(self.scale), "misalignment": list(self.misalignment),
-                "bias": list(self.bias)}
-
-
 @dataclass(frozen=True)
 class ImuErrorModel:
-    accel: TriadModel
-    gyro: TriadModel
+    accel: TriadCalibration  # on raw counts: scale [m/s² per count], bias [count]
+    gyro: TriadCalibration   # on raw counts: scale [rad/s per count], bias [count]
     gyro_fs_dps: int = 500
     accel_fs_g: int = 4
 
@@ -75,8 +38,9 @@ class ImuErrorModel:
     def nominal(gyro_fs_dps: int = 500, accel_fs_g: int = 4) -> "ImuErrorModel":
         ka = G / ACCEL_LSB_PER_G[accel_fs_g]
         kg = math.radians(1.0) / GYRO_LSB_PER_DPS[gyro_fs_dps]
-        return ImuErrorModel(TriadModel((ka,) * 3, (0.0,) * 3, (0.0,) * 3),
-                             TriadModel((kg,) * 3, (0.0,) * 6, (0.0,) * 3), gyro_fs_dps, accel_fs_g)
+        return ImuErrorModel(TriadCalibration((ka,) * 3, (0.0,) * 3, (0.0,) * 3, "m/s^2"),
+                             TriadCalibration((kg,) * 3, (0.0,) * 6, (0.0,) * 3, "rad/s"),
+                             gyro_fs_dps, accel_fs_g)
 
     @staticmethod
     def draw(rng: np.random.Generator, gyro_fs_dps: int = 500, accel_fs_g: int = 4) -> "ImuErrorModel":
@@ -89,12 +53,14 @@ class ImuErrorModel:
 
         a_bias = tuple(x * ACCEL_LSB_PER_G[accel_fs_g] / 1000.0 for x in u(ACCEL_OFFSET_MG, 3))
         g_bias = tuple(x * GYRO_LSB_PER_DPS[gyro_fs_dps] for x in u(GYRO_OFFSET_DPS, 3))
-        accel = TriadModel(tuple(ka * (1 + e) for e in u(SCALE_TOL, 3)), u(CROSS_AXIS, 3), a_bias)
-        gyro = TriadModel(tuple(kg * (1 + e) for e in u(SCALE_TOL, 3)), u(CROSS_AXIS, 6), g_bias)
+        accel = TriadCalibration(tuple(ka * (1 + e) for e in u(SCALE_TOL, 3)), u(CROSS_AXIS, 3), a_bias,
+                                 "m/s^2")
+        gyro = TriadCalibration(tuple(kg * (1 + e) for e in u(SCALE_TOL, 3)), u(CROSS_AXIS, 6), g_bias,
+                                "rad/s")
         return ImuErrorModel(accel, gyro, gyro_fs_dps, accel_fs_g)
 
     def as_dict(self) -> dict:
-        return {"accel": self.accel.as_dict(), "gyro": self.gyro.as_dict(),
+        return {"accel": self.accel.to_dict(), "gyro": self.gyro.to_dict(),
                 "gyro_fs_dps": self.gyro_fs_dps, "accel_fs_g": self.accel_fs_g,
                 "model": "x = T K (raw - b); K [SI/count], T imu_tk misalignment [rad], b [count]"}
 
