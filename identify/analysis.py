@@ -129,8 +129,9 @@ def identify(rec: data.Recording, sheet: Datasheet, seed: int = 0, progress=lamb
     params = {
         "K_T": entry(K_T, None, K_T_method),
         "K_E": entry(K_E, K_E_std, K_E_method),
-        "B_M": entry(B, best["std"]["B_M"], f"friction fit: {best_name}, lowest BIC; std by bootstrap over segments"),
-        "J_M": entry(J, J_std, f"output-error fit over {len(J_oe)} acceleration stages; mean ± standard error"),
+        "B_M": entry(B, best["std"]["B_M"], f"friction fit: {best_name}, lowest BIC; std: {best['std_method']}"),
+        "J_M": entry(J, J_std, f"output-error fit over {len(J_oe)} acceleration stages: their mean; std: "
+                               "scatter over stages and the shared friction/electrical uncertainty"),
         "T_i": entry(T_i, best["std"]["T_i"], f"friction fit: {best_name}"),
         "C_M": entry(C, best["std"].get("C_M", 0.0), f"friction fit: {best_name}"),
     }

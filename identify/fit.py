@@ -18,6 +18,7 @@ from scipy.optimize import least_squares
 from .data import ACCEL_WINDOW_S, COAST_WINDOW_S, Recording
 
 BOOTSTRAP = 400
+BOOTSTRAP_MIN_POINTS = 20  # fewer steady segments than this cannot be resampled usefully
 SUBSTEP_S = 1e-3
 
 
@@ -128,14 +129,20 @@ def friction_fits(omega: np.ndarray, torque: np.ndarray, rng: np.random.Generato
             idx = np.concatenate([g[rng.integers(0, len(g), len(g))] for g in groups])
             if len(np.unique(w[idx])) > k:
                 boot.append(np.linalg.lstsq(X[idx], T[idx], rcond=None)[0])
-        std = np.std(boot, axis=0, ddof=1)
-        boot_cov = np.cov(np.array(boot).T)
         cov = np.linalg.pinv(X.T @ X) * rss / max(1, n - k)
+        if n >= BOOTSTRAP_MIN_POINTS:
+            std = np.std(boot, axis=0, ddof=1)
+            boot_cov = np.cov(np.array(boot).T)
+            std_method = "bootstrap over steady segments"
+        else:  # too few segments to resample: the least-squares covariance instead
+            std, boot_cov = np.sqrt(np.diag(cov)), cov
+            std_method = f"least-squares covariance (fewer than {BOOTSTRAP_MIN_POINTS} segments)"
         out[name] = {"params": dict(zip(names, map(float, p))), "std": dict(zip(names, map(float, std))),
                      "aic": n * math.log(rss / n) + 2 * k, "bic": n * math.log(rss / n) + k * math.log(n),
                      "rss": rss, "n": n, "group": "both directions" if two_sided else "positive speeds",
                      "omega": w.tolist(), "torque": T.tolist(), "residuals": res.tolist(),
                      "cov": cov.tolist(), "boot_cov": np.atleast_2d(boot_cov).tolist(),
+                     "std_method": std_method,
                      "names": list(names)}
     return out
 
