@@ -159,11 +159,11 @@ def cmd_run(args) -> int:
         rec = data.Recording(a[:, 0] - a[0, 0], a[:, 1], a[:, 2], a[:, 3], a[:, 1] * a[:, 4], args.cpr,
                              {"port": args.port, "protocol": args.protocol})
         data.check(rec, args.port)
-        res = identify_to(args.out, rec, sheet, {"run.mcap": work / "run.mcap"})
+        (work / "run.json").write_text(json.dumps({"port": args.port, "protocol": args.protocol,
+                                                    "hello": hello, "samples": len(a)}, indent=1))
+        res = identify_to(args.out, rec, sheet, {"run.mcap": work / "run.mcap", "run.json": work / "run.json"})
         print_table(res)
         print(f"log: {args.out / 'run.mcap'}; report: {args.out / 'report.html'}")
-        (args.out / "run.json").write_text(json.dumps({"port": args.port, "protocol": args.protocol,
-                                                        "hello": hello, "samples": len(a)}, indent=1))
     finally:
         shutil.rmtree(work, ignore_errors=True)
     return 0

@@ -121,17 +121,24 @@ def atomic_write(path: Path, data: bytes) -> None:
         raise
 
 
+def message_table(title: str, stats: dict, columns: dict | None = None) -> Table:
+    """One row per message seen: name, the ``columns`` (header -> f(name) -> text), frames
+    and frames lost, from counters with the ``twr decode --json`` keys."""
+    columns = columns or {}
+    t = Table(title=title)
+    t.add_column("message")
+    for header in (*columns, "frames", "lost"):
+        t.add_column(header, justify="right")
+    for name, n in stats["by_message"].items():
+        t.add_row(name, *(f(name) for f in columns.values()), str(n),
+                  str(stats["lost_by_message"].get(name, 0)))
+    return t
+
+
 def print_stats(stats: dict, title: str, console: Console | None = None) -> None:
     console = console or Console()
-    t = Table(title=f"{title} — {stats['dialect']} dialect")
-    t.add_column("message")
-    t.add_column("id", justify="right")
-    t.add_column("frames", justify="right")
-    t.add_column("lost", justify="right")
-    for name, n in stats["by_message"].items():
-        t.add_row(name, f"0x{CATALOG[name].msg_id:02x}", str(n),
-                  str(stats["lost_by_message"].get(name, 0)))
-    console.print(t)
+    console.print(message_table(f"{title} — {stats['dialect']} dialect", stats,
+                                {"id": lambda name: f"0x{CATALOG[name].msg_id:02x}"}))
     console.print(
         "frames {frames}   crc_errors {crc_errors}   framing_errors {framing_errors}   "
         "oversize {oversize}   unknown_ids {unknown_ids}   lost {lost}   duplicates {duplicates}   "

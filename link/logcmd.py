@@ -17,7 +17,7 @@ from rich.live import Live
 from rich.table import Table
 
 from .catalog import CATALOG
-from .commands import atomic_write
+from .commands import atomic_write, message_table
 from .errors import UserError
 from .mcaplog import RAW_ENCODING, McapLog, check_mcap, read_records, recover, toolkit_version
 from .session import Session
@@ -189,13 +189,8 @@ def _summary(session: Session, args, start_ns: int, reason: str, logged: int) ->
 
 def _live_table(session: Session, rates: dict, out: Path, elapsed: float) -> Table:
     s = session.stats()
-    t = Table(title=f"twr log → {out}   {elapsed:6.1f} s   {session.hello['robot']} on {session.port}")
-    t.add_column("message")
-    t.add_column("rate [Hz]", justify="right")
-    t.add_column("frames", justify="right")
-    t.add_column("lost", justify="right")
-    for name, n in s["by_message"].items():
-        t.add_row(name, f"{rates.get(name, 0):.1f}", str(n), str(s["lost_by_message"].get(name, 0)))
+    t = message_table(f"twr log → {out}   {elapsed:6.1f} s   {session.hello['robot']} on {session.port}",
+                      s, {"rate [Hz]": lambda name: f"{rates.get(name, 0):.1f}"})
     rtt = "-" if s["rtt_ms"] is None else f"{s['rtt_ms']:.1f} ms"
     age = "-" if s["age_s"] is None else f"{s['age_s']:.2f} s"
     t.caption = (f"crc {s['crc_errors']}  framing {s['framing_errors']}  lost {s['lost']}  "
@@ -204,13 +199,8 @@ def _live_table(session: Session, rates: dict, out: Path, elapsed: float) -> Tab
 
 
 def _summary_table(s: dict) -> Table:
-    t = Table(title=f"{s['out']}: {s['messages_logged']} messages, {s['duration_s']:.1f} s ({s['stopped']})")
-    t.add_column("message")
-    t.add_column("frames", justify="right")
-    t.add_column("mean rate [Hz]", justify="right")
-    t.add_column("lost", justify="right")
-    for name, n in s["by_message"].items():
-        t.add_row(name, str(n), f"{s['rates_hz'][name]:.2f}", str(s["lost_by_message"].get(name, 0)))
+    t = message_table(f"{s['out']}: {s['messages_logged']} messages, {s['duration_s']:.1f} s ({s['stopped']})",
+                      s, {"mean rate [Hz]": lambda name: f"{s['rates_hz'][name]:.2f}"})
     t.caption = (f"crc_errors {s['crc_errors']}  framing_errors {s['framing_errors']}  lost {s['lost']}  "
                  f"reconnects {s['reconnects']}  gaps {len(s['gaps'])}")
     return t
