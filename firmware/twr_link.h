@@ -6,8 +6,8 @@
  *   version u8 | msg_id u8 | seq u16 | t_us u32 | payload | crc u16
  * crc = CRC-16/CCITT-FALSE over every byte before it followed by the message's
  * schema byte (not transmitted).  The stuffed frame ends with 0x00.
- * Text line: $<name>,<seq>,<t_us>,<fields...>*HH\r\n, HH = XOR of the bytes
- * between '$' and '*'.
+ * Text line: $<name>,<seq>,<t_us>,<fields...>*HHHH\r\n, HHHH = CRC-16/CCITT-FALSE
+ * of the bytes between '$' and '*', upper-case hex.
  *
  * C99, no dependency beyond the C standard library.
  */
@@ -80,17 +80,17 @@ static inline uint64_t twr_get_u64(const uint8_t *p) { uint64_t v = 0; for (int 
 static inline float twr_get_f32(const uint8_t *p) { uint32_t u = twr_get_u32(p); float v; memcpy(&v, &u, 4); return v; }
 static inline double twr_get_f64(const uint8_t *p) { uint64_t u = twr_get_u64(p); double v; memcpy(&v, &u, 8); return v; }
 
-/* Finish a text line: out holds "$body" of length n; append "*HH\r\n" and a NUL.
+/* Finish a text line: out holds "$body" of length n; append "*HHHH\r\n" and a NUL.
  * Returns the line length, or -1 when cap is too small. */
 static inline int twr_text_finish(char *out, size_t cap, int n)
 {
     static const char hex[] = "0123456789ABCDEF";
-    if (n < 0 || (size_t)n + 6 > cap) return -1;
-    uint8_t x = 0;
-    for (int k = 1; k < n; k++) x ^= (uint8_t)out[k];
-    out[n] = '*'; out[n + 1] = hex[x >> 4]; out[n + 2] = hex[x & 15];
-    out[n + 3] = '\r'; out[n + 4] = '\n'; out[n + 5] = 0;
-    return n + 5;
+    if (n < 1 || (size_t)n + 8 > cap) return -1;
+    uint16_t c = twr_crc16(0xFFFFu, (const uint8_t *)out + 1, (size_t)(n - 1));
+    out[n] = '*';
+    for (int k = 0; k < 4; k++) out[n + 1 + k] = hex[(c >> (12 - 4 * k)) & 15];
+    out[n + 5] = '\r'; out[n + 6] = '\n'; out[n + 7] = 0;
+    return n + 7;
 }
 
 static inline const char *twr_label(const char *const *labels, unsigned count, unsigned v)

@@ -58,10 +58,14 @@ class _BinaryParser:
 
 
 class _TextParser:
-    """Finds ``$ ... \\n`` lines, resynchronising at every ``$``."""
+    """Finds ``$ ... \\n`` lines, resynchronising at every ``$``.  Lines checked by the
+    older firmware's XOR are accepted (and counted in ``weak_checksum``) only until the
+    stream shows a CRC-16 line: after that an XOR line is a damaged CRC-16 line."""
 
     def __init__(self) -> None:
         self.errors = dict.fromkeys(_ERROR_KEYS, 0)
+        self.weak = 0
+        self._strong_seen = False
         self._buf = b""
         self._skipping = False  # inside an oversize line: drop until the next '$'
 
@@ -94,8 +98,13 @@ class _TextParser:
                 else:
                     pos = start
                 break
-            msg = fr.decode_line(buf[start + 1:end].rstrip(b"\r"))
+            line = buf[start + 1:end].rstrip(b"\r")
+            msg = fr.decode_line(line, allow_weak=not self._strong_seen)
             if msg.__class__ is Message:
+                if fr.line_checksum(line) == fr.STRONG:
+                    self._strong_seen = True
+                else:
+                    self.weak += 1
                 out.append(msg)
             else:
                 errors[_OUTCOME_KEY[msg]] += 1
@@ -183,11 +192,13 @@ class Decoder:
     def stats(self) -> dict:
         """Counters: ``frames``, ``by_message``, ``crc_errors``, ``framing_errors``,
         ``lost`` and also ``oversize``, ``unknown_ids``, ``duplicates``, ``reorders``,
-        ``lost_by_message``, ``bytes`` and the detected ``dialect``."""
+        ``lost_by_message``, ``bytes``, the detected ``dialect`` and ``weak_checksum`` (text
+        lines accepted on the 8-bit XOR of older firmware)."""
         errors = dict.fromkeys(_ERROR_KEYS, 0)
         for p in self._parsers.values():
             for k, v in p.errors.items():
                 errors[k] += v
+        text = self._parsers.get("text")
         return {
             "frames": self._frames,
             "by_message": dict(self._by_message),
@@ -198,6 +209,7 @@ class Decoder:
             "lost_by_message": dict(self._lost_by_message),
             "bytes": self._bytes,
             "dialect": self.dialect,
+            "weak_checksum": text.weak if text is not None else 0,
         }
 
     @property

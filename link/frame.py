@@ -9,9 +9,12 @@ which is not transmitted.  The frame is COBS-stuffed and ends with 0x00.
 
 Text line::
 
-    $<name>,<seq>,<t_us>,<field>,...*HH\\r\\n
+    $<name>,<seq>,<t_us>,<field>,...*HHHH\\r\\n
 
-with ``HH`` the XOR of every byte between ``$`` and ``*``.
+with ``HHHH`` the CRC-16/CCITT-FALSE of every byte between ``$`` and ``*`` (upper-case
+hex).  Lines from older firmware end in ``*HH``, the 8-bit XOR of the same bytes: they
+are still decoded (:data:`WEAK`), but an XOR lets about one damaged line in 256 through,
+so a stream that has shown CRC-16 lines gets no XOR line accepted.
 """
 
 from __future__ import annotations
@@ -135,7 +138,7 @@ def encode(name: str, fields: Mapping[str, Any], seq: int = 0, t_us: int = 0,
             else:
                 parts.append(str(v))
         body = ",".join(parts).encode("ascii")
-        return b"$" + body + b"*" + b"%02X" % _xor(body) + b"\r\n"
+        return b"$" + body + b"*" + b"%04X" % crc16(body) + b"\r\n"
     raise ValueError(f"unknown dialect {dialect!r}; use 'binary' or 'text'")
 
 
@@ -150,6 +153,8 @@ def _xor(data: bytes) -> int:
 
 # Outcomes of decoding one frame or line, used by the streaming decoder's counters.
 CRC, FRAMING, UNKNOWN, OVERSIZE = range(1, 5)
+# The check a text line carries (line_checksum): CRC-16, or the 8-bit XOR of older firmware.
+STRONG, WEAK = 16, 8
 
 
 _MIN_FRAME = HEADER.size + CRC_SIZE
@@ -180,17 +185,33 @@ def decode_frame(stuffed: bytes) -> Message | int:
     return _new_message(Message, (m.name, vals[2], vals[3], fields))
 
 
-def decode_line(line: bytes) -> Message | int:
-    """Decode one text line (after ``$``, before CR/LF): the Message, or CRC/FRAMING/UNKNOWN."""
-    star = line.rfind(b"*")
-    if star < 0 or len(line) - star != 3:
+def line_checksum(line: bytes) -> int:
+    """Which check a text line (after ``$``, before CR/LF) carries: ``STRONG`` (``*HHHH``,
+    CRC-16), ``WEAK`` (``*HH``, XOR of older firmware) or ``FRAMING`` (neither)."""
+    n = len(line)
+    if n >= 5 and line[n - 5] == 0x2A:  # '*'
+        return STRONG
+    if n >= 3 and line[n - 3] == 0x2A:
+        return WEAK
+    return FRAMING
+
+
+def decode_line(line: bytes, allow_weak: bool = True) -> Message | int:
+    """Decode one text line (after ``$``, before CR/LF): the Message, or CRC/FRAMING/UNKNOWN.
+    ``allow_weak`` False rejects an XOR-checked line as a CRC error."""
+    kind = line_checksum(line)
+    if kind == FRAMING:
         return FRAMING
+    star = len(line) - (5 if kind == STRONG else 3)
     body = line[:star]
     hh = line[star + 1:]
     if not all(c in _HEX for c in hh):
         return FRAMING
     want = int(hh, 16)
-    if _xor(body) != want:
+    if kind == STRONG:
+        if crc16(body) != want:
+            return CRC
+    elif not allow_weak or _xor(body) != want:
         return CRC
     try:
         parts = body.decode("ascii").split(",")

@@ -59,10 +59,7 @@ def test_binary_frame_layout_by_hand():
 def test_text_line_by_hand():
     line = link.encode("encoders", {"left": -2, "right": 1920}, seq=7, t_us=42, dialect="text")
     body = b"encoders,7,42,-2,1920"
-    x = 0
-    for c in body:
-        x ^= c
-    assert line == b"$" + body + b"*%02X\r\n" % x
+    assert line == b"$" + body + b"*%04X\r\n" % fr.crc16(body)
 
 
 @pytest.mark.parametrize("dialect", ["binary", "text"])
@@ -133,11 +130,8 @@ def test_text_rejects_lowercase_checksum_and_cut_lines():
 
 def test_text_out_of_range_value_is_a_framing_error():
     body = b"imu_raw,0,0,40000,0,0,0,0,0,250,2"
-    x = 0
-    for c in body:
-        x ^= c
     dec = link.Decoder("text")
-    assert dec.feed(b"$" + body + b"*%02X\r\n" % x) == []
+    assert dec.feed(b"$" + body + b"*%04X\r\n" % fr.crc16(body)) == []
     assert dec.stats["framing_errors"] == 1
 
 
@@ -189,3 +183,57 @@ def test_batch_matches_streaming():
     cols = batch["motor"]
     assert list(cols["seq"]) == [m.seq for m in motor]
     assert np.allclose(cols["current_left"], [m.fields["current_left"] for m in motor])
+
+
+def _xor_line(body: bytes) -> bytes:
+    x = 0
+    for c in body:
+        x ^= c
+    return b"$" + body + b"*%02X\r\n" % x
+
+
+def test_text_lines_of_older_firmware_are_accepted_as_weak_checksum():
+    dec = link.Decoder("text")
+    got = dec.feed(_xor_line(b"encoders,7,42,-2,1920") + _xor_line(b"encoders,8,43,-1,1921"))
+    assert [m.fields["left"] for m in got] == [-2, -1]
+    assert dec.stats["weak_checksum"] == 2 and dec.stats["crc_errors"] == 0
+
+
+def test_text_xor_line_is_refused_once_the_stream_has_shown_crc16():
+    dec = link.Decoder("text")
+    good = link.encode("encoders", {"left": 1, "right": 2}, seq=1, dialect="text")
+    # a CRC-16 line whose last two hex digits were lost can pass an XOR check by chance:
+    # after a CRC-16 line, no XOR line is trusted
+    assert len(dec.feed(good)) == 1
+    assert dec.feed(_xor_line(b"encoders,2,0,5,6")) == []
+    assert dec.stats["weak_checksum"] == 0 and dec.stats["crc_errors"] == 1
+
+
+def test_no_damaged_text_line_is_ever_decoded():
+    """10⁵ damaged text lines (1-3 flipped bits or 1-2 dropped bytes each, as a noisy
+    Bluetooth link does) between intact ones: every decoded message is one that was sent."""
+    import random
+
+    rng = random.Random(5)
+    names = [n for n in CATALOG if CATALOG[n].direction == "device->pc"]
+    templates = [(n, example_fields(n, k)) for n in names for k in range(3)]
+    sent, stream = set(), bytearray()
+    for i in range(110_000):
+        name, fields = templates[i % len(templates)]
+        line = bytearray(link.encode(name, fields, seq=i & 0xFFFF, t_us=i, dialect="text"))
+        sent.add((name, i & 0xFFFF, i, json.dumps(fields, sort_keys=True)))
+        if i % 11:  # ten in eleven damaged
+            if rng.random() < 0.5:
+                for _ in range(rng.randint(1, 3)):
+                    line[rng.randrange(len(line))] ^= 1 << rng.randrange(8)
+            else:
+                for _ in range(rng.randint(1, 2)):
+                    del line[rng.randrange(len(line))]
+        stream += line
+    dec = link.Decoder("text")
+    got = []
+    for k in range(0, len(stream), 4096):
+        got += dec.feed(bytes(stream[k:k + 4096]))
+    decoded = {(m.name, m.seq, m.t_us, json.dumps(m.fields, sort_keys=True)) for m in got}
+    assert decoded <= sent, f"{len(decoded - sent)} damaged lines decoded as other messages"
+    assert len(decoded) >= 10_000 * 0.95  # the intact lines (and those hit only in CR/LF)
