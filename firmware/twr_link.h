@@ -611,7 +611,7 @@ typedef struct {
     uint32_t frames_sent;  /* frames sent since boot [count] */
     uint32_t frames_dropped;  /* frames dropped because the TX buffer was full [count] */
     uint32_t watchdog_trips;  /* command watchdog expiries since boot [count] */
-    uint32_t rx_errors;  /* received frames rejected (CRC, framing) [count] */
+    uint32_t rx_errors;  /* received commands rejected (CRC, unknown id) [count] */
 } twr_device_stats_t;
 /* Write one stuffed frame with its delimiter to out (TWR_MAX_ENCODED bytes); returns its length. */
 static inline size_t twr_pack_device_stats(uint8_t *out, uint16_t seq, uint32_t t_us, const twr_device_stats_t *m)

@@ -232,7 +232,7 @@ _T = (
         F("frames_sent", "u32", "count", "frames sent since boot"),
         F("frames_dropped", "u32", "count", "frames dropped because the TX buffer was full"),
         F("watchdog_trips", "u32", "count", "command watchdog expiries since boot"),
-        F("rx_errors", "u32", "count", "received frames rejected (CRC, framing)"),
+        F("rx_errors", "u32", "count", "received commands rejected (CRC, unknown id)"),
     )),
     MessageDef(0x0C, "pong", DEVICE_TO_PC, "Reply to ping; echoes its nonce and PC time.", (
         F("nonce", "u32", "-", "nonce of the ping"),

@@ -10,6 +10,7 @@ from __future__ import annotations
 from . import frame as fr
 from .frame import Message
 
+DIALECTS = ("auto", "binary", "text", "either")
 _ERROR_KEYS = ("crc_errors", "framing_errors", "oversize", "unknown_ids")
 _OUTCOME_KEY = {fr.CRC: "crc_errors", fr.FRAMING: "framing_errors",
                 fr.UNKNOWN: "unknown_ids", fr.OVERSIZE: "oversize"}
@@ -116,19 +117,24 @@ class Decoder:
     """Streaming decoder of twr telemetry.
 
     ``dialect`` is ``"auto"`` (lock onto whichever dialect yields the first
-    valid message), ``"binary"`` or ``"text"``.  ``feed(data)`` returns the
-    messages completed by ``data``; ``stats`` reports what was seen.
+    valid message), ``"binary"``, ``"text"``, or ``"either"``: both at any time,
+    never locked, for a firmware's command input (a PC may speak either, and the
+    next PC on the port the other).  ``feed(data)`` returns the messages
+    completed by ``data``; ``stats`` reports what was seen.  With ``"either"`` each
+    parser also counts the other dialect's bytes as framing errors: judge it by
+    ``crc_errors``.
     """
 
     def __init__(self, dialect: str = "auto") -> None:
-        if dialect not in ("auto", "binary", "text"):
-            raise ValueError(f"unknown dialect {dialect!r}; use auto, binary or text")
+        if dialect not in DIALECTS:
+            raise ValueError(f"unknown dialect {dialect!r}; use {', '.join(DIALECTS)}")
         self._parsers: dict[str, _BinaryParser | _TextParser] = {}
-        if dialect in ("auto", "binary"):
+        if dialect in ("auto", "binary", "either"):
             self._parsers["binary"] = _BinaryParser()
-        if dialect in ("auto", "text"):
+        if dialect in ("auto", "text", "either"):
             self._parsers["text"] = _TextParser()
-        self.dialect: str | None = None if dialect == "auto" else dialect
+        self._either = dialect == "either"
+        self.dialect: str | None = None if dialect in ("auto", "either") else dialect
         self._frames = 0
         self._bytes = 0
         self._by_message: dict[str, int] = {}
@@ -140,7 +146,11 @@ class Decoder:
         """Consume ``data``; return every message it completed, in arrival order."""
         data = bytes(data)
         self._bytes += len(data)
-        if self.dialect is None:
+        if self._either:
+            msgs = []
+            for p in self._parsers.values():
+                p.feed(data, msgs)
+        elif self.dialect is None:
             results = {}
             for name, p in self._parsers.items():
                 out: list[Message] = []

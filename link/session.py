@@ -27,6 +27,8 @@ from .transport import Disconnected, Transport, open_transport
 HEARTBEAT_S = 0.2   # well inside the device's 500 ms watchdog
 HELLO_TIMEOUT_S = 3.0
 HELLO_RETRY_S = 0.5
+# A streaming device shows its dialect within this; the first ping then goes out in it.
+DIALECT_LISTEN_S = 0.3
 BACKOFF_S = (0.1, 0.2, 0.5, 1.0, 2.0)  # reconnect delays; the last one repeats
 PENDING_PINGS_MAX = 32
 
@@ -74,6 +76,9 @@ class Session:
         self._dev_us = 0          # device time of the newest frame (unwrapped)
         self._dev_ping_us = 0     # device time when the last heartbeat went out
         self._cmd_seq = 0
+        self._cmd_dialect: str | None = None  # chosen at the first send of a connection
+        self.pings_sent = 0
+        self.pongs_received = 0
         self._retry = 0
         self._retry_at = 0.0
 
@@ -81,14 +86,17 @@ class Session:
     def open(self) -> dict:
         """Open the port and wait for ``hello``; returns its fields.  Raises UserError."""
         self.transport = self._opener(self.port, self.baud)
-        deadline = time.monotonic() + self.hello_timeout_s
+        self._cmd_dialect = None
+        start = time.monotonic()
+        deadline = start + self.hello_timeout_s
+        listen_until = start + DIALECT_LISTEN_S
         ask = 0.0
         while self.hello is None:
             now = time.monotonic()
             if now >= deadline:
                 self.close()
                 raise UserError(self._no_hello_message())
-            if now >= ask:
+            if now >= ask and (self.decoder.dialect or self.dialect != "auto" or now >= listen_until):
                 self._send_ping(nonce=0)
                 ask = now + HELLO_RETRY_S
             try:
@@ -156,6 +164,7 @@ class Session:
             if m.name == "pong":
                 sent = self._pings.pop(m.fields["nonce"], None)
                 if sent is not None:
+                    self.pongs_received += 1
                     clock.pong(dev, sent, now)
                     self.rtt_ms = (now - sent) / 1e6
                     self.rtt_min_ms = min(self.rtt_ms, self.rtt_min_ms or self.rtt_ms)
@@ -189,13 +198,19 @@ class Session:
         if len(self._pings) >= PENDING_PINGS_MAX:
             self._pings.pop(next(iter(self._pings)))
         self._pings[nonce] = t
+        self.pings_sent += 1
         self.transport.write(encode("ping", {"nonce": nonce, "pc_t_us": t // 1000},
                                     dialect=self._tx_dialect))
 
     @property
     def _tx_dialect(self) -> str:
-        """Commands go out in the dialect the device speaks (binary until it is known)."""
-        return self.decoder.dialect or (self.dialect if self.dialect != "auto" else "binary")
+        """The dialect of every command on this connection: the one the device speaks if it
+        showed it before the first command, else the requested one, else binary.  Fixed for
+        the connection: a firmware may lock its command decoder onto the first it hears."""
+        if self._cmd_dialect is None:
+            self._cmd_dialect = self.decoder.dialect or (
+                self.dialect if self.dialect != "auto" else "binary")
+        return self._cmd_dialect
 
     # ------------------------------------------------------------ disconnects
     def _lost_port(self, why: str) -> None:
@@ -223,6 +238,7 @@ class Session:
             self._retry_at = time.monotonic() + BACKOFF_S[min(self._retry, len(BACKOFF_S) - 1)]
             return
         self.reconnects += 1
+        self._cmd_dialect = None
         self.gaps[-1].end_ns = time.time_ns()
         self._next_ping = 0.0
 
@@ -280,5 +296,7 @@ class Session:
             "age_s": None if self.last_frame_ns is None else (now - self.last_frame_ns) / 1e9,
             "clock_drift_ppm": self.clock.drift * 1e6,
             "device_resets": self.clock.resets,
+            "pings_sent": self.pings_sent,
+            "pongs_received": self.pongs_received,
         })
         return s

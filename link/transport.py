@@ -5,7 +5,8 @@ port string                    transport
 =============================  ==============================================
 ``/dev/ttyUSB0``, ``COM7``     :class:`SerialTransport` (pyserial)
 ``/dev/rfcomm0``               the same: an HC-05 bound with BlueZ ``rfcomm``
-``socket://host:port``, ...    :class:`SerialTransport` via ``serial_for_url``
+``socket://host:port``         :class:`SocketTransport` (a TCP stream)
+``rfc2217://host:port``, ...   :class:`SerialTransport` via ``serial_for_url``
 ``can:slcan:/dev/pts/4``       :class:`CanTransport` (python-can ``slcan``)
 ``can:socketcan:can0``         :class:`CanTransport` (any python-can interface)
 ``sim:twip?seed=3``            :class:`SimTransport`, a virtual device in this process
@@ -19,8 +20,11 @@ raises :class:`Disconnected` from ``read`` or ``write``, never a crash.
 from __future__ import annotations
 
 import errno
+import select
+import socket
 import time
 from abc import ABC, abstractmethod
+from urllib.parse import urlsplit
 
 import serial
 
@@ -35,6 +39,8 @@ CAN_DRAIN_MAX = 256  # frames taken per read after the first, so one read stays 
 # While data flows, let this much gather before each read: one wake-up per batch instead of
 # per frame keeps a 1 kHz stream under 5 % of a core (bench_logger), for 10 ms of latency.
 COALESCE_S = 0.010
+TCP_CONNECT_TIMEOUT_S = 3.0
+READ_MAX = 1 << 16  # bytes taken per read: 0.1 s of a 5 Mbit/s stream
 
 
 class Disconnected(Exception):
@@ -107,6 +113,72 @@ class SerialTransport(Transport):
         try:
             self.ser.close()
         except (serial.SerialException, OSError):
+            pass
+
+
+class SocketTransport(Transport):
+    """A TCP byte stream, ``socket://host:port`` (a serial-to-WiFi bridge, ``twr sim --tcp``).
+
+    pyserial's own ``socket://`` handler reports ``in_waiting`` as 0 or 1 (readable or
+    not), so a reader that trusts it takes one byte per wake-up and falls behind the
+    stream; this one waits in ``select`` and takes whatever the socket holds."""
+
+    def __init__(self, port: str, baud: int = 115200) -> None:
+        self.port = port
+        u = urlsplit(port)
+        try:
+            host, tcp_port = u.hostname, u.port
+        except ValueError:
+            host = tcp_port = None
+        if not host or tcp_port is None:
+            raise UserError(f"{port}: a TCP port is socket://HOST:PORT, e.g. socket://127.0.0.1:5760")
+        try:
+            self.sock = socket.create_connection((host, tcp_port), timeout=TCP_CONNECT_TIMEOUT_S)
+        except OSError as e:
+            raise UserError(_open_error(port, e)) from None
+        self.sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+        self.sock.setblocking(False)
+        self._streaming = False
+
+    def _recv(self) -> bytes:
+        try:
+            data = self.sock.recv(READ_MAX)
+        except BlockingIOError:
+            return b""
+        except OSError as e:
+            raise Disconnected(f"{self.port}: {e}") from None
+        if not data:
+            raise Disconnected(f"{self.port}: the other end closed the connection")
+        return data
+
+    def read(self, timeout: float) -> bytes:
+        if self._streaming:  # data was flowing: let more gather, wake up once per batch
+            time.sleep(min(COALESCE_S, timeout))
+        try:
+            ready, _, _ = select.select([self.sock], [], [], timeout)
+        except (OSError, ValueError) as e:
+            raise Disconnected(f"{self.port}: {e}") from None
+        data = self._recv() if ready else b""
+        self._streaming = bool(data)
+        return data
+
+    def write(self, data: bytes) -> None:
+        view = memoryview(data)
+        deadline = time.monotonic() + 2.0
+        while view:
+            try:
+                view = view[self.sock.send(view):]
+            except BlockingIOError:
+                if time.monotonic() > deadline:
+                    raise Disconnected(f"{self.port}: the other end takes no data") from None
+                select.select([], [self.sock], [], 0.05)
+            except OSError as e:
+                raise Disconnected(f"{self.port}: {e}") from None
+
+    def close(self) -> None:
+        try:
+            self.sock.close()
+        except OSError:
             pass
 
 
@@ -198,6 +270,8 @@ def open_transport(port: str, baud: int = 115200) -> Transport:
         return SimTransport(port, baud)
     if port.startswith("can:"):
         return CanTransport(port, baud)
+    if port.startswith("socket://"):
+        return SocketTransport(port, baud)
     return SerialTransport(port, baud)
 
 

@@ -70,7 +70,7 @@ class Device:
         self.state = "running" if kind != "motor-rig" else "idle"
         self.mode = "run" if kind != "motor-rig" else "idle"
         self._last_cmd: float | None = None
-        self._rx = Decoder("auto")  # the firmware accepts commands in either dialect
+        self._rx = Decoder("either")  # commands in either dialect, at any time
         self._out: list[tuple[str, bytes]] = []
         self.imu_model = ImuErrorModel.draw(self.rng)
         self.imu = Imu(self.imu_model, self.rng)
@@ -128,9 +128,10 @@ class Device:
 
     @property
     def rx_errors(self) -> int:
-        """Received frames rejected (CRC, framing, unknown id), as the decoder counted them."""
+        """Received commands rejected (CRC, unknown id), as the decoder counted them; its
+        framing errors include the other dialect's bytes, so they say nothing here."""
         s = self._rx.stats
-        return s["crc_errors"] + s["framing_errors"] + s["unknown_ids"]
+        return s["crc_errors"] + s["unknown_ids"]
 
     def _command(self, msg) -> None:
         m = CATALOG[msg.name]

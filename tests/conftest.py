@@ -19,3 +19,40 @@ def run_twr(*args, timeout=120, env=None, cwd=ROOT):
 @pytest.fixture
 def twr():
     return run_twr
+
+
+def start_sim(*args, cwd=ROOT):
+    """`twr sim ARGS` in the background; returns (process, port) once it printed `port:`."""
+    proc = subprocess.Popen([sys.executable, "-m", "link", "sim", *map(str, args)], cwd=cwd,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    line = proc.stdout.readline()
+    if not line.startswith("port: "):
+        proc.kill()
+        raise AssertionError(f"twr sim did not start: {line!r} {proc.stderr.read()}")
+    return proc, line.split(" ", 1)[1].strip()
+
+
+def stop_sim(proc, timeout=15):
+    """SIGTERM, then the stderr of a sim started by :func:`start_sim`."""
+    import signal
+
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=timeout)
+    return err
+
+
+def mcap_messages(path):
+    """topic -> list of (log_time, publish_time, decoded JSON or raw bytes) of a finished log."""
+    import json
+
+    from mcap.reader import make_reader
+
+    out = {}
+    with open(path, "rb") as f:
+        reader = make_reader(f)
+        assert reader.get_summary() is not None  # a finished file with its summary
+        for _, channel, msg in reader.iter_messages():
+            body = msg.data if channel.message_encoding != "json" else json.loads(msg.data)
+            out.setdefault(channel.topic, []).append((msg.log_time, msg.publish_time, body))
+    return out

@@ -46,8 +46,18 @@ def test_session_refuses_another_protocol_version_with_the_fix():
         s.open()
 
 
+class AnswersPing(Scripted):
+    """Silent until the PC has written something (a device that streams nothing unasked)."""
+
+    def read(self, timeout: float) -> bytes:
+        if not self.written:
+            time.sleep(min(timeout, 0.01))
+            return b""
+        return super().read(timeout)
+
+
 def test_session_asks_for_hello_with_a_ping_of_nonce_zero():
-    t = Scripted(_hello(seq=3))
+    t = AnswersPing(_hello(seq=3))
     s = Session("scripted:", opener=lambda p, b: t)
     assert s.open()["firmware"] == "fw-9"
     first = link.Decoder().feed(t.written)[0]

@@ -1,0 +1,95 @@
+"""The live link off the demo's path: TCP bridges, both dialects on every robot, ports
+in use, a device that vanishes (issue #10, items 1-4)."""
+
+import json
+import time
+
+import pytest
+
+from conftest import mcap_messages, run_twr, start_sim, stop_sim
+from link.session import Session
+
+
+def _device_rate(log, topic):
+    """Messages per second of device time on a channel of a finished log."""
+    rows = [body for _, _, body in mcap_messages(log)[topic]]
+    span = (rows[-1]["t_us"] - rows[0]["t_us"]) / 1e6
+    return (len(rows) - 1) / span
+
+
+def test_log_over_tcp_keeps_the_rates_of_a_pty(tmp_path):
+    """pyserial's socket:// reports in_waiting as 0 or 1: a reader trusting it fell behind
+    (27 frames in 8 s); over TCP the rates must be those of the same device on a pty."""
+    rates = {}
+    for where in (("--pty",), ("--tcp", "127.0.0.1:0")):
+        sim, port = start_sim("twip", "--seed", "3", *where)
+        out = tmp_path / f"{where[0][2:]}.mcap"
+        try:
+            r = run_twr("log", port, "--out", out, "--duration", "4", "--json")
+        finally:
+            stop_sim(sim)
+        assert r.returncode == 0, r.stderr
+        s = json.loads(r.stdout)
+        assert s["lost"] == 0 and s["crc_errors"] == 0
+        rates[where[0]] = {t: _device_rate(out, f"/twip/{t}") for t in ("imu_raw", "attitude")}
+        assert s["by_message"]["imu_raw"] > 300
+    for topic, pty_rate in rates["--pty"].items():
+        assert abs(rates["--tcp"][topic] / pty_rate - 1) < 0.05, rates
+
+
+@pytest.mark.parametrize("robot", ["twmr", "twip"])
+@pytest.mark.parametrize("dialect", ["text", "binary"])
+def test_every_robot_in_every_dialect_answers_every_ping(robot, dialect):
+    """The session's first ping went out binary and the next ones in text; the device had
+    locked onto binary, its watchdog tripped and the robot stopped.  10 s of device time."""
+    with Session(f"sim:{robot}?fast=1&seed=2&dialect={dialect}", reconnect=False) as s:
+        s.open()
+        trips, states, speeds, dev = [], [], [], 0.0
+        while dev < 10.0:
+            chunk = s.poll(0.05)
+            for m, us in zip(chunk.messages if chunk else (), chunk.device_us if chunk else ()):
+                dev = us / 1e6
+                if m.name == "device_stats":
+                    trips.append(m.fields["watchdog_trips"])
+                elif m.name == "heartbeat":
+                    states.append(m.fields["state"])
+                elif m.name == "twmr_pose" and dev > 2.0:
+                    speeds.append(m.fields["v"])
+        st = s.stats()
+    assert st["dialect"] == dialect
+    assert st["pongs_received"] >= st["pings_sent"] - 2 and st["pings_sent"] >= 45
+    assert trips and max(trips) == 0 and "watchdog" not in states
+    if robot == "twmr":
+        assert min(speeds) > 0.1  # the robot keeps moving along its circle
+
+
+def _pose_speeds_and_trips(log):
+    ch = mcap_messages(log)
+    speeds = [b["v"] for _, _, b in ch["/twmr/twmr_pose"][40:]]
+    trips = [b["watchdog_trips"] for _, _, b in ch["/twmr/device_stats"]]
+    return speeds, trips
+
+
+def test_twmr_over_a_pty_and_through_an_hc05_keeps_moving(tmp_path):
+    import subprocess
+    import sys
+
+    from conftest import ROOT
+
+    sims = [start_sim("twmr", "--seed", "4"), start_sim("twmr", "--seed", "4", "--hc05")]
+    logs = [tmp_path / "pty.mcap", tmp_path / "hc05.mcap"]
+    try:
+        procs = [subprocess.Popen([sys.executable, "-m", "link", "log", port, "--out", str(out),
+                                   "--duration", "10", "--json"], cwd=ROOT,
+                                  stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                 for (_, port), out in zip(sims, logs)]
+        results = [p.communicate(timeout=60) for p in procs]
+    finally:
+        for sim, _ in sims:
+            stop_sim(sim)
+    for (out, err), p, log in zip(results, procs, logs):
+        assert p.returncode == 0, err
+        s = json.loads(out)
+        assert s["pongs_received"] >= s["pings_sent"] - 2 and s["pings_sent"] >= 45
+        speeds, trips = _pose_speeds_and_trips(log)
+        assert max(trips) == 0 and min(speeds) > 0.1
