@@ -159,13 +159,14 @@ static inline int twr_text_hello(char *out, size_t cap, uint16_t seq, uint32_t t
 /* ---- heartbeat (0x02, device->pc): Liveness, once per system period (100 ms). */
 #define TWR_ID_HEARTBEAT 0x02
 #define TWR_SIZE_HEARTBEAT 17  /* unstuffed frame bytes */
-#define TWR_SCHEMA_HEARTBEAT 0xc8
+#define TWR_SCHEMA_HEARTBEAT 0xdd
 #define TWR_HEARTBEAT_STATE_IDLE 0
 #define TWR_HEARTBEAT_STATE_RUNNING 1
 #define TWR_HEARTBEAT_STATE_CALIBRATING 2
 #define TWR_HEARTBEAT_STATE_FAULT 3
 #define TWR_HEARTBEAT_STATE_WATCHDOG 4
-static const char *const TWR_HEARTBEAT_STATE_LABELS[] = {"idle", "running", "calibrating", "fault", "watchdog"};
+#define TWR_HEARTBEAT_STATE_FALLEN 5
+static const char *const TWR_HEARTBEAT_STATE_LABELS[] = {"idle", "running", "calibrating", "fault", "watchdog", "fallen"};
 typedef struct {
     float uptime_s;  /* time since boot [s] */
     uint8_t state;  /* device state: TWR_*_STATE_* */
@@ -197,7 +198,7 @@ static inline void twr_unpack_heartbeat(const uint8_t *raw, twr_heartbeat_t *m)
 /* Write one NUL-terminated text line with CRLF to out; returns its length or -1. */
 static inline int twr_text_heartbeat(char *out, size_t cap, uint16_t seq, uint32_t t_us, const twr_heartbeat_t *m)
 {
-    int n = snprintf(out, cap, "$heartbeat,%u,%lu,%.9g,%s,%u", (unsigned)seq, (unsigned long)t_us, (double)m->uptime_s, twr_label(TWR_HEARTBEAT_STATE_LABELS, 5u, m->state), (unsigned)m->watchdog_ms);
+    int n = snprintf(out, cap, "$heartbeat,%u,%lu,%.9g,%s,%u", (unsigned)seq, (unsigned long)t_us, (double)m->uptime_s, twr_label(TWR_HEARTBEAT_STATE_LABELS, 6u, m->state), (unsigned)m->watchdog_ms);
     if (n < 0 || (size_t)n >= cap) return -1;
     return twr_text_finish(out, cap, n);
 }

@@ -144,7 +144,8 @@ def F(name: str, wire: str, unit: str, meaning: str, labels: tuple[str, ...] = (
 
 ROBOTS = ("twmr", "twip", "motor-rig")
 BOARDS = ("arduino-due", "stm32f407", "pc")
-STATES = ("idle", "running", "calibrating", "fault", "watchdog")
+# "fallen": a pendulum past FALLEN_RAD; its firmware stops driving until set_mode run
+STATES = ("idle", "running", "calibrating", "fault", "watchdog", "fallen")
 MODES = ("idle", "run", "calibrate", "motor_test")
 CONTROLLERS = ("twmr_smc", "twip_smc", "pid")
 

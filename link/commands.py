@@ -122,14 +122,17 @@ def atomic_write(path: Path, data: bytes) -> None:
 
 
 def message_table(title: str, stats: dict, columns: dict | None = None) -> Table:
-    """One row per message seen: name, the ``columns`` (header -> f(name) -> text), frames
-    and frames lost, from counters with the ``twr decode --json`` keys."""
+    """One row per message seen, in catalog order (rows never move): name, the ``columns``
+    (header -> f(name) -> text), frames and frames lost, from counters with the
+    ``twr decode --json`` keys."""
     columns = columns or {}
     t = Table(title=title)
     t.add_column("message")
     for header in (*columns, "frames", "lost"):
         t.add_column(header, justify="right")
-    for name, n in stats["by_message"].items():
+    order = sorted(stats["by_message"].items(),
+                   key=lambda kv: (CATALOG[kv[0]].msg_id if kv[0] in CATALOG else 256, kv[0]))
+    for name, n in order:
         t.add_row(name, *(f(name) for f in columns.values()), str(n),
                   str(stats["lost_by_message"].get(name, 0)))
     return t

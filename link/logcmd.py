@@ -189,12 +189,17 @@ def _summary(session: Session, args, start_ns: int, reason: str, logged: int) ->
 
 def _live_table(session: Session, rates: dict, out: Path, elapsed: float) -> Table:
     s = session.stats()
-    t = message_table(f"twr log → {out}   {elapsed:6.1f} s   {session.hello['robot']} on {session.port}",
-                      s, {"rate [Hz]": lambda name: f"{rates.get(name, 0):.1f}"})
+    up = session.transport is not None
+    t = message_table(f"twr log → {out}   {elapsed:6.1f} s   {session.hello['robot']} on "
+                      f"{session.port}   {s['link_state'].upper() if not up else 'connected'}",
+                      s, {"rate [Hz]": lambda name: f"{rates.get(name, 0) if up else 0:.1f}"})
     rtt = "-" if s["rtt_ms"] is None else f"{s['rtt_ms']:.1f} ms"
     age = "-" if s["age_s"] is None else f"{s['age_s']:.2f} s"
-    t.caption = (f"crc {s['crc_errors']}  framing {s['framing_errors']}  lost {s['lost']}  "
-                 f"reconnects {s['reconnects']}  rtt {rtt}  last frame {age} ago")
+    t.caption = (f"device {s['device_state'] or '?'}  crc {s['crc_errors']}  framing "
+                 f"{s['framing_errors']}  lost {s['lost']}  reconnects {s['reconnects']}  "
+                 f"rtt {rtt}  last frame {age} ago")
+    if s["device_state"] == "fallen":
+        t.caption += "\nthe pendulum has fallen: stand it up and send set_mode run"
     return t
 
 

@@ -67,13 +67,17 @@ def cmd_info(args) -> int:
         print(json.dumps({"port": args.port, "hello": hello, "rates_hz": rates,
                           "rtt_ms": stats["rtt_ms"], "crc_errors": stats["crc_errors"],
                           "framing_errors": stats["framing_errors"], "lost": stats["lost"],
-                          "dialect": stats["dialect"]}))
+                          "dialect": stats["dialect"], "state": stats["device_state"]}))
         return 0
     console = Console()
     rtt = "-" if stats["rtt_ms"] is None else f"{stats['rtt_ms']:.1f} ms"
     console.print(f"[bold]{hello['robot']}[/] on {args.port}: board {hello['board']}, firmware "
                   f"{hello['firmware']}, protocol {hello['protocol']}, serial {hello['serial']}, "
-                  f"{stats['dialect']} dialect, round trip {rtt}", highlight=False)
+                  f"{stats['dialect']} dialect, round trip {rtt}, state "
+                  f"{stats['device_state'] or 'unknown (no heartbeat yet)'}", highlight=False)
+    if stats["device_state"] == "fallen":
+        console.print("the pendulum has fallen and its motors are off: stand it up, then "
+                      "send `set_mode run` (as `twr log` or your controller does)", highlight=False)
     t = Table(title=f"rates over {elapsed:.1f} s")
     t.add_column("message")
     t.add_column("rate [Hz]", justify="right")

@@ -79,6 +79,7 @@ class Session:
         self._cmd_dialect: str | None = None  # chosen at the first send of a connection
         self.pings_sent = 0
         self.pongs_received = 0
+        self.device_state: str | None = None  # from the last heartbeat
         self._retry = 0
         self._retry_at = 0.0
 
@@ -157,6 +158,8 @@ class Session:
         for m in msgs:
             if m.name == "hello":
                 self._on_hello(m)
+            elif m.name == "heartbeat":
+                self.device_state = m.fields["state"]
             dev = clock.unwrap(m.t_us)
             clock.arrival(dev, now)
             chunk.device_us.append(dev)
@@ -283,6 +286,15 @@ class Session:
             self._lost_port(str(e))
             return None
 
+    @property
+    def link_state(self) -> str:
+        """``connected``, ``disconnected — retrying (attempt n)``, or why it ended."""
+        if self.ended:
+            return self.ended
+        if self.transport is None and self.gaps:
+            return f"disconnected — retrying (attempt {self._retry + 1})"
+        return "connected" if self.transport is not None else "not connected"
+
     # ------------------------------------------------------------ statistics
     def stats(self) -> dict:
         """Decoder counters (the keys of ``twr decode --json``) plus link health."""
@@ -298,5 +310,7 @@ class Session:
             "device_resets": self.clock.resets,
             "pings_sent": self.pings_sent,
             "pongs_received": self.pongs_received,
+            "link_state": self.link_state,
+            "device_state": self.device_state,
         })
         return s

@@ -20,6 +20,7 @@ raises :class:`Disconnected` from ``read`` or ``write``, never a crash.
 from __future__ import annotations
 
 import errno
+import os
 import select
 import socket
 import time
@@ -76,8 +77,12 @@ class SerialTransport(Transport):
 
     def __init__(self, port: str, baud: int = 115200) -> None:
         self.port = port
+        # two programs reading one port each get half of its bytes: lock it (flock on POSIX;
+        # Windows opens COM ports exclusively by itself)
+        exclusive = {"exclusive": True} if os.name == "posix" and "://" not in port else {}
         try:
-            self.ser = serial.serial_for_url(port, baudrate=baud, timeout=0.1, write_timeout=2.0)
+            self.ser = serial.serial_for_url(port, baudrate=baud, timeout=0.1, write_timeout=2.0,
+                                             **exclusive)
         except (serial.SerialException, OSError, ValueError) as e:
             raise UserError(_open_error(port, e)) from None
         self._timeout = 0.1
@@ -283,8 +288,30 @@ def _open_error(port: str, e: BaseException) -> str:
     if err in (errno.EACCES, errno.EPERM) or "Permission denied" in text:
         return (f"cannot open {port}: permission denied; add yourself to the port's group "
                 "(`sudo usermod -aG dialout $USER`, then log in again)")
-    if err == errno.EBUSY or "busy" in text.lower():
-        return f"cannot open {port}: it is in use by another program; close that program"
+    if err == errno.EBUSY or "busy" in text.lower() or "exclusively lock" in text:
+        pid = lock_holder(port)
+        return (f"cannot open {port}: {port} is in use by another program"
+                f"{f' (pid {pid})' if pid else ''}; close that program or use another port")
     if "Connection refused" in text:
         return f"cannot open {port}: connection refused; is the device (or `twr sim --tcp`) running?"
     return f"cannot open {port}: {text.splitlines()[0] if text else type(e).__name__}"
+
+
+def lock_holder(port: str) -> int | None:
+    """The pid holding a POSIX lock on ``port``, from /proc/locks (Linux), or None."""
+    try:
+        st = os.stat(port)
+        with open("/proc/locks") as f:
+            lines = f.read().splitlines()
+    except OSError:
+        return None
+    want = (os.major(st.st_dev), os.minor(st.st_dev), st.st_ino)
+    for line in lines:
+        parts = line.split()
+        try:  # "1: FLOCK  ADVISORY  WRITE 12345 00:19:5 0 EOF" (major:minor hex, inode decimal)
+            pid, dev = int(parts[4]), parts[5].split(":")
+            if (int(dev[0], 16), int(dev[1], 16), int(dev[2])) == want and pid != os.getpid():
+                return pid
+        except (IndexError, ValueError):
+            continue
+    return None

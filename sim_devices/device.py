@@ -30,6 +30,10 @@ from .robots import (TRAJECTORIES, Rig, Twip, TwipParams, TwipSmc, Twmr, TwmrDis
 
 KINDS = ("twmr", "twip", "motor-rig")
 TICK = 1e-3  # physics and accelerometer task period [s]
+# Past this estimated pitch the pendulum cannot be caught (the SMC's region of attraction
+# ends well before; Section 5.5 starts at 0.4363 rad): the firmware says "fallen" and stops
+# the motors instead of spinning the wheels against the floor.
+FALLEN_RAD = 0.9
 
 DEFAULT_RATES = {  # Hz
     "twip": {"imu_raw": 100, "attitude": 20, "twip_state": 20, "encoders": 20, "motor": 20,
@@ -149,6 +153,8 @@ class Device:
             return
         if msg.name == "set_mode":
             self.mode = f["mode"]
+            if self.state == "fallen" and self.mode == "run":
+                self._stand_up()
             if self.mode == "calibrate":
                 self.programme = CalibrationProgramme(self.rng, start=self.t)
                 self.state = "calibrating"
@@ -190,6 +196,12 @@ class Device:
             self.fusion.reset_bias()  # the old bias estimate belongs to the old model
         self.emit("ack", {"cmd_id": m.msg_id, "cmd_seq": msg.seq, "status": status})
 
+    def _stand_up(self) -> None:
+        """Someone picks the fallen pendulum up, holds it upright and lets go."""
+        self.plant.stand_up()
+        self.fusion.q = _q_pitch(self.plant.x[2])
+        self.smc = TwipSmc(self.plant.p)
+
     # ----------------------------------------------------------- time
     def advance(self, dt: float) -> list[tuple[str, bytes]]:
         """Run ``dt`` seconds of device time; return the (message, frame) pairs sent."""
@@ -201,7 +213,7 @@ class Device:
 
     def _tick(self) -> None:
         t = self.t
-        watchdog = (self._last_cmd is not None and self.state != "watchdog"
+        watchdog = (self._last_cmd is not None and self.state not in ("watchdog", "fallen")
                     and t - self._last_cmd > self.watchdog_s)
         if watchdog:
             self.state = "watchdog"
@@ -241,6 +253,9 @@ class Device:
         if self.kind == "twip":
             x = self.plant.x.copy()
             _, pitch, _ = self.fusion.euler
+            if self.state in ("running", "watchdog") and self.programme is None \
+                    and abs(pitch) > FALLEN_RAD:
+                self.state, active = "fallen", False
             x[2], x[3] = pitch, gyro[1]  # attitude from the filter, rate from the gyro
             self.u, self.sigma = self.smc(x)
             d = torque_to_duty(self.u, x[1] - x[3], self.motor_params)

@@ -75,7 +75,10 @@ class TwipSmc:
 
 class Twip:
     """Plant (6.1) driven by two motors — (5.1) on flat ground without body and rolling
-    friction; ``step(duties, dt)`` integrates it."""
+    friction; ``step(duties, dt)`` integrates it.  Past ``GROUND_RAD`` the body lies on
+    the floor (an inelastic stop); the wheels still turn under their motors."""
+
+    GROUND_RAD = 1.35  # the body's edge touches the floor (about 77°)
 
     def __init__(self, params: TwipParams | None = None, motor: MotorParams | None = None,
                  x0=(0.0, 0.0, 0.4363, 0.0), tau_w: float = 0.0) -> None:
@@ -108,6 +111,9 @@ class Twip:
         r2 = u + p.c_b * x4 - p.c_r * x2 - self.tau_w + n2 * s * x4 * x4 - c5
         th_dd = (n4 * r1 - n2 * c * r2) / det
         ps_dd = (n1 * r2 - n2 * c * r1) / det
+        if abs(x3) >= self.GROUND_RAD and x3 * th_dd >= 0:  # lying on the floor
+            x3, x4, th_dd = math.copysign(self.GROUND_RAD, x3), 0.0, 0.0
+            ps_dd = r2 / n4
         x4 += th_dd * dt
         x2 += ps_dd * dt
         x3 += x4 * dt
@@ -116,6 +122,13 @@ class Twip:
         self.theta_ddot, self.psi_ddot = th_dd, ps_dd
         for m in self.motors:
             m.theta = x1 - x3
+
+    def stand_up(self) -> None:
+        """Put upright and at rest where it lies (someone picked it up)."""
+        self.x[1:] = 0.0
+        for m in self.motors:
+            m.omega, m.current = 0.0, 0.0
+            m.theta = self.x[0] - self.x[2]
 
     def imu_truth(self) -> tuple[np.ndarray, np.ndarray]:
         """Body rate [rad/s] and specific force [m/s²] at the IMU (on the axis, pitch about y)."""

@@ -93,3 +93,80 @@ def test_twmr_over_a_pty_and_through_an_hc05_keeps_moving(tmp_path):
         assert s["pongs_received"] >= s["pings_sent"] - 2 and s["pings_sent"] >= 45
         speeds, trips = _pose_speeds_and_trips(log)
         assert max(trips) == 0 and min(speeds) > 0.1
+
+
+def test_live_table_says_the_device_is_gone_and_keeps_its_rows_in_place():
+    import link
+    from link.errors import UserError
+    from link.logcmd import _live_table
+    from link.transport import Disconnected, Transport
+    from rich.console import Console
+
+    class Vanishing(Transport):
+        def __init__(self):
+            self.port, self.sent = "scripted:", False
+
+        def read(self, timeout):
+            if self.sent:
+                raise Disconnected("scripted: device unplugged")
+            self.sent = True
+            return b"".join(link.encode(n, f, seq=0) for n, f in (
+                ("heartbeat", {"uptime_s": 1.0, "state": "fallen", "watchdog_ms": 500}),
+                ("hello", {"robot": "twip", "board": "stm32f407", "firmware": "x", "protocol": 1,
+                           "serial": 1}),
+                ("encoders", {"left": 0, "right": 0})))
+
+        def write(self, data):
+            pass
+
+        def close(self):
+            pass
+
+    opened = []
+
+    def opener(port, baud):
+        if opened:
+            raise UserError("cannot open scripted: no such port")
+        opened.append(1)
+        return Vanishing()
+
+    s = Session("scripted:", opener=opener)
+    s.open()
+    deadline = time.monotonic() + 3
+    while s.reconnects == 0 and s._retry < 1 and time.monotonic() < deadline:
+        s.poll(0.05)
+    console = Console(record=True, width=160)
+    console.print(_live_table(s, {"encoders": 20.0, "hello": 0.0}, "x.mcap", 3.0))
+    text = console.export_text()
+    words = " ".join(text.split())
+    assert "DISCONNECTED — RETRYING (ATTEMPT 2)" in words and "device fallen" in words
+    rows = [line.split()[1] for line in text.splitlines() if line.startswith("│ ")
+            and line.split()[1] in link.CATALOG]
+    assert rows == ["hello", "heartbeat", "encoders"]  # catalog order, not arrival order
+
+
+def test_a_second_logger_on_a_port_in_use_is_told_who_has_it(tmp_path):
+    import subprocess
+    import sys
+
+    from conftest import ROOT
+
+    sim, port = start_sim("twip", "--seed", "1")
+    first_out = tmp_path / "first.mcap"
+    first = subprocess.Popen([sys.executable, "-m", "link", "log", port, "--out", str(first_out),
+                              "--duration", "30", "--quiet"], cwd=ROOT, stdout=subprocess.PIPE,
+                             stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 20
+        while not first_out.exists() and time.monotonic() < deadline:  # the device answered
+            time.sleep(0.05)
+        assert first_out.exists()
+        r = run_twr("log", port, "--out", tmp_path / "second.mcap", "--duration", "2")
+        assert r.returncode == 2
+        assert f"{port} is in use by another program (pid {first.pid})" in r.stderr
+        assert len(r.stderr.strip().splitlines()) == 1 and not (tmp_path / "second.mcap").exists()
+    finally:
+        first.terminate()
+        first.communicate(timeout=15)
+        stop_sim(sim)
+    assert first.returncode == 0

@@ -136,3 +136,44 @@ def test_watchdog_stops_the_motor_and_reports_it():
     stats = [m.fields for m in msgs if m.name == "device_stats"][-1]
     assert stats["watchdog_trips"] == 1
     assert any(m.name == "ack" for m in msgs)
+
+
+def test_a_twip_left_by_its_logger_falls_says_so_and_stands_up_on_set_mode_run():
+    """The watchdog stops the motors when the PC falls silent; the pendulum falls.  The
+    firmware must then say `fallen` and stop driving (not spin its wheels against the floor
+    when the next PC pings), and `set_mode run` stands it back up."""
+    from link import Decoder, encode
+    from sim_devices.ports import make_link
+
+    lk = make_link("twip", {"seed": "1"})
+    dec = Decoder()
+
+    def run(seconds):
+        out = []
+        for _ in range(int(seconds / 0.1)):
+            lk.run(0.1, bounded=False)
+            out += dec.feed(lk.take())
+        return out
+
+    lk.device.receive(encode("ping", {"nonce": 1, "pc_t_us": 0}))
+    run(4.0)  # the PC went silent: the watchdog tripped, the pendulum fell
+    assert lk.device.watchdog_trips == 1
+    msgs = run(2.0)
+    assert [m.fields["state"] for m in msgs if m.name == "heartbeat"][-1] == "fallen"
+    lk.device.receive(encode("ping", {"nonce": 2, "pc_t_us": 0}))  # the next logger
+    msgs = run(2.0)
+    assert {m.fields["state"] for m in msgs if m.name == "heartbeat"} == {"fallen"}
+    wheel = [m.fields["x2"] for m in msgs if m.name == "twip_state"]
+    duties = [m.fields["duty_left"] for m in msgs if m.name == "motor"]
+    assert max(map(abs, duties)) == 0 and abs(wheel[-1]) < 1.0  # not driving into the floor
+    lk.device.receive(encode("set_mode", {"mode": "run"}))
+    msgs = []
+    for _ in range(40):  # 4 s, fed by pings
+        lk.device.receive(encode("ping", {"nonce": 3, "pc_t_us": 0}))
+        msgs += run(0.1)
+    states = [m.fields["state"] for m in msgs if m.name == "heartbeat"]
+    pitch = [(m.t_us, m.fields["x3"]) for m in msgs if m.name == "twip_state"]
+    assert states[-1] == "running"
+    t_end = pitch[-1][0]
+    # upright and balancing again (how tightly it settles under its own firmware is #14's)
+    assert max(abs(p) for t, p in pitch if t > t_end - 2e6) < 0.15
