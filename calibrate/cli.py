@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 import json
+import shutil
 import sys
 from pathlib import Path
 
 import numpy as np
 
-from link.commands import atomic_write
 from link.errors import UserError
+from link.files import atomic_write, check_output_dir, check_output_file, new_dir, publish_dir
 
 from . import allan, ferraris, inputs, multipos
 from .biquad import Biquad, design
@@ -87,9 +88,8 @@ def register(sub) -> None:
 # ---------------------------------------------------------------- imu
 
 def _progress(msg: str) -> None:
-    """Progress for a person at a terminal; scripts see only results, warnings and errors."""
-    if sys.stderr.isatty():
-        print(f"twr calibrate: {msg}", file=sys.stderr, flush=True)
+    """One line per stage on stderr, at a terminal or in a pipe (results go to stdout)."""
+    print(f"twr calibrate: {msg}", file=sys.stderr, flush=True)
 
 
 def fit(rec: inputs.Recording, method: str = "auto", sections=None, gravity: float = G,
@@ -133,6 +133,9 @@ def _with_noise(cal: ImuCalibration, rec: inputs.Recording, noise_rec: inputs.Re
 
 
 def cmd_imu(args) -> int:
+    check_output_file(args.out)
+    if args.report:
+        check_output_dir(args.report, "--report")
     rec = inputs.read(args.input, args)
     noise_rec = inputs.read(args.noise, args) if args.noise else None
     sections = None
@@ -159,7 +162,14 @@ def cmd_imu(args) -> int:
     if args.report:
         from . import report
 
-        files = report.write(args.report, rec, cal)
+        _progress("writing the report")
+        tmp = new_dir(args.report)
+        try:
+            files = report.write(tmp, rec, cal)
+            publish_dir(tmp, args.report)
+        except BaseException:
+            shutil.rmtree(tmp, ignore_errors=True)
+            raise
         print(f"report: {len(files)} files in {args.report} ({args.report / 'summary.md'})")
     return 0
 
@@ -167,6 +177,7 @@ def cmd_imu(args) -> int:
 # ---------------------------------------------------------------- apply, fuse
 
 def cmd_apply(args) -> int:
+    check_output_file(args.out)
     cal = ImuCalibration.load(args.calib)
     rec = inputs.read(args.input, args)
     acc, gyr = cal.apply(rec.acc, rec.gyr)
@@ -182,6 +193,7 @@ def cmd_apply(args) -> int:
 
 
 def cmd_fuse(args) -> int:
+    check_output_file(args.out)
     if args.input.suffix.lower() == ".mat":
         from . import broad
 
@@ -236,6 +248,7 @@ def set_calibration_fields(cal: ImuCalibration, accel_fs=None, gyro_fs=None, fil
 
 
 def cmd_export(args) -> int:
+    check_output_file(args.c_header, "--c-header")
     cal = ImuCalibration.load(args.calib)
     a, g, afs, gfs = counts_model(cal, args.accel_fs, args.gyro_fs)
     try:
@@ -290,4 +303,5 @@ static inline void twr_calibrate3(const float TK[3][3], const float bias[3],
 def cmd_live(args) -> int:
     from .live import run_live
 
+    check_output_file(args.out)
     return run_live(args)

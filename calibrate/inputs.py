@@ -137,7 +137,7 @@ def write_csv(path: Path, header: tuple, columns: np.ndarray) -> None:
     """Atomic CSV of (N, len(header)) values."""
     import io
 
-    from link.commands import atomic_write
+    from link.files import atomic_write
 
     buf = io.StringIO()
     buf.write(",".join(header) + "\n")

@@ -16,7 +16,7 @@ from collections import deque
 
 import numpy as np
 
-from link.commands import atomic_write
+from link.files import atomic_write
 from link.errors import UserError
 from link.session import Session
 

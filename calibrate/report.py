@@ -6,6 +6,8 @@ from pathlib import Path
 
 import numpy as np
 
+from link.files import atomic_write
+
 from .biquad import Biquad, design
 from .inputs import Recording
 from .model import ImuCalibration
@@ -85,7 +87,7 @@ def write(folder: Path, rec: Recording, cal: ImuCalibration, intervals=None) -> 
             a.legend()
         files.append(_save(fig, folder / "allan.png"))
 
-    (folder / "summary.md").write_text(summary_markdown(cal, [f.name for f in files]))
+    atomic_write(folder / "summary.md", summary_markdown(cal, [f.name for f in files]).encode())
     files.append(folder / "summary.md")
     return files
 
@@ -105,7 +107,7 @@ def summary_markdown(cal: ImuCalibration, figures: list[str]) -> str:
     lines = [f"# IMU calibration — {cal.method}", "",
              "Model: calibrated = T·K·(raw − b) (imu_tk), gyroscope in the accelerometer frame.", "",
              "| quantity | before | after |", "|---|---:|---:|",
-             f"| |g| error RMS [m/s²] | {q['g_error_rms_before_mps2']:.4f} | {q['g_error_rms_after_mps2']:.5f} |",
+             f"| \\|g\\| error RMS [m/s²] | {q['g_error_rms_before_mps2']:.4f} | {q['g_error_rms_after_mps2']:.5f} |",
              f"| gravity direction through motions RMS [°] | {q['gravity_direction_rms_before_deg']:.3f} | "
              f"{q['gravity_direction_rms_after_deg']:.4f} |", "",
              "| triad | scale x, y, z | misalignment [°] | bias |", "|---|---|---|---|",

@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-import os
 import shutil
 import sys
-import tempfile
 import time
 from pathlib import Path
 
 from link.errors import UserError
+from link.files import atomic_write, check_output_dir, new_dir, publish_dir
 
 from . import analysis, data, protocol, report
 from .datasheet import load as load_datasheet
@@ -42,45 +41,35 @@ def register(sub) -> None:
 
 
 def _say(msg: str) -> None:
-    if sys.stderr.isatty():
-        print(f"twr identify: {msg}", file=sys.stderr, flush=True)
-
-
-def _publish(tmp: Path, out: Path) -> None:
-    """Move a finished report folder into place: no partial report is ever visible."""
-    if out.exists():
-        if not out.is_dir():
-            raise UserError(f"--out {out} exists and is not a folder")
-        for f in tmp.iterdir():
-            os.replace(f, out / f.name)
-        tmp.rmdir()
-    else:
-        os.replace(tmp, out)
+    """One line per stage on stderr, at a terminal or in a pipe (results go to stdout)."""
+    print(f"twr identify: {msg}", file=sys.stderr, flush=True)
 
 
 def _check_out(out: Path) -> None:
-    parent = out.parent if str(out.parent) else Path(".")
-    if not parent.is_dir():
-        raise UserError(f"--out {out}: folder {parent} does not exist")
-    if out.exists() and not out.is_dir():
-        raise UserError(f"--out {out} exists and is not a folder")
+    check_output_dir(out)
+    if out.is_dir() and any(out.iterdir()) and not (out / "params.json").exists():
+        raise UserError(f"--out {out} holds files that are not a twr report; the report folder is "
+                        "replaced as a whole, so give a new or a report folder")
 
 
-def identify_to(out: Path, rec: data.Recording, sheet, extra: dict | None = None) -> analysis.Identification:
+def identify_to(out: Path, rec: data.Recording, sheet, work: Path | None = None) -> analysis.Identification:
+    """Identify ``rec`` and publish the report as the folder ``out``, replacing an old one
+    as a whole; ``work`` is a folder from :func:`new_dir` that already holds files of the
+    run (its log), else a new one is made."""
     res = analysis.identify(rec, sheet, progress=_say)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent if str(out.parent) else "."))
+    tmp = work or new_dir(out)
     try:
-        for name, src in (extra or {}).items():
-            shutil.copyfile(src, tmp / name)
+        _say("writing the report")
         report.write(tmp, rec, res, sheet)
-        _publish(tmp, out)
+        publish_dir(tmp, out)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     return res
 
 
-def print_table(res: analysis.Identification, file=sys.stdout) -> None:
+def print_table(res: analysis.Identification, file=None) -> None:
+    file = file or sys.stdout
     print(f"{'param':6s}{'value':>12s}{'std':>11s}  {'unit':12s} method", file=file)
     for k, v in res.params.items():
         std = "–" if v["std"] is None else f"{v['std']:.3g}"
@@ -111,7 +100,7 @@ def cmd_run(args) -> int:
     sheet = load_datasheet(args.datasheet)
     plan = protocol.schedule(args.protocol)
     total = protocol.duration(args.protocol)
-    work = Path(tempfile.mkdtemp(prefix=".twr-run.", dir=args.out.parent if str(args.out.parent) else "."))
+    work = new_dir(args.out)  # the log, then the report, published together as DIR
     try:
         with Session(args.port, baud=args.baud) as s:
             hello = s.open()
@@ -159,11 +148,12 @@ def cmd_run(args) -> int:
         rec = data.Recording(a[:, 0] - a[0, 0], a[:, 1], a[:, 2], a[:, 3], a[:, 1] * a[:, 4], args.cpr,
                              {"port": args.port, "protocol": args.protocol})
         data.check(rec, args.port)
-        (work / "run.json").write_text(json.dumps({"port": args.port, "protocol": args.protocol,
-                                                    "hello": hello, "samples": len(a)}, indent=1))
-        res = identify_to(args.out, rec, sheet, {"run.mcap": work / "run.mcap", "run.json": work / "run.json"})
-        print_table(res)
-        print(f"log: {args.out / 'run.mcap'}; report: {args.out / 'report.html'}")
-    finally:
+        atomic_write(work / "run.json", json.dumps({"port": args.port, "protocol": args.protocol,
+                                                     "hello": hello, "samples": len(a)}, indent=1).encode())
+        res = identify_to(args.out, rec, sheet, work)
+    except BaseException:
         shutil.rmtree(work, ignore_errors=True)
+        raise
+    print_table(res)
+    print(f"log: {args.out / 'run.mcap'}; report: {args.out / 'report.html'}")
     return 0

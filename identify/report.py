@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from link.commands import atomic_write
+from link.files import atomic_write
 
 from . import fit
 from .analysis import Identification

@@ -5,9 +5,7 @@ from __future__ import annotations
 import csv
 import io
 import json
-import os
 import sys
-import tempfile
 from pathlib import Path
 
 from rich.console import Console
@@ -16,6 +14,7 @@ from rich.table import Table
 from .catalog import CATALOG
 from .errors import UserError
 from .decoder import Decoder
+from .files import atomic_write, check_output_dir, check_output_file
 from .frame import encode
 
 CHUNK = 1 << 16
@@ -54,12 +53,19 @@ def read_capture(path: Path) -> bytes:
     if path.is_dir():
         raise UserError(f"{path} is a directory; pass a capture file")
     data = path.read_bytes()
+    from .mcaplog import MAGIC
+
+    if data.startswith(MAGIC):
+        raise UserError(f"{path} is an MCAP log, not a raw capture; read it with "
+                        f"`twr export {path} --csv DIR` (its /<robot>/raw channel holds the bytes)")
     if not data:
         raise UserError(f"{path} is empty; nothing was captured, check the port and capture again")
     return data
 
 
 def cmd_decode(args) -> int:
+    if args.csv is not None:
+        check_output_dir(args.csv, "--csv")
     data = read_capture(args.capture)
     dec = Decoder(args.dialect)
     rows: dict[str, list] = {}
@@ -102,23 +108,6 @@ def write_csvs(directory: Path, rows: dict[str, list]) -> None:
         for m in msgs:
             w.writerow((m.seq, m.t_us, *(m.fields[f] for f in fields)))
         atomic_write(directory / f"{name}.csv", buf.getvalue().encode())
-
-
-def atomic_write(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` so that readers see the old file or the whole new one."""
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
 
 
 def message_table(title: str, stats: dict, columns: dict | None = None) -> Table:
@@ -168,6 +157,8 @@ def example_fields(name: str, i: int = 0) -> dict:
 def cmd_demo(args) -> int:
     import random
 
+    check_output_file(args.out)  # the demo's own log and report: replaced on every run
+    check_output_dir(_demo_report(args.out))
     rng = random.Random(7)
     console = Console()
     ok = True
@@ -193,9 +184,13 @@ def cmd_demo(args) -> int:
                       f"{'identical to what was sent' if same else 'MISMATCH'}\n", highlight=False)
     ok &= _demo_virtual_devices(console)
     ok &= _demo_calibration(console)
-    ok &= _demo_identification(console, args.out.with_name(args.out.stem + "-motor"))
+    ok &= _demo_identification(console, _demo_report(args.out))
     ok &= _demo_log(console, args.out, args.log_seconds)
     return 0 if ok else 1
+
+
+def _demo_report(out: Path) -> Path:
+    return out.with_name(out.stem + "-motor")
 
 
 def _demo_identification(console: Console, out: Path) -> bool:
@@ -253,10 +248,9 @@ def _demo_log(console: Console, out: Path, seconds: float) -> bool:
     """Log an in-process twip through the live link, as `twr log sim:twip` does."""
     import argparse
 
-    from .logcmd import check_writable, log_session
+    from .logcmd import log_session
     from .mcaplog import read_records
 
-    check_writable(out)
     console.print(f"logging a virtual twip for {seconds:g} s to {out} …", highlight=False)
     summary = log_session(argparse.Namespace(
         port="sim:twip?seed=1", out=out, duration=seconds, baud=115200, dialect="auto",

@@ -5,7 +5,7 @@ from __future__ import annotations
 import csv
 import io
 import json
-import os
+import math
 import signal
 import socket
 import sys
@@ -17,8 +17,9 @@ from rich.live import Live
 from rich.table import Table
 
 from .catalog import CATALOG
-from .commands import atomic_write, message_table
+from .commands import message_table
 from .errors import UserError
+from .files import atomic_write, check_output_dir, check_output_file
 from .mcaplog import RAW_ENCODING, McapLog, check_mcap, read_records, recover, toolkit_version
 from .session import Session
 
@@ -44,13 +45,16 @@ def register(sub) -> None:
     p.add_argument("--quiet", action="store_true", help="no live table and no summary table")
     p.add_argument("--json", action="store_true",
                    help="print the final summary as one JSON object on stdout")
+    p.add_argument("--force", action="store_true", help="replace FILE.mcap if it exists")
     p.set_defaults(func=cmd_log)
 
     p = sub.add_parser("recover", help="rescue what is readable of a log cut short (SIGKILL, power loss)",
                        description="Rewrite every readable record of a damaged or unfinished MCAP "
                                    "log into a valid, finished file.")
     p.add_argument("broken", type=Path, help="the damaged .mcap")
-    p.add_argument("--out", type=Path, required=True, metavar="FIXED.mcap")
+    p.add_argument("--out", type=Path, required=True, metavar="FIXED.mcap",
+                   help="where to write the finished log (a new file)")
+    p.add_argument("--force", action="store_true", help="replace FIXED.mcap if it exists")
     p.set_defaults(func=cmd_recover)
 
     p = sub.add_parser("export", help="export an MCAP log to one CSV per channel",
@@ -65,16 +69,6 @@ def register(sub) -> None:
 
 # ---------------------------------------------------------------- twr log
 
-def check_writable(path: Path, flag: str = "--out") -> None:
-    if path.is_dir():
-        raise UserError(f"{flag} {path} is a directory; give a file name")
-    parent = path.parent if str(path.parent) else Path(".")
-    if not parent.is_dir():
-        raise UserError(f"{flag} {path}: folder {parent} does not exist; create it first")
-    if not os.access(parent, os.W_OK) or (path.exists() and not os.access(path, os.W_OK)):
-        raise UserError(f"{flag} {path}: permission denied; choose a writable location")
-
-
 class _Stop:
     def __init__(self) -> None:
         self.reason: str | None = None
@@ -84,9 +78,9 @@ class _Stop:
 
 
 def cmd_log(args) -> int:
-    check_writable(args.out)
-    if args.duration is not None and args.duration <= 0:
-        raise UserError("--duration must be positive")
+    check_output_file(args.out, overwrite=args.force)
+    if args.duration is not None and not (args.duration > 0 and math.isfinite(args.duration)):
+        raise UserError(f"--duration {args.duration:g}: give a positive number of seconds")
     summary = log_session(args)
     if args.json:
         print(json.dumps(summary))
@@ -215,9 +209,9 @@ def _summary_table(s: dict) -> Table:
 
 def cmd_recover(args) -> int:
     check_mcap(args.broken)
-    check_writable(args.out)
     if args.out.resolve() == args.broken.resolve():
         raise UserError("--out must differ from the damaged file; it is kept as it is")
+    check_output_file(args.out, overwrite=args.force)
     result = recover(args.broken, args.out)
     n = sum(result["messages"].values())
     if n == 0:
@@ -229,7 +223,9 @@ def cmd_recover(args) -> int:
 
 def cmd_export(args) -> int:
     check_mcap(args.log)
+    check_output_dir(args.csv, "--csv")
     wanted = set(args.topics or ())
+    seen: set[str] = set()
     rows: dict[str, list] = {}
     headers: dict[str, list[str]] = {}
     for item in read_records(args.log):
@@ -237,6 +233,7 @@ def cmd_export(args) -> int:
             continue
         _, ch, msg = item
         name = ch.topic.rsplit("/", 1)[-1]
+        seen.add(ch.topic)
         if wanted and ch.topic not in wanted and name not in wanted:
             continue
         if ch.message_encoding == RAW_ENCODING:
@@ -252,6 +249,10 @@ def cmd_export(args) -> int:
                                "" if dev is None else f"{dev / 1e6:.6f}",
                                f"{msg.publish_time / 1e9:.9f}", doc.get("seq", msg.sequence),
                                *(doc.get(f) for f in headers[ch.topic])])
+    unknown = sorted(w for w in wanted if not any(t == w or t.rsplit("/", 1)[-1] == w for t in seen))
+    if unknown:
+        raise UserError(f"{args.log}: no channel {', '.join(unknown)}; the log has "
+                        f"{', '.join(sorted(seen)) or 'no channel'}")
     if not rows:
         raise UserError(f"{args.log}: no message on {'those topics' if wanted else 'any channel'}"
                         f"{' (' + ', '.join(sorted(wanted)) + ')' if wanted else ''}")

@@ -6,6 +6,7 @@ import sys
 from pathlib import Path
 
 from link.errors import UserError
+from link.files import check_output_file
 
 from .device import KINDS, Device
 from .hc05 import Hc05
@@ -79,8 +80,8 @@ def cmd_sim(args) -> int:
         raise UserError("--baud and --speed must be positive")
     if args.no_port and not args.fast and args.duration is None:
         raise UserError("--no-port runs until --duration; give --duration S (and usually --fast)")
-    if args.capture is not None and not args.capture.parent.exists():
-        raise UserError(f"{args.capture.parent} does not exist; create it or choose another --capture")
+    if args.capture is not None:
+        check_output_file(args.capture, "--capture")
     if not 0.0 <= args.disturb <= 1.0:
         raise UserError("--disturb is a fraction of the thesis's bounds; give a value in 0..1")
     if not -30.0 <= args.slope <= 30.0:

@@ -221,7 +221,7 @@ class SimPort:
 
 
 def write_sidecar(capture: Path, truth: dict) -> None:
-    from link.commands import atomic_write
+    from link.files import atomic_write
 
     atomic_write(Path(str(capture) + ".json"), json.dumps(truth, indent=1).encode())
 
@@ -229,10 +229,11 @@ def write_sidecar(capture: Path, truth: dict) -> None:
 def serve(link: Link, endpoint=None, *, speed: float = 1.0, fast: bool = False,
           duration: float | None = None, capture: Path | None = None,
           disconnect_at: float | None = None, hc05=None, boot_on_open: bool = False,
-          out=sys.stdout) -> dict:
+          out=None) -> dict:
     """Run the device on an endpoint (``sim_devices.endpoints``; None: no port at all)
     until its duration ends, it is signalled, or ``disconnect_at`` ends a port that cannot
     lose its client alone (a pty; a TCP listener drops the client and keeps serving)."""
+    out = out or sys.stdout
     stop = {"flag": False}
 
     def on_signal(signum, frame):

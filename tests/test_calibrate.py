@@ -58,7 +58,7 @@ def test_twr_calibrate_imu_on_a_csv_in_counts_writes_the_model_and_the_report(tm
     assert np.allclose(counts.bias, true.accel.bias, atol=2.0)  # counts
     assert {p.name for p in rep.iterdir()} >= {"signals.png", "residuals.png", "allan.png", "summary.md"}
     md = (rep / "summary.md").read_text()
-    assert "|g| error RMS" in md and "angle random walk" in md
+    assert "\\|g\\| error RMS" in md and "angle random walk" in md
     # the 30 s initial still period gave the noise. The simulator samples white noise of
     # σ = density·√(92 Hz)/√8 (8 gyro samples averaged) plus quantisation (1 LSB/√12), and
     # imu_raw takes one sample in ten: at 100 Hz the random walk is σ/√(100 Hz)
@@ -150,7 +150,8 @@ def test_calibrate_bad_input_is_one_line_and_writes_nothing(tmp_path, case, expe
         path.write_text(text[: len(text) // 2].rsplit(",", 3)[0] + "\n")
     out = tmp_path / "c.json"
     r = run_twr("calibrate", "imu", path, "--out", out)
-    assert r.returncode == 2 and r.stderr.strip().count("\n") == 0, r.stderr
+    lines = r.stderr.strip().splitlines()  # progress, one line per stage, then the error
+    assert r.returncode == 2 and [x for x in lines if "error" in x] == lines[-1:], r.stderr
     assert expect in r.stderr
     assert not out.exists() and [p.name for p in tmp_path.iterdir()] == ["bad.csv"]
 

@@ -1,0 +1,138 @@
+"""Output files and folders: checked before any work, written atomically, with the modes
+of an ordinary write.
+
+* :func:`check_output_file` / :func:`check_output_dir` — called by a command before it
+  starts, so a bad ``--out`` costs one line, not the work (a whole calibration session).
+* :func:`atomic_write` — readers see the old file or the whole new one, never a part.
+* :func:`new_dir` / :func:`publish_dir` — a report folder is built aside and replaces the
+  old one as a whole (no file of an earlier run is left beside the new ones).
+
+``mkstemp`` and ``mkdtemp`` create 0600 files and 0700 folders; the results get
+0666/0777 less the umask instead (0644/0755 under the usual 022), as ``open`` would.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import tempfile
+from pathlib import Path
+
+from .errors import UserError
+
+
+def _read_umask() -> int:
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+UMASK = _read_umask()
+FILE_MODE = 0o666 & ~UMASK
+DIR_MODE = 0o777 & ~UMASK
+
+
+def _parent(path: Path) -> Path:
+    return path.parent if str(path.parent) else Path(".")
+
+
+def _check_folder_writable(folder: Path, flag: str, path: Path) -> None:
+    if not folder.exists():
+        raise UserError(f"{flag} {path}: folder {folder} does not exist; create it first")
+    if not folder.is_dir():
+        raise UserError(f"{flag} {path}: {folder} is not a folder")
+    try:  # access() says yes to root on a read-only or immutable folder: try it
+        with tempfile.TemporaryFile(dir=folder, prefix=".twr-probe."):
+            pass
+    except OSError as e:
+        raise UserError(f"{flag} {path}: cannot write in {folder} ({e.strerror.lower()}); "
+                        "choose a writable location") from None
+
+
+def check_output_file(path: Path, flag: str = "--out", *, overwrite: bool = True,
+                      force_flag: str = "--force") -> None:
+    """Raise a one-line UserError unless ``path`` can be written as a file.  With
+    ``overwrite`` False an existing file is refused (``force_flag`` allows it)."""
+    path = Path(path)
+    if path.is_dir():
+        raise UserError(f"{flag} {path} is a folder; give a file name")
+    _check_folder_writable(_parent(path), flag, path)
+    if path.exists():
+        if not overwrite:
+            size = path.stat().st_size
+            raise UserError(f"{flag} {path} exists ({size:,} bytes); choose another name or add "
+                            f"{force_flag} to replace it")
+        if not os.access(path, os.W_OK):
+            raise UserError(f"{flag} {path}: the file is read-only; choose another name")
+
+
+def check_output_dir(path: Path, flag: str = "--out") -> None:
+    """Raise a one-line UserError unless ``path`` can be created (or replaced) as a folder."""
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise UserError(f"{flag} {path} exists and is not a folder; choose a folder name")
+    _check_folder_writable(_parent(path), flag, path)
+
+
+def _fsync_dir(folder: Path) -> None:
+    try:
+        fd = os.open(folder, os.O_RDONLY)
+    except OSError:  # Windows cannot open a folder; its renames are durable enough
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
+
+
+def atomic_write(path: Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` so that readers see the old file or the whole new one;
+    the file gets the mode an ordinary write would give it and its folder is fsynced."""
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(dir=_parent(path), prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.chmod(tmp, FILE_MODE)
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+        raise
+    _fsync_dir(_parent(path))
+
+
+def new_dir(beside: Path) -> Path:
+    """A fresh hidden folder next to ``beside`` (same file system, so it can be renamed
+    into place), with the mode of an ordinary ``mkdir``."""
+    beside = Path(beside)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{beside.name}.", suffix=".tmp", dir=_parent(beside)))
+    os.chmod(tmp, DIR_MODE)
+    return tmp
+
+
+def publish_dir(tmp: Path, out: Path) -> None:
+    """Move the finished folder ``tmp`` to ``out``, replacing an old ``out`` as a whole: no
+    partial folder is ever visible and nothing of the old one is left in the new."""
+    tmp, out = Path(tmp), Path(out)
+    if out.exists() and not out.is_dir():
+        raise UserError(f"--out {out} exists and is not a folder")
+    old = None
+    if out.exists():
+        old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old.", dir=_parent(out)))
+        os.replace(out, old / out.name)
+    try:
+        os.replace(tmp, out)
+    except BaseException:
+        if old is not None:  # put the old folder back
+            os.replace(old / out.name, out)
+        raise
+    _fsync_dir(_parent(out))
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)
