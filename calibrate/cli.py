@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import shutil
 import sys
 from pathlib import Path
@@ -19,6 +20,7 @@ from .model import ImuCalibration
 from .mpu9250 import G, accel_si_per_count, gyro_si_per_count
 
 NOISE_MIN_S = 20.0   # a still period this long is used for the Allan deviation
+MIN_POSES = multipos.MIN_DIRECTIONS
 
 
 def register(sub) -> None:
@@ -30,7 +32,8 @@ def register(sub) -> None:
                                   "gyroscope (imu_tk model) to a hand-turned session or a six-face "
                                   "session; static intervals are found in the data.")
     c.add_argument("input", type=Path, help="MCAP log with imu_raw, or CSV t,ax,ay,az,gx,gy,gz")
-    c.add_argument("--out", type=Path, required=True, metavar="CALIB.json")
+    c.add_argument("--out", type=Path, required=True, metavar="CALIB.json",
+                   help="where to write the fitted model (JSON)")
     c.add_argument("--report", type=Path, metavar="DIR", help="write figures (PNG) and summary.md here")
     c.add_argument("--method", choices=("auto", "multipos", "ferraris"), default="auto",
                    help="auto: multi-position when the poses allow it, else six faces + turns")
@@ -43,8 +46,8 @@ def register(sub) -> None:
     c.set_defaults(func=cmd_imu)
 
     c = cs.add_parser("apply", help="apply a calibration to a recording; writes SI CSV")
-    c.add_argument("calib", type=Path, metavar="CALIB.json")
-    c.add_argument("input", type=Path)
+    c.add_argument("calib", type=Path, metavar="CALIB.json", help="a model from `twr calibrate imu`")
+    c.add_argument("input", type=Path, help="MCAP log with imu_raw, or CSV t,ax,ay,az,gx,gy,gz")
     c.add_argument("--out", type=Path, required=True, metavar="OUT.csv",
                    help="t,ax,ay,az,gx,gy,gz in s, m/s², rad/s")
     c.add_argument("--filter-hz", type=float, metavar="HZ", help="also low-pass with a biquad at HZ")
@@ -53,19 +56,24 @@ def register(sub) -> None:
 
     c = cs.add_parser("live", help="guided calibration on a live device, optionally uploaded to it")
     c.add_argument("port", help="port string, e.g. /dev/rfcomm0 or sim:twip?fast=1")
-    c.add_argument("--out", type=Path, required=True, metavar="CALIB.json")
-    c.add_argument("--poses", type=int, default=18, help="static poses to capture (default 18)")
-    c.add_argument("--baud", type=int, default=115200)
+    c.add_argument("--out", type=Path, required=True, metavar="CALIB.json",
+                   help="where to write the fitted model (JSON)")
+    c.add_argument("--poses", type=int, default=18,
+                   help=f"static poses to capture, at least {MIN_POSES} (default 18)")
+    c.add_argument("--baud", type=int, default=115200, help="serial baud rate [bit/s] (default 115200)")
     c.add_argument("--upload", action="store_true",
                    help="send the result to the robot (set_calibration) and check what it then reports")
     c.add_argument("--timeout", type=float, default=600.0, help="give up after S seconds (default 600)")
     c.set_defaults(func=cmd_live)
 
     c = cs.add_parser("export", help="write a calibration as a C header for the firmware")
-    c.add_argument("calib", type=Path, metavar="CALIB.json")
-    c.add_argument("--c-header", type=Path, required=True, metavar="FILE.h")
-    c.add_argument("--accel-fs", type=int, choices=(2, 4, 8, 16), help="if not recorded in the calibration")
-    c.add_argument("--gyro-fs", type=int, choices=(250, 500, 1000, 2000))
+    c.add_argument("calib", type=Path, metavar="CALIB.json", help="a model from `twr calibrate imu`")
+    c.add_argument("--c-header", type=Path, required=True, metavar="FILE.h",
+                   help="the C header to write (model in counts, biquad coefficients)")
+    c.add_argument("--accel-fs", type=int, choices=(2, 4, 8, 16),
+                   help="accelerometer full scale ±G g, if not recorded in the calibration")
+    c.add_argument("--gyro-fs", type=int, choices=(250, 500, 1000, 2000),
+                   help="gyroscope full scale ±DPS °/s, if not recorded in the calibration")
     c.add_argument("--filter-hz", type=float, default=20.0, help="biquad cut-off (default 20 Hz)")
     c.add_argument("--sample-rate", type=float, default=1000.0, help="firmware IMU rate (default 1000 Hz)")
     c.set_defaults(func=cmd_export)
@@ -75,7 +83,8 @@ def register(sub) -> None:
                                    "t,qw,qx,qy,qz,roll,pitch,yaw (quaternion sensor→earth, z up; "
                                    "angles intrinsic z-y-x in rad).")
     f.add_argument("input", type=Path, help="MCAP log, CSV t,ax,ay,az,gx,gy,gz, or a BROAD .mat trial")
-    f.add_argument("--out", type=Path, required=True, metavar="ATTITUDE.csv")
+    f.add_argument("--out", type=Path, required=True, metavar="ATTITUDE.csv",
+                   help="t,qw,qx,qy,qz,roll,pitch,yaw (s, quaternion, rad)")
     f.add_argument("--calib", type=Path, metavar="CALIB.json", help="calibrate first")
     f.add_argument("--kp", type=float, default=0.15, help="proportional gain [1/s] (default 0.15)")
     f.add_argument("--ki", type=float, default=0.001, help="integral gain [1/s²] (default 0.001)")
@@ -192,7 +201,21 @@ def cmd_apply(args) -> int:
     return 0
 
 
+REST_BIAS_WARN_RAD_S = 0.01  # 0.6 °/s: enough to tilt an uncorrected attitude visibly
+
+
+def _positive_finite(value: float | None, flag: str, zero_ok: bool = False) -> None:
+    if value is None:
+        return
+    if not math.isfinite(value) or value < 0 or (value == 0 and not zero_ok):
+        raise UserError(f"{flag} {value:g}: give a {'non-negative' if zero_ok else 'positive'} "
+                        "finite number")
+
+
 def cmd_fuse(args) -> int:
+    _positive_finite(args.kp, "--kp", zero_ok=True)
+    _positive_finite(args.ki, "--ki", zero_ok=True)
+    _positive_finite(args.sample_rate, "--sample-rate")
     check_output_file(args.out)
     if args.input.suffix.lower() == ".mat":
         from . import broad
@@ -207,6 +230,13 @@ def cmd_fuse(args) -> int:
         t, acc, gyr, fs = rec.t, rec.acc, rec.gyr, rec.sample_rate
     if args.calib:
         acc, gyr = ImuCalibration.load(args.calib).apply(acc, gyr)
+    else:
+        rest = inputs.rest_rate(inputs.Recording(t, acc, gyr))
+        if rest is not None and np.linalg.norm(rest) > REST_BIAS_WARN_RAD_S:
+            print(f"twr fuse: warning: at rest the gyroscope reads {np.degrees(rest).round(2).tolist()} °/s "
+                  f"(its bias) and no --calib was given; calibrate it (`twr calibrate imu`)"
+                  f"{' or drop --plain: rest detection learns the bias' if args.plain else ''}",
+                  file=sys.stderr)
     fs = args.sample_rate or fs
     f = Mahony.plain(args.kp, args.ki, fs) if args.plain else Mahony(args.kp, args.ki, fs)
     dt = np.diff(t, prepend=t[0] - 1.0 / fs) if args.sample_rate is None else None
@@ -303,5 +333,9 @@ static inline void twr_calibrate3(const float TK[3][3], const float bias[3],
 def cmd_live(args) -> int:
     from .live import run_live
 
+    if args.poses < MIN_POSES:
+        raise UserError(f"--poses {args.poses}: the model needs at least {MIN_POSES} distinct poses "
+                        "(18 or more recommended)")
+    _positive_finite(args.timeout, "--timeout")
     check_output_file(args.out)
     return run_live(args)

@@ -18,6 +18,10 @@ from link.errors import UserError
 from .mpu9250 import ACCEL_LSB_PER_G, G, GYRO_LSB_PER_DPS, accel_si_per_count, gyro_si_per_count
 
 CSV_COLUMNS = ("t", "ax", "ay", "az", "gx", "gy", "gz")
+MAX_DT_S = 0.5          # an IMU log sampled slower than 2 Hz has its time in ms (or µs)
+MAX_RATE_RAD_S = 35.0   # ±2000 °/s, the MPU9250's widest range: beyond it, not rad/s
+MAX_REST_RATE_RAD_S = 0.3  # 17 °/s at rest: far beyond a MEMS gyro's bias (MPU9250 ±5 °/s)
+REST_WINDOW_S = 1.0
 ACCEL_UNITS = ("m/s2", "g", "counts")
 GYRO_UNITS = ("rad/s", "deg/s", "counts")
 
@@ -131,6 +135,35 @@ def _check(rec: Recording, path: Path) -> None:
                         f"t = {rec.t[first] if np.isfinite(rec.t[first]) else first}); remove them")
     if len(rec.t) > 1 and np.any(np.diff(rec.t) <= 0):
         raise UserError(f"{path}: time must increase from sample to sample; check the t column (s)")
+    if len(rec.t) < 2:
+        raise UserError(f"{path}: {len(rec.t)} sample; a recording needs many")
+    dt = float(np.median(np.diff(rec.t)))
+    if dt > MAX_DT_S:
+        raise UserError(f"{path}: the samples are {dt:g} s apart; the t column must be in seconds "
+                        "(is it in milliseconds or microseconds?)")
+    unit = rec.source.get("gyro_unit", "rad/s")
+    peak = float(np.abs(rec.gyr).max())
+    if peak > MAX_RATE_RAD_S:
+        raise UserError(f"{path}: the gyroscope reads up to {peak:.4g} rad/s (as {unit}), beyond the "
+                        f"MPU9250's ±2000 °/s: is it in deg/s or counts? pass --gyro-unit")
+    rest = rest_rate(rec)
+    if rest is not None and np.linalg.norm(rest) > MAX_REST_RATE_RAD_S:
+        raise UserError(f"{path}: at rest the gyroscope reads {np.linalg.norm(rest):.3g} rad/s (as {unit}), "
+                        f"beyond any MEMS gyro's bias: is it in deg/s or counts? pass --gyro-unit")
+
+
+def rest_rate(rec: Recording) -> np.ndarray | None:
+    """Mean gyro rate [rad/s] over the stillest second (least accelerometer variance), or
+    None when the recording is shorter than that: what the gyroscope reads at rest."""
+    dt = float(np.median(np.diff(rec.t)))
+    n = int(round(REST_WINDOW_S / dt))
+    if n < 5 or len(rec.t) < n:
+        return None
+    c = np.cumsum(np.vstack([np.zeros((1, 3)), rec.acc]), axis=0)
+    c2 = np.cumsum(np.vstack([np.zeros((1, 3)), rec.acc ** 2]), axis=0)
+    var = ((c2[n:] - c2[:-n]) / n - ((c[n:] - c[:-n]) / n) ** 2).sum(axis=1)
+    k = int(np.argmin(var))
+    return rec.gyr[k:k + n].mean(axis=0)
 
 
 def write_csv(path: Path, header: tuple, columns: np.ndarray) -> None:

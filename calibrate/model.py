@@ -51,6 +51,7 @@ class TriadCalibration:
     bias: tuple
     unit: str  # SI unit of the calibrated output: "m/s^2" or "rad/s"
     std: dict = field(default_factory=dict)
+    raw_unit: str = ""  # unit of raw and bias: "" = nominal SI (``unit``), or "count"
 
     @cached_property
     def T(self) -> np.ndarray:
@@ -72,19 +73,36 @@ class TriadCalibration:
     def for_counts(self, si_per_count: float) -> "TriadCalibration":
         """The same model on raw counts: scale [SI/count], bias [count]."""
         return TriadCalibration(tuple(k * si_per_count for k in self.scale), self.misalignment,
-                                tuple(b / si_per_count for b in self.bias), self.unit)
+                                tuple(b / si_per_count for b in self.bias), self.unit,
+                                raw_unit="count")
 
     def to_dict(self) -> dict:
         names = ACCEL_ANGLES if len(self.misalignment) == 3 else GYRO_ANGLES
         return {"scale": list(self.scale),
                 "misalignment_rad": dict(zip(names, self.misalignment)),
-                "bias": list(self.bias), "bias_unit": self.unit, "std": self.std}
+                "bias": list(self.bias), "bias_unit": self.raw_unit or self.unit, "std": self.std}
 
     @staticmethod
-    def from_dict(d: dict, unit: str) -> "TriadCalibration":
-        names = ACCEL_ANGLES if len(d["misalignment_rad"]) == 3 else GYRO_ANGLES
-        return TriadCalibration(tuple(d["scale"]), tuple(d["misalignment_rad"][n] for n in names),
-                                tuple(d["bias"]), unit, d.get("std", {}))
+    def from_dict(d: dict, unit: str, where: str = "", angles: tuple = ()) -> "TriadCalibration":
+        """The triad of a calibration file's ``accel`` or ``gyro`` object, checked field by
+        field: raises ``ValueError`` naming the first bad one (``where`` prefixes it)."""
+        if not isinstance(d, dict):
+            raise ValueError(f"{where} must be an object with scale, misalignment_rad and bias")
+        names = angles or (ACCEL_ANGLES if len(d.get("misalignment_rad") or ()) == 3 else GYRO_ANGLES)
+        scale = _numbers(d, "scale", 3, where, nonzero=True)
+        bias = _numbers(d, "bias", 3, where)
+        mis = d.get("misalignment_rad")
+        if not isinstance(mis, dict) or set(mis) != set(names):
+            raise ValueError(f"{where}.misalignment_rad must be an object with the angles "
+                             f"{', '.join(names)} [rad]")
+        angles_v = _numbers({"m": [mis[n] for n in names]}, "m", len(names), f"{where}.misalignment_rad")
+        if max(abs(a) for a in angles_v) > 0.5:
+            raise ValueError(f"{where}.misalignment_rad holds {max(angles_v, key=abs):g} rad; "
+                             "misalignment angles are small (radians, not degrees)")
+        std = d.get("std", {})
+        if not isinstance(std, dict):
+            raise ValueError(f"{where}.std must be an object")
+        return TriadCalibration(scale, angles_v, bias, unit, std)
 
 
 @dataclass(frozen=True)
@@ -113,20 +131,59 @@ class ImuCalibration:
 
     @staticmethod
     def load(path: Path) -> "ImuCalibration":
+        """Read and check a calibration file; every command that takes one uses this, so a
+        bad file is one line naming the field, never a traceback or a NaN in firmware."""
+        path = Path(path)
         try:
-            doc = json.loads(Path(path).read_text())
-            if not str(doc.get("model", "")).startswith("imu_tk"):
-                raise UserError(f"{path}: not a twr IMU calibration (no imu_tk model line); "
-                                "make one with `twr calibrate imu`")
-            return ImuCalibration(
-                TriadCalibration.from_dict(doc["accel"], "m/s^2"),
-                TriadCalibration.from_dict(doc["gyro"], "rad/s"),
-                doc["method"], float(doc["gravity_mps2"]), doc.get("quality", {}),
-                tuple(doc.get("warnings", ())), doc.get("noise", {}), doc.get("source", {}))
+            doc = json.loads(path.read_text())
         except FileNotFoundError:
             raise UserError(f"{path}: no such calibration file") from None
-        except (json.JSONDecodeError, KeyError, TypeError, ValueError) as e:
-            raise UserError(f"{path}: not a valid calibration file ({type(e).__name__}: {e})") from None
+        except IsADirectoryError:
+            raise UserError(f"{path} is a folder; give the CALIB.json file") from None
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
+            raise UserError(f"{path}: not a calibration file (not JSON: {e})") from None
+        try:
+            return ImuCalibration.from_document(doc)
+        except ValueError as e:
+            raise UserError(f"{path}: {e}; make a new one with `twr calibrate imu`") from None
+
+    @staticmethod
+    def from_document(doc) -> "ImuCalibration":
+        """The calibration of a parsed JSON document; ``ValueError`` names the bad field."""
+        if not isinstance(doc, dict):
+            raise ValueError("not a twr IMU calibration (the file must hold one JSON object)")
+        if not str(doc.get("model", "")).startswith("imu_tk"):
+            raise ValueError("not a twr IMU calibration (no imu_tk model line)")
+        g = doc.get("gravity_mps2")
+        if not _finite(g) or not 9.0 < g < 10.5:
+            raise ValueError(f"gravity_mps2 must be the local gravity in m/s² (got {g!r})")
+        method = doc.get("method")
+        if not isinstance(method, str):
+            raise ValueError("method must be a string")
+        extras = {k: doc.get(k, {}) for k in ("quality", "noise", "source")}
+        for k, v in extras.items():
+            if not isinstance(v, dict):
+                raise ValueError(f"{k} must be an object")
+        warnings = doc.get("warnings", [])
+        if not isinstance(warnings, list):
+            raise ValueError("warnings must be a list")
+        return ImuCalibration(
+            TriadCalibration.from_dict(doc.get("accel"), "m/s^2", "accel", ACCEL_ANGLES),
+            TriadCalibration.from_dict(doc.get("gyro"), "rad/s", "gyro", GYRO_ANGLES),
+            method, float(g), extras["quality"], tuple(warnings), extras["noise"], extras["source"])
+
+
+def _finite(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def _numbers(d: dict, key: str, n: int, where: str, nonzero: bool = False) -> tuple:
+    v = d.get(key)
+    if not isinstance(v, list) or len(v) != n or not all(_finite(x) for x in v) \
+            or (nonzero and any(x == 0 for x in v)):
+        what = f"{n} finite{', non-zero' if nonzero else ''} numbers"
+        raise ValueError(f"{where}.{key} must be {what} (got {json.dumps(v)[:60]})")
+    return tuple(float(x) for x in v)
 
 
 def _plain(x):

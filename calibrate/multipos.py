@@ -113,9 +113,14 @@ def angle_deg(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 def fit_gyro(t, gyr, bias_track, segments, g_start, g_end) -> tuple[TriadCalibration, np.ndarray]:
+    """Gyroscope scale and misalignment that carry each motion's start direction ``g_start``
+    (S, 3) into its end direction ``g_end`` (S, 3); both are directions, any length.  The
+    residuals are differences of unit vectors (≈ radians), so the covariance is too."""
+    u_end = g_end / np.linalg.norm(g_end, axis=1, keepdims=True)
+
     def residual(p):
         omega = (gyr - bias_track) @ (gyro_T(*p[:6]) @ np.diag(p[6:9])).T
-        return (propagate(t, omega, segments, g_start) - g_end).ravel()
+        return (propagate(t, omega, segments, g_start) - u_end).ravel()
 
     p0 = np.array([0.0] * 6 + [1.0] * 3)
     sol = least_squares(residual, p0, method="trf", x_scale=[1e-2] * 9)

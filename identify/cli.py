@@ -22,22 +22,47 @@ def register(sub) -> None:
                      description="Fit friction (steady segments) and inertia (acceleration stages) "
                                  "to an MCAP log with motor_sample or a CSV t,duty,current,count[,voltage]; "
                                  "writes DIR/params.json, DIR/report.md and DIR/report.html.")
-    m.add_argument("input", type=Path)
-    m.add_argument("--out", type=Path, required=True, metavar="DIR")
+    m.add_argument("input", type=Path,
+                   help="MCAP log with motor_sample, or CSV t,duty,current,count[,voltage] (s, -1..1, A, counts, V)")
+    m.add_argument("--out", type=Path, required=True, metavar="DIR",
+                   help="report folder (params.json, report.md, report.html); replaced as a whole")
     m.add_argument("--datasheet", type=Path, metavar="FILE", help="TOML or JSON with Table B.1's fields")
-    m.add_argument("--cpr", type=int, default=1920, help="encoder counts per output revolution (default 1920)")
+    m.add_argument("--cpr", type=positive_int, default=1920,
+                   help="encoder counts per output revolution (default 1920)")
+    m.add_argument("--reverse-encoder", action="store_true",
+                   help="the encoder counts down when the motor turns forward (A/B swapped)")
     m.set_defaults(func=cmd_motor)
 
     r = s.add_parser("run", help="drive a motor rig through the experiment, log it, identify",
                      description="Drive a motor rig (set_duty) through the thesis protocol or a quick "
                                  "one, log it to DIR/run.mcap, then identify and write the report.")
     r.add_argument("port", help="port string of a motor rig, e.g. sim:motor-rig?fast=1")
-    r.add_argument("--out", type=Path, required=True, metavar="DIR")
-    r.add_argument("--protocol", choices=("thesis", "quick"), default="thesis")
-    r.add_argument("--baud", type=int, default=115200)
-    r.add_argument("--datasheet", type=Path, metavar="FILE")
-    r.add_argument("--cpr", type=int, default=1920)
+    r.add_argument("--out", type=Path, required=True, metavar="DIR",
+                   help="report folder (run.mcap, params.json, report.html); replaced as a whole")
+    r.add_argument("--protocol", choices=("thesis", "quick"), default="thesis",
+                   help="thesis: the duty steps of Appendix C (181 s); quick: a shortened set "
+                        "(49 s) for a first look (default thesis)")
+    r.add_argument("--baud", type=positive_int, default=115200,
+                   help="serial baud rate [bit/s] (default 115200)")
+    r.add_argument("--datasheet", type=Path, metavar="FILE",
+                   help="TOML or JSON with Table B.1's fields (default: the thesis's motor)")
+    r.add_argument("--cpr", type=positive_int, default=1920,
+                   help="encoder counts per output revolution (default 1920)")
+    r.add_argument("--reverse-encoder", action="store_true",
+                   help="the encoder counts down when the motor turns forward (A/B swapped)")
     r.set_defaults(func=cmd_run)
+
+
+def positive_int(text: str) -> int:
+    import argparse
+
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if v <= 0:
+        raise argparse.ArgumentTypeError(f"{v} must be positive")
+    return v
 
 
 def _say(msg: str) -> None:
@@ -79,7 +104,8 @@ def print_table(res: analysis.Identification, file=None) -> None:
 def cmd_motor(args) -> int:
     _check_out(args.out)
     sheet = load_datasheet(args.datasheet)
-    rec = data.read(args.input, args.cpr)
+    rec = data.read(args.input, args.cpr, args.reverse_encoder)
+    data.check_current_scale(rec, sheet.stall_current_a, args.input)
     res = identify_to(args.out, rec, sheet)
     print_table(res)
     for w in res.warnings:
@@ -147,7 +173,10 @@ def cmd_run(args) -> int:
             raise UserError(f"{args.port}: only {len(a)} motor samples arrived; is the rig streaming?")
         rec = data.Recording(a[:, 0] - a[0, 0], a[:, 1], a[:, 2], a[:, 3], a[:, 1] * a[:, 4], args.cpr,
                              {"port": args.port, "protocol": args.protocol})
+        if args.reverse_encoder:
+            rec = data.reverse_encoder(rec)
         data.check(rec, args.port)
+        data.check_current_scale(rec, sheet.stall_current_a, args.port)
         atomic_write(work / "run.json", json.dumps({"port": args.port, "protocol": args.protocol,
                                                      "hello": hello, "samples": len(a)}, indent=1).encode())
         res = identify_to(args.out, rec, sheet, work)

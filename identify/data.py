@@ -53,7 +53,7 @@ class Run:
     duty: float
 
 
-def read(path: Path, cpr: int = 1920) -> Recording:
+def read(path: Path, cpr: int = 1920, reverse: bool = False) -> Recording:
     from link.mcaplog import is_mcap, read_records
 
     path = Path(path)
@@ -71,6 +71,8 @@ def read(path: Path, cpr: int = 1920) -> Recording:
                         {"file": str(path), "format": "mcap"})
     else:
         rec = _read_csv(path, cpr)
+    if reverse:
+        rec = reverse_encoder(rec)
     check(rec, path)
     return rec
 
@@ -127,10 +129,31 @@ def check(rec: Recording, path) -> None:
                         "between samples): check the encoder wiring and noise")
     moving = np.abs(rec.duty) > 0.15
     if moving.sum() > 20:
+        w = np.gradient(rec.angle, rec.t)[moving]
+        along = float(np.mean(np.sign(rec.duty[moving]) * w))
+        if along < -REST_RAD_S:
+            raise UserError(f"{path}: counts fall while duty is positive: the encoder (or the motor) "
+                            "is wired reversed; swap A/B or pass --reverse-encoder")
         corr = float(np.mean(np.sign(rec.duty[moving]) * rec.current[moving]))
         if corr < 0:
             raise UserError(f"{path}: the current runs against the duty (mean {corr:.3f} A); the "
                             "sensor is wired the other way round: negate the current column")
+
+
+def check_current_scale(rec: Recording, stall_current_a: float, path) -> None:
+    """A current far beyond the motor's stall current is in the wrong unit (mA)."""
+    peak = float(np.abs(rec.current).max())
+    if peak > 3 * stall_current_a:
+        raise UserError(f"{path}: the current reaches {peak:.4g} A, {peak / stall_current_a:.0f} times "
+                        f"the datasheet's stall current ({stall_current_a:g} A): is it in mA? the "
+                        "current column must be in amperes")
+
+
+def reverse_encoder(rec: Recording) -> Recording:
+    """The same recording with the encoder counting the other way (A and B swapped)."""
+    from dataclasses import replace
+
+    return replace(rec, count=-rec.count)
 
 
 def current_offset(rec: Recording) -> float:

@@ -24,12 +24,36 @@ COMMAND_MODULES = (
 )
 
 
+def _version() -> str:
+    from importlib import metadata
+
+    try:
+        return f"{metadata.version('twr-toolkit')} (protocol {_protocol()})"
+    except metadata.PackageNotFoundError:
+        return f"(not installed) (protocol {_protocol()})"
+
+
+def _protocol() -> int:
+    from .catalog import PROTOCOL_VERSION
+
+    return PROTOCOL_VERSION
+
+
+class _Parser(argparse.ArgumentParser):
+    """Usage mistakes are one line too (argparse prints the whole usage first)."""
+
+    def error(self, message: str):
+        print(f"{self.prog}: error: {message} (see `{self.prog} --help`)", file=sys.stderr)
+        raise SystemExit(2)
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="twr",
         description="PC-side toolkit for two-wheeled robots: telemetry link, IMU calibration, "
                     "motor identification and virtual devices.",
     )
+    parser.add_argument("--version", action="version", version=f"twr {_version()}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name in COMMAND_MODULES:
         try:
@@ -44,7 +68,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as e:  # --help, --version, a usage error: a status, in process too
+        return int(e.code or 0)
     if not getattr(args, "func", None):
         parser.print_help()
         return 2

@@ -201,7 +201,7 @@ def _demo_identification(console: Console, out: Path) -> bool:
 
     console.print(f"identifying the virtual motor rig (quick protocol) into {out}/ …", highlight=False)
     cmd_run(argparse.Namespace(port="sim:motor-rig?fast=1&seed=1", out=out, protocol="quick",
-                               baud=115200, datasheet=None, cpr=1920))
+                               baud=115200, datasheet=None, cpr=1920, reverse_encoder=False))
     params = json.loads((out / "params.json").read_text())
     ok = abs(params["J_M"]["value"] / 1.032e-3 - 1) < 0.03 and abs(params["B_M"]["value"] / 5.85e-4 - 1) < 0.15
     console.print(f"the rig's true J_M 1.032e-3 kg·m², B_M 5.85e-4 N·m·s/rad: "

@@ -55,7 +55,7 @@ def check_output_file(path: Path, flag: str = "--out", *, overwrite: bool = True
     ``overwrite`` False an existing file is refused (``force_flag`` allows it)."""
     path = Path(path)
     if path.is_dir():
-        raise UserError(f"{flag} {path} is a folder; give a file name")
+        raise UserError(f"{flag} {path} is a directory; give a file name")
     _check_folder_writable(_parent(path), flag, path)
     if path.exists():
         if not overwrite:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import re
 import time
 
@@ -24,7 +25,7 @@ def register(sub) -> None:
                        description="Connect, print the device's hello, and count one second of "
                                    "telemetry per message.")
     p.add_argument("port", help="port string (see `twr log --help`)")
-    p.add_argument("--baud", type=int, default=115200)
+    p.add_argument("--baud", type=int, default=115200, help="serial baud rate [bit/s] (default 115200)")
     p.add_argument("--seconds", type=float, default=1.0, help="how long to count rates (default 1)")
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
     p.set_defaults(func=cmd_info)
@@ -51,8 +52,8 @@ def register(sub) -> None:
 # ---------------------------------------------------------------- info
 
 def cmd_info(args) -> int:
-    if args.seconds <= 0:
-        raise UserError("--seconds must be positive")
+    if not (args.seconds > 0 and math.isfinite(args.seconds)):
+        raise UserError(f"--seconds {args.seconds:g}: give a positive number of seconds")
     with Session(args.port, baud=args.baud, reconnect=False) as s:
         hello = s.open()
         start = dict(s.decoder.stats["by_message"])
@@ -165,15 +166,43 @@ def _hc05_error_hint(reply: list[str]) -> str:
         "the module did not answer; is it still in AT mode?"
 
 
+AT_BAUDS = (38400, 9600, 115200, 57600, 19200, 4800, 230400)  # what a module may answer at
+
+
+def _answering_baud(port: str, tried: int) -> int | None:
+    """The first rate of AT_BAUDS other than ``tried`` at which the module answers ``AT``."""
+    for baud in AT_BAUDS:
+        if baud == tried:
+            continue
+        try:
+            at = AtPort(port, baud)
+        except UserError:
+            return None
+        try:
+            if at.ask("AT", timeout=0.3)[-1:] == ["OK"]:
+                return baud
+        finally:
+            at.close()
+    return None
+
+
 def cmd_bt_setup(args) -> int:
     if len(args.name) > 32 or not args.name:
         raise UserError("--name must be 1 to 32 characters")
+    if not args.name.isascii() or not args.name.isprintable() or "," in args.name:
+        raise UserError(f"--name {args.name!r}: the HC-05 takes printable ASCII names without "
+                        "commas (no accents or umlauts); e.g. --name Robot-umlaut")
     if args.pin is not None and not re.fullmatch(r"\d{4}", args.pin):
         raise UserError("--pin must be 4 digits, e.g. --pin 1234")
     at = AtPort(args.port, args.at_baud)
     console = Console()
     try:
         if not any(at.ask("AT")[-1:] == ["OK"] for _ in range(3)):
+            at.close()
+            other = _answering_baud(args.port, args.at_baud)
+            if other is not None:
+                raise UserError(f"no answer to AT on {args.port} at {args.at_baud} baud, but the "
+                                f"module answers at {other}: pass --at-baud {other}")
             raise UserError(
                 f"no answer to AT on {args.port} at {args.at_baud} baud: the module is not in AT "
                 "mode; power it off, hold its KEY/EN button (or pin 34 high) while powering it "

@@ -29,6 +29,7 @@ HELLO_TIMEOUT_S = 3.0
 HELLO_RETRY_S = 0.5
 # A streaming device shows its dialect within this; the first ping then goes out in it.
 DIALECT_LISTEN_S = 0.3
+HANDSHAKE_KEEP = 1 << 16  # bytes kept from before hello to say what the device speaks
 BACKOFF_S = (0.1, 0.2, 0.5, 1.0, 2.0)  # reconnect delays; the last one repeats
 PENDING_PINGS_MAX = 32
 
@@ -80,6 +81,7 @@ class Session:
         self.pings_sent = 0
         self.pongs_received = 0
         self.device_state: str | None = None  # from the last heartbeat
+        self._handshake_bytes = bytearray()  # what came before hello, to explain a failure
         self._retry = 0
         self._retry_at = 0.0
 
@@ -112,6 +114,11 @@ class Session:
 
     def _no_hello_message(self) -> str:
         s = self.decoder.stats
+        if s["frames"] == 0 and self.dialect in ("binary", "text"):
+            other = "text" if self.dialect == "binary" else "binary"
+            if Decoder(other).feed(bytes(self._handshake_bytes)):
+                return (f"{self.port}: the device speaks the {other} dialect, not {self.dialect}: "
+                        f"drop --dialect (auto detects it) or pass --dialect {other}")
         if s["frames"] == 0:
             junk = f" ({s['bytes']} bytes of garbage)" if s["bytes"] else " (nothing received)"
             return (f"no valid frames in {self.hello_timeout_s:g} s on {self.port} at {self.baud} "
@@ -150,6 +157,8 @@ class Session:
         if not raw:
             return None
         now = time.time_ns()
+        if self.hello is None and len(self._handshake_bytes) < HANDSHAKE_KEEP:
+            self._handshake_bytes += raw
         msgs = self.decoder.feed(raw)
         chunk = Chunk(raw, now, msgs)
         if msgs:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import sys
 from pathlib import Path
 
@@ -72,6 +73,14 @@ def register(sub) -> None:
 
 
 def cmd_sim(args) -> int:
+    if args.seed < 0:
+        raise UserError(f"--seed {args.seed}: give a non-negative whole number")
+    for name, positive in (("duration", True), ("speed", True), ("garbage", False),
+                           ("disconnect_at", False)):
+        v = getattr(args, name)
+        if v is not None and not (math.isfinite(v) and (v > 0 if positive else v >= 0)):
+            raise UserError(f"--{name.replace('_', '-')} {v:g}: give a "
+                            f"{'positive' if positive else 'non-negative'} finite number")
     for name in ("drop_bytes", "flip_bits", "burst_loss"):
         v = getattr(args, name)
         if not 0.0 <= v <= 1.0:

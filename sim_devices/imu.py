@@ -38,8 +38,8 @@ class ImuErrorModel:
     def nominal(gyro_fs_dps: int = 500, accel_fs_g: int = 4) -> "ImuErrorModel":
         ka = G / ACCEL_LSB_PER_G[accel_fs_g]
         kg = math.radians(1.0) / GYRO_LSB_PER_DPS[gyro_fs_dps]
-        return ImuErrorModel(TriadCalibration((ka,) * 3, (0.0,) * 3, (0.0,) * 3, "m/s^2"),
-                             TriadCalibration((kg,) * 3, (0.0,) * 6, (0.0,) * 3, "rad/s"),
+        return ImuErrorModel(TriadCalibration((ka,) * 3, (0.0,) * 3, (0.0,) * 3, "m/s^2", raw_unit="count"),
+                             TriadCalibration((kg,) * 3, (0.0,) * 6, (0.0,) * 3, "rad/s", raw_unit="count"),
                              gyro_fs_dps, accel_fs_g)
 
     @staticmethod
@@ -54,9 +54,9 @@ class ImuErrorModel:
         a_bias = tuple(x * ACCEL_LSB_PER_G[accel_fs_g] / 1000.0 for x in u(ACCEL_OFFSET_MG, 3))
         g_bias = tuple(x * GYRO_LSB_PER_DPS[gyro_fs_dps] for x in u(GYRO_OFFSET_DPS, 3))
         accel = TriadCalibration(tuple(ka * (1 + e) for e in u(SCALE_TOL, 3)), u(CROSS_AXIS, 3), a_bias,
-                                 "m/s^2")
+                                 "m/s^2", raw_unit="count")
         gyro = TriadCalibration(tuple(kg * (1 + e) for e in u(SCALE_TOL, 3)), u(CROSS_AXIS, 6), g_bias,
-                                "rad/s")
+                                "rad/s", raw_unit="count")
         return ImuErrorModel(accel, gyro, gyro_fs_dps, accel_fs_g)
 
     def as_dict(self) -> dict:

@@ -29,3 +29,12 @@ def nominal_si(seed: int):
     t, ac, gc, model = session(seed)
     return (t, ac * accel_si_per_count(model.accel_fs_g), gc * gyro_si_per_count(model.gyro_fs_dps),
             model)
+
+
+@lru_cache(maxsize=None)
+def calibrated(seed: int):
+    """(multi-position calibration, true error model) of :func:`session`'s recording."""
+    from calibrate import multipos
+
+    t, acc, gyr, model = nominal_si(seed)
+    return multipos.calibrate(t, acc, gyr), model

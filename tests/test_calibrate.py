@@ -12,15 +12,14 @@ from calibrate import ferraris, multipos
 from calibrate.model import ImuCalibration
 from calibrate.mpu9250 import G, accel_si_per_count, gyro_si_per_count
 from conftest import SHARED_DATA, run_twr
-from imu_sessions import nominal_si, session
+from imu_sessions import calibrated, nominal_si, session
 
 IMUCAL = SHARED_DATA / "imucal"
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2, 3])
 def test_multiposition_recovers_the_true_sensor_errors(seed):
-    t, acc, gyr, true = nominal_si(seed)
-    cal = multipos.calibrate(t, acc, gyr)
+    cal, true = calibrated(seed)
     ka, kg = accel_si_per_count(true.accel_fs_g), gyro_si_per_count(true.gyro_fs_dps)
     acc_scale = np.array(cal.accel.scale) * ka / np.array(true.accel.scale) - 1
     gyr_scale = np.array(cal.gyro.scale) * kg / np.array(true.gyro.scale) - 1
@@ -38,6 +37,23 @@ def test_multiposition_recovers_the_true_sensor_errors(seed):
     q = cal.quality
     assert q["g_error_rms_after_mps2"] < q["g_error_rms_before_mps2"] / 100
     assert q["gravity_direction_rms_after_deg"] < 0.1 < q["gravity_direction_rms_before_deg"]
+
+
+def test_gyro_uncertainties_cover_the_true_errors_at_the_stated_level():
+    """The gyro std compared unit vectors with gravity in m/s² (std 6-14 for errors of
+    0.001): over 5 seeds the RMS std must be within a factor of 3 of the RMS error."""
+    err = {"scale": [], "misalignment_rad": []}
+    std = {"scale": [], "misalignment_rad": []}
+    for seed in range(5):
+        cal, true = calibrated(seed)
+        kg = gyro_si_per_count(true.gyro_fs_dps)
+        err["scale"] += list(np.array(cal.gyro.scale) * kg / np.array(true.gyro.scale) - 1)
+        err["misalignment_rad"] += list(np.subtract(cal.gyro.misalignment, true.gyro.misalignment))
+        for k in std:
+            std[k] += cal.gyro.std[k]
+    for k in err:
+        ratio = math.sqrt(np.mean(np.square(std[k])) / np.mean(np.square(err[k])))
+        assert 1 / 3 < ratio < 3, (k, ratio)
 
 
 def test_twr_calibrate_imu_on_a_csv_in_counts_writes_the_model_and_the_report(tmp_path):
