@@ -21,12 +21,11 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "tests"))
 
-from calibrate import ferraris, multipos  # noqa: E402
-from calibrate.mpu9250 import accel_si_per_count, gyro_si_per_count  # noqa: E402
-from calibrate.static import detect  # noqa: E402
+from twr.calibrate import ferraris, multipos  # noqa: E402
+from twr.calibrate.mpu9250 import accel_si_per_count, gyro_si_per_count  # noqa: E402
+from twr.calibrate.static import detect  # noqa: E402
 
 DATA = ROOT.parent / "shared" / "data" / "imucal"
 G = 9.80665

@@ -14,7 +14,7 @@ import argparse
 import math
 import time
 
-import link
+from twr import link
 
 
 def _best(fn, repeat=3):

@@ -21,10 +21,9 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
 
-import calibrate.mahony as mahony  # noqa: E402
-from calibrate import Mahony, broad  # noqa: E402
+import twr.calibrate.mahony as mahony  # noqa: E402
+from twr.calibrate import Mahony, broad  # noqa: E402
 
 
 def ahrs_mahony(t, q0):

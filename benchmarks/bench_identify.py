@@ -18,12 +18,11 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "tests"))
 
-from identify import analysis  # noqa: E402
-from identify.datasheet import Datasheet  # noqa: E402
 from motor_sessions import record  # noqa: E402
+from twr.identify import analysis  # noqa: E402
+from twr.identify.datasheet import Datasheet  # noqa: E402
 
 
 def main() -> None:

@@ -33,14 +33,14 @@ from mcap.writer import CompressionType, Writer
 from rich.console import Console
 
 ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
 
-import link  # noqa: E402
-from link import logcmd  # noqa: E402
-from link.mcaplog import McapLog  # noqa: E402
-from link.session import Session  # noqa: E402
-from link.transport import Transport  # noqa: E402
-from sim_devices.ports import make_link  # noqa: E402
+from twr.link import logcmd, logger  # noqa: E402
+from twr.link.mcaplog import McapLog  # noqa: E402
+from twr.link.session import Session  # noqa: E402
+from twr.link.transport import Transport  # noqa: E402
+from twr.sim_devices.ports import make_link  # noqa: E402
+
+from twr import link  # noqa: E402
 
 READ = 4096
 
@@ -87,7 +87,7 @@ def run_twr(data: bytes, path: Path, live: bool) -> tuple[float, float, int]:
         log.chunk(chunk, s.clock.to_host_ns)
         now = time.perf_counter()
         if now >= next_stats:
-            log.stats(logcmd._stats_record(s, {}), time.time_ns())
+            log.stats(logger.stats_record(s, {}), time.time_ns())
             next_stats = now + 1.0
         if live and now >= next_table:
             console.print(logcmd._live_table(s, {}, path, now - t0))
@@ -116,9 +116,9 @@ def run_peer(docs: list[tuple[str, int, int, bytes]], path: Path) -> tuple[float
 def _log_cpu(port: str, seconds: float) -> tuple[float, int, float]:
     """(CPU s, frames, wall s) of one `twr log` run, from its rusage."""
     with tempfile.TemporaryDirectory() as d:
-        log = subprocess.Popen([sys.executable, "-m", "link", "log", port, "--baud", "921600",
+        log = subprocess.Popen([sys.executable, "-m", "twr", "log", port, "--baud", "921600",
                                 "--out", f"{d}/x.mcap", "--duration", str(seconds), "--json",
-                                "--quiet"], cwd=ROOT, stdout=subprocess.PIPE,
+                                "--quiet"], cwd=ROOT / "benchmarks", stdout=subprocess.PIPE,
                                stderr=subprocess.DEVNULL)
         t0 = time.perf_counter()
         _, _, ru = os.wait4(log.pid, 0)
@@ -130,8 +130,8 @@ def _log_cpu(port: str, seconds: float) -> tuple[float, int, float]:
 def live_port_cpu(short: float = 3.0, long: float = 13.0) -> tuple[float, float]:
     """(CPU share of one core, messages/s) of `twr log` on a pty with imu_raw at 1 kHz:
     the difference of a long and a short run, so start-up and handshake cancel out."""
-    sim = subprocess.Popen([sys.executable, "-m", "link", "sim", "twip", "--baud", "921600"],
-                           cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+    sim = subprocess.Popen([sys.executable, "-m", "twr", "sim", "twip", "--baud", "921600"],
+                           cwd=ROOT / "benchmarks", stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
     port = sim.stdout.readline().split(" ", 1)[1].strip()
     try:
         import serial

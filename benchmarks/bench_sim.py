@@ -34,9 +34,9 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         for kind in ("twip", "twmr", "motor-rig"):
             cap = Path(tmp) / f"{kind}.bin"
-            cpu = cpu_of([sys.executable, "-m", "link", "sim", kind, "--no-port", "--fast",
+            cpu = cpu_of([sys.executable, "-m", "twr", "sim", kind, "--no-port", "--fast",
                           "--duration", str(seconds), "--capture", str(cap)])
-            dec = cpu_of([sys.executable, "-m", "link", "decode", str(cap), "--json"])
+            dec = cpu_of([sys.executable, "-m", "twr", "decode", str(cap), "--json"])
             print(f"{kind:10} {seconds:9.0f} {cpu:7.1f} {seconds / cpu:12.1f} "
                   f"{cap.stat().st_size / 1e6:11.2f} {dec:13.2f}")
 

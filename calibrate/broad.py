@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from link.errors import UserError
+from twr.errors import UserError
 
 
 @dataclass(frozen=True)

@@ -19,7 +19,7 @@ import math
 
 import numpy as np
 
-from link.errors import UserError
+from twr.errors import UserError
 
 from .model import ImuCalibration, TriadCalibration
 from .multipos import angle_deg, check_inputs, propagate

@@ -13,9 +13,9 @@ from pathlib import Path
 
 import numpy as np
 
-from link.errors import UserError
+from twr.errors import UserError
 
-from .mpu9250 import ACCEL_LSB_PER_G, G, GYRO_LSB_PER_DPS, accel_si_per_count, gyro_si_per_count
+from .mpu9250 import ACCEL_LSB_PER_G, GYRO_LSB_PER_DPS, G, accel_si_per_count, gyro_si_per_count
 
 CSV_COLUMNS = ("t", "ax", "ay", "az", "gx", "gy", "gz")
 MAX_DT_S = 0.5          # an IMU log sampled slower than 2 Hz has its time in ms (or µs)
@@ -54,7 +54,7 @@ def add_unit_options(p) -> None:
 
 def read(path: Path, args=None) -> Recording:
     """An MCAP log or a CSV (units from ``args``: accel_unit, gyro_unit, accel_fs, gyro_fs)."""
-    from link.mcaplog import is_mcap
+    from twr.files import is_mcap
 
     path = Path(path)
     rec = read_mcap(path) if is_mcap(path) else read_csv(path, args)
@@ -65,7 +65,7 @@ def read(path: Path, args=None) -> Recording:
 def read_mcap(path: Path) -> Recording:
     import json
 
-    from link.mcaplog import read_records
+    from twr.link.mcaplog import read_records
 
     rows, fs = [], None
     for item in read_records(path):
@@ -170,7 +170,7 @@ def write_csv(path: Path, header: tuple, columns: np.ndarray) -> None:
     """Atomic CSV of (N, len(header)) values."""
     import io
 
-    from link.files import atomic_write
+    from twr.files import atomic_write
 
     buf = io.StringIO()
     buf.write(",".join(header) + "\n")

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from link.files import atomic_write
+from twr.files import atomic_write
 
 from .biquad import Biquad, design
 from .inputs import Recording

@@ -1,6 +1,6 @@
 /*
  * twr_link.h -- the twr telemetry protocol for the firmware side.
- * GENERATED from link/catalog.py by `python -m link.cheader`; do not edit.
+ * GENERATED from link/catalog.py by `python -m twr.link.cheader`; do not edit.
  *
  * Binary frame (little-endian) before COBS stuffing:
  *   version u8 | msg_id u8 | seq u16 | t_us u32 | payload | crc u16

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from link.errors import UserError
+from twr.errors import UserError
 
 from . import data, fit
 from .datasheet import Datasheet

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from link.errors import UserError
+from twr.errors import UserError
 
 STEADY_SKIP_S = 0.5      # after a duty change, at least 7 mechanical time constants
 MIN_STEADY_S = 0.6       # of settled data per steady segment
@@ -54,7 +54,8 @@ class Run:
 
 
 def read(path: Path, cpr: int = 1920, reverse: bool = False) -> Recording:
-    from link.mcaplog import is_mcap, read_records
+    from twr.files import is_mcap
+    from twr.link.mcaplog import read_records
 
     path = Path(path)
     if is_mcap(path):

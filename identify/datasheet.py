@@ -13,7 +13,7 @@ import math
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
-from link.errors import UserError
+from twr.errors import UserError
 
 REQUIRED = ("voltage_v", "no_load_speed_rpm", "no_load_current_a", "stall_current_a",
             "stall_torque_nm", "resistance_ohm", "inductance_h", "gear_ratio")
@@ -83,7 +83,10 @@ def load(path: Path | None) -> Datasheet:
     text = path.read_text()
     try:
         if path.suffix.lower() == ".toml":
-            import tomllib
+            try:
+                import tomllib
+            except ModuleNotFoundError:  # Python 3.10: the same parser as a package
+                import tomli as tomllib
 
             doc = tomllib.loads(text)
         else:

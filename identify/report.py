@@ -3,14 +3,14 @@
 from __future__ import annotations
 
 import base64
-import html
 import json
 import math
+import re
 from pathlib import Path
 
 import numpy as np
 
-from link.files import atomic_write
+from twr.files import atomic_write
 
 from . import fit
 from .analysis import Identification
@@ -195,39 +195,20 @@ def markdown(res: Identification, sheet: Datasheet, val, figures) -> str:
 
 
 def html_page(md: str, folder: Path, figures) -> str:
-    """Self-contained HTML: the markdown's tables rendered, the PNGs embedded as data URIs."""
-    body = []
-    in_table = False
-    for line in md.splitlines():
-        if line.startswith("|"):
-            cells = [c.strip() for c in line.strip("|").split("|")]
-            if set("".join(cells)) <= set("-:"):
-                continue
-            if not in_table:
-                body.append("<table>")
-                in_table = True
-                body.append("<tr>" + "".join(f"<th>{html.escape(c)}</th>" for c in cells) + "</tr>")
-            else:
-                body.append("<tr>" + "".join(f"<td>{html.escape(c)}</td>" for c in cells) + "</tr>")
-            continue
-        if in_table:
-            body.append("</table>")
-            in_table = False
-        if line.startswith("# "):
-            body.append(f"<h1>{html.escape(line[2:])}</h1>")
-        elif line.startswith("## "):
-            body.append(f"<h2>{html.escape(line[3:])}</h2>")
-        elif line.startswith("- "):
-            body.append(f"<li>{html.escape(line[2:])}</li>")
-        elif line.startswith("!["):
-            name = line[line.index("(") + 1:-1]
-            data = base64.b64encode((folder / name).read_bytes()).decode()
-            body.append(f'<p><img alt="{html.escape(name)}" src="data:image/png;base64,{data}"></p>')
-        elif line:
-            body.append(f"<p>{html.escape(line)}</p>")
-    if in_table:
-        body.append("</table>")
+    """Self-contained HTML of the markdown (markdown-it-py, CommonMark with tables), the
+    PNGs embedded as data URIs."""
+    from markdown_it import MarkdownIt
+
+    def embed(m: re.Match) -> str:
+        name = m.group(2)
+        if name not in figures:
+            return m.group(0)
+        data = base64.b64encode((folder / name).read_bytes()).decode()
+        return f"![{m.group(1)}](data:image/png;base64,{data})"
+
+    body = MarkdownIt("commonmark", {"html": False}).enable("table").render(
+        re.sub(r"!\[([^\]]*)\]\(([^)\s]+)\)", embed, md))
     style = ("body{font-family:sans-serif;max-width:1100px;margin:2em auto}table{border-collapse:collapse}"
              "td,th{border:1px solid #bbb;padding:3px 8px;font-size:90%}img{max-width:100%}")
     return f"<!doctype html><html><head><meta charset='utf-8'><title>Motor identification</title>" \
-           f"<style>{style}</style></head><body>{''.join(body)}</body></html>"
+           f"<style>{style}</style></head><body>{body}</body></html>"

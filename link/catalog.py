@@ -3,7 +3,7 @@
 Every message both robots and the PC exchange is declared here once, as data.
 The binary packing (:mod:`link.frame`), the text dialect's field order, the JSON
 schemas of MCAP channels and the C header for the firmware
-(:mod:`link.cheader`) are all derived from this table, never written by hand.
+(:mod:`twr.link.cheader`) are all derived from this table, never written by hand.
 
 Values on the wire are already in SI units (rad, rad/s, m, m/s, A, V, N·m, s),
 except where a field's unit says ``count`` (raw sensor or encoder counts).

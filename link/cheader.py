@@ -1,6 +1,6 @@
 """Generate ``firmware/twr_link.h`` from the catalog.
 
-``python -m link.cheader [OUT]`` writes the header (default
+``python -m twr.link.cheader [OUT]`` writes the header (default
 ``firmware/twr_link.h``); ``--check`` exits 1 when the file on disk is stale.
 The header is C99, depends only on the C standard library and is shared by the
 Arduino Due and STM32F407 firmware.
@@ -13,11 +13,11 @@ from pathlib import Path
 
 from .catalog import CATALOG, MAX_FRAME, PROTOCOL_VERSION, Field, MessageDef
 
-DEFAULT_PATH = Path(__file__).resolve().parent.parent / "firmware" / "twr_link.h"
+DEFAULT_PATH = Path("firmware") / "twr_link.h"  # run from the repository's root
 
 _PRELUDE = r"""/*
  * twr_link.h -- the twr telemetry protocol for the firmware side.
- * GENERATED from link/catalog.py by `python -m link.cheader`; do not edit.
+ * GENERATED from link/catalog.py by `python -m twr.link.cheader`; do not edit.
  *
  * Binary frame (little-endian) before COBS stuffing:
  *   version u8 | msg_id u8 | seq u16 | t_us u32 | payload | crc u16
@@ -274,7 +274,7 @@ def main(argv: list[str] | None = None) -> int:
     text = render()
     if check:
         if not path.exists() or path.read_text() != text:
-            print(f"{path} is stale; regenerate it with `python -m link.cheader`", file=sys.stderr)
+            print(f"{path} is stale; regenerate it with `python -m twr.link.cheader`", file=sys.stderr)
             return 1
         return 0
     path.parent.mkdir(parents=True, exist_ok=True)

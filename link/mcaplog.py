@@ -30,10 +30,11 @@ from mcap.records import Channel, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
 
-from .catalog import CATALOG
-from .errors import UserError
+from twr.errors import UserError
+from twr.files import MCAP_MAGIC as MAGIC
 
-MAGIC = b"\x89MCAP0\r\n"
+from .catalog import CATALOG
+
 FLUSH_S = 1.0
 CHUNK_BYTES = 4 << 20  # upper bound; chunks are closed by time (FLUSH_S) long before
 RAW_ENCODING = "application/octet-stream"
@@ -176,18 +177,6 @@ def to_json(msg, device_us: int) -> bytes:
 
 
 # ---------------------------------------------------------------- reading
-
-def is_mcap(path: Path, what: str = "an .mcap log or a .csv file") -> bool:
-    """Whether an input file is an MCAP log (by its magic); one clear line when it is not
-    a file at all."""
-    path = Path(path)
-    if not path.exists():
-        raise UserError(f"{path}: no such file")
-    if path.is_dir():
-        raise UserError(f"{path} is a directory; pass {what}")
-    with open(path, "rb") as f:
-        return f.read(len(MAGIC)) == MAGIC
-
 
 def check_mcap(path: Path) -> None:
     """One clear line when ``path`` is not something an MCAP reader can open."""

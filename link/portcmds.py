@@ -10,7 +10,8 @@ import time
 from rich.console import Console
 from rich.table import Table
 
-from .errors import UserError
+from twr.errors import UserError
+
 from .session import Session
 from .transport import Disconnected, SerialTransport
 
@@ -21,7 +22,7 @@ SIM_PORTS = ("sim:twip", "sim:twmr", "sim:motor-rig")
 
 
 def register(sub) -> None:
-    p = sub.add_parser("info", help="identify the device on a port and show one second of rates",
+    p = sub.add_parser("info",
                        description="Connect, print the device's hello, and count one second of "
                                    "telemetry per message.")
     p.add_argument("port", help="port string (see `twr log --help`)")
@@ -30,13 +31,13 @@ def register(sub) -> None:
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
     p.set_defaults(func=cmd_info)
 
-    p = sub.add_parser("ports", help="list the serial ports found, Bluetooth ones marked",
+    p = sub.add_parser("ports",
                        description="List serial ports (pyserial), marking Bluetooth ones "
                                    "(BlueZ rfcomm, Windows BTHENUM, macOS Bluetooth).")
     p.add_argument("--json", action="store_true", help="one JSON list on stdout")
     p.set_defaults(func=cmd_ports)
 
-    p = sub.add_parser("bt", help="Bluetooth module set-up")
+    p = sub.add_parser("bt")
     bt = p.add_subparsers(dest="bt_command", metavar="COMMAND", required=True)
     s = bt.add_parser("setup", help="configure an HC-05 in AT mode: name, UART rate, PIN",
                       description="Configure an HC-05 Bluetooth module in AT mode (KEY pin high at "

@@ -17,10 +17,11 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, field
 
+from twr.errors import UserError
+
 from .catalog import CATALOG, PROTOCOL_VERSION
 from .clock import DeviceClock
 from .decoder import Decoder
-from .errors import UserError
 from .frame import Message, encode
 from .transport import Disconnected, Transport, open_transport
 

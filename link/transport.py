@@ -9,7 +9,8 @@ port string                    transport
 ``rfc2217://host:port``, ...   :class:`SerialTransport` via ``serial_for_url``
 ``can:slcan:/dev/pts/4``       :class:`CanTransport` (python-can ``slcan``)
 ``can:socketcan:can0``         :class:`CanTransport` (any python-can interface)
-``sim:twip?seed=3``            :class:`SimTransport`, a virtual device in this process
+``sim:twip?seed=3``            a virtual device in this process (``twr.sim_devices``,
+                               registered as the ``sim`` scheme through an entry point)
 =============================  ==============================================
 
 ``read(timeout)`` blocks in the OS (select/poll inside pyserial or python-can) for at
@@ -21,15 +22,14 @@ from __future__ import annotations
 
 import errno
 import os
+import re
 import select
 import socket
 import time
 from abc import ABC, abstractmethod
 from urllib.parse import urlsplit
 
-import serial
-
-from .errors import UserError
+from twr.errors import UserError
 
 # The byte stream on a CAN bus travels in standard frames of up to 8 bytes with these
 # ids (PC <- device, PC -> device); a device on the bus uses the same two.
@@ -79,6 +79,9 @@ class SerialTransport(Transport):
         self.port = port
         # two programs reading one port each get half of its bytes: lock it (flock on POSIX;
         # Windows opens COM ports exclusively by itself)
+        import serial  # here, not at the top: a TCP or CAN port needs no pyserial
+
+        self._serial = serial
         exclusive = {"exclusive": True} if os.name == "posix" and "://" not in port else {}
         try:
             self.ser = serial.serial_for_url(port, baudrate=baud, timeout=0.1, write_timeout=2.0,
@@ -105,19 +108,19 @@ class SerialTransport(Transport):
                 if n:
                     data += self.ser.read(n)
             return data
-        except (serial.SerialException, OSError) as e:
+        except (self._serial.SerialException, OSError) as e:
             raise Disconnected(f"{self.port}: {e}") from None
 
     def write(self, data: bytes) -> None:
         try:
             self.ser.write(data)
-        except (serial.SerialException, OSError) as e:
+        except (self._serial.SerialException, OSError) as e:
             raise Disconnected(f"{self.port}: {e}") from None
 
     def close(self) -> None:
         try:
             self.ser.close()
-        except (serial.SerialException, OSError):
+        except (self._serial.SerialException, OSError):
             pass
 
 
@@ -192,9 +195,11 @@ class CanTransport(Transport):
 
     def __init__(self, port: str, baud: int = 115200, bitrate: int = CAN_DEFAULT_BITRATE) -> None:
         import can
+        import serial  # python-can's slcan interface runs on pyserial
 
         self.port = port
         self._can = can
+        self._errors = (can.CanError, OSError, serial.SerialException)
         _, interface, channel = (port.split(":", 2) + ["", ""])[:3]
         if not interface or not channel:
             raise UserError(f"{port}: a CAN port is can:<interface>:<channel>, "
@@ -221,7 +226,7 @@ class CanTransport(Transport):
                 if n >= CAN_DRAIN_MAX:
                     break
                 msg = self.bus.recv(0)
-        except (self._can.CanError, OSError, serial.SerialException) as e:
+        except self._errors as e:
             raise Disconnected(f"{self.port}: {e}") from None
         return bytes(out)
 
@@ -230,54 +235,54 @@ class CanTransport(Transport):
             for i in range(0, len(data), 8):
                 self.bus.send(self._can.Message(arbitration_id=CAN_ID_TO_DEVICE,
                                                 data=data[i:i + 8], is_extended_id=False))
-        except (self._can.CanError, OSError, serial.SerialException) as e:
+        except self._errors as e:
             raise Disconnected(f"{self.port}: {e}") from None
 
     def close(self) -> None:
         try:
             self.bus.shutdown()
-        except (self._can.CanError, OSError, serial.SerialException):
+        except self._errors:
             pass
 
 
-class SimTransport(Transport):
-    """A virtual device of ``sim_devices`` running inside this process."""
+# scheme -> Transport class; packages add schemes through the entry-point group
+# "twr.transports" (twr.sim_devices registers "sim"), as python-can's interfaces do
+TRANSPORTS: dict[str, type[Transport]] = {"socket": SocketTransport, "can": CanTransport}
+ENTRY_POINT_GROUP = "twr.transports"
+_SCHEME = re.compile(r"^([A-Za-z][A-Za-z0-9+.-]+):")  # two letters at least: not "C:"
 
-    def __init__(self, port: str, baud: int = 115200) -> None:
-        from sim_devices.ports import SimPort
 
-        self.port = port
-        try:
-            self.sim = SimPort(port)
-        except (ValueError, KeyError) as e:
-            raise UserError(f"{port}: {e}") from None
+def register_transport(scheme: str, cls: type[Transport]) -> None:
+    """Make ``scheme:…`` port strings open ``cls(port, baud)``."""
+    TRANSPORTS[scheme] = cls
 
-    def read(self, timeout: float) -> bytes:
-        self.sim.timeout = timeout
-        try:
-            return self.sim.read(65536)
-        except OSError as e:
-            raise Disconnected(f"{self.port}: {e}") from None
 
-    def write(self, data: bytes) -> None:
-        try:
-            self.sim.write(data)
-        except OSError as e:
-            raise Disconnected(f"{self.port}: {e}") from None
+def _from_entry_points(scheme: str) -> type[Transport] | None:
+    from importlib.metadata import entry_points
 
-    def close(self) -> None:
-        self.sim.close()
+    for ep in entry_points(group=ENTRY_POINT_GROUP):
+        if ep.name == scheme:
+            cls = ep.load()
+            TRANSPORTS[scheme] = cls
+            return cls
+    return None
+
+
+def transport_class(port: str) -> type[Transport]:
+    """The class a port string names: its scheme's (registered here or by an installed
+    package's entry point), else :class:`SerialTransport` (device paths and pyserial URLs)."""
+    m = _SCHEME.match(port)
+    if m:
+        scheme = m.group(1).lower()
+        cls = TRANSPORTS.get(scheme) or _from_entry_points(scheme)
+        if cls is not None:
+            return cls
+    return SerialTransport
 
 
 def open_transport(port: str, baud: int = 115200) -> Transport:
-    """The transport a port string names (see the module docstring)."""
-    if port.startswith("sim:"):
-        return SimTransport(port, baud)
-    if port.startswith("can:"):
-        return CanTransport(port, baud)
-    if port.startswith("socket://"):
-        return SocketTransport(port, baud)
-    return SerialTransport(port, baud)
+    """Open the transport a port string names (see the module docstring)."""
+    return transport_class(port)(port, baud)
 
 
 def _open_error(port: str, e: BaseException) -> str:

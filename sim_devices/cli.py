@@ -6,18 +6,17 @@ import math
 import sys
 from pathlib import Path
 
-from link.errors import UserError
-from link.files import check_output_file
+from twr.errors import UserError
+from twr.files import check_output_file
 
 from .device import KINDS, Device
 from .hc05 import Hc05
-from .endpoints import PtyEndpoint, SlcanEndpoint, TcpEndpoint
 from .ports import Faults, Link, serve
 
 
 def register(sub) -> None:
     p = sub.add_parser(
-        "sim", help="run a virtual robot, motor rig or HC-05 on a pseudo-terminal",
+        "sim",
         description="Run a virtual device that speaks the twr protocol. The first line on stdout "
                     "is `port: <path>`; connect any serial tool to that path.")
     p.add_argument("device", choices=KINDS, help="which device to emulate")
@@ -124,9 +123,9 @@ def cmd_sim(args) -> int:
 def _endpoint(args, device):
     if args.no_port:
         return None
-    if args.can:
-        return SlcanEndpoint()
     if args.tcp:
+        from .endpoints import TcpEndpoint
+
         host, sep, port = args.tcp.rpartition(":")
         if not sep or not port.isdigit() or int(port) > 65535:
             raise UserError(f"--tcp {args.tcp}: give HOST:PORT, e.g. 127.0.0.1:5760 or :0")
@@ -135,4 +134,9 @@ def _endpoint(args, device):
                                on_connect=lambda: device.emit("hello", device.hello()))
         except OSError as e:
             raise UserError(f"cannot listen on {args.tcp}: {e.strerror}; choose another port") from None
-    return PtyEndpoint(args.baud)
+    try:
+        from .ptys import PtyEndpoint, SlcanEndpoint
+    except ImportError:
+        raise UserError(f"twr sim {'--can' if args.can else '--pty'}: pseudo-terminals need Linux or "
+                        "macOS; use --tcp 127.0.0.1:0") from None
+    return SlcanEndpoint() if args.can else PtyEndpoint(args.baud)

@@ -14,19 +14,29 @@ from collections import Counter
 from dataclasses import replace
 
 import numpy as np
+from twr.calibrate.mahony import Mahony
+from twr.calibrate.model import TriadCalibration
+from twr.link import Decoder, encode
+from twr.link.catalog import BY_ID, CATALOG
 
-from calibrate.mahony import Mahony
-from link import Decoder, encode
-from link.catalog import BY_ID, CATALOG
-
-from calibrate.model import TriadCalibration
-
-from .imu import G, ImuErrorModel, Imu
+from .imu import G, Imu, ImuErrorModel
 from .motor import COUNTS_PER_REV, CurrentSensor, MotorParams
 from .programme import CalibrationProgramme
-from .robots import (TRAJECTORIES, Rig, Twip, TwipParams, TwipSmc, Twmr, TwmrDisturbance,
-                     TwmrParams, WheelPid, reference, tracking_error,
-                     torque_to_duty, twmr_smc)
+from .robots import (
+    TRAJECTORIES,
+    Rig,
+    Twip,
+    TwipParams,
+    TwipSmc,
+    Twmr,
+    TwmrDisturbance,
+    TwmrParams,
+    WheelPid,
+    reference,
+    torque_to_duty,
+    tracking_error,
+    twmr_smc,
+)
 
 KINDS = ("twmr", "twip", "motor-rig")
 TICK = 1e-3  # physics and accelerometer task period [s]

@@ -13,9 +13,8 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-
-from calibrate.model import TriadCalibration
-from calibrate.mpu9250 import ACCEL_LSB_PER_G, G, GYRO_LSB_PER_DPS
+from twr.calibrate.model import TriadCalibration
+from twr.calibrate.mpu9250 import ACCEL_LSB_PER_G, GYRO_LSB_PER_DPS, G
 
 # datasheet figures
 GYRO_NOISE_DPS_RTHZ = 0.01       # rate noise spectral density

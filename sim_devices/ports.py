@@ -17,8 +17,7 @@ from pathlib import Path
 from urllib.parse import parse_qsl
 
 import numpy as np
-
-from link import Decoder
+from twr.link import Decoder
 
 from .device import Device
 
@@ -221,7 +220,7 @@ class SimPort:
 
 
 def write_sidecar(capture: Path, truth: dict) -> None:
-    from link.files import atomic_write
+    from twr.files import atomic_write
 
     atomic_write(Path(str(capture) + ".json"), json.dumps(truth, indent=1).encode())
 

@@ -18,7 +18,6 @@ import numpy as np
 from .imu import G as GRAVITY  # standard gravity [m/s²], one value for the whole simulator
 from .motor import Motor, MotorParams
 
-
 # ------------------------------------------------------------------------- TWIP
 
 @dataclass(frozen=True)

@@ -7,11 +7,12 @@ import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 SHARED_DATA = ROOT.parent / "shared" / "data"
+RUN_DIR = ROOT / "tests"  # where subprocesses run: no file of theirs lands in the checkout
 
 
-def run_twr(*args, timeout=120, env=None, cwd=ROOT):
+def run_twr(*args, timeout=120, env=None, cwd=RUN_DIR):
     """Run the `twr` command the way a user does; returns the CompletedProcess (text)."""
-    cmd = [sys.executable, "-m", "link", *map(str, args)]
+    cmd = [sys.executable, "-m", "twr", *map(str, args)]
     return subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, cwd=cwd,
                           env={**os.environ, "COLUMNS": "120", **(env or {})})
 
@@ -21,9 +22,9 @@ def twr():
     return run_twr
 
 
-def start_sim(*args, cwd=ROOT):
+def start_sim(*args, cwd=RUN_DIR):
     """`twr sim ARGS` in the background; returns (process, port) once it printed `port:`."""
-    proc = subprocess.Popen([sys.executable, "-m", "link", "sim", *map(str, args)], cwd=cwd,
+    proc = subprocess.Popen([sys.executable, "-m", "twr", "sim", *map(str, args)], cwd=cwd,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     line = proc.stdout.readline()
     if not line.startswith("port: "):

@@ -3,10 +3,10 @@
 from functools import lru_cache
 
 import numpy as np
+from twr.calibrate.mpu9250 import accel_si_per_count, gyro_si_per_count
+from twr.sim_devices.ports import make_link
 
-import link
-from calibrate.mpu9250 import accel_si_per_count, gyro_si_per_count
-from sim_devices.ports import make_link
+from twr import link
 
 
 @lru_cache(maxsize=None)
@@ -34,7 +34,7 @@ def nominal_si(seed: int):
 @lru_cache(maxsize=None)
 def calibrated(seed: int):
     """(multi-position calibration, true error model) of :func:`session`'s recording."""
-    from calibrate import multipos
+    from twr.calibrate import multipos
 
     t, acc, gyr, model = nominal_si(seed)
     return multipos.calibrate(t, acc, gyr), model

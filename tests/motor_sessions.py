@@ -3,11 +3,11 @@
 from functools import lru_cache
 
 import numpy as np
+from twr.identify import data, protocol
+from twr.sim_devices.device import Device
+from twr.sim_devices.motor import MotorParams
 
-import link
-from identify import data, protocol
-from sim_devices.device import Device
-from sim_devices.motor import MotorParams
+from twr import link
 
 
 @lru_cache(maxsize=None)

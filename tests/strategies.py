@@ -3,8 +3,7 @@
 import struct
 
 from hypothesis import strategies as st
-
-from link.catalog import CATALOG
+from twr.link.catalog import CATALOG
 
 _INT = {"u8": (0, 2**8 - 1), "i8": (-2**7, 2**7 - 1), "u16": (0, 2**16 - 1),
         "i16": (-2**15, 2**15 - 1), "u32": (0, 2**32 - 1), "i32": (-2**31, 2**31 - 1),

@@ -7,12 +7,11 @@ import subprocess
 
 import numpy as np
 import pytest
-
-from calibrate import ferraris, multipos
-from calibrate.model import ImuCalibration
-from calibrate.mpu9250 import G, accel_si_per_count, gyro_si_per_count
 from conftest import SHARED_DATA, run_twr
 from imu_sessions import calibrated, nominal_si, session
+from twr.calibrate import ferraris, multipos
+from twr.calibrate.model import ImuCalibration
+from twr.calibrate.mpu9250 import G, accel_si_per_count, gyro_si_per_count
 
 IMUCAL = SHARED_DATA / "imucal"
 

@@ -5,8 +5,9 @@ import json
 import shutil
 import subprocess
 
-import link
-from link.commands import example_fields
+from twr.link.commands import example_fields
+
+from twr import link
 
 
 def _capture(tmp_path, dialect="binary", n=50, drop=()):

@@ -4,19 +4,19 @@ import shutil
 import subprocess
 
 import pytest
-
-import link
 from conftest import ROOT
-from link import cheader
-from link.catalog import CATALOG
-from link.commands import example_fields
+from twr.link import cheader
+from twr.link.catalog import CATALOG
+from twr.link.commands import example_fields
+
+from twr import link
 
 CC = shutil.which("cc") or shutil.which("gcc") or shutil.which("clang")
 needs_cc = pytest.mark.skipif(CC is None, reason="no C compiler (cc, gcc or clang) on PATH")
 
 
 def test_header_is_up_to_date():
-    assert cheader.main(["--check", str(ROOT / "firmware" / "twr_link.h")]) == 0, "run `python -m link.cheader` and commit firmware/twr_link.h"
+    assert cheader.main(["--check", str(ROOT / "firmware" / "twr_link.h")]) == 0, "run `python -m twr.link.cheader` and commit firmware/twr_link.h"
 
 
 def _c_value(f, v):

@@ -4,10 +4,9 @@ import math
 
 import numpy as np
 import pytest
-
-import calibrate.mahony as mahony_mod
-from calibrate import Mahony, allan, biquad, broad
+import twr.calibrate.mahony as mahony_mod
 from conftest import SHARED_DATA, run_twr
+from twr.calibrate import Mahony, allan, biquad, broad
 
 BROAD = SHARED_DATA / "broad"
 needs_broad = pytest.mark.skipif(not BROAD.is_dir(), reason="../shared/data/broad is absent")

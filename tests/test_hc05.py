@@ -6,10 +6,10 @@ import sys
 import time
 
 import serial
+from conftest import RUN_DIR
+from twr.sim_devices.hc05 import Hc05
 
-import link
-from conftest import ROOT
-from sim_devices.hc05 import Hc05
+from twr import link
 
 SESSION = [  # (sent, expected reply), from the HC-03/05 AT command set
     ("AT", "OK\r\n"),
@@ -57,7 +57,7 @@ def test_data_mode_sends_in_bursts():
 
 
 def test_hc05_in_front_of_a_device_over_the_pty():
-    proc = subprocess.Popen([sys.executable, "-m", "link", "sim", "twmr", "--hc05", "--at"], cwd=ROOT,
+    proc = subprocess.Popen([sys.executable, "-m", "twr", "sim", "twmr", "--hc05", "--at"], cwd=RUN_DIR,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         path = proc.stdout.readline().split(" ", 1)[1].strip()

@@ -5,12 +5,11 @@ import math
 
 import numpy as np
 import pytest
-
 from conftest import run_twr
-from identify import analysis, fit
-from identify.datasheet import Datasheet
 from motor_sessions import record, write_csv
-from sim_devices.motor import MotorParams
+from twr.identify import analysis, fit
+from twr.identify.datasheet import Datasheet
+from twr.sim_devices.motor import MotorParams
 
 
 def _truth(p: MotorParams) -> dict:

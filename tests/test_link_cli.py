@@ -6,12 +6,11 @@ import subprocess
 import sys
 
 import serial
-
-from conftest import ROOT, run_twr
+from conftest import RUN_DIR, run_twr
 
 
 def _sim(*args):
-    proc = subprocess.Popen([sys.executable, "-m", "link", "sim", *map(str, args)], cwd=ROOT,
+    proc = subprocess.Popen([sys.executable, "-m", "twr", "sim", *map(str, args)], cwd=RUN_DIR,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     return proc, proc.stdout.readline().split(" ", 1)[1].strip()
 
@@ -36,8 +35,7 @@ def test_info_identifies_the_due_robot_and_its_rates():
 
 def test_ports_marks_bluetooth_ones(monkeypatch):
     from serial.tools import list_ports_common
-
-    from link import portcmds
+    from twr.link import portcmds
 
     def fake(device, desc, hwid):
         p = list_ports_common.ListPortInfo(device, skip_link_detection=True)

@@ -5,9 +5,8 @@ import json
 import time
 
 import pytest
-
-from conftest import mcap_messages, run_twr, start_sim, stop_sim
-from link.session import Session
+from conftest import RUN_DIR, mcap_messages, run_twr, start_sim, stop_sim
+from twr.link.session import Session
 
 
 def _device_rate(log, topic):
@@ -74,13 +73,12 @@ def test_twmr_over_a_pty_and_through_an_hc05_keeps_moving(tmp_path):
     import subprocess
     import sys
 
-    from conftest import ROOT
 
     sims = [start_sim("twmr", "--seed", "4"), start_sim("twmr", "--seed", "4", "--hc05")]
     logs = [tmp_path / "pty.mcap", tmp_path / "hc05.mcap"]
     try:
-        procs = [subprocess.Popen([sys.executable, "-m", "link", "log", port, "--out", str(out),
-                                   "--duration", "10", "--json"], cwd=ROOT,
+        procs = [subprocess.Popen([sys.executable, "-m", "twr", "log", port, "--out", str(out),
+                                   "--duration", "10", "--json"], cwd=RUN_DIR,
                                   stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
                  for (_, port), out in zip(sims, logs)]
         results = [p.communicate(timeout=60) for p in procs]
@@ -96,11 +94,12 @@ def test_twmr_over_a_pty_and_through_an_hc05_keeps_moving(tmp_path):
 
 
 def test_live_table_says_the_device_is_gone_and_keeps_its_rows_in_place():
-    import link
-    from link.errors import UserError
-    from link.logcmd import _live_table
-    from link.transport import Disconnected, Transport
     from rich.console import Console
+    from twr.link.logcmd import _live_table
+    from twr.link.transport import Disconnected, Transport
+
+    from twr import link
+    from twr.errors import UserError
 
     class Vanishing(Transport):
         def __init__(self):
@@ -149,12 +148,11 @@ def test_a_second_logger_on_a_port_in_use_is_told_who_has_it(tmp_path):
     import subprocess
     import sys
 
-    from conftest import ROOT
 
     sim, port = start_sim("twip", "--seed", "1")
     first_out = tmp_path / "first.mcap"
-    first = subprocess.Popen([sys.executable, "-m", "link", "log", port, "--out", str(first_out),
-                              "--duration", "30", "--quiet"], cwd=ROOT, stdout=subprocess.PIPE,
+    first = subprocess.Popen([sys.executable, "-m", "twr", "log", port, "--out", str(first_out),
+                              "--duration", "30", "--quiet"], cwd=RUN_DIR, stdout=subprocess.PIPE,
                              stderr=subprocess.PIPE, text=True)
     try:
         deadline = time.monotonic() + 20

@@ -9,15 +9,15 @@ import time
 from pathlib import Path
 
 import pytest
+from conftest import ROOT, RUN_DIR, run_twr
 from mcap.reader import make_reader
+from twr.sim_devices.device import DEFAULT_RATES
 
-import link
-from conftest import ROOT, run_twr
-from sim_devices.device import DEFAULT_RATES
+from twr import link
 
 
 def _sim(*args):
-    proc = subprocess.Popen([sys.executable, "-m", "link", "sim", *map(str, args)], cwd=ROOT,
+    proc = subprocess.Popen([sys.executable, "-m", "twr", "sim", *map(str, args)], cwd=RUN_DIR,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     line = proc.stdout.readline()
     assert line.startswith("port: "), proc.stderr.read()
@@ -143,8 +143,8 @@ def test_tcp_disconnect_gives_one_gap_and_no_duplicate(tmp_path):
 
 def test_sigkill_then_recover_keeps_all_but_the_last_second(tmp_path):
     out, fixed = tmp_path / "killed.mcap", tmp_path / "fixed.mcap"
-    proc = subprocess.Popen([sys.executable, "-m", "link", "log", "sim:twip?seed=4", "--out", str(out),
-                             "--quiet"], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    proc = subprocess.Popen([sys.executable, "-m", "twr", "log", "sim:twip?seed=4", "--out", str(out),
+                             "--quiet"], cwd=RUN_DIR, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     time.sleep(4.5)
     killed_ns = time.time_ns()
     proc.kill()

@@ -4,10 +4,9 @@ import json
 import math
 
 from hypothesis import given, settings
-
-from link.frame import Message
-from link.mcaplog import to_json
 from strategies import messages
+from twr.link.frame import Message
+from twr.link.mcaplog import to_json
 
 
 def _reject(constant):

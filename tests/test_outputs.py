@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from link.cli import main
+from twr.cli import main
 
 
 @pytest.fixture
@@ -33,7 +33,7 @@ def inputs(tmp_path):
         w.start()
         w.finish()
     cap = d / "cap.bin"
-    from link import encode
+    from twr.link import encode
 
     cap.write_bytes(encode("encoders", {"left": 1, "right": 2}))
     cal = d / "cal.json"
@@ -142,8 +142,7 @@ def _modes(folder: Path) -> dict:
 
 def test_outputs_have_the_modes_of_an_ordinary_write(tmp_path, capsys):
     from motor_sessions import record, write_csv
-
-    from link import files
+    from twr import files
 
     old = os.umask(0o022)
     try:

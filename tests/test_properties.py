@@ -3,11 +3,11 @@
 import numpy as np
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-
-import link
-from link.catalog import CATALOG
-from link.commands import example_fields
 from strategies import f32, messages
+from twr.link.catalog import CATALOG
+from twr.link.commands import example_fields
+
+from twr import link
 
 NO_HELLO = tuple(n for n in CATALOG if n != "hello")  # hello restarts the sequence counters
 

@@ -4,11 +4,11 @@ import json
 
 import numpy as np
 import pytest
+from twr.link import frame as fr
+from twr.link.catalog import CATALOG, HEADER
+from twr.link.commands import example_fields
 
-import link
-from link import frame as fr
-from link.catalog import CATALOG, HEADER
-from link.commands import example_fields
+from twr import link
 
 
 def test_crc_is_ccitt_false():

@@ -7,13 +7,13 @@ import time
 
 import numpy as np
 import pytest
+from conftest import RUN_DIR, run_twr
+from twr.link.clock import DeviceClock
+from twr.link.session import Session
+from twr.link.transport import Transport
 
-import link
-from conftest import ROOT, run_twr
-from link.clock import DeviceClock
-from link.errors import UserError
-from link.session import Session
-from link.transport import Transport
+from twr import link
+from twr.errors import UserError
 
 
 class Scripted(Transport):
@@ -99,8 +99,8 @@ def test_sigint_and_sigterm_finish_the_log(tmp_path):
 
     for sig in (signal.SIGINT, signal.SIGTERM):
         out = tmp_path / f"{sig.name}.mcap"
-        proc = subprocess.Popen([sys.executable, "-m", "link", "log", "sim:twip", "--out", str(out),
-                                 "--quiet"], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+        proc = subprocess.Popen([sys.executable, "-m", "twr", "log", "sim:twip", "--out", str(out),
+                                 "--quiet"], cwd=RUN_DIR, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                 text=True)
         time.sleep(2.5)
         proc.send_signal(sig)
@@ -116,8 +116,9 @@ def test_a_logging_session_keeps_the_watchdog_fed(tmp_path):
     out = tmp_path / "w.mcap"
     r = run_twr("log", "sim:motor-rig?seed=1", "--out", out, "--duration", "3", "--quiet")
     assert r.returncode == 0, r.stderr
-    from mcap.reader import make_reader
     import json
+
+    from mcap.reader import make_reader
 
     states = []
     with open(out, "rb") as f:

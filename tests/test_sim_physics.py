@@ -3,14 +3,24 @@
 import math
 
 import numpy as np
+from twr.sim_devices.device import Device
+from twr.sim_devices.imu import G, ImuErrorModel
+from twr.sim_devices.motor import COUNTS_PER_REV, MotorParams
+from twr.sim_devices.ports import SimPort
+from twr.sim_devices.robots import (
+    TRAJECTORIES,
+    Twip,
+    TwipSmc,
+    Twmr,
+    TwmrDisturbance,
+    WheelPid,
+    reference,
+    torque_to_duty,
+    twmr_smc,
+    uncertainty_bounds,
+)
 
-import link
-from sim_devices.device import Device
-from sim_devices.imu import G, ImuErrorModel
-from sim_devices.motor import COUNTS_PER_REV, MotorParams
-from sim_devices.ports import SimPort
-from sim_devices.robots import (TRAJECTORIES, Twip, TwipSmc, Twmr, TwmrDisturbance, WheelPid,
-                                reference, torque_to_duty, twmr_smc, uncertainty_bounds)
+from twr import link
 
 
 def test_pendulum_balances_from_thesis_initial_tilt():
@@ -142,8 +152,8 @@ def test_a_twip_left_by_its_logger_falls_says_so_and_stands_up_on_set_mode_run()
     """The watchdog stops the motors when the PC falls silent; the pendulum falls.  The
     firmware must then say `fallen` and stop driving (not spin its wheels against the floor
     when the next PC pings), and `set_mode run` stands it back up."""
-    from link import Decoder, encode
-    from sim_devices.ports import make_link
+    from twr.link import Decoder, encode
+    from twr.sim_devices.ports import make_link
 
     lk = make_link("twip", {"seed": "1"})
     dec = Decoder()

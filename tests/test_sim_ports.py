@@ -8,13 +8,13 @@ import time
 
 import pytest
 import serial
+from conftest import RUN_DIR, run_twr
 
-import link
-from conftest import ROOT, run_twr
+from twr import link
 
 
 def _start(*args):
-    proc = subprocess.Popen([sys.executable, "-m", "link", "sim", *args], cwd=ROOT,
+    proc = subprocess.Popen([sys.executable, "-m", "twr", "sim", *args], cwd=RUN_DIR,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     line = proc.stdout.readline()
     assert line.startswith("port: "), (line, proc.stderr.read() if proc.poll() is not None else "")
@@ -124,7 +124,7 @@ def test_tcp_serves_a_new_client_after_disconnect_at():
 
 def test_python_can_slcan_interface_talks_to_can_slcan():
     can = pytest.importorskip("can")
-    from link.transport import CAN_ID_FROM_DEVICE, CAN_ID_TO_DEVICE
+    from twr.link.transport import CAN_ID_FROM_DEVICE, CAN_ID_TO_DEVICE
 
     proc, url = _start("motor-rig", "--can", "slcan", "--seed", "2")
     assert url.startswith("can:slcan:/dev/")

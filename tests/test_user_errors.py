@@ -6,9 +6,9 @@ import math
 
 import numpy as np
 import pytest
-
 from conftest import run_twr, start_sim, stop_sim
-from link.cli import build_parser, main
+
+from twr.cli import build_parser, main
 
 
 def _one_line_error(argv, capsys, *expect):
@@ -209,8 +209,8 @@ def test_version_and_every_option_has_help(capsys):
 
 
 def test_summary_table_rows_keep_their_columns():
-    from calibrate.report import summary_markdown
     from imu_sessions import calibrated
+    from twr.calibrate.report import summary_markdown
 
     md = summary_markdown(calibrated(0)[0], [])
     for block in md.split("\n\n"):

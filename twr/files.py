@@ -4,6 +4,7 @@ of an ordinary write.
 * :func:`check_output_file` / :func:`check_output_dir` — called by a command before it
   starts, so a bad ``--out`` costs one line, not the work (a whole calibration session).
 * :func:`atomic_write` — readers see the old file or the whole new one, never a part.
+* :func:`is_mcap` — whether an input is an MCAP log or something else (a CSV).
 * :func:`new_dir` / :func:`publish_dir` — a report folder is built aside and replaces the
   old one as a whole (no file of an earlier run is left beside the new ones).
 
@@ -30,6 +31,19 @@ def _read_umask() -> int:
 UMASK = _read_umask()
 FILE_MODE = 0o666 & ~UMASK
 DIR_MODE = 0o777 & ~UMASK
+MCAP_MAGIC = b"\x89MCAP0\r\n"
+
+
+def is_mcap(path: Path, what: str = "an .mcap log or a .csv file") -> bool:
+    """Whether an input file is an MCAP log (by its magic); one clear line when it is not
+    a file at all."""
+    path = Path(path)
+    if not path.exists():
+        raise UserError(f"{path}: no such file")
+    if path.is_dir():
+        raise UserError(f"{path} is a directory; pass {what}")
+    with open(path, "rb") as f:
+        return f.read(len(MCAP_MAGIC)) == MCAP_MAGIC
 
 
 def _parent(path: Path) -> Path:

@@ -1,4 +1,4 @@
-"""``python -m link`` is the ``twr`` command."""
+"""``python -m twr`` is the ``twr`` command."""
 
 import sys
 

@@ -1,0 +1,148 @@
+"""Identification end to end, called with arguments: a recording (or a live rig driven
+through a protocol) in, a report folder out.
+
+    res = identify_recording(Path("rig.csv"), Path("report"))          # twr identify motor
+    res = run_experiment("sim:motor-rig?fast=1", Path("run"), protocol="quick")  # twr identify run
+
+The report folder is built aside and replaces an old one as a whole (:func:`twr.files.publish_dir`).
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import sys
+import time
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from twr.errors import UserError
+from twr.files import atomic_write, check_output_dir, new_dir, publish_dir
+
+from . import analysis, data, protocol, report
+from .datasheet import Datasheet
+
+Progress = Callable[[str], None]
+
+
+def say(msg: str) -> None:
+    """One line per stage on stderr, at a terminal or in a pipe (results go to stdout)."""
+    print(f"twr identify: {msg}", file=sys.stderr, flush=True)
+
+
+def check_report_dir(out: Path) -> None:
+    """Refuse, before any work, an ``out`` that cannot become a report folder (missing
+    parent, read-only, a file, or a folder of other files that replacing would wipe)."""
+    out = Path(out)
+    check_output_dir(out)
+    if out.is_dir() and any(out.iterdir()) and not (out / "params.json").exists():
+        raise UserError(f"--out {out} holds files that are not a twr report; the report folder is "
+                        "replaced as a whole, so give a new or a report folder")
+
+
+def write_report(out: Path, rec: data.Recording, sheet: Datasheet, work: Path | None = None,
+                 progress: Progress = say) -> analysis.Identification:
+    """Identify ``rec`` and publish the report as the folder ``out``; ``work`` is a folder
+    from :func:`twr.files.new_dir` that already holds files of the run (its log)."""
+    res = analysis.identify(rec, sheet, progress=progress)
+    tmp = work or new_dir(out)
+    try:
+        progress("writing the report")
+        report.write(tmp, rec, res, sheet)
+        publish_dir(tmp, out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return res
+
+
+def identify_recording(path: Path, out: Path, sheet: Datasheet | None = None, *, cpr: int = 1920,
+                       reverse_encoder: bool = False, progress: Progress = say) -> analysis.Identification:
+    """``twr identify motor``: an MCAP log or CSV (t [s], duty −1…1, current [A], count) in,
+    ``out/params.json``, ``report.md``, ``report.html`` out."""
+    check_report_dir(out)
+    sheet = sheet or Datasheet()
+    rec = data.read(path, cpr, reverse_encoder)
+    data.check_current_scale(rec, sheet.stall_current_a, path)
+    return write_report(Path(out), rec, sheet, progress=progress)
+
+
+def run_experiment(port: str, out: Path, *, protocol_name: str = "thesis", baud: int = 115200,
+                   sheet: Datasheet | None = None, cpr: int = 1920, reverse_encoder: bool = False,
+                   progress: Progress = say) -> analysis.Identification:
+    """``twr identify run``: drive the motor rig on ``port`` through ``protocol_name``
+    ("thesis", 181 s, or "quick", 49 s), log it to ``out/run.mcap``, identify, report."""
+    from twr.link.mcaplog import McapLog
+    from twr.link.session import Session
+
+    out = Path(out)
+    check_report_dir(out)
+    sheet = sheet or Datasheet()
+    plan = protocol.schedule(protocol_name)
+    total = protocol.duration(protocol_name)
+    work = new_dir(out)  # the log, then the report, published together as out
+    try:
+        with Session(port, baud=baud) as s:
+            hello = s.open()
+            if hello["robot"] != "motor-rig":
+                raise UserError(f"{port} is a {hello['robot']}, not a motor rig; identification "
+                                "drives the motor freely and must run on the bench (Figure C.8)")
+            log = McapLog(work / "run.mcap", hello["robot"], {"port": port, "protocol": protocol_name,
+                                                               **{k: str(v) for k, v in hello.items()}})
+            try:
+                rows = _drive(s, log, plan, total, protocol_name, port, progress)
+            finally:
+                log.close()
+        a = np.array(rows, float)
+        if len(a) < 50:
+            raise UserError(f"{port}: only {len(a)} motor samples arrived; is the rig streaming?")
+        rec = data.Recording(a[:, 0] - a[0, 0], a[:, 1], a[:, 2], a[:, 3], a[:, 1] * a[:, 4], cpr,
+                             {"port": port, "protocol": protocol_name})
+        if reverse_encoder:
+            rec = data.reverse_encoder(rec)
+        data.check(rec, port)
+        data.check_current_scale(rec, sheet.stall_current_a, port)
+        atomic_write(work / "run.json", json.dumps({"port": port, "protocol": protocol_name,
+                                                     "hello": hello, "samples": len(a)}, indent=1).encode())
+        return write_report(out, rec, sheet, work, progress)
+    except BaseException:
+        shutil.rmtree(work, ignore_errors=True)
+        raise
+
+
+def _drive(s, log, plan, total: float, name: str, port: str, progress: Progress) -> list:
+    """Step through ``plan`` [(duty, hold s)] in device time, logging every chunk; returns
+    the motor samples (t s, duty, current A, count, supply V)."""
+    rows = []
+    step, t_next, t_dev = 0, None, None
+    last_report = time.monotonic()
+    while step <= len(plan):
+        chunk = s.poll(0.05)
+        if s.ended:
+            raise UserError(f"{port}: {s.ended}")
+        if chunk is None:
+            continue
+        log.chunk(chunk, s.clock.to_host_ns)
+        for m, dev in zip(chunk.messages, chunk.device_us):
+            if m.name == "motor_sample":
+                f = m.fields
+                t_dev = dev / 1e6
+                rows.append((t_dev, f["duty"], f["current"], f["count"], f["supply_v"]))
+        log.tick(chunk.host_ns)
+        if t_dev is None:
+            continue
+        if t_next is None or t_dev >= t_next:
+            if step == len(plan):
+                break
+            duty, hold = plan[step]
+            s.command("set_duty", {"duty_left": duty, "duty_right": 0.0})
+            t_next = (t_dev if t_next is None else t_next) + hold
+            step += 1
+        if time.monotonic() - last_report > 1.0:
+            last_report = time.monotonic()
+            progress(f"{name} protocol: step {step}/{len(plan)}, "
+                     f"{100 * min(1.0, (t_dev - rows[0][0]) / total):.0f} %")
+    s.command("set_duty", {"duty_left": 0.0, "duty_right": 0.0})
+    return rows

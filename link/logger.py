@@ -1,0 +1,146 @@
+"""Logging a live device to MCAP: the loop behind ``twr log``, called with arguments.
+
+    summary = log_session("/dev/ttyUSB0", Path("run.mcap"), duration_s=60)
+    summary.to_dict()   # the object `twr log --json` prints
+
+The file is finished on every exit path: the duration, Ctrl-C or SIGTERM (when called
+from the main thread), the device leaving (``reconnect=False``), or an error.
+"""
+
+from __future__ import annotations
+
+import signal
+import socket
+import sys
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+from .mcaplog import McapLog, toolkit_version
+from .session import Session
+
+STATS_PERIOD_S = 1.0
+POLL_S = 0.05
+
+
+@dataclass(frozen=True)
+class LogSummary:
+    """What a log holds and how the link went; ``to_dict()`` is ``twr log --json``'s
+    object: the session counters (``twr decode --json`` keys and link health) plus these."""
+
+    out: str
+    port: str
+    robot: str
+    stopped: str
+    duration_s: float
+    messages_logged: int
+    rates_hz: dict
+    gaps: list
+    reconnects: int
+    stats: dict = field(default_factory=dict)
+
+    def to_dict(self) -> dict:
+        d = dict(self.stats)
+        d.update({k: getattr(self, k) for k in ("out", "port", "robot", "stopped", "duration_s",
+                                                 "messages_logged", "rates_hz", "gaps", "reconnects")})
+        return d
+
+
+class StopFlag:
+    """Set by SIGINT/SIGTERM (or by the caller): the loop finishes the file and returns."""
+
+    def __init__(self) -> None:
+        self.reason: str | None = None
+
+    def __call__(self, signum, frame) -> None:
+        self.reason = "Ctrl-C" if signum == signal.SIGINT else "SIGTERM"
+
+
+def log_session(port: str, out: Path, *, duration_s: float | None = None, baud: int = 115200,
+                dialect: str = "auto", reconnect: bool = True,
+                on_second: Callable[[Session, dict, float], None] | None = None,
+                stop: StopFlag | None = None) -> LogSummary:
+    """Log ``port`` to ``out`` (MCAP) for ``duration_s`` seconds of host time (None: until
+    stopped).  ``on_second(session, rates_hz, elapsed_s)`` is called once a second (a live
+    table); ``stop`` ends the log early.  Raises UserError before creating ``out`` when the
+    device does not answer."""
+    stop = stop or StopFlag()
+    main = threading.current_thread() is threading.main_thread()
+    old = {s: signal.signal(s, stop) for s in (signal.SIGINT, signal.SIGTERM)} if main else {}
+    try:
+        return _log(port, Path(out), duration_s, baud, dialect, reconnect, on_second, stop)
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
+
+
+def _log(port, out, duration_s, baud, dialect, reconnect, on_second, stop) -> LogSummary:
+    session = Session(port, baud=baud, dialect=dialect, reconnect=reconnect)
+    hello = session.open()
+    meta = {"port": port, "baud": baud, "dialect_requested": dialect,
+            "robot": hello["robot"], "board": hello["board"], "firmware": hello["firmware"],
+            "protocol": hello["protocol"], "serial": hello["serial"],
+            "toolkit": f"twr-toolkit {toolkit_version()}", "host": socket.gethostname(),
+            "started_ns": time.time_ns()}
+    log = McapLog(out, hello["robot"], meta)
+    t0 = time.monotonic()
+    start_ns = time.time_ns()
+    next_stats = t0 + STATS_PERIOD_S
+    prev_counts: dict[str, int] = {}
+    rates: dict[str, float] = {}
+    reason = "stopped"
+    try:
+        while True:
+            if stop.reason:
+                reason = stop.reason
+                break
+            if duration_s is not None and time.monotonic() - t0 >= duration_s:
+                reason = f"duration reached ({duration_s:g} s)"
+                break
+            if session.ended:
+                reason = session.ended
+                break
+            chunk = session.poll(POLL_S)
+            if chunk is not None:
+                log.chunk(chunk, session.clock.to_host_ns)
+            now = time.monotonic()
+            if now >= next_stats:
+                counts = session.decoder.stats["by_message"]
+                span = now - next_stats + STATS_PERIOD_S
+                rates = {k: (v - prev_counts.get(k, 0)) / span for k, v in counts.items()}
+                prev_counts = dict(counts)
+                next_stats = now + STATS_PERIOD_S
+                log.stats(stats_record(session, rates), time.time_ns())
+                if on_second is not None:
+                    on_second(session, rates, now - t0)
+            log.tick(time.time_ns())
+    finally:
+        try:
+            log.stats(stats_record(session, rates), time.time_ns())
+        finally:
+            log.close()
+            session.close()
+    print(f"twr log: stopped: {reason}; {log.messages} messages in {out}", file=sys.stderr)
+    return _summary(session, out, start_ns, reason, log.messages)
+
+
+def stats_record(session: Session, rates: dict) -> dict:
+    """The ``/link/stats`` record: the session's counters and the last second's rates."""
+    s = session.stats()
+    s["rates_hz"] = {k: round(v, 3) for k, v in rates.items()}
+    return s
+
+
+def _summary(session: Session, out: Path, start_ns: int, reason: str, logged: int) -> LogSummary:
+    s = session.stats()
+    span = max((time.time_ns() - start_ns) / 1e9, 1e-9)
+    return LogSummary(
+        out=str(out), port=session.port, robot=session.hello["robot"], stopped=reason,
+        duration_s=round(span, 3), messages_logged=logged,
+        rates_hz={k: round(v / span, 3) for k, v in s["by_message"].items()},
+        gaps=[{"start_s": round((g.start_ns - start_ns) / 1e9, 3),
+               "end_s": None if g.end_ns is None else round((g.end_ns - start_ns) / 1e9, 3),
+               "reason": g.reason} for g in session.gaps],
+        reconnects=session.reconnects, stats=s)

@@ -1,0 +1,136 @@
+"""One installable namespace, clean layers, a fast and portable start (issue #11)."""
+
+import json
+import os
+import subprocess
+import sys
+from importlib import metadata
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from conftest import ROOT, RUN_DIR, start_sim, stop_sim
+
+HEAVY = ("scipy", "numba", "matplotlib", "mcap")
+
+# Run the twr command in a fresh interpreter, then report which of HEAVY it imported.
+# HIDE makes modules unimportable first, as on a platform without them (Windows).
+PROBE = r"""
+import json, os, sys
+for name in json.loads(os.environ.get("HIDE", "[]")):
+    sys.modules[name] = None
+from twr.cli import main
+rc = main(sys.argv[1:])
+heavy = sorted({m.split(".")[0] for m in sys.modules} & set(json.loads(os.environ["HEAVY"])))
+print("PROBE " + json.dumps({"rc": rc, "heavy": heavy}), file=sys.stderr)
+"""
+
+
+def _probe(*argv, hide=(), timeout=60):
+    env = {**os.environ, "HIDE": json.dumps(list(hide)), "HEAVY": json.dumps(HEAVY), "COLUMNS": "120"}
+    r = subprocess.run([sys.executable, "-c", PROBE, *map(str, argv)], capture_output=True, text=True,
+                       cwd=RUN_DIR, env=env, timeout=timeout)
+    line = [x for x in r.stderr.splitlines() if x.startswith("PROBE ")]
+    assert line, r.stderr
+    return json.loads(line[-1][6:]), r
+
+
+def test_the_wheel_holds_exactly_one_top_level_module(tmp_path):
+    """PyPI's `identify` (pulled in by pre-commit) ships identify/__init__.py and
+    identify/cli.py too: a wheel with generic top-level modules breaks it."""
+    import zipfile
+
+    r = subprocess.run([sys.executable, "-m", "pip", "wheel", str(ROOT), "--no-deps", "-q",
+                        "-w", str(tmp_path)],
+                       capture_output=True, text=True, cwd=tmp_path, timeout=300)
+    assert r.returncode == 0, r.stderr
+    wheel, = tmp_path.glob("twr_toolkit-*.whl")
+    top = {name.split("/")[0] for name in zipfile.ZipFile(wheel).namelist()}
+    assert {t for t in top if not t.endswith(".dist-info")} == {"twr"}, top
+    names = zipfile.ZipFile(wheel).namelist()
+    for module in ("twr/cli.py", "twr/link/session.py", "twr/calibrate/mahony.py",
+                   "twr/identify/analysis.py", "twr/sim_devices/device.py"):
+        assert module in names
+    dist = metadata.distribution("twr-toolkit")
+    assert [ep.value for ep in dist.entry_points if ep.group == "console_scripts"] == ["twr.cli:main"]
+    assert {ep.name: ep.value for ep in dist.entry_points if ep.group == "twr.transports"} == \
+        {"sim": "twr.sim_devices.transport:SimTransport"}
+
+
+def test_the_layers_hold():
+    exe = Path(sys.executable).with_name("lint-imports")
+    r = subprocess.run([str(exe), str(ROOT / "pyproject.toml"), "--no-cache"], capture_output=True,
+                       text=True, cwd=RUN_DIR, timeout=120)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "0 broken" in r.stdout
+
+
+def test_a_port_scheme_comes_from_the_registry_not_an_import():
+    from twr.link import transport
+
+    assert transport.transport_class("socket://127.0.0.1:1") is transport.SocketTransport
+    assert transport.transport_class("can:virtual:x") is transport.CanTransport
+    assert transport.transport_class("/dev/ttyUSB0") is transport.SerialTransport
+    assert transport.transport_class("COM7") is transport.SerialTransport
+    assert transport.transport_class("rfc2217://host:1") is transport.SerialTransport
+    sim = transport.transport_class("sim:twip?seed=1")  # from the sim_devices entry point
+    assert sim.__module__ == "twr.sim_devices.transport"
+
+
+def test_help_ports_info_and_log_import_no_scientific_stack(tmp_path):
+    info, r = _probe("--help")
+    assert info == {"rc": 0, "heavy": []}, r.stderr
+    assert "calibrate" in r.stdout and "identify" in r.stdout
+    info, r = _probe("ports")
+    assert info["rc"] == 0 and info["heavy"] == [], r.stderr
+    sim, port = start_sim("twip", "--tcp", "127.0.0.1:0")
+    try:
+        info, r = _probe("info", port, "--seconds", "0.5")
+        assert info["rc"] == 0 and not set(info["heavy"]) & {"scipy", "numba", "matplotlib"}, r.stderr
+        info, r = _probe("log", port, "--out", tmp_path / "x.mcap", "--duration", "1", "--quiet")
+        assert info["rc"] == 0 and not set(info["heavy"]) & {"scipy", "numba", "matplotlib"}, r.stderr
+    finally:
+        stop_sim(sim)
+
+
+def test_without_posix_terminals_twr_still_works_except_the_pty(tmp_path):
+    hide = ("fcntl", "termios", "tty")
+    info, r = _probe("--help", hide=hide)
+    assert info["rc"] == 0, r.stderr
+    from twr import link
+
+    cap = tmp_path / "cap.bin"
+    cap.write_bytes(link.encode("encoders", {"left": 1, "right": 2}) * 3)
+    info, r = _probe("decode", cap, "--json", hide=hide)
+    assert info["rc"] == 0 and json.loads(r.stdout)["frames"] == 3, r.stderr
+    sim, port = start_sim("twip", "--tcp", "127.0.0.1:0")
+    try:
+        info, r = _probe("log", port, "--out", tmp_path / "x.mcap", "--duration", "1", "--json", hide=hide)
+    finally:
+        stop_sim(sim)
+    assert info["rc"] == 0 and json.loads(r.stdout)["by_message"]["imu_raw"] > 50, r.stderr
+    info, r = _probe("sim", "twip", "--pty", hide=hide)
+    errors = [x for x in r.stderr.splitlines() if not x.startswith("PROBE ")]
+    assert info["rc"] == 2 and len(errors) == 1
+    assert "pseudo-terminals need Linux or macOS; use --tcp 127.0.0.1:0" in errors[0]
+
+
+def test_pose_detection_is_sans_io():
+    from twr.calibrate.poses import PoseDetector
+
+    rng = np.random.default_rng(0)
+    det = PoseDetector()
+    poses, t = [], 0.0
+    faces = [(0, 0, 8192), (8192, 0, 0), (0, 8192, 0), (0, 8192, 0)]  # counts; the last repeats
+    for face in faces:
+        for _ in range(400):  # 4 s still at 100 Hz
+            t += 0.01
+            p = det.feed(t, np.array(face) + rng.normal(0, 8, 3))
+            if p:
+                poses.append(p)
+        for k in range(100):  # 1 s of turning
+            t += 0.01
+            det.feed(t, np.array(face) + rng.normal(0, 3000, 3))
+    assert [p.index for p in poses] == [1, 2, 3, 4]
+    assert [p.new for p in poses] == [True, True, True, False]

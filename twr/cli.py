@@ -1,0 +1,127 @@
+"""The ``twr`` console command: a table of subcommands, each imported only when chosen.
+
+A command module exposes ``register(subparsers)``, which adds its parsers (their one-line
+help comes from :data:`COMMANDS`) and sets ``func`` on each; ``func(args)`` returns the
+exit status.  ``twr --help`` imports no command module at all, and ``twr log`` only the
+link's, so neither pays for scipy, numba or matplotlib.  Errors a user can fix arrive as
+:class:`~twr.errors.UserError` and leave as one line on stderr.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+from .errors import UserError
+
+# command -> (module that registers it, one-line help), in the order of `twr --help`
+COMMANDS = {
+    "demo": ("twr.demo", "run the toolkit end to end on built-in virtual devices"),
+    "decode": ("twr.link.commands", "decode a raw capture file and count its messages and errors"),
+    "log": ("twr.link.logcmd", "log a live device to MCAP (survives disconnects, Ctrl-C and crashes)"),
+    "recover": ("twr.link.logcmd", "rescue what is readable of a log cut short (SIGKILL, power loss)"),
+    "export": ("twr.link.logcmd", "export an MCAP log to one CSV per channel"),
+    "info": ("twr.link.portcmds", "identify the device on a port and show one second of rates"),
+    "ports": ("twr.link.portcmds", "list the serial ports found, Bluetooth ones marked"),
+    "bt": ("twr.link.portcmds", "Bluetooth module set-up"),
+    "sim": ("twr.sim_devices.cli", "run a virtual robot, motor rig or HC-05 on a pseudo-terminal, "
+                                   "TCP or SLCAN"),
+    "calibrate": ("twr.calibrate.cli", "IMU calibration: fit, apply, live session, firmware export"),
+    "fuse": ("twr.calibrate.cli", "attitude from gyroscope and accelerometer (Mahony)"),
+    "identify": ("twr.identify.cli", "DC motor identification: K_T, K_E, B_M, J_M and a report"),
+}
+
+
+class _Parser(argparse.ArgumentParser):
+    """Usage mistakes are one line too (argparse prints the whole usage first)."""
+
+    def error(self, message: str):
+        print(f"{self.prog}: error: {message} (see `{self.prog} --help`)", file=sys.stderr)
+        raise SystemExit(2)
+
+
+class _Commands:
+    """What a command module's ``register`` is handed: ``add_parser`` with the table's help."""
+
+    def __init__(self, sub) -> None:
+        self._sub = sub
+
+    def add_parser(self, name: str, **kw):
+        kw.setdefault("help", COMMANDS[name][1])
+        return self._sub.add_parser(name, **kw)
+
+
+def _version() -> str:
+    from importlib import metadata
+
+    from .link.catalog import PROTOCOL_VERSION
+
+    try:
+        v = metadata.version("twr-toolkit")
+    except metadata.PackageNotFoundError:
+        v = "(not installed)"
+    return f"{v} (protocol {PROTOCOL_VERSION})"
+
+
+class _Version(argparse.Action):
+    def __init__(self, option_strings, dest, **kw):
+        super().__init__(option_strings, dest, nargs=0, help="print the toolkit's and the protocol's versions")
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        print(f"twr {_version()}")
+        raise SystemExit(0)
+
+
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The whole parser when ``command`` is None (every command module imported), else
+    the full parser of that command beside one-line entries for the others."""
+    parser = _Parser(
+        prog="twr",
+        description="PC-side toolkit for two-wheeled robots: telemetry link, IMU calibration, "
+                    "motor identification and virtual devices.")
+    parser.add_argument("--version", action=_Version)
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    wanted = {m for n, (m, _) in COMMANDS.items() if command in (None, n)}
+    registered: set[str] = set()
+    for name, (module, help_) in COMMANDS.items():
+        if module in wanted:
+            if module not in registered:
+                importlib.import_module(module).register(_Commands(sub))
+                registered.add(module)
+        else:
+            sub.add_parser(name, help=help_, add_help=False)
+    return parser
+
+
+def _chosen(argv: list[str]) -> str | None:
+    """The subcommand named in ``argv`` (the first word that is one), or None."""
+    for a in argv:
+        if a in COMMANDS:
+            return a
+        if not a.startswith("-"):
+            return None
+    return None
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    command = _chosen(argv)
+    parser = build_parser(command) if command else build_parser("")
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as e:  # --help, --version, a usage error: a status, in process too
+        return int(e.code or 0)
+    if not getattr(args, "func", None):
+        parser.print_help()
+        return 2
+    try:
+        return int(args.func(args) or 0)
+    except UserError as exc:
+        print(f"twr {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"twr {args.command}: interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:
+        return 0
