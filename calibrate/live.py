@@ -52,7 +52,7 @@ class _Deadline:
 
     def check(self) -> None:
         if time.monotonic() > self.end:
-            raise UserError(f"{self.what()} after {self.seconds:g} s (--timeout)")
+            raise UserError(f"after {self.seconds:g} s (--timeout): {self.what()}")
 
 
 def calibrate_live(port: str, out: Path, *, poses: int = 18, baud: int = 115200,

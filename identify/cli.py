@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import math
 import sys
 from pathlib import Path
+
+from twr.errors import UserError
 
 
 def register(sub) -> None:
@@ -42,6 +45,8 @@ def register(sub) -> None:
                    help="encoder counts per output revolution (default 1920)")
     r.add_argument("--reverse-encoder", action="store_true",
                    help="the encoder counts down when the motor turns forward (A/B swapped)")
+    r.add_argument("--timeout", type=float, default=10.0, metavar="S",
+                   help="give up when no motor_sample arrives for S seconds (default 10)")
     r.set_defaults(func=cmd_run)
 
 
@@ -83,10 +88,12 @@ def cmd_run(args) -> int:
     from .datasheet import load as load_datasheet
     from .experiment import check_report_dir, run_experiment
 
+    if not (args.timeout > 0 and math.isfinite(args.timeout)):
+        raise UserError(f"--timeout {args.timeout:g}: give a positive number of seconds")
     check_report_dir(args.out)
     res = run_experiment(args.port, args.out, protocol_name=args.protocol, baud=args.baud,
                          sheet=load_datasheet(args.datasheet), cpr=args.cpr,
-                         reverse_encoder=args.reverse_encoder)
+                         reverse_encoder=args.reverse_encoder, timeout_s=args.timeout)
     print_table(res)
     print(f"log: {args.out / 'run.mcap'}; report: {args.out / 'report.html'}")
     return 0

@@ -54,8 +54,9 @@ class Run:
 
 
 def read(path: Path, cpr: int = 1920, reverse: bool = False) -> Recording:
-    from twr.files import is_mcap
     from twr.link.mcaplog import read_records
+
+    from twr.files import is_mcap
 
     path = Path(path)
     if is_mcap(path):

@@ -71,9 +71,10 @@ def identify_recording(path: Path, out: Path, sheet: Datasheet | None = None, *,
 
 def run_experiment(port: str, out: Path, *, protocol_name: str = "thesis", baud: int = 115200,
                    sheet: Datasheet | None = None, cpr: int = 1920, reverse_encoder: bool = False,
-                   progress: Progress = say) -> analysis.Identification:
+                   timeout_s: float = 10.0, progress: Progress = say) -> analysis.Identification:
     """``twr identify run``: drive the motor rig on ``port`` through ``protocol_name``
-    ("thesis", 181 s, or "quick", 49 s), log it to ``out/run.mcap``, identify, report."""
+    ("thesis", 181 s, or "quick", 49 s), log it to ``out/run.mcap``, identify, report.
+    Gives up (UserError) when no ``motor_sample`` arrives for ``timeout_s`` seconds."""
     from twr.link.mcaplog import McapLog
     from twr.link.session import Session
 
@@ -84,7 +85,7 @@ def run_experiment(port: str, out: Path, *, protocol_name: str = "thesis", baud:
     total = protocol.duration(protocol_name)
     work = new_dir(out)  # the log, then the report, published together as out
     try:
-        with Session(port, baud=baud) as s:
+        with Session(port, baud=baud, reconnect=False) as s:
             hello = s.open()
             if hello["robot"] != "motor-rig":
                 raise UserError(f"{port} is a {hello['robot']}, not a motor rig; identification "
@@ -92,7 +93,7 @@ def run_experiment(port: str, out: Path, *, protocol_name: str = "thesis", baud:
             log = McapLog(work / "run.mcap", hello["robot"], {"port": port, "protocol": protocol_name,
                                                                **{k: str(v) for k, v in hello.items()}})
             try:
-                rows = _drive(s, log, plan, total, protocol_name, port, progress)
+                rows = _drive(s, log, plan, total, protocol_name, port, timeout_s, progress)
             finally:
                 log.close()
         a = np.array(rows, float)
@@ -112,16 +113,20 @@ def run_experiment(port: str, out: Path, *, protocol_name: str = "thesis", baud:
         raise
 
 
-def _drive(s, log, plan, total: float, name: str, port: str, progress: Progress) -> list:
+def _drive(s, log, plan, total: float, name: str, port: str, timeout_s: float,
+           progress: Progress) -> list:
     """Step through ``plan`` [(duty, hold s)] in device time, logging every chunk; returns
     the motor samples (t s, duty, current A, count, supply V)."""
     rows = []
     step, t_next, t_dev = 0, None, None
-    last_report = time.monotonic()
+    last_report = last_sample = time.monotonic()
     while step <= len(plan):
+        if time.monotonic() - last_sample > timeout_s:
+            raise UserError(f"no motor_sample from {port} for {timeout_s:g} s (--timeout) at step "
+                            f"{step}/{len(plan)}; is the rig powered and streaming?")
         chunk = s.poll(0.05)
         if s.ended:
-            raise UserError(f"{port}: {s.ended}")
+            raise UserError(f"{port}: {s.ended}; the experiment was not finished")
         if chunk is None:
             continue
         log.chunk(chunk, s.clock.to_host_ns)
@@ -129,6 +134,7 @@ def _drive(s, log, plan, total: float, name: str, port: str, progress: Progress)
             if m.name == "motor_sample":
                 f = m.fields
                 t_dev = dev / 1e6
+                last_sample = time.monotonic()
                 rows.append((t_dev, f["duty"], f["current"], f["count"], f["supply_v"]))
         log.tick(chunk.host_ns)
         if t_dev is None:

@@ -64,7 +64,7 @@ class Device:
                  trajectory: str = "circle", motor: MotorParams | None = None,
                  rates: dict | None = None, watchdog_s: float = 0.5, pwm_hz: float = 490.0,
                  serial: int | None = None, disturbance: float = 0.0,
-                 slope_deg: float = 0.0) -> None:
+                 slope_deg: float = 0.0, calibration_poses: int = 18) -> None:
         if kind not in KINDS:
             raise ValueError(f"unknown device {kind!r}; use one of {', '.join(KINDS)}")
         self.kind = kind
@@ -99,6 +99,7 @@ class Device:
         self.fusion = Mahony.plain(kp=2.0, ki=0.02)  # the firmware runs the paper's filter
         self.trajectory = trajectory
         self.disturbance_level, self.slope_deg = disturbance, slope_deg
+        self.calibration_poses = calibration_poses  # poses a person turns it through (0: none)
         if kind == "twip":
             self.plant = Twip(TwipParams(alpha=math.radians(slope_deg)), motor=self.motor_params)
             self.smc = TwipSmc(self.plant.p)
@@ -166,7 +167,8 @@ class Device:
             if self.state == "fallen" and self.mode == "run":
                 self._stand_up()
             if self.mode == "calibrate":
-                self.programme = CalibrationProgramme(self.rng, start=self.t)
+                self.programme = CalibrationProgramme(self.rng, start=self.t,
+                                                      poses=self.calibration_poses)
                 self.state = "calibrating"
             else:
                 self.programme = None

@@ -11,6 +11,12 @@ from __future__ import annotations
 
 import select
 import socket
+import time
+
+# A blocking send waits for the reader, but a reader that takes nothing for this long is
+# not reading: the rest is lost on the wire, as a UART's bytes are, and the device runs on
+# (so `--fast` with nobody on the port ends, and a signal is seen within this time).
+READER_STALL_S = 0.05
 
 
 class TcpEndpoint:
@@ -51,11 +57,13 @@ class TcpEndpoint:
         if self.client is None:
             return len(data)  # nobody listening: the bytes are lost on the wire
         view = memoryview(data)
+        stall_end = time.monotonic() + READER_STALL_S
         while view:
             try:
                 view = view[self.client.send(view):]
+                stall_end = time.monotonic() + READER_STALL_S
             except BlockingIOError:
-                if not block:
+                if not block or time.monotonic() > stall_end:
                     break
                 select.select([], [self.client], [], 0.01)
             except OSError:

@@ -146,9 +146,11 @@ def parse_sim_url(url: str) -> tuple[str, dict]:
 
 def make_link(kind: str, opts: dict) -> Link:
     """A Link from ``sim:`` query options (all optional): seed, dialect, trajectory, drop,
-    flip, burst, garbage (s), baud, disturb (0…1 of the bounds 4.55–4.56), slope (deg)."""
+    flip, burst, garbage (s), baud, disturb (0…1 of the bounds 4.55–4.56), slope (deg),
+    poses (how many poses `set_mode calibrate` turns it through; 0: it is never moved),
+    vanish (device time [s] at which the port goes away, as an unplugged cable)."""
     known = {"seed", "dialect", "trajectory", "drop", "flip", "burst", "garbage", "baud", "speed",
-             "fast", "disturb", "slope"}
+             "fast", "disturb", "slope", "poses", "vanish"}
     unknown = set(opts) - known
     if unknown:
         raise ValueError(f"unknown sim option(s) {', '.join(sorted(unknown))}; known: "
@@ -156,7 +158,8 @@ def make_link(kind: str, opts: dict) -> Link:
     seed = int(opts.get("seed", 0))
     dev = Device(kind, seed=seed, dialect=opts.get("dialect"),
                  trajectory=opts.get("trajectory", "circle"),
-                 disturbance=float(opts.get("disturb", 0)), slope_deg=float(opts.get("slope", 0)))
+                 disturbance=float(opts.get("disturb", 0)), slope_deg=float(opts.get("slope", 0)),
+                 calibration_poses=int(opts.get("poses", 18)))
     faults = Faults(seed, float(opts.get("drop", 0)), float(opts.get("flip", 0)),
                     float(opts.get("burst", 0)), float(opts.get("garbage", 0)))
     return Link(dev, faults, int(opts.get("baud", 115200)))
@@ -176,6 +179,7 @@ class SimPort:
         self.timeout = timeout
         self.speed = float(opts.get("speed", 1.0))
         self.fast = opts.get("fast", "0") not in ("0", "false", "")
+        self.vanish_s = float(opts["vanish"]) if "vanish" in opts else None
         self._t0 = time.monotonic()
         self.is_open = True
 
@@ -190,9 +194,15 @@ class SimPort:
         self._pump()
         return len(self.link.tx)
 
-    def read(self, size: int = 1) -> bytes:
+    def _check_open(self) -> None:
+        if self.vanish_s is not None and self.link.device.t >= self.vanish_s:
+            self.is_open = False
+            raise OSError("the device vanished (vanish=…)")
         if not self.is_open:
             raise OSError("port is closed")
+
+    def read(self, size: int = 1) -> bytes:
+        self._check_open()
         deadline = time.monotonic() + (self.timeout or 0)
         while True:
             self._pump()
@@ -201,8 +211,7 @@ class SimPort:
             time.sleep(0.002)
 
     def write(self, data: bytes) -> int:
-        if not self.is_open:
-            raise OSError("port is closed")
+        self._check_open()
         self.link.device.receive(bytes(data))
         return len(data)
 
@@ -250,6 +259,7 @@ def serve(link: Link, endpoint=None, *, speed: float = 1.0, fast: bool = False,
             time.sleep(BOOT_DELAY_S)  # the device has not run yet: it boots now
         last = t_start = time.monotonic()
         tokens = 0.0  # byte budget of the wire (a UART: baud / 10 bytes per second)
+        reader = True  # --fast: someone takes the bytes (the last send lost none)
         while not stop["flag"]:
             dev_t = link.device.t
             if duration is not None and dev_t >= duration - 1e-9:
@@ -285,7 +295,11 @@ def serve(link: Link, endpoint=None, *, speed: float = 1.0, fast: bool = False,
                     endpoint.set_line_baud(hc05.baud)
             if data:
                 if endpoint is not None:
-                    lost_on_wire += endpoint.send(data, block=fast)
+                    # --fast is paced by a reader while one takes the bytes, and runs as
+                    # fast as the CPU allows (the bytes lost on the wire) while none does
+                    lost = endpoint.send(data, block=fast and reader)
+                    reader = lost == 0
+                    lost_on_wire += lost
                 if cap:
                     cap.write(data)
                 written += len(data)

@@ -17,6 +17,8 @@ import tty
 
 from twr.link.transport import CAN_ID_FROM_DEVICE, CAN_ID_TO_DEVICE
 
+from .endpoints import READER_STALL_S
+
 # One CAN 2.0A data frame with 8 data bytes: 44 bits of frame + 64 of data + 3 of
 # interframe space, plus worst-case-ish bit stuffing (about one bit in eight).
 CAN_BITS_PER_FULL_FRAME = 125
@@ -238,15 +240,17 @@ def _parse_data_frame(cmd: str) -> tuple[int, bytes] | None:
 
 
 def _write_fd(fd: int, data: bytes, block: bool) -> int:
-    """Write to a pty master; returns the bytes not written.  Paced (``block`` False): like
-    a UART with nobody listening, bytes the reader's buffer cannot take are lost on the
-    wire (the capture keeps them)."""
+    """Write to a pty master; returns the bytes not written.  Like a UART with nobody
+    listening, bytes the reader's buffer cannot take are lost on the wire (the capture
+    keeps them); with ``block`` the write waits for the reader, but never more than
+    ``READER_STALL_S`` without progress (a reader that takes nothing is not reading)."""
     view = memoryview(data)
+    stall_end = time.monotonic() + READER_STALL_S
     while view:
         try:
             n = os.write(fd, view)
         except BlockingIOError:
-            if not block:
+            if not block or time.monotonic() > stall_end:
                 break
             select.select([], [fd], [], 0.01)
             continue
@@ -255,4 +259,5 @@ def _write_fd(fd: int, data: bytes, block: bool) -> int:
                 break
             raise
         view = view[n:]
+        stall_end = time.monotonic() + READER_STALL_S
     return len(view)

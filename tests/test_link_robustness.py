@@ -168,3 +168,88 @@ def test_a_second_logger_on_a_port_in_use_is_told_who_has_it(tmp_path):
         first.communicate(timeout=15)
         stop_sim(sim)
     assert first.returncode == 0
+
+
+# ------------------------------------------------------------------ deadlines (issue #12)
+
+def test_calibrate_live_gives_up_on_a_device_that_never_moves_or_vanishes(tmp_path, capsys):
+    from twr.cli import main
+
+    out = tmp_path / "c.json"
+    assert main(["calibrate", "live", "sim:twip?fast=1&poses=0", "--out", str(out), "--timeout", "3"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err[-1].startswith("twr calibrate: error: after 3 s (--timeout): only 1 of 18 poses")
+    assert main(["calibrate", "live", "sim:twip?fast=1&vanish=20", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert "went away" in err[-1] and "not finished" in err[-1] and not out.exists()
+
+
+def test_identify_run_gives_up_when_the_rig_stops_streaming(tmp_path):
+    from twr import link
+    from twr.errors import UserError
+    from twr.identify import run_experiment
+    from twr.link.transport import TRANSPORTS, Transport, register_transport
+
+    class SilentRig(Transport):
+        """Answers hello, pong and ack, and streams nothing."""
+
+        def __init__(self, port, baud=115200):
+            self.port, self.out = port, b""
+
+        def read(self, timeout):
+            out, self.out = self.out, b""
+            if not out:
+                time.sleep(min(timeout, 0.01))
+            return out
+
+        def write(self, data):
+            for m in link.Decoder("either").feed(data):
+                if m.name == "ping":
+                    self.out += link.encode("hello", {"robot": "motor-rig", "board": "stm32f407",
+                                                      "firmware": "x", "protocol": 1, "serial": 1})
+                else:
+                    self.out += link.encode("ack", {"cmd_id": link.CATALOG[m.name].msg_id,
+                                                    "cmd_seq": m.seq, "status": "ok"})
+
+        def close(self):
+            pass
+
+    register_transport("silent", SilentRig)
+    try:
+        t0 = time.monotonic()
+        with pytest.raises(UserError, match=r"no motor_sample from silent:rig for 0.5 s \(--timeout\)"):
+            run_experiment("silent:rig", tmp_path / "r", protocol_name="quick", timeout_s=0.5,
+                           progress=lambda s: None)
+        assert time.monotonic() - t0 < 5
+    finally:
+        TRANSPORTS.pop("silent")
+    assert not (tmp_path / "r").exists() and list(tmp_path.iterdir()) == []
+
+
+def test_sim_fast_with_nobody_reading_ends_and_signals_finish_the_sidecar(tmp_path):
+    import signal
+    import subprocess
+    import sys
+
+    from conftest import RUN_DIR
+
+    cap = tmp_path / "x.bin"
+    t0 = time.monotonic()
+    r = run_twr("sim", "twip", "--fast", "--duration", "20", "--capture", cap, timeout=60)
+    assert r.returncode == 0, r.stderr
+    assert time.monotonic() - t0 < 20  # 20 s of device time, nobody on the pty
+    truth = json.loads((tmp_path / "x.bin.json").read_text())
+    assert truth["t_s"] == pytest.approx(20.0) and truth["bytes_lost_on_wire"] > 0
+    cap2 = tmp_path / "y.bin"
+    proc = subprocess.Popen([sys.executable, "-m", "twr", "sim", "twip", "--fast", "--duration", "600",
+                             "--capture", str(cap2)], cwd=RUN_DIR, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    assert proc.stdout.readline().startswith("port: ")
+    deadline = time.monotonic() + 20
+    while (not cap2.exists() or cap2.stat().st_size < 100_000) and time.monotonic() < deadline:
+        time.sleep(0.02)  # wait for the capture to grow: the device is running
+    proc.send_signal(signal.SIGTERM)
+    proc.communicate(timeout=5)
+    assert proc.returncode == 0
+    truth = json.loads((tmp_path / "y.bin.json").read_text())
+    assert truth["bytes_written"] == cap2.stat().st_size and 0 < truth["t_s"] < 600
