@@ -71,19 +71,31 @@ def read_mcap(path: Path) -> Recording:
     for item in read_records(path):
         if not isinstance(item, tuple) or not item[1].topic.endswith("/imu_raw"):
             continue
-        d = json.loads(item[2].data)
-        rows.append((d["t_us"], d["ax"], d["ay"], d["az"], d["gx"], d["gy"], d["gz"]))
-        fs = (d["accel_fs_g"], d["gyro_fs_dps"])
+        try:
+            d = json.loads(item[2].data)
+            rows.append((d["t_us"], d["ax"], d["ay"], d["az"], d["gx"], d["gy"], d["gz"]))
+            fs = (d["accel_fs_g"], d["gyro_fs_dps"])
+            ka, kg = accel_si_per_count(fs[0]), gyro_si_per_count(fs[1])
+        except (ValueError, KeyError, TypeError):
+            raise UserError(f"{path}: an imu_raw message is not the twr catalog's (damaged, or "
+                            "another tool's log)") from None
     if not rows:
         raise UserError(f"{path}: no imu_raw channel; log a device that streams imu_raw "
                         "(`twr log PORT --out FILE.mcap`)")
     a = np.array(rows, float)
-    ka, kg = accel_si_per_count(fs[0]), gyro_si_per_count(fs[1])
     return Recording((a[:, 0] - a[0, 0]) / 1e6, a[:, 1:4] * ka, a[:, 4:7] * kg,
                      {"file": str(path), "format": "mcap", "accel_fs_g": fs[0], "gyro_fs_dps": fs[1]})
 
 
 def read_csv(path: Path, args=None) -> Recording:
+    try:
+        return _parse_csv(path, args)
+    except UnicodeDecodeError:
+        raise UserError(f"{path} is neither an MCAP log nor a text CSV (bytes that are not "
+                        "UTF-8 text)") from None
+
+
+def _parse_csv(path: Path, args=None) -> Recording:
     accel_unit = getattr(args, "accel_unit", "m/s2")
     gyro_unit = getattr(args, "gyro_unit", "rad/s")
     accel_fs = getattr(args, "accel_fs", None)

@@ -63,8 +63,13 @@ def read(path: Path, cpr: int = 1920, reverse: bool = False) -> Recording:
         rows = []
         for item in read_records(path):
             if isinstance(item, tuple) and item[1].topic.endswith("/motor_sample"):
-                d = json.loads(item[2].data)
-                rows.append((d["t_us"] / 1e6, d["duty"], d["current"], d["count"], d["supply_v"]))
+                try:
+                    d = json.loads(item[2].data)
+                    rows.append((d["t_us"] / 1e6, float(d["duty"]), float(d["current"]),
+                                 float(d["count"]), float(d["supply_v"])))
+                except (ValueError, KeyError, TypeError):
+                    raise UserError(f"{path}: a motor_sample message is not the twr catalog's "
+                                    "(damaged, or another tool's log)") from None
         if not rows:
             raise UserError(f"{path}: no motor_sample channel; log a motor rig "
                             "(`twr identify run PORT --out DIR` does it for you)")
@@ -80,6 +85,14 @@ def read(path: Path, cpr: int = 1920, reverse: bool = False) -> Recording:
 
 
 def _read_csv(path: Path, cpr: int) -> Recording:
+    try:
+        return _parse_csv(path, cpr)
+    except UnicodeDecodeError:
+        raise UserError(f"{path} is neither an MCAP log nor a text CSV (bytes that are not "
+                        "UTF-8 text)") from None
+
+
+def _parse_csv(path: Path, cpr: int) -> Recording:
     with open(path, newline="") as f:
         reader = csv.reader(f)
         try:

@@ -152,21 +152,26 @@ def decode_batch(buffer: bytes) -> BatchResult:
     lengths = ends - starts
     oversize = lengths > MAX_STUFFED
     keep = (lengths > 0) & ~oversize
+    over_starts, over_ends = starts[oversize], ends[oversize]
     starts, ends = starts[keep], ends[keep]
     status, found = _decode_spans(a, starts, ends)
+    # frames are ordered by the offset of their delimiter
+    found = {name: (ends[idx], rec) for name, (idx, rec) in found.items()}
 
-    # second pass: a whole frame at the end of each rejected span
+    # second pass: a whole frame at the end of each rejected or oversize span
     failed = np.flatnonzero(status != 0)
-    rescued = np.zeros(len(failed), dtype=bool)
+    f_starts = np.concatenate([starts[failed], over_starts])
+    f_ends = np.concatenate([ends[failed], over_ends])
+    rescued = np.zeros(len(f_ends), dtype=bool)
     for size in STUFFED_SIZES:
-        cand = failed[~rescued & (ends[failed] - starts[failed] > size)]
+        cand = np.flatnonzero(~rescued & (f_ends - f_starts > size))
         if not cand.size:
             continue
-        st2, found2 = _decode_spans(a, ends[cand] - size, ends[cand])
-        rescued[np.isin(failed, cand[st2 == 0])] = True
+        st2, found2 = _decode_spans(a, f_ends[cand] - size, f_ends[cand])
+        rescued[cand[st2 == 0]] = True
         for name, (idx, rec) in found2.items():
-            idx0, rec0 = found.get(name, (idx[:0], rec[:0]))
-            found[name] = (np.concatenate([idx0, cand[idx]]), np.concatenate([rec0, rec]))
+            pos0, rec0 = found.get(name, (idx[:0], rec[:0]))
+            found[name] = (np.concatenate([pos0, f_ends[cand[idx]]]), np.concatenate([rec0, rec]))
 
     stats = {"frames": 0, "by_message": {}, "crc_errors": int(np.count_nonzero(status == 1)),
              "framing_errors": int(np.count_nonzero(status == 2)),

@@ -17,12 +17,15 @@ _OUTCOME_KEY = {fr.CRC: "crc_errors", fr.FRAMING: "framing_errors",
 
 
 class _BinaryParser:
-    """Splits at 0x00, bounds the pending frame, decodes each COBS frame."""
+    """Splits at 0x00, bounds the pending frame, decodes each COBS frame.  A span longer
+    than any frame counts once as ``oversize``; only its last ``MAX_STUFFED`` bytes are kept,
+    where a whole frame glued to line noise may still end, so the result does not depend
+    on how the bytes were chunked (the batch decoder does the same)."""
 
     def __init__(self) -> None:
         self.errors = dict.fromkeys(_ERROR_KEYS, 0)
         self._pending = b""
-        self._skipping = False  # inside an oversize frame: drop until the next delimiter
+        self._overflowed = False  # the pending span already counted as oversize
 
     def feed(self, data: bytes, out: list) -> None:
         parts = data.split(b"\x00")
@@ -32,30 +35,35 @@ class _BinaryParser:
         errors = self.errors
         decode = fr.decode_frame
         for p in parts:
-            if self._skipping:
-                self._skipping = False
-                continue
+            overflowed, self._overflowed = self._overflowed, False
             if not p:
+                continue
+            if overflowed:
+                _rescue_tail(p, out)
                 continue
             msg = decode(p)
             if msg.__class__ is Message:
                 out.append(msg)
                 continue
             errors[_OUTCOME_KEY[msg]] += 1
-            # line noise with no delimiter after it glues itself to the front of the next
-            # frame: look for a whole frame at the end of the rejected bytes
-            for size in fr.STUFFED_SIZES:
-                if size >= len(p):
-                    break
-                msg = decode(p[-size:])
-                if msg.__class__ is Message:
-                    out.append(msg)
-                    break
+            _rescue_tail(p, out)
         if len(self._pending) > fr.MAX_STUFFED:
-            if not self._skipping:
+            if not self._overflowed:
                 errors["oversize"] += 1
-            self._pending = b""
-            self._skipping = True
+                self._overflowed = True
+            self._pending = self._pending[-fr.MAX_STUFFED:]
+
+
+def _rescue_tail(p: bytes, out: list) -> None:
+    """Line noise with no delimiter after it glues itself to the front of the next frame:
+    look for a whole frame at the end of the rejected bytes."""
+    for size in fr.STUFFED_SIZES:
+        if size >= len(p):
+            break
+        msg = fr.decode_frame(p[-size:])
+        if msg.__class__ is Message:
+            out.append(msg)
+            break
 
 
 class _TextParser:

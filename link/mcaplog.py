@@ -207,7 +207,7 @@ def read_records(path: Path, tolerant: bool = False) -> Iterator[tuple[Schema | 
                 rec = next(records)
             except StopIteration:
                 return
-            except (McapError, ValueError, EOFError, OSError, KeyError) as e:
+            except Exception as e:  # noqa: BLE001 — any parser error on untrusted bytes is damage
                 if tolerant:
                     return
                 raise UserError(f"{path} is cut short or damaged ({type(e).__name__}); "

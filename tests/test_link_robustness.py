@@ -185,10 +185,11 @@ def test_calibrate_live_gives_up_on_a_device_that_never_moves_or_vanishes(tmp_pa
 
 
 def test_identify_run_gives_up_when_the_rig_stops_streaming(tmp_path):
-    from twr import link
-    from twr.errors import UserError
     from twr.identify import run_experiment
     from twr.link.transport import TRANSPORTS, Transport, register_transport
+
+    from twr import link
+    from twr.errors import UserError
 
     class SilentRig(Transport):
         """Answers hello, pong and ack, and streams nothing."""

@@ -8,8 +8,6 @@ from importlib import metadata
 from pathlib import Path
 
 import numpy as np
-import pytest
-
 from conftest import ROOT, RUN_DIR, start_sim, stop_sim
 
 HEAVY = ("scipy", "numba", "matplotlib", "mcap")
