@@ -15,6 +15,9 @@ from twr.calibrate.mpu9250 import G, accel_si_per_count, gyro_si_per_count
 
 IMUCAL = SHARED_DATA / "imucal"
 
+# one worker: the virtual IMU's sessions and fits are computed once per worker (imu_sessions' cache)
+pytestmark = pytest.mark.xdist_group("imu")
+
 
 @pytest.mark.parametrize("seed", [0, 1, 2, 3])
 def test_multiposition_recovers_the_true_sensor_errors(seed):

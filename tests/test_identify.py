@@ -11,6 +11,9 @@ from twr.identify import analysis, fit
 from twr.identify.datasheet import Datasheet
 from twr.sim_devices.motor import MotorParams
 
+# one worker: the virtual rig's recordings are simulated once per worker (motor_sessions' cache)
+pytestmark = pytest.mark.xdist_group("rig")
+
 
 def _truth(p: MotorParams) -> dict:
     return {"B_M": p.B_M, "J_M": p.J_M, "T_i": p.T_c, "C_M": p.C_M}
