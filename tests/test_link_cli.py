@@ -1,31 +1,17 @@
 """`twr info`, `twr ports` and `twr bt setup` against virtual devices on real ports."""
 
 import json
-import signal
-import subprocess
-import sys
 
 import serial
-from conftest import RUN_DIR, run_twr
-
-
-def _sim(*args):
-    proc = subprocess.Popen([sys.executable, "-m", "twr", "sim", *map(str, args)], cwd=RUN_DIR,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    return proc, proc.stdout.readline().split(" ", 1)[1].strip()
-
-
-def _stop(proc):
-    proc.send_signal(signal.SIGTERM)
-    proc.communicate(timeout=10)
+from conftest import run_twr, start_sim, stop_sim
 
 
 def test_info_identifies_the_due_robot_and_its_rates():
-    sim, port = _sim("twmr", "--seed", "2")
+    sim, port = start_sim("twmr", "--seed", "2")
     try:
         r = run_twr("info", port, "--json", "--seconds", "2")
     finally:
-        _stop(sim)
+        stop_sim(sim)
     assert r.returncode == 0, r.stderr
     info = json.loads(r.stdout)
     assert info["hello"]["robot"] == "twmr" and info["hello"]["board"] == "arduino-due"
@@ -52,7 +38,7 @@ def test_ports_marks_bluetooth_ones(monkeypatch):
 
 
 def test_bt_setup_configures_an_hc05_and_verifies_it():
-    sim, port = _sim("twip", "--hc05", "--at")
+    sim, port = start_sim("twip", "--hc05", "--at")
     try:
         r = run_twr("bt", "setup", port, "--name", "TWIP-07", "--baud", "57600", "--pin", "2468")
         assert r.returncode == 0, r.stderr
@@ -62,15 +48,15 @@ def test_bt_setup_configures_an_hc05_and_verifies_it():
             back = s.read(80)
         assert back == b"+UART:57600,0,0\r\nOK\r\n+PSWD:2468\r\nOK\r\n+NAME:TWIP-07\r\nOK\r\n"
     finally:
-        _stop(sim)
+        stop_sim(sim)
 
 
 def test_bt_setup_says_how_to_enter_at_mode():
-    sim, port = _sim("twip", "--hc05")  # data mode: the module does not answer AT
+    sim, port = start_sim("twip", "--hc05")  # data mode: the module does not answer AT
     try:
         r = run_twr("bt", "setup", port, "--name", "X")
     finally:
-        _stop(sim)
+        stop_sim(sim)
     assert r.returncode == 2 and r.stderr.count("\n") == 1
     assert "not in AT mode" in r.stderr and "KEY" in r.stderr
     r = run_twr("bt", "setup", port, "--name", "X", "--pin", "12ab")

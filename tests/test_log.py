@@ -2,60 +2,32 @@
 
 import json
 import shutil
-import signal
 import subprocess
 import sys
 import time
 from pathlib import Path
 
 import pytest
-from conftest import ROOT, RUN_DIR, run_twr
+from conftest import ROOT, RUN_DIR, mcap_messages, run_twr, start_sim, stop_sim
 from mcap.reader import make_reader
 from twr.sim_devices.device import DEFAULT_RATES
 
 from twr import link
 
 
-def _sim(*args):
-    proc = subprocess.Popen([sys.executable, "-m", "twr", "sim", *map(str, args)], cwd=RUN_DIR,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    line = proc.stdout.readline()
-    assert line.startswith("port: "), proc.stderr.read()
-    return proc, line.split(" ", 1)[1].strip()
-
-
-def _stop(proc):
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGTERM)
-    _, err = proc.communicate(timeout=15)
-    return err
-
-
-def _channels(path: Path) -> dict:
-    """topic -> list of (log_time, publish_time, decoded json or raw bytes)."""
-    out = {}
-    with open(path, "rb") as f:
-        reader = make_reader(f)
-        assert reader.get_summary() is not None  # a finished file with its summary
-        for schema, channel, msg in reader.iter_messages():
-            body = msg.data if channel.message_encoding != "json" else json.loads(msg.data)
-            out.setdefault(channel.topic, []).append((msg.log_time, msg.publish_time, body))
-    return out
-
-
 def test_log_over_a_pty_keeps_every_message_at_the_task_rates(tmp_path):
     cap, out = tmp_path / "sent.bin", tmp_path / "twip.mcap"
-    sim, port = _sim("twip", "--seed", "5", "--capture", cap)
+    sim, port = start_sim("twip", "--seed", "5", "--capture", cap)
     try:
         r = run_twr("log", port, "--out", out, "--duration", "6", "--json")
     finally:
-        _stop(sim)
+        stop_sim(sim)
     assert r.returncode == 0, r.stderr
     summary = json.loads(r.stdout)
     assert summary["robot"] == "twip" and summary["crc_errors"] == summary["lost"] == 0
     truth = json.loads(Path(str(cap) + ".json").read_text())
     assert truth["bytes_lost_on_wire"] == 0
-    ch = _channels(out)
+    ch = mcap_messages(out)
     raw = b"".join(body for _, _, body in ch["/twip/raw"])
     # every byte the device sent from the moment the port was opened (opening a serial
     # port flushes what was queued before), in order
@@ -106,12 +78,12 @@ def test_second_reader_typescript_mcap_core(tmp_path):
 
 def test_logger_error_counters_equal_the_devices_ground_truth(tmp_path):
     cap, out = tmp_path / "sent.bin", tmp_path / "faulty.mcap"
-    sim, port = _sim("twip", "--boot-on-open", "--seed", "8", "--capture", cap, "--flip-bits", "0.0004",
+    sim, port = start_sim("twip", "--boot-on-open", "--seed", "8", "--capture", cap, "--flip-bits", "0.0004",
                      "--drop-bytes", "0.0005", "--burst-loss", "0.005", "--duration", "5")
     try:
         r = run_twr("log", port, "--out", out, "--no-reconnect", "--json", "--duration", "30")
     finally:
-        _stop(sim)
+        stop_sim(sim)
     assert r.returncode == 0, r.stderr
     summary = json.loads(r.stdout)
     assert "went away" in summary["stopped"] and "went away" in r.stderr
@@ -121,21 +93,21 @@ def test_logger_error_counters_equal_the_devices_ground_truth(tmp_path):
     assert rx["lost"] > 10 and rx["crc_errors"] > 5
     for key in ("frames", "lost", "crc_errors", "framing_errors", "by_message"):
         assert summary[key] == rx[key], key
-    _channels(out)  # the file was finished although the device vanished
+    mcap_messages(out)  # the file was finished although the device vanished
 
 
 def test_tcp_disconnect_gives_one_gap_and_no_duplicate(tmp_path):
     out = tmp_path / "tcp.mcap"
-    sim, port = _sim("motor-rig", "--tcp", ":0", "--disconnect-at", "2.0")
+    sim, port = start_sim("motor-rig", "--tcp", ":0", "--disconnect-at", "2.0")
     try:
         r = run_twr("log", port, "--out", out, "--duration", "5", "--json")
     finally:
-        _stop(sim)
+        stop_sim(sim)
     assert r.returncode == 0, r.stderr
     s = json.loads(r.stdout)
     assert s["reconnects"] == 1 and len(s["gaps"]) == 1 and s["duplicates"] == 0
     assert s["gaps"][0]["end_s"] - s["gaps"][0]["start_s"] < 1.0
-    seqs = [b["seq"] for _, _, b in _channels(out)["/motor-rig/motor_sample"]]
+    seqs = [b["seq"] for _, _, b in mcap_messages(out)["/motor-rig/motor_sample"]]
     assert all(b > a for a, b in zip(seqs, seqs[1:]))  # strictly increasing: none twice
     assert s["lost"] == s["lost_by_message"].get("motor_sample", 0) + sum(
         v for k, v in s["lost_by_message"].items() if k != "motor_sample")
@@ -153,7 +125,7 @@ def test_sigkill_then_recover_keeps_all_but_the_last_second(tmp_path):
     assert r.returncode == 2 and "twr recover" in r.stderr and r.stderr.count("\n") == 1
     r = run_twr("recover", out, "--out", fixed)
     assert r.returncode == 0, r.stderr
-    ch = _channels(fixed)
+    ch = mcap_messages(fixed)
     last_ns = max(lt for lt, _, _ in ch["/twip/imu_raw"])
     assert (killed_ns - last_ns) / 1e9 < 1.3  # at most the last second (+ scheduling slack)
     assert len(ch["/twip/imu_raw"]) > 200
@@ -183,11 +155,11 @@ def test_log_bad_input_is_one_line_and_leaves_nothing(tmp_path):
     assert r.returncode == 2 and r.stderr.count("\n") == 1 and "does not exist" in r.stderr
     r = run_twr("log", "sim:twip", "--out", tmp_path)
     assert r.returncode == 2 and "directory" in r.stderr
-    sim, port = _sim("twip")
+    sim, port = start_sim("twip")
     try:
         r = run_twr("log", port, "--out", out, "--baud", "9600")
     finally:
-        _stop(sim)
+        stop_sim(sim)
     assert r.returncode == 2 and r.stderr.count("\n") == 1
     assert "no valid frames in 3 s" in r.stderr and "--baud" in r.stderr and "9600" in r.stderr
     not_mcap = tmp_path / "notes.txt"
