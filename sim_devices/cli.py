@@ -53,9 +53,15 @@ def register(sub) -> None:
                    help="flip each bit with probability P")
     p.add_argument("--burst-loss", type=float, default=0.0, metavar="P",
                    help="start a burst of 2-19 lost frames before a frame with probability P")
-    p.add_argument("--disconnect-at", type=float, metavar="S",
+    p.add_argument("--disconnect-at", type=_times, metavar="S[,S…]",
                    help="at device time S [s] vanish (pty, slcan) or drop the TCP client and wait "
-                        "for the next one")
+                        "for the next one; several times separated by commas")
+    p.add_argument("--reset-at", type=_times, default=[], metavar="S[,S…]",
+                   help="at device time S [s] reset the firmware (its clock and frame counters "
+                        "restart, it says hello again); several times separated by commas")
+    p.add_argument("--stream-rate", action="append", default=[], metavar="MESSAGE=HZ",
+                   help="stream MESSAGE at HZ from the start, as set_stream_rate would "
+                        "(e.g. imu_raw=1000); repeat for several")
     p.add_argument("--garbage", type=float, default=0.0, metavar="S",
                    help="send S seconds of noise before the first frame, as a booting module does")
     p.add_argument("--boot-on-open", action="store_true",
@@ -71,11 +77,23 @@ def register(sub) -> None:
     p.set_defaults(func=cmd_sim)
 
 
+def _times(text: str) -> list[float]:
+    """``S`` or ``S,S,…``: non-negative finite device times [s]."""
+    import argparse
+
+    try:
+        out = [float(x) for x in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: give seconds, e.g. 900 or 900,1800") from None
+    if not all(math.isfinite(v) and v >= 0 for v in out):
+        raise argparse.ArgumentTypeError(f"{text!r}: times must be non-negative and finite")
+    return out
+
+
 def cmd_sim(args) -> int:
     if args.seed < 0:
         raise UserError(f"--seed {args.seed}: give a non-negative whole number")
-    for name, positive in (("duration", True), ("speed", True), ("garbage", False),
-                           ("disconnect_at", False)):
+    for name, positive in (("duration", True), ("speed", True), ("garbage", False)):
         v = getattr(args, name)
         if v is not None and not (math.isfinite(v) and (v > 0 if positive else v >= 0)):
             raise UserError(f"--{name.replace('_', '-')} {v:g}: give a "
@@ -96,6 +114,16 @@ def cmd_sim(args) -> int:
         raise UserError("--slope is an inclination in degrees; give a value in -30..30")
     device = Device(args.device, seed=args.seed, dialect=args.dialect, trajectory=args.trajectory,
                     disturbance=args.disturb, slope_deg=args.slope)
+    for item in args.stream_rate:
+        name, _, hz = item.partition("=")
+        try:
+            rate = float(hz)
+        except ValueError:
+            rate = -1.0
+        if name not in device.rates or not 0 <= rate <= 1000:
+            raise UserError(f"--stream-rate {item}: give MESSAGE=HZ with one of "
+                            f"{', '.join(device.rates)} and 0..1000 Hz")
+        device.rates[name] = rate
     faults = Faults(args.seed, args.drop_bytes, args.flip_bits, args.burst_loss, args.garbage)
     link = Link(device, faults, args.baud)
     hc05 = None
@@ -111,7 +139,7 @@ def cmd_sim(args) -> int:
     endpoint = _endpoint(args, device)
     truth = serve(link, endpoint, speed=args.speed, fast=args.fast, duration=args.duration,
                   capture=args.capture, disconnect_at=args.disconnect_at, hc05=hc05,
-                  boot_on_open=args.boot_on_open)
+                  boot_on_open=args.boot_on_open, reset_at=args.reset_at)
     sent = sum(truth["frames_sent"].values())
     intact = sum(truth["frames_intact"].values())
     print(f"twr sim: {args.device} stopped at t = {truth['t_s']:.3f} s: {sent} frames sent, "

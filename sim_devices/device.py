@@ -76,7 +76,9 @@ class Device:
         self._next = {name: 0.0 for name in self.rates}
         self.watchdog_s = watchdog_s
         self.serial = serial if serial is not None else 1000 + seed
-        self.t = 0.0
+        self.t = 0.0       # physics time [s]
+        self.boot_t = 0.0  # physics time of the last boot: the wire's clock starts there
+        self.resets = 0
         self.seq: Counter = Counter()
         self.sent: Counter = Counter()
         self.frames_dropped = 0  # TX buffer full (counted by the transport)
@@ -126,10 +128,21 @@ class Device:
 
     # ----------------------------------------------------------- output
     def emit(self, name: str, fields: dict) -> None:
-        frame = encode(name, fields, seq=self.seq[name], t_us=int(self.t * 1e6), dialect=self.dialect)
+        frame = encode(name, fields, seq=self.seq[name], t_us=int((self.t - self.boot_t) * 1e6),
+                       dialect=self.dialect)
         self.seq[name] = (self.seq[name] + 1) & 0xFFFF
         self.sent[name] += 1
         self._out.append((name, frame))
+
+    def reset(self) -> None:
+        """A reset of the microcontroller (brown-out, watchdog, the reset button): its clock
+        and frame counters restart, it forgets the PC and says hello with seq 0.  The
+        robot's physics go on."""
+        self.boot_t = self.t
+        self.resets += 1
+        self.seq.clear()
+        self._last_cmd = None
+        self.emit("hello", self.hello())
 
     def hello(self) -> dict:
         board = "arduino-due" if self.kind == "twmr" else "stm32f407"
@@ -371,7 +384,7 @@ class Device:
         out = {"device": self.kind, "seed": self.seed, "dialect": self.dialect, "t_s": self.t,
                "frames_sent": dict(self.sent), "imu": self.imu_model.as_dict(),
                "motor": {**self.motor_params.as_dict(), "shaft": "output"},
-               "watchdog_trips": self.watchdog_trips,
+               "watchdog_trips": self.watchdog_trips, "resets": self.resets,
                "disturbance_level": self.disturbance_level, "slope_deg": self.slope_deg}
         if self.kind == "twip":
             out["state"] = [float(v) for v in self.plant.x]

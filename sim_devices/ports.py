@@ -234,13 +234,30 @@ def write_sidecar(capture: Path, truth: dict) -> None:
     atomic_write(Path(str(capture) + ".json"), json.dumps(truth, indent=1).encode())
 
 
+def _delivered(ranges: list, offset: int, n: int) -> None:
+    """Note that ``n`` bytes from capture offset ``offset`` reached the reader."""
+    if n <= 0:
+        return
+    if ranges and ranges[-1][1] == offset:
+        ranges[-1][1] += n
+    else:
+        ranges.append([offset, offset + n])
+
+
 def serve(link: Link, endpoint=None, *, speed: float = 1.0, fast: bool = False,
           duration: float | None = None, capture: Path | None = None,
-          disconnect_at: float | None = None, hc05=None, boot_on_open: bool = False,
-          out=None) -> dict:
+          disconnect_at=None, hc05=None, boot_on_open: bool = False,
+          reset_at=(), out=None) -> dict:
     """Run the device on an endpoint (``sim_devices.endpoints``; None: no port at all)
-    until its duration ends, it is signalled, or ``disconnect_at`` ends a port that cannot
-    lose its client alone (a pty; a TCP listener drops the client and keeps serving)."""
+    until its duration ends, it is signalled, or ``disconnect_at`` (device time [s], one or a
+    list) ends a port that cannot
+    lose its client alone (a pty; a TCP listener drops the client and keeps serving).
+    ``reset_at``: device times [s] at which the firmware resets (:meth:`Device.reset`).
+    The truth's ``delivered`` lists the [start, end) byte ranges of the capture that
+    reached a reader (the rest was lost on the wire: nobody connected, nobody reading)."""
+    drops = sorted([disconnect_at] if isinstance(disconnect_at, (int, float)) else (disconnect_at or []))
+    resets = sorted(reset_at or ())
+    delivered: list[list[int]] = []
     out = out or sys.stdout
     stop = {"flag": False}
 
@@ -265,15 +282,20 @@ def serve(link: Link, endpoint=None, *, speed: float = 1.0, fast: bool = False,
             if duration is not None and dev_t >= duration - 1e-9:
                 rest = link.take()  # the UART finishes sending its TX buffer
                 if rest and endpoint is not None:
-                    lost_on_wire += endpoint.send(rest, block=True)
+                    lost = endpoint.send(rest, block=True)
+                    _delivered(delivered, written, len(rest) - lost)
+                    lost_on_wire += lost
                 if rest and cap:
                     cap.write(rest)
                 written += len(rest)
                 break
-            if disconnect_at is not None and dev_t >= disconnect_at:
+            if drops and dev_t >= drops[0]:
                 if endpoint is None or not endpoint.drop_client():
                     break
-                disconnect_at = None
+                drops.pop(0)
+            if resets and dev_t >= resets[0]:
+                link.device.reset()
+                resets.pop(0)
             if fast:
                 step = 0.05 if duration is None else min(0.05, duration - dev_t)
                 link.run(step, bounded=False)
@@ -300,6 +322,7 @@ def serve(link: Link, endpoint=None, *, speed: float = 1.0, fast: bool = False,
                     lost = endpoint.send(data, block=fast and reader)
                     reader = lost == 0
                     lost_on_wire += lost
+                    _delivered(delivered, written, len(data) - lost)
                 if cap:
                     cap.write(data)
                 written += len(data)
@@ -320,6 +343,7 @@ def serve(link: Link, endpoint=None, *, speed: float = 1.0, fast: bool = False,
         truth["bytes_written"] = written
         # bytes the wire lost because nobody read them in time (no client, full buffers)
         truth["bytes_lost_on_wire"] = lost_on_wire
+        truth["delivered"] = delivered
         if cap:
             cap.close()
             write_sidecar(capture, truth)
