@@ -274,6 +274,9 @@ def serve(link: Link, endpoint=None, *, speed: float = 1.0, fast: bool = False,
             while not endpoint.opened() and not stop["flag"]:
                 time.sleep(0.005)
             time.sleep(BOOT_DELAY_S)  # the device has not run yet: it boots now
+        # the host loop wakes every few ms; at --speed X that is X times as much device time,
+        # in which a real UART would have drained its ring buffer continuously
+        link.tx_buffer = max(link.tx_buffer, int(TX_BUFFER * speed))
         last = t_start = time.monotonic()
         tokens = 0.0  # byte budget of the wire (a UART: baud / 10 bytes per second)
         reader = True  # --fast: someone takes the bytes (the last send lost none)

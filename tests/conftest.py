@@ -10,11 +10,32 @@ SHARED_DATA = ROOT.parent / "shared" / "data"
 RUN_DIR = ROOT / "tests"  # where subprocesses run: no file of theirs lands in the checkout
 
 
-def run_twr(*args, timeout=120, env=None, cwd=RUN_DIR):
-    """Run the `twr` command the way a user does; returns the CompletedProcess (text)."""
-    cmd = [sys.executable, "-m", "twr", *map(str, args)]
-    return subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, cwd=cwd,
-                          env={**os.environ, "COLUMNS": "120", **(env or {})})
+def run_twr(*args, timeout=120, env=None, cwd=RUN_DIR, process=False):
+    """Run the `twr` command as a user types it: its exit status, stdout and stderr
+    (text), as a CompletedProcess.  In this process through ``twr.cli.main`` (the same
+    argument parsing and error mapping, without paying the imports again), or in a child
+    with ``process=True`` (signals, a console script, environment variables)."""
+    if process or env:
+        cmd = [sys.executable, "-m", "twr", *map(str, args)]
+        return subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, cwd=cwd,
+                              env={**os.environ, "COLUMNS": "120", **(env or {})})
+    import contextlib
+    import io
+
+    from twr.cli import main
+
+    out, err = io.StringIO(), io.StringIO()
+    old_columns = os.environ.get("COLUMNS")
+    os.environ["COLUMNS"] = "120"  # rich's table width, as in the child
+    try:
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+            rc = main([str(a) for a in args])
+    finally:
+        if old_columns is None:
+            os.environ.pop("COLUMNS", None)
+        else:
+            os.environ["COLUMNS"] = old_columns
+    return subprocess.CompletedProcess(["twr", *map(str, args)], rc, out.getvalue(), err.getvalue())
 
 
 @pytest.fixture

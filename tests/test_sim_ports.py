@@ -101,7 +101,8 @@ def test_tcp_serves_a_new_client_after_disconnect_at():
         names = []
         for client in range(2):  # the device drops the first client at 1.5 s; the second stays
             port = serial.serial_for_url(url, timeout=0.05)
-            dec, got, end = link.Decoder(), [], time.monotonic() + 4
+            # a deadline, not a duration: the second client leaves as soon as it is greeted
+            dec, got, end = link.Decoder(), [], time.monotonic() + (4 if client == 0 else 15)
             try:
                 while time.monotonic() < end:
                     got += dec.feed(port.read(4096))
@@ -114,7 +115,7 @@ def test_tcp_serves_a_new_client_after_disconnect_at():
             names.append([m.name for m in got])
             # a client that joins mid-stream may see the tail of one frame, nothing worse
             assert dec.stats["crc_errors"] == 0 and dec.stats["framing_errors"] <= 1
-        assert "hello" in names[1]  # a new client is greeted
+        assert "hello" in names[1], (names[0][-5:], names[1][:5], len(names[0]), len(names[1]))  # a new client is greeted
         assert names[0].count("motor_sample") > 50 and names[1].count("motor_sample") > 20
     finally:
         proc.send_signal(signal.SIGTERM)

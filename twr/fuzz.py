@@ -7,7 +7,11 @@ Targets and what each must never do:
 ``decoder``   the streaming decoder, every dialect, bytes in any chunking: raise, or return
               a message that does not re-encode to itself, or miscount (frames = Σ by_message).
 ``sent``      frames of real messages, then damage a noisy link does (up to 3 flipped bits a
-              frame, dropped bytes, line noise between frames): return a message not sent.
+              frame, a dropped byte in a binary frame, line noise between frames): return a
+              message not sent.  A CRC-16 catches every error of up to 3 bits; a binary
+              frame's fixed length catches every dropped byte; a dropped byte in a *text*
+              line shifts the rest of it and passes the CRC-16 once in 65,536 (this target
+              found such a line in a 10-minute run), so it is not part of this contract.
 ``batch``     the vectorised binary decoder against the streaming one on the same bytes:
               raise, or disagree.
 ``commands``  the virtual firmware's command input (either dialect) and the 10 ms of
@@ -96,7 +100,7 @@ def _sent_stream(data: bytes) -> tuple[bytes, set]:
         if action < 0.3:
             for _ in range(rng.randint(1, 3)):
                 frame[rng.randrange(len(frame))] ^= 1 << rng.randrange(8)
-        elif action < 0.5:
+        elif action < 0.5 and dialect == "binary":
             del frame[rng.randrange(len(frame))]
         elif action < 0.6:  # line noise, with no delimiter of either dialect in it
             out += bytes(rng.choice(b"\x01\x7f\xfe\x55\xaa#!") for _ in range(rng.randint(1, 12)))
