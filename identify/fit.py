@@ -168,6 +168,11 @@ def simulate(t: np.ndarray, v: np.ndarray, m: Motor, J: float, omega0: float, th
              t_step: float, v_before: float) -> np.ndarray:
     """Angle at the times ``t`` for the quasi-static model, the voltage changing from
     ``v_before`` to ``v`` at ``t_step`` (sample-and-hold of the duty in between samples)."""
+    return _simulate(np.asarray(t, float), np.asarray(v, float), m.K_T, m.K_E, m.R, m.B, m.T_i,
+                     m.C, J, omega0, theta0, t_step, v_before, SUBSTEP_S)
+
+
+def _simulate_py(t, v, K_T, K_E, R, B, T_i, C, J, omega0, theta0, t_step, v_before, substep):
     out = np.empty(len(t))
     w, th = omega0, theta0
     tt = t[0]
@@ -175,16 +180,16 @@ def simulate(t: np.ndarray, v: np.ndarray, m: Motor, J: float, omega0: float, th
     for k in range(1, len(t)):
         end = t[k]
         while tt < end - 1e-12:
-            h = min(SUBSTEP_S, end - tt)
+            h = min(substep, end - tt)
             if tt < t_step < tt + h:
                 h = t_step - tt
             volt = v_before if tt < t_step else v[k]
-            drive = m.K_T * (volt - m.K_E * w) / m.R
-            if w == 0.0 and abs(drive) <= m.T_i:
+            drive = K_T * (volt - K_E * w) / R
+            if w == 0.0 and abs(drive) <= T_i:
                 tt += h
                 continue
             s = math.copysign(1.0, w if w != 0.0 else drive)
-            acc = (drive - m.B * w - s * (m.T_i + m.C * w * w)) / J
+            acc = (drive - B * w - s * (T_i + C * w * w)) / J
             w_new = w + h * acc
             if w != 0.0 and (w_new > 0) != (w > 0):
                 w_new = 0.0
@@ -193,6 +198,16 @@ def simulate(t: np.ndarray, v: np.ndarray, m: Motor, J: float, omega0: float, th
             tt += h
         out[k] = th
     return out
+
+
+try:  # the output-error fits call this thousands of times: compiled when numba is installed
+    import numba
+
+    _simulate = numba.njit(cache=True)(_simulate_py)
+    SIM_BACKEND = "numba"
+except ImportError:  # pragma: no cover - depends on the environment
+    _simulate = _simulate_py
+    SIM_BACKEND = "python"
 
 
 def _window(rec: Recording, k: int, seconds: float) -> slice:

@@ -144,3 +144,16 @@ def test_identify_bad_input_is_one_line_and_leaves_no_report(tmp_path, kind, exp
     assert r.returncode == 2 and [x for x in lines if "error" in x] == lines[-1:], r.stderr
     assert expect in r.stderr
     assert not (tmp_path / "rep").exists() and not list(tmp_path.glob(".rep*"))
+
+
+def test_the_compiled_model_simulation_gives_the_python_numbers():
+    """The output-error fits run `simulate` thousands of times: compiled with numba when it
+    is installed (the suite installs it), to the same numbers as the Python loop."""
+    pytest.importorskip("numba", reason="numba is in the test extra; without it there is one path")
+    m = fit.Motor(0.1653, 0.2996, 3.4, 5.85e-4, 0.028, -8.3e-6)
+    t = np.arange(0, 0.6, 0.01)
+    for v, w0, step in ((6.0, 0.0, 0.003), (0.0, 20.0, 0.007), (-9.0, 5.0, 0.0)):
+        volts = np.full(len(t), v)
+        py = fit._simulate_py(t, volts, m.K_T, m.K_E, m.R, m.B, m.T_i, m.C, 1e-3, w0, 0.1, step, 2.0,
+                              fit.SUBSTEP_S)
+        assert np.array_equal(fit.simulate(t, volts, m, 1e-3, w0, 0.1, step, 2.0), py)
