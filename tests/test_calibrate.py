@@ -3,6 +3,7 @@
 import json
 import math
 import shutil
+import stat
 import subprocess
 
 import numpy as np
@@ -75,6 +76,11 @@ def test_twr_calibrate_imu_on_a_csv_in_counts_writes_the_model_and_the_report(tm
     assert np.allclose(counts.scale, true.accel.scale, rtol=5e-4)
     assert np.allclose(counts.bias, true.accel.bias, atol=2.0)  # counts
     assert {p.name for p in rep.iterdir()} >= {"signals.png", "residuals.png", "allan.png", "summary.md"}
+    # the modes of an ordinary write (0644 and 0755 under the usual umask), not mkstemp's 0600
+    from twr.files import DIR_MODE, FILE_MODE
+
+    assert stat.S_IMODE(out.stat().st_mode) == FILE_MODE and stat.S_IMODE(rep.stat().st_mode) == DIR_MODE
+    assert {stat.S_IMODE(p.stat().st_mode) for p in rep.iterdir()} == {FILE_MODE}
     md = (rep / "summary.md").read_text()
     assert "\\|g\\| error RMS" in md and "angle random walk" in md
     # the 30 s initial still period gave the noise. The simulator samples white noise of
