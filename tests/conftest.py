@@ -78,3 +78,10 @@ def mcap_messages(path):
             body = msg.data if channel.message_encoding != "json" else json.loads(msg.data)
             out.setdefault(channel.topic, []).append((msg.log_time, msg.publish_time, body))
     return out
+
+
+def pytest_xdist_auto_num_workers(config):
+    """`-n auto`: one worker more than cores, since a third of the suite waits on devices
+    that run in real time (ptys, TCP, 10 s logs) rather than on the CPU (2 cores: 121 s
+    with 3 workers, 136 s with 2)."""
+    return (os.cpu_count() or 1) + 1
