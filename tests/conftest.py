@@ -43,6 +43,17 @@ def twr():
     return run_twr
 
 
+def loopback(port: int = 0) -> str:
+    """HOST:PORT on an address of its own in 127.0.0.0/8 (Linux answers on all of it), so a
+    client of one test that reconnects can never reach another test's TCP device."""
+    import random
+
+    if not sys.platform.startswith("linux"):
+        return f"127.0.0.1:{port}"
+    r = random.Random(os.urandom(8))
+    return f"127.{r.randrange(1, 255)}.{r.randrange(1, 255)}.{r.randrange(2, 255)}:{port}"
+
+
 def start_sim(*args, cwd=RUN_DIR):
     """`twr sim ARGS` in the background; returns (process, port) once it printed `port:`."""
     proc = subprocess.Popen([sys.executable, "-m", "twr", "sim", *map(str, args)], cwd=cwd,

@@ -5,7 +5,7 @@ import json
 import time
 
 import pytest
-from conftest import RUN_DIR, mcap_messages, run_twr, start_sim, stop_sim
+from conftest import RUN_DIR, loopback, mcap_messages, run_twr, start_sim, stop_sim
 from twr.link.session import Session
 
 
@@ -20,7 +20,7 @@ def test_log_over_tcp_keeps_the_rates_of_a_pty(tmp_path):
     """pyserial's socket:// reports in_waiting as 0 or 1: a reader trusting it fell behind
     (27 frames in 8 s); over TCP the rates must be those of the same device on a pty."""
     rates = {}
-    for where in (("--pty",), ("--tcp", "127.0.0.1:0")):
+    for where in (("--pty",), ("--tcp", loopback())):
         sim, port = start_sim("twip", "--seed", "3", *where)
         out = tmp_path / f"{where[0][2:]}.mcap"
         try:

@@ -8,7 +8,7 @@ import time
 from pathlib import Path
 
 import pytest
-from conftest import ROOT, RUN_DIR, mcap_messages, run_twr, start_sim, stop_sim
+from conftest import ROOT, RUN_DIR, loopback, mcap_messages, run_twr, start_sim, stop_sim
 from mcap.reader import make_reader
 from twr.sim_devices.device import DEFAULT_RATES
 
@@ -98,7 +98,7 @@ def test_logger_error_counters_equal_the_devices_ground_truth(tmp_path):
 
 def test_tcp_disconnect_gives_one_gap_and_no_duplicate(tmp_path):
     out = tmp_path / "tcp.mcap"
-    sim, port = start_sim("motor-rig", "--tcp", ":0", "--disconnect-at", "2.0")
+    sim, port = start_sim("motor-rig", "--tcp", loopback(), "--disconnect-at", "2.0")
     try:
         r = run_twr("log", port, "--out", out, "--duration", "5", "--json")
     finally:

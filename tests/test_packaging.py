@@ -8,7 +8,7 @@ from importlib import metadata
 from pathlib import Path
 
 import numpy as np
-from conftest import ROOT, RUN_DIR, start_sim, stop_sim
+from conftest import ROOT, RUN_DIR, loopback, start_sim, stop_sim
 
 HEAVY = ("scipy", "numba", "matplotlib", "mcap")
 
@@ -82,7 +82,7 @@ def test_help_ports_info_and_log_import_no_scientific_stack(tmp_path):
     assert "calibrate" in r.stdout and "identify" in r.stdout
     info, r = _probe("ports")
     assert info["rc"] == 0 and info["heavy"] == [], r.stderr
-    sim, port = start_sim("twip", "--tcp", "127.0.0.1:0")
+    sim, port = start_sim("twip", "--tcp", loopback())
     try:
         info, r = _probe("info", port, "--seconds", "0.5")
         assert info["rc"] == 0 and not set(info["heavy"]) & {"scipy", "numba", "matplotlib"}, r.stderr
@@ -102,7 +102,7 @@ def test_without_posix_terminals_twr_still_works_except_the_pty(tmp_path):
     cap.write_bytes(link.encode("encoders", {"left": 1, "right": 2}) * 3)
     info, r = _probe("decode", cap, "--json", hide=hide)
     assert info["rc"] == 0 and json.loads(r.stdout)["frames"] == 3, r.stderr
-    sim, port = start_sim("twip", "--tcp", "127.0.0.1:0")
+    sim, port = start_sim("twip", "--tcp", loopback())
     try:
         info, r = _probe("log", port, "--out", tmp_path / "x.mcap", "--duration", "1", "--json", hide=hide)
     finally:

@@ -8,7 +8,7 @@ import time
 
 import pytest
 import serial
-from conftest import RUN_DIR, run_twr
+from conftest import RUN_DIR, loopback, run_twr
 
 from twr import link
 
@@ -95,8 +95,8 @@ def test_sim_rejects_bad_options_in_one_line(tmp_path):
 
 
 def test_tcp_serves_a_new_client_after_disconnect_at():
-    proc, url = _start("motor-rig", "--tcp", "127.0.0.1:0", "--disconnect-at", "1.5")
-    assert url.startswith("socket://127.0.0.1:")
+    proc, url = _start("motor-rig", "--tcp", loopback(), "--disconnect-at", "1.5")
+    assert url.startswith("socket://127.")
     try:
         names = []
         for client in range(2):  # the device drops the first client at 1.5 s; the second stays
