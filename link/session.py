@@ -193,6 +193,7 @@ class Session:
         if m.seq == 0:
             self.clock.reset()  # a boot hello: the device clock restarted
         self.hello = dict(f)
+        self._handshake_bytes = bytearray()  # only a failed handshake needs them
 
     def _heartbeat(self) -> None:
         """A ping every ``heartbeat_s`` of host time, or of device time when the device runs
