@@ -79,19 +79,31 @@ class Imu:
         self._a_noise = ACCEL_NOISE_UG_RTHZ * 1e-6 * math.sqrt(BANDWIDTH_HZ) * lsb_a
         self._walk = gyro_bias_walk_dps_rths * lsb_g  # counts / sqrt(s)
         self.bias_drift = np.zeros(3)  # gyro bias random walk on top of the model [count]
+        # gyro and accelerometer as one 6-vector: (T K)⁻¹ block diagonal, biases, noise rms
+        self._inv = np.zeros((6, 6))
+        self._inv[:3, :3], self._inv[3:, 3:] = self._inv_g, self._inv_a
+        self._bias = np.concatenate([model.gyro.bias, model.accel.bias]).astype(float)
+        self._noise = np.repeat([self._g_noise, self._a_noise], 3)
+        self._x = np.zeros(6)
 
     def sample(self, omega_body: np.ndarray, specific_force: np.ndarray, dt: float = 0.0,
                average_over: int = 1) -> tuple[np.ndarray, np.ndarray]:
         """(gyro, accel) int16 counts; ``average_over`` reduces noise as a mean of n samples."""
-        if dt > 0:
-            self.bias_drift += self._walk * math.sqrt(dt) * self.rng.standard_normal(3)
         k = 1.0 / math.sqrt(max(1, average_over))
-        g = self._inv_g @ omega_body + self.model.gyro.bias + self.bias_drift
-        a = self._inv_a @ specific_force + self.model.accel.bias
-        g = g + k * self._g_noise * self.rng.standard_normal(3)
-        a = a + k * self._a_noise * self.rng.standard_normal(3)
-        return _int16(g), _int16(a)
+        # one draw for the walk and both noises: the same stream as three draws of 3
+        if dt > 0:
+            z = self.rng.standard_normal(9)
+            self.bias_drift += self._walk * math.sqrt(dt) * z[:3]
+            z = z[3:]
+        else:
+            z = self.rng.standard_normal(6)
+        x = self._x
+        x[:3], x[3:] = omega_body, specific_force
+        y = self._inv @ x + self._bias + k * self._noise * z
+        y[:3] += self.bias_drift
+        r = _int16(y)
+        return r[:3], r[3:]
 
 
 def _int16(x: np.ndarray) -> np.ndarray:
-    return np.clip(np.rint(x), -32768, 32767).astype(np.int16)
+    return np.rint(x).clip(-32768, 32767).astype(np.int16)

@@ -9,6 +9,7 @@ profile, so the rate starts and ends at zero as a hand's does.
 from __future__ import annotations
 
 import math
+from bisect import bisect_right
 
 import numpy as np
 
@@ -64,15 +65,18 @@ class CalibrationProgramme:
             t += hold
             q = nq
         self.end = t
+        self._t1 = [seg[2] for seg in self.segments]
+        self._still: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # truth of a held pose
 
     def done(self, t: float) -> bool:
         return t >= self.end
 
+    def _segment(self, t: float) -> int:
+        return min(bisect_right(self._t1, t), len(self.segments) - 1)
+
     def orientation(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """(quaternion sensor->earth, body rate [rad/s]) at time t."""
-        for kind, t0, t1, qa, qb in self.segments:
-            if t < t1:
-                break
+        kind, t0, t1, qa, qb = self.segments[self._segment(t)]
         if kind == "still" or t >= t1:
             return qb, np.zeros(3)
         rel = _qmul(np.array([qa[0], -qa[1], -qa[2], -qa[3]]), qb)
@@ -88,6 +92,13 @@ class CalibrationProgramme:
 
     def truth(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """(body rate [rad/s], specific force in the sensor frame [m/s²])."""
+        i = self._segment(t)
+        kind, _, t1, _, qb = self.segments[i]
+        if kind == "still" or t >= t1:
+            if i not in self._still:
+                self._still[i] = (np.zeros(3), _rot(qb).T @ np.array([0.0, 0.0, GRAVITY]))
+            omega, force = self._still[i]
+            return omega.copy(), force.copy()
         q, omega = self.orientation(t)
         return omega, _rot(q).T @ np.array([0.0, 0.0, GRAVITY])
 

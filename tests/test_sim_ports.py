@@ -11,6 +11,7 @@ import serial
 from conftest import RUN_DIR, loopback, run_twr
 
 from twr import link
+from twr.link.transport import Disconnected, SocketTransport
 
 
 def _start(*args):
@@ -100,16 +101,18 @@ def test_tcp_serves_a_new_client_after_disconnect_at():
     try:
         names = []
         for client in range(2):  # the device drops the first client at 1.5 s; the second stays
-            port = serial.serial_for_url(url, timeout=0.05)
+            # twr's socket transport, not pyserial's socket:// handler: that one empties the
+            # input once connected, and so throws away a greeting sent as the client joins
+            port = SocketTransport(url)
             # a deadline, not a duration: the second client leaves as soon as it is greeted
             dec, got, end = link.Decoder(), [], time.monotonic() + (4 if client == 0 else 15)
             try:
                 while time.monotonic() < end:
-                    got += dec.feed(port.read(4096))
+                    got += dec.feed(port.read(0.05))
                     n = sum(m.name == "motor_sample" for m in got)
                     if client == 1 and n > 50 and any(m.name == "hello" for m in got):
                         break
-            except serial.SerialException:  # the first client is dropped
+            except Disconnected:  # the first client is dropped
                 pass
             port.close()
             names.append([m.name for m in got])
