@@ -1,6 +1,7 @@
 import os
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -73,6 +74,19 @@ def stop_sim(proc, timeout=15):
         proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=timeout)
     return err
+
+
+def wait_for_flushes(path, flushes: int, proc=None, timeout: float = 30.0) -> None:
+    """Wait until the live log at ``path`` has grown ``flushes`` times (the logger flushes
+    a finished chunk each second): the readiness signal before a signal or a kill."""
+    end, sizes = time.monotonic() + timeout, set()
+    while len(sizes - {0}) < flushes:
+        if proc is not None and proc.poll() is not None:
+            raise AssertionError(f"the logger ended early: {proc.communicate()[1]}")
+        if time.monotonic() > end:
+            raise AssertionError(f"{path}: {len(sizes - {0})} of {flushes} flushes in {timeout} s")
+        sizes.add(path.stat().st_size if path.exists() else 0)
+        time.sleep(0.02)
 
 
 def mcap_messages(path):

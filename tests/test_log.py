@@ -8,7 +8,7 @@ import time
 from pathlib import Path
 
 import pytest
-from conftest import ROOT, RUN_DIR, loopback, mcap_messages, run_twr, start_sim, stop_sim
+from conftest import ROOT, RUN_DIR, loopback, mcap_messages, run_twr, start_sim, stop_sim, wait_for_flushes
 from mcap.reader import make_reader
 from twr.sim_devices.device import DEFAULT_RATES
 
@@ -117,7 +117,7 @@ def test_sigkill_then_recover_keeps_all_but_the_last_second(tmp_path):
     out, fixed = tmp_path / "killed.mcap", tmp_path / "fixed.mcap"
     proc = subprocess.Popen([sys.executable, "-m", "twr", "log", "sim:twip?seed=4", "--out", str(out),
                              "--quiet"], cwd=RUN_DIR, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-    time.sleep(4.5)
+    wait_for_flushes(out, 3, proc)
     killed_ns = time.time_ns()
     proc.kill()
     proc.communicate(timeout=10)

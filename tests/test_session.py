@@ -7,7 +7,7 @@ import time
 
 import numpy as np
 import pytest
-from conftest import RUN_DIR, run_twr
+from conftest import RUN_DIR, run_twr, wait_for_flushes
 from twr.link.clock import DeviceClock
 from twr.link.session import Session
 from twr.link.transport import Transport
@@ -102,7 +102,7 @@ def test_sigint_and_sigterm_finish_the_log(tmp_path):
         proc = subprocess.Popen([sys.executable, "-m", "twr", "log", "sim:twip", "--out", str(out),
                                  "--quiet"], cwd=RUN_DIR, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                 text=True)
-        time.sleep(2.5)
+        wait_for_flushes(out, 2, proc)
         proc.send_signal(sig)
         _, err = proc.communicate(timeout=15)
         assert proc.returncode == 0, err

@@ -1,6 +1,7 @@
 """`twr sim` on a real pseudo-terminal, opened with pyserial as a user would."""
 
 import json
+import re
 import signal
 import subprocess
 import sys
@@ -54,23 +55,36 @@ def test_pty_hello_stream_and_commands():
     assert "frames sent" in err
 
 
-def test_pty_pacing_matches_115200_baud():
+def test_pty_carries_no_more_than_115200_baud_in_device_time():
+    """The wire's rate judged in device time (the frames' t_us), which a loaded host can
+    only lower; the host-clock pacing figure is benchmarks/bench_pacing.py's."""
     proc, path = _start("twip", "--baud", "115200")
     try:
         with serial.Serial(path, 115200, timeout=0.05) as port:
             # ask for more than the UART can carry: imu_raw at 1 kHz is ~25 kB/s
             port.write(link.encode("set_stream_rate", {"msg_id": 0x03, "rate_hz": 1000.0}))
-            time.sleep(0.5)
-            port.reset_input_buffer()
-            t0 = time.monotonic()
-            n = 0
-            while time.monotonic() - t0 < 3.0:
-                n += len(port.read(8192))
-            rate = n / (time.monotonic() - t0)
+            dec, marks, first = link.Decoder(), [], None
+            n, end = 0, time.monotonic() + 20
+            while time.monotonic() < end and (len(marks) < 2 or marks[-1][1] - marks[0][1] < 2e6):
+                data = port.read(64)  # small reads: the byte count is known to 64 B at each mark
+                n += len(data)
+                for m in dec.feed(data):
+                    if m.name != "imu_raw":
+                        continue
+                    first = m.t_us if first is None else first
+                    # from 1 s on the TX ring is full (it fills in 0.18 s): its latency is
+                    # constant then, and cancels out
+                    if m.t_us - first > 1e6:
+                        marks.append((n, m.t_us))
     finally:
         proc.send_signal(signal.SIGTERM)
-        proc.communicate(timeout=10)
-    assert abs(rate - 11520) / 11520 < 0.05, rate
+        _, err = proc.communicate(timeout=10)
+    assert len(marks) >= 2 and marks[-1][1] - marks[0][1] >= 2e6, "under 2 s of device time in 20 s"
+    rate = (marks[-1][0] - marks[0][0]) / ((marks[-1][1] - marks[0][1]) / 1e6)
+    assert rate <= 11520 * 1.03, rate        # never faster than the UART
+    assert rate >= 11520 * 0.5, rate         # and not starved (the host can only slow it)
+    dropped = int(re.search(r"(\d+) dropped \(TX full\)", err).group(1))
+    assert dropped > 1000, err  # the firmware's TX ring overflows, as it would
 
 
 @pytest.mark.parametrize("faults", [(), ("--drop-bytes", "0.002", "--burst-loss", "0.01")])
