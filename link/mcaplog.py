@@ -25,7 +25,6 @@ from importlib import metadata as _md
 from pathlib import Path
 from typing import Iterator
 
-from mcap.exceptions import McapError
 from mcap.records import Channel, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
