@@ -16,6 +16,7 @@ from twr.files import MCAP_MAGIC, atomic_write, check_output_dir
 
 from .catalog import CATALOG
 from .decoder import Decoder
+from .prints import PRINT_DIALECTS, PrintParser, Sample, detect
 
 CHUNK = 1 << 16
 
@@ -26,8 +27,10 @@ def register(sub) -> None:
         description="Decode a file of raw bytes captured from a robot's port (either dialect) and "
                     "print the count of every message and every error counter.")
     p.add_argument("capture", type=Path, help="file of raw bytes as read from the serial port")
-    p.add_argument("--dialect", choices=("auto", "binary", "text"), default="auto",
-                   help="wire dialect; 'auto' locks onto the first valid frame or line (default)")
+    p.add_argument("--dialect", choices=("auto", "binary", "text", *PRINT_DIALECTS), default="auto",
+                   help="wire dialect: twr binary or text, or what a firmware prints (plotter: "
+                        "Arduino Serial Plotter, teleplot, jsonl); 'auto' locks onto the first "
+                        "valid frame, or finds the print dialect (default)")
     p.add_argument("--json", action="store_true",
                    help="print the counters as one JSON object instead of a table")
     p.add_argument("--csv", type=Path, metavar="DIR",
@@ -56,7 +59,12 @@ def cmd_decode(args) -> int:
     if args.csv is not None:
         check_output_dir(args.csv, "--csv")
     data = read_capture(args.capture)
-    dec = Decoder(args.dialect)
+    dialect = args.dialect
+    if dialect == "auto" and not Decoder().feed(data[:1 << 16]):
+        dialect = detect(data[:1 << 16]) or "auto"
+    if dialect in PRINT_DIALECTS:
+        return _decode_prints(args, data, dialect)
+    dec = Decoder(dialect)
     rows: dict[str, list] = {}
     keep = args.csv is not None
     for i in range(0, len(data), CHUNK):
@@ -81,6 +89,39 @@ def cmd_decode(args) -> int:
         print(json.dumps(stats, sort_keys=False))
     else:
         print_stats(stats, title=str(args.capture))
+    return 0
+
+
+def _decode_prints(args, data: bytes, dialect: str) -> int:
+    p = PrintParser(dialect)
+    rows: dict[str, list] = {}
+    for i in range(0, len(data), CHUNK):
+        for it in p.feed(data[i:i + CHUNK]):
+            if isinstance(it, Sample):
+                rows.setdefault(it.channel, []).append(it)
+    p.feed(b"\n")  # a last line without its newline is still a line
+    stats = p.stats.as_dict(dialect)
+    if not stats["samples"]:
+        raise UserError(f"{args.capture}: no {dialect} sample in {len(data)} bytes "
+                        f"({stats['malformed_lines']} malformed lines); try another --dialect")
+    if args.csv is not None:
+        args.csv.mkdir(parents=True, exist_ok=True)
+        for name, samples in rows.items():
+            cols = list(dict.fromkeys(k for s in samples for k in s.fields))
+            buf = io.StringIO()
+            w = csv.writer(buf, lineterminator="\n")
+            w.writerow(["t_us", *cols])
+            for s in samples:
+                w.writerow(["" if s.device_us is None else s.device_us,
+                            *("" if s.fields.get(c) is None else s.fields[c] for c in cols)])
+            atomic_write(args.csv / f"{name}.csv", buf.getvalue().encode())
+    if args.json:
+        print(json.dumps(stats))
+    else:
+        print(f"{args.capture} — {dialect} prints: {stats['samples']} samples on "
+              f"{len(rows)} channels ({', '.join(f'{k} {v}' for k, v in stats['by_message'].items())}), "
+              f"{stats['lines']} lines, {stats['malformed_lines']} malformed, "
+              f"{stats['console_lines']} console")
     return 0
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import sys
 from pathlib import Path
 
 from rich.console import Console
@@ -17,6 +18,8 @@ from .commands import message_table
 from .csvexport import export_csv
 from .logger import log_session
 from .mcaplog import check_mcap, recover
+from .prints import PRINT_DIALECTS
+from .streams import FOXGLOVE_DEFAULT, INSTALL_LIVE, PLOTJUGGLER_DEFAULT
 from .session import Session
 
 LIVE_REFRESH_HZ = 4
@@ -33,8 +36,20 @@ def register(sub) -> None:
     p.add_argument("--out", type=Path, required=True, metavar="FILE.mcap", help="log file to write")
     p.add_argument("--duration", type=float, metavar="S", help="stop after S seconds")
     p.add_argument("--baud", type=int, default=115200, help="serial baud rate (default 115200)")
-    p.add_argument("--dialect", choices=("auto", "binary", "text"), default="auto",
-                   help="wire dialect (default: detect)")
+    p.add_argument("--dialect", choices=("auto", "binary", "text", *PRINT_DIALECTS), default="auto",
+                   help="twr binary or text, or what a firmware prints: plotter (Arduino Serial "
+                        "Plotter), teleplot, jsonl (default: detect)")
+    p.add_argument("--robot", default="device", metavar="NAME",
+                   help="name of a device that prints (its channels are /NAME/...; default "
+                        "'device'); a twr firmware says its own name")
+    p.add_argument("--foxglove", nargs="?", const=FOXGLOVE_DEFAULT, metavar="[HOST:]PORT",
+                   help=f"serve the log live to Foxglove or Lichtblick over WebSocket (default "
+                        f"{FOXGLOVE_DEFAULT}; :0 picks a free port; needs {INSTALL_LIVE})")
+    p.add_argument("--plotjuggler", nargs="?", const=PLOTJUGGLER_DEFAULT, metavar="udp://HOST:PORT",
+                   help=f"send every message as a JSON datagram to PlotJuggler's UDP server "
+                        f"(default {PLOTJUGGLER_DEFAULT})")
+    p.add_argument("--plot", type=Path, metavar="FILE.png",
+                   help="when the log ends, draw its key signals (as `twr plot`) to FILE.png or .html")
     p.add_argument("--no-reconnect", action="store_true",
                    help="end the log when the device goes away instead of waiting for it")
     p.add_argument("--quiet", action="store_true", help="no live table and no summary table")
@@ -66,6 +81,10 @@ def register(sub) -> None:
 
 def cmd_log(args) -> int:
     check_output_file(args.out, overwrite=args.force)
+    if args.plot is not None:
+        from .plot import check_plot_path
+
+        check_plot_path(args.plot)
     if args.duration is not None and not (args.duration > 0 and math.isfinite(args.duration)):
         raise UserError(f"--duration {args.duration:g}: give a positive number of seconds")
     console = Console(stderr=True)
@@ -80,10 +99,17 @@ def cmd_log(args) -> int:
     try:
         summary = log_session(args.port, args.out, duration_s=args.duration, baud=args.baud,
                               dialect=args.dialect, reconnect=not args.no_reconnect,
+                              robot=args.robot, foxglove=args.foxglove,
+                              plotjuggler=args.plotjuggler,
                               on_second=on_second if live else None).to_dict()
     finally:
         if live:
             live.stop()
+    if args.plot is not None:
+        from .plot import plot_log
+
+        plot_log(args.out, args.plot)
+        print(f"twr log: plot written to {args.plot}", file=sys.stderr)
     if args.json:
         print(json.dumps(summary))
     elif not args.quiet:

@@ -19,7 +19,8 @@ from pathlib import Path
 from typing import Callable
 
 from .mcaplog import McapLog, toolkit_version
-from .session import Session
+from .prints import PRINT_DIALECTS, Sample
+from .session import PrintChunk, PrintsDetected, PrintSession, Session
 
 STATS_PERIOD_S = 1.0
 POLL_S = 0.05
@@ -59,32 +60,65 @@ class StopFlag:
 
 
 def log_session(port: str, out: Path, *, duration_s: float | None = None, baud: int = 115200,
-                dialect: str = "auto", reconnect: bool = True,
+                dialect: str = "auto", reconnect: bool = True, robot: str = "device",
+                foxglove: str | None = None, plotjuggler: str | None = None,
                 on_second: Callable[[Session, dict, float], None] | None = None,
                 stop: StopFlag | None = None) -> LogSummary:
     """Log ``port`` to ``out`` (MCAP) for ``duration_s`` seconds of host time (None: until
-    stopped).  ``on_second(session, rates_hz, elapsed_s)`` is called once a second (a live
-    table); ``stop`` ends the log early.  Raises UserError before creating ``out`` when the
-    device does not answer."""
+    stopped).  ``dialect``: auto, binary, text (twr) or a print dialect (plotter, teleplot,
+    jsonl; ``robot`` names such a device, which cannot say its name).  ``foxglove``
+    ("[HOST:]PORT") serves the log live over the Foxglove WebSocket protocol,
+    ``plotjuggler`` ("udp://HOST:PORT") sends it to PlotJuggler.
+    ``on_second(session, rates_hz, elapsed_s)`` is called once a second (a live table);
+    ``stop`` ends the log early.  Raises UserError before creating ``out`` when the device
+    does not answer or a stream cannot start."""
     stop = stop or StopFlag()
     main = threading.current_thread() is threading.main_thread()
     old = {s: signal.signal(s, stop) for s in (signal.SIGINT, signal.SIGTERM)} if main else {}
+    taps: list = []
     try:
-        return _log(port, Path(out), duration_s, baud, dialect, reconnect, on_second, stop)
+        from .streams import FoxgloveTap, PlotJugglerTap
+
+        if plotjuggler is not None:
+            taps.append(PlotJugglerTap(plotjuggler))
+        if foxglove is not None:
+            taps.append(FoxgloveTap(foxglove))
+        return _log(port, Path(out), duration_s, baud, dialect, reconnect, robot, taps,
+                    on_second, stop)
     finally:
+        for tap in taps:
+            tap.close()
         for s, h in old.items():
             signal.signal(s, h)
 
 
-def _log(port, out, duration_s, baud, dialect, reconnect, on_second, stop) -> LogSummary:
+def open_session(port: str, baud: int, dialect: str, reconnect: bool, robot: str):
+    """A twr :class:`Session`, or a :class:`PrintSession` for a firmware that prints
+    (asked for, or found by ``auto``); opened."""
+    if dialect in PRINT_DIALECTS:
+        session = PrintSession(port, dialect, robot=robot, baud=baud, reconnect=reconnect)
+        session.open()
+        return session
     session = Session(port, baud=baud, dialect=dialect, reconnect=reconnect)
-    hello = session.open()
+    try:
+        session.open()
+    except PrintsDetected as found:
+        session = PrintSession(port, found.dialect, robot=robot, baud=baud, reconnect=reconnect,
+                               transport=found.transport, initial=found.data)
+        session.open()
+    return session
+
+
+def _log(port, out, duration_s, baud, dialect, reconnect, robot, taps, on_second, stop) -> LogSummary:
+    session = open_session(port, baud, dialect, reconnect, robot)
+    hello = session.hello
     meta = {"port": port, "baud": baud, "dialect_requested": dialect,
+            "dialect": session.stats()["dialect"],
             "robot": hello["robot"], "board": hello["board"], "firmware": hello["firmware"],
             "protocol": hello["protocol"], "serial": hello["serial"],
             "toolkit": f"twr-toolkit {toolkit_version()}", "host": socket.gethostname(),
             "started_ns": time.time_ns()}
-    log = McapLog(out, hello["robot"], meta)
+    log = McapLog(out, hello["robot"], meta, taps=taps)
     t0 = time.monotonic()
     start_ns = time.time_ns()
     next_stats = t0 + STATS_PERIOD_S
@@ -103,11 +137,13 @@ def _log(port, out, duration_s, baud, dialect, reconnect, on_second, stop) -> Lo
                 reason = session.ended
                 break
             chunk = session.poll(POLL_S)
-            if chunk is not None:
+            if isinstance(chunk, PrintChunk):
+                _log_prints(log, chunk, session.clock.to_host_ns)
+            elif chunk is not None:
                 log.chunk(chunk, session.clock.to_host_ns)
             now = time.monotonic()
             if now >= next_stats:
-                counts = session.decoder.stats["by_message"]
+                counts = session.stats()["by_message"]
                 span = now - next_stats + STATS_PERIOD_S
                 rates = {k: (v - prev_counts.get(k, 0)) / span for k, v in counts.items()}
                 prev_counts = dict(counts)
@@ -123,7 +159,16 @@ def _log(port, out, duration_s, baud, dialect, reconnect, on_second, stop) -> Lo
             log.close()
             session.close()
     print(f"twr log: stopped: {reason}; {log.messages} messages in {out}", file=sys.stderr)
-    return _summary(session, out, start_ns, reason, log.messages)
+    return _summary(session, out, start_ns, reason, log.messages, taps)
+
+
+def _log_prints(log: McapLog, chunk: PrintChunk, to_host_ns) -> None:
+    log.raw(chunk.raw, chunk.host_ns)
+    for item, dev in zip(chunk.items, chunk.device_us):
+        if isinstance(item, Sample):
+            log.sample(item, dev, chunk.host_ns, chunk.host_ns if dev is None else to_host_ns(dev))
+        else:
+            log.console(item.text, item.malformed, chunk.host_ns)
 
 
 def stats_record(session: Session, rates: dict) -> dict:
@@ -133,8 +178,11 @@ def stats_record(session: Session, rates: dict) -> dict:
     return s
 
 
-def _summary(session: Session, out: Path, start_ns: int, reason: str, logged: int) -> LogSummary:
+def _summary(session: Session, out: Path, start_ns: int, reason: str, logged: int,
+             taps=()) -> LogSummary:
     s = session.stats()
+    for tap in taps:
+        s.update(tap.summary())
     span = max((time.time_ns() - start_ns) / 1e9, 1e-9)
     return LogSummary(
         out=str(out), port=session.port, robot=session.hello["robot"], stopped=reason,

@@ -53,6 +53,17 @@ STATS_SCHEMA = {
 }
 
 
+CONSOLE_SCHEMA = {
+    "$schema": "https://json-schema.org/draft/2020-12/schema",
+    "title": "twr.console",
+    "description": "a line the firmware printed that is not a sample",
+    "type": "object",
+    "properties": {"text": {"type": "string"},
+                   "malformed": {"type": "boolean",
+                                 "description": "a line of the dialect that did not parse"}},
+}
+
+
 def toolkit_version() -> str:
     try:
         return _md.version("twr-toolkit")
@@ -64,8 +75,10 @@ class McapLog:
     """``add(...)`` messages, ``raw(...)`` bytes, ``stats(...)``; ``tick(now_ns)`` flushes
     once a second; ``close()`` finishes the file (call it on every exit path)."""
 
-    def __init__(self, path: Path, robot: str, meta: dict, flush_s: float = FLUSH_S) -> None:
+    def __init__(self, path: Path, robot: str, meta: dict, flush_s: float = FLUSH_S,
+                 taps: tuple = ()) -> None:
         self.path = Path(path)
+        self.taps = tuple(taps)  # live streams (twr.link.streams): every channel and message
         self.robot = robot
         self._f = open(self.path, "wb")
         self._w = Writer(self._f, chunk_size=CHUNK_BYTES, compression=CompressionType.ZSTD)
@@ -76,9 +89,14 @@ class McapLog:
         self._last_flush: int | None = None
         self._raw = self._w.register_channel(f"/{robot}/raw", RAW_ENCODING, 0)
         self._raw_seq = 0
-        sid = self._w.register_schema("twr.link_stats", "jsonschema",
-                                      json.dumps(STATS_SCHEMA).encode())
+        stats_schema = json.dumps(STATS_SCHEMA).encode()
+        sid = self._w.register_schema("twr.link_stats", "jsonschema", stats_schema)
         self._stats = self._w.register_channel("/link/stats", "json", sid)
+        self._topics: dict[int, str] = {}
+        self._tap_channel("/link/stats", "twr.link_stats", stats_schema, {})
+        self._prints: dict[tuple, tuple[int, str]] = {}  # (channel, field set) -> (id, topic)
+        self._print_seq: dict[tuple, int] = {}
+        self._console: int | None = None
         self.messages = 0
         self.closed = False
 
@@ -86,18 +104,71 @@ class McapLog:
         cid = self._channels.get(name)
         if cid is None:
             m = CATALOG[name]
-            sid = self._w.register_schema(f"twr.{name}", "jsonschema",
-                                          json.dumps(m.json_schema()).encode())
-            cid = self._w.register_channel(f"/{self.robot}/{name}", "json", sid,
-                                           {"msg_id": f"0x{m.msg_id:02x}"})
+            schema = json.dumps(m.json_schema()).encode()
+            sid = self._w.register_schema(f"twr.{name}", "jsonschema", schema)
+            topic, meta = f"/{self.robot}/{name}", {"msg_id": f"0x{m.msg_id:02x}"}
+            cid = self._w.register_channel(topic, "json", sid, meta)
             self._channels[name] = cid
+            self._topics[cid] = topic
+            self._tap_channel(topic, f"twr.{name}", schema, meta)
         return cid
 
+    def _tap_channel(self, topic: str, schema_name: str, schema: bytes, meta: dict) -> None:
+        for tap in self.taps:
+            tap.channel(topic, schema_name, schema, meta)
+
     def add(self, msg, device_us: int, log_ns: int, publish_ns: int) -> None:
-        self._w.add_message(self._channel(msg.name), log_time=log_ns,
-                            data=to_json(msg, device_us), publish_time=publish_ns,
+        cid = self._channel(msg.name)
+        data = to_json(msg, device_us)
+        self._w.add_message(cid, log_time=log_ns, data=data, publish_time=publish_ns,
                             sequence=msg.seq)
         self.messages += 1
+        for tap in self.taps:
+            tap.message(self._topics[cid], data, publish_ns, device_us / 1e6, self.robot,
+                        msg.name, msg.fields)
+
+    # ---------------------------------------------------------------- printing firmware
+    def sample(self, s, device_us: int | None, log_ns: int, publish_ns: int) -> None:
+        """A :class:`~twr.link.prints.Sample` of a firmware that prints: its channel is
+        ``/<robot>/<channel>``, and a new field set opens a new one (``<channel>_2`` …)
+        with its own inferred schema."""
+        from .prints import sample_json, schema_of
+
+        key, schema = schema_of(self.robot, s)
+        entry = self._prints.get(key)
+        if entry is None:
+            n = 1 + sum(k[0] == s.channel for k in self._prints)
+            name = s.channel if n == 1 else f"{s.channel}_{n}"
+            topic = f"/{self.robot}/{name}"
+            data = json.dumps(schema).encode()
+            sid = self._w.register_schema(schema["title"] + ("" if n == 1 else f".{n}"),
+                                          "jsonschema", data)
+            meta = {"source": "print", **{f"unit:{k}": u for k, u in s.units.items()}}
+            entry = self._prints[key] = (self._w.register_channel(topic, "json", sid, meta), topic)
+            self._tap_channel(topic, schema["title"], data, meta)
+        seq = self._print_seq.get(key, 0)
+        self._print_seq[key] = seq + 1
+        data = sample_json(seq, s, device_us)
+        self._w.add_message(entry[0], log_time=log_ns, data=data, publish_time=publish_ns,
+                            sequence=seq & 0xFFFFFFFF)
+        self.messages += 1
+        for tap in self.taps:
+            tap.message(entry[1], data, publish_ns,
+                        (device_us if device_us is not None else log_ns / 1000) / 1e6,
+                        self.robot, entry[1].rsplit("/", 1)[1], s.fields)
+
+    def console(self, text: str, malformed: bool, log_ns: int) -> None:
+        """A line of text the firmware printed (``/<robot>/console``)."""
+        if self._console is None:
+            schema = json.dumps(CONSOLE_SCHEMA).encode()
+            sid = self._w.register_schema("twr.console", "jsonschema", schema)
+            self._console = self._w.register_channel(f"/{self.robot}/console", "json", sid)
+            self._tap_channel(f"/{self.robot}/console", "twr.console", schema, {})
+        data = json.dumps({"text": text, "malformed": malformed}, separators=(",", ":")).encode()
+        self._w.add_message(self._console, log_time=log_ns, data=data, publish_time=log_ns)
+        for tap in self.taps:
+            tap.message(f"/{self.robot}/console", data, log_ns, log_ns / 1e9, self.robot,
+                        "console", {"text": text})
 
     def chunk(self, chunk, to_host_ns) -> None:
         """A session's :class:`~link.session.Chunk`: its raw bytes and every message, with
@@ -112,8 +183,10 @@ class McapLog:
         self._raw_seq = (self._raw_seq + 1) & 0xFFFFFFFF
 
     def stats(self, stats: dict, log_ns: int) -> None:
-        self._w.add_message(self._stats, log_time=log_ns, publish_time=log_ns,
-                            data=json.dumps(stats, separators=(",", ":")).encode())
+        data = json.dumps(stats, separators=(",", ":")).encode()
+        self._w.add_message(self._stats, log_time=log_ns, publish_time=log_ns, data=data)
+        for tap in self.taps:
+            tap.message("/link/stats", data, log_ns, log_ns / 1e9, "link", "stats", stats)
 
     def tick(self, now_ns: int) -> None:
         if self._last_flush is None:

@@ -23,6 +23,7 @@ from .catalog import CATALOG, PROTOCOL_VERSION
 from .clock import DeviceClock
 from .decoder import Decoder
 from .frame import Message, encode
+from .prints import PRINT_DIALECTS, PrintParser, Sample, detect
 from .transport import Disconnected, Transport, open_transport
 
 HEARTBEAT_S = 0.2   # well inside the device's 500 ms watchdog
@@ -43,6 +44,16 @@ class Chunk:
     host_ns: int
     messages: list[Message] = field(default_factory=list)
     device_us: list[int] = field(default_factory=list)  # unwrapped device time per message
+
+
+class PrintsDetected(Exception):
+    """``open()`` with ``dialect="auto"`` found a firmware that prints text (Serial Plotter,
+    Teleplot, JSON lines) instead of speaking twr: carry on with a :class:`PrintSession`
+    on the same ``transport``, fed ``data`` first."""
+
+    def __init__(self, dialect: str, transport: Transport, data: bytes) -> None:
+        super().__init__(dialect)
+        self.dialect, self.transport, self.data = dialect, transport, data
 
 
 @dataclass
@@ -111,7 +122,18 @@ class Session:
                                 "check the cable or the Bluetooth pairing") from None
             if chunk is not None:
                 self._backlog.append(chunk)
+                self._check_prints(now - start)
         return self.hello
+
+    def _check_prints(self, waited_s: float) -> None:
+        """No twr frame yet, but lines of text: a firmware that prints (``auto`` only)."""
+        if self.dialect != "auto" or self.decoder.stats["frames"] or waited_s < DIALECT_LISTEN_S:
+            return
+        data = bytes(self._handshake_bytes)
+        found = detect(data) if data.count(b"\n") >= 4 else None
+        if found:
+            transport, self.transport = self.transport, None
+            raise PrintsDetected(found, transport, data)
 
     def _no_hello_message(self) -> str:
         s = self.decoder.stats
@@ -324,4 +346,139 @@ class Session:
             "link_state": self.link_state,
             "device_state": self.device_state,
         })
+        return s
+
+
+@dataclass
+class PrintChunk:
+    """Bytes read at once, when they arrived, and the samples and console lines in them."""
+
+    raw: bytes
+    host_ns: int
+    items: list = field(default_factory=list)        # prints.Sample | prints.Console
+    device_us: list = field(default_factory=list)    # per item: unwrapped firmware time or None
+
+
+class PrintSession:
+    """A firmware that prints lines (``plotter``, ``teleplot``, ``jsonl``): no handshake,
+    no commands; reconnects like :class:`Session`.  ``hello`` is made up from ``robot``."""
+
+    def __init__(self, port: str, dialect: str, *, robot: str = "device", baud: int = 115200,
+                 reconnect: bool = True, first_line_timeout_s: float = HELLO_TIMEOUT_S,
+                 transport: Transport | None = None, initial: bytes = b"",
+                 opener=open_transport) -> None:
+        if dialect not in PRINT_DIALECTS:
+            raise ValueError(f"{dialect!r} is not a print dialect")
+        self.port, self.baud, self.dialect, self.reconnect = port, baud, dialect, reconnect
+        self.timeout_s = first_line_timeout_s
+        self.parser = PrintParser(dialect)
+        self.clock = DeviceClock()
+        self.transport = transport
+        self._opener = opener
+        self._initial = initial
+        self.hello = {"robot": robot, "board": "unknown", "firmware": f"{dialect} prints",
+                      "protocol": None, "serial": ""}
+        self.gaps: list[Gap] = []
+        self.reconnects = 0
+        self.ended: str | None = None
+        self.last_frame_ns: int | None = None
+        self.device_state = None
+        self._backlog: list[PrintChunk] = []
+        self._retry = 0
+        self._retry_at = 0.0
+
+    def open(self) -> dict:
+        """Open the port (unless handed one) and wait for the first line.  Raises UserError."""
+        if self.transport is None:
+            self.transport = self._opener(self.port, self.baud)
+        if self._initial:
+            self._backlog.append(self._chunk(self._initial))
+            self._initial = b""
+        deadline = time.monotonic() + self.timeout_s
+        while not self.parser.stats.lines:
+            now = time.monotonic()
+            if now >= deadline:
+                self.close()
+                got = self.parser.stats.bytes
+                raise UserError(f"no {self.dialect} lines in {self.timeout_s:g} s on {self.port} at "
+                                f"{self.baud} baud ({got} bytes): check the baud rate (--baud), "
+                                "the --dialect and that the firmware prints")
+            try:
+                raw = self.transport.read(min(0.05, deadline - now))
+            except Disconnected as e:
+                self.close()
+                raise UserError(f"{self.port} went away before the first line ({e})") from None
+            if raw:
+                self._backlog.append(self._chunk(raw))
+        return self.hello
+
+    def _chunk(self, raw: bytes) -> PrintChunk:
+        now = time.time_ns()
+        items = self.parser.feed(raw)
+        chunk = PrintChunk(raw, now, items)
+        for it in items:
+            dev = None
+            if isinstance(it, Sample) and it.device_us is not None:
+                dev = self.clock.unwrap(max(0, it.device_us))
+                self.clock.arrival(dev, now)
+            chunk.device_us.append(dev)
+        if items:
+            self.last_frame_ns = now
+        return chunk
+
+    def poll(self, timeout: float = 0.05) -> PrintChunk | None:
+        if self._backlog:
+            return self._backlog.pop(0)
+        if self.ended:
+            time.sleep(timeout)
+            return None
+        if self.transport is None:
+            self._try_reconnect(timeout)
+            return None
+        try:
+            raw = self.transport.read(timeout)
+        except Disconnected as e:
+            self.close()
+            self.gaps.append(Gap(time.time_ns(), None, str(e)))
+            self.parser.reset_stream()
+            if not self.reconnect:
+                self.ended = f"the device went away ({e})"
+            self._retry, self._retry_at = 0, time.monotonic() + BACKOFF_S[0]
+            return None
+        return self._chunk(raw) if raw else None
+
+    def _try_reconnect(self, timeout: float) -> None:
+        wait = self._retry_at - time.monotonic()
+        if wait > 0:
+            time.sleep(min(wait, timeout))
+            return
+        try:
+            self.transport = self._opener(self.port, self.baud)
+        except UserError:
+            self._retry += 1
+            self._retry_at = time.monotonic() + BACKOFF_S[min(self._retry, len(BACKOFF_S) - 1)]
+            return
+        self.reconnects += 1
+        self.gaps[-1].end_ns = time.time_ns()
+
+    def close(self) -> None:
+        if self.transport is not None:
+            self.transport.close()
+            self.transport = None
+
+    @property
+    def link_state(self) -> str:
+        if self.ended:
+            return self.ended
+        if self.transport is None and self.gaps:
+            return f"disconnected — retrying (attempt {self._retry + 1})"
+        return "connected" if self.transport is not None else "not connected"
+
+    def stats(self) -> dict:
+        s = self.parser.stats.as_dict(self.dialect)
+        now = time.time_ns()
+        s.update({"reconnects": self.reconnects, "gaps": len(self.gaps), "rtt_ms": None,
+                  "rtt_min_ms": None, "link_state": self.link_state, "device_state": None,
+                  "age_s": None if self.last_frame_ns is None else (now - self.last_frame_ns) / 1e9,
+                  "clock_drift_ppm": 0.0, "device_resets": self.clock.resets})
         return s

@@ -8,6 +8,7 @@ from pathlib import Path
 
 from twr.errors import UserError
 from twr.files import check_output_file
+from twr.link.prints import PRINT_DIALECTS
 
 from .device import KINDS, Device
 from .hc05 import Hc05
@@ -32,8 +33,10 @@ def register(sub) -> None:
                    help="run without a port (with --capture: write a capture as fast as possible)")
     p.add_argument("--baud", type=int, default=115200,
                    help="UART rate [bit/s], 8N1; output is paced to baud/10 bytes per second")
-    p.add_argument("--dialect", choices=("binary", "text"),
-                   help="wire dialect (default: text for twmr, binary otherwise)")
+    p.add_argument("--dialect", choices=("binary", "text", *PRINT_DIALECTS),
+                   help="wire dialect: twr binary or text (default: text for twmr, binary "
+                        "otherwise), or a firmware that prints: plotter (Arduino Serial "
+                        "Plotter), teleplot, jsonl (it then answers no command)")
     p.add_argument("--trajectory", choices=("line", "circle", "lemniscate"), default="circle",
                    help="twmr reference trajectory (thesis 4.50-4.52)")
     p.add_argument("--disturb", type=float, default=0.0, metavar="F",

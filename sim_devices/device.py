@@ -9,6 +9,7 @@ reads of each tick are represented by one read with the noise of their mean.
 
 from __future__ import annotations
 
+import json
 import math
 from collections import Counter
 from dataclasses import replace
@@ -18,6 +19,7 @@ from twr.calibrate.mahony import Mahony
 from twr.calibrate.model import TriadCalibration
 from twr.link import Decoder, encode
 from twr.link.catalog import BY_ID, CATALOG
+from twr.link.prints import PRINT_DIALECTS
 
 from .imu import G, Imu, ImuErrorModel
 from .motor import COUNTS_PER_REV, CurrentSensor, MotorParams
@@ -45,6 +47,7 @@ TICK = 1e-3  # physics and accelerometer task period [s]
 # the motors instead of spinning the wheels against the floor.
 FALLEN_RAD = 0.9
 
+PLOTTER_MESSAGE = {"twip": "twip_state", "twmr": "twmr_pose", "motor-rig": "motor_sample"}
 DEFAULT_RATES = {  # Hz
     "twip": {"imu_raw": 100, "attitude": 20, "twip_state": 20, "encoders": 20, "motor": 20,
              "system": 10, "heartbeat": 1, "device_stats": 1},
@@ -128,11 +131,37 @@ class Device:
 
     # ----------------------------------------------------------- output
     def emit(self, name: str, fields: dict) -> None:
+        if self.dialect in PRINT_DIALECTS:
+            self._print(name, fields)
+            return
         frame = encode(name, fields, seq=self.seq[name], t_us=int((self.t - self.boot_t) * 1e6),
                        dialect=self.dialect)
         self.seq[name] = (self.seq[name] + 1) & 0xFFFF
         self.sent[name] += 1
         self._out.append((name, frame))
+
+    def _print(self, name: str, fields: dict) -> None:
+        """A firmware that prints instead of speaking twr (``--dialect plotter|teleplot|jsonl``):
+        it answers no command, and prints its key message (plotter), every number as a
+        Teleplot variable, or each message as a JSON line."""
+        if name in ("ack", "pong", "device_stats"):
+            return
+        t_ms = int(round((self.t - self.boot_t) * 1000))
+        if name == "hello":
+            if self.dialect == "teleplot":  # a boot banner: console text to Teleplot
+                self._out.append((name, f"{self.kind} firmware {fields['firmware']} booted\r\n".encode()))
+            return
+        nums = {k: v for k, v in fields.items() if isinstance(v, (int, float)) and not isinstance(v, bool)}
+        if self.dialect == "plotter":
+            if name != PLOTTER_MESSAGE[self.kind]:
+                return
+            line = " ".join([f"t_ms:{t_ms}"] + [f"{k}:{v:.6g}" for k, v in nums.items()])
+        elif self.dialect == "teleplot":
+            line = "\r\n".join(f">{name}.{k}:{t_ms}:{v:.6g}" for k, v in nums.items())
+        else:
+            line = json.dumps({"msg": name, "t_ms": t_ms, **fields}, separators=(",", ":"))
+        self.sent[name] += 1
+        self._out.append((name, (line + "\r\n").encode()))
 
     def reset(self) -> None:
         """A reset of the microcontroller (brown-out, watchdog, the reset button): its clock

@@ -22,6 +22,7 @@ COMMANDS = {
     "log": ("twr.link.logcmd", "log a live device to MCAP (survives disconnects, Ctrl-C and crashes)"),
     "recover": ("twr.link.logcmd", "rescue what is readable of a log cut short (SIGKILL, power loss)"),
     "export": ("twr.link.logcmd", "export an MCAP log to one CSV per channel"),
+    "plot": ("twr.link.plot", "draw a log's signals against device time (PNG or HTML)"),
     "info": ("twr.link.portcmds", "identify the device on a port and show one second of rates"),
     "ports": ("twr.link.portcmds", "list the serial ports found, Bluetooth ones marked"),
     "bt": ("twr.link.portcmds", "Bluetooth module set-up"),

@@ -1,0 +1,239 @@
+"""``twr plot``: a log's signals against device time, one panel per message (matplotlib).
+
+    plot_log(Path("run.mcap"), Path("run.png"))                       # the robot's key signals
+    plot_log(Path("run.mcap"), Path("run.html"), ["twip_state.x3", "/twip/attitude.pitch"],
+             t_from=2.0, t_to=8.0)
+
+A field is ``TOPIC.FIELD`` (``/twip/twip_state.x3``) or ``MESSAGE.FIELD`` (``twip_state.x3``).
+Time is the device's clock [s] (``t_us``); a channel without one (a firmware that prints no
+time stamp) is drawn against the host's receive time since the log began.
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import io
+import json
+import math
+from pathlib import Path
+
+from twr.errors import UserError
+from twr.files import atomic_write, check_output_file
+
+from .catalog import CATALOG
+from .mcaplog import check_mcap, read_records
+from .prints import TIME_KEYS
+
+COUNTS_PER_REV = 1920  # 64 CPR × 30:1, on the output shaft
+# the robot's key signals (message -> fields); "~" marks a derived series
+DEFAULTS = {
+    "twip": [("twip_state", ["x1", "x2"]), ("twip_state", ["x3", "x4"]), ("twip_state", ["sigma"]),
+             ("twip_state", ["u"])],
+    "twmr": [("twmr_pose", ["x", "x_d", "y", "y_d"]), ("twmr_pose", ["theta", "theta_d"]),
+             ("twmr_pose", ["~e_x", "~e_y", "~e_theta"])],
+    "motor-rig": [("motor_sample", ["duty"]), ("motor_sample", ["current"]),
+                  ("motor_sample", ["~speed"])],
+}
+DERIVED_UNITS = {"~e_x": "m", "~e_y": "m", "~e_theta": "rad", "~speed": "rad/s"}
+DERIVED_HELP = {"~e_x": "x_d − x", "~e_y": "y_d − y", "~e_theta": "θ_d − θ",
+                "~speed": "output shaft speed from count"}
+
+
+def check_plot_path(out: Path) -> None:
+    if out.suffix.lower() not in (".png", ".html"):
+        raise UserError(f"{out}: a plot is written as .png or .html; name it FILE.png or FILE.html")
+    check_output_file(out, "--out" if out.suffix else "--plot")
+
+
+def _load(path: Path) -> tuple[dict, dict, str | None]:
+    """{topic: {"t": [...], field: [...]}}, {topic: {field: unit}}, the robot."""
+    series: dict[str, dict] = {}
+    units: dict[str, dict] = {}
+    robot = None
+    first_ns = None
+    for item in read_records(path):
+        if not isinstance(item, tuple):
+            if item.name == "twr":
+                robot = item.metadata.get("robot", robot)
+            continue
+        schema, ch, msg = item
+        if ch.message_encoding != "json" or ch.topic == "/link/stats":
+            continue
+        first_ns = msg.log_time if first_ns is None else first_ns
+        doc = json.loads(msg.data)
+        s = series.get(ch.topic)
+        if s is None:
+            s = series[ch.topic] = {"t": []}
+            units[ch.topic] = _units(ch.topic, schema)
+        t_us = doc.pop("t_us", None)
+        doc.pop("seq", None)
+        s["t"].append(t_us / 1e6 if t_us is not None else (msg.log_time - first_ns) / 1e9)
+        n = len(s["t"])
+        for k, v in doc.items():
+            col = s.setdefault(k, [math.nan] * (n - 1))
+            col.append(float(v) if isinstance(v, (int, float)) and not isinstance(v, bool) else math.nan)
+        for k, col in s.items():
+            if len(col) < n:
+                col.append(math.nan)
+    return series, units, robot
+
+
+def _units(topic: str, schema) -> dict:
+    name = topic.rsplit("/", 1)[-1]
+    if name in CATALOG:
+        return {f.name: f.unit for f in CATALOG[name].fields}
+    out = {}
+    if schema is not None:
+        for k, p in json.loads(schema.data).get("properties", {}).items():
+            d = p.get("description", "")
+            if d.startswith("[") and d.endswith("]"):
+                out[k] = d[1:-1]
+    return out
+
+
+def _resolve(spec: str, series: dict) -> tuple[str, str]:
+    topic, dot, field = spec.rpartition(".")
+    if not dot or not topic or not field:
+        raise UserError(f"{spec}: name a field as TOPIC.FIELD, e.g. /twip/twip_state.x3 or twip_state.x3")
+    if topic not in series:
+        matches = [t for t in series if t.rsplit("/", 1)[-1] == topic.strip("/")]
+        if len(matches) != 1:
+            raise UserError(f"{spec}: no channel {topic} in the log; it has "
+                            f"{', '.join(sorted(series)) or 'no JSON channel'}")
+        topic = matches[0]
+    if field not in series[topic] and not field.startswith("~"):
+        fields = [k for k in series[topic] if k != "t"]
+        raise UserError(f"{spec}: {topic} has no field {field}; it has {', '.join(fields)}")
+    return topic, field
+
+
+def _derived(s: dict, field: str) -> list[float]:
+    import numpy as np
+
+    if field == "~speed":
+        t, c = np.asarray(s["t"]), np.asarray(s["count"])
+        return list(np.gradient(c, t) * 2 * np.pi / COUNTS_PER_REV) if len(t) > 1 else [math.nan] * len(t)
+    base = field[3:]
+    if base == "theta":
+        d = np.asarray(s["theta_d"]) - np.asarray(s["theta"])
+        return list(np.arctan2(np.sin(d), np.cos(d)))
+    return list(np.asarray(s[f"{base}_d"]) - np.asarray(s[base]))
+
+
+def plot_log(path: Path, out: Path, fields: list[str] | None = None, *, t_from: float | None = None,
+             t_to: float | None = None) -> int:
+    """Draw ``fields`` (or the robot's key signals) of the log at ``path`` to ``out`` (.png or
+    .html); returns the number of panels."""
+    check_mcap(path)
+    check_plot_path(out)
+    series, units, robot = _load(path)
+    if not series:
+        raise UserError(f"{path}: no JSON channel to plot")
+    panels: list[tuple[str, list[str]]] = []
+    if fields:
+        by_topic: dict[str, list[str]] = {}
+        for spec in fields:
+            topic, field = _resolve(spec, series)
+            by_topic.setdefault(topic, []).append(field)
+        panels = list(by_topic.items())
+    else:
+        for name, fs in DEFAULTS.get(robot or "", []):
+            topic = f"/{robot}/{name}"
+            if topic in series:
+                panels.append((topic, fs))
+        if not panels:  # a firmware that prints, or a robot we know no key signals of
+            chans = {t: [k for k in s if k != "t" and k not in TIME_KEYS] for t, s in series.items()
+                     if not t.endswith(("/console", "/raw"))}
+            chans = {t: fs for t, fs in chans.items() if fs}
+            if len(chans) == 1:  # one channel: a panel per field (their scales differ)
+                (t, fs), = chans.items()
+                panels = [(t, [f]) for f in fs[:8]]
+            else:
+                panels = [(t, fs[:6]) for t, fs in list(chans.items())[:8]]
+        if not panels:
+            raise UserError(f"{path}: none of the robot's key signals are in the log; name the "
+                            "fields to draw, e.g. `twr plot LOG.mcap twip_state.x3`")
+    png = _draw(path, panels, series, units, t_from, t_to)
+    if out.suffix.lower() == ".html":
+        atomic_write(out, _html(path, panels, png).encode())
+    else:
+        atomic_write(out, png)
+    return len(panels)
+
+
+def _draw(path: Path, panels, series, units, t_from, t_to) -> bytes:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    fig, axes = plt.subplots(len(panels), 1, figsize=(10, 2.3 * len(panels) + 0.8), sharex=True,
+                             squeeze=False)
+    for ax, (topic, fs) in zip(axes[:, 0], panels):
+        s = series[topic]
+        t = np.asarray(s["t"])
+        keep = np.ones(len(t), bool)
+        if t_from is not None:
+            keep &= t >= t_from
+        if t_to is not None:
+            keep &= t <= t_to
+        used = []
+        for f in fs:
+            y = np.asarray(_derived(s, f) if f.startswith("~") else s[f], float)
+            unit = DERIVED_UNITS.get(f) or units[topic].get(f, "")
+            label = (f"{f[1:]} ({DERIVED_HELP[f]})" if f.startswith("~") else f) + (f" [{unit}]" if unit else "")
+            ax.plot(t[keep], y[keep], lw=1.0, label=label)
+            used.append(unit)
+        distinct = list(dict.fromkeys(u for u in used if u and u != "-"))
+        ax.set_ylabel(", ".join(distinct))
+        ax.set_title(topic, loc="left", fontsize=9)
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="upper right", fontsize=8, ncol=min(len(fs), 4))
+        if not keep.any():
+            ax.text(0.5, 0.5, "no samples in this time range", transform=ax.transAxes, ha="center")
+    axes[-1, 0].set_xlabel("device time [s]")
+    fig.suptitle(str(path.name), fontsize=10)
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110)
+    plt.close(fig)
+    return buf.getvalue()
+
+
+def _html(path: Path, panels, png: bytes) -> str:
+    rows = "".join(f"<li><code>{html.escape(t)}</code>: {html.escape(', '.join(fs))}</li>" for t, fs in panels)
+    return (f"<!doctype html><html><head><meta charset='utf-8'><title>{html.escape(path.name)}</title>"
+            "<style>body{font-family:sans-serif;margin:2em;max-width:1200px}img{max-width:100%}</style>"
+            f"</head><body><h1>{html.escape(path.name)}</h1><ul>{rows}</ul>"
+            f"<img alt='signals against device time' src='data:image/png;base64,"
+            f"{base64.b64encode(png).decode()}'></body></html>")
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "plot", description="Draw fields of an MCAP log against device time, one panel per "
+                            "message (with no field: the robot's key signals).")
+    p.add_argument("log", type=Path, help="an .mcap written by `twr log`")
+    p.add_argument("fields", nargs="*", metavar="TOPIC.FIELD",
+                   help="fields to draw: /twip/twip_state.x3 or twip_state.x3 (default: the "
+                        "robot's key signals: twip x1..x4, sigma, u; twmr pose and tracking "
+                        "error; motor rig duty, current, speed)")
+    p.add_argument("--out", type=Path, metavar="FILE.png|FILE.html",
+                   help="where to draw (default: the log's name with .png)")
+    p.add_argument("--from", dest="t_from", type=float, metavar="S", help="from device time S [s]")
+    p.add_argument("--to", dest="t_to", type=float, metavar="S", help="to device time S [s]")
+    p.set_defaults(func=cmd_plot)
+
+
+def cmd_plot(args) -> int:
+    out = args.out or args.log.with_suffix(".png")
+    for flag, v in (("--from", args.t_from), ("--to", args.t_to)):
+        if v is not None and not math.isfinite(v):
+            raise UserError(f"{flag} {v}: give a time in seconds")
+    if args.t_from is not None and args.t_to is not None and args.t_to <= args.t_from:
+        raise UserError(f"--to {args.t_to:g} must be after --from {args.t_from:g}")
+    n = plot_log(args.log, out, args.fields or None, t_from=args.t_from, t_to=args.t_to)
+    print(f"twr plot: {n} panels written to {out}")
+    return 0
