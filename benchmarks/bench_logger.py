@@ -26,6 +26,7 @@ import resource
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from pathlib import Path
 
@@ -37,6 +38,7 @@ ROOT = Path(__file__).resolve().parent.parent
 from twr.link import logcmd, logger  # noqa: E402
 from twr.link.mcaplog import McapLog  # noqa: E402
 from twr.link.session import Session  # noqa: E402
+from twr.link.streams import INSTALL_LIVE  # noqa: E402
 from twr.link.transport import Transport  # noqa: E402
 from twr.sim_devices.ports import make_link  # noqa: E402
 
@@ -72,12 +74,61 @@ def twip_stream(n_messages: int) -> bytes:
     return bytes(out)
 
 
-def run_twr(data: bytes, path: Path, live: bool) -> tuple[float, float, int]:
-    """(wall s, cpu s, messages) for the whole stream through Session -> McapLog."""
+class FoxgloveViewer(threading.Thread):
+    """A viewer on the Foxglove stream: subscribes to every channel advertised and reads."""
+
+    def __init__(self, url: str) -> None:
+        super().__init__(daemon=True)
+        self.url = url
+        self.ready = threading.Event()
+        self.received = 0
+        self.stop = False
+
+    def run(self) -> None:
+        from websockets.sync.client import connect
+
+        subscribed: set[int] = set()
+        with connect(self.url, subprotocols=["foxglove.sdk.v1"]) as ws:
+            while not self.stop:
+                try:
+                    frame = ws.recv(timeout=0.2)
+                except TimeoutError:
+                    continue
+                except Exception:  # noqa: BLE001 — the server stopped
+                    return
+                if isinstance(frame, str):
+                    op = json.loads(frame)
+                    self.ready.set()
+                    if op["op"] == "advertise":
+                        new = [c["id"] for c in op["channels"] if c["id"] not in subscribed]
+                        subscribed.update(new)
+                        ws.send(json.dumps({"op": "subscribe", "subscriptions": [
+                            {"id": i, "channelId": i} for i in new]}))
+                else:
+                    self.received += 1
+
+    def close(self) -> None:
+        self.stop = True
+        self.join(timeout=5)
+
+
+def run_twr(data: bytes, path: Path, live: bool, foxglove: str | None = None) -> tuple[float, float, int]:
+    """(wall s, cpu s, messages) for the whole stream through Session -> McapLog;
+    ``foxglove``: None, "server" (no client) or "client" (one viewer subscribed to all)."""
+    taps, viewer = [], None
+    if foxglove:
+        from twr.link.streams import FoxgloveTap
+
+        tap = FoxgloveTap("127.0.0.1:0")
+        taps.append(tap)
+        if foxglove == "client":
+            viewer = FoxgloveViewer(tap.url)
+            viewer.start()
+            viewer.ready.wait(10)
     s = Session("memory:", opener=lambda port, baud: MemoryTransport(data), heartbeat_s=3600)
     t0, c0 = time.perf_counter(), time.process_time()
     s.open()
-    log = McapLog(path, "twip", {"port": "memory:"})
+    log = McapLog(path, "twip", {"port": "memory:"}, taps=taps)
     console = Console(file=io.StringIO(), width=120, force_terminal=True)
     next_table = next_stats = time.perf_counter()
     while True:
@@ -94,7 +145,14 @@ def run_twr(data: bytes, path: Path, live: bool) -> tuple[float, float, int]:
             next_table = now + 1 / logcmd.LIVE_REFRESH_HZ
         log.tick(time.time_ns())
     log.close()
-    return time.perf_counter() - t0, time.process_time() - c0, log.messages
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    if viewer is not None:
+        viewer.close()
+        print(f"(the Foxglove viewer received {viewer.received} of {log.messages} messages; "
+              "the SDK drops the oldest for a viewer that lags)", file=sys.stderr)
+    for tap in taps:
+        tap.close()
+    return wall, cpu, log.messages
 
 
 def run_peer(docs: list[tuple[str, int, int, bytes]], path: Path) -> tuple[float, float, int]:
@@ -147,6 +205,15 @@ def live_port_cpu(short: float = 3.0, long: float = 13.0) -> tuple[float, float]
     return (cpu_l - cpu_s) / (long - short), frames / wall
 
 
+def _have_foxglove() -> bool:
+    try:
+        import foxglove  # noqa: F401
+        import websockets  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--messages", type=int, default=200_000)
@@ -155,9 +222,14 @@ def main() -> None:
     data = twip_stream(args.messages)
     with tempfile.TemporaryDirectory() as d:
         rows = []
-        for label, live in (("twr log pipeline, live table off", False),
-                            ("twr log pipeline, live table on", True)):
-            wall, cpu, n = run_twr(data, Path(d) / "twr.mcap", live)
+        for label, live, fox in (("twr log pipeline, live table off", False, None),
+                                 ("twr log pipeline, live table on", True, None),
+                                 ("  + --foxglove, no client", False, "server"),
+                                 ("  + --foxglove, one client subscribed", False, "client")):
+            if fox and not _have_foxglove():
+                print(f"skipped {label!r}: {INSTALL_LIVE}", file=sys.stderr)
+                continue
+            wall, cpu, n = run_twr(data, Path(d) / "twr.mcap", live, fox)
             rows.append((label, n, wall, cpu))
         docs = []
         for m in link.Decoder().feed(data):

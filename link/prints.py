@@ -262,24 +262,21 @@ class PrintParser:
 
 def detect(data: bytes) -> str | None:
     """The print dialect of the first bytes of a stream, or None: at least three whole
-    lines (the first, maybe partial, is skipped) of printable text, most of which parse in
-    one dialect and give samples."""
-    lines = bytes(data).split(b"\n")[1:-1]
-    lines = [ln.rstrip(b"\r") for ln in lines if ln.strip()]
+    lines (the first, maybe partial, is skipped), two thirds of them printable text, most
+    of which parse in one dialect and give samples."""
+    lines = [ln.rstrip(b"\r") for ln in bytes(data).split(b"\n")[1:-1] if ln.strip()]
     if len(lines) < 3:
         return None
-    try:
-        text = [ln.decode("ascii") for ln in lines]
-    except UnicodeDecodeError:
-        text = None
-    if text is None or any(not ln.isprintable() and "\t" not in ln for ln in text):
+    text = [ln.decode("ascii", "replace") for ln in lines]
+    printable = sum(ln.isprintable() or "\t" in ln for ln in text)
+    if printable * 3 < 2 * len(text):
         return None
     for dialect in ("jsonl", "teleplot", "plotter"):
         p = PrintParser(dialect)
         p._started = True  # the partial first line is already gone
         items = p.feed(b"\n".join(lines) + b"\n")
         samples = sum(isinstance(i, Sample) for i in items)
-        if p.stats.malformed_lines * 3 <= len(text) and samples * 2 >= len(text) and samples:
+        if samples and p.stats.malformed_lines * 3 <= len(text) and samples * 2 >= len(text):
             return dialect
     return None
 

@@ -1,0 +1,302 @@
+"""Issue #13: live Foxglove and PlotJuggler streams, firmware that prints, `twr plot`."""
+
+import json
+import os
+import socket
+import struct
+import subprocess
+import sys
+import time
+
+import pytest
+from conftest import RUN_DIR, mcap_messages, run_twr
+
+
+def _strict_json(data: bytes):
+    def no_constants(name):
+        raise ValueError(f"{name} is not strict JSON")
+    return json.loads(data, parse_constant=no_constants)
+
+
+def _mcap_channels(path):
+    from mcap.reader import make_reader
+
+    with open(path, "rb") as f:
+        summary = make_reader(f).get_summary()
+    return {ch.topic: (summary.schemas[ch.schema_id].name, summary.schemas[ch.schema_id].data.decode())
+            for ch in summary.channels.values() if ch.schema_id}
+
+
+def _mcap_raw_messages(path):
+    from mcap.reader import make_reader
+
+    out: dict[str, dict[int, bytes]] = {}
+    with open(path, "rb") as f:
+        for _, ch, msg in make_reader(f).iter_messages():
+            if ch.message_encoding == "json" and ch.topic != "/link/stats":
+                out.setdefault(ch.topic, {})[json.loads(msg.data)["seq"]] = (msg.data, msg.publish_time)
+    return out
+
+
+def test_foxglove_stream_advertises_the_files_channels_and_streams_its_messages(tmp_path):
+    pytest.importorskip("foxglove")
+    ws_client = pytest.importorskip("websockets.sync.client")
+    out = tmp_path / "live.mcap"
+    proc = subprocess.Popen([sys.executable, "-m", "twr", "log", "sim:twip?seed=2", "--out", str(out),
+                             "--duration", "4", "--quiet", "--foxglove", "127.0.0.1:0"],
+                            cwd=RUN_DIR, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        line = proc.stderr.readline()  # the readiness signal: printed once listening
+        assert line.startswith("foxglove: ws://127.0.0.1:"), line
+        url = line.split(" ", 1)[1].strip()
+        channels, streamed = {}, {}
+        with ws_client.connect(url, subprotocols=["foxglove.sdk.v1"], open_timeout=10) as ws:
+            assert ws.subprotocol == "foxglove.sdk.v1"
+            subscribed = set()
+            deadline = time.monotonic() + 20
+            while time.monotonic() < deadline:
+                try:
+                    frame = ws.recv(timeout=5)
+                except TimeoutError:
+                    break
+                except Exception:  # noqa: BLE001 — the server went away with the log's end
+                    break
+                if isinstance(frame, str):
+                    op = json.loads(frame)
+                    if op["op"] == "advertise":
+                        new = [c for c in op["channels"] if c["id"] not in subscribed]
+                        for c in new:
+                            channels[c["id"]] = c
+                            subscribed.add(c["id"])
+                        ws.send(json.dumps({"op": "subscribe", "subscriptions": [
+                            {"id": c["id"], "channelId": c["id"]} for c in new]}))
+                    continue
+                opcode, sub_id, ts = struct.unpack_from("<BIQ", frame)
+                if opcode == 1:
+                    streamed.setdefault(channels[sub_id]["topic"], []).append((frame[13:], ts))
+    finally:
+        _, err = proc.communicate(timeout=20)
+    assert proc.returncode == 0, err
+    # the same topics, schema names and schemas as the file (the raw bytes channel aside)
+    file_channels = _mcap_channels(out)
+    advertised = {c["topic"]: (c["schemaName"], c["schema"]) for c in channels.values()}
+    assert advertised == file_channels
+    assert all(c["encoding"] == "json" and c["schemaEncoding"] == "jsonschema" for c in channels.values())
+    # every streamed message is in the file: same bytes, timestamp = the file's publish_time
+    held = _mcap_raw_messages(out)
+    assert {"/twip/twip_state", "/twip/imu_raw", "/twip/attitude"} <= set(streamed)
+    n = 0
+    for topic, msgs in streamed.items():
+        if topic == "/link/stats":
+            continue
+        for data, ts in msgs:
+            seq = json.loads(data)["seq"]
+            assert held[topic][seq] == (data, ts), topic
+            n += 1
+    # and for the span it streamed, nothing the file holds is missing from the stream
+    imu = sorted(json.loads(d)["seq"] for d, _ in streamed["/twip/imu_raw"])
+    span = [s for s in held["/twip/imu_raw"] if imu[0] <= s <= imu[-1]]
+    assert imu == span and len(imu) > 100 and n > 300
+
+
+def test_foxglove_busy_port_and_missing_sdk_are_one_line(tmp_path, monkeypatch):
+    pytest.importorskip("foxglove")
+    busy = socket.socket()
+    busy.bind(("127.0.0.1", 0))
+    busy.listen()
+    port = busy.getsockname()[1]
+    try:
+        r = run_twr("log", "sim:twip", "--out", tmp_path / "a.mcap", "--duration", "1",
+                    "--foxglove", f"127.0.0.1:{port}")
+    finally:
+        busy.close()
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and "in use" in r.stderr, r.stderr
+    assert not (tmp_path / "a.mcap").exists()
+    monkeypatch.setitem(sys.modules, "foxglove", None)  # as if the extra were not installed
+    r = run_twr("log", "sim:twip", "--out", tmp_path / "b.mcap", "--duration", "1", "--foxglove")
+    assert r.returncode == 2 and 'pip install "twr-toolkit[live]"' in r.stderr
+    assert r.stderr.count("\n") == 1 and not (tmp_path / "b.mcap").exists()
+
+
+def test_plotjuggler_datagrams_are_strict_json_of_every_message(tmp_path):
+    rx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    rx.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 8 << 20)
+    rx.bind(("127.0.0.1", 0))
+    rx.setblocking(False)
+    out = tmp_path / "pj.mcap"
+    try:
+        r = run_twr("log", "sim:twip?seed=1", "--out", out, "--duration", "2", "--json",
+                    "--plotjuggler", f"udp://127.0.0.1:{rx.getsockname()[1]}")
+        assert r.returncode == 0, r.stderr
+        got = []
+        while True:
+            try:
+                got.append(rx.recv(70000))
+            except BlockingIOError:
+                break
+    finally:
+        rx.close()
+    summary = json.loads(r.stdout)
+    docs = [_strict_json(d) for d in got]
+    assert summary["plotjuggler_datagrams"] == len(docs) and summary["plotjuggler_dropped"] == 0
+    by_name = {}
+    for d in docs:
+        assert set(d) == {"t", "twip"} or set(d) == {"t", "link"}
+        group = d["twip"] if "twip" in d else d["link"]
+        (name, fields), = group.items()
+        by_name.setdefault(name, []).append((d["t"], fields))
+    held = mcap_messages(out)
+    for name in ("twip_state", "imu_raw", "attitude"):
+        file_msgs = held[f"/twip/{name}"]
+        assert len(by_name[name]) == len(file_msgs)
+        for (t, fields), (_, _, body) in zip(by_name[name], file_msgs):
+            assert t == pytest.approx(body["t_us"] / 1e6)
+            assert fields == {k: v for k, v in body.items() if k not in ("seq", "t_us")}
+    assert len(by_name["stats"]) >= 2  # /link/stats each second and at the end
+
+
+def test_plotjuggler_with_nobody_listening_costs_nothing(tmp_path):
+    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    s.bind(("127.0.0.1", 0))
+    port = s.getsockname()[1]
+    s.close()  # nobody on that port now
+    r = run_twr("log", "sim:motor-rig", "--out", tmp_path / "x.mcap", "--duration", "1", "--json",
+                "--plotjuggler", f"udp://127.0.0.1:{port}")
+    assert r.returncode == 0, r.stderr
+    assert json.loads(r.stdout)["messages_logged"] > 50
+    r = run_twr("log", "sim:motor-rig", "--out", tmp_path / "y.mcap", "--plotjuggler", "tcp://x:1")
+    assert r.returncode == 2 and "udp://" in r.stderr and r.stderr.count("\n") == 1
+
+
+# ------------------------------------------------------------------ firmware that prints
+
+PRINTS = {
+    "plotter": (
+        b"tch:0.10 rate:1.0 u:0.2\r\n"                  # joined mid-line: a partial first line
+        b"pitch:0.11 rate:1.1 u:0.3\r\n"
+        b"pitch:0.12\trate:1.2\tu:0.4\n"                # tabs, \n only
+        b"pitch:0.13,rate:1.3,u:0.5\r\n"                # commas
+        b"motor fault!\r\n"                             # junk
+        b"pitch:0.14 rate:1.4 u:0.6 i:2.5\r\n"          # a new label set: a new channel
+        b"pitch:0.15 rate:1.5 u:nan i:2.6\n"
+        b"1.0 2.0 3.0\n"                                # bare values
+        b"\x00\xff\xfe garbage\n",
+        {"/device/plotter": [{"pitch": 0.11, "rate": 1.1, "u": 0.3}, {"pitch": 0.12, "rate": 1.2, "u": 0.4},
+                             {"pitch": 0.13, "rate": 1.3, "u": 0.5}],
+         "/device/plotter_2": [{"pitch": 0.14, "rate": 1.4, "u": 0.6, "i": 2.5},
+                               {"pitch": 0.15, "rate": 1.5, "u": None, "i": 2.6}],
+         "/device/plotter_3": [{"value1": 1.0, "value2": 2.0, "value3": 3.0}]},
+        3),
+    "teleplot": (
+        b"ot:12\r\n"
+        b">pitch:1000:0.5\xc2\xa7rad\r\n"
+        b">pitch:1010:0.6\xc2\xa7rad\n"
+        b">rate:1000:2.5\r\n"
+        b"boot: imu ok\r\n"
+        b">state:idle|t\r\n"
+        b">bad line\n"
+        b">rate:1010:2.6;1020:2.7\n",
+        {"/device/pitch": [{"value": 0.5, "t_us": 1_000_000}, {"value": 0.6, "t_us": 1_010_000}],
+         "/device/rate": [{"value": 2.5, "t_us": 1_000_000}, {"value": 2.6, "t_us": 1_010_000},
+                          {"value": 2.7, "t_us": 1_020_000}],
+         "/device/state": [{"value": "idle", "t_us": None}]},
+        1),
+    "jsonl": (
+        b'2, "b": 3}\r\n'
+        b'{"t_ms": 100, "imu": {"ax": 0.1, "ay": -0.2}, "ok": true}\n'
+        b'{"t_ms": 110, "imu": {"ax": 0.2, "ay": -0.3}, "ok": false}\r\n'
+        b'{"topic": "motor", "t_ms": 110, "current": 1.25, "rpm": NaN}\n'
+        b"not json\n"
+        b'{"t_ms": 120, "imu": {"ax": 0.3, "ay": -0.4, "az": 9.8}, "ok": true}\n'
+        b"[1, 2]\n",
+        {"/device/json": [{"t_ms": 100, "imu/ax": 0.1, "imu/ay": -0.2, "ok": True, "t_us": 100_000},
+                          {"t_ms": 110, "imu/ax": 0.2, "imu/ay": -0.3, "ok": False, "t_us": 110_000}],
+         "/device/motor": [{"t_ms": 110, "current": 1.25, "rpm": None, "t_us": 110_000}],
+         "/device/json_2": [{"t_ms": 120, "imu/ax": 0.3, "imu/ay": -0.4, "imu/az": 9.8, "ok": True,
+                             "t_us": 120_000}]},
+        3),
+}
+
+
+@pytest.mark.parametrize("dialect", sorted(PRINTS))
+def test_firmware_prints_through_a_pty_are_logged_value_by_value(tmp_path, dialect):
+    from twr.sim_devices.ptys import PtyEndpoint
+
+    data, expected, malformed = PRINTS[dialect]
+    pty = PtyEndpoint(115200)
+    out = tmp_path / f"{dialect}.mcap"
+    proc = subprocess.Popen([sys.executable, "-m", "twr", "log", pty.path, "--out", str(out),
+                             "--duration", "2.5", "--json", "--quiet"],
+                            cwd=RUN_DIR, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        # readiness: the logger, hearing nothing, asks for a twr hello; it is reading now
+        end, heard = time.monotonic() + 15, b""
+        while not heard and time.monotonic() < end and proc.poll() is None:
+            heard = pty._read(0.05)
+        assert heard, "the logger never asked the device for a hello"
+        os.write(pty.master, data)
+        stdout, err = proc.communicate(timeout=20)
+    finally:
+        pty.close()
+    assert proc.returncode == 0, err
+    summary = json.loads(stdout)
+    assert summary["dialect"] == dialect and summary["malformed_lines"] == malformed
+    held = mcap_messages(out)
+    for topic, rows in expected.items():
+        got = [{k: v for k, v in body.items() if k != "seq" and (k != "t_us" or "t_us" in rows[0])}
+               for _, _, body in held[topic]]
+        assert got == rows, topic
+        assert [body["seq"] for _, _, body in held[topic]] == list(range(len(rows)))
+    assert set(t for t in held if t not in ("/device/console", "/device/raw", "/link/stats")) == set(expected)
+    console = [body for _, _, body in held.get("/device/console", [])]
+    assert sum(c["malformed"] for c in console) == malformed
+
+
+def test_decode_reads_a_print_capture(tmp_path):
+    cap = tmp_path / "plot.txt"
+    cap.write_bytes(PRINTS["plotter"][0])
+    r = run_twr("decode", cap, "--json")
+    assert r.returncode == 0, r.stderr
+    s = json.loads(r.stdout)
+    assert s["dialect"] == "plotter" and s["samples"] == 6 and s["malformed_lines"] == 3
+    r = run_twr("decode", cap, "--dialect", "jsonl")
+    assert r.returncode == 2 and "no jsonl sample" in r.stderr
+
+
+@pytest.mark.parametrize("dialect", ["plotter", "teleplot", "jsonl"])
+def test_a_virtual_twip_that_prints_is_logged_and_streamed(tmp_path, dialect):
+    out = tmp_path / "p.mcap"
+    r = run_twr("log", f"sim:twip?dialect={dialect}&fast=1", "--out", out, "--duration", "1.5",
+                "--json", "--dialect", dialect, "--robot", "bench")
+    assert r.returncode == 0, r.stderr
+    s = json.loads(r.stdout)
+    assert s["robot"] == "bench" and s["malformed_lines"] == 0 and s["samples"] > 50
+    held = mcap_messages(out)
+    topic = {"plotter": "/bench/plotter", "teleplot": "/bench/twip_state.x3",
+             "jsonl": "/bench/twip_state"}[dialect]
+    rows = [b for _, _, b in held[topic]]
+    assert len(rows) > 10
+    t = [b["t_us"] for b in rows]
+    assert all(b > a for a, b in zip(t, t[1:]))  # the firmware's own clock, unwrapped
+    assert all(publish <= log + 5e8 for log, publish, _ in held[topic])
+
+
+def test_plot_draws_the_key_signals_of_each_robot_and_named_fields(tmp_path):
+    pytest.importorskip("matplotlib")
+    for robot in ("twip", "twmr", "motor-rig"):
+        log = tmp_path / f"{robot}.mcap"
+        r = run_twr("log", f"sim:{robot}?fast=1", "--out", log, "--duration", "1.5", "--quiet",
+                    "--plot", tmp_path / f"{robot}.png")
+        assert r.returncode == 0, r.stderr
+        png = (tmp_path / f"{robot}.png").read_bytes()
+        assert png.startswith(b"\x89PNG") and len(png) > 20000
+    r = run_twr("plot", tmp_path / "twip.mcap", "twip_state.x3", "/twip/attitude.pitch",
+                "--out", tmp_path / "p.html", "--from", "0.5", "--to", "1.0")
+    assert r.returncode == 0 and "2 panels" in r.stdout, r.stderr
+    page = (tmp_path / "p.html").read_text()
+    assert "data:image/png;base64," in page and "/twip/attitude" in page
+    for args, words in ((["twip_state.nope"], "has no field nope"), (["zzz.x"], "no channel zzz"),
+                        (["--out", tmp_path / "p.pdf"], ".png or .html"),
+                        (["--from", "2", "--to", "1"], "must be after")):
+        r = run_twr("plot", tmp_path / "twip.mcap", *args)
+        assert r.returncode == 2 and words in r.stderr and r.stderr.count("\n") == 1, r.stderr
