@@ -300,3 +300,26 @@ def test_plot_draws_the_key_signals_of_each_robot_and_named_fields(tmp_path):
                         (["--from", "2", "--to", "1"], "must be after")):
         r = run_twr("plot", tmp_path / "twip.mcap", *args)
         assert r.returncode == 2 and words in r.stderr and r.stderr.count("\n") == 1, r.stderr
+
+
+def test_print_parsers_never_raise_and_do_not_depend_on_how_bytes_are_split():
+    from hypothesis import given, settings
+    from hypothesis import strategies as st
+    from twr.link.prints import PRINT_DIALECTS, PrintParser, detect
+
+    pieces = st.lists(st.sampled_from([b">a:1", b":", b"\r\n", b"\n", b"{", b"}", b'"k"', b"1.5",
+                                       b" ", b",", b"\t", b"nan", b"\xa7", b"|t", b";", b"x",
+                                       b"\xff", b"[", b"]"]), max_size=60)
+
+    @settings(max_examples=150, deadline=None)
+    @given(pieces, st.integers(1, 7))
+    def check(parts, step):
+        data = b"".join(parts)
+        detect(data)
+        for dialect in PRINT_DIALECTS:
+            whole, split = PrintParser(dialect), PrintParser(dialect)
+            a = whole.feed(data)
+            b = [it for i in range(0, len(data), step) for it in split.feed(data[i:i + step])]
+            assert a == b and whole.stats == split.stats
+
+    check()
