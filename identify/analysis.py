@@ -19,7 +19,7 @@ import numpy as np
 
 from twr.errors import UserError
 
-from . import data, fit
+from . import data, feedforward, fit
 from .datasheet import Datasheet
 
 MIN_STAGE_DUTY = 0.15  # below, a step barely breaks away: friction, not inertia, shapes it
@@ -33,6 +33,7 @@ class Identification:
     methods: dict
     warnings: list
     evidence: dict
+    feedforward: dict | None = None  # k_s, k_v, k_a (feedforward.py)
 
 
 def identify(rec: data.Recording, sheet: Datasheet, seed: int = 0, progress=lambda s: None) -> Identification:
@@ -54,6 +55,7 @@ def identify(rec: data.Recording, sheet: Datasheet, seed: int = 0, progress=lamb
                         f"floor ({floor:.3f} rad/s) or sit at breakaway: dropped from the friction fit")
     keep = ~slow
     pts = fit.SteadyPoints(pts.omega[keep], pts.current[keep], pts.voltage[keep], pts.n_samples[keep])
+    seg_duty = np.array([d for _, _, d in segs])[keep]
     progress(f"{len(pts.omega)} steady segments; friction fits")
 
     methods: dict = {}
@@ -140,10 +142,14 @@ def identify(rec: data.Recording, sheet: Datasheet, seed: int = 0, progress=lamb
         v["unit"] = PARAM_UNITS[k]
         div = n if k in ("K_T", "K_E") else (n * n if k in ("B_M", "J_M") else n if k == "T_i" else n ** 3)
         v["motor_side"] = v["value"] / div  # referred to the motor shaft through the 30:1 gearbox
+    supply, supply_from = feedforward.supply_voltage(rec, sheet.voltage_v)
+    volts = pts.voltage if np.isfinite(pts.voltage).all() else seg_duty * supply
+    ff = feedforward.fit_feedforward(rec, fit.SteadyPoints(pts.omega, pts.current, volts, pts.n_samples),
+                                     stages, supply, supply_from, quadratic=C != 0.0)
     evidence = {"offset_a": offset, "quantisation_floor_rad_s": floor, "steady": pts, "segments": segs,
                 "stages": stages, "coasts": coast_idx, "model": m, "best_friction": best_name,
                 "datasheet": sheet.table()}
-    return Identification(params, methods, warnings, evidence)
+    return Identification(params, methods, warnings, evidence, ff)
 
 
 SENSITIVITY_STAGES = 5

@@ -68,6 +68,13 @@ def print_table(res, file=None) -> None:
     for k, v in res.params.items():
         std = "–" if v["std"] is None else f"{v['std']:.3g}"
         print(f"{k:6s}{v['value']:12.5g}{std:>11s}  {v['unit']:12s} {v['method']}", file=file)
+    ff = res.feedforward or {}
+    for k in ("k_s", "k_v", "k_a"):
+        if k in ff:
+            e = ff[k]
+            std = "–" if e["std"] is None else f"{e['std']:.3g}"
+            print(f"{k:6s}{e['value']:12.5g}{std:>11s}  {e['unit']:12s} feedforward at "
+                  f"{ff['supply_v']:.3g} V ({ff['duty'][k]:.4g} in duty units)", file=file)
 
 
 def cmd_motor(args) -> int:

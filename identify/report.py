@@ -25,7 +25,8 @@ def params_json(res: Identification) -> dict:
     for v in methods.get("friction", {}).values():
         for k in ("omega", "torque", "residuals", "cov"):
             v.pop(k, None)
-    return {**res.params, "methods": methods, "warnings": res.warnings,
+    ff = {k: v for k, v in (res.feedforward or {}).items() if k != "evidence"}
+    return {**res.params, "feedforward": ff, "methods": methods, "warnings": res.warnings,
             "shafts": "every value refers to the output shaft; motor_side = output / gear ratio "
                       "(K_T, K_E, T_i), / N² (B_M, J_M), / N³ (C_M)"}
 
@@ -118,6 +119,19 @@ def write(folder: Path, rec: Recording, res: Identification, sheet: Datasheet) -
         ax.legend()
         figs["validation.png"] = fig
 
+    ff = res.feedforward or {}
+    if "evidence" in ff:
+        fig, ax = plt.subplots(figsize=(7, 4))
+        dt = ff["evidence"]["dt"]
+        for i, (m, p) in enumerate(zip(ff["evidence"]["measured"][:6], ff["evidence"]["predicted"][:6])):
+            t = (np.arange(len(m)) - 1) * dt
+            ax.plot(t, m, ".", ms=3, color=f"C{i}")
+            ax.plot(t, p, "-", lw=1.0, color=f"C{i}")
+        ax.set_xlabel("time from the step [s]")
+        ax.set_ylabel("ω, output shaft [rad/s]")
+        ax.set_title(f"Feedforward model: measured (dots) and predicted speed, r² {ff['dynamic']['r2']:.4f}")
+        figs["feedforward.png"] = fig
+
     files = []
     for name, f in figs.items():
         f.tight_layout()
@@ -188,6 +202,20 @@ def markdown(res: Identification, sheet: Datasheet, val, figures) -> str:
     if val is not None:
         lines += [f"Held-out step: simulated with J = {val['J_without']:.5g} (all other stages), the angle "
                   f"matches the measurement to {val['rms_counts']:.2f} counts RMS.", ""]
+    ff = res.feedforward or {}
+    if "k_s" in ff:
+        d = ff["duty"]
+        lines += ["## Feedforward (SysId form)", "",
+                  f"{ff['model']}, at {ff['supply_v']:.3g} V ({ff['supply_from']}).", "",
+                  "| constant | value | std | unit | in duty units |", "|---|---:|---:|---|---:|"]
+        for k in ("k_s", "k_v", "k_a"):
+            e = ff[k]
+            std = "–" if e["std"] is None else f"{e['std']:.3g}"
+            lines.append(f"| {k} | {e['value']:.5g} | {std} | {e['unit']} | {d[k]:.5g} {d['units'][k]} |")
+        q, dy = ff["quasi_static"], ff["dynamic"]
+        lines += ["", f"Quasi-static fit (k_s, k_v) over {q['points']} steady segments: r² {q['r2']:.5f}, "
+                      f"RMSE {q['rmse_v']:.3g} V. Dynamic fit (k_a) over {dy['stages']} steps from rest: "
+                      f"speed r² {dy['r2']:.4f}, RMSE {dy['rmse_rad_s']:.3g} rad/s.", ""]
     lines += ["## Datasheet comparison", "", *drows, ""]
     lines += ["## Data-quality warnings", ""] + ([f"- {w}" for w in res.warnings] or ["- none"]) + [""]
     lines += ["## Figures", ""] + [f"![{f}]({f})" for f in figures] + [""]

@@ -71,10 +71,14 @@ def test_identify_motor_writes_params_and_a_self_contained_report(tmp_path):
     assert p["K_E"]["method"] == "datasheet (C.9)"  # no voltage column
     assert p["J_M"]["motor_side"] == pytest.approx(p["J_M"]["value"] / 900)
     assert "thesis integral (C.14)" in p["methods"]["inertia"]
-    assert {"friction.png", "inertia.png", "validation.png", "report.md", "report.html"} <= \
-        {f.name for f in out.iterdir()}
+    assert {"friction.png", "inertia.png", "validation.png", "feedforward.png", "report.md",
+            "report.html"} <= {f.name for f in out.iterdir()}
+    ff = p["feedforward"]  # no voltage column: the datasheet's 12 V
+    assert ff["supply_from"] == "the datasheet's voltage" and ff["k_v"]["unit"] == "V·s/rad"
+    assert set(ff["duty"]) >= {"k_s", "k_v", "k_a"} and "Feedforward (SysId form)" in \
+        (out / "report.md").read_text()
     page = (out / "report.html").read_text()
-    assert page.count("data:image/png;base64,") == 3 and 'src="http' not in page
+    assert page.count("data:image/png;base64,") == 4 and 'src="http' not in page
     md = (out / "report.md").read_text()
     assert "K_T/K_E = 0.55" in md and "3.53 A" in md  # the datasheet's inconsistencies
     assert "Held-out step" in md
@@ -157,3 +161,21 @@ def test_the_compiled_model_simulation_gives_the_python_numbers():
         py = fit._simulate_py(t, volts, m.K_T, m.K_E, m.R, m.B, m.T_i, m.C, 1e-3, w0, 0.1, step, 2.0,
                               fit.SUBSTEP_S)
         assert np.array_equal(fit.simulate(t, volts, m, 1e-3, w0, 0.1, step, 2.0), py)
+
+
+@pytest.mark.parametrize("which", ["thesis motor", "another motor"])
+def test_feedforward_constants_match_what_the_true_parameters_give(which):
+    """Issue #15: k_s = T_i·R/K_T, k_v = K_E + R·B_M/K_T, k_a = R·J_M/K_T within 3 %."""
+    if which == "thesis motor":
+        rec, p = record(0)
+    else:
+        rec, p = record(4, "thesis", MotorParams(K_T=0.1653 * 1.3, K_E=0.2996 * 0.75, R=3.4 * 1.2,
+                                                 B_M=5.85e-4 * 1.3, J_M=1.032e-3 * 0.7,
+                                                 T_c=0.028 * 0.7, C_M=-8.295e-6 * 1.3))
+    ff = analysis.identify(rec, Datasheet()).feedforward
+    true = {"k_s": p.T_c * p.R / p.K_T, "k_v": p.K_E + p.R * p.B_M / p.K_T, "k_a": p.R * p.J_M / p.K_T}
+    for k, v in true.items():
+        assert abs(ff[k]["value"] / v - 1) < 0.03, (k, ff[k]["value"], v)
+        assert ff["duty"][k] == pytest.approx(ff[k]["value"] / 12.0)
+    assert ff["quasi_static"]["r2"] > 0.999 and ff["dynamic"]["r2"] > 0.99
+    assert ff["shaft"] == "output" and ff["supply_v"] == pytest.approx(12.0)
