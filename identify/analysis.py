@@ -22,6 +22,7 @@ from twr.errors import UserError
 from . import data, feedforward, fit
 from .datasheet import Datasheet
 
+KALMAN_SUBSTEPS = 10
 MIN_STAGE_DUTY = 0.15  # below, a step barely breaks away: friction, not inertia, shapes it
 PARAM_UNITS = {"K_T": "N·m/A", "K_E": "V·s/rad", "B_M": "N·m·s/rad", "J_M": "kg·m²",
                "T_i": "N·m", "C_M": "N·m·s²/rad²"}
@@ -90,7 +91,9 @@ def identify(rec: data.Recording, sheet: Datasheet, seed: int = 0, progress=lamb
     oe = [fit.inertia_output_error(rec, m, k, False, J0) for k in stages]
     J_oe = np.array([r["J"] for r in oe])
     coast_idx = [k for k in data.coasts(rec) if abs(rec.duty[k - 1]) >= MIN_STAGE_DUTY]
-    cd = [fit.inertia_output_error(rec, m, k, True, J0) for k in coast_idx]
+    decay = bridge_decay(rec, coast_idx, offset)
+    cd = [fit.inertia_output_error(rec, m, k, True, J0, open_bridge=decay["mode"] == "open")
+          for k in coast_idx] if decay["mode"] in ("open", "braking") else []
     J_cd = np.array([r["J"] for r in cd])
     if thesis_fr is not None:
         p = thesis_fr["params"]
@@ -99,10 +102,16 @@ def identify(rec: data.Recording, sheet: Datasheet, seed: int = 0, progress=lamb
         m_thesis = m
     th_pairs = np.array([fit.inertia_thesis(rec, m_thesis, k, offset) for k in stages])
     J_th = th_pairs[:, 0] / th_pairs[:, 1]
+    coast_summary = None
+    if len(J_cd):
+        coast_summary = {**_summary(J_cd), "decay_mode": decay["mode"], "assumes": decay["assumes"]}
+    elif coast_idx:
+        coast_summary = {"mean": None, "std": None, "n": 0, "decay_mode": decay["mode"],
+                         "declined": decay["assumes"]}
     methods["inertia"] = {
-        "output-error fit per stage": _summary(J_oe),
-        "coast-down fit (no current)": _summary(J_cd) if len(J_cd) else None,
-        "thesis integral (C.14)": _summary(J_th),
+        "output-error fit per stage": {**_summary(J_oe), "assumes": ASSUMES["output-error"]},
+        "coast-down fit (no current)": coast_summary,
+        "thesis integral (C.14)": {**_summary(J_th), "assumes": ASSUMES["thesis"]},
         "per_stage": {"output_error": J_oe.tolist(), "thesis": J_th.tolist(), "coast_down": J_cd.tolist(),
                       "thesis_integral_nms": th_pairs[:, 0].tolist(), "thesis_delta_omega": th_pairs[:, 1].tolist(),
                       "stage_t_s": [float(rec.t[k]) for k in stages],
@@ -111,7 +120,7 @@ def identify(rec: data.Recording, sheet: Datasheet, seed: int = 0, progress=lamb
     }
     kal = kalman_check(rec, m, stages, offset)
     if kal is not None:
-        methods["inertia"]["augmented-state Kalman filter (filterpy)"] = kal
+        methods["inertia"]["augmented-state Kalman filter (filterpy)"] = {**kal, "assumes": ASSUMES["kalman"]}
     if len(J_oe) < 5:
         warnings.append(f"only {len(J_oe)} acceleration stages: the spread over runs is a weak "
                         "uncertainty; repeat the steps (the thesis used 45)")
@@ -123,6 +132,13 @@ def identify(rec: data.Recording, sheet: Datasheet, seed: int = 0, progress=lamb
     J_std = math.sqrt(J_scatter ** 2 + J_shared ** 2)
     methods["inertia"]["output-error fit per stage"]["uncertainty"] = {
         "scatter_over_stages": J_scatter, "from_friction_and_electrical": J_shared}
+    for name, summ in methods["inertia"].items():
+        if name in ("per_stage", "output-error fit per stage") or not summ or summ.get("mean") is None:
+            continue
+        _agreement(name, summ, J, J_std)
+        if summ["agrees"] is False:
+            warnings.append(f"inertia: {name} gives {summ['mean']:.4g} kg·m², {summ['z']:.1f} combined "
+                            f"standard deviations from the chosen {J:.4g}: {summ['note']}")
 
     def entry(value, std, method, shaft="output"):
         return {"value": float(value), "std": None if std is None or not math.isfinite(std) else float(std),
@@ -183,6 +199,57 @@ def _shared_uncertainty(rec, m: fit.Motor, stages, J: float, best: dict, elec: d
     return math.sqrt(max(var, 0.0))
 
 
+ASSUMES = {
+    "output-error": "the whole quasi-static model (friction law, K_E, R from the steady segments) "
+                    "simulated through each step from rest and fitted to the encoder angle",
+    "thesis": "(C.13)-(C.14) over 90 ms after the step: ω by central differences, the measured "
+              "current as the torque; the current rise within the first sample is not resolved",
+    "kalman": "an EKF on [θ, ω, 1/J] driven by the measured current (mean over each sample), "
+              "the friction law of the steady segments, angle measured to one count",
+    "open": "the bridge is open during the coast (current ≈ 0): the shaft slows on friction alone",
+    "braking": "the bridge shorts the winding during the coast: the back-EMF brakes it through R",
+}
+CAUSES = {
+    "thesis integral (C.14)": "the window starts before the current rise is resolved and "
+                              "differentiates a quantised angle; the thesis's own method, kept "
+                              "for comparison",
+    "coast-down fit (no current)": "the coast's decay mode or the friction law at low speed",
+    "augmented-state Kalman filter (filterpy)": "the filter's process noise or the current's "
+                                                "averaging over a sample",
+}
+
+
+def bridge_decay(rec: data.Recording, coast_idx: list[int], offset: float) -> dict:
+    """How the H-bridge lets the motor coast at duty 0, read from the current: ≈ 0 (open,
+    the driver disabled) or opposing the motion (the winding shorted, braking)."""
+    if not coast_idx:
+        return {"mode": "none", "assumes": "no coast in the recording"}
+    n = int(round(data.COAST_WINDOW_S / rec.dt))
+    during, before = [], []
+    for k in coast_idx:
+        during.append(np.median(np.abs(rec.current[k + 1:k + n] - offset)))
+        before.append(abs(np.mean(rec.current[max(0, k - 20):k]) - offset))
+    during_a, before_a = float(np.median(during)), float(np.median(before))
+    # braking: the first samples carry the back-EMF over R, several times the running current
+    first = float(np.median([abs(rec.current[k + 1] - offset) for k in coast_idx]))
+    if during_a < max(0.05, 0.1 * before_a) and first < max(0.1, 0.5 * before_a):
+        return {"mode": "open", "assumes": ASSUMES["open"], "current_a": during_a}
+    if first > 2 * before_a:
+        return {"mode": "braking", "assumes": ASSUMES["braking"], "current_a": first}
+    return {"mode": "unclear", "current_a": first,
+            "assumes": f"declined: the current during the coasts ({first:.3g} A) is neither ≈ 0 "
+                       "(open bridge) nor the braking current of a shorted winding"}
+
+
+def _agreement(name: str, summ: dict, J: float, J_std: float) -> None:
+    """``agrees``: within three combined standard deviations of the chosen J_M."""
+    se = summ.get("stderr") or 0.0
+    z = abs(summ["mean"] - J) / max(math.hypot(se, J_std), 1e-12)
+    summ["z"] = float(z)
+    summ["agrees"] = bool(z <= 3.0)
+    summ["note"] = "" if summ["agrees"] else f"likely cause: {CAUSES.get(name, 'its assumptions')}"
+
+
 def _summary(x: np.ndarray) -> dict:
     return {"mean": float(x.mean()), "std": float(x.std(ddof=1)) if len(x) > 1 else None,
             "stderr": float(x.std(ddof=1) / math.sqrt(len(x))) if len(x) > 1 else None, "n": int(len(x))}
@@ -211,14 +278,23 @@ def kalman_check(rec, m: fit.Motor, stages, offset) -> dict | None:
         ekf.P = np.diag([1e-6, 1e-4, (1.0 / 5e-4) ** 2])
         ekf.R = np.array([[(2 * math.pi / rec.cpr) ** 2 / 12]])
         ekf.Q = np.diag([1e-10, 2.0 * dt, 1e-2])
+        sub = KALMAN_SUBSTEPS
+        h = dt / sub
         for j in range(1, len(th)):
-            x = ekf.x
-            w, g = x[1], x[2]
-            tq = m.K_T * cur[j - 1] - fit.friction_torque(w, m.B, m.T_i, m.C)
-            ekf.x = np.array([x[0] + w * dt, w + dt * g * tq, g])
-            dtq = -(m.B + np.sign(w) * 2 * m.C * w)
-            ekf.F = np.array([[1, dt, 0], [0, 1 + dt * g * dtq, dt * tq], [0, 0, 1]])
-            ekf.P = ekf.F @ ekf.P @ ekf.F.T + ekf.Q
+            # the firmware reports the mean current over the interval that ends at sample j;
+            # the interval is integrated in substeps (one Euler step of 10 ms lags the
+            # accelerating shaft and biases J by several per cent)
+            F = np.eye(3)
+            for _ in range(sub):
+                x = ekf.x
+                w, g = x[1], x[2]
+                tq = m.K_T * cur[j] - fit.friction_torque(w, m.B, m.T_i, m.C)
+                dtq = -(m.B + np.sign(w) * 2 * m.C * w)
+                Fs = np.array([[1, h, 0], [0, 1 + h * g * dtq, h * tq], [0, 0, 1]])
+                ekf.x = np.array([x[0] + w * h, w + h * g * tq, g])
+                F = Fs @ F
+            ekf.F = F
+            ekf.P = F @ ekf.P @ F.T + ekf.Q
             ekf.update(np.array([th[j]]), lambda s: np.array([[1.0, 0, 0]]), lambda s: np.array([s[0]]))
         est.append(1.0 / ekf.x[2])
     est = np.array(est)

@@ -214,9 +214,14 @@ def _window(rec: Recording, k: int, seconds: float) -> slice:
     return slice(k - 1, min(len(rec.t), k + int(round(seconds / rec.dt)) + 1))
 
 
-def inertia_output_error(rec: Recording, m: Motor, index: int, coast: bool, J0: float) -> dict:
+def inertia_output_error(rec: Recording, m: Motor, index: int, coast: bool, J0: float,
+                         open_bridge: bool = False) -> dict:
     """J (and the step's instant within its sample interval) from one acceleration stage or
-    coast, fitting the simulated angle to the measured one."""
+    coast, fitting the simulated angle to the measured one.  A coast with ``open_bridge``
+    (the driver disabled: no current flows) decelerates on friction alone; otherwise the
+    shorted winding brakes it through R."""
+    if open_bridge:
+        m = Motor(0.0, m.K_E, m.R, m.B, m.T_i, m.C)  # no torque from the winding
     sl = _window(rec, index, COAST_WINDOW_S if coast else ACCEL_WINDOW_S)
     t, th = rec.t[sl], rec.angle[sl]
     v = rec.voltage[sl] if rec.voltage is not None else rec.duty[sl] * 12.0

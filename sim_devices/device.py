@@ -67,7 +67,7 @@ class Device:
                  trajectory: str = "circle", motor: MotorParams | None = None,
                  rates: dict | None = None, watchdog_s: float = 0.5, pwm_hz: float = 490.0,
                  serial: int | None = None, disturbance: float = 0.0,
-                 slope_deg: float = 0.0, calibration_poses: int = 18) -> None:
+                 slope_deg: float = 0.0, calibration_poses: int = 18, decay: str = "slow") -> None:
         if kind not in KINDS:
             raise ValueError(f"unknown device {kind!r}; use one of {', '.join(KINDS)}")
         self.kind = kind
@@ -125,7 +125,8 @@ class Device:
             self._enc_prev = [0, 0]
             self.v_d, self.w_d = reference(trajectory, 0.0)
         else:
-            self.plant = Rig(self.motor_params, pwm_hz=pwm_hz)
+            self.plant = Rig(self.motor_params, pwm_hz=pwm_hz, decay=decay)
+            self.decay = decay
             self._charge_mark = (0.0, 0.0)
         self.emit("hello", self.hello())
 
@@ -415,6 +416,8 @@ class Device:
                "motor": {**self.motor_params.as_dict(), "shaft": "output"},
                "watchdog_trips": self.watchdog_trips, "resets": self.resets,
                "disturbance_level": self.disturbance_level, "slope_deg": self.slope_deg}
+        if self.kind == "motor-rig":
+            out["motor"]["bridge_decay"] = self.decay
         if self.kind == "twip":
             out["state"] = [float(v) for v in self.plant.x]
         elif self.kind == "twmr":

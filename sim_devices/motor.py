@@ -76,10 +76,15 @@ class Motor:
 
     ``pwm_hz`` > 0 resolves the bridge's on/off phases (current ripple is real at 490 Hz);
     ``pwm_hz`` = 0 applies the average voltage (fast path for whole robots).
+    ``decay``: what the H-bridge does at duty 0 (the PWM off phase is always slow decay) —
+    ``slow``: both low sides on, the winding shorted (the motor brakes through R);
+    ``coast``: the driver disabled, every switch open (an L298 with EN low): the current
+    dies through the body diodes against the supply and the shaft coasts on friction alone.
     """
 
     params: MotorParams = field(default_factory=MotorParams)
     pwm_hz: float = 0.0
+    decay: str = "slow"
     theta: float = 0.0   # output shaft angle [rad]
     omega: float = 0.0   # output shaft speed [rad/s]
     current: float = 0.0  # armature current [A]
@@ -89,8 +94,11 @@ class Motor:
     def step(self, duty: float, dt: float, load_torque: float = 0.0) -> None:
         """Advance by ``dt`` seconds at PWM ``duty`` (−1…1) against ``load_torque`` [N·m]."""
         duty = max(-1.0, min(1.0, duty))
-        if self.pwm_hz <= 0:
-            self._advance(duty * self.params.supply_v, dt, load_torque)
+        if self.pwm_hz <= 0 or (duty == 0.0 and self.decay == "coast"):
+            if duty == 0.0 and self.decay == "coast":
+                self._coast(dt, load_torque)
+            else:
+                self._advance(duty * self.params.supply_v, dt, load_torque)
             return
         period = 1.0 / self.pwm_hz
         v_on = math.copysign(self.params.supply_v, duty)
@@ -106,6 +114,38 @@ class Motor:
             self._advance(v, seg, load_torque)
             remaining -= seg
             self._pwm_phase = (phase + seg) % period
+
+    def _coast(self, dt: float, load: float) -> None:
+        """Every switch open: a current still flowing returns through the body diodes
+        against the supply until it reaches zero; then none flows and the shaft coasts."""
+        if self.current != 0.0:
+            p = self.params
+            v = -math.copysign(p.supply_v, self.current)
+            i_ss = (v - p.K_E * self.omega) / p.R
+            k = p.R / p.L
+            # time for the current to reach zero under the diode voltage
+            ratio = (0.0 - i_ss) / (self.current - i_ss)
+            t_zero = -math.log(ratio) / k if 0.0 < ratio < 1.0 else dt
+            if t_zero < dt:
+                self._advance(v, t_zero, load)
+                self.current = 0.0
+                dt -= t_zero
+            else:
+                self._advance(v, dt, load)
+                return
+        self._advance_open(dt, load)
+
+    def _advance_open(self, dt: float, load: float) -> None:
+        """No current: friction (and the load) alone."""
+        p = self.params
+        w = self.omega
+        if w == 0.0:
+            return
+        w_new = w + dt * (-load - p.friction_torque(w)) / p.J_M
+        if (w_new > 0) != (w > 0):
+            w_new = 0.0
+        self.theta += 0.5 * (w + w_new) * dt
+        self.omega = w_new
 
     def electrical_step(self, v: float, dt: float) -> None:
         """Armature current after ``dt`` at voltage ``v``: exact solution of C.5 with ω frozen."""

@@ -312,8 +312,9 @@ class Twmr:
 class Rig:
     """One motor on the bench (Figure C.8), PWM-resolved."""
 
-    def __init__(self, motor: MotorParams | None = None, pwm_hz: float = 490.0) -> None:
-        self.motor = Motor(motor or MotorParams(), pwm_hz=pwm_hz)
+    def __init__(self, motor: MotorParams | None = None, pwm_hz: float = 490.0,
+                 decay: str = "slow") -> None:
+        self.motor = Motor(motor or MotorParams(), pwm_hz=pwm_hz, decay=decay)
 
     def step(self, duty: float, dt: float) -> None:
         self.motor.step(duty, dt)

@@ -11,8 +11,8 @@ from twr import link
 
 
 @lru_cache(maxsize=None)
-def record(seed: int, proto: str = "thesis", motor: MotorParams | None = None):
-    d = Device("motor-rig", seed=seed, motor=motor)
+def record(seed: int, proto: str = "thesis", motor: MotorParams | None = None, decay: str = "slow"):
+    d = Device("motor-rig", seed=seed, motor=motor, decay=decay)
     dec, rows = link.Decoder(), []
     for duty, hold in protocol.schedule(proto):
         d.receive(link.encode("set_duty", {"duty_left": duty, "duty_right": 0.0}))
@@ -26,6 +26,16 @@ def record(seed: int, proto: str = "thesis", motor: MotorParams | None = None):
     a = np.array(rows)
     rec = data.Recording(a[:, 0] - a[0, 0], a[:, 1], a[:, 2], a[:, 3], a[:, 1] * a[:, 4], 1920)
     return rec, d.motor_params
+
+
+@lru_cache(maxsize=None)
+def identified(seed: int, proto: str = "thesis", motor: MotorParams | None = None, decay: str = "slow"):
+    """(identification with the default datasheet, true parameters) of :func:`record`."""
+    from twr.identify import analysis
+    from twr.identify.datasheet import Datasheet
+
+    rec, truth = record(seed, proto, motor, decay)
+    return analysis.identify(rec, Datasheet()), truth
 
 
 def write_csv(path, rec, voltage=True):

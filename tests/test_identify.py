@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 from conftest import run_twr
-from motor_sessions import record, write_csv
+from motor_sessions import identified, record, write_csv
 from twr.identify import analysis, fit
 from twr.identify.datasheet import Datasheet
 from twr.sim_devices.motor import MotorParams
@@ -21,8 +21,7 @@ def _truth(p: MotorParams) -> dict:
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_full_protocol_recovers_the_rig_within_tolerance_and_the_std_covers_it(seed):
-    rec, truth = record(seed)
-    res = analysis.identify(rec, Datasheet())
+    res, truth = identified(seed)
     t = _truth(truth)
     tol = {"B_M": 0.05, "J_M": 0.02, "T_i": 0.05}
     for k, rel in tol.items():
@@ -163,19 +162,39 @@ def test_the_compiled_model_simulation_gives_the_python_numbers():
         assert np.array_equal(fit.simulate(t, volts, m, 1e-3, w0, 0.1, step, 2.0), py)
 
 
-@pytest.mark.parametrize("which", ["thesis motor", "another motor"])
+OTHER_MOTOR = MotorParams(K_T=0.1653 * 1.3, K_E=0.2996 * 0.75, R=3.4 * 1.2, B_M=5.85e-4 * 1.3,
+                          J_M=1.032e-3 * 0.7, T_c=0.028 * 0.7, C_M=-8.295e-6 * 1.3)
+
+
+@pytest.mark.parametrize("which", ["thesis motor", "another motor", "coasting bridge"])
 def test_feedforward_constants_match_what_the_true_parameters_give(which):
     """Issue #15: k_s = T_i·R/K_T, k_v = K_E + R·B_M/K_T, k_a = R·J_M/K_T within 3 %."""
-    if which == "thesis motor":
-        rec, p = record(0)
-    else:
-        rec, p = record(4, "thesis", MotorParams(K_T=0.1653 * 1.3, K_E=0.2996 * 0.75, R=3.4 * 1.2,
-                                                 B_M=5.85e-4 * 1.3, J_M=1.032e-3 * 0.7,
-                                                 T_c=0.028 * 0.7, C_M=-8.295e-6 * 1.3))
-    ff = analysis.identify(rec, Datasheet()).feedforward
+    args = {"thesis motor": (0,), "another motor": (4, "thesis", OTHER_MOTOR),
+            "coasting bridge": (0, "thesis", None, "coast")}[which]
+    res, p = identified(*args)
+    ff = res.feedforward
     true = {"k_s": p.T_c * p.R / p.K_T, "k_v": p.K_E + p.R * p.B_M / p.K_T, "k_a": p.R * p.J_M / p.K_T}
     for k, v in true.items():
         assert abs(ff[k]["value"] / v - 1) < 0.03, (k, ff[k]["value"], v)
         assert ff["duty"][k] == pytest.approx(ff[k]["value"] / 12.0)
     assert ff["quasi_static"]["r2"] > 0.999 and ff["dynamic"]["r2"] > 0.99
     assert ff["shaft"] == "output" and ff["supply_v"] == pytest.approx(12.0)
+
+
+@pytest.mark.parametrize("decay", ["slow", "coast"])
+def test_every_inertia_method_is_within_5_percent_or_says_it_disagrees(decay):
+    """Issue #15: on both bridge decay modes the coast-down fit models the mode the current
+    shows, the Kalman filter converges, and a method far from the chosen J_M says so."""
+    res, p = identified(0, "thesis", None, decay)
+    inert = res.methods["inertia"]
+    assert inert["coast-down fit (no current)"]["decay_mode"] == {"slow": "braking", "coast": "open"}[decay]
+    for name, s in inert.items():
+        if name == "per_stage" or s is None or s.get("mean") is None:
+            continue
+        assert "assumes" in s, name
+        within = abs(s["mean"] / p.J_M - 1) < 0.05
+        assert within or (s["agrees"] is False and s["note"]), (name, s["mean"], p.J_M)
+    assert abs(inert["augmented-state Kalman filter (filterpy)"]["mean"] / p.J_M - 1) < 0.05
+    assert inert["thesis integral (C.14)"]["agrees"] is False  # 10 % high: flagged, with its cause
+    for k, truth, tol in (("J_M", p.J_M, 0.02), ("B_M", p.B_M, 0.05), ("T_i", p.T_c, 0.05)):
+        assert abs(res.params[k]["value"] / truth - 1) < tol, k
