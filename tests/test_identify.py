@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from conftest import run_twr
 from motor_sessions import identified, record, write_csv
-from twr.identify import analysis, fit
+from twr.identify import fit
 from twr.identify.datasheet import Datasheet
 from twr.sim_devices.motor import MotorParams
 
