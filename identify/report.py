@@ -173,12 +173,18 @@ def markdown(res: Identification, sheet: Datasheet, val, figures) -> str:
         rows.append(f"| {k} | {v['value']:.5g} | {std} | {v['unit']} | {v['shaft']} | {v['method']} | "
                     f"{v['motor_side']:.4g} | {THESIS[k]:.4g} |")
     inert = res.methods["inertia"]
-    jrows = ["| method | J_M mean [kg·m²] | std over runs | n |", "|---|---:|---:|---:|"]
+    jrows = ["| method | J_M mean [kg·m²] | std over runs | n | agrees with the chosen | assumes |",
+             "|---|---:|---:|---:|---|---|"]
     for name, s in inert.items():
         if name == "per_stage" or s is None:
             continue
+        if s.get("mean") is None:
+            jrows.append(f"| {name} | – | – | 0 | – | {s.get('declined', '')} |")
+            continue
         spread = "–" if s["std"] is None else f"{s['std']:.3g}"
-        jrows.append(f"| {name} | {s['mean']:.5g} | {spread} | {s['n']} |")
+        agree = "chosen" if "agrees" not in s else (
+            f"yes ({s['z']:.1f} σ)" if s["agrees"] else f"**no** ({s['z']:.1f} σ): {s['note']}")
+        jrows.append(f"| {name} | {s['mean']:.5g} | {spread} | {s['n']} | {agree} | {s.get('assumes', '')} |")
     frows = ["| friction law | B_M | T_i | C_M | BIC | AIC | points |", "|---|---:|---:|---:|---:|---:|---:|"]
     for name, r in res.methods["friction"].items():
         p = r["params"]
