@@ -159,6 +159,8 @@ def identify(rec: data.Recording, sheet: Datasheet, seed: int = 0, progress=lamb
         div = n if k in ("K_T", "K_E") else (n * n if k in ("B_M", "J_M") else n if k == "T_i" else n ** 3)
         v["motor_side"] = v["value"] / div  # referred to the motor shaft through the 30:1 gearbox
     supply, supply_from = feedforward.supply_voltage(rec, sheet.voltage_v)
+    methods["drive"] = {"R_ohm": float(R), "R_from": "steady-state slope fit" if elec else "datasheet",
+                        "supply_v": supply, "supply_from": supply_from, "gear_ratio": sheet.gear_ratio}
     volts = pts.voltage if np.isfinite(pts.voltage).all() else seg_duty * supply
     ff = feedforward.fit_feedforward(rec, fit.SteadyPoints(pts.omega, pts.current, volts, pts.n_samples),
                                      stages, supply, supply_from, quadratic=C != 0.0)

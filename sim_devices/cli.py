@@ -45,6 +45,9 @@ def register(sub) -> None:
     p.add_argument("--decay", choices=("slow", "coast"), default="slow",
                    help="motor-rig: the H-bridge at duty 0 and in the PWM off phase: slow (winding "
                         "shorted, the motor brakes through R; default) or coast (all switches open)")
+    p.add_argument("--hold", action="store_true",
+                   help="someone holds the robot where it starts (the twip tilted 0.4363 rad) until "
+                        "the PC sends set_mode run")
     p.add_argument("--slope", type=float, default=0.0, metavar="DEG",
                    help="twip: drive on a slope of DEG degrees, uphill ahead (thesis 6.1)")
     p.add_argument("--seed", type=int, default=0, help="seed of the sensor errors and noise")
@@ -119,7 +122,8 @@ def cmd_sim(args) -> int:
     if not -30.0 <= args.slope <= 30.0:
         raise UserError("--slope is an inclination in degrees; give a value in -30..30")
     device = Device(args.device, seed=args.seed, dialect=args.dialect, trajectory=args.trajectory,
-                    disturbance=args.disturb, slope_deg=args.slope, decay=args.decay)
+                    disturbance=args.disturb, slope_deg=args.slope, decay=args.decay,
+                    hold=args.hold)
     for item in args.stream_rate:
         name, _, hz = item.partition("=")
         try:

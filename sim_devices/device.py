@@ -67,7 +67,8 @@ class Device:
                  trajectory: str = "circle", motor: MotorParams | None = None,
                  rates: dict | None = None, watchdog_s: float = 0.5, pwm_hz: float = 490.0,
                  serial: int | None = None, disturbance: float = 0.0,
-                 slope_deg: float = 0.0, calibration_poses: int = 18, decay: str = "slow") -> None:
+                 slope_deg: float = 0.0, calibration_poses: int = 18, decay: str = "slow",
+                 hold: bool = False) -> None:
         if kind not in KINDS:
             raise ValueError(f"unknown device {kind!r}; use one of {', '.join(KINDS)}")
         self.kind = kind
@@ -88,6 +89,11 @@ class Device:
         self.watchdog_trips = 0
         self.state = "running" if kind != "motor-rig" else "idle"
         self.mode = "run" if kind != "motor-rig" else "idle"
+        # hold: someone holds the robot where it starts (the twip tilted at x0) until the
+        # PC sends set_mode run, as a user does while uploading gains
+        self.held = bool(hold)
+        if self.held:
+            self.state, self.mode = "idle", "idle"
         self._last_cmd: float | None = None
         self._rx = Decoder("either")  # commands in either dialect, at any time
         self._out: list[tuple[str, bytes]] = []
@@ -207,6 +213,8 @@ class Device:
             return
         if msg.name == "set_mode":
             self.mode = f["mode"]
+            if self.mode == "run":
+                self.held = False  # let go
             if self.state == "fallen" and self.mode == "run":
                 self._stand_up()
             if self.mode == "calibrate":
@@ -338,7 +346,7 @@ class Device:
             self.v_d, self.w_d = v_d, w_d
 
     def _physics(self) -> None:
-        if self.programme is not None:
+        if self.programme is not None or self.held:
             return  # the robot is in someone's hands
         if self.kind == "motor-rig":
             self.plant.step(self.duty[0], TICK)

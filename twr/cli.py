@@ -31,6 +31,8 @@ COMMANDS = {
     "calibrate": ("twr.calibrate.cli", "IMU calibration: fit, apply, live session, firmware export"),
     "fuse": ("twr.calibrate.cli", "attitude from gyroscope and accelerometer (Mahony)"),
     "identify": ("twr.identify.cli", "DC motor identification: K_T, K_E, B_M, J_M and a report"),
+    "design": ("twr.identify.designcmd", "controller gains from identified parameters: wheel PID, "
+                                        "pendulum SMC (and LQR); upload and check"),
 }
 
 
@@ -105,8 +107,26 @@ def _chosen(argv: list[str]) -> str | None:
     return None
 
 
+# options whose value is a list that may start with a minus (argparse would read
+# "--poles -3,-4,-5" as two options): their next word is their value
+LIST_VALUED = ("--poles",)
+
+
+def _join_list_values(argv: list[str]) -> list[str]:
+    out, i = [], 0
+    while i < len(argv):
+        if argv[i] in LIST_VALUED and i + 1 < len(argv) and argv[i + 1].startswith("-") \
+                and any(ch.isdigit() for ch in argv[i + 1]):
+            out.append(f"{argv[i]}={argv[i + 1]}")
+            i += 2
+            continue
+        out.append(argv[i])
+        i += 1
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
-    argv = sys.argv[1:] if argv is None else list(argv)
+    argv = _join_list_values(sys.argv[1:] if argv is None else list(argv))
     command = _chosen(argv)
     parser = build_parser(command) if command else build_parser("")
     try:

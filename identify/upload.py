@@ -1,0 +1,106 @@
+"""``twr design … --upload PORT``: send the gains, check the device took them, run it, judge.
+
+The device's ``ack`` of ``set_gains`` says whether it took them (``ok``; ``unsupported``
+when they are for another robot); the run that follows is logged to MCAP like ``twr log``
+and judged in device time: the pendulum balanced (pitch within 0.05 rad from 3 s after it
+was let go), the differential-drive robot tracks (distance to the reference under 2 cm
+from 8 s on).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from twr.errors import UserError
+from twr.link.mcaplog import McapLog
+from twr.link.session import Session
+
+BALANCE_RAD = 0.05
+BALANCE_FROM_S = 3.0
+TRACK_M = 0.02
+TRACK_FROM_S = 8.0
+ROBOT_OF = {"twip_smc": "twip", "twmr_smc": "twmr", "pid": "twmr"}
+
+
+@dataclass(frozen=True)
+class UploadResult:
+    robot: str
+    ack: dict
+    verdict: str      # balanced / did not balance / tracks / does not track
+    ok: bool
+    figure: float     # max |pitch| [rad] or max tracking error [m] over the judged span
+    seconds: float    # device time run
+    log: str
+
+    def line(self) -> str:
+        if self.robot == "twip":
+            return (f"{self.verdict}: max |pitch| {self.figure:.4f} rad from {BALANCE_FROM_S:g} s "
+                    f"(bound {BALANCE_RAD:g}) over {self.seconds:.1f} s; log {self.log}")
+        return (f"{self.verdict}: max error {self.figure * 100:.2f} cm from {TRACK_FROM_S:g} s "
+                f"(bound {TRACK_M * 100:g} cm) over {self.seconds:.1f} s; log {self.log}")
+
+
+def upload_and_run(port: str, gains: dict, log_path: Path, seconds: float | None = None,
+                   baud: int = 115200) -> UploadResult:
+    """Send ``gains`` (the ``set_gains`` fields), let the robot run ``seconds`` of device
+    time (default: 5 s for the pendulum, 12 s for the tracking robot) logged to
+    ``log_path``, and judge the run."""
+    want = ROBOT_OF.get(gains.get("controller"))
+    if want is None:
+        raise UserError(f"gains for {gains.get('controller')!r}: no robot runs that controller")
+    seconds = seconds if seconds is not None else (5.0 if want == "twip" else 12.0)
+    if not (seconds > 0 and math.isfinite(seconds)):
+        raise UserError(f"--seconds {seconds}: give a positive number of seconds")
+    judged_from = BALANCE_FROM_S if want == "twip" else TRACK_FROM_S
+    if seconds <= judged_from:
+        raise UserError(f"--seconds {seconds:g}: the run is judged from {judged_from:g} s on; run longer")
+    session = Session(port, baud=baud)
+    hello = session.open()
+    if hello["robot"] != want:
+        session.close()
+        raise UserError(f"{port} is a {hello['robot']}; these gains are for a {want}")
+    log = McapLog(log_path, hello["robot"], {"port": port, "gains": gains})
+    try:
+        ack = session.command("set_gains", gains)
+        if ack["status"] != "ok":
+            raise UserError(f"{port}: the device refused the gains ({ack['status']})")
+        session.command("set_mode", {"mode": "run"})
+        t0_us = None
+        worst, last_s = 0.0, 0.0
+        deadline = time.monotonic() + 3 * seconds + 10
+        while time.monotonic() < deadline:
+            chunk = session.poll(0.05)
+            if session.ended:
+                raise UserError(f"{port}: the device went away during the run ({session.ended})")
+            if chunk is None:
+                continue
+            log.chunk(chunk, session.clock.to_host_ns)
+            for m, dev in zip(chunk.messages, chunk.device_us):
+                name = "twip_state" if want == "twip" else "twmr_pose"
+                if m.name != name:
+                    continue
+                t0_us = dev if t0_us is None else t0_us
+                last_s = (dev - t0_us) / 1e6
+                f = m.fields
+                if last_s >= judged_from:
+                    err = abs(f["x3"]) if want == "twip" else math.hypot(f["x"] - f["x_d"], f["y"] - f["y_d"])
+                    worst = max(worst, err)
+            log.tick(time.time_ns())
+            if last_s >= seconds:
+                break
+        else:
+            raise UserError(f"{port}: {last_s:.1f} of {seconds:g} s of device time in "
+                            f"{3 * seconds + 10:g} s: the device streams too slowly")
+    finally:
+        log.close()
+        session.close()
+    if want == "twip":
+        ok = worst <= BALANCE_RAD
+        verdict = "balanced" if ok else "did not balance"
+    else:
+        ok = worst <= TRACK_M
+        verdict = "tracks" if ok else "does not track"
+    return UploadResult(want, ack, verdict, ok, worst, last_s, str(log_path))

@@ -1,0 +1,106 @@
+"""Issue #15: `twr design wheel-pid` and `twr design twip`, from params.json to uploaded gains."""
+
+import json
+
+import numpy as np
+import pytest
+from conftest import run_twr
+from motor_sessions import identified
+from twr.identify import design
+from twr.identify.report import params_json
+
+pytestmark = pytest.mark.xdist_group("rig")  # the identification is cached on that worker
+
+
+@pytest.fixture
+def params(tmp_path):
+    res, _ = identified(0)
+    path = tmp_path / "params.json"
+    path.write_text(json.dumps(params_json(res), default=float))
+    return path
+
+
+def test_the_thesis_parameters_reproduce_the_structure_of_5_41(tmp_path, params):
+    # Table 5.1 with the one change that reproduces (5.34), and the thesis's poles
+    robot = tmp_path / "robot.toml"
+    robot.write_text("[robot]\nwheel_inertia_kgm2 = 0.00031935\n")
+    out = tmp_path / "twip"
+    r = run_twr("design", "twip", "--motor", params, "--robot", robot, "--poles", "thesis", "--out", out)
+    assert r.returncode == 0, r.stderr
+    d = json.loads((out / "design.json").read_text())
+    for k, v in d["model"]["compare_5_34"].items():
+        assert abs(v["difference_pct"]) < 0.1, k
+    g = json.loads((out / "gains.json").read_text())
+    assert (g["delta1"], g["delta2"], g["delta3"]) == pytest.approx(design.THESIS_DELTA, rel=2e-3)
+    for k, v in d["law_5_41"].items():
+        assert v["here"] == pytest.approx(v["thesis"], rel=3e-3), k
+    md = (out / "report.md").read_text()
+    assert "(5.34)" in md and "(5.37)" in md and "(5.41)" in md and "LQR" in md
+    # Table 5.1 as printed: A23 near −124, and the report names the parameter that reconciles it
+    r = run_twr("design", "twip", "--motor", params, "--out", tmp_path / "t51")
+    d = json.loads((tmp_path / "t51" / "design.json").read_text())
+    assert d["model"]["compare_5_34"]["A23"]["here"] == pytest.approx(-123.5, abs=0.5)
+    assert d["reconcile_5_34"][1]["field"] in ("wheel_inertia_kgm2", "wheel_mass_kg")
+    assert d["reconcile_5_34"][1]["rms_misfit_pct"] < 0.1
+
+
+def test_designed_pendulum_gains_balance_the_virtual_twip_from_0_4363_rad(tmp_path, params):
+    out = tmp_path / "twip"
+    r = run_twr("design", "twip", "--motor", params, "--out", out, "--upload", "sim:twip?hold=1&fast=1")
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert r.stdout.strip().splitlines()[-1].startswith("balanced: max |pitch|")
+    up = json.loads((out / "upload.json").read_text())
+    assert up["ack"]["status"] == "ok" and up["figure"] < 0.05 and up["seconds"] >= 5.0
+    assert (out / "upload.mcap").stat().st_size > 10000 and (out / "pitch.png").exists()
+    d = json.loads((out / "design.json").read_text())
+    assert not d["simulation"]["smc"]["fell"] and not d["simulation"]["lqr"]["fell"]
+
+
+def test_a_lightly_damped_surface_is_judged_on_the_device_not_only_in_simulation(tmp_path, params):
+    """The thesis's poles settle in the design's state-feedback simulation, but leave a limit
+    cycle through the firmware's attitude filter: the upload says so and exits 1."""
+    out = tmp_path / "t"
+    r = run_twr("design", "twip", "--motor", params, "--out", out, "--poles", "-1.5,-2,-3",
+                "--upload", "sim:twip?hold=1&fast=1")
+    assert r.returncode == 1 and "did not balance" in r.stdout, r.stdout + r.stderr
+
+
+def test_unstable_poles_and_bad_robot_files_are_refused_in_one_line(tmp_path, params):
+    for poles, words in (("1,-2,-3", "left half-plane"), ("-1,-2", "three"), ("-1+2j,-1,-3", "conjugate"),
+                         ("x,y,z", "numbers")):
+        r = run_twr("design", "twip", "--motor", params, "--out", tmp_path / "o", "--poles", poles)
+        assert r.returncode == 2 and words in r.stderr and r.stderr.count("\n") == 1, (poles, r.stderr)
+        assert not (tmp_path / "o").exists()
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[robot]\nbody_mass = 1.0\n")
+    r = run_twr("design", "twip", "--motor", params, "--out", tmp_path / "o", "--robot", bad)
+    assert r.returncode == 2 and "unknown field" in r.stderr and "body_mass_kg" in r.stderr
+    r = run_twr("design", "twip", "--motor", tmp_path / "nope.json", "--out", tmp_path / "o")
+    assert r.returncode == 2 and "params.json" in r.stderr
+
+
+def test_wheel_pid_gains_track_the_circle_on_the_virtual_twmr(tmp_path, params):
+    out = tmp_path / "pid"
+    r = run_twr("design", "wheel-pid", "--motor", params, "--out", out, "--upload",
+                "sim:twmr?trajectory=circle&fast=1")
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert r.stdout.strip().splitlines()[-1].startswith("tracks: max error")
+    up = json.loads((out / "upload.json").read_text())
+    assert up["figure"] < 0.02 and up["seconds"] >= 12.0
+    g = json.loads((out / "gains.json").read_text())
+    assert g["controller"] == "pid" and g["kp"] > 0 and g["ki"] > 0 and g["kd"] == 0
+    d = json.loads((out / "design.json").read_text())
+    assert d["step"]["overshoot"] < 0.2 and d["step"]["settling_s_2pct"] < 1.5
+    r = run_twr("design", "wheel-pid", "--motor", params, "--out", tmp_path / "x", "--bandwidth", "40")
+    assert r.returncode == 2 and "control rate" in r.stderr
+
+
+def test_wheel_pid_pole_placement_matches_the_model():
+    m = design.DriveMotor(K_T=0.1653, K_E=0.2996, R=3.4, B_M=5.85e-4, J_M=1.032e-3, T_i=0.028,
+                          supply_v=12.0)
+    d = design.design_wheel_pid(m, 4.0, 0.01)
+    k_v, k_a = d["model"]["k_v"], d["model"]["k_a"]
+    kp, ki = d["gains_volts"]["kp"], d["gains_volts"]["ki"]
+    roots = np.sort(np.roots([k_a, k_v + kp, ki]).real)
+    wn = 2 * np.pi * 4.0
+    assert roots == pytest.approx([-wn, -0.1 * wn], rel=1e-9)
