@@ -282,19 +282,28 @@ def kalman_check(rec, m: fit.Motor, stages, offset) -> dict | None:
         ekf.Q = np.diag([1e-10, 2.0 * dt, 1e-2])
         sub = KALMAN_SUBSTEPS
         h = dt / sub
+        B, T_i, C, K_T = m.B, m.T_i, m.C, m.K_T
         for j in range(1, len(th)):
             # the firmware reports the mean current over the interval that ends at sample j;
             # the interval is integrated in substeps (one Euler step of 10 ms lags the
-            # accelerating shaft and biases J by several per cent)
-            F = np.eye(3)
+            # accelerating shaft and biases J by several per cent).  Plain floats: this
+            # loop runs ~30,000 times per identification
+            x0, w, g = (float(v) for v in ekf.x)
+            drive = K_T * float(cur[j])
+            # F = product of the substeps' Jacobians [[1, h, 0], [0, a, b], [0, 0, 1]]
+            f01, f11, f02, f12 = 0.0, 1.0, 0.0, 0.0
             for _ in range(sub):
-                x = ekf.x
-                w, g = x[1], x[2]
-                tq = m.K_T * cur[j] - fit.friction_torque(w, m.B, m.T_i, m.C)
-                dtq = -(m.B + np.sign(w) * 2 * m.C * w)
-                Fs = np.array([[1, h, 0], [0, 1 + h * g * dtq, h * tq], [0, 0, 1]])
-                ekf.x = np.array([x[0] + w * h, w + h * g * tq, g])
-                F = Fs @ F
+                s = 1.0 if w > 0 else -1.0 if w < 0 else 0.0
+                tq = drive - (B * w + s * (T_i + C * w * w))
+                a = 1.0 + h * g * -(B + s * 2 * C * w)
+                b = h * tq
+                # new F = Fs @ F (rows 0 and 1; row 2 stays [0, 0, 1])
+                f01, f02 = f01 + h * f11, f02 + h * f12
+                f11, f12 = a * f11, a * f12 + b
+                x0 += w * h
+                w += h * g * tq
+            ekf.x = np.array([x0, w, g])
+            F = np.array([[1.0, f01, f02], [0.0, f11, f12], [0.0, 0.0, 1.0]])
             ekf.F = F
             ekf.P = F @ ekf.P @ F.T + ekf.Q
             ekf.update(np.array([th[j]]), lambda s: np.array([[1.0, 0, 0]]), lambda s: np.array([s[0]]))

@@ -295,9 +295,16 @@ class Device:
             omega, force = np.array([0.0, 0.0, self.plant.w]), np.array([0.0, 0.0, G])
         else:
             omega, force = np.zeros(3), np.array([0.0, 0.0, G])
-        self._imu_last = self.imu.sample(omega, force, TICK, average_over=8)
+        # the bench rig carries an IMU only for whoever asks for its readings: sampling it
+        # when nobody does would cost a third of the rig's simulation for nothing
+        imu_on = self.kind != "motor-rig" or self.rates.get("imu_raw", 0) > 0 \
+            or self.rates.get("attitude", 0) > 0
+        if imu_on:
+            self._imu_last = self.imu.sample(omega, force, TICK, average_over=8)
+        else:  # the noise it would have drawn: the rig's other noise stays as it was
+            self.rng.standard_normal(9)
         if k % 10 == 0:
-            self._control()
+            self._control(imu_on)
         self._physics()
         self.t = (k + 1) * TICK
         self._telemetry()
@@ -308,10 +315,11 @@ class Device:
         gyro, accel = self._triads
         return gyro.apply(g), accel.apply(a)
 
-    def _control(self) -> None:
+    def _control(self, imu_on: bool = True) -> None:
         """The 10 ms attitude and control tasks."""
-        gyro, accel = self._imu_si()
-        self.fusion.update(gyro, accel, 10 * TICK)
+        if imu_on:
+            gyro, accel = self._imu_si()
+            self.fusion.update(gyro, accel, 10 * TICK)
         active = self.state == "running" and self.programme is None
         if self.kind == "twip":
             x = self.plant.x.copy()

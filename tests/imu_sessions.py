@@ -10,9 +10,10 @@ from twr import link
 
 
 @lru_cache(maxsize=None)
-def session(seed: int, kind: str = "twip"):
-    """(t s, acc_counts (N,3), gyr_counts (N,3), error model) of one calibration programme."""
-    lk = make_link(kind, {"seed": str(seed)})
+def session(seed: int, kind: str = "twip", poses: int = 18):
+    """(t s, acc_counts (N,3), gyr_counts (N,3), error model) of one calibration programme
+    (``poses`` turned through after the initial still period)."""
+    lk = make_link(kind, {"seed": str(seed), "poses": str(poses)})
     lk.device.receive(link.encode("set_mode", {"mode": "calibrate"}))
     dec, rows = link.Decoder(), []
     while not lk.device.programme.done(lk.device.t) or not rows:
@@ -25,8 +26,8 @@ def session(seed: int, kind: str = "twip"):
     return a[:, 0], a[:, 1:4], a[:, 4:7], lk.device.imu_model
 
 
-def nominal_si(seed: int):
-    t, ac, gc, model = session(seed)
+def nominal_si(seed: int, poses: int = 18):
+    t, ac, gc, model = session(seed, poses=poses)
     return (t, ac * accel_si_per_count(model.accel_fs_g), gc * gyro_si_per_count(model.gyro_fs_dps),
             model)
 

@@ -13,6 +13,7 @@ from imu_sessions import calibrated, nominal_si, session
 from twr.calibrate import ferraris, multipos
 from twr.calibrate.model import ImuCalibration
 from twr.calibrate.mpu9250 import G, accel_si_per_count, gyro_si_per_count
+from twr.sim_devices.ports import make_link
 
 IMUCAL = SHARED_DATA / "imucal"
 
@@ -185,7 +186,7 @@ def test_calibrate_live_uploads_and_the_device_reports_calibrated(tmp_path):
     r = run_twr("calibrate", "live", "sim:twip?fast=1&seed=5", "--out", out, "--upload", timeout=180)
     assert r.returncode == 0, r.stderr
     assert "captured 18/18" in r.stderr and "uploaded and verified" in r.stdout
-    t, acc, gyr, true = nominal_si(5)
+    true = make_link("twip", {"seed": "5"}).device.imu_model  # the sensor that seed draws
     cal = ImuCalibration.load(out)
     counts = cal.accel.for_counts(accel_si_per_count(true.accel_fs_g))
     assert np.allclose(counts.scale, true.accel.scale, rtol=1e-3)

@@ -34,7 +34,9 @@ def _read_until(port, dec, pred, timeout=5.0):
 
 
 def test_pty_hello_stream_and_commands():
-    proc, path = _start("motor-rig", "--seed", "4")
+    # the device boots when the port is opened (an Arduino's DTR reset): a hello sent before
+    # would be flushed by pyserial's open, and the test would race the simulator
+    proc, path = _start("motor-rig", "--seed", "4", "--boot-on-open")
     try:
         with serial.Serial(path, 115200, timeout=0.05) as port:
             dec = link.Decoder()

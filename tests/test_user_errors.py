@@ -23,10 +23,11 @@ def _one_line_error(argv, capsys, *expect):
 
 @pytest.fixture(scope="module")
 def imu_csv(tmp_path_factory):
-    """A hand-turned session of the virtual twip: t [s], acc [m/s²], gyr [rad/s]."""
+    """A short hand-turned session of the virtual twip (4 poses): t [s], acc [m/s²], gyr
+    [rad/s]; these tests refuse bad input, they need no full calibration."""
     from imu_sessions import nominal_si
 
-    t, acc, gyr, _ = nominal_si(0)
+    t, acc, gyr, _ = nominal_si(0, poses=4)
     return t, acc, gyr
 
 
@@ -208,6 +209,7 @@ def test_version_and_every_option_has_help(capsys):
     assert not missing, missing
 
 
+@pytest.mark.xdist_group("imu")  # calibrated(0) is cached on that worker
 def test_summary_table_rows_keep_their_columns():
     from imu_sessions import calibrated
     from twr.calibrate.report import summary_markdown

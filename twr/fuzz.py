@@ -39,18 +39,25 @@ TARGETS = ("decoder", "sent", "batch", "commands", "inputs")
 MAX_LEN = 4096
 
 
-def _instrumented():
-    """Import what is fuzzed under atheris' instrumentation (coverage and comparisons)."""
+# what each target runs, imported under instrumentation (only that: instrumenting the
+# whole toolkit costs seconds of start-up per run)
+TARGET_MODULES = {"decoder": ("twr.link",), "sent": ("twr.link",), "batch": ("twr.link",),
+                  "commands": ("twr.link", "twr.sim_devices.device"),
+                  "inputs": ("twr.link", "twr.calibrate.inputs", "twr.identify.data")}
+
+
+def _instrumented(target: str):
+    """Import what ``target`` fuzzes under atheris' instrumentation (coverage and comparisons)."""
+    import importlib
+
     try:
         import atheris
     except ImportError:
         atheris = None
     if atheris is not None:
         with atheris.instrument_imports(include=["twr"]):
-            from . import calibrate, identify, link, sim_devices  # noqa: F401
-            from .calibrate import inputs  # noqa: F401
-            from .identify import data  # noqa: F401
-            from .sim_devices import device  # noqa: F401
+            for name in TARGET_MODULES[target]:
+                importlib.import_module(name)
     return atheris
 
 
@@ -285,7 +292,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--work", type=Path, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.engine == "_child":
-        run_atheris(_instrumented(), args.target, args.seconds, args.corpus, args.work)  # exits
+        run_atheris(_instrumented(args.target), args.target, args.seconds, args.corpus, args.work)  # exits
     if args.engine != "random":
         try:
             import atheris  # noqa: F401
