@@ -110,21 +110,9 @@ def _figure(traces: dict, title: str, ylabel: str, key: str, bound: float | None
 
 
 def _html(md: str, figures: dict[str, bytes]) -> str:
-    import base64
-    import re
+    from .report import html_from_markdown
 
-    from markdown_it import MarkdownIt
-
-    def embed(m):
-        data = figures.get(m.group(2))
-        return m.group(0) if data is None else f"![{m.group(1)}](data:image/png;base64,{base64.b64encode(data).decode()})"
-
-    body = MarkdownIt("commonmark", {"html": False}).enable("table").render(
-        re.sub(r"!\[([^\]]*)\]\(([^)\s]+)\)", embed, md))
-    style = ("body{font-family:sans-serif;max-width:1100px;margin:2em auto}table{border-collapse:collapse}"
-             "td,th{border:1px solid #bbb;padding:3px 8px;font-size:90%}img{max-width:100%}")
-    return f"<!doctype html><html><head><meta charset='utf-8'><title>Controller design</title>" \
-           f"<style>{style}</style></head><body>{body}</body></html>"
+    return html_from_markdown(md, figures, "Controller design")
 
 
 def _upload(args, out: Path, gains: dict) -> int:

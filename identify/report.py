@@ -229,20 +229,26 @@ def markdown(res: Identification, sheet: Datasheet, val, figures) -> str:
 
 
 def html_page(md: str, folder: Path, figures) -> str:
+    """Self-contained HTML of the markdown, the PNGs of ``folder`` named in ``figures``
+    embedded."""
+    return html_from_markdown(md, {name: (folder / name).read_bytes() for name in figures},
+                              "Motor identification")
+
+
+def html_from_markdown(md: str, figures: dict, title: str) -> str:
     """Self-contained HTML of the markdown (markdown-it-py, CommonMark with tables), the
-    PNGs embedded as data URIs."""
+    PNGs ``figures`` (name -> bytes) embedded as data URIs."""
     from markdown_it import MarkdownIt
 
     def embed(m: re.Match) -> str:
-        name = m.group(2)
-        if name not in figures:
+        data = figures.get(m.group(2))
+        if data is None:
             return m.group(0)
-        data = base64.b64encode((folder / name).read_bytes()).decode()
-        return f"![{m.group(1)}](data:image/png;base64,{data})"
+        return f"![{m.group(1)}](data:image/png;base64,{base64.b64encode(data).decode()})"
 
     body = MarkdownIt("commonmark", {"html": False}).enable("table").render(
         re.sub(r"!\[([^\]]*)\]\(([^)\s]+)\)", embed, md))
     style = ("body{font-family:sans-serif;max-width:1100px;margin:2em auto}table{border-collapse:collapse}"
              "td,th{border:1px solid #bbb;padding:3px 8px;font-size:90%}img{max-width:100%}")
-    return f"<!doctype html><html><head><meta charset='utf-8'><title>Motor identification</title>" \
+    return f"<!doctype html><html><head><meta charset='utf-8'><title>{title}</title>" \
            f"<style>{style}</style></head><body>{body}</body></html>"

@@ -63,7 +63,62 @@ class Gap:
     reason: str
 
 
-class Session:
+class _Reconnecting:
+    """What both sessions do after a disconnect: reopen the same port string with back-off,
+    close the gap it recorded, and say how the link stands."""
+
+    port: str
+    baud: int
+    transport: Transport | None
+    gaps: list
+    ended: str | None
+
+    def _try_reconnect(self, timeout: float) -> None:
+        wait = self._retry_at - time.monotonic()
+        if wait > 0:
+            time.sleep(min(wait, timeout))
+            return
+        try:
+            self.transport = self._opener(self.port, self.baud)
+        except UserError:
+            self._retry += 1
+            self._retry_at = time.monotonic() + BACKOFF_S[min(self._retry, len(BACKOFF_S) - 1)]
+            return
+        self.reconnects += 1
+        self.gaps[-1].end_ns = time.time_ns()
+        self._reconnected()
+
+    def _reconnected(self) -> None:
+        """A hook: what a new connection resets."""
+
+    def poll(self, timeout: float = 0.05):
+        """The next chunk (None if nothing came within ``timeout``).  Never raises on a
+        disconnect: with ``reconnect`` it reopens the port with back-off, otherwise it sets
+        ``ended`` and returns None from then on."""
+        if self._backlog:
+            return self._backlog.pop(0)
+        if self.ended:
+            time.sleep(timeout)
+            return None
+        if self.transport is None:
+            self._try_reconnect(timeout)
+            return None
+        return self._read_live(timeout)
+
+    def _read_live(self, timeout: float):
+        raise NotImplementedError
+
+    @property
+    def link_state(self) -> str:
+        """``connected``, ``disconnected — retrying (attempt n)``, or why it ended."""
+        if self.ended:
+            return self.ended
+        if self.transport is None and self.gaps:
+            return f"disconnected — retrying (attempt {self._retry + 1})"
+        return "connected" if self.transport is not None else "not connected"
+
+
+class Session(_Reconnecting):
     def __init__(self, port: str, baud: int = 115200, dialect: str = "auto", *,
                  reconnect: bool = True, heartbeat_s: float = HEARTBEAT_S,
                  hello_timeout_s: float = HELLO_TIMEOUT_S, opener=open_transport) -> None:
@@ -161,18 +216,7 @@ class Session:
         self.close()
 
     # ------------------------------------------------------------ streaming
-    def poll(self, timeout: float = 0.05) -> Chunk | None:
-        """The next chunk of bytes and messages (None if nothing came within ``timeout``).
-        Never raises on a disconnect: with ``reconnect`` it reopens the port with
-        back-off, otherwise it sets ``ended`` and returns None from then on."""
-        if self._backlog:
-            return self._backlog.pop(0)
-        if self.ended:
-            time.sleep(timeout)
-            return None
-        if self.transport is None:
-            self._try_reconnect(timeout)
-            return None
+    def _read_live(self, timeout: float) -> Chunk | None:
         return self._read_guarded(timeout)
 
     def _read(self, timeout: float) -> Chunk | None:
@@ -262,20 +306,8 @@ class Session:
         """A frame cut by the disconnect must not glue itself to the first one after it."""
         self.decoder.feed(b"\x00" if self.decoder.dialect != "text" else b"\n")
 
-    def _try_reconnect(self, timeout: float) -> None:
-        wait = self._retry_at - time.monotonic()
-        if wait > 0:
-            time.sleep(min(wait, timeout))
-            return
-        try:
-            self.transport = self._opener(self.port, self.baud)
-        except UserError:
-            self._retry += 1
-            self._retry_at = time.monotonic() + BACKOFF_S[min(self._retry, len(BACKOFF_S) - 1)]
-            return
-        self.reconnects += 1
+    def _reconnected(self) -> None:
         self._cmd_dialect = None
-        self.gaps[-1].end_ns = time.time_ns()
         self._next_ping = 0.0
 
     # ------------------------------------------------------------ commands
@@ -319,15 +351,6 @@ class Session:
             self._lost_port(str(e))
             return None
 
-    @property
-    def link_state(self) -> str:
-        """``connected``, ``disconnected — retrying (attempt n)``, or why it ended."""
-        if self.ended:
-            return self.ended
-        if self.transport is None and self.gaps:
-            return f"disconnected — retrying (attempt {self._retry + 1})"
-        return "connected" if self.transport is not None else "not connected"
-
     # ------------------------------------------------------------ statistics
     def stats(self) -> dict:
         """Decoder counters (the keys of ``twr decode --json``) plus link health."""
@@ -359,7 +382,7 @@ class PrintChunk:
     device_us: list = field(default_factory=list)    # per item: unwrapped firmware time or None
 
 
-class PrintSession:
+class PrintSession(_Reconnecting):
     """A firmware that prints lines (``plotter``, ``teleplot``, ``jsonl``): no handshake,
     no commands; reconnects like :class:`Session`.  ``hello`` is made up from ``robot``."""
 
@@ -426,15 +449,7 @@ class PrintSession:
             self.last_frame_ns = now
         return chunk
 
-    def poll(self, timeout: float = 0.05) -> PrintChunk | None:
-        if self._backlog:
-            return self._backlog.pop(0)
-        if self.ended:
-            time.sleep(timeout)
-            return None
-        if self.transport is None:
-            self._try_reconnect(timeout)
-            return None
+    def _read_live(self, timeout: float) -> PrintChunk | None:
         try:
             raw = self.transport.read(timeout)
         except Disconnected as e:
@@ -447,32 +462,10 @@ class PrintSession:
             return None
         return self._chunk(raw) if raw else None
 
-    def _try_reconnect(self, timeout: float) -> None:
-        wait = self._retry_at - time.monotonic()
-        if wait > 0:
-            time.sleep(min(wait, timeout))
-            return
-        try:
-            self.transport = self._opener(self.port, self.baud)
-        except UserError:
-            self._retry += 1
-            self._retry_at = time.monotonic() + BACKOFF_S[min(self._retry, len(BACKOFF_S) - 1)]
-            return
-        self.reconnects += 1
-        self.gaps[-1].end_ns = time.time_ns()
-
     def close(self) -> None:
         if self.transport is not None:
             self.transport.close()
             self.transport = None
-
-    @property
-    def link_state(self) -> str:
-        if self.ended:
-            return self.ended
-        if self.transport is None and self.gaps:
-            return f"disconnected — retrying (attempt {self._retry + 1})"
-        return "connected" if self.transport is not None else "not connected"
 
     def stats(self) -> dict:
         s = self.parser.stats.as_dict(self.dialect)
