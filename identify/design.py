@@ -309,7 +309,7 @@ def design_twip(robot: TwipRobot, motor: DriveMotor, poles="default", rho: float
     thesis = {"A23": THESIS_A["A23"], "A43": THESIS_A["A43"], **THESIS_B, **THESIS_FU2}
     return {
         "robot": asdict(robot), "n": list(model["n"]),
-        "model": {"A": A.tolist(), "B": B.tolist(), "f_u2": f_u2_list(model),
+        "model": {"A": A.tolist(), "B": B.tolist(), "f_u2": fu.tolist(),
                   "compare_5_34": {k: {"here": float(mine[k]), "thesis": thesis[k],
                                        "difference_pct": 100 * (float(mine[k]) / thesis[k] - 1)}
                                    for k in mine}},
@@ -325,10 +325,6 @@ def design_twip(robot: TwipRobot, motor: DriveMotor, poles="default", rho: float
                   "rho": rho, "k1": 0.0, "k2": 0.0, "delta": 0.0, "kp": 0.0, "ki": 0.0, "kd": 0.0},
         "_traces": {"smc": sim_smc, "lqr": sim_lqr},
     }
-
-
-def f_u2_list(model: dict) -> list:
-    return model["f_u2"].tolist()
 
 
 def _sim_summary(sim: dict) -> dict:

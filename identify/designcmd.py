@@ -6,12 +6,12 @@ import json
 import math
 from pathlib import Path
 
-import numpy as np
 
 from twr.errors import UserError
 from twr.files import atomic_write, check_output_dir, new_dir, publish_dir
 
 from . import design
+from .report import json_default
 
 
 def register(sub) -> None:
@@ -79,7 +79,7 @@ def _publish(out: Path, files: dict[str, bytes]) -> None:
     publish_dir(tmp, out)
 
 
-def _plain(d):
+def _public(d):
     return {k: v for k, v in d.items() if not k.startswith("_")}
 
 
@@ -159,7 +159,7 @@ def cmd_wheel_pid(args) -> int:
         f"2 % settling {s['settling_s_2pct']:.3f} s, duty saturated in {s['saturated_updates']} updates.", "",
         "![step](step.png)", ""])
     _publish(args.out, {"gains.json": json.dumps(g, indent=1).encode(),
-                        "design.json": json.dumps(_plain(d), indent=1).encode(),
+                        "design.json": json.dumps(_public(d), indent=1, default=json_default).encode(),
                         "report.md": md.encode(), "step.png": png,
                         "report.html": _html(md, {"step.png": png}).encode()})
     print(f"wheel PID: kp {g['kp']:.4g}, ki {g['ki']:.4g}, kd {g['kd']:.4g} (12-bit PWM counts per rad/s); "
@@ -231,7 +231,7 @@ def cmd_twip(args) -> int:
         "settles here can keep a limit cycle on the robot. `--upload` measures it.", "",
         "![pitch](pitch.png)", ""])
     _publish(args.out, {"gains.json": json.dumps(g, indent=1).encode(),
-                        "design.json": json.dumps(_plain(d), indent=1, default=_np).encode(),
+                        "design.json": json.dumps(_public(d), indent=1, default=json_default).encode(),
                         "report.md": md.encode(), "pitch.png": png,
                         "report.html": _html(md, {"pitch.png": png}).encode()})
     smc = sims["smc"]
@@ -241,11 +241,5 @@ def cmd_twip(args) -> int:
     return _upload(args, args.out, g) if args.upload else 0
 
 
-def _np(x):
-    if isinstance(x, (np.floating, np.integer)):
-        return x.item()
-    if isinstance(x, np.ndarray):
-        return x.tolist()
-    raise TypeError(type(x))
 
 

@@ -117,6 +117,8 @@ def _drive(s, log, plan, total: float, name: str, port: str, timeout_s: float,
            progress: Progress) -> list:
     """Step through ``plan`` [(duty, hold s)] in device time, logging every chunk; returns
     the motor samples (t s, duty, current A, count, supply V)."""
+    from twr.link.logger import poll_logged
+
     rows = []
     step, t_next, t_dev = 0, None, None
     last_report = last_sample = time.monotonic()
@@ -124,19 +126,15 @@ def _drive(s, log, plan, total: float, name: str, port: str, timeout_s: float,
         if time.monotonic() - last_sample > timeout_s:
             raise UserError(f"no motor_sample from {port} for {timeout_s:g} s (--timeout) at step "
                             f"{step}/{len(plan)}; is the rig powered and streaming?")
-        chunk = s.poll(0.05)
-        if s.ended:
-            raise UserError(f"{port}: {s.ended}; the experiment was not finished")
-        if chunk is None:
+        pairs = poll_logged(s, log, "the experiment was not finished")
+        if pairs is None:
             continue
-        log.chunk(chunk, s.clock.to_host_ns)
-        for m, dev in zip(chunk.messages, chunk.device_us):
+        for m, dev in pairs:
             if m.name == "motor_sample":
                 f = m.fields
                 t_dev = dev / 1e6
                 last_sample = time.monotonic()
                 rows.append((t_dev, f["duty"], f["current"], f["count"], f["supply_v"]))
-        log.tick(chunk.host_ns)
         if t_dev is None:
             continue
         if t_next is None or t_dev >= t_next:

@@ -21,7 +21,7 @@ THESIS = {"K_T": 0.1653, "K_E": 0.2996, "B_M": 0.000585, "J_M": 0.001032, "T_i":
 
 
 def params_json(res: Identification) -> dict:
-    methods = json.loads(json.dumps(res.methods, default=_plain))
+    methods = json.loads(json.dumps(res.methods, default=json_default))
     for v in methods.get("friction", {}).values():
         for k in ("omega", "torque", "residuals", "cov"):
             v.pop(k, None)
@@ -31,7 +31,8 @@ def params_json(res: Identification) -> dict:
                       "(K_T, K_E, T_i), / N² (B_M, J_M), / N³ (C_M)"}
 
 
-def _plain(x):
+def json_default(x):
+    """``json.dumps(default=…)`` for numpy arrays and scalars."""
     if isinstance(x, np.ndarray):
         return x.tolist()
     if isinstance(x, (np.floating, np.integer)):
@@ -141,7 +142,7 @@ def write(folder: Path, rec: Recording, res: Identification, sheet: Datasheet) -
     md = markdown(res, sheet, val, list(figs))
     atomic_write(folder / "report.md", md.encode())
     atomic_write(folder / "report.html", html_page(md, folder, list(figs)).encode())
-    atomic_write(folder / "params.json", json.dumps(params_json(res), indent=1, default=_plain).encode())
+    atomic_write(folder / "params.json", json.dumps(params_json(res), indent=1, default=json_default).encode())
     return files + [folder / "report.md", folder / "report.html", folder / "params.json"]
 
 

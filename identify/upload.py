@@ -15,6 +15,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from twr.errors import UserError
+from twr.link.logger import poll_logged
 from twr.link.mcaplog import McapLog
 from twr.link.session import Session
 
@@ -71,16 +72,13 @@ def upload_and_run(port: str, gains: dict, log_path: Path, seconds: float | None
         t0_us = None
         worst, last_s = 0.0, 0.0
         deadline = time.monotonic() + 3 * seconds + 10
+        judged = "twip_state" if want == "twip" else "twmr_pose"
         while time.monotonic() < deadline:
-            chunk = session.poll(0.05)
-            if session.ended:
-                raise UserError(f"{port}: the device went away during the run ({session.ended})")
-            if chunk is None:
+            pairs = poll_logged(session, log, "the run was not finished")
+            if pairs is None:
                 continue
-            log.chunk(chunk, session.clock.to_host_ns)
-            for m, dev in zip(chunk.messages, chunk.device_us):
-                name = "twip_state" if want == "twip" else "twmr_pose"
-                if m.name != name:
+            for m, dev in pairs:
+                if m.name != judged:
                     continue
                 t0_us = dev if t0_us is None else t0_us
                 last_s = (dev - t0_us) / 1e6
@@ -88,7 +86,6 @@ def upload_and_run(port: str, gains: dict, log_path: Path, seconds: float | None
                 if last_s >= judged_from:
                     err = abs(f["x3"]) if want == "twip" else math.hypot(f["x"] - f["x_d"], f["y"] - f["y_d"])
                     worst = max(worst, err)
-            log.tick(time.time_ns())
             if last_s >= seconds:
                 break
         else:

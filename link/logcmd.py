@@ -84,7 +84,7 @@ def cmd_log(args) -> int:
     if args.plot is not None:
         from .plot import check_plot_path
 
-        check_plot_path(args.plot)
+        check_plot_path(args.plot, "--plot")
     if args.duration is not None and not (args.duration > 0 and math.isfinite(args.duration)):
         raise UserError(f"--duration {args.duration:g}: give a positive number of seconds")
     console = Console(stderr=True)

@@ -18,6 +18,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
+from twr.errors import UserError
+
 from .mcaplog import McapLog, toolkit_version
 from .prints import PRINT_DIALECTS, Sample
 from .session import PrintChunk, PrintsDetected, PrintSession, Session
@@ -160,6 +162,20 @@ def _log(port, out, duration_s, baud, dialect, reconnect, robot, taps, on_second
             session.close()
     print(f"twr log: stopped: {reason}; {log.messages} messages in {out}", file=sys.stderr)
     return _summary(session, out, start_ns, reason, log.messages, taps)
+
+
+def poll_logged(session: Session, log: McapLog, doing: str, timeout: float = POLL_S):
+    """One poll of a session whose traffic goes into ``log`` (flushed once a second), for a
+    program that also drives the device: the (message, device µs) pairs that came, or None
+    when nothing did.  Raises UserError, ending with ``doing``, when the device is gone."""
+    chunk = session.poll(timeout)
+    if session.ended:
+        raise UserError(f"{session.port}: {session.ended}; {doing}")
+    if chunk is None:
+        return None
+    log.chunk(chunk, session.clock.to_host_ns)
+    log.tick(chunk.host_ns)
+    return list(zip(chunk.messages, chunk.device_us))
 
 
 def _log_prints(log: McapLog, chunk: PrintChunk, to_host_ns) -> None:

@@ -33,6 +33,7 @@ from twr.errors import UserError
 from twr.files import MCAP_MAGIC as MAGIC
 
 from .catalog import CATALOG
+from .prints import field_key, sample_json, schema_of
 
 FLUSH_S = 1.0
 CHUNK_BYTES = 4 << 20  # upper bound; chunks are closed by time (FLUSH_S) long before
@@ -132,11 +133,10 @@ class McapLog:
         """A :class:`~twr.link.prints.Sample` of a firmware that prints: its channel is
         ``/<robot>/<channel>``, and a new field set opens a new one (``<channel>_2`` …)
         with its own inferred schema."""
-        from .prints import sample_json, schema_of
-
-        key, schema = schema_of(self.robot, s)
+        key = field_key(s)
         entry = self._prints.get(key)
         if entry is None:
+            schema = schema_of(self.robot, s)
             n = 1 + sum(k[0] == s.channel for k in self._prints)
             name = s.channel if n == 1 else f"{s.channel}_{n}"
             topic = f"/{self.robot}/{name}"

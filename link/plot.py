@@ -40,10 +40,10 @@ DERIVED_HELP = {"~e_x": "x_d − x", "~e_y": "y_d − y", "~e_theta": "θ_d − 
                 "~speed": "output shaft speed from count"}
 
 
-def check_plot_path(out: Path) -> None:
+def check_plot_path(out: Path, flag: str = "--out") -> None:
     if out.suffix.lower() not in (".png", ".html"):
-        raise UserError(f"{out}: a plot is written as .png or .html; name it FILE.png or FILE.html")
-    check_output_file(out, "--out" if out.suffix else "--plot")
+        raise UserError(f"{flag} {out}: a plot is written as .png or .html; name it FILE.png or FILE.html")
+    check_output_file(out, flag)
 
 
 def _load(path: Path) -> tuple[dict, dict, str | None]:

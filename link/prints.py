@@ -288,18 +288,24 @@ def sample_json(seq: int, s: Sample, device_us: int | None) -> bytes:
     return json.dumps(doc, separators=(",", ":"), allow_nan=False).encode()
 
 
-def schema_of(robot: str, s: Sample) -> tuple[tuple, dict]:
-    """(key, JSON schema) of a sample's field set: a new key is a new channel."""
+def _kind(v) -> str:
+    return "boolean" if isinstance(v, bool) else "string" if isinstance(v, str) else "number"
+
+
+def field_key(s: Sample) -> tuple:
+    """What identifies a sample's channel: its name and its fields' names and JSON types
+    (a new key is a new channel)."""
+    return s.channel, tuple((k, _kind(v)) for k, v in s.fields.items())
+
+
+def schema_of(robot: str, s: Sample) -> dict:
+    """The JSON schema of a sample's field set."""
     props: dict = {"seq": {"type": "integer"},
                    "t_us": {"type": ["integer", "null"],
                             "description": "the firmware's time stamp [us], unwrapped"}}
-    key = []
     for k, v in s.fields.items():
-        kind = "boolean" if isinstance(v, bool) else "string" if isinstance(v, str) else "number"
-        key.append((k, kind))
-        props[k] = {"type": [kind, "null"]}
+        props[k] = {"type": [_kind(v), "null"]}
         if k in s.units:
             props[k]["description"] = f"[{s.units[k]}]"
-    schema = {"$schema": "https://json-schema.org/draft/2020-12/schema",
-              "title": f"{robot}.{s.channel}", "type": "object", "properties": props}
-    return (s.channel, tuple(key)), schema
+    return {"$schema": "https://json-schema.org/draft/2020-12/schema",
+            "title": f"{robot}.{s.channel}", "type": "object", "properties": props}

@@ -65,7 +65,8 @@ class Gap:
 
 class _Reconnecting:
     """What both sessions do after a disconnect: reopen the same port string with back-off,
-    close the gap it recorded, and say how the link stands."""
+    close the gap it recorded, and say how the link stands.  Each session reads a live
+    port in its own ``_read_live(timeout)``."""
 
     port: str
     baud: int
@@ -104,9 +105,6 @@ class _Reconnecting:
             self._try_reconnect(timeout)
             return None
         return self._read_live(timeout)
-
-    def _read_live(self, timeout: float):
-        raise NotImplementedError
 
     @property
     def link_state(self) -> str:
@@ -149,6 +147,7 @@ class Session(_Reconnecting):
         self.pongs_received = 0
         self.device_state: str | None = None  # from the last heartbeat
         self._handshake_bytes = bytearray()  # what came before hello, to explain a failure
+        self._lines_checked = 0  # newlines in it when prints.detect last looked
         self._retry = 0
         self._retry_at = 0.0
 
@@ -184,8 +183,12 @@ class Session(_Reconnecting):
         """No twr frame yet, but lines of text: a firmware that prints (``auto`` only)."""
         if self.dialect != "auto" or self.decoder.stats["frames"] or waited_s < DIALECT_LISTEN_S:
             return
+        lines = self._handshake_bytes.count(b"\n")
+        if lines < 4 or lines == self._lines_checked:  # nothing new to look at
+            return
+        self._lines_checked = lines
         data = bytes(self._handshake_bytes)
-        found = detect(data) if data.count(b"\n") >= 4 else None
+        found = detect(data)
         if found:
             transport, self.transport = self.transport, None
             raise PrintsDetected(found, transport, data)

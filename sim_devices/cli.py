@@ -133,7 +133,7 @@ def cmd_sim(args) -> int:
         if name not in device.rates or not 0 <= rate <= 1000:
             raise UserError(f"--stream-rate {item}: give MESSAGE=HZ with one of "
                             f"{', '.join(device.rates)} and 0..1000 Hz")
-        device.rates[name] = rate
+        device.set_rate(name, rate)
     faults = Faults(args.seed, args.drop_bytes, args.flip_bits, args.burst_loss, args.garbage)
     link = Link(device, faults, args.baud)
     hc05 = None

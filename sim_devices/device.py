@@ -107,6 +107,7 @@ class Device:
         self.duty = [0.0, 0.0]
         self.gains: dict = {}
         self._imu_last = (np.zeros(3, np.int16), np.zeros(3, np.int16))
+        self._imu_on = self._imu_wanted()
         self.fusion = Mahony.plain(kp=2.0, ki=0.02)  # the firmware runs the paper's filter
         self.trajectory = trajectory
         self.disturbance_level, self.slope_deg = disturbance, slope_deg
@@ -146,6 +147,17 @@ class Device:
         self.seq[name] = (self.seq[name] + 1) & 0xFFFF
         self.sent[name] += 1
         self._out.append((name, frame))
+
+    def set_rate(self, name: str, hz: float) -> None:
+        """Stream ``name`` at ``hz`` (0 stops it), from now on."""
+        self.rates[name] = hz
+        self._next[name] = self.t
+        self._imu_on = self._imu_wanted()
+
+    def _imu_wanted(self) -> bool:
+        """The bench rig's IMU runs only while someone streams its readings."""
+        return self.kind != "motor-rig" or self.rates.get("imu_raw", 0) > 0 \
+            or self.rates.get("attitude", 0) > 0
 
     def _print(self, name: str, fields: dict) -> None:
         """A firmware that prints instead of speaking twr (``--dialect plotter|teleplot|jsonl``):
@@ -239,8 +251,7 @@ class Device:
             if target is None or f["rate_hz"] < 0 or f["rate_hz"] > 1000:
                 status = "bad_value"
             else:
-                self.rates[target.name] = f["rate_hz"]
-                self._next[target.name] = self.t
+                self.set_rate(target.name, f["rate_hz"])
         elif msg.name == "set_gains":
             self.gains = dict(f)
             if f["controller"] == "twip_smc" and self.kind == "twip":
@@ -297,8 +308,7 @@ class Device:
             omega, force = np.zeros(3), np.array([0.0, 0.0, G])
         # the bench rig carries an IMU only for whoever asks for its readings: sampling it
         # when nobody does would cost a third of the rig's simulation for nothing
-        imu_on = self.kind != "motor-rig" or self.rates.get("imu_raw", 0) > 0 \
-            or self.rates.get("attitude", 0) > 0
+        imu_on = self._imu_on
         if imu_on:
             self._imu_last = self.imu.sample(omega, force, TICK, average_over=8)
         else:  # the noise it would have drawn: the rig's other noise stays as it was
