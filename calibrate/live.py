@@ -143,14 +143,12 @@ def _upload_and_verify(s: Session, port: str, cal: ImuCalibration, deadline: _De
     r = np.array(raw, float)
     last = r[r[:, 0] > t_end - 1.0]
     acc = cal.accel.apply(last[:, 1:4] * accel_si_per_count(int(last[0, 4]))).mean(axis=0)
-    roll = math.atan2(acc[1], acc[2])
-    pitch = math.atan2(-acc[0], math.hypot(acc[1], acc[2]))
     att = np.array(att)
-
-    def wrapped(x):
-        return np.abs(np.angle(np.exp(1j * x)))
-
-    err = math.degrees(max(wrapped(roll - att[:, 0]).mean(), wrapped(pitch - att[:, 1]).mean()))
+    # compare where gravity points, not Euler angles: near ±90° pitch roll is undefined
+    r, p = att[:, 0], att[:, 1]
+    up = np.column_stack([-np.sin(p), np.sin(r) * np.cos(p), np.cos(r) * np.cos(p)])
+    cos = np.clip(up @ (acc / np.linalg.norm(acc)), -1.0, 1.0)
+    err = math.degrees(float(np.arccos(cos).mean()))
     if err > VERIFY_TOLERANCE_DEG:
         raise UserError(f"after the upload the device's attitude differs from the calibrated tilt "
                         f"by {err:.2f}°; it may not have applied the calibration")

@@ -227,17 +227,20 @@ def cmd_twip(args) -> int:
         *[f"| {k} | {v['fell']} | {v['max_pitch_after_3s'] if v['max_pitch_after_3s'] is not None else float('nan'):.4f} | "
           f"{v['pitch_at_end']:.4f} | {v['saturated_fraction'] * 100:.1f} % |" for k, v in sims.items()], "",
         "The simulation feeds the controller the true state; the firmware feeds it the attitude "
-        "filter's pitch, which lags: a lightly damped sliding motion (the thesis's poles) that "
-        "settles here can keep a limit cycle on the robot. `--upload` measures it.", "",
+        "filter's pitch, the gyro's rate and the wheels' rate from the encoders over 20 ms (one "
+        "count is 0.16 rad/s): fast poles whose gains amplify that noise can settle here and "
+        "fall on the robot. `--upload` measures it.", "",
         "![pitch](pitch.png)", ""])
     _publish(args.out, {"gains.json": json.dumps(g, indent=1).encode(),
                         "design.json": json.dumps(_public(d), indent=1, default=json_default).encode(),
                         "report.md": md.encode(), "pitch.png": png,
                         "report.html": _html(md, {"pitch.png": png}).encode()})
     smc = sims["smc"]
+    peak = smc["max_pitch_after_3s"]
+    after = f" (max pitch from 3 s {peak:.4f} rad)" if peak is not None else " before 3 s"
     print(f"twip SMC: δ = {g['delta1']:.4g}, {g['delta2']:.4g}, {g['delta3']:.4g}, ρ = {g['rho']:g}; "
-          f"simulated from 0.4363 rad: {'fell' if smc['fell'] else 'balanced'} (max pitch from 3 s "
-          f"{smc['max_pitch_after_3s']:.4f} rad); {args.out / 'gains.json'}")
+          f"simulated from 0.4363 rad: {'fell' if smc['fell'] else 'balanced'}{after}; "
+          f"{args.out / 'gains.json'}")
     return _upload(args, args.out, g) if args.upload else 0
 
 

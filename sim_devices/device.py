@@ -46,6 +46,19 @@ TICK = 1e-3  # physics and accelerometer task period [s]
 # ends well before; Section 5.5 starts at 0.4363 rad): the firmware says "fallen" and stops
 # the motors instead of spinning the wheels against the floor.
 FALLEN_RAD = 0.9
+TWIP_X0 = (0.02, 0.0, 0.4363, 0.0)  # Section 5.5: x1 0.02, tilted 0.4363 rad, at rest
+# Mahony's proportional gain in the firmwares [1/s]; while the pendulum balances its
+# accelerometer reads the axle's acceleration too (up to 0.6 g as it catches itself), so at
+# 2 the estimate follows it and the pendulum limit-cycles (#14); 0.3 trusts the gyro for ~3 s
+KP = 2.0
+TWIP_KP = 0.3
+# the pendulum stands still in its stand this long at power-up (Section 5.5.2: "placed
+# stationary ... and tilted"); the firmware measures the gyro's zero-rate output meanwhile
+BOOT_STILL_S = 0.5
+# the twmr's heading follows the gyro instead of the wheels when the two turns of a 10 ms
+# task differ by more than this [rad] (0.4 rad/s; one count of both wheels is 0.0017 rad)
+SLIP_RAD = 0.004
+SPEED_WINDOW = 2  # the wheel rate is the change of Ψ_W over 20 ms: one encoder count is 0.16 rad/s
 
 PLOTTER_MESSAGE = {"twip": "twip_state", "twmr": "twmr_pose", "motor-rig": "motor_sample"}
 DEFAULT_RATES = {  # Hz
@@ -108,16 +121,24 @@ class Device:
         self.gains: dict = {}
         self._imu_last = (np.zeros(3, np.int16), np.zeros(3, np.int16))
         self._imu_on = self._imu_wanted()
-        self.fusion = Mahony.plain(kp=2.0, ki=0.02)  # the firmware runs the paper's filter
+        # the firmware runs the paper's filter; the balancing pendulum's trusts its
+        # accelerometer less, since the axle's acceleration is a large part of what it reads
+        self.fusion = Mahony.plain(kp=KP, ki=0.02)
+        # what the gyro (125 µs) and accelerometer (1 ms) tasks accumulate for the attitude task
+        self._imu_sum = np.zeros(6)
+        self._imu_n = 0
+        self._gyro_zero: np.ndarray | None = None  # zero-rate output measured at boot [count]
         self.trajectory = trajectory
         self.disturbance_level, self.slope_deg = disturbance, slope_deg
         self.calibration_poses = calibration_poses  # poses a person turns it through (0: none)
         if kind == "twip":
-            self.plant = Twip(TwipParams(alpha=math.radians(slope_deg)), motor=self.motor_params)
+            self.plant = Twip(TwipParams(alpha=math.radians(slope_deg)), motor=self.motor_params,
+                              x0=TWIP_X0)
             self.smc = TwipSmc(self.plant.p)
-            self.fusion.q = _q_pitch(self.plant.x[2])
             self.sigma = 0.0
             self.u = 0.0
+            self._psi_prev: float | None = None
+            self._boot_still()
         elif kind == "twmr":
             qd0, q0 = TRAJECTORIES[trajectory]
             self.plant = Twmr(motor=self.motor_params, q0=q0)
@@ -128,7 +149,9 @@ class Device:
             self.disturb = TwmrDisturbance(self.rng, disturbance) if disturbance else None
             self._phi_psi = (None, None)
             self.u_cmd = np.zeros(2)
-            self.fusion.q = _q_yaw(q0[2])
+            self._boot_still()
+            self.fusion.q = _q_yaw(q0[2])  # placed at its start pose, heading known
+            self._yaw_prev = q0[2]
             self._enc_prev = [0, 0]
             self.v_d, self.w_d = reference(trajectory, 0.0)
         else:
@@ -268,6 +291,8 @@ class Device:
             self.calibration = dict(f)
             self._triads = _triads_from(f)
             self.fusion.reset_bias()  # the old bias estimate belongs to the old model
+            if self.programme is not None:
+                self.programme.hold(self.t)  # "hold it still" while the PC checks the upload
         self.emit("ack", {"cmd_id": m.msg_id, "cmd_seq": msg.seq, "status": status})
 
     def _stand_up(self) -> None:
@@ -310,7 +335,10 @@ class Device:
         # when nobody does would cost a third of the rig's simulation for nothing
         imu_on = self._imu_on
         if imu_on:
-            self._imu_last = self.imu.sample(omega, force, TICK, average_over=8)
+            self._imu_last = g, a = self.imu.sample(omega, force, TICK, average_over=8)
+            self._imu_sum[:3] += g
+            self._imu_sum[3:] += a
+            self._imu_n += 1
         else:  # the noise it would have drawn: the rig's other noise stays as it was
             self.rng.standard_normal(9)
         if k % 10 == 0:
@@ -325,31 +353,80 @@ class Device:
         gyro, accel = self._triads
         return gyro.apply(g), accel.apply(a)
 
+    def _imu_task_mean(self) -> tuple[np.ndarray, np.ndarray]:
+        """Gyro [rad/s] and accel [m/s²] averaged over the readings since the last attitude
+        task (the STM32's gyro task integrates every 125 µs reading), the gyro less its
+        zero-rate output measured at boot, both through the firmware's error model."""
+        raw = self._imu_sum / max(1, self._imu_n)
+        self._imu_sum[:] = 0.0
+        self._imu_n = 0
+        gyro, accel = self._triads
+        return gyro.TK @ (raw[:3] - self._gyro_zero), accel.apply(raw[3:])
+
+    def _boot_still(self) -> None:
+        """A robot's power-up, standing still where it starts (the pendulum tilted at x0 in
+        its stand): the firmware averages ``BOOT_STILL_S`` of IMU readings, keeps the gyro's
+        mean as its zero-rate output and takes its first attitude from the mean
+        accelerometer reading."""
+        force = self.plant.imu_truth()[1] if self.kind == "twip" else np.array([0.0, 0.0, G])
+        still = np.zeros(3)
+        for _ in range(round(BOOT_STILL_S / TICK)):
+            g, a = self.imu.sample(still, force, TICK, average_over=8)
+            self._imu_sum[:3] += g
+            self._imu_sum[3:] += a
+            self._imu_n += 1
+        self._gyro_zero = self._imu_sum[:3] / self._imu_n
+        _, accel = self._imu_task_mean()
+        self.fusion.update(still, accel, 0.0)  # a fresh filter's first update: tilt from gravity
+
+    def _wheel_state(self, pitch: float) -> tuple[float, float]:
+        """Wheel angle Ψ_W [rad] and rate [rad/s] as the control task knows them: the
+        encoders count the wheels against the body, the pitch adds the body's turn, and
+        the rate is the difference over the 10 ms task."""
+        m = self.plant.motors
+        psi = 0.5 * (m[0].count + m[1].count) * 2 * math.pi / COUNTS_PER_REV + pitch
+        if self._psi_prev is None:
+            self._psi_prev = [psi] * SPEED_WINDOW
+        self._psi_prev.append(psi)
+        prev = self._psi_prev.pop(0)
+        return psi, (psi - prev) / (SPEED_WINDOW * 10 * TICK)
+
     def _control(self, imu_on: bool = True) -> None:
         """The 10 ms attitude and control tasks."""
         if imu_on:
-            gyro, accel = self._imu_si()
+            gyro, accel = self._imu_task_mean() if self._gyro_zero is not None else self._imu_si()
+            if self.kind == "twip":  # the accelerometer reads the axle's push only while it balances
+                self.fusion.kp = TWIP_KP if self.mode == "run" and self.state == "running" else KP
             self.fusion.update(gyro, accel, 10 * TICK)
         active = self.state == "running" and self.programme is None
         if self.kind == "twip":
-            x = self.plant.x.copy()
             _, pitch, _ = self.fusion.euler
             if self.state in ("running", "watchdog") and self.programme is None \
                     and abs(pitch) > FALLEN_RAD:
                 self.state, active = "fallen", False
-            x[2], x[3] = pitch, gyro[1]  # attitude from the filter, rate from the gyro
+            # attitude from the filter, pitch rate from the gyro, the wheels from the encoders
+            x = np.array([*self._wheel_state(pitch), pitch, gyro[1]])
             self.u, self.sigma = self.smc(x)
-            d = torque_to_duty(self.u, x[1] - x[3], self.motor_params)
+            d = torque_to_duty(self.u, x[1] - x[3], self.motor_params, compensate_friction=True)
             self.duty = [d, d] if active and self.mode == "run" else (self.duty if active else [0.0, 0.0])
         elif self.kind == "twmr":
             p = self.twmr_p
             enc = [m.count for m in self.plant.motors]
-            rates = [(e - e0) * 2 * math.pi / COUNTS_PER_REV / (10 * TICK) for e, e0 in zip(enc, self._enc_prev)]
+            turns = [(e - e0) * 2 * math.pi / COUNTS_PER_REV for e, e0 in zip(enc, self._enc_prev)]
+            rates = [a / (10 * TICK) for a in turns]
             self._enc_prev = enc
             v = p.d * (rates[0] + rates[1]) / 4
-            th = self.fusion.euler[2]
-            self.q_est += 10 * TICK * np.array([v * math.cos(th), v * math.sin(th), 0.0])
-            self.q_est[2] = th
+            # heading by gyrodometry (Borenstein & Feng 1996): the wheels' turn (4.14), which
+            # an uncalibrated gyro's ±3 % scale error cannot bend, unless the gyro disagrees by
+            # more than the encoders' resolution can explain (a wheel slips)
+            yaw = self.fusion.euler[2]
+            turn_gyro = math.remainder(yaw - self._yaw_prev, 2 * math.pi)
+            self._yaw_prev = yaw
+            turn = p.d * (turns[1] - turns[0]) / (2 * p.W)
+            if abs(turn_gyro - turn) > SLIP_RAD:
+                turn = turn_gyro
+            th = self.q_est[2] + 0.5 * turn
+            self.q_est += np.array([10 * TICK * v * math.cos(th), 10 * TICK * v * math.sin(th), turn])
             v_d, w_d = reference(self.trajectory, self.t)
             if self.disturb is not None:
                 self._phi_psi = self.disturb(self.t, tracking_error(self.plant.q, self.q_d),

@@ -71,6 +71,14 @@ class CalibrationProgramme:
     def done(self, t: float) -> bool:
         return t >= self.end
 
+    def hold(self, t: float) -> None:
+        """Told to hold it still (after the upload): the person finishes the turn under way
+        at ``t`` and keeps that pose; the programme ends there."""
+        i = self._segment(t)
+        self.segments = self.segments[:i + 1]
+        self._t1 = self._t1[:i + 1]
+        self.end = min(self.end, self._t1[-1])
+
     def _segment(self, t: float) -> int:
         return min(bisect_right(self._t1, t), len(self.segments) - 1)
 

@@ -88,6 +88,8 @@ class Twip:
         self.tau_w = tau_w  # ground friction torque (unmatched uncertainty of (5.4))
         self.theta_ddot = 0.0
         self.psi_ddot = 0.0
+        for m in self.motors:  # the encoders count the wheels against the body from x1 = 0
+            m.theta = self.x[0] - self.x[2]
 
     def step(self, duties: tuple[float, float], dt: float) -> None:
         x1, x2, x3, x4 = self.x
@@ -141,9 +143,25 @@ class Twip:
         return np.array([0.0, w, 0.0]), f_body
 
 
-def torque_to_duty(u_total: float, rel_speed: float, motor: MotorParams) -> float:
-    """Firmware's inversion of (C.1), (C.5) at steady current: duty for half of ``u_total``."""
-    v = motor.R * (0.5 * u_total) / motor.K_T + motor.K_E * rel_speed
+FRICTION_SPEED_RAD_S = 0.1   # below this relative speed the firmware deems a motor at rest
+FRICTION_TORQUE_MIN = 0.005  # [N·m] per motor: smaller requests at rest get no break-away push
+
+
+def torque_to_duty(u_total: float, rel_speed: float, motor: MotorParams,
+                   compensate_friction: bool = False) -> float:
+    """Firmware's inversion of (C.1), (C.5) at steady current: duty for half of ``u_total``.
+
+    ``compensate_friction``: each motor also supplies its Coulomb torque ``T_c`` (C.12, the
+    k_s of ``twr identify``) in the direction it turns, or at rest in the direction asked
+    for.  Without it the pendulum's small corrections vanish in the dead band and it
+    limit-cycles by ±0.015 rad even on the true state (#14)."""
+    tau = 0.5 * u_total
+    if compensate_friction:
+        if abs(rel_speed) > FRICTION_SPEED_RAD_S:
+            tau += math.copysign(motor.T_c, rel_speed)
+        elif abs(tau) > FRICTION_TORQUE_MIN:
+            tau += math.copysign(motor.T_c, tau)
+    v = motor.R * tau / motor.K_T + motor.K_E * rel_speed
     return max(-1.0, min(1.0, v / motor.supply_v))
 
 

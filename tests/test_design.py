@@ -56,12 +56,14 @@ def test_designed_pendulum_gains_balance_the_virtual_twip_from_0_4363_rad(tmp_pa
     assert not d["simulation"]["smc"]["fell"] and not d["simulation"]["lqr"]["fell"]
 
 
-def test_a_lightly_damped_surface_is_judged_on_the_device_not_only_in_simulation(tmp_path, params):
-    """The thesis's poles settle in the design's state-feedback simulation, but leave a limit
-    cycle through the firmware's attitude filter: the upload says so and exits 1."""
+def test_fast_poles_are_judged_on_the_device_not_only_in_simulation(tmp_path, params):
+    """Poles at -8, -10, -12 settle in the design's state-feedback simulation, but their gains
+    (δ3 ≈ 53) amplify the firmware's encoder-rate and gyro noise until the robot falls: the
+    upload says so and exits 1."""
     out = tmp_path / "t"
-    r = run_twr("design", "twip", "--motor", params, "--out", out, "--poles", "-1.5,-2,-3",
+    r = run_twr("design", "twip", "--motor", params, "--out", out, "--poles", "-8,-10,-12",
                 "--upload", "sim:twip?hold=1&fast=1")
+    assert "simulated from 0.4363 rad: balanced" in r.stdout, r.stdout + r.stderr
     assert r.returncode == 1 and "did not balance" in r.stdout, r.stdout + r.stderr
 
 

@@ -38,6 +38,56 @@ def test_pendulum_balances_from_thesis_initial_tilt():
     assert np.abs(pitch[3000:]).max() < 0.05  # Figure 5.9: balanced within 3 s
 
 
+def _balance_under_firmware(seed: int, calibrated: bool = False) -> np.ndarray:
+    """True pitch every 10 ms over 10 s of the twip under its own firmware (attitude from
+    the simulated MPU9250, wheels from the encoders), from x0 = [0.02, 0, 0.4363, 0]."""
+    dev = Device("twip", seed=seed, rates={}, watchdog_s=1e9)  # no PC keeps it alive here
+    assert list(dev.plant.x) == [0.02, 0.0, 0.4363, 0.0]
+    if calibrated:  # what a perfect `twr calibrate live --upload` sends
+        m = dev.imu_model
+        fields = {}
+        for k, axis in enumerate("xyz"):
+            fields.update({f"acc_scale_{axis}": m.accel.scale[k], f"acc_bias_{axis}": m.accel.bias[k],
+                           f"gyro_scale_{axis}": m.gyro.scale[k], f"gyro_bias_{axis}": m.gyro.bias[k]})
+        fields.update({f"acc_mis_{n}": v for n, v in zip(("yz", "zy", "zx"), m.accel.misalignment)})
+        fields.update({f"gyro_mis_{n}": v for n, v in
+                       zip(("yz", "zy", "xz", "zx", "xy", "yx"), m.gyro.misalignment)})
+        fields.update({"bq_b0": 1.0, "bq_b1": 0.0, "bq_b2": 0.0, "bq_a1": 0.0, "bq_a2": 0.0})
+        dev.receive(link.encode("set_calibration", fields, seq=0, t_us=0))
+        assert dev.calibration is not None
+    pitch = []
+    for _ in range(1000):
+        dev.advance(0.01)
+        pitch.append(dev.plant.x[2])
+    return np.array(pitch)
+
+
+def test_the_pendulum_balances_under_its_own_firmware_on_ten_seeds():
+    """#14: Figures 5.9-5.11 — the firmware's pitch, not the true one, closes the loop; the
+    default IMU is uncalibrated (datasheet tolerances), then calibrated (no worse)."""
+    for calibrated in (False, True):
+        worst_peak = worst_rms = 0.0
+        for seed in range(10):
+            after = _balance_under_firmware(seed, calibrated)[300:]  # from 3 s
+            worst_peak = max(worst_peak, float(np.abs(after).max()))
+            worst_rms = max(worst_rms, float(np.sqrt(np.mean(after ** 2))))
+        assert worst_peak < 0.05 and worst_rms < 0.02, (calibrated, worst_peak, worst_rms)
+        if not calibrated:
+            uncalibrated = worst_rms
+    assert worst_rms <= uncalibrated
+
+
+def test_the_robot_tracks_the_circle_under_its_own_firmware_on_ten_seeds():
+    """#14: encoder odometry, gyrodometry heading and the wheel PIDs, uncalibrated IMU."""
+    for seed in range(10):
+        dev = Device("twmr", seed=seed, rates={}, trajectory="circle")
+        err = []
+        for _ in range(1200):
+            dev.advance(0.01)
+            err.append(math.hypot(*(dev.plant.q[:2] - dev.q_d[:2])))  # the true pose's error
+        assert err[0] > 0.3 and max(err[800:]) < 0.02, (seed, max(err[800:]))
+
+
 def test_robot_tracks_the_circle_within_2cm_from_8s():
     qd0, q0 = TRAJECTORIES["circle"]
     robot = Twmr(q0=q0)
