@@ -768,15 +768,20 @@ static inline int twr_text_ping(char *out, size_t cap, uint16_t seq, uint32_t t_
 
 /* ---- set_mode (0x41, pc->device): Change the device mode. */
 #define TWR_ID_SET_MODE 0x41
-#define TWR_SIZE_SET_MODE 11  /* unstuffed frame bytes */
-#define TWR_SCHEMA_SET_MODE 0x92
+#define TWR_SIZE_SET_MODE 12  /* unstuffed frame bytes */
+#define TWR_SCHEMA_SET_MODE 0x80
 #define TWR_SET_MODE_MODE_IDLE 0
 #define TWR_SET_MODE_MODE_RUN 1
 #define TWR_SET_MODE_MODE_CALIBRATE 2
 #define TWR_SET_MODE_MODE_MOTOR_TEST 3
 static const char *const TWR_SET_MODE_MODE_LABELS[] = {"idle", "run", "calibrate", "motor_test"};
+#define TWR_SET_MODE_CONTROLLER_SMC 0
+#define TWR_SET_MODE_CONTROLLER_SOFC 1
+#define TWR_SET_MODE_CONTROLLER_PID 2
+static const char *const TWR_SET_MODE_CONTROLLER_LABELS[] = {"smc", "sofc", "pid"};
 typedef struct {
     uint8_t mode;  /* requested mode: TWR_*_MODE_* */
+    uint8_t controller;  /* the control law: smc (twip 5.41, twmr 4.41), sofc (twip: the static output feedback SMC of Chapter 6) or pid (twmr: the PID baseline of Section 4.5); a robot without the law keeps its own: TWR_*_CONTROLLER_* */
 } twr_set_mode_t;
 /* Write one stuffed frame with its delimiter to out (TWR_MAX_ENCODED bytes); returns its length. */
 static inline size_t twr_pack_set_mode(uint8_t *out, uint16_t seq, uint32_t t_us, const twr_set_mode_t *m)
@@ -786,6 +791,7 @@ static inline size_t twr_pack_set_mode(uint8_t *out, uint16_t seq, uint32_t t_us
     raw[0] = TWR_PROTOCOL_VERSION; raw[1] = TWR_ID_SET_MODE;
     twr_put_u16(raw + 2, seq); twr_put_u32(raw + 4, t_us);
     raw[i] = (uint8_t)m->mode; i += 1;
+    raw[i] = (uint8_t)m->controller; i += 1;
     uint8_t extra = TWR_SCHEMA_SET_MODE;
     twr_put_u16(raw + i, twr_crc16(twr_crc16(0xFFFF, raw, i), &extra, 1));
     return twr_cobs_encode(raw, i + 2, out);
@@ -795,12 +801,13 @@ static inline void twr_unpack_set_mode(const uint8_t *raw, twr_set_mode_t *m)
 {
     size_t i = 8;
     m->mode = raw[i]; i += 1;
+    m->controller = raw[i]; i += 1;
     (void)i;
 }
 /* Write one NUL-terminated text line with CRLF to out; returns its length or -1. */
 static inline int twr_text_set_mode(char *out, size_t cap, uint16_t seq, uint32_t t_us, const twr_set_mode_t *m)
 {
-    int n = snprintf(out, cap, "$set_mode,%u,%lu,%s", (unsigned)seq, (unsigned long)t_us, twr_label(TWR_SET_MODE_MODE_LABELS, 4u, m->mode));
+    int n = snprintf(out, cap, "$set_mode,%u,%lu,%s,%s", (unsigned)seq, (unsigned long)t_us, twr_label(TWR_SET_MODE_MODE_LABELS, 4u, m->mode), twr_label(TWR_SET_MODE_CONTROLLER_LABELS, 3u, m->controller));
     if (n < 0 || (size_t)n >= cap) return -1;
     return twr_text_finish(out, cap, n);
 }

@@ -51,6 +51,7 @@ class Field:
     unit: str
     meaning: str
     labels: tuple[str, ...] = ()
+    default: str | None = None  # an enum label a sender may leave out
 
     @property
     def struct_code(self) -> str:
@@ -148,6 +149,7 @@ BOARDS = ("arduino-due", "stm32f407", "pc")
 STATES = ("idle", "running", "calibrating", "fault", "watchdog", "fallen")
 MODES = ("idle", "run", "calibrate", "motor_test")
 CONTROLLERS = ("twmr_smc", "twip_smc", "pid")
+CONTROL_LAWS = ("smc", "sofc", "pid")  # what set_mode's controller field selects
 
 _T = (
     MessageDef(0x01, "hello", DEVICE_TO_PC, "Sent at boot and on request: who is talking.", (
@@ -250,6 +252,10 @@ _T = (
     )),
     MessageDef(0x41, "set_mode", PC_TO_DEVICE, "Change the device mode.", (
         F("mode", "enum", "-", "requested mode", MODES),
+        Field("controller", "enum", "-", "the control law: smc (twip 5.41, twmr 4.41), sofc "
+              "(twip: the static output feedback SMC of Chapter 6) or pid (twmr: the PID "
+              "baseline of Section 4.5); a robot without the law keeps its own",
+              CONTROL_LAWS, default="smc"),
     )),
     MessageDef(0x42, "set_duty", PC_TO_DEVICE, "Open-loop PWM duty; also feeds the command watchdog.", (
         F("duty_left", "f32", "-", "left (or rig) PWM duty, -1..1"),

@@ -67,7 +67,7 @@ def cobs_decode(enc: bytes) -> bytes | None:
 # ---------------------------------------------------------------- values
 
 def _wire_values(m: MessageDef, fields: Mapping[str, Any]) -> list:
-    missing = [n for n in m.field_names if n not in fields]
+    missing = [f.name for f in m.fields if f.name not in fields and f.default is None]
     if missing:
         raise ValueError(f"{m.name}: missing field(s) {', '.join(missing)}")
     extra = sorted(set(fields) - set(m.field_names))
@@ -75,7 +75,7 @@ def _wire_values(m: MessageDef, fields: Mapping[str, Any]) -> list:
         raise ValueError(f"{m.name}: unknown field(s) {', '.join(extra)}")
     vals = []
     for f in m.fields:
-        v = fields[f.name]
+        v = fields.get(f.name, f.default)
         if f.wire == "enum":
             if isinstance(v, str):
                 if v not in f.labels:

@@ -6,11 +6,12 @@ import math
 import sys
 from pathlib import Path
 
-from twr.errors import UserError
-from twr.files import check_output_file
 from twr.link.prints import PRINT_DIALECTS
 
-from .device import KINDS, Device
+from twr.errors import UserError
+from twr.files import check_output_file
+
+from .device import CONTROLLERS_OF, KINDS, Device
 from .hc05 import Hc05
 from .ports import Faults, Link, serve
 
@@ -40,14 +41,21 @@ def register(sub) -> None:
     p.add_argument("--trajectory", choices=("line", "circle", "lemniscate"), default="circle",
                    help="twmr reference trajectory (thesis 4.50-4.52)")
     p.add_argument("--disturb", type=float, default=0.0, metavar="F",
-                   help="twmr: matched and unmatched disturbances at F (0..1) of their bounds "
-                        "(thesis 4.55-4.56)")
+                   help="matched and unmatched disturbances at F (0..1) of their bounds: twmr "
+                        "(thesis 4.55-4.56), twip (6.54-6.55)")
     p.add_argument("--decay", choices=("slow", "coast"), default="slow",
                    help="motor-rig: the H-bridge at duty 0 and in the PWM off phase: slow (winding "
                         "shorted, the motor brakes through R; default) or coast (all switches open)")
     p.add_argument("--hold", action="store_true",
                    help="someone holds the robot where it starts (the twip tilted 0.4363 rad) until "
                         "the PC sends set_mode run")
+    p.add_argument("--controller", choices=("smc", "sofc", "pid"), default="smc",
+                   help="the control law (set_mode can switch it later). twip, with the robot it "
+                        "was designed for: smc (5.41) on the Chapter 5 robot (Table 5.1) from x0 = "
+                        "[0.02, 0, 0.4363, 0], or sofc, the static output feedback SMC of Chapter 6 "
+                        "on its robot (Table 6.1, with body and rolling friction) from y0 = [0.2, "
+                        "0.3142, 0]; twmr: smc (4.41) or pid, the PID tracking baseline of "
+                        "Section 4.5")
     p.add_argument("--slope", type=float, default=0.0, metavar="DEG",
                    help="twip: drive on a slope of DEG degrees, uphill ahead (thesis 6.1)")
     p.add_argument("--seed", type=int, default=0, help="seed of the sensor errors and noise")
@@ -121,9 +129,13 @@ def cmd_sim(args) -> int:
         raise UserError("--disturb is a fraction of the thesis's bounds; give a value in 0..1")
     if not -30.0 <= args.slope <= 30.0:
         raise UserError("--slope is an inclination in degrees; give a value in -30..30")
+    laws = CONTROLLERS_OF.get(args.device, ("smc",))
+    if args.controller not in laws:
+        raise UserError(f"--controller {args.controller}: the {args.device} runs "
+                        f"{' or '.join(laws)}")
     device = Device(args.device, seed=args.seed, dialect=args.dialect, trajectory=args.trajectory,
                     disturbance=args.disturb, slope_deg=args.slope, decay=args.decay,
-                    hold=args.hold)
+                    hold=args.hold, controller=args.controller)
     for item in args.stream_rate:
         name, _, hz = item.partition("=")
         try:

@@ -25,15 +25,21 @@ from .imu import G, Imu, ImuErrorModel
 from .motor import COUNTS_PER_REV, CurrentSensor, MotorParams
 from .programme import CalibrationProgramme
 from .robots import (
+    SOFC_X0,
+    TABLE_6_1,
     TRAJECTORIES,
     Rig,
     Twip,
+    TwipDisturbance,
     TwipParams,
     TwipSmc,
+    TwipSofc,
     Twmr,
     TwmrDisturbance,
     TwmrParams,
+    TwmrPid,
     WheelPid,
+    desired_pitch,
     reference,
     torque_to_duty,
     tracking_error,
@@ -60,6 +66,8 @@ BOOT_STILL_S = 0.5
 SLIP_RAD = 0.004
 SPEED_WINDOW = 2  # the wheel rate is the change of Ψ_W over 20 ms: one encoder count is 0.16 rad/s
 
+# control laws each firmware runs (set_mode's controller field); the first one at boot
+CONTROLLERS_OF = {"twip": ("smc", "sofc"), "twmr": ("smc", "pid")}
 PLOTTER_MESSAGE = {"twip": "twip_state", "twmr": "twmr_pose", "motor-rig": "motor_sample"}
 DEFAULT_RATES = {  # Hz
     "twip": {"imu_raw": 100, "attitude": 20, "twip_state": 20, "encoders": 20, "motor": 20,
@@ -81,9 +89,12 @@ class Device:
                  rates: dict | None = None, watchdog_s: float = 0.5, pwm_hz: float = 490.0,
                  serial: int | None = None, disturbance: float = 0.0,
                  slope_deg: float = 0.0, calibration_poses: int = 18, decay: str = "slow",
-                 hold: bool = False) -> None:
+                 hold: bool = False, controller: str = "smc") -> None:
         if kind not in KINDS:
             raise ValueError(f"unknown device {kind!r}; use one of {', '.join(KINDS)}")
+        if kind != "motor-rig" and controller not in CONTROLLERS_OF[kind]:
+            raise ValueError(f"the {kind} has no controller {controller!r}; use one of "
+                             f"{', '.join(CONTROLLERS_OF[kind])}")
         self.kind = kind
         self.seed = seed
         self.rng = np.random.default_rng(seed)
@@ -132,12 +143,19 @@ class Device:
         self.disturbance_level, self.slope_deg = disturbance, slope_deg
         self.calibration_poses = calibration_poses  # poses a person turns it through (0: none)
         if kind == "twip":
-            self.plant = Twip(TwipParams(alpha=math.radians(slope_deg)), motor=self.motor_params,
-                              x0=TWIP_X0)
+            # the robot of the controller's chapter: Table 5.1 and (5.1) for the SMC, Table 6.1
+            # and (6.1) with the body's and wheels' friction for the SOFC, which counts on them
+            self.controller = controller
+            robot, x0 = (TwipParams(), TWIP_X0) if controller == "smc" else (TABLE_6_1, SOFC_X0)
+            self.plant = Twip(replace(robot, alpha=math.radians(slope_deg)), motor=self.motor_params,
+                              x0=x0)
             self.smc = TwipSmc(self.plant.p)
+            self.sofc = TwipSofc(x2d=desired_pitch(self.plant.p))
+            self.disturb_twip = TwipDisturbance(self.rng, disturbance) if disturbance else None
             self.sigma = 0.0
             self.u = 0.0
-            self._psi_prev: float | None = None
+            self._psi_prev: list[float] | None = None
+            self.friction_feedforward = True  # the firmware adds the motors' Coulomb torque
             self._boot_still()
         elif kind == "twmr":
             qd0, q0 = TRAJECTORIES[trajectory]
@@ -146,6 +164,8 @@ class Device:
             self.q_d = np.array(qd0, dtype=float)
             self.q_est = np.array(q0, dtype=float)  # odometry + fused heading
             self.pids = [WheelPid(self.twmr_p, self.motor_params) for _ in range(2)]
+            self.controller = controller
+            self.twmr_pid = TwmrPid()
             self.disturb = TwmrDisturbance(self.rng, disturbance) if disturbance else None
             self._phi_psi = (None, None)
             self.u_cmd = np.zeros(2)
@@ -248,6 +268,8 @@ class Device:
             return
         if msg.name == "set_mode":
             self.mode = f["mode"]
+            if self.kind != "motor-rig" and f["controller"] in CONTROLLERS_OF[self.kind]:
+                self.controller = f["controller"]
             if self.mode == "run":
                 self.held = False  # let go
             if self.state == "fallen" and self.mode == "run":
@@ -406,8 +428,14 @@ class Device:
                 self.state, active = "fallen", False
             # attitude from the filter, pitch rate from the gyro, the wheels from the encoders
             x = np.array([*self._wheel_state(pitch), pitch, gyro[1]])
-            self.u, self.sigma = self.smc(x)
-            d = torque_to_duty(self.u, x[1] - x[3], self.motor_params, compensate_friction=True)
+            if self.controller == "sofc":  # the outputs y = [Ω_W, θ_p, θ̇_p] only (6.6)
+                self.u, self.sigma = self.sofc(x[[0, 2, 3]])
+            else:
+                self.u, self.sigma = self.smc(x)
+            if self.disturb_twip is not None:
+                self.plant.tau_m, self.plant.tau_w = self.disturb_twip(self.t, self.plant.x)
+            d = torque_to_duty(self.u, x[1] - x[3], self.motor_params,
+                               compensate_friction=self.friction_feedforward)
             self.duty = [d, d] if active and self.mode == "run" else (self.duty if active else [0.0, 0.0])
         elif self.kind == "twmr":
             p = self.twmr_p
@@ -432,7 +460,10 @@ class Device:
                 self._phi_psi = self.disturb(self.t, tracking_error(self.plant.q, self.q_d),
                                              v_d, w_d)
             if active and self.mode == "run":
-                self.u_cmd, _, _ = twmr_smc(self.q_est, self.q_d, v_d, w_d, p)
+                if self.controller == "pid":
+                    self.u_cmd, _ = self.twmr_pid(self.q_est, self.q_d, v_d, w_d, 10 * TICK)
+                else:
+                    self.u_cmd, _, _ = twmr_smc(self.q_est, self.q_d, v_d, w_d, p)
                 refs = self.plant.wheel_refs(self.u_cmd)
                 self.duty = [pid(r, w, 10 * TICK) for pid, r, w in zip(self.pids, refs, rates)]
             elif not active:
@@ -523,7 +554,9 @@ class Device:
             out["motor"]["bridge_decay"] = self.decay
         if self.kind == "twip":
             out["state"] = [float(v) for v in self.plant.x]
+            out["controller"] = self.controller
         elif self.kind == "twmr":
+            out["controller"] = self.controller
             out["pose"] = [float(v) for v in self.plant.q]
             out["pose_desired"] = [float(v) for v in self.q_d]
         return out

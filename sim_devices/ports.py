@@ -149,10 +149,11 @@ def make_link(kind: str, opts: dict) -> Link:
     flip, burst, garbage (s), baud, disturb (0…1 of the bounds 4.55–4.56), slope (deg),
     poses (how many poses `set_mode calibrate` turns it through; 0: it is never moved),
     decay (the motor rig's H-bridge: slow or coast), hold (1: the robot is held where it
-    starts until set_mode run lets it go),
+    starts until set_mode run lets it go), controller (twip: smc or sofc, see ``twr sim
+    --controller``),
     vanish (device time [s] at which the port goes away, as an unplugged cable)."""
     known = {"seed", "dialect", "trajectory", "drop", "flip", "burst", "garbage", "baud", "speed",
-             "fast", "disturb", "slope", "poses", "vanish", "decay", "hold"}
+             "fast", "disturb", "slope", "poses", "vanish", "decay", "hold", "controller"}
     unknown = set(opts) - known
     if unknown:
         raise ValueError(f"unknown sim option(s) {', '.join(sorted(unknown))}; known: "
@@ -162,7 +163,8 @@ def make_link(kind: str, opts: dict) -> Link:
                  trajectory=opts.get("trajectory", "circle"),
                  disturbance=float(opts.get("disturb", 0)), slope_deg=float(opts.get("slope", 0)),
                  calibration_poses=int(opts.get("poses", 18)), decay=opts.get("decay", "slow"),
-                 hold=opts.get("hold", "0") not in ("0", "", "false"))
+                 hold=opts.get("hold", "0") not in ("0", "", "false"),
+                 controller=opts.get("controller", "smc"))
     faults = Faults(seed, float(opts.get("drop", 0)), float(opts.get("flip", 0)),
                     float(opts.get("burst", 0)), float(opts.get("garbage", 0)))
     return Link(dev, faults, int(opts.get("baud", 115200)))

@@ -11,7 +11,7 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -72,6 +72,94 @@ class TwipSmc:
         return -inner / b2, sigma
 
 
+# Table 6.1: the pendulum of Chapter 6, weighed again and with its body's and wheels' friction
+TABLE_6_1 = TwipParams(M_B=1.036, M_W=0.18, c_b=0.2, c_r=0.5)
+SOFC_X0 = (0.2, 0.0, 0.3142, 0.0)  # Section 6.3: y0 = [0.2, 0.3142, 0] in the state order of (5.1)
+
+
+def desired_pitch(p: TwipParams) -> float:
+    """x2_d of (6.9) [rad]: the pitch at which the pendulum stands still on its slope."""
+    return math.asin(2 * p.R * (p.M_B + p.M_W) / (p.M_B * p.L) * math.sin(p.alpha))
+
+
+@dataclass
+class TwipSofc:
+    """Static output feedback SMC of Chapter 6: the control law (6.49) on the outputs
+    y = [Ω_W, θ_p, θ̇_p] only (6.6), with the constants Section 6.3 states: the linear model
+    (6.53) for the 5° slope, K1 = 9.9, K2 = 7.6 (Assumption 6.2), the uncertainty bounds
+    (6.54)-(6.55) with L_ζ1 = 0.5, L_ξ1 = 0.01, δ = 7.7626 and ρ = 10.
+
+    The transform T of (6.12) and the matrices of (6.57) are computed, not copied: T's first
+    row annihilates B, its last is [K1, K2, 0, 1], so the switching function (6.31) is
+    σ = Γ e_y with Γ = [K1, K2, 1].  Away from the sliding surface the unmeasured wheel rate
+    is reconstructed as x̂ = Θ2 Ĉ2⁻¹ y (6.48, with (T e_x)_1 = 0).  ``eps`` is the boundary
+    layer replacing σ/‖σ‖ by σ/(|σ| + eps): with the law's switching gain of 2972.7 and a
+    10 ms control task, a thin layer chatters between the PWM limits."""
+
+    x2d: float = 0.1368
+    A: np.ndarray = field(default_factory=lambda: np.array(
+        [[0, 0, 1, 0], [0, 0, 0, 1], [0, -113.12, -63.612, 50.483], [0, 190.91, 62.595, -67.085]]))
+    B: np.ndarray = field(default_factory=lambda: np.array([0, 0, 252.41, -335.42]))
+    E: np.ndarray = field(default_factory=lambda: np.array([0, 0, -127.22, 125.19]))
+    K1: float = 9.9
+    K2: float = 7.6
+    L_zeta: float = 0.5
+    L_xi: float = 0.01
+    delta: float = 7.7626
+    rho: float = 10.0
+    eps: float = 7.0
+
+    C = np.array([[1.0, 0, 0, 0], [0, 1.0, 0, 0], [0, 0, 0, 1.0]])  # y = C x (6.6)
+
+    def __post_init__(self) -> None:
+        b3, b4 = self.B[2], self.B[3]
+        self.T = np.array([[0, 0, -1, b3 / b4], [1, 0, 0, 0], [0, 1, 0, 0], [self.K1, self.K2, 0, 1]])
+        t_inv = np.linalg.inv(self.T)
+        self.C2 = (self.C @ t_inv)[:, 1:]                       # Ĉ2 of (6.14)
+        self.reconstruct = t_inv[:, 1:] @ np.linalg.inv(self.C2)  # Θ2 Ĉ2⁻¹ of (6.48)
+        self.gamma = np.array([self.K1, self.K2, 1.0])
+        self.gcb = float(self.gamma @ self.C @ self.B)
+        self.gce = float(self.gamma @ self.C @ self.E)
+        self.gca = self.gamma @ self.C @ self.A
+        self.constant_gain = ((abs(self.gcb) * self.L_zeta + abs(self.gce) * self.L_xi
+                               + float(np.linalg.norm(self.gca))) * self.delta + self.rho)
+
+    def regular_form(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(T A T⁻¹, T B, T E) of (6.15)-(6.16), printed in (6.57)."""
+        t_inv = np.linalg.inv(self.T)
+        return self.T @ self.A @ t_inv, self.T @ self.B, self.T @ self.E
+
+    def __call__(self, y: np.ndarray) -> tuple[float, float]:
+        """(u [N·m] total wheel torque, σ) for outputs y = [Ω_W, θ_p, θ̇_p]."""
+        x_hat = self.reconstruct @ y
+        sigma = float(self.gamma @ (y - np.array([0.0, self.x2d, 0.0])))  # (6.31), x_d of 6.3
+        ny = float(np.linalg.norm(y))
+        zeta = 0.25 * abs(math.sin(x_hat[3])) + 0.4 * ny                               # (6.54)
+        xi = 0.005 * math.sin(x_hat[3]) ** 2 + 0.001 * math.sin(y[2]) ** 2 * abs(y[0])  # (6.55)
+        gain = abs(self.gcb) * zeta + abs(self.gce) * xi + self.constant_gain
+        # (6.49); its x_d terms cancel: Θ2 (T x_d)_2 = x_d since (T x_d)_1 = 0, and ẋ_d = 0
+        inner = float(self.gca @ x_hat) + gain * sigma / (abs(sigma) + self.eps)
+        return -inner / self.gcb, sigma
+
+
+class TwipDisturbance:
+    """Matched τ_M and unmatched τ_W of (6.1) at ``level`` (0…1) of their bounds (6.54) and
+    (6.55), swinging slowly with phases drawn from ``rng``."""
+
+    def __init__(self, rng: np.random.Generator, level: float) -> None:
+        self.level = level
+        self.rate = rng.uniform(0.2, 1.0, 2)
+        self.phase = rng.uniform(0, 2 * math.pi, 2)
+
+    def __call__(self, t: float, x: np.ndarray) -> tuple[float, float]:
+        """(τ_M, τ_W) [N·m] for the state x = [Ψ_W, Ψ̇_W, θ_p, θ̇_p]."""
+        y = np.array([x[0], x[2], x[3]])
+        zeta = 0.25 * abs(math.sin(x[3])) + 0.4 * float(np.linalg.norm(y))
+        xi = 0.005 * math.sin(x[3]) ** 2 + 0.001 * math.sin(x[3]) ** 2 * abs(x[0])
+        a = self.rate * t + self.phase
+        return self.level * zeta * math.cos(a[0]), self.level * xi * math.cos(a[1])
+
+
 class Twip:
     """Plant (6.1) driven by two motors — (5.1) on flat ground without body and rolling
     friction; ``step(duties, dt)`` integrates it.  Past ``GROUND_RAD`` the body lies on
@@ -85,7 +173,8 @@ class Twip:
         self.motor_params = motor or MotorParams()
         self.x = np.array(x0, dtype=float)
         self.motors = [Motor(self.motor_params), Motor(self.motor_params)]
-        self.tau_w = tau_w  # ground friction torque (unmatched uncertainty of (5.4))
+        self.tau_w = tau_w  # ground friction torque (unmatched uncertainty of (5.4), (6.1))
+        self.tau_m = 0.0    # motors' internal friction beyond their model (matched, (6.1))
         self.theta_ddot = 0.0
         self.psi_ddot = 0.0
         for m in self.motors:  # the encoders count the wheels against the body from x1 = 0
@@ -100,6 +189,7 @@ class Twip:
             p = m.params
             m.electrical_step(max(-1.0, min(1.0, d)) * p.supply_v, dt)
             u += p.K_T * m.current - p.friction_torque(rel)
+        u += self.tau_m
         p = self.p
         n1, n2, n3, n4 = p.n
         c = math.cos(x3 + p.alpha)
@@ -240,6 +330,37 @@ def twmr_smc(q: np.ndarray, q_d: np.ndarray, v_d: float, w_d: float, p: TwmrPara
     drift = gamma_m @ np.array([v_d * math.cos(th_e), v_d * math.sin(th_e), w_d])
     u = -np.linalg.solve(lam, drift + gain * sigma / (np.linalg.norm(sigma) + p.delta))
     return u, qe, sigma
+
+
+@dataclass
+class TwmrPid:
+    """The PID baseline of Section 4.5 (the thesis compares its SMC with "a conventional PID
+    control law" [148] without giving it): a PID on each posture error of (4.22) in
+    Kanayama's tracking structure, feeding the same wheel PIDs as the SMC,
+
+        v = v_d cos θ_e + PID_x(x_e),    ω = ω_d + v_d PID_y(y_e) + PID_θ(θ_e).
+
+    Gains: the straight-line linearisation critically damped at 1 rad/s for v_d = 0.2 m/s
+    (k_θ = 2 /s, k_y = 25 /m², k_x = 1 /s), each with an integral of time 10 s, no
+    derivative (the encoders' rates are too coarse to differentiate)."""
+
+    kx: float = 1.0
+    ky: float = 25.0
+    kth: float = 2.0
+    ki: float = 0.1
+
+    def __post_init__(self) -> None:
+        self.integral = np.zeros(3)
+
+    def __call__(self, q: np.ndarray, q_d: np.ndarray, v_d: float, w_d: float,
+                 dt: float) -> tuple[np.ndarray, np.ndarray]:
+        """(u = [v, ω], q_e)."""
+        qe = tracking_error(q, q_d)
+        self.integral = np.clip(self.integral + qe * dt, -1.0, 1.0)  # anti-windup
+        xe, ye, th_e = qe + self.ki * self.integral  # PI: each integral time 1/ki = 10 s
+        v = v_d * math.cos(qe[2]) + self.kx * xe
+        w = w_d + v_d * self.ky * ye + self.kth * th_e
+        return np.array([v, w]), qe
 
 
 class TwmrDisturbance:

@@ -1,19 +1,25 @@
 """The virtual devices' physics against the thesis's numbers."""
 
+import json
 import math
+from dataclasses import replace
 
 import numpy as np
+from conftest import run_twr
 from twr.sim_devices.device import Device
 from twr.sim_devices.imu import G, ImuErrorModel
 from twr.sim_devices.motor import COUNTS_PER_REV, MotorParams
 from twr.sim_devices.ports import SimPort
 from twr.sim_devices.robots import (
+    TABLE_6_1,
     TRAJECTORIES,
     Twip,
     TwipSmc,
+    TwipSofc,
     Twmr,
     TwmrDisturbance,
     WheelPid,
+    desired_pitch,
     reference,
     torque_to_duty,
     twmr_smc,
@@ -237,3 +243,63 @@ def test_a_twip_left_by_its_logger_falls_says_so_and_stands_up_on_set_mode_run()
     t_end = pitch[-1][0]
     # upright and balancing again (how tightly it settles under its own firmware is #14's)
     assert max(abs(p) for t, p in pitch if t > t_end - 2e6) < 0.15
+
+
+def test_the_sofc_of_chapter_6_reproduces_its_design_numbers():
+    """T (6.56), the regular form (6.57), P_z1 (6.58) and the switching gain of (6.59),
+    computed from the model (6.53) and K1 = 9.9, K2 = 7.6, not copied."""
+    import scipy.linalg
+
+    c = TwipSofc()
+    assert np.allclose(c.T, [[0, 0, -1, -0.75252], [1, 0, 0, 0], [0, 1, 0, 0], [9.9, 7.6, 0, 1]], atol=1e-5)
+    a, b, e = c.regular_form()
+    assert np.allclose(a, [[-16.507, 122.98, 63.863, -12.422], [-1, 7.45, 5.7192, -0.75252],
+                           [0, -9.9, -7.6, 1], [-72.495, 1129.8, 1057.6, -114.04]], rtol=2e-3, atol=2e-3)
+    assert np.allclose(b, [0, 0, 0, -335.42]) and np.allclose(e, [33.014, 0, 0, 125.19], atol=2e-3)
+    assert np.all(np.linalg.eigvals(a[:3, :3]).real < 0)  # Â11 Hurwitz (Assumption 6.2)
+    p = scipy.linalg.solve_continuous_lyapunov(a[:3, :3].T, -np.eye(3))
+    assert np.allclose(p, [[0.0378, -0.1237, -0.0689], [-0.1237, 6.4488, 3.3671],
+                           [-0.0689, 3.3671, 2.0205]], atol=5e-4)
+    assert abs(c.constant_gain - 2972.7) < 0.1 and abs(-1 / c.gcb - 0.00298) < 1e-5
+    assert abs(desired_pitch(replace(TABLE_6_1, alpha=math.radians(5))) - 0.1368) < 5e-5  # (6.9)
+
+
+def test_set_mode_selects_the_pendulums_controller_and_defaults_to_smc():
+    dev = Device("twip", seed=0, rates={})
+    assert dev.controller == "smc"
+    dev.receive(link.encode("set_mode", {"mode": "run", "controller": "sofc"}))
+    assert dev.controller == "sofc"
+    dev.receive(link.encode("set_mode", {"mode": "run"}, seq=1, dialect="text"))
+    assert dev.controller == "smc"
+
+
+def test_the_sofc_pendulum_holds_the_slope_pitch_of_6_9_on_ten_seeds():
+    """Section 6.3: on 5°, from y0 = [0.2, 0.3142, 0], under matched and unmatched
+    disturbances at half their bounds (6.54)-(6.55), through its own firmware."""
+    for seed in range(10):
+        dev = Device("twip", seed=seed, rates={}, watchdog_s=1e9, controller="sofc",
+                     slope_deg=5.0, disturbance=0.5)
+        assert list(dev.plant.x) == [0.2, 0.0, 0.3142, 0.0]
+        pitch = []
+        for _ in range(1000):
+            dev.advance(0.01)
+            pitch.append(dev.plant.x[2])
+        after = np.abs(np.array(pitch[300:]) - 0.1368)
+        assert after.max() < 0.01, (seed, after.max())
+
+
+def test_twr_sim_runs_the_sofc_on_a_slope_through_the_cli(tmp_path):
+    cap = tmp_path / "s.bin"
+    r = run_twr("sim", "twip", "--controller", "sofc", "--slope", "5", "--disturb", "0.5", "--fast",
+                "--no-port", "--duration", "10", "--seed", "3", "--capture", cap)
+    assert r.returncode == 0, r.stderr
+    msgs = list(link.Decoder("binary").feed(cap.read_bytes()))
+    pitch = [(m.t_us, m.fields["x3"]) for m in msgs if m.name == "twip_state"]
+    assert len(pitch) >= 190
+    late = [p for t, p in pitch if t >= 5_000_000]
+    assert all(abs(p - 0.1368) < 0.01 for p in late), max(abs(p - 0.1368) for p in late)
+    truth = json.loads((tmp_path / "s.bin.json").read_text())
+    assert truth["controller"] == "sofc" and truth["slope_deg"] == 5.0
+    r = run_twr("sim", "twip", "--controller", "pid", "--no-port", "--duration", "1")
+    assert r.returncode == 2 and "--controller pid: the twip runs smc or sofc" in r.stderr
+    assert r.stderr.count("\n") == 1

@@ -33,6 +33,8 @@ COMMANDS = {
     "identify": ("twr.identify.cli", "DC motor identification: K_T, K_E, B_M, J_M and a report"),
     "design": ("twr.identify.designcmd", "controller gains from identified parameters: wheel PID, "
                                         "pendulum SMC (and LQR); upload and check"),
+    "reproduce": ("twr.reproduce", "run the thesis's experiments on the virtual robots into one "
+                                   "HTML report beside the thesis's numbers"),
 }
 
 

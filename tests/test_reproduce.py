@@ -1,0 +1,45 @@
+"""`twr reproduce thesis`: the thesis's experiments on the virtual robots, one report."""
+
+import csv
+import json
+
+from conftest import run_twr
+from twr.link.mcaplog import read_records
+
+
+def test_reproduce_thesis_quick_writes_every_experiment_beside_the_thesis(tmp_path):
+    out = tmp_path / "thesis"
+    r = run_twr("reproduce", "thesis", "--out", out, "--quick", timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.startswith(f"{out / 'report.html'}: 5 experiments")
+    numbers = json.loads((out / "reproduce.json").read_text())
+    exps = numbers["experiments"]
+    assert set(exps) == {"twmr-line", "twmr-circle", "twmr-lemniscate", "twip-balance", "twip-slope"}
+    # the numbers against the devices' own ground truth and the thesis
+    assert abs(exps["twip-slope"]["final_x2_rad"] - 0.1368) < 0.01              # (6.9)
+    assert exps["twip-balance"]["peak_pitch_after_3s_rad"] < 0.05                # Section 5.5
+    assert exps["twip-balance"]["peak_pitch_rad"] > 0.43                         # from 0.4363
+    for traj in ("circle", "lemniscate"):                                       # SMC settles first
+        e = exps[f"twmr-{traj}"]
+        assert e["smc"]["settling_s"] is not None, (traj, e)
+        assert e["pid"]["settling_s"] is None or e["smc"]["settling_s"] < e["pid"]["settling_s"], (traj, e)
+    html = (out / "report.html").read_text()
+    for figs in ("4.6-4.11", "4.12-4.17", "4.18-4.23", "5.6-5.11", "6.3-6.5"):
+        assert f"Figs {figs}" in html
+    assert html.count("data:image/png;base64,") == 15 and "src=\"twmr" not in html  # self-contained
+    md = (out / "report.md").read_text()
+    for line in numbers["disagreements"]:                                       # each one stated
+        assert line in md
+    # every run's log is a finished MCAP with the device's channels
+    for name in ("twmr-line-smc", "twmr-circle-pid", "twip-balance", "twip-slope-sofc"):
+        topics = {item[1].topic for item in read_records(out / f"{name}.mcap") if isinstance(item, tuple)}
+        assert ("/twmr/twmr_pose" if name.startswith("twmr") else "/twip/twip_state") in topics
+    rows = list(csv.DictReader((out / "twip-slope-sofc.csv").open()))
+    assert float(rows[0]["y2"]) > 0.3 and abs(float(rows[-1]["y2"]) - 0.1368) < 0.01
+    # a folder of other files is refused before any work
+    other = tmp_path / "photos"
+    other.mkdir()
+    (other / "cat.jpg").write_bytes(b"\xff\xd8")
+    r = run_twr("reproduce", "thesis", "--out", other, "--quick")
+    assert r.returncode == 2 and "not a twr reproduction" in r.stderr and r.stderr.count("\n") == 1
+    assert sorted(p.name for p in other.iterdir()) == ["cat.jpg"]
