@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import json
 import math
-from collections import Counter
+from collections import Counter, deque
 from dataclasses import replace
 
 import numpy as np
@@ -64,6 +64,7 @@ BOOT_STILL_S = 0.5
 # the twmr's heading follows the gyro instead of the wheels when the two turns of a 10 ms
 # task differ by more than this [rad] (0.4 rad/s; one count of both wheels is 0.0017 rad)
 SLIP_RAD = 0.004
+TRACE_ROWS = 12000  # 10 minutes of the capture's estimate-beside-truth trace at 20 Hz
 SPEED_WINDOW = 2  # the wheel rate is the change of Ψ_W over 20 ms: one encoder count is 0.16 rad/s
 
 # control laws each firmware runs (set_mode's controller field); the first one at boot
@@ -121,7 +122,9 @@ class Device:
         self._last_cmd: float | None = None
         self._rx = Decoder("either")  # commands in either dialect, at any time
         self._out: list[tuple[str, bytes]] = []
-        self.imu_model = ImuErrorModel.draw(self.rng)
+        # the pendulum's firmware sets the gyro to ±2000 °/s: catching itself from 0.4363 rad
+        # the body turns at up to 15 rad/s (860 °/s), past the ±500 °/s the others use
+        self.imu_model = ImuErrorModel.draw(self.rng, gyro_fs_dps=2000 if kind == "twip" else 500)
         self.imu = Imu(self.imu_model, self.rng)
         self.current_sensor = CurrentSensor()
         self.calibration: dict | None = None
@@ -139,6 +142,7 @@ class Device:
         self._imu_sum = np.zeros(6)
         self._imu_n = 0
         self._gyro_zero: np.ndarray | None = None  # zero-rate output measured at boot [count]
+        self.estimate_trace: deque = deque(maxlen=TRACE_ROWS)  # see _trace
         self.trajectory = trajectory
         self.disturbance_level, self.slope_deg = disturbance, slope_deg
         self.calibration_poses = calibration_poses  # poses a person turns it through (0: none)
@@ -267,6 +271,7 @@ class Device:
             self.emit("pong", {"nonce": f["nonce"], "pc_t_us": f["pc_t_us"]})
             return
         if msg.name == "set_mode":
+            was_running = self.mode == "run" and self.state == "running"
             self.mode = f["mode"]
             if self.kind != "motor-rig" and f["controller"] in CONTROLLERS_OF[self.kind]:
                 self.controller = f["controller"]
@@ -274,6 +279,8 @@ class Device:
                 self.held = False  # let go
             if self.state == "fallen" and self.mode == "run":
                 self._stand_up()
+            elif self.kind == "twip" and self.mode == "run" and not was_running:
+                self._relevel()
             if self.mode == "calibrate":
                 self.programme = CalibrationProgramme(self.rng, start=self.t,
                                                       poses=self.calibration_poses)
@@ -320,8 +327,16 @@ class Device:
     def _stand_up(self) -> None:
         """Someone picks the fallen pendulum up, holds it upright and lets go."""
         self.plant.stand_up()
-        self.fusion.q = _q_pitch(self.plant.x[2])
+        self._relevel()
         self.smc = TwipSmc(self.plant.p)
+
+    def _relevel(self) -> None:
+        """Let go to balance from rest: the firmware takes its tilt afresh from the
+        accelerometer (a fresh filter's first update), as at boot, instead of trusting an
+        attitude it carried through a calibration or a fall."""
+        self.fusion = Mahony.plain(kp=TWIP_KP, ki=0.02)
+        self._imu_sum[:] = 0.0
+        self._imu_n = 0
 
     # ----------------------------------------------------------- time
     def advance(self, dt: float) -> list[tuple[str, bytes]]:
@@ -413,6 +428,13 @@ class Device:
         prev = self._psi_prev.pop(0)
         return psi, (psi - prev) / (SPEED_WINDOW * 10 * TICK)
 
+    def _trace(self, estimate: np.ndarray, true: np.ndarray) -> None:
+        """Every 50 ms: the firmware's state estimate beside the true one, for the capture's
+        ground truth (the last ``TRACE_ROWS``)."""
+        if round(self.t / TICK) % 50 == 0:
+            self.estimate_trace.append((round(self.t, 3), *(float(v) for v in estimate),
+                                        *(float(v) for v in true)))
+
     def _control(self, imu_on: bool = True) -> None:
         """The 10 ms attitude and control tasks."""
         if imu_on:
@@ -428,6 +450,7 @@ class Device:
                 self.state, active = "fallen", False
             # attitude from the filter, pitch rate from the gyro, the wheels from the encoders
             x = np.array([*self._wheel_state(pitch), pitch, gyro[1]])
+            self._trace(x, self.plant.x)
             if self.controller == "sofc":  # the outputs y = [Ω_W, θ_p, θ̇_p] only (6.6)
                 self.u, self.sigma = self.sofc(x[[0, 2, 3]])
             else:
@@ -455,6 +478,7 @@ class Device:
                 turn = turn_gyro
             th = self.q_est[2] + 0.5 * turn
             self.q_est += np.array([10 * TICK * v * math.cos(th), 10 * TICK * v * math.sin(th), turn])
+            self._trace(self.q_est, self.plant.q)
             v_d, w_d = reference(self.trajectory, self.t)
             if self.disturb is not None:
                 self._phi_psi = self.disturb(self.t, tracking_error(self.plant.q, self.q_d),
@@ -559,6 +583,13 @@ class Device:
             out["controller"] = self.controller
             out["pose"] = [float(v) for v in self.plant.q]
             out["pose_desired"] = [float(v) for v in self.q_d]
+        if self.kind != "motor-rig":
+            names = ("x1", "x2", "x3", "x4") if self.kind == "twip" else ("x", "y", "theta")
+            out["estimate_trace"] = {
+                "columns": ["t_s", *(f"{n}_firmware" for n in names), *(f"{n}_true" for n in names)],
+                "rows": [list(r) for r in self.estimate_trace],
+                "about": "every 50 ms, the state the firmware estimated (attitude filter, encoders) "
+                         f"beside the true one; the last {TRACE_ROWS} rows"}
         return out
 
 
@@ -571,10 +602,6 @@ def _triads_from(cal: dict) -> tuple[TriadCalibration, TriadCalibration]:
                            tuple(cal[f"gyro_mis_{k}"] for k in ("yz", "zy", "xz", "zx", "xy", "yx")),
                            tuple(cal[f"gyro_bias_{a}"] for a in "xyz"), "rad/s")
     return gyr, acc
-
-
-def _q_pitch(th: float) -> np.ndarray:
-    return np.array([math.cos(th / 2), 0.0, math.sin(th / 2), 0.0])
 
 
 def _q_yaw(th: float) -> np.ndarray:

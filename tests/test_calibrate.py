@@ -12,7 +12,7 @@ from conftest import SHARED_DATA, run_twr
 from imu_sessions import calibrated, nominal_si, session
 from twr.calibrate import ferraris, multipos
 from twr.calibrate.model import ImuCalibration
-from twr.calibrate.mpu9250 import G, accel_si_per_count, gyro_si_per_count
+from twr.calibrate.mpu9250 import GYRO_LSB_PER_DPS, G, accel_si_per_count, gyro_si_per_count
 from twr.sim_devices.ports import make_link
 
 IMUCAL = SHARED_DATA / "imucal"
@@ -67,7 +67,7 @@ def test_twr_calibrate_imu_on_a_csv_in_counts_writes_the_model_and_the_report(tm
                comments="", fmt="%.6f")
     out, rep = tmp_path / "calib.json", tmp_path / "report"
     r = run_twr("calibrate", "imu", csv, "--out", out, "--report", rep, "--accel-unit", "counts",
-                "--accel-fs", "4", "--gyro-unit", "counts", "--gyro-fs", "500")
+                "--accel-fs", "4", "--gyro-unit", "counts", "--gyro-fs", str(true.gyro_fs_dps))
     assert r.returncode == 0, r.stderr
     cal = ImuCalibration.load(out)
     doc = json.loads(out.read_text())
@@ -87,7 +87,7 @@ def test_twr_calibrate_imu_on_a_csv_in_counts_writes_the_model_and_the_report(tm
     # the 30 s initial still period gave the noise. The simulator samples white noise of
     # σ = density·√(92 Hz)/√8 (8 gyro samples averaged) plus quantisation (1 LSB/√12), and
     # imu_raw takes one sample in ten: at 100 Hz the random walk is σ/√(100 Hz)
-    lsb_dps = 1 / 65.5
+    lsb_dps = 1 / GYRO_LSB_PER_DPS[true.gyro_fs_dps]  # the pendulum's gyro runs at ±2000 °/s
     expected_dps = math.sqrt((0.01 * math.sqrt(92 / 8)) ** 2 + lsb_dps ** 2 / 12) / 10
     arw = np.degrees(doc["noise"]["gyro"]["random_walk"])
     assert np.all(np.abs(arw / expected_dps - 1) < 0.15), arw

@@ -300,6 +300,13 @@ def test_twr_sim_runs_the_sofc_on_a_slope_through_the_cli(tmp_path):
     assert all(abs(p - 0.1368) < 0.01 for p in late), max(abs(p - 0.1368) for p in late)
     truth = json.loads((tmp_path / "s.bin.json").read_text())
     assert truth["controller"] == "sofc" and truth["slope_deg"] == 5.0
+    # the firmware's estimate beside the truth, every 50 ms: the pitch through the
+    # uncalibrated accelerometer is off by its offset, not more
+    trace = truth["estimate_trace"]
+    assert trace["columns"][0] == "t_s" and len(trace["rows"]) == 200
+    col = {c: i for i, c in enumerate(trace["columns"])}
+    gap = [r[col["x3_firmware"]] - r[col["x3_true"]] for r in trace["rows"]]
+    assert 0.0 < max(abs(g) for g in gap) < 0.12 and np.std(gap[60:]) < 0.01
     r = run_twr("sim", "twip", "--controller", "pid", "--no-port", "--duration", "1")
     assert r.returncode == 2 and "--controller pid: the twip runs smc or sofc" in r.stderr
     assert r.stderr.count("\n") == 1
