@@ -1,7 +1,9 @@
 """`twr reproduce thesis`: the thesis's experiments on the virtual robots, one report."""
 
 import csv
+import html as html_lib
 import json
+import re
 
 from conftest import run_twr
 from twr.link.mcaplog import read_records
@@ -27,9 +29,9 @@ def test_reproduce_thesis_quick_writes_every_experiment_beside_the_thesis(tmp_pa
     for figs in ("4.6-4.11", "4.12-4.17", "4.18-4.23", "5.6-5.11", "6.3-6.5"):
         assert f"Figs {figs}" in html
     assert html.count("data:image/png;base64,") == 15 and "src=\"twmr" not in html  # self-contained
-    md = (out / "report.md").read_text()
+    text = html_lib.unescape(re.sub(r"<[^>]+>", "", html))
     for line in numbers["disagreements"]:                                       # each one stated
-        assert line in md
+        assert line in text
     # every run's log is a finished MCAP with the device's channels
     for name in ("twmr-line-smc", "twmr-circle-pid", "twip-balance", "twip-slope-sofc"):
         topics = {item[1].topic for item in read_records(out / f"{name}.mcap") if isinstance(item, tuple)}

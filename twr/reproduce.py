@@ -311,10 +311,10 @@ def balance_experiment(seconds: float, seed: int, work: Path, say) -> Experiment
     st, mo = s["twip_state"], s["motor"]
     pngs = {
         "twip-balance-states.png": _figure([
-            ("Ψ_W [rad], Ψ̇_W [rad/s]", "t [s]", [("x1 wheel angle", st["t"], st["x1"], "C0-"),
-                                                  ("x2 wheel rate", st["t"], st["x2"], "C1-")]),
-            ("θ_p [rad], θ̇_p [rad/s]", "t [s]", [("x3 pitch", st["t"], st["x3"], "C2-"),
-                                                 ("x4 pitch rate", st["t"], st["x4"], "C3-")])],
+            ("x1 = Ψ_W [rad]", "t [s]", [("wheel angle", st["t"], st["x1"], "C0-")]),
+            ("x2 = Ψ̇_W [rad/s]", "t [s]", [("wheel rate", st["t"], st["x2"], "C1-")]),
+            ("x3 = θ_p [rad]", "t [s]", [("pitch", st["t"], st["x3"], "C2-")]),
+            ("x4 = θ̇_p [rad/s]", "t [s]", [("pitch rate", st["t"], st["x4"], "C3-")])],
             "Section 5.5: states under the firmware's SMC (thesis Figs 5.6, 5.9)"),
         "twip-balance-sigma.png": _figure([("σ", "t [s]", [("σ (5.18)", st["t"], st["sigma"], "C4-")])],
                                           "sliding variable (thesis Figs 5.7, 5.10: errors)"),
@@ -347,9 +347,9 @@ def slope_experiment(seconds: float, seed: int, work: Path, say) -> Experiment:
     pngs = {
         "twip-slope-outputs.png": _figure([
             ("y1 = Ω_W [rad]", "t [s]", [("y1", st["t"], st["x1"], "C0-")]),
-            ("y2 = θ_p [rad], y3 = θ̇_p [rad/s]", "t [s]", [("y2", st["t"], st["x3"], "C2-"),
-                                                           ("y3", st["t"], st["x4"], "C3-"),
-                                                           ("x2_d = 0.1368", st["t"], np.full(len(st["t"]), X2D_RAD), "k--")])],
+            ("y2 = θ_p [rad]", "t [s]", [("y2", st["t"], st["x3"], "C2-"),
+                                         ("x2_d = 0.1368", st["t"], np.full(len(st["t"]), X2D_RAD), "k--")]),
+            ("y3 = θ̇_p [rad/s]", "t [s]", [("y3", st["t"], st["x4"], "C3-")])],
             "Section 6.3: outputs on the 5° slope (thesis Fig 6.3)"),
         "twip-slope-errors.png": _figure([("e_y", "t [s]", [
             ("e_y1", st["t"], st["x1"], "C0-"), ("e_y2", st["t"], st["x3"] - X2D_RAD, "C2-"),
@@ -370,6 +370,17 @@ def slope_experiment(seconds: float, seed: int, work: Path, say) -> Experiment:
 
 # ------------------------------------------------------------------------ report
 
+def _text(text) -> str:
+    """Markdown of plain text: _ (x_d, τ_M) is not emphasis, except inside `code`."""
+    parts = str(text).split("`")
+    return "`".join(p if i % 2 else p.replace("_", "\\_") for i, p in enumerate(parts))
+
+
+def _cell(text) -> str:
+    """A table cell: a | inside it (|pitch|) would end the cell."""
+    return _text(text).replace("|", "\\|")
+
+
 def report_markdown(exps: list[Experiment], quick: bool, seed: int, seconds_wall: float) -> str:
     lines = ["# The thesis on the virtual robots", "",
              f"`twr reproduce thesis{' --quick' if quick else ''} --seed {seed}`: every experiment below ran "
@@ -378,12 +389,12 @@ def report_markdown(exps: list[Experiment], quick: bool, seed: int, seconds_wall
              "as MCAP.", ""]
     dis = [d for e in exps for d in e.disagreements]
     lines += ["## Where the virtual robots disagree with the thesis", ""]
-    lines += [f"* {d}" for d in dis] if dis else ["Nowhere: every number agrees with the thesis's statement."]
+    lines += [f"* {_text(d)}" for d in dis] if dis else ["Nowhere: every number agrees with the thesis's statement."]
     lines.append("")
     for e in exps:
-        lines += [f"## {e.title} (thesis Figs {e.figures})", "", f"Setup: {e.setup}.", "",
+        lines += [f"## {e.title} (thesis Figs {e.figures})", "", f"Setup: {_text(e.setup)}.", "",
                   "| measured | virtual robot | thesis | verdict |", "|---|---|---|---|",
-                  *[f"| {a} | {b} | {c} | {d} |" for a, b, c, d in e.table], ""]
+                  *["| " + " | ".join(_cell(c) for c in row) + " |" for row in e.table], ""]
         lines += [f"![{name}]({name})" for name in e.pngs] + [""]
     lines += ["## Files", "", ("* `<experiment>.mcap`: everything each virtual device streamed "
                                "(open in Foxglove, or `twr export FILE --csv DIR`)"),
