@@ -4,6 +4,9 @@ import csv
 import html as html_lib
 import json
 import re
+import signal
+import subprocess
+import sys
 
 from conftest import run_twr
 from twr.link.mcaplog import read_records
@@ -45,3 +48,16 @@ def test_reproduce_thesis_quick_writes_every_experiment_beside_the_thesis(tmp_pa
     r = run_twr("reproduce", "thesis", "--out", other, "--quick")
     assert r.returncode == 2 and "not a twr reproduction" in r.stderr and r.stderr.count("\n") == 1
     assert sorted(p.name for p in other.iterdir()) == ["cat.jpg"]
+
+
+def test_reproduce_stopped_by_sigterm_leaves_the_old_report_whole(tmp_path):
+    out = tmp_path / "thesis"
+    out.mkdir()
+    (out / "reproduce.json").write_text("{}")  # an earlier reproduction
+    p = subprocess.Popen([sys.executable, "-m", "twr", "reproduce", "thesis", "--out", str(out)],
+                         stderr=subprocess.PIPE, text=True, cwd=tmp_path)
+    assert "twr reproduce: twmr line, SMC" in p.stderr.readline()  # under way
+    p.send_signal(signal.SIGTERM)
+    assert p.wait(timeout=10) == 130 and "interrupted" in p.stderr.read()
+    assert sorted(x.name for x in tmp_path.iterdir()) == ["thesis"]  # no half-built folder
+    assert [x.name for x in out.iterdir()] == ["reproduce.json"]

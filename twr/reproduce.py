@@ -23,6 +23,7 @@ from __future__ import annotations
 import io
 import json
 import shutil
+import signal
 import sys
 import time
 from dataclasses import dataclass, field
@@ -293,27 +294,62 @@ def twmr_experiment(traj: str, seconds: float, seed: int, work: Path, say) -> Ex
                       {"smc": m["smc"], "pid": m["pid"]})
 
 
+def thesis_simulation(seconds: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(t, pitch, duty) of Section 5.5.1's simulation: the model (5.1) under the SMC fed the
+    true state, through motors without Coulomb friction."""
+    from .sim_devices.motor import MotorParams
+    from .sim_devices.robots import Twip, TwipSmc, torque_to_duty
+
+    plant = Twip(motor=MotorParams(T_c=0.0), x0=(0.02, 0.0, 0.4363, 0.0))
+    smc = TwipSmc(plant.p)
+    t, pitch, duty = [], [], []
+    d = 0.0
+    for k in range(round(seconds / 1e-3)):
+        if k % 10 == 0:  # the 10 ms control task
+            u, _ = smc(plant.x)
+            d = torque_to_duty(u, plant.x[1] - plant.x[3], plant.motor_params)
+            t.append(k * 1e-3)
+            pitch.append(plant.x[2])
+            duty.append(d)
+        plant.step((d, d), 1e-3)
+    return np.array(t), np.array(pitch), np.array(duty)
+
+
 def balance_experiment(seconds: float, seed: int, work: Path, say) -> Experiment:
-    say(f"twip balance, SMC (5.41): {seconds:g} s")
+    say(f"twip balance, SMC (5.41): {seconds:g} s, and the thesis's simulation")
     s, _ = run_logged("twip", seconds, work / "twip-balance.mcap", seed)
     m = balance_metrics(s)
+    sim_t, sim_pitch, sim_duty = thesis_simulation(seconds)
+    sim_after = sim_pitch[sim_t >= 3.0]
+    m["simulation"] = {"settling_s": settling_time(sim_t, sim_pitch, BALANCE_RAD),
+                       "peak_pitch_after_3s_rad": float(np.abs(sim_after).max()),
+                       "rms_pitch_3_10s_rad": float(np.sqrt(np.mean(sim_after ** 2))),
+                       "peak_duty": float(np.abs(sim_duty).max())}
+    sm = m["simulation"]
     ok = m["peak_pitch_after_3s_rad"] is not None and m["peak_pitch_after_3s_rad"] < BALANCE_RAD
     table = [
-        (f"settling time to |pitch| < {BALANCE_RAD:g} rad [s]", _fmt(m["settling_s"]), "converges (Fig 5.6, 5.9)", ""),
+        (f"settling time to |pitch| < {BALANCE_RAD:g} rad [s]",
+         f"{_fmt(m['settling_s'])} (simulation {_fmt(sm['settling_s'])})", "converges (Fig 5.6, 5.9)", ""),
         ("peak |pitch| [rad]", _fmt(m["peak_pitch_rad"]), "starts at 0.4363", ""),
-        ("peak |pitch| from 3 s [rad]", _fmt(m["peak_pitch_after_3s_rad"]),
-         "uniformly ultimately bounded (Theorem 5.1)", "agrees" if ok else "**disagrees**"),
-        ("RMS pitch 3-10 s [rad]", _fmt(m["rms_pitch_3_10s_rad"]), "experiment as in simulation", ""),
-        ("peak PWM [duty, V of 12 V]", f"{m['peak_duty']:.2f}, {m['peak_pwm_v']:.1f} V", "Fig 5.8, 5.11", ""),
+        ("peak |pitch| from 3 s [rad]",
+         f"{_fmt(m['peak_pitch_after_3s_rad'])} (simulation {_fmt(sm['peak_pitch_after_3s_rad'])})",
+         "uniformly ultimately bounded (Theorem 5.1); experiment consistent with simulation",
+         "agrees" if ok else "**disagrees**"),
+        ("RMS pitch 3-10 s [rad]", f"{_fmt(m['rms_pitch_3_10s_rad'])} (simulation {_fmt(sm['rms_pitch_3_10s_rad'])})",
+         "experiment consistent with simulation", ""),
+        ("peak PWM [duty, V of 12 V]", f"{m['peak_duty']:.2f}, {m['peak_pwm_v']:.1f} V "
+         f"(simulation {sm['peak_duty']:.2f})", "Fig 5.8, 5.11", ""),
     ]
     dis = [] if ok else [f"balance: the pitch leaves ±{BALANCE_RAD:g} rad after 3 s "
-                         f"(peak {_fmt(m['peak_pitch_after_3s_rad'])} rad)."]
+                         f"(peak {_fmt(m['peak_pitch_after_3s_rad'])} rad), where the simulation "
+                         f"stays within {_fmt(sm['peak_pitch_after_3s_rad'])} rad."]
     st, mo = s["twip_state"], s["motor"]
     pngs = {
         "twip-balance-states.png": _figure([
             ("x1 = Ψ_W [rad]", "t [s]", [("wheel angle", st["t"], st["x1"], "C0-")]),
             ("x2 = Ψ̇_W [rad/s]", "t [s]", [("wheel rate", st["t"], st["x2"], "C1-")]),
-            ("x3 = θ_p [rad]", "t [s]", [("pitch", st["t"], st["x3"], "C2-")]),
+            ("x3 = θ_p [rad]", "t [s]", [("pitch, firmware (Fig 5.9)", st["t"], st["x3"], "C2-"),
+                                         ("pitch, simulation (Fig 5.6)", sim_t, sim_pitch, "k:")]),
             ("x4 = θ̇_p [rad/s]", "t [s]", [("pitch rate", st["t"], st["x4"], "C3-")])],
             "Section 5.5: states under the firmware's SMC (thesis Figs 5.6, 5.9)"),
         "twip-balance-sigma.png": _figure([("σ", "t [s]", [("σ (5.18)", st["t"], st["sigma"], "C4-")])],
@@ -325,7 +361,8 @@ def balance_experiment(seconds: float, seed: int, work: Path, say) -> Experiment
             "twip-balance-duty.csv": _csv({"t": mo["t"], "duty": mo["duty_left"]})}
     setup = ("x0 = [0.02, 0, 0.4363, 0] (Section 5.5), Table 5.1, δ = 6.9, 2.2, 13.7, ρ = 5; the "
              "firmware's Mahony attitude from the uncalibrated virtual MPU9250, wheels from the "
-             f"encoders; {seconds:g} s")
+             "encoders, against the thesis's simulation (the same SMC fed the true state of (5.1), "
+             f"motors without Coulomb friction); {seconds:g} s")
     return Experiment("twip-balance", "Section 5.5: balancing the pendulum", "5.6-5.11", setup, table, dis,
                       pngs, csvs, m)
 
@@ -442,7 +479,14 @@ def cmd_reproduce(args) -> int:
     def say(msg: str) -> None:
         print(f"twr reproduce: {msg}", file=sys.stderr, flush=True)
 
-    numbers = reproduce(out, args.quick, args.seed, say)
+    def terminated(signum, frame):  # SIGTERM as Ctrl-C: drop the half-built folder, keep the old
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, terminated)
+    try:
+        numbers = reproduce(out, args.quick, args.seed, say)
+    finally:
+        signal.signal(signal.SIGTERM, previous)
     n = len(numbers["disagreements"])
     print(f"{out / 'report.html'}: {len(numbers['experiments'])} experiments, "
           f"{n} disagreement{'s' if n != 1 else ''} with the thesis"
