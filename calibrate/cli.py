@@ -279,6 +279,6 @@ def cmd_live(args) -> int:
           f"{q['g_error_rms_before_mps2']:.4f} -> {q['g_error_rms_after_mps2']:.5f} m/s²; "
           f"written to {args.out}")
     if res.verified_error_deg is not None:
-        print(f"uploaded and verified: the device's attitude points gravity where the calibrated accelerometer does, "
-              f"within {res.verified_error_deg:.3f}°")
+        print("uploaded and verified: the device's attitude points gravity where the calibrated "
+              f"accelerometer does, within {res.verified_error_deg:.3f}°")
     return 0

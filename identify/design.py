@@ -86,7 +86,8 @@ def load_robot(path: Path | None) -> TwipRobot:
     known = {f.name for f in fields(TwipRobot)}
     unknown = set(doc) - known
     if unknown:
-        raise UserError(f"{path}: unknown field(s) {', '.join(sorted(unknown))}; known: {', '.join(sorted(known))}")
+        raise UserError(f"{path}: unknown field(s) {', '.join(sorted(unknown))}; "
+                        f"known: {', '.join(sorted(known))}")
     for k, v in doc.items():
         if not isinstance(v, (int, float)) or isinstance(v, bool) or not math.isfinite(v) or v <= 0:
             raise UserError(f"{path}: {k} = {v!r}: give a positive number in the unit its name says")
@@ -168,7 +169,8 @@ def surface_from_poles(model: dict, poles) -> tuple[float, float, float]:
     poles that are not stable or not in conjugate pairs, and checks (5.22)."""
     poles = np.asarray(poles, complex)
     if len(poles) != 3:
-        raise UserError(f"give three reduced-order poles (the sliding motion is third order), not {len(poles)}")
+        raise UserError("give three reduced-order poles (the sliding motion is third order), "
+                        f"not {len(poles)}")
     if np.any(poles.real >= 0):
         bad = ", ".join(_fmt_pole(p) for p in poles if p.real >= 0)
         raise UserError(f"pole(s) {bad} are not in the left half-plane: the sliding motion would be "
@@ -284,8 +286,7 @@ def simulate_twip(robot: TwipRobot, m: DriveMotor, controller, seconds: float = 
             "saturated_fraction": sat / (steps + 1)}
 
 
-# Well damped: the thesis's own δ place a pair at −2.09 ± 6.87j (ζ ≈ 0.29) which, through
-# the firmware's attitude filter, leaves a ±0.07 rad limit cycle on the virtual pendulum
+# Well damped: the thesis's own δ place a lightly damped pair at −2.09 ± 6.87j (ζ ≈ 0.29)
 DEFAULT_POLES = (-3.0, -4.0, -5.0)
 
 
@@ -369,8 +370,8 @@ def design_wheel_pid(m: DriveMotor, bandwidth_hz: float = 4.0, period_s: float =
     """PI(D) on the wheel speed by pole placement on the first-order model
     ω' = (V − k_s·sgn ω − k_v·ω)/k_a (k_a grown by the wheel's share of the robot's mass):
     the error's poles at −2π·bandwidth and a tenth of it (the integral, slow: the
-    feedforward carries the steady state), the derivative term zero (a first-order plant needs none), in the Due's units (12-bit PWM
-    counts per rad/s of error)."""
+    feedforward carries the steady state), the derivative term zero (a first-order plant
+    needs none), in the Due's units (12-bit PWM counts per rad/s of error)."""
     if not (bandwidth_hz > 0 and math.isfinite(bandwidth_hz)):
         raise UserError(f"--bandwidth {bandwidth_hz}: give a positive frequency in Hz")
     if not (period_s > 0 and math.isfinite(period_s)):

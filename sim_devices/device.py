@@ -58,6 +58,7 @@ TWIP_X0 = (0.02, 0.0, 0.4363, 0.0)  # Section 5.5: x1 0.02, tilted 0.4363 rad, a
 # 2 the estimate follows it and the pendulum limit-cycles (#14); 0.3 trusts the gyro for ~3 s
 KP = 2.0
 TWIP_KP = 0.3
+KI = 0.02  # the integral gain that learns the gyro bias [1/s²]
 # the pendulum stands still in its stand this long at power-up (Section 5.5.2: "placed
 # stationary ... and tilted"); the firmware measures the gyro's zero-rate output meanwhile
 BOOT_STILL_S = 0.5
@@ -137,7 +138,7 @@ class Device:
         self._imu_on = self._imu_wanted()
         # the firmware runs the paper's filter; the balancing pendulum's trusts its
         # accelerometer less, since the axle's acceleration is a large part of what it reads
-        self.fusion = Mahony.plain(kp=KP, ki=0.02)
+        self.fusion = Mahony.plain(kp=KP, ki=KI)
         # what the gyro (125 µs) and accelerometer (1 ms) tasks accumulate for the attitude task
         self._imu_sum = np.zeros(6)
         self._imu_n = 0
@@ -155,7 +156,7 @@ class Device:
                               x0=x0)
             self.smc = TwipSmc(self.plant.p)
             self.sofc = TwipSofc(x2d=desired_pitch(self.plant.p))
-            self.disturb_twip = TwipDisturbance(self.rng, disturbance) if disturbance else None
+            self.disturb = TwipDisturbance(self.rng, disturbance) if disturbance else None
             self.sigma = 0.0
             self.u = 0.0
             self._psi_prev: list[float] | None = None
@@ -334,7 +335,7 @@ class Device:
         """Let go to balance from rest: the firmware takes its tilt afresh from the
         accelerometer (a fresh filter's first update), as at boot, instead of trusting an
         attitude it carried through a calibration or a fall."""
-        self.fusion = Mahony.plain(kp=TWIP_KP, ki=0.02)
+        self.fusion = Mahony.plain(kp=TWIP_KP, ki=KI)
         self._imu_sum[:] = 0.0
         self._imu_n = 0
 
@@ -372,10 +373,7 @@ class Device:
         # when nobody does would cost a third of the rig's simulation for nothing
         imu_on = self._imu_on
         if imu_on:
-            self._imu_last = g, a = self.imu.sample(omega, force, TICK, average_over=8)
-            self._imu_sum[:3] += g
-            self._imu_sum[3:] += a
-            self._imu_n += 1
+            self._imu_read(omega, force)
         else:  # the noise it would have drawn: the rig's other noise stays as it was
             self.rng.standard_normal(9)
         if k % 10 == 0:
@@ -389,6 +387,13 @@ class Device:
         g, a = self._imu_last
         gyro, accel = self._triads
         return gyro.apply(g), accel.apply(a)
+
+    def _imu_read(self, omega: np.ndarray, force: np.ndarray) -> None:
+        """One 1 ms reading (the mean of eight gyro reads), kept for the attitude task."""
+        self._imu_last = g, a = self.imu.sample(omega, force, TICK, average_over=8)
+        self._imu_sum[:3] += g
+        self._imu_sum[3:] += a
+        self._imu_n += 1
 
     def _imu_task_mean(self) -> tuple[np.ndarray, np.ndarray]:
         """Gyro [rad/s] and accel [m/s²] averaged over the readings since the last attitude
@@ -408,10 +413,7 @@ class Device:
         force = self.plant.imu_truth()[1] if self.kind == "twip" else np.array([0.0, 0.0, G])
         still = np.zeros(3)
         for _ in range(round(BOOT_STILL_S / TICK)):
-            g, a = self.imu.sample(still, force, TICK, average_over=8)
-            self._imu_sum[:3] += g
-            self._imu_sum[3:] += a
-            self._imu_n += 1
+            self._imu_read(still, force)
         self._gyro_zero = self._imu_sum[:3] / self._imu_n
         _, accel = self._imu_task_mean()
         self.fusion.update(still, accel, 0.0)  # a fresh filter's first update: tilt from gravity
@@ -455,8 +457,8 @@ class Device:
                 self.u, self.sigma = self.sofc(x[[0, 2, 3]])
             else:
                 self.u, self.sigma = self.smc(x)
-            if self.disturb_twip is not None:
-                self.plant.tau_m, self.plant.tau_w = self.disturb_twip(self.t, self.plant.x)
+            if self.disturb is not None:
+                self.plant.tau_m, self.plant.tau_w = self.disturb(self.t, self.plant.x)
             d = torque_to_duty(self.u, x[1] - x[3], self.motor_params,
                                compensate_friction=self.friction_feedforward)
             self.duty = [d, d] if active and self.mode == "run" else (self.duty if active else [0.0, 0.0])

@@ -94,11 +94,11 @@ class Motor:
     def step(self, duty: float, dt: float, load_torque: float = 0.0) -> None:
         """Advance by ``dt`` seconds at PWM ``duty`` (−1…1) against ``load_torque`` [N·m]."""
         duty = max(-1.0, min(1.0, duty))
-        if self.pwm_hz <= 0 or (duty == 0.0 and self.decay == "coast"):
-            if duty == 0.0 and self.decay == "coast":
-                self._coast(dt, load_torque)
-            else:
-                self._advance(duty * self.params.supply_v, dt, load_torque)
+        if duty == 0.0 and self.decay == "coast":
+            self._coast(dt, load_torque)
+            return
+        if self.pwm_hz <= 0:
+            self._advance(duty * self.params.supply_v, dt, load_torque)
             return
         period = 1.0 / self.pwm_hz
         v_on = math.copysign(self.params.supply_v, duty)

@@ -149,8 +149,8 @@ def make_link(kind: str, opts: dict) -> Link:
     flip, burst, garbage (s), baud, disturb (0…1 of the bounds 4.55–4.56), slope (deg),
     poses (how many poses `set_mode calibrate` turns it through; 0: it is never moved),
     decay (the motor rig's H-bridge: slow or coast), hold (1: the robot is held where it
-    starts until set_mode run lets it go), controller (twip: smc or sofc, see ``twr sim
-    --controller``),
+    starts until set_mode run lets it go), controller (twip: smc or sofc; twmr: smc or pid;
+    see ``twr sim --controller``),
     vanish (device time [s] at which the port goes away, as an unplugged cable)."""
     known = {"seed", "dialect", "trajectory", "drop", "flip", "burst", "garbage", "baud", "speed",
              "fast", "disturb", "slope", "poses", "vanish", "decay", "hold", "controller"}

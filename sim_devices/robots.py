@@ -82,6 +82,14 @@ def desired_pitch(p: TwipParams) -> float:
     return math.asin(2 * p.R * (p.M_B + p.M_W) / (p.M_B * p.L) * math.sin(p.alpha))
 
 
+def slope_bounds(y: np.ndarray) -> tuple[float, float]:
+    """ζ1 + ζ2 of (6.54) bounding the matched τ_M and ξ1 + ξ2 of (6.55) bounding the
+    unmatched τ_W [N·m], at the outputs y = [Ω_W, θ_p, θ̇_p] (x4 = y3)."""
+    s = math.sin(y[2])
+    return (0.25 * abs(s) + 0.4 * float(np.linalg.norm(y)),
+            0.005 * s * s + 0.001 * s * s * abs(y[0]))
+
+
 @dataclass
 class TwipSofc:
     """Static output feedback SMC of Chapter 6: the control law (6.49) on the outputs
@@ -133,9 +141,7 @@ class TwipSofc:
         """(u [N·m] total wheel torque, σ) for outputs y = [Ω_W, θ_p, θ̇_p]."""
         x_hat = self.reconstruct @ y
         sigma = float(self.gamma @ (y - np.array([0.0, self.x2d, 0.0])))  # (6.31), x_d of 6.3
-        ny = float(np.linalg.norm(y))
-        zeta = 0.25 * abs(math.sin(x_hat[3])) + 0.4 * ny                               # (6.54)
-        xi = 0.005 * math.sin(x_hat[3]) ** 2 + 0.001 * math.sin(y[2]) ** 2 * abs(y[0])  # (6.55)
+        zeta, xi = slope_bounds(y)  # x̂4 = y3: ζ1 and ξ1 at the reconstruction are at y
         gain = abs(self.gcb) * zeta + abs(self.gce) * xi + self.constant_gain
         # (6.49); its x_d terms cancel: Θ2 (T x_d)_2 = x_d since (T x_d)_1 = 0, and ẋ_d = 0
         inner = float(self.gca @ x_hat) + gain * sigma / (abs(sigma) + self.eps)
@@ -153,9 +159,7 @@ class TwipDisturbance:
 
     def __call__(self, t: float, x: np.ndarray) -> tuple[float, float]:
         """(τ_M, τ_W) [N·m] for the state x = [Ψ_W, Ψ̇_W, θ_p, θ̇_p]."""
-        y = np.array([x[0], x[2], x[3]])
-        zeta = 0.25 * abs(math.sin(x[3])) + 0.4 * float(np.linalg.norm(y))
-        xi = 0.005 * math.sin(x[3]) ** 2 + 0.001 * math.sin(x[3]) ** 2 * abs(x[0])
+        zeta, xi = slope_bounds(np.array([x[0], x[2], x[3]]))
         a = self.rate * t + self.phase
         return self.level * zeta * math.cos(a[0]), self.level * xi * math.cos(a[1])
 

@@ -26,7 +26,7 @@ import shutil
 import signal
 import sys
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -39,6 +39,10 @@ SETTLE_M = 0.02  # tracking error band for the twmr's settling time [m]
 BALANCE_RAD = 0.05  # pitch band for the twip's settling time [rad]
 SLOPE_BAND_RAD = 0.01  # band around x2_d for the slope case [rad]
 X2D_RAD = 0.1368  # (6.9) for 5°, Section 6.3
+ERROR_AT_S = (2.0, 5.0, 10.0)  # the twmr's tracking error is reported at these times [s]
+LAW_STYLE = {"smc": "C0-", "pid": "C3-"}  # line styles of the twmr's two laws
+SUPPLY_V = 12.0  # the motors' supply: PWM duty 1 is this many volts
+SLOPE_DEG, SLOPE_DISTURBANCE = 5.0, 0.5  # Section 6.3's slope; disturbances at half their bounds
 
 # experiment -> (full, quick) device seconds
 DURATIONS = {"line": (20.0, 12.0), "circle": (20.0, 12.0), "lemniscate": (40.0, 25.0),
@@ -74,20 +78,13 @@ def register(sub) -> None:
 
 # ------------------------------------------------------------------------ running
 
-@dataclass
-class Series:
-    """What one run streamed, per message: device time [s] and each numeric field."""
-
-    fields: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)
-
-    def __getitem__(self, name: str) -> dict[str, np.ndarray]:
-        return self.fields[name]
+Series = dict[str, dict[str, np.ndarray]]  # message -> {"t": device s, field: values}
 
 
-def run_logged(kind: str, seconds: float, log_path: Path, seed: int, **device) -> tuple[Series, dict]:
+def run_logged(kind: str, seconds: float, log_path: Path, seed: int, **device) -> Series:
     """Run a virtual ``kind`` for ``seconds`` of device time, log its stream to
-    ``log_path`` (MCAP, as ``twr log`` writes it) and return what it streamed and its
-    ground truth."""
+    ``log_path`` (MCAP, as ``twr log`` writes it) and return what it streamed: per
+    message, device time [s] and each numeric field."""
     from .link.decoder import Decoder
     from .link.mcaplog import McapLog
     from .sim_devices.device import Device
@@ -96,10 +93,9 @@ def run_logged(kind: str, seconds: float, log_path: Path, seed: int, **device) -
     dec = Decoder()
     rows: dict[str, list] = {}
     t0_ns = time.time_ns()
-    log = McapLog(log_path, kind, {"source": f"twr reproduce: virtual {kind}", "seed": seed,
-                                   **{k: v for k, v in device.items()}})
+    log = McapLog(log_path, kind, {"source": f"twr reproduce: virtual {kind}", "seed": seed, **device})
     try:
-        for k in range(round(seconds / CHUNK_S)):
+        for _ in range(round(seconds / CHUNK_S)):
             data = b"".join(frame for _, frame in dev.advance(CHUNK_S))
             now_ns = t0_ns + int(dev.t * 1e9)
             log.raw(data, now_ns)
@@ -107,15 +103,15 @@ def run_logged(kind: str, seconds: float, log_path: Path, seed: int, **device) -
                 log.add(m, m.t_us, now_ns, t0_ns + m.t_us * 1000)
                 rows.setdefault(m.name, []).append((m.t_us / 1e6, m.fields))
             log.tick(now_ns)
-        log.stats(dec.stats, t0_ns + int(dev.t * 1e9))
+        log.stats(dec.stats, now_ns)
     finally:
         log.close()
-    out = Series()
+    out: Series = {}
     for name, items in rows.items():
         keys = [k for k, v in items[0][1].items() if isinstance(v, (int, float)) and not isinstance(v, bool)]
-        out.fields[name] = {"t": np.array([t for t, _ in items]),
-                            **{k: np.array([f[k] for _, f in items], float) for k in keys}}
-    return out, dev.truth()
+        out[name] = {"t": np.array([t for t, _ in items]),
+                     **{k: np.array([f[k] for _, f in items], float) for k in keys}}
+    return out
 
 
 # ------------------------------------------------------------------------ measuring
@@ -138,21 +134,21 @@ def twmr_metrics(s: Series) -> dict:
     p = s["twmr_pose"]
     err = np.hypot(p["x"] - p["x_d"], p["y"] - p["y_d"])
     v_over = float(np.max(p["v"] - p["v_d"]) / np.max(p["v_d"]))
-    return {"error_2s_m": at(p["t"], err, 2.0), "error_5s_m": at(p["t"], err, 5.0),
-            "error_10s_m": at(p["t"], err, 10.0), "settling_s": settling_time(p["t"], err, SETTLE_M),
-            "v_overshoot": v_over, "final_error_m": float(err[-1])}
+    return {**{f"error_{w:g}s_m": at(p["t"], err, w) for w in ERROR_AT_S},
+            "settling_s": settling_time(p["t"], err, SETTLE_M), "v_overshoot": v_over,
+            "final_error_m": float(err[-1])}
 
 
 def balance_metrics(s: Series) -> dict:
     st = s["twip_state"]
     t, pitch = st["t"], st["x3"]
-    after = pitch[t >= 3.0]
-    duty = np.abs(s["motor"]["duty_left"])
+    after, window = pitch[t >= 3.0], pitch[(t >= 3.0) & (t <= 10.0)]
+    duty = float(np.abs(s["motor"]["duty_left"]).max())
     return {"settling_s": settling_time(t, pitch, BALANCE_RAD),
             "peak_pitch_rad": float(np.abs(pitch).max()),
             "peak_pitch_after_3s_rad": float(np.abs(after).max()) if len(after) else None,
-            "rms_pitch_3_10s_rad": float(np.sqrt(np.mean(after[t[t >= 3.0] <= 10.0] ** 2))) if len(after) else None,
-            "peak_duty": float(duty.max()), "peak_pwm_v": float(duty.max() * 12.0)}
+            "rms_pitch_3_10s_rad": float(np.sqrt(np.mean(window ** 2))) if len(window) else None,
+            "peak_duty": duty, "peak_pwm_v": duty * SUPPLY_V}
 
 
 def slope_metrics(s: Series) -> dict:
@@ -193,6 +189,12 @@ def _figure(panels: list[tuple[str, str, list[tuple[str, np.ndarray, np.ndarray,
     return buf.getvalue()
 
 
+def _duty_figure(motor: dict[str, np.ndarray], title: str) -> bytes:
+    """The control signal as the thesis plots it: the PWM duty of the 12 V supply."""
+    trace = (f"PWM duty ({SUPPLY_V:g} V)", motor["t"], motor["duty_left"], "C0-")
+    return _figure([("duty", "t [s]", [trace])], title)
+
+
 def _csv(columns: dict[str, np.ndarray]) -> bytes:
     names = list(columns)
     n = max(len(v) for v in columns.values())
@@ -217,70 +219,68 @@ class Experiment:
     numbers: dict
 
 
-def _fmt(v, unit: str = "", digits: int = 3) -> str:
-    if v is None:
-        return "never"
-    return f"{v:.{digits}g}{unit}"
+def _fmt(v) -> str:
+    return "never" if v is None else f"{v:.3g}"
 
 
 def twmr_experiment(traj: str, seconds: float, seed: int, work: Path, say) -> Experiment:
     from .sim_devices.robots import TRAJECTORIES
 
     case, figs, smc_thesis, pid_thesis = TWMR_CASES[traj]
-    runs, truths = {}, {}
+    runs = {}
     for law in ("smc", "pid"):
         say(f"twmr {traj}, {law.upper()}: {seconds:g} s")
-        runs[law], truths[law] = run_logged("twmr", seconds, work / f"twmr-{traj}-{law}.mcap", seed,
-                                            trajectory=traj, controller=law)
+        runs[law] = run_logged("twmr", seconds, work / f"twmr-{traj}-{law}.mcap", seed,
+                               trajectory=traj, controller=law)
     m = {law: twmr_metrics(s) for law, s in runs.items()}
     qd0, q0 = TRAJECTORIES[traj]
-    table = [
-        ("tracking error at 2 s [m]", f"SMC {_fmt(m['smc']['error_2s_m'])}, PID {_fmt(m['pid']['error_2s_m'])}", "—", ""),
-        ("tracking error at 5 s [m]", f"SMC {_fmt(m['smc']['error_5s_m'])}, PID {_fmt(m['pid']['error_5s_m'])}", "—", ""),
-        ("tracking error at 10 s [m]", f"SMC {_fmt(m['smc']['error_10s_m'])}, PID {_fmt(m['pid']['error_10s_m'])}", "—", ""),
-    ]
+    table = [(f"tracking error at {w:g} s [m]", f"SMC {_fmt(m['smc'][f'error_{w:g}s_m'])}, "
+              f"PID {_fmt(m['pid'][f'error_{w:g}s_m'])}", "—", "") for w in ERROR_AT_S]
     s_smc, s_pid = m["smc"]["settling_s"], m["pid"]["settling_s"]
     faster = s_smc is not None and (s_pid is None or s_smc < s_pid)
     table.append((f"settling time to {SETTLE_M * 100:g} cm [s]", f"SMC {_fmt(s_smc)}, PID {_fmt(s_pid)}",
                   f"SMC ≈{smc_thesis:g}, PID ≈{pid_thesis:g}; SMC faster",
                   "SMC faster: agrees" if faster else "SMC not faster: **disagrees**"))
-    over = f"SMC {m['smc']['v_overshoot'] * 100:.0f} %, PID {m['pid']['v_overshoot'] * 100:.0f} %"
-    table.append(("linear-velocity overshoot over v_d", over,
-                  "PID ≈60 %, SMC smaller (Fig 4.17)" if traj == "circle" else "—", ""))
+    over = {law: m[law]["v_overshoot"] for law in m}
+    smaller = over["smc"] < over["pid"]
+    table.append(("linear-velocity overshoot over v_d",
+                  f"SMC {over['smc'] * 100:.0f} %, PID {over['pid'] * 100:.0f} %",
+                  *(("PID ≈60 %, SMC smaller (Fig 4.17)",
+                     "agrees" if smaller else "SMC overshoots more: **disagrees**")
+                    if traj == "circle" else ("—", ""))))
     dis = []
     if not faster:
         dis.append(f"{traj}: the SMC settles to {SETTLE_M * 100:g} cm in {_fmt(s_smc)} s, the PID baseline "
-                   f"in {_fmt(s_pid)} s; the thesis has the SMC faster ({smc_thesis:g} s against {pid_thesis:g} s).")
+                   f"in {_fmt(s_pid)} s; the thesis has the SMC faster ({smc_thesis:g} s against "
+                   f"{pid_thesis:g} s).")
     if s_smc is not None and not 0.5 * smc_thesis <= s_smc <= 2 * smc_thesis:
         dis.append(f"{traj}: the SMC's settling time {s_smc:.3g} s is not within a factor 2 of the thesis's "
                    f"≈{smc_thesis:g} s.")
-    if traj == "circle":
-        table[-1] = table[-1][:3] + ("agrees" if m["pid"]["v_overshoot"] > m["smc"]["v_overshoot"]
-                                     else "SMC overshoots more: **disagrees**",)
-        if m["pid"]["v_overshoot"] <= m["smc"]["v_overshoot"]:
-            dis.append(f"circle: the SMC's linear velocity overshoots v_d by {m['smc']['v_overshoot'] * 100:.0f} %, "
-                       f"the PID's by {m['pid']['v_overshoot'] * 100:.0f} %; the thesis has PID ≈60 % and the SMC "
-                       "smaller (its reaching phase, gain ρ = 4 in a boundary layer δ = 0.6, drives the wheels "
-                       "hard until σ is small).")
+    if traj == "circle" and not smaller:
+        dis.append(f"circle: the SMC's linear velocity overshoots v_d by {over['smc'] * 100:.0f} %, "
+                   f"the PID's by {over['pid'] * 100:.0f} %; the thesis has PID ≈60 % and the SMC "
+                   "smaller (its reaching phase, gain ρ = 4 in a boundary layer δ = 0.6, drives the wheels "
+                   "hard until σ is small).")
     pose = {law: runs[law]["twmr_pose"] for law in runs}
     ref = pose["smc"]
     err = {law: np.hypot(p["x"] - p["x_d"], p["y"] - p["y_d"]) for law, p in pose.items()}
     pngs = {
         f"twmr-{traj}-path.png": _figure([("y [m]", "x [m]", [
-            ("reference", ref["x_d"], ref["y_d"], "k--"), ("SMC", pose["smc"]["x"], pose["smc"]["y"], "C0-"),
-            ("PID", pose["pid"]["x"], pose["pid"]["y"], "C3-")])],
+            ("reference", ref["x_d"], ref["y_d"], "k--"),
+            *[(law.upper(), p["x"], p["y"], LAW_STYLE[law]) for law, p in pose.items()]])],
             f"{case}: motion in the plane (thesis Fig {figs.split('-')[0]})", equal=True),
         f"twmr-{traj}-errors.png": _figure([
-            ("|position error| [m]", "t [s]", [("SMC", pose["smc"]["t"], err["smc"], "C0-"),
-                                              ("PID", pose["pid"]["t"], err["pid"], "C3-")]),
-            ("θ_d − θ [rad]", "t [s]", [(law.upper(), p["t"], np.angle(np.exp(1j * (p["theta_d"] - p["theta"]))),
-                                         "C0-" if law == "smc" else "C3-") for law, p in pose.items()])],
+            ("|position error| [m]", "t [s]", [(law.upper(), p["t"], err[law], LAW_STYLE[law])
+                                              for law, p in pose.items()]),
+            ("θ_d − θ [rad]", "t [s]", [
+                (law.upper(), p["t"], np.angle(np.exp(1j * (p["theta_d"] - p["theta"]))), LAW_STYLE[law])
+                for law, p in pose.items()])],
             f"{case}: tracking errors"),
         f"twmr-{traj}-control.png": _figure([
             ("v [m/s]", "t [s]", [("v_d", ref["t"], ref["v_d"], "k--")] + [
-                (law.upper(), p["t"], p["v"], "C0-" if law == "smc" else "C3-") for law, p in pose.items()]),
+                (law.upper(), p["t"], p["v"], LAW_STYLE[law]) for law, p in pose.items()]),
             ("ω [rad/s]", "t [s]", [("ω_d", ref["t"], ref["omega_d"], "k--")] + [
-                (law.upper(), p["t"], p["omega"], "C0-" if law == "smc" else "C3-") for law, p in pose.items()])],
+                (law.upper(), p["t"], p["omega"], LAW_STYLE[law]) for law, p in pose.items()])],
             f"{case}: control signals (linear and angular velocity)"),
     }
     csvs = {f"twmr-{traj}-{law}.csv": _csv({k: p[k] for k in ("t", "x", "y", "theta", "x_d", "y_d", "theta_d",
@@ -317,7 +317,7 @@ def thesis_simulation(seconds: float) -> tuple[np.ndarray, np.ndarray, np.ndarra
 
 def balance_experiment(seconds: float, seed: int, work: Path, say) -> Experiment:
     say(f"twip balance, SMC (5.41): {seconds:g} s, and the thesis's simulation")
-    s, _ = run_logged("twip", seconds, work / "twip-balance.mcap", seed)
+    s = run_logged("twip", seconds, work / "twip-balance.mcap", seed)
     m = balance_metrics(s)
     sim_t, sim_pitch, sim_duty = thesis_simulation(seconds)
     sim_after = sim_pitch[sim_t >= 3.0]
@@ -335,7 +335,8 @@ def balance_experiment(seconds: float, seed: int, work: Path, say) -> Experiment
          f"{_fmt(m['peak_pitch_after_3s_rad'])} (simulation {_fmt(sm['peak_pitch_after_3s_rad'])})",
          "uniformly ultimately bounded (Theorem 5.1); experiment consistent with simulation",
          "agrees" if ok else "**disagrees**"),
-        ("RMS pitch 3-10 s [rad]", f"{_fmt(m['rms_pitch_3_10s_rad'])} (simulation {_fmt(sm['rms_pitch_3_10s_rad'])})",
+        ("RMS pitch 3-10 s [rad]",
+         f"{_fmt(m['rms_pitch_3_10s_rad'])} (simulation {_fmt(sm['rms_pitch_3_10s_rad'])})",
          "experiment consistent with simulation", ""),
         ("peak PWM [duty, V of 12 V]", f"{m['peak_duty']:.2f}, {m['peak_pwm_v']:.1f} V "
          f"(simulation {sm['peak_duty']:.2f})", "Fig 5.8, 5.11", ""),
@@ -354,8 +355,7 @@ def balance_experiment(seconds: float, seed: int, work: Path, say) -> Experiment
             "Section 5.5: states under the firmware's SMC (thesis Figs 5.6, 5.9)"),
         "twip-balance-sigma.png": _figure([("σ", "t [s]", [("σ (5.18)", st["t"], st["sigma"], "C4-")])],
                                           "sliding variable (thesis Figs 5.7, 5.10: errors)"),
-        "twip-balance-control.png": _figure([("duty", "t [s]", [("PWM duty (12 V)", mo["t"], mo["duty_left"], "C0-")])],
-                                            "control signal (thesis Figs 5.8, 5.11)"),
+        "twip-balance-control.png": _duty_figure(mo, "control signal (thesis Figs 5.8, 5.11)"),
     }
     csvs = {"twip-balance.csv": _csv({k: st[k] for k in ("t", "x1", "x2", "x3", "x4", "sigma", "u")}),
             "twip-balance-duty.csv": _csv({"t": mo["t"], "duty": mo["duty_left"]})}
@@ -369,12 +369,13 @@ def balance_experiment(seconds: float, seed: int, work: Path, say) -> Experiment
 
 def slope_experiment(seconds: float, seed: int, work: Path, say) -> Experiment:
     say(f"twip on a 5° slope, SOFC (Chapter 6): {seconds:g} s")
-    s, _ = run_logged("twip", seconds, work / "twip-slope-sofc.mcap", seed, controller="sofc",
-                          slope_deg=5.0, disturbance=0.5)
+    s = run_logged("twip", seconds, work / "twip-slope-sofc.mcap", seed, controller="sofc",
+                   slope_deg=SLOPE_DEG, disturbance=SLOPE_DISTURBANCE)
     m = slope_metrics(s)
     ok = abs(m["final_x2_rad"] - X2D_RAD) < SLOPE_BAND_RAD
     table = [
-        ("final x2 (pitch) [rad]", f"{m['final_x2_rad']:.4f} (spread {m['final_x2_spread_rad']:.4f} over 1 s)",
+        ("final x2 (pitch) [rad]",
+         f"{m['final_x2_rad']:.4f} (spread {m['final_x2_spread_rad']:.4f} over 1 s)",
          "0.1368 (6.9)", "agrees" if ok else "**disagrees**"),
         (f"settling time to ±{SLOPE_BAND_RAD:g} rad of 0.1368 [s]", _fmt(m["settling_s"]), "Fig 6.3", ""),
         ("peak PWM duty", f"{m['peak_duty']:.2f}", "Fig 6.5", ""),
@@ -391,16 +392,20 @@ def slope_experiment(seconds: float, seed: int, work: Path, say) -> Experiment:
         "twip-slope-errors.png": _figure([("e_y", "t [s]", [
             ("e_y1", st["t"], st["x1"], "C0-"), ("e_y2", st["t"], st["x3"] - X2D_RAD, "C2-"),
             ("e_y3", st["t"], st["x4"], "C3-")])], "error outputs (thesis Fig 6.4)"),
-        "twip-slope-control.png": _figure([("duty", "t [s]", [("PWM duty (12 V)", mo["t"], mo["duty_left"], "C0-")])],
-                                          "control signal (thesis Fig 6.5)"),
+        "twip-slope-control.png": _duty_figure(mo, "control signal (thesis Fig 6.5)"),
     }
     csvs = {"twip-slope-sofc.csv": _csv({"t": st["t"], "y1": st["x1"], "y2": st["x3"], "y3": st["x4"],
                                          "wheel_rate": st["x2"], "sigma": st["sigma"], "u": st["u"]}),
             "twip-slope-duty.csv": _csv({"t": mo["t"], "duty": mo["duty_left"]})}
-    setup = ("α = 5°, y0 = [0.2, 0.3142, 0], x_d = [0, 0.1368, 0] (Section 6.3); the robot of Table 6.1 "
-             "(c_b 0.2, c_r 0.5); K1 = 9.9, K2 = 7.6, T (6.56), L_ζ1 0.5, L_ξ1 0.01, δ 7.7626, ρ 10, "
-             "boundary layer 7; matched and unmatched disturbances at half their bounds (6.54)-(6.55) "
-             f"(the thesis's own τ_M, τ_W exceed them); {seconds:g} s")
+    from .sim_devices.robots import SOFC_X0, TABLE_6_1, TwipSofc
+
+    c = TwipSofc()
+    setup = (f"α = {SLOPE_DEG:g}°, y0 = [{SOFC_X0[0]:g}, {SOFC_X0[2]:g}, {SOFC_X0[3]:g}], x_d = [0, "
+             f"{X2D_RAD:g}, 0] (Section 6.3); the robot of Table 6.1 (c_b {TABLE_6_1.c_b:g}, c_r "
+             f"{TABLE_6_1.c_r:g}); K1 = {c.K1:g}, K2 = {c.K2:g}, T (6.56), L_ζ1 {c.L_zeta:g}, L_ξ1 "
+             f"{c.L_xi:g}, δ {c.delta:g}, ρ {c.rho:g}, boundary layer {c.eps:g}; matched and unmatched "
+             f"disturbances at {SLOPE_DISTURBANCE:g} of their bounds (6.54)-(6.55) (the thesis's own "
+             f"τ_M, τ_W exceed them); {seconds:g} s")
     return Experiment("twip-slope", "Section 6.3: the static output feedback SMC on a slope", "6.3-6.5",
                       setup, table, dis, pngs, csvs, m)
 
@@ -421,12 +426,14 @@ def _cell(text) -> str:
 def report_markdown(exps: list[Experiment], quick: bool, seed: int, seconds_wall: float) -> str:
     lines = ["# The thesis on the virtual robots", "",
              f"`twr reproduce thesis{' --quick' if quick else ''} --seed {seed}`: every experiment below ran "
-             f"on twr's virtual devices (firmware, sensors and physics of `twr sim`) in {seconds_wall:.0f} s; "
+             "on twr's virtual devices (firmware, sensors and physics of `twr sim`) in "
+             f"{seconds_wall:.0f} s; "
              "each number was measured from the telemetry the device streamed, logged beside this report "
              "as MCAP.", ""]
     dis = [d for e in exps for d in e.disagreements]
     lines += ["## Where the virtual robots disagree with the thesis", ""]
-    lines += [f"* {_text(d)}" for d in dis] if dis else ["Nowhere: every number agrees with the thesis's statement."]
+    lines += ([f"* {_text(d)}" for d in dis] if dis
+              else ["Nowhere: every number agrees with the thesis's statement."])
     lines.append("")
     for e in exps:
         lines += [f"## {e.title} (thesis Figs {e.figures})", "", f"Setup: {_text(e.setup)}.", "",
