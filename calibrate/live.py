@@ -25,7 +25,7 @@ from twr.files import atomic_write
 
 from . import multipos
 from .firmware import set_calibration_fields
-from .inputs import Recording
+from .inputs import Recording, device_identity
 from .model import ImuCalibration
 from .mpu9250 import accel_si_per_count, gyro_si_per_count
 from .poses import PoseDetector
@@ -55,98 +55,139 @@ class _Deadline:
             raise UserError(f"after {self.seconds:g} s (--timeout): {self.what()}")
 
 
+IMU_ROBOTS = ("twip", "twmr")  # the robots that carry the MPU9250 (Appendix B); the bench has none
+FIRST_IMU_S = 3.0              # a device in calibration mode streams imu_raw well within this
+
+
 def calibrate_live(port: str, out: Path, *, poses: int = 18, baud: int = 115200,
-                   upload: bool = False, timeout_s: float = 600.0,
+                   upload: bool = False, timeout_s: float = 600.0, session_log: Path | None = None,
                    say: Callable[[str], None] = _say) -> LiveResult:
     """Guide ``poses`` still poses on the device at ``port``, fit, write ``out`` (JSON);
-    with ``upload`` send it and verify the device's attitude.  Raises UserError with one
-    line when the device goes away or ``timeout_s`` passes without what is needed."""
+    with ``upload`` send it and verify the device's attitude.  Every byte of the session
+    goes to ``session_log`` (MCAP; default ``out`` with ``.session.mcap``), finished on every
+    exit path so that an interrupted session can be refitted (``twr calibrate imu``).
+    Raises UserError with one line when the device goes away or ``timeout_s`` passes
+    without what is needed."""
+    from twr.link.mcaplog import McapLog
+
+    out = Path(out)
+    session_log = Path(session_log) if session_log is not None else session_log_path(out)
     with Session(port, baud=baud, reconnect=False) as s:
         hello = s.open()
-        say(f"{hello['robot']} on {port}: calibration mode")
-        ack = s.command("set_mode", {"mode": "calibrate"})
-        if ack["status"] != "ok":
-            raise UserError(f"the device refused calibration mode ({ack['status']})")
-        det = PoseDetector()
-        rows: list[tuple] = []
-        fs_range = None
-        deadline = _Deadline(timeout_s, lambda: (
-            f"no imu_raw from {port}" if not rows else
-            f"only {det.poses} of {poses} poses; hold each pose still for 2 s, then turn it to a new one"))
-        say("hold it still on a flat surface…")
-        while det.poses < poses:
-            deadline.check()
-            for m, dev in _messages(s, port):
-                if m.name != "imu_raw":
-                    continue
-                f = m.fields
-                fs_range = (f["accel_fs_g"], f["gyro_fs_dps"])
-                t = dev / 1e6
-                rows.append((t, f["ax"], f["ay"], f["az"], f["gx"], f["gy"], f["gz"]))
-                pose = det.feed(t, (f["ax"], f["ay"], f["az"]))
-                if pose is not None:
-                    note = "" if pose.new else " (an orientation already captured)"
-                    say(f"captured {pose.index}/{poses}{note}"
-                        + (", now turn it to a new face" if pose.index < poses else ""))
-                    if pose.index >= poses:
-                        break
-        end = rows[-1][0] + LAST_POSE_HOLD_S
-        while rows[-1][0] < end:
-            deadline.check()
-            for m, dev in _messages(s, port):
-                if m.name == "imu_raw":
-                    f = m.fields
-                    rows.append((dev / 1e6, f["ax"], f["ay"], f["az"], f["gx"], f["gy"], f["gz"]))
-        a = np.array(rows, float)
-        ka, kg = accel_si_per_count(fs_range[0]), gyro_si_per_count(fs_range[1])
-        rec = Recording(a[:, 0] - a[0, 0], a[:, 1:4] * ka, a[:, 4:7] * kg,
-                        {"port": port, "format": "live", "accel_fs_g": fs_range[0],
-                         "gyro_fs_dps": fs_range[1]})
-        say(f"fitting {len(rec.t)} samples…")
-        cal = multipos.calibrate(rec.t, rec.acc, rec.gyr, progress=say)
-        cal = replace(cal, source=rec.source)
-        atomic_write(Path(out), cal.to_json().encode())
-        err = _upload_and_verify(s, port, cal, deadline, say) if upload else None
+        if hello["robot"] not in IMU_ROBOTS:
+            raise UserError(f"{port} is a {hello['robot']} ({hello['board']}), which has no robot IMU "
+                            f"to calibrate; connect the {' or the '.join(IMU_ROBOTS)}")
+        meta = {"port": port, "purpose": "twr calibrate live", **{k: str(v) for k, v in hello.items()}}
+        with McapLog(session_log, hello["robot"], meta) as log:
+            try:
+                rec = _capture(s, log, port, hello, poses, timeout_s, say)
+                say(f"fitting {len(rec.t)} samples…")
+                cal = multipos.calibrate(rec.t, rec.acc, rec.gyr, progress=say)
+                cal = replace(cal, source=rec.source)
+                atomic_write(out, cal.to_json().encode())
+                err = _upload_and_verify(s, log, port, cal, timeout_s, say) if upload else None
+            except BaseException:
+                say(f"the raw session is kept in {session_log} ({log.messages} messages); "
+                    f"`twr calibrate imu {session_log} --out CALIB.json` refits it")
+                raise
     return LiveResult(cal, err)
 
 
-def _messages(s: Session, port: str):
-    """(message, device µs) of the next chunk; UserError when the device has gone."""
-    chunk = s.poll(0.05)
-    if s.ended:
-        raise UserError(f"{port}: {s.ended}; the calibration was not finished")
-    return zip(chunk.messages, chunk.device_us) if chunk else ()
+def session_log_path(out: Path) -> Path:
+    """Where ``twr calibrate live --out CALIB.json`` keeps the raw session by default."""
+    out = Path(out)
+    return out.with_name(f"{out.stem}.session.mcap")
 
 
-def _upload_and_verify(s: Session, port: str, cal: ImuCalibration, deadline: _Deadline,
+def _capture(s: Session, log, port: str, hello: dict, poses: int, timeout_s: float,
+             say: Callable[[str], None]) -> Recording:
+    """Calibration mode, then the poses: the recording of the whole session in SI units."""
+    ack = s.command("set_mode", {"mode": "calibrate"})
+    if ack["status"] != "ok":
+        raise UserError(f"the device refused calibration mode ({ack['status']})")
+    say(f"{hello['robot']} on {port}: calibration mode")
+    det = PoseDetector()
+    rows: list[tuple] = []
+    fs_range = None
+    deadline = _Deadline(timeout_s, lambda: (
+        f"no imu_raw from {port}" if not rows else
+        f"only {det.poses} of {poses} poses; hold each pose still for 2 s, then turn it to a new one"))
+    first_by = time.monotonic() + FIRST_IMU_S
+    say("hold it still on a flat surface…")
+    while det.poses < poses:
+        deadline.check()
+        if not rows and time.monotonic() > first_by:
+            raise UserError(f"{port} sent no imu_raw in {FIRST_IMU_S:g} s of calibration mode; the "
+                            "firmware must stream imu_raw to be calibrated")
+        for m, dev in _messages(s, log):
+            if m.name != "imu_raw":
+                continue
+            f = m.fields
+            fs_range = (f["accel_fs_g"], f["gyro_fs_dps"])
+            t = dev / 1e6
+            rows.append((t, f["ax"], f["ay"], f["az"], f["gx"], f["gy"], f["gz"]))
+            pose = det.feed(t, (f["ax"], f["ay"], f["az"]))
+            if pose is not None:
+                note = "" if pose.new else " (an orientation already captured)"
+                say(f"captured {pose.index}/{poses}{note}"
+                    + (", now turn it to a new face" if pose.index < poses else ""))
+                if pose.index >= poses:
+                    break
+    end = rows[-1][0] + LAST_POSE_HOLD_S
+    while rows[-1][0] < end:
+        deadline.check()
+        for m, dev in _messages(s, log):
+            if m.name == "imu_raw":
+                f = m.fields
+                rows.append((dev / 1e6, f["ax"], f["ay"], f["az"], f["gx"], f["gy"], f["gz"]))
+    a = np.array(rows, float)
+    ka, kg = accel_si_per_count(fs_range[0]), gyro_si_per_count(fs_range[1])
+    return Recording(a[:, 0] - a[0, 0], a[:, 1:4] * ka, a[:, 4:7] * kg,
+                     {"port": port, "format": "live", "accel_fs_g": fs_range[0],
+                      "gyro_fs_dps": fs_range[1], "device": device_identity(hello)})
+
+
+def _messages(s: Session, log):
+    """(message, device µs) of the next chunk, logged; UserError when the device has gone."""
+    from twr.link.logger import poll_logged
+
+    return poll_logged(s, log, "the calibration was not finished") or ()
+
+
+def _upload_and_verify(s: Session, log, port: str, cal: ImuCalibration, timeout_s: float,
                        say: Callable[[str], None]) -> float:
     ack = s.command("set_calibration", set_calibration_fields(cal))
     if ack["status"] != "ok":
         raise UserError(f"the device refused the calibration ({ack['status']})")
     say("uploaded; checking what the device now reports (hold it still)…")
     raw, att = [], []
-    t_end = None
-    deadline.what = lambda: f"{port} sent {len(raw)} imu_raw and {len(att)} attitude in the check"
-    while t_end is None or (raw and raw[-1][0] < t_end):
+    t_end = t_last = None
+    deadline = _Deadline(timeout_s, lambda: f"{port} sent {len(raw)} imu_raw and {len(att)} attitude "
+                                            f"in the {VERIFY_S:g} s check")
+    # watch VERIFY_S of device time, whatever message the first chunk brings
+    while t_end is None or t_last < t_end:
         deadline.check()
-        for m, dev in _messages(s, port):
+        for m, dev in _messages(s, log):
+            t_last = dev / 1e6
             if t_end is None:
-                t_end = dev / 1e6 + VERIFY_S
+                t_end = t_last + VERIFY_S
             if m.name == "imu_raw":
                 f = m.fields
-                raw.append((dev / 1e6, f["ax"], f["ay"], f["az"], f["accel_fs_g"]))
-            elif m.name == "attitude" and dev / 1e6 > t_end - 1.0:
+                raw.append((t_last, f["ax"], f["ay"], f["az"], f["accel_fs_g"]))
+            elif m.name == "attitude" and t_last > t_end - 1.0:
                 att.append((m.fields["roll"], m.fields["pitch"]))
-    if not att:
-        raise UserError(f"{port} sent no attitude in the {VERIFY_S:g} s after the upload; the upload "
-                        "cannot be verified (does the firmware stream attitude?)")
-    r = np.array(raw, float)
+    r = np.array(raw, float).reshape(-1, 5)
     last = r[r[:, 0] > t_end - 1.0]
-    acc = cal.accel.apply(last[:, 1:4] * accel_si_per_count(int(last[0, 4]))).mean(axis=0)
+    if not att or not len(last):
+        missing = " and ".join(n for n, got in (("attitude", att), ("imu_raw", len(last))) if not got)
+        raise UserError(f"{port} sent no {missing} in the last second of the {VERIFY_S:g} s after the "
+                        "upload; the upload cannot be verified (does the firmware stream both?)")
+    per_count = np.array([accel_si_per_count(int(fs)) for fs in last[:, 4]])[:, None]
+    acc = cal.accel.apply(last[:, 1:4] * per_count).mean(axis=0)
     att = np.array(att)
     # compare where gravity points, not Euler angles: near ±90° pitch roll is undefined
-    r, p = att[:, 0], att[:, 1]
-    up = np.column_stack([-np.sin(p), np.sin(r) * np.cos(p), np.cos(r) * np.cos(p)])
+    ro, p = att[:, 0], att[:, 1]
+    up = np.column_stack([-np.sin(p), np.sin(ro) * np.cos(p), np.cos(ro) * np.cos(p)])
     cos = np.clip(up @ (acc / np.linalg.norm(acc)), -1.0, 1.0)
     err = math.degrees(float(np.arccos(cos).mean()))
     if err > VERIFY_TOLERANCE_DEG:

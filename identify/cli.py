@@ -20,7 +20,9 @@ def register(sub) -> None:
     m.add_argument("input", type=Path,
                    help="MCAP log with motor_sample, or CSV t,duty,current,count[,voltage] (s, -1..1, A, counts, V)")
     m.add_argument("--out", type=Path, required=True, metavar="DIR",
-                   help="report folder (params.json, report.md, report.html); replaced as a whole")
+                   help="report folder (params.json, report.md, report.html); a new folder, or an "
+                        "old one replaced as a whole with --force (never the input's own folder)")
+    m.add_argument("--force", action="store_true", help="replace DIR if it exists")
     m.add_argument("--datasheet", type=Path, metavar="FILE", help="TOML or JSON with Table B.1's fields")
     m.add_argument("--cpr", type=positive_int, default=1920,
                    help="encoder counts per output revolution (default 1920)")
@@ -33,7 +35,9 @@ def register(sub) -> None:
                                  "one, log it to DIR/run.mcap, then identify and write the report.")
     r.add_argument("port", help="port string of a motor rig, e.g. sim:motor-rig?fast=1")
     r.add_argument("--out", type=Path, required=True, metavar="DIR",
-                   help="report folder (run.mcap, params.json, report.html); replaced as a whole")
+                   help="report folder (run.mcap, params.json, report.html); a new folder, or an "
+                        "old one replaced as a whole with --force; a run cut short keeps its log here")
+    r.add_argument("--force", action="store_true", help="replace DIR if it exists")
     r.add_argument("--protocol", choices=("thesis", "quick"), default="thesis",
                    help="thesis: the duty steps of Appendix C (181 s); quick: a shortened set "
                         "(49 s) for a first look (default thesis)")
@@ -81,9 +85,9 @@ def cmd_motor(args) -> int:
     from .datasheet import load as load_datasheet
     from .experiment import check_report_dir, identify_recording
 
-    check_report_dir(args.out)
+    check_report_dir(args.out, force=args.force, inputs=(args.input,))
     res = identify_recording(args.input, args.out, load_datasheet(args.datasheet), cpr=args.cpr,
-                             reverse_encoder=args.reverse_encoder)
+                             reverse_encoder=args.reverse_encoder, force=args.force)
     print_table(res)
     for w in res.warnings:
         print(f"warning: {w}", file=sys.stderr)
@@ -97,10 +101,10 @@ def cmd_run(args) -> int:
 
     if not (args.timeout > 0 and math.isfinite(args.timeout)):
         raise UserError(f"--timeout {args.timeout:g}: give a positive number of seconds")
-    check_report_dir(args.out)
+    check_report_dir(args.out, force=args.force)
     res = run_experiment(args.port, args.out, protocol_name=args.protocol, baud=args.baud,
                          sheet=load_datasheet(args.datasheet), cpr=args.cpr,
-                         reverse_encoder=args.reverse_encoder, timeout_s=args.timeout)
+                         reverse_encoder=args.reverse_encoder, timeout_s=args.timeout, force=args.force)
     print_table(res)
     print(f"log: {args.out / 'run.mcap'}; report: {args.out / 'report.html'}")
     return 0

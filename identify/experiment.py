@@ -32,14 +32,11 @@ def say(msg: str) -> None:
     print(f"twr identify: {msg}", file=sys.stderr, flush=True)
 
 
-def check_report_dir(out: Path) -> None:
-    """Refuse, before any work, an ``out`` that cannot become a report folder (missing
-    parent, read-only, a file, or a folder of other files that replacing would wipe)."""
-    out = Path(out)
-    check_output_dir(out)
-    if out.is_dir() and any(out.iterdir()) and not (out / "params.json").exists():
-        raise UserError(f"--out {out} holds files that are not a twr report; the report folder is "
-                        "replaced as a whole, so give a new or a report folder")
+def check_report_dir(out: Path, *, force: bool = False, inputs: tuple = ()) -> None:
+    """Refuse, before any work, an ``out`` that cannot become a report folder: a missing
+    parent, read-only, a file, a folder that holds an input (replacing it would delete
+    the input), or an existing folder without ``force``."""
+    check_output_dir(Path(out), overwrite=force, inputs=inputs)
 
 
 def write_report(out: Path, rec: data.Recording, sheet: Datasheet, work: Path | None = None,
@@ -53,16 +50,19 @@ def write_report(out: Path, rec: data.Recording, sheet: Datasheet, work: Path | 
         report.write(tmp, rec, res, sheet)
         publish_dir(tmp, out)
     except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
+        if work is None:  # a caller's work folder is the caller's to keep or drop
+            shutil.rmtree(tmp, ignore_errors=True)
         raise
     return res
 
 
 def identify_recording(path: Path, out: Path, sheet: Datasheet | None = None, *, cpr: int = 1920,
-                       reverse_encoder: bool = False, progress: Progress = say) -> analysis.Identification:
+                       reverse_encoder: bool = False, force: bool = False,
+                       progress: Progress = say) -> analysis.Identification:
     """``twr identify motor``: an MCAP log or CSV (t [s], duty −1…1, current [A], count) in,
-    ``out/params.json``, ``report.md``, ``report.html`` out."""
-    check_report_dir(out)
+    ``out/params.json``, ``report.md``, ``report.html`` out (an existing ``out`` is
+    replaced only with ``force``; one that holds ``path`` never)."""
+    check_report_dir(out, force=force, inputs=(path,))
     sheet = sheet or Datasheet()
     rec = data.read(path, cpr, reverse_encoder)
     data.check_current_scale(rec, sheet.stall_current_a, path)
@@ -71,31 +71,39 @@ def identify_recording(path: Path, out: Path, sheet: Datasheet | None = None, *,
 
 def run_experiment(port: str, out: Path, *, protocol_name: str = "thesis", baud: int = 115200,
                    sheet: Datasheet | None = None, cpr: int = 1920, reverse_encoder: bool = False,
-                   timeout_s: float = 10.0, progress: Progress = say) -> analysis.Identification:
+                   timeout_s: float = 10.0, force: bool = False,
+                   progress: Progress = say) -> analysis.Identification:
     """``twr identify run``: drive the motor rig on ``port`` through ``protocol_name``
     ("thesis", 181 s, or "quick", 49 s), log it to ``out/run.mcap``, identify, report.
-    Gives up (UserError) when no ``motor_sample`` arrives for ``timeout_s`` seconds."""
+    Gives up (UserError) when no ``motor_sample`` arrives for ``timeout_s`` seconds.  A run
+    cut short (Ctrl-C, SIGTERM, the device going away) still publishes ``out`` with the
+    finished partial ``run.mcap`` and ``run.json`` saying how far it got."""
     from twr.link.mcaplog import McapLog
     from twr.link.session import Session
 
     out = Path(out)
-    check_report_dir(out)
+    check_report_dir(out, force=force)
     sheet = sheet or Datasheet()
     plan = protocol.schedule(protocol_name)
     total = protocol.duration(protocol_name)
     work = new_dir(out)  # the log, then the report, published together as out
+    run = {"port": port, "protocol": protocol_name, "complete": False}
+    rows: list = []
     try:
         with Session(port, baud=baud, reconnect=False) as s:
-            hello = s.open()
+            hello = run["hello"] = s.open()
             if hello["robot"] != "motor-rig":
                 raise UserError(f"{port} is a {hello['robot']}, not a motor rig; identification "
                                 "drives the motor freely and must run on the bench (Figure C.8)")
-            log = McapLog(work / "run.mcap", hello["robot"], {"port": port, "protocol": protocol_name,
-                                                               **{k: str(v) for k, v in hello.items()}})
-            try:
-                rows = _drive(s, log, plan, total, protocol_name, port, timeout_s, progress)
-            finally:
-                log.close()
+            with McapLog(work / "run.mcap", hello["robot"],
+                         {"port": port, "protocol": protocol_name,
+                          **{k: str(v) for k, v in hello.items()}}) as log:
+                _drive(s, log, plan, total, protocol_name, port, timeout_s, progress, rows, run)
+        run["complete"] = True
+    except BaseException:
+        _keep_partial(work, out, run, rows, progress)
+        raise
+    try:
         a = np.array(rows, float)
         if len(a) < 50:
             raise UserError(f"{port}: only {len(a)} motor samples arrived; is the rig streaming?")
@@ -105,21 +113,39 @@ def run_experiment(port: str, out: Path, *, protocol_name: str = "thesis", baud:
             rec = data.reverse_encoder(rec)
         data.check(rec, port)
         data.check_current_scale(rec, sheet.stall_current_a, port)
-        atomic_write(work / "run.json", json.dumps({"port": port, "protocol": protocol_name,
-                                                     "hello": hello, "samples": len(a)}, indent=1).encode())
+        run["samples"] = len(a)
+        atomic_write(work / "run.json", json.dumps(run, indent=1).encode())
         return write_report(out, rec, sheet, work, progress)
     except BaseException:
-        shutil.rmtree(work, ignore_errors=True)
+        _keep_partial(work, out, run, rows, progress)
         raise
 
 
+def _keep_partial(work: Path, out: Path, run: dict, rows: list, progress: Progress) -> None:
+    """Publish what a run that did not finish recorded: the log (finished by its context
+    manager) and run.json with how far it got; nothing when no log was started."""
+    if not rows:  # no motor sample: nothing to fit, nothing worth keeping
+        shutil.rmtree(work, ignore_errors=True)
+        return
+    run["samples"] = len(rows)
+    try:
+        atomic_write(work / "run.json", json.dumps(run, indent=1).encode())
+        publish_dir(work, out)
+    except BaseException:
+        shutil.rmtree(work, ignore_errors=True)
+        raise
+    got = run.get("reached", "before the first step")
+    progress(f"kept the partial log {out / 'run.mcap'} ({len(rows)} samples, {got}); "
+             f"`twr identify motor {out / 'run.mcap'} --out DIR` fits what it holds")
+
+
 def _drive(s, log, plan, total: float, name: str, port: str, timeout_s: float,
-           progress: Progress) -> list:
-    """Step through ``plan`` [(duty, hold s)] in device time, logging every chunk; returns
-    the motor samples (t s, duty, current A, count, supply V)."""
+           progress: Progress, rows: list, run: dict) -> None:
+    """Step through ``plan`` [(duty, hold s)] in device time, logging every chunk; appends
+    the motor samples (t s, duty, current A, count, supply V) to ``rows`` and says in
+    ``run["reached"]`` how far it got."""
     from twr.link.logger import poll_logged
 
-    rows = []
     step, t_next, t_dev = 0, None, None
     last_report = last_sample = time.monotonic()
     while step <= len(plan):
@@ -137,6 +163,8 @@ def _drive(s, log, plan, total: float, name: str, port: str, timeout_s: float,
                 rows.append((t_dev, f["duty"], f["current"], f["count"], f["supply_v"]))
         if t_dev is None:
             continue
+        done = 100 * min(1.0, (t_dev - rows[0][0]) / total)
+        run["reached"] = f"step {step}/{len(plan)}, {done:.0f} % of the {name} protocol"
         if t_next is None or t_dev >= t_next:
             if step == len(plan):
                 break
@@ -146,7 +174,5 @@ def _drive(s, log, plan, total: float, name: str, port: str, timeout_s: float,
             step += 1
         if time.monotonic() - last_report > 1.0:
             last_report = time.monotonic()
-            progress(f"{name} protocol: step {step}/{len(plan)}, "
-                     f"{100 * min(1.0, (t_dev - rows[0][0]) / total):.0f} %")
+            progress(f"{name} protocol: step {step}/{len(plan)}, {done:.0f} %")
     s.command("set_duty", {"duty_left": 0.0, "duty_right": 0.0})
-    return rows

@@ -44,6 +44,32 @@ class UploadResult:
                 f"(bound {TRACK_M * 100:g} cm) over {self.seconds:.1f} s; log {self.log}")
 
 
+def load_gains(path: Path) -> dict:
+    """A ``gains.json`` of ``twr design``: the ``set_gains`` fields, checked against the catalog."""
+    import json
+
+    from twr.link.catalog import CATALOG
+
+    if not path.exists():
+        raise UserError(f"{path}: no such file; pass the gains.json of `twr design twip|wheel-pid`")
+    try:
+        doc = json.loads(path.read_text())
+    except (ValueError, UnicodeDecodeError) as e:
+        raise UserError(f"{path}: not JSON ({e})") from None
+    names = CATALOG["set_gains"].field_names
+    if not isinstance(doc, dict) or set(doc) != set(names):
+        raise UserError(f"{path}: not a gains.json of `twr design` (it needs exactly the set_gains fields "
+                        f"{', '.join(names)})")
+    controllers = CATALOG["set_gains"].fields[0].labels
+    if doc["controller"] not in controllers:
+        raise UserError(f"{path}: controller {doc['controller']!r} is none of {', '.join(controllers)}")
+    for k in names[1:]:
+        v = doc[k]
+        if not isinstance(v, (int, float)) or isinstance(v, bool) or not math.isfinite(v):
+            raise UserError(f"{path}: {k} = {v!r}: give a finite number")
+    return doc
+
+
 def upload_and_run(port: str, gains: dict, log_path: Path, seconds: float | None = None,
                    baud: int = 115200) -> UploadResult:
     """Send ``gains`` (the ``set_gains`` fields), let the robot run ``seconds`` of device
@@ -58,42 +84,12 @@ def upload_and_run(port: str, gains: dict, log_path: Path, seconds: float | None
     judged_from = BALANCE_FROM_S if want == "twip" else TRACK_FROM_S
     if seconds <= judged_from:
         raise UserError(f"--seconds {seconds:g}: the run is judged from {judged_from:g} s on; run longer")
-    session = Session(port, baud=baud)
-    hello = session.open()
-    if hello["robot"] != want:
-        session.close()
-        raise UserError(f"{port} is a {hello['robot']}; these gains are for a {want}")
-    log = McapLog(log_path, hello["robot"], {"port": port, "gains": gains})
-    try:
-        ack = session.command("set_gains", gains)
-        if ack["status"] != "ok":
-            raise UserError(f"{port}: the device refused the gains ({ack['status']})")
-        session.command("set_mode", {"mode": "run"})
-        t0_us = None
-        worst, last_s = 0.0, 0.0
-        deadline = time.monotonic() + 3 * seconds + 10
-        judged = "twip_state" if want == "twip" else "twmr_pose"
-        while time.monotonic() < deadline:
-            pairs = poll_logged(session, log, "the run was not finished")
-            if pairs is None:
-                continue
-            for m, dev in pairs:
-                if m.name != judged:
-                    continue
-                t0_us = dev if t0_us is None else t0_us
-                last_s = (dev - t0_us) / 1e6
-                f = m.fields
-                if last_s >= judged_from:
-                    err = abs(f["x3"]) if want == "twip" else math.hypot(f["x"] - f["x_d"], f["y"] - f["y_d"])
-                    worst = max(worst, err)
-            if last_s >= seconds:
-                break
-        else:
-            raise UserError(f"{port}: {last_s:.1f} of {seconds:g} s of device time in "
-                            f"{3 * seconds + 10:g} s: the device streams too slowly")
-    finally:
-        log.close()
-        session.close()
+    with Session(port, baud=baud) as session:
+        hello = session.open()
+        if hello["robot"] != want:
+            raise UserError(f"{port} is a {hello['robot']}; these gains are for a {want}")
+        with McapLog(log_path, hello["robot"], {"port": port, "gains": gains}) as log:
+            ack, worst, last_s = _run(session, log, port, gains, want, seconds, judged_from)
     if want == "twip":
         ok = worst <= BALANCE_RAD
         verdict = "balanced" if ok else "did not balance"
@@ -101,3 +97,35 @@ def upload_and_run(port: str, gains: dict, log_path: Path, seconds: float | None
         ok = worst <= TRACK_M
         verdict = "tracks" if ok else "does not track"
     return UploadResult(want, ack, verdict, ok, worst, last_s, str(log_path))
+
+
+def _run(session: Session, log: McapLog, port: str, gains: dict, want: str, seconds: float,
+         judged_from: float) -> tuple[dict, float, float]:
+    """Send the gains, run, and follow the judged message: (ack, worst error, device s run)."""
+    ack = session.command("set_gains", gains)
+    if ack["status"] != "ok":
+        raise UserError(f"{port}: the device refused the gains ({ack['status']})")
+    session.command("set_mode", {"mode": "run"})
+    t0_us = None
+    worst, last_s = 0.0, 0.0
+    deadline = time.monotonic() + 3 * seconds + 10
+    judged = "twip_state" if want == "twip" else "twmr_pose"
+    while time.monotonic() < deadline:
+        pairs = poll_logged(session, log, "the run was not finished")
+        if pairs is None:
+            continue
+        for m, dev in pairs:
+            if m.name != judged:
+                continue
+            t0_us = dev if t0_us is None else t0_us
+            last_s = (dev - t0_us) / 1e6
+            f = m.fields
+            if last_s >= judged_from:
+                err = abs(f["x3"]) if want == "twip" else math.hypot(f["x"] - f["x_d"], f["y"] - f["y_d"])
+                worst = max(worst, err)
+        if last_s >= seconds:
+            break
+    else:
+        raise UserError(f"{port}: {last_s:.1f} of {seconds:g} s of device time in "
+                        f"{3 * seconds + 10:g} s: the device streams too slowly")
+    return ack, worst, last_s

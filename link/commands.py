@@ -36,6 +36,7 @@ def register(sub) -> None:
     p.add_argument("--csv", type=Path, metavar="DIR",
                    help="also write DIR/<message>.csv per message: seq, t_us [us], then the "
                         "catalog fields in SI units")
+    p.add_argument("--force", action="store_true", help="replace the --csv folder if it exists")
     p.set_defaults(func=cmd_decode)
 
 
@@ -57,7 +58,7 @@ def read_capture(path: Path) -> bytes:
 
 def cmd_decode(args) -> int:
     if args.csv is not None:
-        check_output_dir(args.csv, "--csv")
+        check_output_dir(args.csv, "--csv", overwrite=args.force, inputs=(args.capture,))
     data = read_capture(args.capture)
     dialect = args.dialect
     if dialect == "auto" and not Decoder().feed(data[:1 << 16]):

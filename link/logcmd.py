@@ -55,7 +55,7 @@ def register(sub) -> None:
     p.add_argument("--quiet", action="store_true", help="no live table and no summary table")
     p.add_argument("--json", action="store_true",
                    help="print the final summary as one JSON object on stdout")
-    p.add_argument("--force", action="store_true", help="replace FILE.mcap if it exists")
+    p.add_argument("--force", action="store_true", help="replace FILE.mcap (and the --plot file) if it exists")
     p.set_defaults(func=cmd_log)
 
     p = sub.add_parser("recover",
@@ -74,6 +74,7 @@ def register(sub) -> None:
     p.add_argument("--csv", type=Path, required=True, metavar="DIR", help="output folder")
     p.add_argument("--topics", nargs="+", metavar="TOPIC",
                    help="only these channels (full topic like /twip/imu_raw, or the message name)")
+    p.add_argument("--force", action="store_true", help="replace DIR if it exists")
     p.set_defaults(func=cmd_export)
 
 
@@ -84,7 +85,7 @@ def cmd_log(args) -> int:
     if args.plot is not None:
         from .plot import check_plot_path
 
-        check_plot_path(args.plot, "--plot")
+        check_plot_path(args.plot, "--plot", overwrite=args.force)
     if args.duration is not None and not (args.duration > 0 and math.isfinite(args.duration)):
         raise UserError(f"--duration {args.duration:g}: give a positive number of seconds")
     console = Console(stderr=True)
@@ -108,7 +109,7 @@ def cmd_log(args) -> int:
     if args.plot is not None:
         from .plot import plot_log
 
-        plot_log(args.out, args.plot)
+        plot_log(args.out, args.plot, overwrite=args.force)
         print(f"twr log: plot written to {args.plot}", file=sys.stderr)
     if args.json:
         print(json.dumps(summary))
@@ -122,7 +123,9 @@ def _live_table(session: Session, rates: dict, out: Path, elapsed: float) -> Tab
     up = session.transport is not None
     t = message_table(f"twr log → {out}   {elapsed:6.1f} s   {session.hello['robot']} on "
                       f"{session.port}   {s['link_state'].upper() if not up else 'connected'}",
-                      s, {"rate [Hz]": lambda name: f"{rates.get(name, 0) if up else 0:.1f}"})
+                      s, {"rate [Hz]": lambda name: f"{rates.get(name, 0) if up else 0:.1f}",
+                          "latest": lambda name: latest_values(session.hello["robot"], name,
+                                                               session.latest.get(name))})
     rtt = "-" if s["rtt_ms"] is None else f"{s['rtt_ms']:.1f} ms"
     age = "-" if s["age_s"] is None else f"{s['age_s']:.2f} s"
     t.caption = (f"device {s['device_state'] or '?'}  crc {s['crc_errors']}  framing "
@@ -131,6 +134,27 @@ def _live_table(session: Session, rates: dict, out: Path, elapsed: float) -> Tab
     if s["device_state"] == "fallen":
         t.caption += "\nthe pendulum has fallen: stand it up and send set_mode run"
     return t
+
+
+LATEST_FIELDS = 4  # values shown per message in the live table
+
+
+def latest_values(robot: str, name: str, fields: dict | None) -> str:
+    """The key fields of a message's last sample, for the live table: the robot's key
+    signals where the message is one of them (as `twr plot` draws), else its first numbers."""
+    from .plot import DEFAULTS
+
+    if not fields:
+        return ""
+    keys = [f for msg, fs in DEFAULTS.get(robot, []) if msg == name for f in fs if f in fields]
+    keys = keys or [k for k, v in fields.items() if isinstance(v, (int, float)) and not isinstance(v, bool)]
+    parts = []
+    for k in keys[:LATEST_FIELDS]:
+        v = fields[k]
+        parts.append(f"{k} {v:.4g}" if isinstance(v, float) else f"{k} {v}")
+    if not keys:
+        parts = [f"{k} {v}" for k, v in list(fields.items())[:LATEST_FIELDS]]
+    return "  ".join(parts)
 
 
 def _summary_table(s: dict) -> Table:
@@ -159,7 +183,7 @@ def cmd_recover(args) -> int:
 
 def cmd_export(args) -> int:
     check_mcap(args.log)
-    check_output_dir(args.csv, "--csv")
+    check_output_dir(args.csv, "--csv", overwrite=args.force, inputs=(args.log,))
     result = export_csv(args.log, args.csv, args.topics)
     print(f"twr export: {result.rows} rows in {len(result.files)} files under {args.csv}")
     return 0

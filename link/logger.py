@@ -9,6 +9,7 @@ from the main thread), the device leaving (``reconnect=False``), or an error.
 
 from __future__ import annotations
 
+import math
 import signal
 import socket
 import sys
@@ -94,16 +95,19 @@ def log_session(port: str, out: Path, *, duration_s: float | None = None, baud: 
             signal.signal(s, h)
 
 
-def open_session(port: str, baud: int, dialect: str, reconnect: bool, robot: str):
+def open_session(port: str, baud: int, dialect: str, reconnect: bool, robot: str, *,
+                 wait_s: float = 0.0, stop: Callable[[], str | None] | None = None,
+                 on_wait: Callable[[str], None] | None = None):
     """A twr :class:`Session`, or a :class:`PrintSession` for a firmware that prints
-    (asked for, or found by ``auto``); opened."""
+    (asked for, or found by ``auto``); opened.  A silent device is waited for up to
+    ``wait_s`` (see :meth:`Session.open`)."""
     if dialect in PRINT_DIALECTS:
         session = PrintSession(port, dialect, robot=robot, baud=baud, reconnect=reconnect)
         session.open()
         return session
-    session = Session(port, baud=baud, dialect=dialect, reconnect=reconnect)
+    session = Session(port, baud=baud, dialect=dialect, reconnect=reconnect, prints_ok=True)
     try:
-        session.open()
+        session.open(wait_s=wait_s, stop=stop, on_wait=on_wait)
     except PrintsDetected as found:
         session = PrintSession(port, found.dialect, robot=robot, baud=baud, reconnect=reconnect,
                                transport=found.transport, initial=found.data)
@@ -111,18 +115,48 @@ def open_session(port: str, baud: int, dialect: str, reconnect: bool, robot: str
     return session
 
 
-def _log(port, out, duration_s, baud, dialect, reconnect, robot, taps, on_second, stop) -> LogSummary:
-    session = open_session(port, baud, dialect, reconnect, robot)
+def _say_waiting(port: str) -> Callable[[str], None]:
+    def on_wait(why: str) -> None:
+        print(f"twr log: waiting for the device on {port} ({why}); Ctrl-C to stop", file=sys.stderr,
+              flush=True)
+    return on_wait
+
+
+def _log(port: str, out: Path, duration_s: float | None, baud: int, dialect: str, reconnect: bool,
+         robot: str, taps: list, on_second, stop: StopFlag) -> LogSummary:
+    t_start = time.monotonic()
+    # a robot switched on after the logger: wait for it (until --duration or Ctrl-C) unless
+    # told not to reconnect
+    wait_s = (math.inf if duration_s is None else duration_s) if reconnect else 0.0
+    session = open_session(port, baud, dialect, reconnect, robot, wait_s=wait_s,
+                           stop=lambda: stop.reason, on_wait=_say_waiting(port))
+    try:
+        log = McapLog(out, session.hello["robot"], _metadata(session, port, baud, dialect), taps=taps)
+    except BaseException:
+        session.close()
+        raise
+    with log:
+        reason, rates = _record(session, log, duration_s, t_start, on_second, stop)
+    print(f"twr log: stopped: {reason}; {log.messages} messages in {out}", file=sys.stderr)
+    return _summary(session, out, log.started_ns, reason, log.messages, taps)
+
+
+def _metadata(session, port: str, baud: int, dialect: str) -> dict:
     hello = session.hello
-    meta = {"port": port, "baud": baud, "dialect_requested": dialect,
+    return {"port": port, "baud": baud, "dialect_requested": dialect,
             "dialect": session.stats()["dialect"],
             "robot": hello["robot"], "board": hello["board"], "firmware": hello["firmware"],
             "protocol": hello["protocol"], "serial": hello["serial"],
             "toolkit": f"twr-toolkit {toolkit_version()}", "host": socket.gethostname(),
             "started_ns": time.time_ns()}
-    log = McapLog(out, hello["robot"], meta, taps=taps)
+
+
+def _record(session, log: McapLog, duration_s: float | None, t_start: float, on_second,
+            stop: StopFlag):
+    """Log until ``duration_s`` after ``t_start`` (monotonic; the wait for the device
+    counts), a stop or the end of the session; the reason and the last second's rates.
+    The session is closed and the last stats written on every path."""
     t0 = time.monotonic()
-    start_ns = time.time_ns()
     next_stats = t0 + STATS_PERIOD_S
     prev_counts: dict[str, int] = {}
     rates: dict[str, float] = {}
@@ -132,7 +166,7 @@ def _log(port, out, duration_s, baud, dialect, reconnect, robot, taps, on_second
             if stop.reason:
                 reason = stop.reason
                 break
-            if duration_s is not None and time.monotonic() - t0 >= duration_s:
+            if duration_s is not None and time.monotonic() - t_start >= duration_s:
                 reason = f"duration reached ({duration_s:g} s)"
                 break
             if session.ended:
@@ -158,10 +192,8 @@ def _log(port, out, duration_s, baud, dialect, reconnect, robot, taps, on_second
         try:
             log.stats(stats_record(session, rates), time.time_ns())
         finally:
-            log.close()
             session.close()
-    print(f"twr log: stopped: {reason}; {log.messages} messages in {out}", file=sys.stderr)
-    return _summary(session, out, start_ns, reason, log.messages, taps)
+    return reason, rates
 
 
 def poll_logged(session: Session, log: McapLog, doing: str, timeout: float = POLL_S):

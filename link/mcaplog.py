@@ -21,6 +21,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import time
 from importlib import metadata as _md
 from pathlib import Path
 from typing import Iterator
@@ -74,17 +75,36 @@ def toolkit_version() -> str:
 
 class McapLog:
     """``add(...)`` messages, ``raw(...)`` bytes, ``stats(...)``; ``tick(now_ns)`` flushes
-    once a second; ``close()`` finishes the file (call it on every exit path)."""
+    once a second; ``close()`` finishes the file.  Use it as a context manager
+    (``with McapLog(...) as log:``) so the file is finished on every exit path; a writer
+    that fails to start closes its file before the error leaves."""
 
     def __init__(self, path: Path, robot: str, meta: dict, flush_s: float = FLUSH_S,
                  taps: tuple = ()) -> None:
         self.path = Path(path)
         self.taps = tuple(taps)  # live streams (twr.link.streams): every channel and message
         self.robot = robot
+        self.closed = False
         self._f = open(self.path, "wb")
-        self._w = Writer(self._f, chunk_size=CHUNK_BYTES, compression=CompressionType.ZSTD)
-        self._w.start(profile="", library=f"twr-toolkit {toolkit_version()}")
-        self._w.add_metadata("twr", {k: str(v) for k, v in meta.items()})
+        try:
+            self._w = Writer(self._f, chunk_size=CHUNK_BYTES, compression=CompressionType.ZSTD)
+            self._w.start(profile="", library=f"twr-toolkit {toolkit_version()}")
+            self._w.add_metadata("twr", {k: str(v) for k, v in meta.items()})
+            self._setup(flush_s)
+        except BaseException:
+            self.closed = True
+            self._f.close()
+            raise
+
+    def __enter__(self) -> "McapLog":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def _setup(self, flush_s: float) -> None:
+        robot = self.robot
+        self.started_ns = time.time_ns()
         self._channels: dict[str, int] = {}
         self._flush_ns = int(flush_s * 1e9)
         self._last_flush: int | None = None
@@ -99,7 +119,6 @@ class McapLog:
         self._print_seq: dict[tuple, int] = {}
         self._console: int | None = None
         self.messages = 0
-        self.closed = False
 
     def _channel(self, name: str) -> int:
         cid = self._channels.get(name)

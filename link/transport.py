@@ -82,12 +82,15 @@ class SerialTransport(Transport):
         import serial  # here, not at the top: a TCP or CAN port needs no pyserial
 
         self._serial = serial
+        _check_is_device(port)
         exclusive = {"exclusive": True} if os.name == "posix" and "://" not in port else {}
         try:
             self.ser = serial.serial_for_url(port, baudrate=baud, timeout=0.1, write_timeout=2.0,
                                              **exclusive)
         except (serial.SerialException, OSError, ValueError) as e:
             raise UserError(_open_error(port, e)) from None
+        if exclusive:
+            _exclusive_tty(self.ser)
         self._timeout = 0.1
         self._streaming = False
 
@@ -283,6 +286,44 @@ def transport_class(port: str) -> type[Transport]:
 def open_transport(port: str, baud: int = 115200) -> Transport:
     """Open the transport a port string names (see the module docstring)."""
     return transport_class(port)(port, baud)
+
+
+def _check_is_device(port: str) -> None:
+    """A regular file or a folder named as a port gets one line, not pyserial's
+    "Inappropriate ioctl for device"."""
+    if "://" in port or not os.path.exists(port):
+        return
+    if os.path.isdir(port):
+        raise UserError(f"{port} is a folder, not a serial port; `twr ports` lists the serial ports found")
+    if os.path.isfile(port):
+        raise UserError(f"{port} is a regular file, not a serial port (to read a capture, "
+                        "`twr decode FILE`); `twr ports` lists the serial ports found")
+
+
+def _exclusive_tty(ser) -> None:
+    """TIOCEXCL: the kernel refuses any later open of the tty (EBUSY), so a plain
+    ``serial.Serial`` or ``cat`` beside the logger cannot steal its bytes; the flock that
+    pyserial's ``exclusive`` takes only stops programs that ask for it.  (A process with
+    CAP_SYS_ADMIN, root, is still let in: the kernel's rule.)"""
+    try:
+        import fcntl
+        import termios
+
+        fcntl.ioctl(ser.fileno(), termios.TIOCEXCL)
+    except (ImportError, AttributeError, OSError, ValueError):
+        pass  # not a tty (a pyserial URL) or not POSIX: the flock is what there is
+
+
+def has_baud(port: str) -> bool:
+    """Whether a baud rate means anything on ``port``: serial ports and SLCAN adapters,
+    not TCP, virtual CAN buses or in-process virtual devices."""
+    m = _SCHEME.match(port)
+    if not m:
+        return True
+    scheme = m.group(1).lower()
+    if scheme == "can":
+        return port.split(":")[1:2] == ["slcan"]
+    return scheme not in ("socket", "sim")
 
 
 def _open_error(port: str, e: BaseException) -> str:

@@ -64,6 +64,7 @@ def register(sub) -> None:
     p.add_argument("--duration", type=float, help="stop after this much device time [s]")
     p.add_argument("--capture", type=Path, metavar="FILE",
                    help="write the exact bytes sent to FILE and the ground truth to FILE.json")
+    p.add_argument("--force", action="store_true", help="replace the --capture files if they exist")
     p.add_argument("--drop-bytes", type=float, default=0.0, metavar="P",
                    help="drop each byte with probability P")
     p.add_argument("--flip-bits", type=float, default=0.0, metavar="P",
@@ -124,7 +125,8 @@ def cmd_sim(args) -> int:
     if args.no_port and not args.fast and args.duration is None:
         raise UserError("--no-port runs until --duration; give --duration S (and usually --fast)")
     if args.capture is not None:
-        check_output_file(args.capture, "--capture")
+        check_output_file(args.capture, "--capture", overwrite=args.force)
+        check_output_file(Path(f"{args.capture}.json"), "--capture", overwrite=args.force)
     if not 0.0 <= args.disturb <= 1.0:
         raise UserError("--disturb is a fraction of the thesis's bounds; give a value in 0..1")
     if not -30.0 <= args.slope <= 30.0:

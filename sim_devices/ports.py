@@ -269,10 +269,12 @@ def serve(link: Link, endpoint=None, *, speed: float = 1.0, fast: bool = False,
     def on_signal(signum, frame):
         stop["flag"] = True
 
-    old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
-    cap = open(capture, "wb") if capture else None
+    cap = None
     written = lost_on_wire = 0
+    old: dict = {}
     try:
+        cap = open(capture, "wb") if capture else None  # a failed open leaves no handler behind
+        old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
         print(f"port: {endpoint.announce if endpoint is not None else 'none'}", file=out,
               flush=True)
         if boot_on_open:

@@ -7,7 +7,6 @@ import os
 import shutil
 import stat
 import subprocess
-import time
 from pathlib import Path
 
 import pytest
@@ -79,13 +78,13 @@ def readonly_dir(tmp_path):
 
 
 def _fails_fast_with_one_line(argv, flag, capsys):
-    t0 = time.monotonic()
     rc = main([str(a) for a in argv])
-    elapsed = time.monotonic() - t0
-    err = capsys.readouterr().err.strip().splitlines()
+    captured = capsys.readouterr()
+    err = captured.err.strip().splitlines()
     assert rc == 2, (argv, err)
+    # before any work: the error is the only line, no stage was announced, nothing printed
     assert len(err) == 1 and flag in err[0], (argv, err)
-    assert elapsed < 2.0, (argv, elapsed)
+    assert captured.out == "", (argv, captured.out)
     return err[0]
 
 
@@ -124,10 +123,14 @@ def test_a_report_folder_is_replaced_as_a_whole(tmp_path, capsys):
     out.mkdir()
     for name in ("params.json", "run.mcap", "run.json"):  # an earlier `identify run`
         (out / name).write_text("{}")
-    assert main(["identify", "motor", str(csv), "--out", str(out)]) == 0
+    # an existing folder is refused without --force, as every command that writes does
+    assert main(["identify", "motor", str(csv), "--out", str(out)]) == 2
+    assert "add --force to replace it" in capsys.readouterr().err
+    assert (out / "run.mcap").exists()
+    assert main(["identify", "motor", str(csv), "--out", str(out), "--force"]) == 0
     assert not (out / "run.mcap").exists() and not (out / "run.json").exists()
     assert json.loads((out / "params.json").read_text())["J_M"]["value"] > 0
-    # a folder of other files is not a report: it is refused, not wiped
+    # a folder of other files is refused, not wiped
     other = tmp_path / "photos"
     other.mkdir()
     (other / "cat.jpg").write_bytes(b"\xff\xd8")

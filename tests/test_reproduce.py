@@ -41,12 +41,14 @@ def test_reproduce_thesis_quick_writes_every_experiment_beside_the_thesis(tmp_pa
         assert ("/twmr/twmr_pose" if name.startswith("twmr") else "/twip/twip_state") in topics
     rows = list(csv.DictReader((out / "twip-slope-sofc.csv").open()))
     assert float(rows[0]["y2"]) > 0.3 and abs(float(rows[-1]["y2"]) - 0.1368) < 0.01
-    # a folder of other files is refused before any work
+    # the lemniscate is (4.52): a whole figure of eight in the full run, the printed start named
+    assert any("1.3963 rad (80°)" in d and "26.6°" in d for d in numbers["disagreements"])
+    # an existing folder is refused before any work, as every command that writes does
     other = tmp_path / "photos"
     other.mkdir()
     (other / "cat.jpg").write_bytes(b"\xff\xd8")
     r = run_twr("reproduce", "thesis", "--out", other, "--quick")
-    assert r.returncode == 2 and "not a twr reproduction" in r.stderr and r.stderr.count("\n") == 1
+    assert r.returncode == 2 and "add --force to replace it" in r.stderr and r.stderr.count("\n") == 1
     assert sorted(p.name for p in other.iterdir()) == ["cat.jpg"]
 
 
@@ -54,7 +56,8 @@ def test_reproduce_stopped_by_sigterm_leaves_the_old_report_whole(tmp_path):
     out = tmp_path / "thesis"
     out.mkdir()
     (out / "reproduce.json").write_text("{}")  # an earlier reproduction
-    p = subprocess.Popen([sys.executable, "-m", "twr", "reproduce", "thesis", "--out", str(out)],
+    p = subprocess.Popen([sys.executable, "-m", "twr", "reproduce", "thesis", "--out", str(out),
+                          "--force"],
                          stderr=subprocess.PIPE, text=True, cwd=tmp_path)
     assert "twr reproduce: twmr line, SMC" in p.stderr.readline()  # under way
     p.send_signal(signal.SIGTERM)

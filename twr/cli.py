@@ -11,7 +11,9 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import signal
 import sys
+import threading
 
 from .errors import UserError
 
@@ -24,6 +26,7 @@ COMMANDS = {
     "export": ("twr.link.logcmd", "export an MCAP log to one CSV per channel"),
     "plot": ("twr.link.plot", "draw a log's signals against device time (PNG or HTML)"),
     "info": ("twr.link.portcmds", "identify the device on a port and show one second of rates"),
+    "send": ("twr.link.portcmds", "send one command of the catalog (field=value …) and print its ack"),
     "ports": ("twr.link.portcmds", "list the serial ports found, Bluetooth ones marked"),
     "bt": ("twr.link.portcmds", "Bluetooth module set-up"),
     "sim": ("twr.sim_devices.cli", "run a virtual robot, motor rig or HC-05 on a pseudo-terminal, "
@@ -42,8 +45,40 @@ class _Parser(argparse.ArgumentParser):
     """Usage mistakes are one line too (argparse prints the whole usage first)."""
 
     def error(self, message: str):
-        print(f"{self.prog}: error: {message} (see `{self.prog} --help`)", file=sys.stderr)
+        hint = _did_you_mean(self, message)
+        print(f"{self.prog}: error: {message}{hint} (see `{self.prog} --help`)", file=sys.stderr)
         raise SystemExit(2)
+
+
+def _options(parser: argparse.ArgumentParser, words: list[str]) -> list[str]:
+    """The option strings of ``parser`` and of the subcommands ``words`` name."""
+    out: list[str] = []
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for name, sub in action.choices.items():
+                if name in words:
+                    out += _options(sub, words)
+        else:
+            out += [o for o in action.option_strings if o.startswith("--")]
+    return out
+
+
+def _did_you_mean(parser: argparse.ArgumentParser, message: str) -> str:
+    """"; did you mean --duration?" for a mistyped option (difflib, as Python 3.12's
+    suggest_on_error does for choices)."""
+    import difflib
+
+    if not message.startswith("unrecognized arguments:"):
+        return ""
+    words = getattr(parser, "argv_words", None) or sys.argv[1:]
+    known = _options(parser, words)
+    flags = [w.split("=", 1)[0] for w in message.split(":", 1)[1].split() if w.startswith("--")]
+    hints = []
+    for flag in flags:
+        close = difflib.get_close_matches(flag, known, n=1, cutoff=0.6)
+        if close:
+            hints.append(close[0] if len(flags) == 1 else f"{close[0]} (for {flag})")
+    return f"; did you mean {' or '.join(hints)}?" if hints else ""
 
 
 class _Commands:
@@ -131,6 +166,7 @@ def main(argv: list[str] | None = None) -> int:
     argv = _join_list_values(sys.argv[1:] if argv is None else list(argv))
     command = _chosen(argv)
     parser = build_parser(command) if command else build_parser("")
+    parser.argv_words = argv
     try:
         args = parser.parse_args(argv)
     except SystemExit as e:  # --help, --version, a usage error: a status, in process too
@@ -138,6 +174,10 @@ def main(argv: list[str] | None = None) -> int:
     if not getattr(args, "func", None):
         parser.print_help()
         return 2
+    # SIGTERM ends a command as Ctrl-C does: every ``finally`` runs, every file is finished
+    # (twr log and twr sim install their own handlers on top of this one)
+    previous = signal.signal(signal.SIGTERM, _terminated) \
+        if threading.current_thread() is threading.main_thread() else None
     try:
         return int(args.func(args) or 0)
     except UserError as exc:
@@ -148,3 +188,10 @@ def main(argv: list[str] | None = None) -> int:
         return 130
     except BrokenPipeError:
         return 0
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _terminated(signum, frame):
+    raise KeyboardInterrupt("SIGTERM")

@@ -35,8 +35,9 @@ def register(sub) -> None:
 def cmd_demo(args) -> int:
     import random
 
-    check_output_file(args.out)  # the demo's own log and report: replaced on every run
-    check_output_dir(_demo_report(args.out))
+    # the demo's own log and report: replaced on every run (it writes nothing else)
+    check_output_file(args.out, overwrite=True)
+    check_output_dir(_demo_report(args.out), overwrite=True)
     rng = random.Random(7)
     console = Console()
     ok = True

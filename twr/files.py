@@ -63,10 +63,11 @@ def _check_folder_writable(folder: Path, flag: str, path: Path) -> None:
                         "choose a writable location") from None
 
 
-def check_output_file(path: Path, flag: str = "--out", *, overwrite: bool = True,
+def check_output_file(path: Path, flag: str = "--out", *, overwrite: bool = False,
                       force_flag: str = "--force") -> None:
-    """Raise a one-line UserError unless ``path`` can be written as a file.  With
-    ``overwrite`` False an existing file is refused (``force_flag`` allows it)."""
+    """Raise a one-line UserError unless ``path`` can be written as a file.  An existing
+    file is refused unless ``overwrite`` (the command's ``force_flag``): one rule for every
+    command that writes."""
     path = Path(path)
     if path.is_dir():
         raise UserError(f"{flag} {path} is a directory; give a file name")
@@ -80,12 +81,32 @@ def check_output_file(path: Path, flag: str = "--out", *, overwrite: bool = True
             raise UserError(f"{flag} {path}: the file is read-only; choose another name")
 
 
-def check_output_dir(path: Path, flag: str = "--out") -> None:
-    """Raise a one-line UserError unless ``path`` can be created (or replaced) as a folder."""
+def _inside(path: Path, folder: Path) -> bool:
+    try:
+        Path(path).resolve().relative_to(Path(folder).resolve())
+    except ValueError:
+        return False
+    return True
+
+
+def check_output_dir(path: Path, flag: str = "--out", *, overwrite: bool = False,
+                     force_flag: str = "--force", inputs: tuple = ()) -> None:
+    """Raise a one-line UserError unless ``path`` can be created (or replaced) as a folder.
+    A folder that holds one of ``inputs`` is refused whatever ``overwrite`` says (replacing
+    it would delete the input); an existing folder with files in it is refused unless
+    ``overwrite``."""
     path = Path(path)
     if path.exists() and not path.is_dir():
         raise UserError(f"{flag} {path} exists and is not a folder; choose a folder name")
+    for src in inputs:
+        if src is not None and _inside(src, path):
+            raise UserError(f"{flag} {path} holds the input {src}; the folder is replaced as a whole, "
+                            "so write to another folder")
     _check_folder_writable(_parent(path), flag, path)
+    if path.is_dir() and any(path.iterdir()) and not overwrite:
+        n = sum(1 for _ in path.iterdir())
+        raise UserError(f"{flag} {path} exists ({n} {'file' if n == 1 else 'files'}); choose another "
+                        f"folder or add {force_flag} to replace it")
 
 
 def _fsync_dir(folder: Path) -> None:

@@ -22,8 +22,8 @@ from __future__ import annotations
 
 import io
 import json
+import math
 import shutil
-import signal
 import sys
 import time
 from dataclasses import dataclass
@@ -45,7 +45,7 @@ SUPPLY_V = 12.0  # the motors' supply: PWM duty 1 is this many volts
 SLOPE_DEG, SLOPE_DISTURBANCE = 5.0, 0.5  # Section 6.3's slope; disturbances at half their bounds
 
 # experiment -> (full, quick) device seconds
-DURATIONS = {"line": (20.0, 12.0), "circle": (20.0, 12.0), "lemniscate": (40.0, 25.0),
+DURATIONS = {"line": (20.0, 12.0), "circle": (20.0, 12.0), "lemniscate": (63.0, 25.0),  # 20π s: a cycle
              "balance": (10.0, 6.0), "slope": (10.0, 6.0)}
 TWMR_CASES = {  # trajectory -> (case, figures, thesis's settling statements SMC, PID [s])
     "line": ("Case 1: line (4.50)", "4.6-4.11", 4.0, 8.0),
@@ -73,6 +73,7 @@ def register(sub) -> None:
     p.add_argument("--quick", action="store_true",
                    help="shortened runs (12-25 s tracking, 6 s pendulum), for tests")
     p.add_argument("--seed", type=int, default=1, help="seed of the virtual robots' sensor errors")
+    p.add_argument("--force", action="store_true", help="replace DIR if it exists")
     p.set_defaults(func=cmd_reproduce)
 
 
@@ -224,7 +225,7 @@ def _fmt(v) -> str:
 
 
 def twmr_experiment(traj: str, seconds: float, seed: int, work: Path, say) -> Experiment:
-    from .sim_devices.robots import TRAJECTORIES
+    from .sim_devices.robots import LEMNISCATE_HEADING_RAD, LEMNISCATE_PERIOD_S, TRAJECTORIES
 
     case, figs, smc_thesis, pid_thesis = TWMR_CASES[traj]
     runs = {}
@@ -249,6 +250,11 @@ def twmr_experiment(traj: str, seconds: float, seed: int, work: Path, say) -> Ex
                      "agrees" if smaller else "SMC overshoots more: **disagrees**")
                     if traj == "circle" else ("—", ""))))
     dis = []
+    if traj == "lemniscate":
+        dis.append("lemniscate: Case 3 prints θ_d(0) = 1.3963 rad (80°), but the reference (4.52) "
+                   f"starts along its tangent, {math.degrees(LEMNISCATE_HEADING_RAD):.1f}°; integrating "
+                   "(4.57)-(4.58) from 80° draws another curve, so the reference here follows (4.52) "
+                   f"(one whole figure of eight takes {LEMNISCATE_PERIOD_S:.1f} s).")
     if not faster:
         dis.append(f"{traj}: the SMC settles to {SETTLE_M * 100:g} cm in {_fmt(s_smc)} s, the PID baseline "
                    f"in {_fmt(s_pid)} s; the thesis has the SMC faster ({smc_thesis:g} s against "
@@ -476,24 +482,14 @@ def reproduce(out: Path, quick: bool = False, seed: int = 1, say=lambda msg: Non
 
 def cmd_reproduce(args) -> int:
     out = Path(args.out)
-    check_output_dir(out)
-    if out.is_dir() and any(out.iterdir()) and not (out / "reproduce.json").exists():
-        raise UserError(f"--out {out} holds files that are not a twr reproduction; the folder is "
-                        "replaced as a whole, so give a new folder or an earlier reproduction")
+    check_output_dir(out, overwrite=args.force)
     if args.seed < 0:
         raise UserError(f"--seed {args.seed}: give a non-negative whole number")
 
     def say(msg: str) -> None:
         print(f"twr reproduce: {msg}", file=sys.stderr, flush=True)
 
-    def terminated(signum, frame):  # SIGTERM as Ctrl-C: drop the half-built folder, keep the old
-        raise KeyboardInterrupt
-
-    previous = signal.signal(signal.SIGTERM, terminated)
-    try:
-        numbers = reproduce(out, args.quick, args.seed, say)
-    finally:
-        signal.signal(signal.SIGTERM, previous)
+    numbers = reproduce(out, args.quick, args.seed, say)  # SIGTERM arrives as Ctrl-C (twr.cli)
     n = len(numbers["disagreements"])
     print(f"{out / 'report.html'}: {len(numbers['experiments'])} experiments, "
           f"{n} disagreement{'s' if n != 1 else ''} with the thesis"
