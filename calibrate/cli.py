@@ -43,6 +43,7 @@ def register(sub) -> None:
                    help="a long still recording (same format) for the Allan deviation")
     c.add_argument("--gravity", type=float, default=G, help=f"local gravity [m/s²] (default {G})")
     inputs.add_unit_options(c)
+    _force(c, "CALIB.json and the --report folder")
     c.set_defaults(func=cmd_imu)
 
     c = cs.add_parser("apply", help="apply a calibration to a recording; writes SI CSV")
@@ -52,6 +53,7 @@ def register(sub) -> None:
                    help="t,ax,ay,az,gx,gy,gz in s, m/s², rad/s")
     c.add_argument("--filter-hz", type=float, metavar="HZ", help="also low-pass with a biquad at HZ")
     inputs.add_unit_options(c)
+    _force(c, "OUT.csv")
     c.set_defaults(func=cmd_apply)
 
     c = cs.add_parser("live", help="guided calibration on a live device, optionally uploaded to it")
@@ -64,7 +66,27 @@ def register(sub) -> None:
     c.add_argument("--upload", action="store_true",
                    help="send the result to the robot (set_calibration) and check what it then reports")
     c.add_argument("--timeout", type=float, default=600.0, help="give up after S seconds (default 600)")
+    c.add_argument("--session", type=Path, metavar="FILE.mcap",
+                   help="where to keep the raw session, finished even when the calibration is not "
+                        "(default: beside CALIB.json, CALIB.session.mcap); refit it with "
+                        "`twr calibrate imu FILE.mcap`")
+    _force(c, "CALIB.json and the session log")
     c.set_defaults(func=cmd_live)
+
+    c = cs.add_parser("upload", help="send a calibration to a live device (set_calibration) without refitting",
+                      description="Send CALIB.json to the device on PORT with set_calibration (the model "
+                                  "in counts and a biquad) and print its ack; warns when the "
+                                  "calibration was fitted on another device.")
+    c.add_argument("calib", type=Path, metavar="CALIB.json", help="a model from `twr calibrate imu|live`")
+    c.add_argument("port", help="port string, e.g. /dev/rfcomm0 or sim:twip")
+    c.add_argument("--baud", type=int, default=115200, help="serial baud rate [bit/s] (default 115200)")
+    c.add_argument("--accel-fs", type=int, choices=(2, 4, 8, 16),
+                   help="accelerometer full scale ±G g, if not recorded in the calibration")
+    c.add_argument("--gyro-fs", type=int, choices=(250, 500, 1000, 2000),
+                   help="gyroscope full scale ±DPS °/s, if not recorded in the calibration")
+    c.add_argument("--filter-hz", type=float, default=20.0, help="biquad cut-off (default 20 Hz)")
+    c.add_argument("--sample-rate", type=float, default=1000.0, help="firmware IMU rate (default 1000 Hz)")
+    c.set_defaults(func=cmd_upload)
 
     c = cs.add_parser("export", help="write a calibration as a C header for the firmware")
     c.add_argument("calib", type=Path, metavar="CALIB.json", help="a model from `twr calibrate imu`")
@@ -76,6 +98,7 @@ def register(sub) -> None:
                    help="gyroscope full scale ±DPS °/s, if not recorded in the calibration")
     c.add_argument("--filter-hz", type=float, default=20.0, help="biquad cut-off (default 20 Hz)")
     c.add_argument("--sample-rate", type=float, default=1000.0, help="firmware IMU rate (default 1000 Hz)")
+    _force(c, "FILE.h")
     c.set_defaults(func=cmd_export)
 
     f = sub.add_parser("fuse",
@@ -91,7 +114,12 @@ def register(sub) -> None:
     f.add_argument("--sample-rate", type=float, metavar="HZ", help="override the rate found in the data")
     f.add_argument("--plain", action="store_true", help="the paper's filter: no rest detection, no start-up schedule")
     inputs.add_unit_options(f)
+    _force(f, "ATTITUDE.csv")
     f.set_defaults(func=cmd_fuse)
+
+
+def _force(p, what: str) -> None:
+    p.add_argument("--force", action="store_true", help=f"replace {what} if it exists")
 
 
 # ---------------------------------------------------------------- imu
@@ -142,9 +170,9 @@ def _with_noise(cal: ImuCalibration, rec: inputs.Recording, noise_rec: inputs.Re
 
 
 def cmd_imu(args) -> int:
-    check_output_file(args.out)
+    check_output_file(args.out, overwrite=args.force)
     if args.report:
-        check_output_dir(args.report, "--report")
+        check_output_dir(args.report, "--report", overwrite=args.force, inputs=(args.input, args.noise))
     rec = inputs.read(args.input, args)
     noise_rec = inputs.read(args.noise, args) if args.noise else None
     sections = None
@@ -179,16 +207,17 @@ def cmd_imu(args) -> int:
         except BaseException:
             shutil.rmtree(tmp, ignore_errors=True)
             raise
-        print(f"report: {len(files)} files in {args.report} ({args.report / 'summary.md'})")
+        print(f"report: {len(files)} {'file' if len(files) == 1 else 'files'} in {args.report} ({args.report / 'summary.md'})")
     return 0
 
 
 # ---------------------------------------------------------------- apply, fuse
 
 def cmd_apply(args) -> int:
-    check_output_file(args.out)
+    check_output_file(args.out, overwrite=args.force)
     cal = ImuCalibration.load(args.calib)
     rec = inputs.read(args.input, args)
+    _warn_other_device(cal, rec.source.get("device"), "twr calibrate apply")
     acc, gyr = cal.apply(rec.acc, rec.gyr)
     if args.filter_hz:
         try:
@@ -199,6 +228,12 @@ def cmd_apply(args) -> int:
     inputs.write_csv(args.out, inputs.CSV_COLUMNS, np.column_stack([rec.t, acc, gyr]))
     print(f"twr calibrate apply: {len(rec.t)} samples written to {args.out} (m/s², rad/s)")
     return 0
+
+
+def _warn_other_device(cal: ImuCalibration, device: dict | None, who: str) -> None:
+    why = inputs.identity_mismatch(cal.source.get("device"), device)
+    if why:
+        print(f"{who}: warning: {why}", file=sys.stderr)
 
 
 REST_BIAS_WARN_RAD_S = 0.01  # 0.6 °/s: enough to tilt an uncorrected attitude visibly
@@ -216,7 +251,7 @@ def cmd_fuse(args) -> int:
     _positive_finite(args.kp, "--kp", zero_ok=True)
     _positive_finite(args.ki, "--ki", zero_ok=True)
     _positive_finite(args.sample_rate, "--sample-rate")
-    check_output_file(args.out)
+    check_output_file(args.out, overwrite=args.force)
     if args.input.suffix.lower() == ".mat":
         from . import broad
 
@@ -229,10 +264,14 @@ def cmd_fuse(args) -> int:
         rec = inputs.read(args.input, args)
         t, acc, gyr, fs = rec.t, rec.acc, rec.gyr, rec.sample_rate
     if args.calib:
-        acc, gyr = ImuCalibration.load(args.calib).apply(acc, gyr)
+        cal = ImuCalibration.load(args.calib)
+        if args.input.suffix.lower() != ".mat":
+            _warn_other_device(cal, rec.source.get("device"), "twr fuse")
+        acc, gyr = cal.apply(acc, gyr)
     else:
         rest = inputs.rest_rate(inputs.Recording(t, acc, gyr))
-        if rest is not None and np.linalg.norm(rest) > REST_BIAS_WARN_RAD_S:
+        # a bias, not a steady turn (a robot driving a circle): warn only for what a bias can be
+        if rest is not None and REST_BIAS_WARN_RAD_S < np.linalg.norm(rest) <= inputs.MAX_REST_RATE_RAD_S:
             print(f"twr fuse: warning: at rest the gyroscope reads {np.degrees(rest).round(2).tolist()} °/s "
                   f"(its bias) and no --calib was given; calibrate it (`twr calibrate imu`)"
                   f"{' or drop --plain: rest detection learns the bias' if args.plain else ''}",
@@ -252,13 +291,32 @@ def cmd_fuse(args) -> int:
 def cmd_export(args) -> int:
     from .firmware import c_header
 
-    check_output_file(args.c_header, "--c-header")
+    check_output_file(args.c_header, "--c-header", overwrite=args.force)
     cal = ImuCalibration.load(args.calib)
     text = c_header(cal, args.calib.name, args.accel_fs, args.gyro_fs, args.filter_hz, args.sample_rate)
     atomic_write(args.c_header, text.encode())
     afs = args.accel_fs or cal.source.get("accel_fs_g")
     gfs = args.gyro_fs or cal.source.get("gyro_fs_dps")
     print(f"twr calibrate export: {args.c_header} (±{afs} g, ±{gfs} °/s, biquad {args.filter_hz:g} Hz)")
+    return 0
+
+
+# ---------------------------------------------------------------- upload
+
+def cmd_upload(args) -> int:
+    from twr.link.session import Session
+
+    from .firmware import set_calibration_fields
+
+    cal = ImuCalibration.load(args.calib)
+    fields = set_calibration_fields(cal, args.accel_fs, args.gyro_fs, args.filter_hz, args.sample_rate)
+    with Session(args.port, baud=args.baud, reconnect=False) as s:
+        hello = s.open()
+        _warn_other_device(cal, inputs.device_identity(hello), "twr calibrate upload")
+        ack = s.command("set_calibration", fields)
+    print(f"set_calibration → the {hello['robot']} on {args.port}: {ack['status']}")
+    if ack["status"] != "ok":
+        raise UserError(f"the {hello['robot']} refused the calibration ({ack['status']})")
     return 0
 
 
@@ -270,14 +328,18 @@ def cmd_live(args) -> int:
     if args.poses < MIN_POSES:
         raise UserError(f"--poses {args.poses}: the model needs at least {MIN_POSES} distinct poses "
                         "(18 or more recommended)")
+    from .live import session_log_path
+
     _positive_finite(args.timeout, "--timeout")
-    check_output_file(args.out)
+    check_output_file(args.out, overwrite=args.force)
+    session = args.session or session_log_path(args.out)
+    check_output_file(session, "--session", overwrite=args.force)
     res = calibrate_live(args.port, args.out, poses=args.poses, baud=args.baud, upload=args.upload,
-                         timeout_s=args.timeout)
+                         timeout_s=args.timeout, session_log=session)
     q = res.calibration.quality
     print(f"calibrated on {len(q['static_intervals'])} poses: |g| error RMS "
           f"{q['g_error_rms_before_mps2']:.4f} -> {q['g_error_rms_after_mps2']:.5f} m/s²; "
-          f"written to {args.out}")
+          f"written to {args.out}; the raw session in {session}")
     if res.verified_error_deg is not None:
         print("uploaded and verified: the device's attitude points gravity where the calibrated "
               f"accelerometer does, within {res.verified_error_deg:.3f}°")

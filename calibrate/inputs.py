@@ -22,6 +22,7 @@ MAX_DT_S = 0.5          # an IMU log sampled slower than 2 Hz has its time in ms
 MAX_RATE_RAD_S = 35.0   # ±2000 °/s, the MPU9250's widest range: beyond it, not rad/s
 MAX_REST_RATE_RAD_S = 0.3  # 17 °/s at rest: far beyond a MEMS gyro's bias (MPU9250 ±5 °/s)
 REST_WINDOW_S = 1.0
+STEADY_FACTOR = 4.0     # a window this much noisier than the stillest one is not at rest
 ACCEL_UNITS = ("m/s2", "g", "counts")
 GYRO_UNITS = ("rad/s", "deg/s", "counts")
 
@@ -67,15 +68,20 @@ def read_mcap(path: Path) -> Recording:
 
     from twr.link.mcaplog import read_records
 
-    rows, fs = [], None
+    rows, device = [], {}
     for item in read_records(path):
-        if not isinstance(item, tuple) or not item[1].topic.endswith("/imu_raw"):
+        if not isinstance(item, tuple):
+            if getattr(item, "name", None) == "twr":
+                device = device_identity(item.metadata)
+            continue
+        if not item[1].topic.endswith("/imu_raw"):
             continue
         try:
             d = json.loads(item[2].data)
-            rows.append((d["t_us"], d["ax"], d["ay"], d["az"], d["gx"], d["gy"], d["gz"]))
-            fs = (d["accel_fs_g"], d["gyro_fs_dps"])
-            ka, kg = accel_si_per_count(fs[0]), gyro_si_per_count(fs[1])
+            # each sample in its own full-scale range: a firmware may change it mid-log
+            ka, kg = accel_si_per_count(d["accel_fs_g"]), gyro_si_per_count(d["gyro_fs_dps"])
+            rows.append((d["t_us"], d["ax"] * ka, d["ay"] * ka, d["az"] * ka,
+                         d["gx"] * kg, d["gy"] * kg, d["gz"] * kg, d["accel_fs_g"], d["gyro_fs_dps"]))
         except (ValueError, KeyError, TypeError):
             raise UserError(f"{path}: an imu_raw message is not the twr catalog's (damaged, or "
                             "another tool's log)") from None
@@ -83,8 +89,35 @@ def read_mcap(path: Path) -> Recording:
         raise UserError(f"{path}: no imu_raw channel; log a device that streams imu_raw "
                         "(`twr log PORT --out FILE.mcap`)")
     a = np.array(rows, float)
-    return Recording((a[:, 0] - a[0, 0]) / 1e6, a[:, 1:4] * ka, a[:, 4:7] * kg,
-                     {"file": str(path), "format": "mcap", "accel_fs_g": fs[0], "gyro_fs_dps": fs[1]})
+    src = {"file": str(path), "format": "mcap", "accel_fs_g": int(a[-1, 7]), "gyro_fs_dps": int(a[-1, 8])}
+    if device:
+        src["device"] = device
+    return Recording((a[:, 0] - a[0, 0]) / 1e6, a[:, 1:4], a[:, 4:7], src)
+
+
+IDENTITY_KEYS = ("robot", "board", "serial")
+
+
+def device_identity(hello: dict) -> dict:
+    """Which device a recording or a calibration came from: the ``hello`` fields robot,
+    board and serial (as strings; those it has)."""
+    return {k: str(hello[k]) for k in IDENTITY_KEYS if hello.get(k) not in (None, "")}
+
+
+def identity_mismatch(calibrated_on: dict | None, recorded_on: dict | None) -> str | None:
+    """A line saying how the device a calibration was fitted on differs from the one a
+    recording came from, or None when they agree (or either is unknown)."""
+    if not calibrated_on or not recorded_on:
+        return None
+    diff = [k for k in IDENTITY_KEYS if k in calibrated_on and k in recorded_on
+            and calibrated_on[k] != recorded_on[k]]
+    if not diff:
+        return None
+
+    def name(d: dict) -> str:
+        return " ".join(f"{k} {d[k]}" for k in IDENTITY_KEYS if k in d)
+    return (f"the calibration was fitted on {name(calibrated_on)}, the recording comes from "
+            f"{name(recorded_on)}: another IMU's errors (calibrate this device)")
 
 
 def read_csv(path: Path, args=None) -> Recording:
@@ -153,6 +186,8 @@ def _check(rec: Recording, path: Path) -> None:
     if dt > MAX_DT_S:
         raise UserError(f"{path}: the samples are {dt:g} s apart; the t column must be in seconds "
                         "(is it in milliseconds or microseconds?)")
+    if rec.source.get("format") == "mcap":
+        return  # raw counts and their full-scale range come from the catalog: no unit to guess
     unit = rec.source.get("gyro_unit", "rad/s")
     peak = float(np.abs(rec.gyr).max())
     if peak > MAX_RATE_RAD_S:
@@ -160,22 +195,37 @@ def _check(rec: Recording, path: Path) -> None:
                         f"MPU9250's ±2000 °/s: is it in deg/s or counts? pass --gyro-unit")
     rest = rest_rate(rec)
     if rest is not None and np.linalg.norm(rest) > MAX_REST_RATE_RAD_S:
-        raise UserError(f"{path}: at rest the gyroscope reads {np.linalg.norm(rest):.3g} rad/s (as {unit}), "
-                        f"beyond any MEMS gyro's bias: is it in deg/s or counts? pass --gyro-unit")
+        raise UserError(f"{path}: where the sensor is stillest the gyroscope reads "
+                        f"{np.linalg.norm(rest):.3g} rad/s (as {unit}), beyond any MEMS gyro's bias: is "
+                        "it in deg/s or counts? pass --gyro-unit (if the sensor never rested, the "
+                        "recording turns steadily throughout: record a second at rest first)")
 
 
 def rest_rate(rec: Recording) -> np.ndarray | None:
-    """Mean gyro rate [rad/s] over the stillest second (least accelerometer variance), or
-    None when the recording is shorter than that: what the gyroscope reads at rest."""
+    """Mean gyro rate [rad/s] where the sensor rests: of the one-second windows whose
+    accelerometer *and* gyroscope are as steady as the stillest ones, the one turning
+    least (a steady turn is as steady as rest, so steadiness alone cannot tell them
+    apart); None when the recording is shorter than a window."""
     dt = float(np.median(np.diff(rec.t)))
     n = int(round(REST_WINDOW_S / dt))
     if n < 5 or len(rec.t) < n:
         return None
-    c = np.cumsum(np.vstack([np.zeros((1, 3)), rec.acc]), axis=0)
-    c2 = np.cumsum(np.vstack([np.zeros((1, 3)), rec.acc ** 2]), axis=0)
-    var = ((c2[n:] - c2[:-n]) / n - ((c[n:] - c[:-n]) / n) ** 2).sum(axis=1)
-    k = int(np.argmin(var))
-    return rec.gyr[k:k + n].mean(axis=0)
+
+    def windows(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        c = np.cumsum(np.vstack([np.zeros((1, 3)), x]), axis=0)
+        c2 = np.cumsum(np.vstack([np.zeros((1, 3)), x ** 2]), axis=0)
+        mean = (c[n:] - c[:-n]) / n
+        return mean, np.maximum((c2[n:] - c2[:-n]) / n - mean ** 2, 0.0).sum(axis=1)
+
+    _, acc_var = windows(rec.acc)
+    gyr_mean, gyr_var = windows(rec.gyr)
+    steady = (acc_var <= STEADY_FACTOR * max(acc_var.min(), 1e-8)) & \
+        (gyr_var <= STEADY_FACTOR * max(gyr_var.min(), 1e-10))
+    if not steady.any():
+        steady = acc_var <= acc_var.min()
+    rate = np.linalg.norm(gyr_mean, axis=1)
+    k = int(np.flatnonzero(steady)[np.argmin(rate[steady])])
+    return gyr_mean[k]
 
 
 def write_csv(path: Path, header: tuple, columns: np.ndarray) -> None:

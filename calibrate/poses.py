@@ -68,6 +68,6 @@ class PoseDetector:
             return None
         self._counted = True
         d = w.mean(axis=0)
-        new = distinct_directions(np.array(self.directions + [d])) > len(self.directions)
+        new = all(distinct_directions(np.array([p, d])) == 2 for p in self.directions)
         self.directions.append(d)
         return Pose(len(self.directions), d, bool(new))

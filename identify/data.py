@@ -131,6 +131,7 @@ def check(rec: Recording, path) -> None:
         raise UserError(f"{path}: time must increase from sample to sample (t in s)")
     if np.abs(rec.duty).max() > 1.0 + 1e-9:
         raise UserError(f"{path}: duty goes beyond ±1; give it as a fraction (-1..1), not percent")
+    check_units(rec, path)
     # the shaft cannot change speed by more than its torque allows: a jump of many counts
     # between neighbours that come back is a glitch, a steady excess is the wrong --cpr
     dc = np.diff(rec.count)
@@ -153,6 +154,38 @@ def check(rec: Recording, path) -> None:
         if corr < 0:
             raise UserError(f"{path}: the current runs against the duty (mean {corr:.3f} A); the "
                             "sensor is wired the other way round: negate the current column")
+
+
+MAX_DT_S = 0.2  # a rig samples at 100 Hz or more: a median step this long is not seconds
+
+
+def check_units(rec: Recording, path) -> None:
+    """The columns' units, before any work: time in seconds, the encoder in whole counts,
+    the voltage the motor's terminals see (duty × supply), not the supply itself."""
+    dt = float(np.median(np.diff(rec.t)))
+    if dt > MAX_DT_S:
+        raise UserError(f"{path}: the samples are {dt:g} apart in t; the t column must be in seconds "
+                        "(is it in milliseconds or microseconds?)")
+    frac = np.abs(rec.count - np.round(rec.count))
+    if frac.max() > 1e-6:
+        raise UserError(f"{path}: the count column holds fractions ({rec.count[int(np.argmax(frac))]:.6g}); "
+                        f"it must be whole encoder counts ({rec.cpr} per output revolution, --cpr), "
+                        "not radians or revolutions")
+    if rec.voltage is None:
+        return
+    on = np.abs(rec.duty) > 0.05
+    off = np.abs(rec.duty) < 0.005
+    if off.sum() > 10 and float(np.median(np.abs(rec.voltage[off]))) > 1.0:
+        raise UserError(f"{path}: the voltage column reads {float(np.median(rec.voltage[off])):.3g} V while the "
+                        "duty is 0: it holds the supply, not the motor's terminal voltage (duty × supply); "
+                        "drop the column, or give duty × supply")
+    if on.sum() > 10:
+        ratio = rec.voltage[on] / rec.duty[on]
+        q1, med, q3 = np.percentile(ratio, [25, 50, 75])
+        if not med > 0 or (q3 - q1) > 0.2 * abs(med):
+            raise UserError(f"{path}: the voltage column does not follow duty × supply (voltage/duty "
+                            f"spreads {q1:.3g}…{q3:.3g} V): it must be the motor's terminal voltage in V; "
+                            "drop the column to use the supply from the datasheet")
 
 
 def check_current_scale(rec: Recording, stall_current_a: float, path) -> None:

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
 
 import numpy as np
@@ -65,8 +65,13 @@ class TwipRobot:
 def load_robot(path: Path | None) -> TwipRobot:
     """A robot file (TOML or JSON, fields of :class:`TwipRobot`, optionally under [robot]);
     None: Table 5.1."""
+    return load_robot_fields(path)[0]
+
+
+def load_robot_fields(path: Path | None) -> tuple[TwipRobot, frozenset]:
+    """:func:`load_robot` and the names of the fields the file gave."""
     if path is None:
-        return TwipRobot()
+        return TwipRobot(), frozenset()
     if not path.exists():
         raise UserError(f"{path}: no such robot file")
     try:
@@ -91,7 +96,7 @@ def load_robot(path: Path | None) -> TwipRobot:
     for k, v in doc.items():
         if not isinstance(v, (int, float)) or isinstance(v, bool) or not math.isfinite(v) or v <= 0:
             raise UserError(f"{path}: {k} = {v!r}: give a positive number in the unit its name says")
-    return TwipRobot(**{k: float(v) for k, v in doc.items()})
+    return TwipRobot(**{k: float(v) for k, v in doc.items()}), frozenset(doc)
 
 
 @dataclass(frozen=True)
@@ -192,6 +197,29 @@ def _fmt_pole(p: complex) -> str:
     return f"{p.real:.4g}" if abs(p.imag) < 1e-12 else f"{p.real:.4g}{p.imag:+.4g}j"
 
 
+FEEDFORWARD_TOLERANCE = 0.10  # the feedforward fit and the motor's parameters agree this well
+
+
+def motor_feedforward(m: DriveMotor) -> tuple[float, float, float]:
+    """k_s [V], k_v [V·s/rad], k_a [V·s²/rad] of V = k_s·sgn ω + k_v·ω + k_a·ω' from the
+    motor's parameters (output shaft): (C.1)-(C.3) at steady current."""
+    return m.T_i * m.R / m.K_T, m.K_E + m.R * m.B_M / m.K_T, m.R * m.J_M / m.K_T
+
+
+def feedforward_disagreements(m: DriveMotor) -> list[str]:
+    """Where params.json's feedforward block contradicts the motor parameters beside it
+    (by more than :data:`FEEDFORWARD_TOLERANCE`): one line each."""
+    out = []
+    for name, fitted, derived, via in zip(("k_s", "k_v", "k_a"), (m.k_s, m.k_v, m.k_a),
+                                          motor_feedforward(m),
+                                          ("T_i·R/K_T", "K_E + R·B_M/K_T", "R·J_M/K_T")):
+        if fitted is not None and abs(fitted / derived - 1) > FEEDFORWARD_TOLERANCE:
+            out.append(f"the feedforward block's {name} = {fitted:.4g} disagrees with the motor's "
+                       f"{via} = {derived:.4g} ({100 * (fitted / derived - 1):+.0f} %); the design "
+                       "follows the motor parameters: identify the motor again or fix params.json")
+    return out
+
+
 def law_coefficients(model: dict, delta, rho: float) -> dict:
     """(5.29) in the form (5.41): u = scale·{ω2·δ1 + ω3·(…) + ω4·(…) + [beta_gain·β +
     gamma_gain·γ + ρ]·σ/|σ|}."""
@@ -258,9 +286,11 @@ def simulate_twip(robot: TwipRobot, m: DriveMotor, controller, seconds: float = 
     steps = int(round(seconds / h))
     every = int(round(period / h))
     sat = 0
+    peak = 0.0
     for k in range(steps + 1):
         if k % every == 0:
             u_cmd = float(controller(x))
+            peak = max(peak, abs(u_cmd))
         rel = x[1] - x[3]
         v = m.R * (0.5 * u_cmd) / m.K_T + m.K_E * rel
         if abs(v) > m.supply_v:
@@ -283,7 +313,8 @@ def simulate_twip(robot: TwipRobot, m: DriveMotor, controller, seconds: float = 
     return {"t": ts, "pitch": pitch, "torque": torque, "fell": bool(abs(pitch_a).max() > 1.35),
             "pitch_at_end": float(pitch_a[-1]),
             "max_pitch_after_3s": float(np.abs(after).max()) if len(after) else None,
-            "saturated_fraction": sat / (steps + 1)}
+            "saturated_fraction": sat / (steps + 1), "peak_demand_nm": peak,
+            "stall_torque_nm": motor_limit_torque(m)}
 
 
 # Well damped: the thesis's own δ place a lightly damped pair at −2.09 ± 6.87j (ζ ≈ 0.29)
@@ -329,7 +360,44 @@ def design_twip(robot: TwipRobot, motor: DriveMotor, poles="default", rho: float
 
 
 def _sim_summary(sim: dict) -> dict:
-    return {k: sim[k] for k in ("fell", "pitch_at_end", "max_pitch_after_3s", "saturated_fraction")}
+    return {k: sim[k] for k in ("fell", "pitch_at_end", "max_pitch_after_3s", "saturated_fraction",
+                                "peak_demand_nm", "stall_torque_nm")}
+
+
+BALANCE_RAD = 0.05  # the bar a design's simulation must meet from 3 s on (as --upload judges)
+
+
+def twip_failure(sim: dict) -> str | None:
+    """Why the simulated pendulum did not balance (None when it did): the motors' torque
+    when the law asked for more than they give, else the law itself."""
+    peak = sim["max_pitch_after_3s"]
+    if not sim["fell"] and peak is not None and peak <= BALANCE_RAD:
+        return None
+    what = ("fell before 3 s" if peak is None else
+            f"{'fell' if sim['fell'] else 'did not settle'} (max |pitch| from 3 s {peak:.3f} rad, bound "
+            f"{BALANCE_RAD:g})")
+    if sim["saturated_fraction"] > 0.05 or sim["peak_demand_nm"] > sim["stall_torque_nm"]:
+        return (f"the simulated pendulum {what}: the motors cannot deliver the torque the law needs "
+                f"(peak demand {sim['peak_demand_nm']:.3g} N·m, the two motors' stall torque "
+                f"2·K_T·V/R = {sim['stall_torque_nm']:.3g} N·m; saturated "
+                f"{100 * sim['saturated_fraction']:.0f} % of the time): check K_T, R and the supply in "
+                "params.json, or use stronger motors")
+    return (f"the simulated pendulum {what} although the motors never saturated: choose slower "
+            "--poles or another --rho")
+
+
+def robot_with_motor(robot: TwipRobot, motor: DriveMotor, wheel_inertia_given: bool) -> tuple[TwipRobot, list[str]]:
+    """The wheel's inertia in (5.2) is the identified J_M (output shaft, wheel included:
+    Table 5.1's 0.001032 is (C.15)'s), unless the robot file sets it; a robot file that
+    disagrees with the motor by more than 10 % is flagged."""
+    if not wheel_inertia_given:
+        return replace(robot, wheel_inertia_kgm2=motor.J_M), []
+    ratio = robot.wheel_inertia_kgm2 / motor.J_M
+    if abs(ratio - 1) > FEEDFORWARD_TOLERANCE:
+        return robot, [f"the robot file's wheel_inertia_kgm2 = {robot.wheel_inertia_kgm2:.4g} disagrees with "
+                       f"the motor's J_M = {motor.J_M:.4g} kg·m² ({100 * (ratio - 1):+.0f} %); the design "
+                       "uses the robot file's: drop it from the file to use the identified J_M"]
+    return robot, []
 
 
 def reconcile_5_34() -> list[dict]:
@@ -376,9 +444,10 @@ def design_wheel_pid(m: DriveMotor, bandwidth_hz: float = 4.0, period_s: float =
         raise UserError(f"--bandwidth {bandwidth_hz}: give a positive frequency in Hz")
     if not (period_s > 0 and math.isfinite(period_s)):
         raise UserError(f"--period {period_s}: give a positive control period in seconds")
-    k_v = m.k_v if m.k_v else m.K_E + m.R * m.B_M / m.K_T
-    k_s = m.k_s if m.k_s is not None else m.T_i * m.R / m.K_T
-    k_a = (m.k_a if m.k_a else m.R * m.J_M / m.K_T) + m.R * wheel_load_kgm2 / m.K_T
+    # the plant from the motor's parameters, one source of truth; the feedforward block's
+    # k_s, k_v, k_a (fitted to the same data) only cross-check them
+    k_s, k_v, k_a_motor = motor_feedforward(m)
+    k_a = k_a_motor + m.R * wheel_load_kgm2 / m.K_T
     wn = 2 * math.pi * bandwidth_hz
     nyquist_hz = 0.5 / period_s
     if bandwidth_hz <= k_v / k_a / (2 * math.pi):
@@ -398,8 +467,17 @@ def design_wheel_pid(m: DriveMotor, bandwidth_hz: float = 4.0, period_s: float =
     gains = {"controller": "pid", "kp": kp_v * per_volt, "ki": ki_v * per_volt, "kd": 0.0,
              "k1": 0.0, "k2": 0.0, "rho": 0.0, "delta": 0.0, "delta1": 0.0, "delta2": 0.0, "delta3": 0.0}
     step = simulate_wheel_step(m, k_s, k_v, k_a, kp_v, ki_v, period_s)
+    warnings = feedforward_disagreements(m)
+    if step["settling_s_2pct"] is None:
+        warnings.append(f"the simulated step did not settle within {step['seconds']:g} s "
+                        f"(duty saturated in {step['saturated_updates']} of {step['updates']} updates): "
+                        "lower --bandwidth, or check the motor's J_M and B_M")
+    elif step["saturated_updates"] > step["updates"] / 2:
+        warnings.append(f"the duty saturated in {step['saturated_updates']} of {step['updates']} updates: "
+                        "the motor cannot follow this bandwidth; lower --bandwidth")
     return {"model": {"k_s": k_s, "k_v": k_v, "k_a": k_a, "open_loop_pole_hz": k_v / k_a / (2 * math.pi),
-                      "shaft": "output"},
+                      "shaft": "output", "from": "K_T, K_E, R, B_M, J_M, T_i of the motor (C.1-C.7)"},
+            "warnings": warnings,
             "bandwidth_hz": bandwidth_hz, "period_s": period_s,
             "gains_volts": {"kp": kp_v, "ki": ki_v, "kd": 0.0, "units": "V per rad/s, V per rad"},
             "gains": gains, "units": "kp: 12-bit PWM counts (of 4095) per rad/s; ki: per rad; kd: per rad/s²",
@@ -409,17 +487,22 @@ def design_wheel_pid(m: DriveMotor, bandwidth_hz: float = 4.0, period_s: float =
 
 
 def simulate_wheel_step(m: DriveMotor, k_s, k_v, k_a, kp_v, ki_v, period_s, target=None,
-                        seconds: float = 1.5) -> dict:
+                        seconds: float | None = None) -> dict:
     """A step of the reference to 60 % of the no-load speed: the discrete PI at ``period_s``
-    plus the feedforward, the duty saturated, on the first-order model."""
+    plus the feedforward, the duty saturated, on the first-order model, for ``seconds``
+    (default: 1.5 s, or four time constants of the slow integral pole if longer)."""
+    if seconds is None:
+        slow = ki_v / (kp_v + k_v) if kp_v + k_v > 0 and ki_v > 0 else 1.0  # ≈ the slow pole [1/s]
+        seconds = max(1.5, math.ceil(40.0 / slow) / 10)
     target = target if target is not None else 0.6 * (m.supply_v - k_s) / k_v
     h = 1e-4
     w, integ, t, v = 0.0, 0.0, 0.0, 0.0
     ts, ws, duty = [], [], []
     every = max(1, int(round(period_s / h)))
-    sat = 0
+    sat = updates = 0
     for k in range(int(seconds / h) + 1):
         if k % every == 0:
+            updates += 1
             e = target - w
             integ = max(-50.0, min(50.0, integ + e * period_s))
             v = k_s * (1 if target > 0 else -1) + k_v * target + kp_v * e + ki_v * integ
@@ -435,6 +518,12 @@ def simulate_wheel_step(m: DriveMotor, k_s, k_v, k_a, kp_v, ki_v, period_s, targ
     ws_a = np.array(ws)
     overshoot = max(0.0, (ws_a.max() - target) / target)
     outside = np.nonzero(np.abs(ws_a - target) > 0.02 * abs(target))[0]
-    settle = float(ts[outside[-1]]) if len(outside) else 0.0
+    if not len(outside):
+        settle: float | None = 0.0
+    elif outside[-1] >= len(ws_a) - max(1, int(round(0.1 / h))):  # still outside at the end
+        settle = None
+    else:
+        settle = float(ts[outside[-1]])
     return {"t": ts, "omega": ws, "duty": duty, "target_rad_s": target, "overshoot": overshoot,
-            "settling_s_2pct": settle, "saturated_updates": sat}
+            "settling_s_2pct": settle, "saturated_updates": sat, "updates": updates,
+            "seconds": seconds}

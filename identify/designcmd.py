@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import sys
 from pathlib import Path
 
 
@@ -17,19 +18,35 @@ from .report import json_default
 def register(sub) -> None:
     p = sub.add_parser("design", description="Turn identified parameters into controller gains "
                                              "(set_gains fields) with a report; optionally upload them.")
-    dsub = p.add_subparsers(dest="what", required=True, metavar="wheel-pid|twip")
+    dsub = p.add_subparsers(dest="what", required=True, metavar="wheel-pid|twip|upload")
 
     def common(q):
         q.add_argument("--motor", type=Path, required=True, metavar="params.json",
                        help="the identified motor: params.json of `twr identify motor` (output shaft)")
         q.add_argument("--out", type=Path, required=True, metavar="DIR",
-                       help="folder for gains.json, design.json and the report; replaced as a whole")
+                       help="folder for gains.json, design.json and the report (a new folder, or "
+                            "an old one replaced as a whole with --force)")
+        q.add_argument("--force", action="store_true", help="replace DIR if it exists")
         q.add_argument("--upload", metavar="PORT",
                        help="send the gains with set_gains, run the robot, log it to DIR/upload.mcap "
                             "and say whether it balanced / tracks")
         q.add_argument("--seconds", type=float, metavar="S",
                        help="device time to run after the upload (default 5 s twip, 12 s twmr)")
         q.add_argument("--baud", type=int, default=115200, help="serial baud rate for --upload")
+
+    q = dsub.add_parser("upload", help="upload a gains.json written earlier, run the robot and judge it",
+                        description="Send GAINS.json (of `twr design twip|wheel-pid`) to the robot on "
+                                    "PORT with set_gains, run it, log the run to MCAP and say whether "
+                                    "it balanced / tracks, without designing again.")
+    q.add_argument("gains", type=Path, metavar="GAINS.json", help="gains.json of an earlier design")
+    q.add_argument("port", help="port string of the robot, e.g. sim:twip?hold=1")
+    q.add_argument("--log", type=Path, metavar="FILE.mcap",
+                   help="where to log the run (default: upload.mcap beside GAINS.json)")
+    q.add_argument("--seconds", type=float, metavar="S",
+                   help="device time to run (default 5 s twip, 12 s twmr)")
+    q.add_argument("--baud", type=int, default=115200, help="serial baud rate")
+    q.add_argument("--force", action="store_true", help="replace the log if it exists")
+    q.set_defaults(func=cmd_upload)
 
     q = dsub.add_parser("wheel-pid", help="the differential-drive robot's wheel-speed PID",
                         description="Wheel-velocity PID of the Due robot (12-bit PWM counts per rad/s) "
@@ -83,7 +100,8 @@ def _public(d):
     return {k: v for k, v in d.items() if not k.startswith("_")}
 
 
-def _figure(traces: dict, title: str, ylabel: str, key: str, bound: float | None = None) -> bytes:
+def _figure(traces: dict, title: str, ylabel: str, key: str, bound: float | None = None,
+            reference: float | None = None) -> bytes:
     import io
 
     import matplotlib
@@ -95,8 +113,10 @@ def _figure(traces: dict, title: str, ylabel: str, key: str, bound: float | None
     for name, tr in traces.items():
         ax.plot(tr["t"], tr[key], lw=1.2, label=name)
     if bound is not None:
-        for b in (bound, -bound):
-            ax.axhline(b, color="k", lw=0.5, ls="--")
+        for i, b in enumerate((bound, -bound)):
+            ax.axhline(b, color="k", lw=0.5, ls="--", label=f"±{bound:g} bound" if not i else None)
+    if reference is not None:
+        ax.axhline(reference, color="k", lw=0.8, ls=":", label=f"reference {reference:.3g}")
     ax.set_xlabel("time [s]")
     ax.set_ylabel(ylabel)
     ax.set_title(title, fontsize=10)
@@ -126,10 +146,35 @@ def _upload(args, out: Path, gains: dict) -> int:
     return 0 if res.ok else 1
 
 
+# ---------------------------------------------------------------- upload
+
+def cmd_upload(args) -> int:
+    from twr.files import check_output_file
+
+    from .upload import load_gains, upload_and_run
+
+    gains = load_gains(args.gains)
+    log = args.log or args.gains.parent / "upload.mcap"
+    check_output_file(log, "--log", overwrite=args.force)
+    res = upload_and_run(args.port, gains, log, args.seconds, args.baud)
+    print(res.line())
+    return 0 if res.ok else 1
+
+
 # ---------------------------------------------------------------- wheel-pid
 
+def _warned(md: list[str], warnings: list[str], failure: str | None = None) -> list[str]:
+    """The report with its failure and warnings first; each warning also on stderr (the
+    failure leaves as the command's error line)."""
+    for w in warnings:
+        print(f"twr design: warning: {w}", file=sys.stderr)
+    top = ([f"**Failed:** {failure}; no gains.json written."] if failure else []) + \
+        [f"**Warning:** {w}" for w in warnings]
+    return md[:2] + top + ([""] if top else []) + md[2:]
+
+
 def cmd_wheel_pid(args) -> int:
-    check_output_dir(args.out)
+    check_output_dir(args.out, overwrite=args.force)
     for flag, v in (("--robot-mass", args.robot_mass), ("--wheel-diameter", args.wheel_diameter)):
         if not (v > 0 and math.isfinite(v)):
             raise UserError(f"{flag} {v}: give a positive number")
@@ -137,11 +182,13 @@ def cmd_wheel_pid(args) -> int:
     load = 0.5 * args.robot_mass * (args.wheel_diameter / 2) ** 2
     d = design.design_wheel_pid(motor, args.bandwidth, args.period, wheel_load_kgm2=load)
     d["wheel_load_kgm2"] = load
-    png = _figure({"wheel speed": d["_traces"]}, f"Closed-loop step at {args.bandwidth:g} Hz "
-                  f"(overshoot {d['step']['overshoot'] * 100:.1f} %, 2 % settling "
-                  f"{d['step']['settling_s_2pct']:.3f} s)", "ω [rad/s]", "omega")
     g, m, s = d["gains"], d["model"], d["step"]
-    md = "\n".join([
+    settling = (f"2 % settling {s['settling_s_2pct']:.3f} s" if s["settling_s_2pct"] is not None
+                else f"did not settle within {s['seconds']:g} s")
+    png = _figure({"wheel speed": d["_traces"]}, f"Closed-loop step at {args.bandwidth:g} Hz "
+                  f"(overshoot {s['overshoot'] * 100:.1f} %, {settling})", "ω [rad/s]", "omega",
+                  reference=s["target_rad_s"])
+    md = "\n".join(_warned([
         "# Wheel-speed PID design", "",
         f"Motor: {args.motor} (output shaft). Plant: ω' = (V − k_s·sgn ω − k_v·ω)/k_a with "
         f"k_s {m['k_s']:.4g} V, k_v {m['k_v']:.4g} V·s/rad, k_a {m['k_a']:.4g} V·s²/rad (the motor's "
@@ -156,15 +203,17 @@ def cmd_wheel_pid(args) -> int:
         f"Feedforward: duty = {d['feedforward']['k_s_duty']:.4g}·sgn(ω_ref) + "
         f"{d['feedforward']['k_v_duty']:.4g}·ω_ref.", "",
         f"Simulated step to {s['target_rad_s']:.3g} rad/s: overshoot {s['overshoot'] * 100:.2f} %, "
-        f"2 % settling {s['settling_s_2pct']:.3f} s, duty saturated in {s['saturated_updates']} updates.", "",
-        "![step](step.png)", ""])
+        f"{settling}, duty saturated in {s['saturated_updates']} of {s['updates']} updates.", "",
+        "![step](step.png)", ""], d["warnings"]))
     _publish(args.out, {"gains.json": json.dumps(g, indent=1).encode(),
                         "design.json": json.dumps(_public(d), indent=1, default=json_default).encode(),
                         "report.md": md.encode(), "step.png": png,
                         "report.html": _html(md, {"step.png": png}).encode()})
     print(f"wheel PID: kp {g['kp']:.4g}, ki {g['ki']:.4g}, kd {g['kd']:.4g} (12-bit PWM counts per rad/s); "
-          f"step overshoot {s['overshoot'] * 100:.1f} %, settling {s['settling_s_2pct']:.3f} s; "
-          f"{args.out / 'gains.json'}")
+          f"step overshoot {s['overshoot'] * 100:.1f} %, {settling}, duty saturated in "
+          f"{s['saturated_updates']} of {s['updates']} updates; {args.out / 'gains.json'}")
+    if s["settling_s_2pct"] is None:
+        return 1  # the gains are written, the report says why they are not to be trusted
     return _upload(args, args.out, g) if args.upload else 0
 
 
@@ -178,12 +227,15 @@ def _matrix(rows) -> list[str]:
 
 
 def cmd_twip(args) -> int:
-    check_output_dir(args.out)
+    check_output_dir(args.out, overwrite=args.force)
     if not (args.rho > 0 and math.isfinite(args.rho)):
         raise UserError(f"--rho {args.rho}: the reaching gain must be positive")
-    robot = design.load_robot(args.robot)
+    robot, given = design.load_robot_fields(args.robot)
     motor = design.load_motor(args.motor)
+    robot, warnings = design.robot_with_motor(robot, motor, "wheel_inertia_kgm2" in given)
     d = design.design_twip(robot, motor, _poles(args.poles), args.rho)
+    failure = design.twip_failure(d["_traces"]["smc"])
+    d["warnings"], d["failure"] = warnings, failure
     rec = design.reconcile_5_34()
     d["reconcile_5_34"] = rec
     g = d["gains"]
@@ -194,10 +246,11 @@ def cmd_twip(args) -> int:
     law = d["law_5_41"]
     sims = d["simulation"]
     best = rec[1]
-    md = "\n".join([
+    md = "\n".join(_warned([
         "# Pendulum controller design (Chapter 5)", "",
-        f"Robot: {args.robot or 'Table 5.1'}; motor: {args.motor}. n1…n4 of (5.2): "
-        + ", ".join(f"{v:.6g}" for v in d["n"]) + ".", "",
+        f"Robot: {args.robot or 'Table 5.1'}; motor: {args.motor}; the wheel's inertia "
+        f"{robot.wheel_inertia_kgm2:.4g} kg·m² ({'the robot file' if 'wheel_inertia_kgm2' in given else 'the motor' + chr(39) + 's J_M'}). "
+        "n1…n4 of (5.2): " + ", ".join(f"{v:.6g}" for v in d["n"]) + ".", "",
         "## Linearised model (5.7)–(5.8) beside (5.34)", "",
         "| entry | here | (5.34) | difference |", "|---|---:|---:|---:|",
         *[f"| {k} | {v['here']:.4f} | {v['thesis']:.4f} | {v['difference_pct']:+.1f} % |" for k, v in cmp.items()],
@@ -224,17 +277,22 @@ def cmd_twip(args) -> int:
         "## Simulated from 0.4363 rad", "",
         "| controller | fell | max pitch from 3 s [rad] | pitch at the end [rad] | time saturated |",
         "|---|---|---:|---:|---:|",
-        *[f"| {k} | {v['fell']} | {v['max_pitch_after_3s'] if v['max_pitch_after_3s'] is not None else float('nan'):.4f} | "
+        *[f"| {k} | {v['fell']} | "
+          f"{'fell before 3 s' if v['max_pitch_after_3s'] is None else format(v['max_pitch_after_3s'], '.4f')} | "
           f"{v['pitch_at_end']:.4f} | {v['saturated_fraction'] * 100:.1f} % |" for k, v in sims.items()], "",
         "The simulation feeds the controller the true state; the firmware feeds it the attitude "
         "filter's pitch, the gyro's rate and the wheels' rate from the encoders over 20 ms (one "
         "count is 0.16 rad/s): fast poles whose gains amplify that noise can settle here and "
         "fall on the robot. `--upload` measures it.", "",
-        "![pitch](pitch.png)", ""])
-    _publish(args.out, {"gains.json": json.dumps(g, indent=1).encode(),
-                        "design.json": json.dumps(_public(d), indent=1, default=json_default).encode(),
-                        "report.md": md.encode(), "pitch.png": png,
-                        "report.html": _html(md, {"pitch.png": png}).encode()})
+        "![pitch](pitch.png)", ""], warnings, failure))
+    files = {"design.json": json.dumps(_public(d), indent=1, default=json_default).encode(),
+             "report.md": md.encode(), "pitch.png": png,
+             "report.html": _html(md, {"pitch.png": png}).encode()}
+    if not failure:
+        files["gains.json"] = json.dumps(g, indent=1).encode()
+    _publish(args.out, files)
+    if failure:
+        raise UserError(f"{failure}; no gains.json written (the report is in {args.out})")
     smc = sims["smc"]
     peak = smc["max_pitch_after_3s"]
     after = f" (max pitch from 3 s {peak:.4f} rad)" if peak is not None else " before 3 s"

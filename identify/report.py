@@ -158,7 +158,8 @@ def validation(rec: Recording, res: Identification) -> dict | None:
     n = int(ACCEL_WINDOW_S / rec.dt)
     sl = slice(k - 1, k + n + 1)
     t, th = rec.t[sl], rec.angle[sl]
-    v = rec.voltage[sl] if rec.voltage is not None else rec.duty[sl] * 12.0
+    supply = res.methods["drive"]["supply_v"]  # the data's, else the datasheet's (feedforward.supply_voltage)
+    v = rec.voltage[sl] if rec.voltage is not None else rec.duty[sl] * supply
     frac = 0.5
     sim = fit.simulate(t, v, m, J, 0.0, th[0], t[0] + frac * (t[1] - t[0]), float(v[0]))
     rms = float(np.sqrt(np.mean(((sim - th) / (2 * math.pi / rec.cpr)) ** 2)))

@@ -14,6 +14,7 @@ import numpy as np
 from numpy.lib import recfunctions as rfn
 
 from .catalog import BY_ID, CATALOG, HEADER, PROTOCOL_VERSION, MessageDef
+from .decoder import SeqGaps
 from .frame import MAX_STUFFED, STUFFED_SIZES
 
 # Every catalog frame is shorter than one COBS block (254 bytes, asserted in
@@ -176,9 +177,14 @@ def decode_batch(buffer: bytes) -> BatchResult:
     stats = {"frames": 0, "by_message": {}, "crc_errors": int(np.count_nonzero(status == 1)),
              "framing_errors": int(np.count_nonzero(status == 2)),
              "oversize": int(np.count_nonzero(oversize)),
-             "unknown_ids": int(np.count_nonzero(status == 3)),
-             "lost": 0, "duplicates": 0, "reorders": 0, "lost_by_message": {}}
+             "unknown_ids": int(np.count_nonzero(status == 3))}
     columns = {}
+    gaps = SeqGaps()
+    # where the device rebooted (a hello with seq 0): every message's count restarts there
+    reboots = np.zeros(0, np.int64)
+    if "hello" in found:
+        h_pos, h_rec = found["hello"]
+        reboots = np.sort(h_pos[h_rec["seq"] == 0])
     for name in CATALOG:
         if name not in found:
             continue
@@ -188,11 +194,10 @@ def decode_batch(buffer: bytes) -> BatchResult:
         columns[name] = cols
         stats["frames"] += len(cols)
         stats["by_message"][name] = len(cols)
-        d = np.diff(cols["seq"].astype(np.int64)) & 0xFFFF
-        lost = int((d[(d > 1) & (d < 0x8000)] - 1).sum())
-        if lost:
-            stats["lost_by_message"][name] = lost
-        stats["lost"] += lost
-        stats["duplicates"] += int(np.count_nonzero(d == 0))
-        stats["reorders"] += int(np.count_nonzero(d >= 0x8000))
+        pos = np.sort(idx)
+        for part in np.split(cols["seq"], np.searchsorted(pos, reboots, side="left")):
+            gaps.reboot()
+            for seq in part.tolist():
+                gaps.seen(name, seq)
+    stats.update(gaps.stats())
     return BatchResult(columns, stats)

@@ -121,6 +121,46 @@ class _TextParser:
         self._buf = buf[pos:]
 
 
+class SeqGaps:
+    """Frames lost, duplicated and reordered, from each message's 16-bit ``seq``: the one
+    counter behind the streaming :class:`Decoder` and :func:`twr.link.batch.decode_batch`.
+
+    A step of more than one is that many frames lost; a step back (within half the
+    range) is a late frame, which takes one back from the lost count; the same seq twice
+    is a duplicate.  :meth:`reboot` (a ``hello`` with seq 0: the device restarted its
+    counters) forgets every message's last seq, so a reset is not counted as loss."""
+
+    def __init__(self) -> None:
+        self.lost = self.duplicates = self.reorders = 0
+        self.lost_by_message: dict[str, int] = {}
+        self._last: dict[str, int] = {}
+
+    def reboot(self) -> None:
+        self._last.clear()
+
+    def seen(self, name: str, seq: int) -> None:
+        last = self._last.get(name)
+        if last is not None:
+            d = (seq - last) & 0xFFFF
+            if d == 0:
+                self.duplicates += 1
+                return
+            if d >= 0x8000:  # older than the newest seen: it arrived late, it was not lost
+                self.reorders += 1
+                if self.lost_by_message.get(name, 0) > 0:
+                    self.lost -= 1
+                    self.lost_by_message[name] -= 1
+                return
+            if d > 1:
+                self.lost += d - 1
+                self.lost_by_message[name] = self.lost_by_message.get(name, 0) + d - 1
+        self._last[name] = seq
+
+    def stats(self) -> dict:
+        return {"lost": self.lost, "duplicates": self.duplicates, "reorders": self.reorders,
+                "lost_by_message": {k: v for k, v in self.lost_by_message.items() if v}}
+
+
 class Decoder:
     """Streaming decoder of twr telemetry.
 
@@ -146,9 +186,7 @@ class Decoder:
         self._frames = 0
         self._bytes = 0
         self._by_message: dict[str, int] = {}
-        self._lost_by_message: dict[str, int] = {}
-        self._lost = self._dup = self._reorder = 0
-        self._last_seq: dict[str, int] = {}
+        self.gaps = SeqGaps()
 
     def feed(self, data: bytes) -> list[Message]:
         """Consume ``data``; return every message it completed, in arrival order."""
@@ -180,30 +218,13 @@ class Decoder:
 
     def _track(self, msgs: list[Message]) -> None:
         by_message = self._by_message
-        last_seq = self._last_seq
+        gaps = self.gaps
         for msg in msgs:
             name = msg.name
             by_message[name] = by_message.get(name, 0) + 1
             if name == "hello" and msg.seq == 0:  # the device (re)booted: counters restart
-                last_seq.clear()
-            last = last_seq.get(name)
-            if last is not None:
-                d = (msg.seq - last) & 0xFFFF
-                if d == 1:
-                    pass
-                elif d == 0:
-                    self._dup += 1
-                    continue
-                elif d < 0x8000:
-                    self._lost += d - 1
-                    self._lost_by_message[name] = self._lost_by_message.get(name, 0) + d - 1
-                else:  # older than the newest seen: it arrived late, it was not lost
-                    self._reorder += 1
-                    if self._lost_by_message.get(name, 0) > 0:
-                        self._lost -= 1
-                        self._lost_by_message[name] -= 1
-                    continue
-            last_seq[name] = msg.seq
+                gaps.reboot()
+            gaps.seen(name, msg.seq)
         self._frames += len(msgs)
 
     @property
@@ -221,10 +242,7 @@ class Decoder:
             "frames": self._frames,
             "by_message": dict(self._by_message),
             **errors,
-            "lost": self._lost,
-            "duplicates": self._dup,
-            "reorders": self._reorder,
-            "lost_by_message": dict(self._lost_by_message),
+            **self.gaps.stats(),
             "bytes": self._bytes,
             "dialect": self.dialect,
             "weak_checksum": text.weak if text is not None else 0,

@@ -247,6 +247,8 @@ class Device:
 
     # ----------------------------------------------------------- input
     def receive(self, data: bytes) -> None:
+        if self.dialect in PRINT_DIALECTS:
+            return  # a firmware that prints reads no command, so it has no PC watchdog either
         for msg in self._rx.feed(data):
             self._command(msg)
 
@@ -326,10 +328,14 @@ class Device:
         self.emit("ack", {"cmd_id": m.msg_id, "cmd_seq": msg.seq, "status": status})
 
     def _stand_up(self) -> None:
-        """Someone picks the fallen pendulum up, holds it upright and lets go."""
+        """Someone picks the fallen pendulum up, holds it upright and lets go; the law keeps
+        the gains uploaded before the fall (the firmware keeps them in RAM)."""
         self.plant.stand_up()
         self._relevel()
         self.smc = TwipSmc(self.plant.p)
+        if self.gains.get("controller") == "twip_smc":
+            for k in ("delta1", "delta2", "delta3", "rho"):
+                setattr(self.smc, k, self.gains[k])
 
     def _relevel(self) -> None:
         """Let go to balance from rest: the firmware takes its tilt afresh from the

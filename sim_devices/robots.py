@@ -278,12 +278,25 @@ class TwmrParams:
     pwm_full: float = 4095.0  # PID output unit: counts of the Due's 12-bit PWM (analogWriteResolution(12))
 
 
+# (4.52) at t = 0: (x, y)' = (0.12, 0.06) m/s, so the reference heads atan2(0.06, 0.12) =
+# 26.6°; Case 3 prints θ_d(0) = 1.3963 rad (80°), from which (4.57)-(4.58) integrate to
+# another curve (at 8 s (0.012, 0.739) where (4.52) gives (0.600, 0.430))
+LEMNISCATE_HEADING_RAD = math.atan2(0.06, 0.12)
+LEMNISCATE_PRINTED_HEADING_RAD = 1.3963
+LEMNISCATE_PERIOD_S = 20 * math.pi  # sin(t/10) of (4.52): one whole figure of eight
+
 TRAJECTORIES = {
-    # name: (q_d(0), q(0)) — initial postures of Section 4.5.1
+    # name: (q_d(0), q(0)) — initial postures of Section 4.5.1; the lemniscate's reference
+    # heading is (4.52)'s tangent, not the printed 80° (see above)
     "line": ((0.0, 0.0, 0.7854), (-0.2, -0.2, 1.5708)),
     "circle": ((0.0, 0.0, 1.5708), (0.28, -0.25, 2.18)),
-    "lemniscate": ((0.0, 0.0, 1.3963), (-0.6, -0.5, 0.7854)),
+    "lemniscate": ((0.0, 0.0, LEMNISCATE_HEADING_RAD), (-0.6, -0.5, 0.7854)),
 }
+
+
+def lemniscate_4_52(t: float) -> tuple[float, float]:
+    """(x_d, y_d) [m] of (4.52) with f_lc = 0.6."""
+    return 0.6 * math.sin(t / 5), 0.6 * math.sin(t / 10)
 
 
 def reference(name: str, t: float) -> tuple[float, float]:

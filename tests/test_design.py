@@ -57,12 +57,13 @@ def test_designed_pendulum_gains_balance_the_virtual_twip_from_0_4363_rad(tmp_pa
 
 
 def test_fast_poles_are_judged_on_the_device_not_only_in_simulation(tmp_path, params):
-    """Poles at -8, -10, -12 settle in the design's state-feedback simulation, but their gains
-    (δ3 ≈ 53) amplify the firmware's encoder-rate and gyro noise until the robot falls: the
-    upload says so and exits 1."""
+    """Poles at -8, -10, -12 settle in the design's simulation (true state, no disturbance),
+    but on a robot under the thesis's disturbances at their full bounds the same gains let it
+    fall: the upload judges the device, says so and exits 1.  (Without disturbances these
+    gains sit on the bar's edge: 0.051 rad against 0.05, moved by δ's fourth digit.)"""
     out = tmp_path / "t"
     r = run_twr("design", "twip", "--motor", params, "--out", out, "--poles", "-8,-10,-12",
-                "--upload", "sim:twip?hold=1&fast=1")
+                "--upload", "sim:twip?hold=1&fast=1&disturb=1")
     assert "simulated from 0.4363 rad: balanced" in r.stdout, r.stdout + r.stderr
     assert r.returncode == 1 and "did not balance" in r.stdout, r.stdout + r.stderr
 
