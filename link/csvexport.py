@@ -47,7 +47,7 @@ def export_csv(log: Path, folder: Path, topics: Iterable[str] | None = None) -> 
         doc = json.loads(msg.data)
         if ch.topic not in headers:
             fields = list(CATALOG[name].field_names) if name in CATALOG else \
-                [k for k, v in doc.items() if not isinstance(v, (dict, list))]
+                [k for k, v in doc.items() if not isinstance(v, (dict, list)) and k not in ("seq", "t_us")]
             headers[ch.topic] = fields
             rows[ch.topic] = []
         dev = doc.get("t_us")

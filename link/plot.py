@@ -5,8 +5,12 @@
              t_from=2.0, t_to=8.0)
 
 A field is ``TOPIC.FIELD`` (``/twip/twip_state.x3``) or ``MESSAGE.FIELD`` (``twip_state.x3``).
-Time is the device's clock [s] (``t_us``); a channel without one (a firmware that prints no
-time stamp) is drawn against the host's receive time since the log began.
+Time is seconds since the log began on one axis for every channel: each sample at its
+device time mapped to host time (the log's ``publish_time``), so sessions cut by a device
+reset or a reconnect follow one another instead of restarting at 0 (a dotted line marks
+each reset); a channel without a device clock (a firmware that prints no time stamp) is
+drawn at its receive time, and its panel says so.  ``--from``/``--to`` count from the
+log's start too.
 """
 
 from __future__ import annotations
@@ -40,14 +44,16 @@ DERIVED_HELP = {"~e_x": "x_d − x", "~e_y": "y_d − y", "~e_theta": "θ_d − 
                 "~speed": "output shaft speed from count"}
 
 
-def check_plot_path(out: Path, flag: str = "--out") -> None:
+def check_plot_path(out: Path, flag: str = "--out", *, overwrite: bool = False) -> None:
     if out.suffix.lower() not in (".png", ".html"):
         raise UserError(f"{flag} {out}: a plot is written as .png or .html; name it FILE.png or FILE.html")
-    check_output_file(out, flag)
+    check_output_file(out, flag, overwrite=overwrite)
 
 
 def _load(path: Path) -> tuple[dict, dict, str | None]:
-    """{topic: {"t": [...], field: [...]}}, {topic: {field: unit}}, the robot."""
+    """{topic: {"t": [...], field: [...], "~clock": {...}}}, {topic: {field: unit}}, the robot;
+    t [s] since the log began."""
+    clocks: dict[str, dict] = {}
     series: dict[str, dict] = {}
     units: dict[str, dict] = {}
     robot = None
@@ -58,17 +64,29 @@ def _load(path: Path) -> tuple[dict, dict, str | None]:
                 robot = item.metadata.get("robot", robot)
             continue
         schema, ch, msg = item
+        first_ns = msg.log_time if first_ns is None else first_ns  # the raw bytes come first
         if ch.message_encoding != "json" or ch.topic == "/link/stats":
             continue
-        first_ns = msg.log_time if first_ns is None else first_ns
         doc = json.loads(msg.data)
         s = series.get(ch.topic)
         if s is None:
             s = series[ch.topic] = {"t": []}
             units[ch.topic] = _units(ch.topic, schema)
+            clocks[ch.topic] = {"device": False, "host": False, "resets": [], "last_us": None,
+                                "dev_s": []}
         t_us = doc.pop("t_us", None)
         doc.pop("seq", None)
-        s["t"].append(t_us / 1e6 if t_us is not None else (msg.log_time - first_ns) / 1e9)
+        c = clocks[ch.topic]
+        if t_us is not None:
+            c["device"] = True
+            if c["last_us"] is not None and t_us < c["last_us"]:  # the device restarted its clock
+                c["resets"].append(len(s["t"]))
+            c["last_us"] = t_us
+        else:
+            c["host"] = True
+        c["dev_s"].append(math.nan if t_us is None else t_us / 1e6)
+        stamp = msg.publish_time if t_us is not None else msg.log_time
+        s["t"].append((stamp - first_ns) / 1e9)
         n = len(s["t"])
         for k, v in doc.items():
             col = s.setdefault(k, [math.nan] * (n - 1))
@@ -76,6 +94,8 @@ def _load(path: Path) -> tuple[dict, dict, str | None]:
         for k, col in s.items():
             if len(col) < n:
                 col.append(math.nan)
+    for topic, c in clocks.items():
+        series[topic]["~clock"] = c
     return series, units, robot
 
 
@@ -102,8 +122,8 @@ def _resolve(spec: str, series: dict) -> tuple[str, str]:
             raise UserError(f"{spec}: no channel {topic} in the log; it has "
                             f"{', '.join(sorted(series)) or 'no JSON channel'}")
         topic = matches[0]
-    if field not in series[topic] and not field.startswith("~"):
-        fields = [k for k in series[topic] if k != "t"]
+    if (field not in series[topic] or field == "~clock") and field not in DERIVED_UNITS:
+        fields = [k for k in series[topic] if k not in ("t", "~clock")]
         raise UserError(f"{spec}: {topic} has no field {field}; it has {', '.join(fields)}")
     return topic, field
 
@@ -111,8 +131,10 @@ def _resolve(spec: str, series: dict) -> tuple[str, str]:
 def _derived(s: dict, field: str) -> list[float]:
     import numpy as np
 
-    if field == "~speed":
-        t, c = np.asarray(s["t"]), np.asarray(s["count"])
+    if field == "~speed":  # differentiated in device time where there is one (no mapping jitter)
+        dev = np.asarray(s["~clock"]["dev_s"])
+        t, c = (dev if np.isfinite(dev).all() and not s["~clock"]["resets"] else np.asarray(s["t"])), \
+            np.asarray(s["count"])
         return list(np.gradient(c, t) * 2 * np.pi / COUNTS_PER_REV) if len(t) > 1 else [math.nan] * len(t)
     base = field[3:]
     if base == "theta":
@@ -122,11 +144,12 @@ def _derived(s: dict, field: str) -> list[float]:
 
 
 def plot_log(path: Path, out: Path, fields: list[str] | None = None, *, t_from: float | None = None,
-             t_to: float | None = None) -> int:
+             t_to: float | None = None, overwrite: bool = False) -> int:
     """Draw ``fields`` (or the robot's key signals) of the log at ``path`` to ``out`` (.png or
-    .html); returns the number of panels."""
+    .html); returns the number of panels.  An existing ``out`` is replaced only with
+    ``overwrite``."""
     check_mcap(path)
-    check_plot_path(out)
+    check_plot_path(out, overwrite=overwrite)
     series, units, robot = _load(path)
     if not series:
         raise UserError(f"{path}: no JSON channel to plot")
@@ -143,7 +166,8 @@ def plot_log(path: Path, out: Path, fields: list[str] | None = None, *, t_from: 
             if topic in series:
                 panels.append((topic, fs))
         if not panels:  # a firmware that prints, or a robot we know no key signals of
-            chans = {t: [k for k in s if k != "t" and k not in TIME_KEYS] for t, s in series.items()
+            chans = {t: [k for k in s if k not in ("t", "~clock") and k not in TIME_KEYS]
+                     for t, s in series.items()
                      if not t.endswith(("/console", "/raw"))}
             chans = {t: fs for t, fs in chans.items() if fs}
             if len(chans) == 1:  # one channel: a panel per field (their scales differ)
@@ -154,12 +178,29 @@ def plot_log(path: Path, out: Path, fields: list[str] | None = None, *, t_from: 
         if not panels:
             raise UserError(f"{path}: none of the robot's key signals are in the log; name the "
                             "fields to draw, e.g. `twr plot LOG.mcap twip_state.x3`")
+    panels = _one_unit_each(panels, units)
     png = _draw(path, panels, series, units, t_from, t_to)
     if out.suffix.lower() == ".html":
         atomic_write(out, _html(path, panels, png).encode())
     else:
         atomic_write(out, png)
     return len(panels)
+
+
+def _unit(topic: str, field: str, units: dict) -> str:
+    return DERIVED_UNITS.get(field) or units[topic].get(field, "")
+
+
+def _one_unit_each(panels, units):
+    """A panel whose fields have several units is split, one panel per unit: each y axis
+    then carries one unit in its label."""
+    out = []
+    for topic, fs in panels:
+        by_unit: dict[str, list[str]] = {}
+        for f in fs:
+            by_unit.setdefault(_unit(topic, f, units), []).append(f)
+        out += [(topic, group) for group in by_unit.values()]
+    return out
 
 
 def _draw(path: Path, panels, series, units, t_from, t_to) -> bytes:
@@ -179,21 +220,32 @@ def _draw(path: Path, panels, series, units, t_from, t_to) -> bytes:
             keep &= t >= t_from
         if t_to is not None:
             keep &= t <= t_to
+        clock = s["~clock"]
+        breaks = clock["resets"]
         used = []
         for f in fs:
             y = np.asarray(_derived(s, f) if f.startswith("~") else s[f], float)
-            unit = DERIVED_UNITS.get(f) or units[topic].get(f, "")
+            unit = _unit(topic, f, units)
             label = (f"{f[1:]} ({DERIVED_HELP[f]})" if f.startswith("~") else f) + (f" [{unit}]" if unit else "")
-            ax.plot(t[keep], y[keep], lw=1.0, label=label)
+            # a NaN at each reset: no line is drawn from one session into the next
+            tt, yy = np.insert(t, breaks, np.nan), np.insert(y, breaks, np.nan)
+            kk = np.insert(keep, breaks, True)
+            ax.plot(tt[kk], yy[kk], lw=1.0, label=label)
             used.append(unit)
+        for i in breaks:
+            ax.axvline(t[i], color="0.4", lw=0.8, ls=":")
         distinct = list(dict.fromkeys(u for u in used if u and u != "-"))
         ax.set_ylabel(", ".join(distinct))
-        ax.set_title(topic, loc="left", fontsize=9)
+        note = ("" if not clock["host"] else
+                "  (no device clock: drawn at the host's receive time)" if not clock["device"] else
+                "  (partly at the host's receive time)")
+        resets = f"  ({len(breaks)} device reset{'s' if len(breaks) != 1 else ''}, dotted)" if breaks else ""
+        ax.set_title(topic + note + resets, loc="left", fontsize=9)
         ax.grid(True, alpha=0.3)
         ax.legend(loc="upper right", fontsize=8, ncol=min(len(fs), 4))
         if not keep.any():
             ax.text(0.5, 0.5, "no samples in this time range", transform=ax.transAxes, ha="center")
-    axes[-1, 0].set_xlabel("device time [s]")
+    axes[-1, 0].set_xlabel("time since the log began [s] (device clock, mapped to host time)")
     fig.suptitle(str(path.name), fontsize=10)
     fig.tight_layout()
     buf = io.BytesIO()
@@ -222,8 +274,10 @@ def register(sub) -> None:
                         "error; motor rig duty, current, speed)")
     p.add_argument("--out", type=Path, metavar="FILE.png|FILE.html",
                    help="where to draw (default: the log's name with .png)")
-    p.add_argument("--from", dest="t_from", type=float, metavar="S", help="from device time S [s]")
-    p.add_argument("--to", dest="t_to", type=float, metavar="S", help="to device time S [s]")
+    p.add_argument("--from", dest="t_from", type=float, metavar="S",
+                   help="from S seconds after the log began")
+    p.add_argument("--to", dest="t_to", type=float, metavar="S", help="to S seconds after the log began")
+    p.add_argument("--force", action="store_true", help="replace the plot file if it exists")
     p.set_defaults(func=cmd_plot)
 
 
@@ -234,6 +288,7 @@ def cmd_plot(args) -> int:
             raise UserError(f"{flag} {v}: give a time in seconds")
     if args.t_from is not None and args.t_to is not None and args.t_to <= args.t_from:
         raise UserError(f"--to {args.t_to:g} must be after --from {args.t_from:g}")
-    n = plot_log(args.log, out, args.fields or None, t_from=args.t_from, t_to=args.t_to)
+    n = plot_log(args.log, out, args.fields or None, t_from=args.t_from, t_to=args.t_to,
+                 overwrite=args.force)
     print(f"twr plot: {n} panels written to {out}")
     return 0

@@ -31,6 +31,24 @@ def register(sub) -> None:
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
     p.set_defaults(func=cmd_info)
 
+    p = sub.add_parser("send",
+                       description="Send one PC -> device message of the catalog, fields as "
+                                   "name=value, and print the device's ack (a ping: its pong). "
+                                   "Exit 0 when the device answers ok, 1 when it refuses.")
+    p.add_argument("port", help="port string (see `twr log --help`)")
+    p.add_argument("message", metavar="MESSAGE",
+                   help="set_mode, set_duty, set_stream_rate, set_calibration, set_gains or ping")
+    p.add_argument("fields", nargs="*", metavar="FIELD=VALUE",
+                   help="every field of the message, e.g. mode=run; set_stream_rate takes "
+                        "msg_id=imu_raw (a name or a number)")
+    p.add_argument("--rest-zero", action="store_true",
+                   help="fields left out are 0 (set_gains for one controller)")
+    p.add_argument("--baud", type=int, default=115200, help="serial baud rate [bit/s] (default 115200)")
+    p.add_argument("--timeout", type=float, default=1.0, metavar="S",
+                   help="how long to wait for the ack (default 1 s)")
+    p.add_argument("--json", action="store_true", help="the ack as one JSON object on stdout")
+    p.set_defaults(func=cmd_send)
+
     p = sub.add_parser("ports",
                        description="List serial ports (pyserial), marking Bluetooth ones "
                                    "(BlueZ rfcomm, Windows BTHENUM, macOS Bluetooth).")
@@ -87,6 +105,36 @@ def cmd_info(args) -> int:
         t.add_row(k, f"{v:.1f}")
     console.print(t)
     return 0
+
+
+# ---------------------------------------------------------------- send
+
+def cmd_send(args) -> int:
+    from .assign import parse_assignments
+
+    if not (args.timeout > 0 and math.isfinite(args.timeout)):
+        raise UserError(f"--timeout {args.timeout:g}: give a positive number of seconds")
+    fields = parse_assignments(args.message, args.fields, rest_zero=args.rest_zero)
+    with Session(args.port, baud=args.baud, reconnect=False) as s:
+        hello = s.open()
+        if args.message == "ping":
+            nonce = fields["nonce"]
+            answer = s.ping(nonce, timeout=args.timeout)
+            out = {"message": "pong", **answer, "rtt_ms": s.rtt_ms}
+            ok = True
+        else:
+            ack = s.command(args.message, fields, timeout=args.timeout)
+            out = {"message": "ack", **ack}
+            ok = ack["status"] == "ok"
+    if args.json:
+        print(json.dumps({"port": args.port, "robot": hello["robot"], "sent": args.message,
+                          "fields": fields, **out}))
+    elif args.message == "ping":
+        print(f"pong from the {hello['robot']} on {args.port}: nonce {out['nonce']}, round trip "
+              f"{out['rtt_ms']:.1f} ms")
+    else:
+        print(f"{args.message} → the {hello['robot']} on {args.port}: {out['status']}")
+    return 0 if ok else 1
 
 
 # ---------------------------------------------------------------- ports

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from typing import Callable
 
 from twr.errors import UserError
 
@@ -24,8 +25,9 @@ from .clock import DeviceClock
 from .decoder import Decoder
 from .frame import Message, encode
 from .prints import PRINT_DIALECTS, PrintParser, Sample, detect
-from .transport import Disconnected, Transport, open_transport
+from .transport import Disconnected, Transport, has_baud, open_transport
 
+PRINT_NAMES = {"plotter": "Arduino Serial Plotter", "teleplot": "Teleplot", "jsonl": "JSON lines"}
 HEARTBEAT_S = 0.2   # well inside the device's 500 ms watchdog
 HELLO_TIMEOUT_S = 3.0
 HELLO_RETRY_S = 0.5
@@ -46,10 +48,16 @@ class Chunk:
     device_us: list[int] = field(default_factory=list)  # unwrapped device time per message
 
 
+class NoAnswer(UserError):
+    """Not a byte came from the port: the device is off (or not switched on yet)."""
+
+
 class PrintsDetected(Exception):
-    """``open()`` with ``dialect="auto"`` found a firmware that prints text (Serial Plotter,
-    Teleplot, JSON lines) instead of speaking twr: carry on with a :class:`PrintSession`
-    on the same ``transport``, fed ``data`` first."""
+    """``open()`` with ``dialect="auto"`` and ``prints_ok`` found a firmware that prints text
+    (Serial Plotter, Teleplot, JSON lines) instead of speaking twr: carry on with a
+    :class:`PrintSession` on the same ``transport``, fed ``data`` first.  Without
+    ``prints_ok`` (a command that must talk to a twr firmware) the same finding is a
+    one-line UserError."""
 
     def __init__(self, dialect: str, transport: Transport, data: bytes) -> None:
         super().__init__(dialect)
@@ -119,8 +127,10 @@ class _Reconnecting:
 class Session(_Reconnecting):
     def __init__(self, port: str, baud: int = 115200, dialect: str = "auto", *,
                  reconnect: bool = True, heartbeat_s: float = HEARTBEAT_S,
-                 hello_timeout_s: float = HELLO_TIMEOUT_S, opener=open_transport) -> None:
+                 hello_timeout_s: float = HELLO_TIMEOUT_S, opener=open_transport,
+                 prints_ok: bool = False) -> None:
         self.port, self.baud, self.dialect = port, baud, dialect
+        self.prints_ok = prints_ok  # the caller can carry on with a PrintSession
         self.reconnect = reconnect
         self.heartbeat_s = heartbeat_s
         self.hello_timeout_s = hello_timeout_s
@@ -146,14 +156,20 @@ class Session(_Reconnecting):
         self.pings_sent = 0
         self.pongs_received = 0
         self.device_state: str | None = None  # from the last heartbeat
+        self.latest: dict[str, dict] = {}  # message -> the fields it last carried (live tables)
         self._handshake_bytes = bytearray()  # what came before hello, to explain a failure
         self._lines_checked = 0  # newlines in it when prints.detect last looked
         self._retry = 0
         self._retry_at = 0.0
 
     # ------------------------------------------------------------ lifecycle
-    def open(self) -> dict:
-        """Open the port and wait for ``hello``; returns its fields.  Raises UserError."""
+    def open(self, *, wait_s: float = 0.0, stop: Callable[[], str | None] | None = None,
+             on_wait: Callable[[str], None] | None = None) -> dict:
+        """Open the port and wait for ``hello``; returns its fields.  Raises UserError
+        (:class:`NoAnswer` when nothing valid came at all).  A device still silent after
+        ``hello_timeout_s`` is waited for up to ``wait_s`` in all (a robot switched on after
+        the logger), ``on_wait`` told once why; ``stop()``, asked each 50 ms, ends the wait
+        when it returns a reason."""
         self.transport = self._opener(self.port, self.baud)
         self._cmd_dialect = None
         start = time.monotonic()
@@ -162,14 +178,24 @@ class Session(_Reconnecting):
         ask = 0.0
         while self.hello is None:
             now = time.monotonic()
-            if now >= deadline:
+            why = stop() if stop is not None else None
+            if why:
                 self.close()
-                raise UserError(self._no_hello_message())
-            if now >= ask and (self.decoder.dialect or self.dialect != "auto" or now >= listen_until):
-                self._send_ping(nonce=0)
-                ask = now + HELLO_RETRY_S
+                raise NoAnswer(f"stopped ({why}) before {self.port} answered; nothing was logged")
+            if now >= deadline:
+                silent = self.decoder.stats["bytes"] == 0  # not a byte: off, or not yet on
+                if silent and now - start < wait_s:
+                    if on_wait is not None and deadline == start + self.hello_timeout_s:
+                        on_wait(self._no_hello_message(now - start))
+                    deadline = min(start + wait_s, now + HELLO_RETRY_S)
+                else:
+                    self.close()
+                    raise (NoAnswer if silent else UserError)(self._no_hello_message(now - start))
             try:
-                chunk = self._read(min(0.05, deadline - now))
+                if now >= ask and (self.decoder.dialect or self.dialect != "auto" or now >= listen_until):
+                    self._send_ping(nonce=0)
+                    ask = now + HELLO_RETRY_S
+                chunk = self._read(max(0.0, min(0.05, deadline - now)))
             except Disconnected as e:
                 self.close()
                 raise UserError(f"{self.port} went away during the handshake ({e}); "
@@ -189,11 +215,17 @@ class Session(_Reconnecting):
         self._lines_checked = lines
         data = bytes(self._handshake_bytes)
         found = detect(data)
+        if found and not self.prints_ok:
+            self.close()
+            raise UserError(f"{self.port}: this firmware prints {found} lines ({PRINT_NAMES[found]}), "
+                            "not twr frames; `twr log` records it, but this command needs a firmware "
+                            "that speaks twr")
         if found:
             transport, self.transport = self.transport, None
             raise PrintsDetected(found, transport, data)
 
-    def _no_hello_message(self) -> str:
+    def _no_hello_message(self, waited_s: float | None = None) -> str:
+        waited = self.hello_timeout_s if waited_s is None else round(waited_s, 1)
         s = self.decoder.stats
         if s["frames"] == 0 and self.dialect in ("binary", "text"):
             other = "text" if self.dialect == "binary" else "binary"
@@ -202,10 +234,18 @@ class Session(_Reconnecting):
                         f"drop --dialect (auto detects it) or pass --dialect {other}")
         if s["frames"] == 0:
             junk = f" ({s['bytes']} bytes of garbage)" if s["bytes"] else " (nothing received)"
-            return (f"no valid frames in {self.hello_timeout_s:g} s on {self.port} at {self.baud} "
-                    f"baud{junk}: check the baud rate (--baud) and that the device is on")
-        return (f"{self.port}: {s['frames']} frames but no hello in {self.hello_timeout_s:g} s; "
+            return (f"no valid frames in {waited:g} s on {self.port}{self._at_baud()}{junk}: "
+                    f"{self._check_hint()}")
+        return (f"{self.port}: {s['frames']} frames but no hello in {waited:g} s; "
                 "the device does not answer ping, is it a twr firmware?")
+
+    def _at_baud(self) -> str:
+        return f" at {self.baud} baud" if has_baud(self.port) else ""
+
+    def _check_hint(self) -> str:
+        if has_baud(self.port):
+            return "check the baud rate (--baud) and that the device is on"
+        return "check that the device is on and connected"
 
     def close(self) -> None:
         if self.transport is not None:
@@ -234,7 +274,9 @@ class Session(_Reconnecting):
         if msgs:
             self.last_frame_ns = now
         clock = self.clock
+        latest = self.latest
         for m in msgs:
+            latest[m.name] = m.fields
             if m.name == "hello":
                 self._on_hello(m)
             elif m.name == "heartbeat":
@@ -336,6 +378,8 @@ class Session(_Reconnecting):
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
             chunk = self._read_guarded(0.02)
+            if self.transport is None:
+                raise UserError(f"{self.port} went away while waiting for the ack of {name}")
             if chunk is None:
                 continue
             self._backlog.append(chunk)
@@ -343,6 +387,27 @@ class Session(_Reconnecting):
                 if m.name == "ack" and m.fields["cmd_id"] == want and m.fields["cmd_seq"] == seq:
                     return dict(m.fields)
         raise UserError(f"{self.port}: no ack for {name} within {timeout:g} s")
+
+    def ping(self, nonce: int, timeout: float = 1.0) -> dict:
+        """Send a ``ping`` with ``nonce`` and wait for its ``pong``; returns the pong's
+        fields (``rtt_ms`` is then that round trip)."""
+        try:
+            self._send_ping(nonce)
+        except Disconnected as e:
+            self._lost_port(str(e))
+            raise UserError(f"{self.port} went away while sending ping") from None
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            chunk = self._read_guarded(0.02)
+            if self.transport is None:
+                raise UserError(f"{self.port} went away while waiting for the pong")
+            if chunk is None:
+                continue
+            self._backlog.append(chunk)
+            for m in chunk.messages:
+                if m.name == "pong" and m.fields["nonce"] == nonce:
+                    return dict(m.fields)
+        raise UserError(f"{self.port}: no pong for nonce {nonce} within {timeout:g} s")
 
     def _read_guarded(self, timeout: float) -> Chunk | None:
         if self.transport is None:
@@ -409,6 +474,7 @@ class PrintSession(_Reconnecting):
         self.ended: str | None = None
         self.last_frame_ns: int | None = None
         self.device_state = None
+        self.latest: dict[str, dict] = {}
         self._backlog: list[PrintChunk] = []
         self._retry = 0
         self._retry_at = 0.0
@@ -426,9 +492,10 @@ class PrintSession(_Reconnecting):
             if now >= deadline:
                 self.close()
                 got = self.parser.stats.bytes
-                raise UserError(f"no {self.dialect} lines in {self.timeout_s:g} s on {self.port} at "
-                                f"{self.baud} baud ({got} bytes): check the baud rate (--baud), "
-                                "the --dialect and that the firmware prints")
+                baud = f" at {self.baud} baud" if has_baud(self.port) else ""
+                hint = "the baud rate (--baud), " if has_baud(self.port) else ""
+                raise NoAnswer(f"no {self.dialect} lines in {self.timeout_s:g} s on {self.port}{baud} "
+                               f"({got} bytes): check {hint}the --dialect and that the firmware prints")
             try:
                 raw = self.transport.read(min(0.05, deadline - now))
             except Disconnected as e:
@@ -444,6 +511,8 @@ class PrintSession(_Reconnecting):
         chunk = PrintChunk(raw, now, items)
         for it in items:
             dev = None
+            if isinstance(it, Sample):
+                self.latest[it.channel] = it.fields
             if isinstance(it, Sample) and it.device_us is not None:
                 dev = self.clock.unwrap(max(0, it.device_us))
                 self.clock.arrival(dev, now)

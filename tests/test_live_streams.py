@@ -298,7 +298,7 @@ def test_plot_draws_the_key_signals_of_each_robot_and_named_fields(tmp_path):
     for args, words in ((["twip_state.nope"], "has no field nope"), (["zzz.x"], "no channel zzz"),
                         (["--out", tmp_path / "p.pdf"], ".png or .html"),
                         (["--from", "2", "--to", "1"], "must be after")):
-        r = run_twr("plot", tmp_path / "twip.mcap", *args)
+        r = run_twr("plot", tmp_path / "twip.mcap", *args, "--force")  # twip.png exists
         assert r.returncode == 2 and words in r.stderr and r.stderr.count("\n") == 1, r.stderr
 
 

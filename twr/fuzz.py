@@ -301,6 +301,8 @@ def main(argv: list[str] | None = None) -> int:
                 print("python -m twr.fuzz: atheris is not installed; pip install atheris, or "
                       "--engine random", file=sys.stderr)
                 return 2
+            print("python -m twr.fuzz: atheris is not installed: falling back to random mutations "
+                  "of the seeds (no coverage guidance; pip install atheris for it)", file=sys.stderr)
         else:
             return run_atheris_child(args.target, args.seconds, args.corpus)
     try:
