@@ -80,24 +80,14 @@ def register(sub) -> None:
     c.add_argument("calib", type=Path, metavar="CALIB.json", help="a model from `twr calibrate imu|live`")
     c.add_argument("port", help="port string, e.g. /dev/rfcomm0 or sim:twip")
     c.add_argument("--baud", type=int, default=115200, help="serial baud rate [bit/s] (default 115200)")
-    c.add_argument("--accel-fs", type=int, choices=(2, 4, 8, 16),
-                   help="accelerometer full scale ±G g, if not recorded in the calibration")
-    c.add_argument("--gyro-fs", type=int, choices=(250, 500, 1000, 2000),
-                   help="gyroscope full scale ±DPS °/s, if not recorded in the calibration")
-    c.add_argument("--filter-hz", type=float, default=20.0, help="biquad cut-off (default 20 Hz)")
-    c.add_argument("--sample-rate", type=float, default=1000.0, help="firmware IMU rate (default 1000 Hz)")
+    _firmware_options(c)
     c.set_defaults(func=cmd_upload)
 
     c = cs.add_parser("export", help="write a calibration as a C header for the firmware")
     c.add_argument("calib", type=Path, metavar="CALIB.json", help="a model from `twr calibrate imu`")
     c.add_argument("--c-header", type=Path, required=True, metavar="FILE.h",
                    help="the C header to write (model in counts, biquad coefficients)")
-    c.add_argument("--accel-fs", type=int, choices=(2, 4, 8, 16),
-                   help="accelerometer full scale ±G g, if not recorded in the calibration")
-    c.add_argument("--gyro-fs", type=int, choices=(250, 500, 1000, 2000),
-                   help="gyroscope full scale ±DPS °/s, if not recorded in the calibration")
-    c.add_argument("--filter-hz", type=float, default=20.0, help="biquad cut-off (default 20 Hz)")
-    c.add_argument("--sample-rate", type=float, default=1000.0, help="firmware IMU rate (default 1000 Hz)")
+    _firmware_options(c)
     _force(c, "FILE.h")
     c.set_defaults(func=cmd_export)
 
@@ -116,6 +106,16 @@ def register(sub) -> None:
     inputs.add_unit_options(f)
     _force(f, "ATTITUDE.csv")
     f.set_defaults(func=cmd_fuse)
+
+
+def _firmware_options(p) -> None:
+    """How a calibration becomes the firmware's model: full-scale ranges and the biquad."""
+    p.add_argument("--accel-fs", type=int, choices=(2, 4, 8, 16),
+                   help="accelerometer full scale ±G g, if not recorded in the calibration")
+    p.add_argument("--gyro-fs", type=int, choices=(250, 500, 1000, 2000),
+                   help="gyroscope full scale ±DPS °/s, if not recorded in the calibration")
+    p.add_argument("--filter-hz", type=float, default=20.0, help="biquad cut-off (default 20 Hz)")
+    p.add_argument("--sample-rate", type=float, default=1000.0, help="firmware IMU rate (default 1000 Hz)")
 
 
 def _force(p, what: str) -> None:

@@ -197,7 +197,6 @@ def decode_batch(buffer: bytes) -> BatchResult:
         pos = np.sort(idx)
         for part in np.split(cols["seq"], np.searchsorted(pos, reboots, side="left")):
             gaps.reboot()
-            for seq in part.tolist():
-                gaps.seen(name, seq)
+            gaps.run(name, part)
     stats.update(gaps.stats())
     return BatchResult(columns, stats)

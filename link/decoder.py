@@ -156,6 +156,28 @@ class SeqGaps:
                 self.lost_by_message[name] = self.lost_by_message.get(name, 0) + d - 1
         self._last[name] = seq
 
+    def run(self, name: str, seqs) -> None:
+        """:meth:`seen` for each of ``seqs`` (a numpy array, in arrival order).  Where every
+        step is forward (no duplicate, no late frame) the sequential rule adds up to the sum
+        of the steps' gaps, so that case is counted in numpy; any other falls back to
+        :meth:`seen` one by one."""
+        import numpy as np
+
+        if not len(seqs):
+            return
+        s = np.asarray(seqs, np.int64)
+        last = self._last.get(name)
+        d = np.diff(s if last is None else np.concatenate([[last], s])) & 0xFFFF
+        if np.all((d >= 1) & (d < 0x8000)):
+            lost = int((d - 1).sum())
+            if lost:
+                self.lost += lost
+                self.lost_by_message[name] = self.lost_by_message.get(name, 0) + lost
+            self._last[name] = int(s[-1])
+            return
+        for seq in s.tolist():
+            self.seen(name, seq)
+
     def stats(self) -> dict:
         return {"lost": self.lost, "duplicates": self.duplicates, "reorders": self.reorders,
                 "lost_by_message": {k: v for k, v in self.lost_by_message.items() if v}}

@@ -375,18 +375,9 @@ class Session(_Reconnecting):
         arrive meanwhile are kept for the next ``poll``."""
         seq = self.send(name, fields)
         want = CATALOG[name].msg_id
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            chunk = self._read_guarded(0.02)
-            if self.transport is None:
-                raise UserError(f"{self.port} went away while waiting for the ack of {name}")
-            if chunk is None:
-                continue
-            self._backlog.append(chunk)
-            for m in chunk.messages:
-                if m.name == "ack" and m.fields["cmd_id"] == want and m.fields["cmd_seq"] == seq:
-                    return dict(m.fields)
-        raise UserError(f"{self.port}: no ack for {name} within {timeout:g} s")
+        return self._await(lambda m: m.name == "ack" and m.fields["cmd_id"] == want
+                           and m.fields["cmd_seq"] == seq, timeout, f"the ack of {name}",
+                           f"no ack for {name}")
 
     def ping(self, nonce: int, timeout: float = 1.0) -> dict:
         """Send a ``ping`` with ``nonce`` and wait for its ``pong``; returns the pong's
@@ -396,18 +387,24 @@ class Session(_Reconnecting):
         except Disconnected as e:
             self._lost_port(str(e))
             raise UserError(f"{self.port} went away while sending ping") from None
+        return self._await(lambda m: m.name == "pong" and m.fields["nonce"] == nonce, timeout,
+                           "the pong", f"no pong for nonce {nonce}")
+
+    def _await(self, wanted: Callable[[Message], bool], timeout: float, what: str, missing: str) -> dict:
+        """The fields of the first message ``wanted`` accepts within ``timeout`` (the others
+        kept for ``poll``); one line when the port goes away or nothing comes."""
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
             chunk = self._read_guarded(0.02)
             if self.transport is None:
-                raise UserError(f"{self.port} went away while waiting for the pong")
+                raise UserError(f"{self.port} went away while waiting for {what}")
             if chunk is None:
                 continue
             self._backlog.append(chunk)
             for m in chunk.messages:
-                if m.name == "pong" and m.fields["nonce"] == nonce:
+                if wanted(m):
                     return dict(m.fields)
-        raise UserError(f"{self.port}: no pong for nonce {nonce} within {timeout:g} s")
+        raise UserError(f"{self.port}: {missing} within {timeout:g} s")
 
     def _read_guarded(self, timeout: float) -> Chunk | None:
         if self.transport is None:

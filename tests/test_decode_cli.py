@@ -75,6 +75,9 @@ def test_decode_truncated_tail_warns_but_keeps_what_decoded(twr, tmp_path):
 
 def test_demo_round_trips_and_logs_a_virtual_twip(twr, tmp_path):
     out = tmp_path / "demo.mcap"
+    out.write_bytes(b"an earlier demo's log")  # a second run replaces the demo's own outputs
+    (tmp_path / "demo-motor").mkdir()
+    (tmp_path / "demo-motor" / "params.json").write_text("{}")
     r = twr("demo", "--out", out, "--log-seconds", "3")
     assert r.returncode == 0, r.stderr
     assert "identical to what was sent" in r.stdout and "MISMATCH" not in r.stdout

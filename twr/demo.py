@@ -77,7 +77,7 @@ def _demo_identification(console: Console, out: Path) -> bool:
     from .identify import run_experiment
 
     console.print(f"identifying the virtual motor rig (quick protocol) into {out}/ …", highlight=False)
-    run_experiment("sim:motor-rig?fast=1&seed=1", out, protocol_name="quick")
+    run_experiment("sim:motor-rig?fast=1&seed=1", out, protocol_name="quick", force=True)  # its own folder
     params = json.loads((out / "params.json").read_text())
     ok = abs(params["J_M"]["value"] / 1.032e-3 - 1) < 0.03 and abs(params["B_M"]["value"] / 5.85e-4 - 1) < 0.15
     console.print(f"the rig's true J_M 1.032e-3 kg·m², B_M 5.85e-4 N·m·s/rad: "
