@@ -6,9 +6,10 @@
   (5.29) in the form (5.41), and an LQR on the same model beside it; both simulated on the
   nonlinear model (5.1) driven through the identified motor from 0.4363 rad.
 * :func:`design_wheel_pid` — the differential-drive robot's wheel-speed PID (the Due's
-  units: 8-bit PWM counts per rad/s) by pole placement on the identified motor's
-  first-order speed model, with the feedforward k_s, k_v; the closed-loop step simulated
-  with the duty's saturation.
+  units: 12-bit PWM counts per rad/s) by pole placement on the first-order speed model the
+  motor's parameters give (k_s, k_v, k_a; the feedforward block of params.json only
+  cross-checks them); the closed-loop step simulated with the duty's saturation, and
+  whether it settles said.
 
 Torques are the two wheels' total [N·m]; the motor parameters refer to the output shaft.
 """

@@ -83,7 +83,7 @@ def fit_feedforward(rec: Recording, pts: SteadyPoints, stages: list[int], supply
     # ---- dynamic: k_a per acceleration stage from the encoder angle
     n = int(round(ACCEL_WINDOW_S / rec.dt))
     ka_guess = 0.07 * kv  # τ ≈ 70 ms: a small geared DC motor
-    per_stage, measured, predicted, rms = [], [], [], []
+    per_stage, measured, predicted, rms, step_v = [], [], [], [], []
     for k in stages:
         sl = slice(k - 1, k + n)
         t, th = rec.t[sl], rec.angle[sl] - rec.angle[k - 1]
@@ -102,6 +102,7 @@ def fit_feedforward(rec: Recording, pts: SteadyPoints, stages: list[int], supply
         per_stage.append(ka)
         t_step = t[0] + sol.x[1] * (t[1] - t[0])
         model = _stage_angle(t, t_step, v, ks, kv, ka, kc)
+        step_v.append(v)
         measured.append(central_difference(th, t))
         predicted.append(central_difference(model, t))
         rms.append(float(np.sqrt(np.mean(sol.fun ** 2))))
@@ -130,7 +131,7 @@ def fit_feedforward(rec: Recording, pts: SteadyPoints, stages: list[int], supply
         "dynamic": {"r2": dyn_r2, "rmse_rad_s": float(np.sqrt(np.mean((m - p) ** 2))),
                     "stages": len(per_stage), "angle_rms_counts": float(np.mean(rms)),
                     "k_a_per_stage": per_stage},
-        "evidence": {"measured": measured, "predicted": predicted, "dt": rec.dt},
+        "evidence": {"measured": measured, "predicted": predicted, "dt": rec.dt, "step_v": step_v},
     }
     if quadratic:
         out["k_c"] = entry(kc, float(math.sqrt(cov[2, 2])), "V·s²/rad²")

@@ -124,10 +124,16 @@ def write(folder: Path, rec: Recording, res: Identification, sheet: Datasheet) -
     if "evidence" in ff:
         fig, ax = plt.subplots(figsize=(7, 4))
         dt = ff["evidence"]["dt"]
+        steps = ff["evidence"].get("step_v")
+        labelled: dict = {}
         for i, (m, p) in enumerate(zip(ff["evidence"]["measured"][:6], ff["evidence"]["predicted"][:6])):
             t = (np.arange(len(m)) - 1) * dt
-            ax.plot(t, m, ".", ms=3, color=f"C{i}")
-            ax.plot(t, p, "-", lw=1.0, color=f"C{i}")
+            name = f"stage {i + 1}" if not steps else f"step to {steps[i]:+.2f} V"
+            labelled.setdefault(name, f"C{len(labelled)}")  # one colour per step size
+            ax.plot(t, m, ".", ms=3, color=labelled[name])
+            ax.plot(t, p, "-", lw=1.0, color=labelled[name],
+                    label=name if i == _first(steps, i) else None)
+        ax.legend(fontsize=8, title="dots measured, lines predicted", title_fontsize=8)
         ax.set_xlabel("time from the step [s]")
         ax.set_ylabel("ω, output shaft [rad/s]")
         ax.set_title(f"Feedforward model: measured (dots) and predicted speed, r² {ff['dynamic']['r2']:.4f}")
@@ -144,6 +150,11 @@ def write(folder: Path, rec: Recording, res: Identification, sheet: Datasheet) -
     atomic_write(folder / "report.html", html_page(md, folder, list(figs)).encode())
     atomic_write(folder / "params.json", json.dumps(params_json(res), indent=1, default=json_default).encode())
     return files + [folder / "report.md", folder / "report.html", folder / "params.json"]
+
+
+def _first(steps, i: int) -> int:
+    """The index of the first stage with the same step as stage ``i`` (one legend entry each)."""
+    return i if not steps else next(k for k in range(i + 1) if steps[k] == steps[i])
 
 
 def validation(rec: Recording, res: Identification) -> dict | None:

@@ -1,4 +1,5 @@
-"""``twr decode`` and ``twr demo``."""
+"""``twr decode``, the message table the live log and the decoder print, and example fields
+for every message (the demo, the fuzz targets and the tests use them)."""
 
 from __future__ import annotations
 

@@ -122,6 +122,10 @@ def test_plot_after_a_device_reset_draws_the_sessions_one_after_the_other(tmp_pa
     assert s["~clock"]["resets"] and t.max() > 2.2 and t.min() < 0.5
     r = run_twr("plot", tmp_path / "r.mcap", "twip_state.x3", "--from", "2", "--out", tmp_path / "p.png")
     assert r.returncode == 0, r.stderr  # --from counts from the log's start: after the reset
+    # one unit per y axis: rad and rad/s of one message are two panels
+    r = run_twr("plot", tmp_path / "r.mcap", "twip_state.x3", "twip_state.x4", "twip_state.x1",
+                "--out", tmp_path / "q.png")
+    assert r.returncode == 0 and "2 panels" in r.stdout, r.stdout + r.stderr
 
 
 def test_small_mistakes_get_one_line_that_says_what_to_do(tmp_path):

@@ -252,3 +252,63 @@ def test_a_new_pose_after_a_repeated_one_is_called_new():
             if e:
                 events.append(e.new)
     assert events == [True, False, True, True]
+
+
+@RIG
+def test_the_report_validates_with_the_supply_the_identification_found():
+    from dataclasses import replace
+
+    from twr.identify.report import validation
+
+    res, _ = identified(0)
+    from motor_sessions import record
+
+    rec, _ = record(0)
+    rec = replace(rec, voltage=None)  # duty only: the simulation needs the supply
+    assert res.methods["drive"]["supply_v"] == pytest.approx(12.0, rel=0.01)
+    good = validation(rec, res)["rms_counts"]
+    res24 = replace(res, methods={**res.methods, "drive": {**res.methods["drive"], "supply_v": 24.0}})
+    assert validation(rec, res24)["rms_counts"] > 10 * good  # it reads the supply, not a literal 12 V
+
+
+def test_calibrate_live_waits_out_the_check_and_names_what_never_came():
+    from twr.calibrate.live import _upload_and_verify
+    from twr.calibrate.model import ImuCalibration, TriadCalibration
+    from twr.link.frame import Message
+    from twr.link.session import Chunk
+
+    from twr.errors import UserError
+
+    class Device:
+        """Acks the upload, then streams attitude and heartbeats but never imu_raw."""
+
+        ended, clock = None, type("C", (), {"to_host_ns": staticmethod(lambda us: us * 1000)})()
+
+        def __init__(self):
+            self.t_us = 0
+
+        def command(self, name, fields, timeout=1.0):
+            return {"status": "ok"}
+
+        def poll(self, timeout):
+            self.t_us += 50_000
+            first = self.t_us == 50_000
+            msgs = [Message("heartbeat", 0, self.t_us, {"uptime_s": 0, "state": "running", "watchdog_ms": 500})]
+            if not first:  # the first chunk after the upload holds no sample at all
+                msgs.append(Message("attitude", 0, self.t_us, {"qw": 1, "qx": 0, "qy": 0, "qz": 0,
+                                                               "roll": 0, "pitch": 0, "yaw": 0}))
+            return Chunk(b"", 0, msgs, [self.t_us] * len(msgs))
+
+    class Log:
+        def chunk(self, chunk, to_host_ns):
+            pass
+
+        def tick(self, now_ns):
+            pass
+
+    cal = ImuCalibration(TriadCalibration.identity(3, "m/s^2"), TriadCalibration.identity(6, "rad/s"),
+                         "multipos", 9.80665, source={"accel_fs_g": 2, "gyro_fs_dps": 2000})
+    dev = Device()
+    with pytest.raises(UserError, match="sent no imu_raw in the last second"):
+        _upload_and_verify(dev, Log(), "fake:", cal, 30.0, lambda s: None)
+    assert dev.t_us >= 4_000_000  # it watched the whole check, not one chunk

@@ -226,3 +226,12 @@ def test_a_log_writer_that_fails_to_start_closes_its_file(tmp_path, monkeypatch)
     with pytest.raises(OSError, match="disk full"):
         McapLog(tmp_path / "x.mcap", "twip", {})
     assert opened and all(f.closed for f in opened)
+
+
+def test_a_virtual_device_whose_capture_cannot_open_leaves_ctrl_c_working(tmp_path):
+    from twr.sim_devices.ports import make_link, serve
+
+    before = signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)
+    with pytest.raises(OSError):
+        serve(make_link("twip", {}), None, fast=True, duration=0.1, capture=tmp_path / "no" / "x.bin")
+    assert (signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)) == before
