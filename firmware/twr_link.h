@@ -995,7 +995,7 @@ static inline int twr_text_set_calibration(char *out, size_t cap, uint16_t seq, 
     return twr_text_finish(out, cap, n);
 }
 
-/* ---- set_gains (0x45, pc->device): Controller gains (thesis Tables 4.2 and 5.x). */
+/* ---- set_gains (0x45, pc->device): Controller gains (thesis Table 4.1, Section 5.5). */
 #define TWR_ID_SET_GAINS 0x45
 #define TWR_SIZE_SET_GAINS 51  /* unstuffed frame bytes */
 #define TWR_SCHEMA_SET_GAINS 0x67

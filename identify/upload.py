@@ -15,6 +15,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from twr.errors import UserError
+from twr.link.catalog import law_of_gains
 from twr.link.logger import poll_logged
 from twr.link.mcaplog import McapLog
 from twr.link.session import Session
@@ -23,7 +24,6 @@ BALANCE_RAD = 0.05
 BALANCE_FROM_S = 3.0
 TRACK_M = 0.02
 TRACK_FROM_S = 8.0
-ROBOT_OF = {"twip_smc": "twip", "twmr_smc": "twmr", "pid": "twmr"}
 
 
 @dataclass(frozen=True)
@@ -75,7 +75,8 @@ def upload_and_run(port: str, gains: dict, log_path: Path, seconds: float | None
     """Send ``gains`` (the ``set_gains`` fields), let the robot run ``seconds`` of device
     time (default: 5 s for the pendulum, 12 s for the tracking robot) logged to
     ``log_path``, and judge the run."""
-    want = ROBOT_OF.get(gains.get("controller"))
+    law = law_of_gains(gains.get("controller"))
+    want = law.robot if law is not None else None
     if want is None:
         raise UserError(f"gains for {gains.get('controller')!r}: no robot runs that controller")
     seconds = seconds if seconds is not None else (5.0 if want == "twip" else 12.0)

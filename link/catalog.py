@@ -148,8 +148,41 @@ BOARDS = ("arduino-due", "stm32f407", "pc")
 # "fallen": a pendulum past FALLEN_RAD; its firmware stops driving until set_mode run
 STATES = ("idle", "running", "calibrating", "fault", "watchdog", "fallen")
 MODES = ("idle", "run", "calibrate", "motor_test")
-CONTROLLERS = ("twmr_smc", "twip_smc", "pid")
-CONTROL_LAWS = ("smc", "sofc", "pid")  # what set_mode's controller field selects
+
+
+@dataclass(frozen=True)
+class Law:
+    """One control law a robot runs: what ``set_mode``'s ``controller`` calls it (``law``),
+    what ``set_gains``' ``controller`` calls its gains (``gains``; None: not settable yet)
+    and the ``set_gains`` fields it reads."""
+
+    law: str
+    robot: str
+    gains: str | None
+    fields: tuple[str, ...]
+    thesis: str
+
+
+# The one table of which robot runs which law with which gains.  Its order fixes the two
+# enums below (their labels' order is their wire encoding): never reorder, only append.
+LAWS = (
+    Law("smc", "twmr", "twmr_smc", ("k1", "k2", "rho", "delta"), "tracking SMC (4.41), Table 4.1"),
+    Law("smc", "twip", "twip_smc", ("delta1", "delta2", "delta3", "rho"), "balancing SMC (5.41), Section 5.5"),
+    Law("sofc", "twip", None, (), "static output feedback SMC (6.49), Section 6.3"),
+    Law("pid", "twmr", "pid", ("kp", "ki", "kd"), "the PID baseline of Section 4.5"),
+)
+CONTROLLERS = tuple(dict.fromkeys(w.gains for w in LAWS if w.gains))  # set_gains' controller
+CONTROL_LAWS = tuple(dict.fromkeys(w.law for w in LAWS))  # what set_mode's controller selects
+
+
+def laws_of(robot: str) -> tuple[str, ...]:
+    """The ``set_mode`` controller values ``robot`` runs (the first is its default)."""
+    return tuple(w.law for w in LAWS if w.robot == robot)
+
+
+def law_of_gains(gains: str) -> Law | None:
+    """The law whose ``set_gains`` controller value is ``gains``."""
+    return next((w for w in LAWS if w.gains == gains), None)
 
 _T = (
     MessageDef(0x01, "hello", DEVICE_TO_PC, "Sent at boot and on request: who is talking.", (
@@ -294,7 +327,7 @@ _T = (
         F("bq_a1", "f32", "-", "biquad denominator a1 (a0 = 1)"),
         F("bq_a2", "f32", "-", "biquad denominator a2"),
     )),
-    MessageDef(0x45, "set_gains", PC_TO_DEVICE, "Controller gains (thesis Tables 4.2 and 5.x).", (
+    MessageDef(0x45, "set_gains", PC_TO_DEVICE, "Controller gains (thesis Table 4.1, Section 5.5).", (
         F("controller", "enum", "-", "which controller the gains are for", CONTROLLERS),
         F("k1", "f32", "-", "TWMR sliding surface gain K1"),
         F("k2", "f32", "-", "TWMR sliding surface gain K2"),

@@ -6,12 +6,13 @@ import math
 import sys
 from pathlib import Path
 
+from twr.link.catalog import CONTROL_LAWS, laws_of
 from twr.link.prints import PRINT_DIALECTS
 
 from twr.errors import UserError
 from twr.files import check_output_file
 
-from .device import CONTROLLERS_OF, KINDS, Device
+from .device import KINDS, Device
 from .hc05 import Hc05
 from .ports import Faults, Link, serve
 
@@ -49,7 +50,7 @@ def register(sub) -> None:
     p.add_argument("--hold", action="store_true",
                    help="someone holds the robot where it starts (the twip tilted 0.4363 rad) until "
                         "the PC sends set_mode run")
-    p.add_argument("--controller", choices=("smc", "sofc", "pid"), default="smc",
+    p.add_argument("--controller", choices=CONTROL_LAWS, default="smc",
                    help="the control law (set_mode can switch it later). twip, with the robot it "
                         "was designed for: smc (5.41) on the Chapter 5 robot (Table 5.1) from x0 = "
                         "[0.02, 0, 0.4363, 0], or sofc, the static output feedback SMC of Chapter 6 "
@@ -131,7 +132,7 @@ def cmd_sim(args) -> int:
         raise UserError("--disturb is a fraction of the thesis's bounds; give a value in 0..1")
     if not -30.0 <= args.slope <= 30.0:
         raise UserError("--slope is an inclination in degrees; give a value in -30..30")
-    laws = CONTROLLERS_OF.get(args.device, ("smc",))
+    laws = laws_of(args.device) or ("smc",)
     if args.controller not in laws:
         raise UserError(f"--controller {args.controller}: the {args.device} runs "
                         f"{' or '.join(laws)}")

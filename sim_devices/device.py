@@ -18,7 +18,7 @@ import numpy as np
 from twr.calibrate.mahony import Mahony
 from twr.calibrate.model import TriadCalibration
 from twr.link import Decoder, encode
-from twr.link.catalog import BY_ID, CATALOG
+from twr.link.catalog import BY_ID, CATALOG, laws_of
 from twr.link.prints import PRINT_DIALECTS
 
 from .imu import G, Imu, ImuErrorModel
@@ -69,7 +69,6 @@ TRACE_ROWS = 12000  # 10 minutes of the capture's estimate-beside-truth trace at
 SPEED_WINDOW = 2  # the wheel rate is the change of Ψ_W over 20 ms: one encoder count is 0.16 rad/s
 
 # control laws each firmware runs (set_mode's controller field); the first one at boot
-CONTROLLERS_OF = {"twip": ("smc", "sofc"), "twmr": ("smc", "pid")}
 PLOTTER_MESSAGE = {"twip": "twip_state", "twmr": "twmr_pose", "motor-rig": "motor_sample"}
 DEFAULT_RATES = {  # Hz
     "twip": {"imu_raw": 100, "attitude": 20, "twip_state": 20, "encoders": 20, "motor": 20,
@@ -94,9 +93,9 @@ class Device:
                  hold: bool = False, controller: str = "smc") -> None:
         if kind not in KINDS:
             raise ValueError(f"unknown device {kind!r}; use one of {', '.join(KINDS)}")
-        if kind != "motor-rig" and controller not in CONTROLLERS_OF[kind]:
+        if kind != "motor-rig" and controller not in laws_of(kind):
             raise ValueError(f"the {kind} has no controller {controller!r}; use one of "
-                             f"{', '.join(CONTROLLERS_OF[kind])}")
+                             f"{', '.join(laws_of(kind))}")
         self.kind = kind
         self.seed = seed
         self.rng = np.random.default_rng(seed)
@@ -276,7 +275,7 @@ class Device:
         if msg.name == "set_mode":
             was_running = self.mode == "run" and self.state == "running"
             self.mode = f["mode"]
-            if self.kind != "motor-rig" and f["controller"] in CONTROLLERS_OF[self.kind]:
+            if self.kind != "motor-rig" and f["controller"] in laws_of(self.kind):
                 self.controller = f["controller"]
             if self.mode == "run":
                 self.held = False  # let go

@@ -29,7 +29,9 @@ class MotorParams:
     L: float = 1.78e-3        # armature inductance [H]
     B_M: float = 5.85e-4      # viscous friction [N·m·s/rad], output shaft (C.12)
     J_M: float = 1.032e-3     # inertia [kg·m²], output shaft, wheel included (C.15)
-    T_c: float = 0.028        # Coulomb (intrinsic) friction torque [N·m], output shaft
+    # Coulomb (intrinsic) friction torque [N·m], output shaft: a round value below the
+    # thesis's T_i, 0.03144 in (C.12) and 0.0328 in (C.11), not a thesis number
+    T_c: float = 0.028
     C_M: float = -8.295e-6    # quadratic friction term [N·m·s²/rad²], output shaft (C.12)
     supply_v: float = 12.0    # H-bridge supply [V]
 
