@@ -20,6 +20,7 @@ import math
 import numpy as np
 
 from twr.errors import UserError
+from twr.models.constants import G
 
 from .model import ImuCalibration, TriadCalibration
 from .multipos import angle_deg, check_inputs, propagate
@@ -85,7 +86,7 @@ def sections_from_list(doc: dict, n: int) -> dict[str, tuple[int, int]]:
     return out
 
 
-def calibrate(t: np.ndarray, acc: np.ndarray, gyr: np.ndarray, gravity: float = 9.80665,
+def calibrate(t: np.ndarray, acc: np.ndarray, gyr: np.ndarray, gravity: float = G,
               sections: dict[str, tuple[int, int]] | None = None) -> ImuCalibration:
     """Ferraris calibration: ``t`` (N,) s, ``acc`` (N, 3) m/s², ``gyr`` (N, 3) rad/s, nominal."""
     check_inputs(t, acc, gyr, gravity)

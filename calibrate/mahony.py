@@ -34,7 +34,7 @@ import math
 
 import numpy as np
 
-G = 9.80665
+from twr.models.constants import G
 
 
 class Mahony:

@@ -21,7 +21,7 @@ from twr.errors import UserError
 from .model import ImuCalibration, TriadCalibration, accel_T, gyro_T
 from .static import Interval, distinct_directions, sweep_thresholds
 
-G = 9.80665
+from twr.models.constants import G
 MIN_INTERVALS = 9           # the accelerometer model has 9 parameters
 WARN_INTERVALS = 12
 MIN_DIRECTIONS = 9          # fewer distinct poses cannot determine the model

@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 from twr.errors import UserError
+from twr.models.constants import COUNTS_PER_REV
 
 
 def register(sub) -> None:
@@ -24,8 +25,8 @@ def register(sub) -> None:
                         "old one replaced as a whole with --force (never the input's own folder)")
     m.add_argument("--force", action="store_true", help="replace DIR if it exists")
     m.add_argument("--datasheet", type=Path, metavar="FILE", help="TOML or JSON with Table B.1's fields")
-    m.add_argument("--cpr", type=positive_int, default=1920,
-                   help="encoder counts per output revolution (default 1920)")
+    m.add_argument("--cpr", type=positive_int, default=COUNTS_PER_REV,
+                   help="encoder counts per output revolution (default %(default)s)")
     m.add_argument("--reverse-encoder", action="store_true",
                    help="the encoder counts down when the motor turns forward (A/B swapped)")
     m.set_defaults(func=cmd_motor)
@@ -45,8 +46,8 @@ def register(sub) -> None:
                    help="serial baud rate [bit/s] (default 115200)")
     r.add_argument("--datasheet", type=Path, metavar="FILE",
                    help="TOML or JSON with Table B.1's fields (default: the thesis's motor)")
-    r.add_argument("--cpr", type=positive_int, default=1920,
-                   help="encoder counts per output revolution (default 1920)")
+    r.add_argument("--cpr", type=positive_int, default=COUNTS_PER_REV,
+                   help="encoder counts per output revolution (default %(default)s)")
     r.add_argument("--reverse-encoder", action="store_true",
                    help="the encoder counts down when the motor turns forward (A/B swapped)")
     r.add_argument("--timeout", type=float, default=10.0, metavar="S",

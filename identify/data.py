@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from twr.errors import UserError
+from twr.models.constants import COUNTS_PER_REV
 
 STEADY_SKIP_S = 0.5      # after a duty change, at least 7 mechanical time constants
 MIN_STEADY_S = 0.6       # of settled data per steady segment
@@ -53,7 +54,7 @@ class Run:
     duty: float
 
 
-def read(path: Path, cpr: int = 1920, reverse: bool = False) -> Recording:
+def read(path: Path, cpr: int = COUNTS_PER_REV, reverse: bool = False) -> Recording:
     from twr.link.mcaplog import read_records
 
     from twr.files import is_mcap

@@ -14,6 +14,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from twr.errors import UserError
+from twr.models.constants import TABLE_B1
 
 REQUIRED = ("voltage_v", "no_load_speed_rpm", "no_load_current_a", "stall_current_a",
             "stall_torque_nm", "resistance_ohm", "inductance_h", "gear_ratio")
@@ -21,14 +22,14 @@ REQUIRED = ("voltage_v", "no_load_speed_rpm", "no_load_current_a", "stall_curren
 
 @dataclass(frozen=True)
 class Datasheet:
-    voltage_v: float = 12.0
-    no_load_speed_rpm: float = 350.0
-    no_load_current_a: float = 0.3
-    stall_current_a: float = 5.0
-    stall_torque_nm: float = 0.7768
-    resistance_ohm: float = 3.4
-    inductance_h: float = 1.78e-3
-    gear_ratio: float = 30.0
+    voltage_v: float = TABLE_B1.voltage_v
+    no_load_speed_rpm: float = TABLE_B1.no_load_speed_rpm
+    no_load_current_a: float = TABLE_B1.no_load_current_a
+    stall_current_a: float = TABLE_B1.stall_current_a
+    stall_torque_nm: float = TABLE_B1.stall_torque_nm
+    resistance_ohm: float = TABLE_B1.resistance_ohm
+    inductance_h: float = TABLE_B1.inductance_h
+    gear_ratio: float = TABLE_B1.gear_ratio
     torque_constant_nm_per_a: float | None = None
     back_emf_v_s_per_rad: float | None = None
     source: str = "thesis Table B.1"

@@ -24,8 +24,9 @@ from pathlib import Path
 import numpy as np
 
 from twr.errors import UserError
+from twr.models.constants import APPENDIX_C, PWM_FULL, G  # PWM_FULL: the wheel PID's output unit
 
-GRAVITY = 9.80665
+GRAVITY = G
 X0_PITCH = 0.4363  # rad: the thesis's initial tilt (25°)
 # the thesis's design (Section 5.5): δ of (5.36) and ρ, and the numbers it prints
 THESIS_DELTA = (6.9, 2.2, 13.7)
@@ -37,7 +38,6 @@ THESIS_REGULAR = {"c": 5.3034 / 6.9, "n3_over_n24": 31.4484, "A43": 219.2744, "B
 THESIS_LAW = {"scale": 0.0025, "omega2": 6.9, "omega3": 288.4607, "omega4": 8.3966,
               "beta_gain": 400.4251, "gamma_gain": 3.2, "rho": 5.0}
 INTEGRAL_POLE_FRACTION = 0.1
-PWM_FULL = 4095  # the Due's 12-bit PWM (analogWriteResolution(12)): the wheel PID's output unit
 
 
 @dataclass(frozen=True)
@@ -48,7 +48,7 @@ class TwipRobot:
     wheel_mass_kg: float = 0.179
     wheel_radius_m: float = 0.06
     cog_height_m: float = 0.09            # wheel axis to the body's centre of gravity
-    wheel_inertia_kgm2: float = 0.001032
+    wheel_inertia_kgm2: float = APPENDIX_C.J_M  # Table 5.1's 0.001032 is (C.15)'s J_M
     body_pitch_inertia_kgm2: float = 0.0027
     gravity_mps2: float = GRAVITY
 

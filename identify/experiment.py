@@ -20,6 +20,7 @@ import numpy as np
 
 from twr.errors import UserError
 from twr.files import atomic_write, check_output_dir, new_dir, publish_dir
+from twr.models.constants import COUNTS_PER_REV
 
 from . import analysis, data, protocol, report
 from .datasheet import Datasheet
@@ -56,7 +57,7 @@ def write_report(out: Path, rec: data.Recording, sheet: Datasheet, work: Path | 
     return res
 
 
-def identify_recording(path: Path, out: Path, sheet: Datasheet | None = None, *, cpr: int = 1920,
+def identify_recording(path: Path, out: Path, sheet: Datasheet | None = None, *, cpr: int = COUNTS_PER_REV,
                        reverse_encoder: bool = False, force: bool = False,
                        progress: Progress = say) -> analysis.Identification:
     """``twr identify motor``: an MCAP log or CSV (t [s], duty −1…1, current [A], count) in,
@@ -70,7 +71,7 @@ def identify_recording(path: Path, out: Path, sheet: Datasheet | None = None, *,
 
 
 def run_experiment(port: str, out: Path, *, protocol_name: str = "thesis", baud: int = 115200,
-                   sheet: Datasheet | None = None, cpr: int = 1920, reverse_encoder: bool = False,
+                   sheet: Datasheet | None = None, cpr: int = COUNTS_PER_REV, reverse_encoder: bool = False,
                    timeout_s: float = 10.0, force: bool = False,
                    progress: Progress = say) -> analysis.Identification:
     """``twr identify run``: drive the motor rig on ``port`` through ``protocol_name``

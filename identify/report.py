@@ -6,18 +6,20 @@ import base64
 import json
 import math
 import re
+from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
 
 from twr.files import atomic_write
+from twr.models.constants import APPENDIX_C
 
 from . import fit
 from .analysis import Identification
 from .data import ACCEL_WINDOW_S, Recording
 from .datasheet import Datasheet
 
-THESIS = {"K_T": 0.1653, "K_E": 0.2996, "B_M": 0.000585, "J_M": 0.001032, "T_i": 0.03144, "C_M": -8.295e-6}
+THESIS = asdict(APPENDIX_C)  # the thesis's identified motor, output shaft
 
 
 def params_json(res: Identification) -> dict:

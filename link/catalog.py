@@ -17,6 +17,8 @@ from dataclasses import dataclass, field
 from typing import Mapping
 
 PROTOCOL_VERSION = 1
+GEAR_RATIO = 30.0      # the motors' gearbox (Appendix B)
+COUNTS_PER_REV = 1920  # encoder counts per output-shaft revolution: 64 CPR × GEAR_RATIO
 MAX_FRAME = 256  # bytes of an unstuffed binary frame, header and CRC included
 HEADER = struct.Struct("<BBHI")  # version, msg_id, seq, t_us
 CRC_SIZE = 2

@@ -25,11 +25,10 @@ from pathlib import Path
 from twr.errors import UserError
 from twr.files import atomic_write, check_output_file
 
-from .catalog import CATALOG
+from .catalog import CATALOG, COUNTS_PER_REV
 from .mcaplog import check_mcap, read_records
 from .prints import TIME_KEYS
 
-COUNTS_PER_REV = 1920  # 64 CPR × 30:1, on the output shaft
 # the robot's key signals (message -> fields); "~" marks a derived series
 DEFAULTS = {
     "twip": [("twip_state", ["x1", "x2"]), ("twip_state", ["x3", "x4"]), ("twip_state", ["sigma"]),

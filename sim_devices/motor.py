@@ -16,24 +16,24 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-COUNTS_PER_REV = 1920  # 64 CPR quadrature encoder x 30:1 gearbox
+from twr.models.constants import APPENDIX_C, COUNTS_PER_REV, SUPPLY_V, TABLE_B1  # noqa: F401
 
 
 @dataclass(frozen=True)
 class MotorParams:
     """Motor parameters on the output shaft, SI units."""
 
-    K_T: float = 0.1653       # torque constant [N·m/A], output shaft
-    K_E: float = 0.2996       # back-EMF constant [V·s/rad], output shaft
-    R: float = 3.4            # armature resistance [Ω]
-    L: float = 1.78e-3        # armature inductance [H]
-    B_M: float = 5.85e-4      # viscous friction [N·m·s/rad], output shaft (C.12)
-    J_M: float = 1.032e-3     # inertia [kg·m²], output shaft, wheel included (C.15)
+    K_T: float = APPENDIX_C.K_T          # torque constant [N·m/A], output shaft
+    K_E: float = APPENDIX_C.K_E          # back-EMF constant [V·s/rad], output shaft
+    R: float = TABLE_B1.resistance_ohm   # armature resistance [Ω]
+    L: float = TABLE_B1.inductance_h     # armature inductance [H]
+    B_M: float = APPENDIX_C.B_M          # viscous friction [N·m·s/rad], output shaft (C.12)
+    J_M: float = APPENDIX_C.J_M          # inertia [kg·m²], output shaft, wheel included (C.15)
     # Coulomb (intrinsic) friction torque [N·m], output shaft: a round value below the
     # thesis's T_i, 0.03144 in (C.12) and 0.0328 in (C.11), not a thesis number
     T_c: float = 0.028
-    C_M: float = -8.295e-6    # quadratic friction term [N·m·s²/rad²], output shaft (C.12)
-    supply_v: float = 12.0    # H-bridge supply [V]
+    C_M: float = APPENDIX_C.C_M          # quadratic friction term [N·m·s²/rad²], output shaft (C.12)
+    supply_v: float = SUPPLY_V           # H-bridge supply [V]
 
     def as_dict(self) -> dict:
         return {k: getattr(self, k) for k in self.__dataclass_fields__}

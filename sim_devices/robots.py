@@ -15,7 +15,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .imu import G as GRAVITY  # standard gravity [m/s²], one value for the whole simulator
+from twr.models.constants import APPENDIX_C, PWM_FULL
+from twr.models.constants import G as GRAVITY  # standard gravity [m/s²]
 from .motor import Motor, MotorParams
 
 # ------------------------------------------------------------------------- TWIP
@@ -28,7 +29,7 @@ class TwipParams:
     M_W: float = 0.179      # wheel mass [kg]
     R: float = 0.06         # wheel radius [m]
     L: float = 0.09         # wheel axis to body CoG [m]
-    J_W: float = 0.001032   # wheel inertia [kg·m²]
+    J_W: float = APPENDIX_C.J_M  # wheel inertia [kg·m²]: Table 5.1's 0.001032 is (C.15)'s J_M
     J_P: float = 0.0027     # body pitch inertia [kg·m²]
     # Chapter 6's extensions of (5.1) to (6.1); zero gives (5.1) back
     alpha: float = 0.0      # slope inclination [rad], positive uphill ahead
@@ -275,7 +276,7 @@ class TwmrParams:
     kp: float = 30.0       # wheel-speed PID, output in 8-bit PWM counts per rad/s
     ki: float = 5.0
     kd: float = 2.5
-    pwm_full: float = 4095.0  # PID output unit: counts of the Due's 12-bit PWM (analogWriteResolution(12))
+    pwm_full: float = float(PWM_FULL)  # PID output unit: counts of the Due's 12-bit PWM
 
 
 # (4.52) at t = 0: (x, y)' = (0.12, 0.06) m/s, so the reference heads atan2(0.06, 0.12) =

@@ -132,3 +132,33 @@ def test_pose_detection_is_sans_io():
             det.feed(t, np.array(face) + rng.normal(0, 3000, 3))
     assert [p.index for p in poses] == [1, 2, 3, 4]
     assert [p.new for p in poses] == [True, True, True, False]
+
+
+def test_the_thesis_constants_are_defined_once():
+    """g, counts per revolution, the PWM full scale and the motor's constants appear as
+    numbers in one place only (models/constants.py; the counts per revolution in the wire
+    catalog, which models re-exports); everything else imports them."""
+    import io
+    import tokenize
+
+    watch = {9.80665: "G", 1920.0: "COUNTS_PER_REV", 4095.0: "PWM_FULL", 0.1653: "K_T", 0.2996: "K_E",
+             0.001032: "J_M", 0.000585: "B_M", 0.03144: "T_i", 8.295e-6: "C_M", 0.7768: "stall torque",
+             0.00178: "L"}
+    home = {"models/constants.py", "link/catalog.py"}
+    found = []
+    for folder in ("link", "models", "calibrate", "identify", "sim_devices", "twr"):
+        for path in (ROOT / folder).rglob("*.py"):
+            rel = path.relative_to(ROOT).as_posix()
+            for tok in tokenize.generate_tokens(io.StringIO(path.read_text()).readline):
+                if tok.type != tokenize.NUMBER:
+                    continue
+                try:
+                    v = float(tok.string.replace("_", ""))
+                except ValueError:  # hex, complex: none of the watched values
+                    continue
+                if v in watch and rel not in home:
+                    found.append(f"{rel}:{tok.start[0]} {tok.string} ({watch[v]})")
+    assert not found, "import these from twr.models.constants: " + "; ".join(found)
+    from twr.models import constants
+
+    assert constants.COUNTS_PER_REV == constants.ENCODER_CPR * constants.TABLE_B1.gear_ratio == 1920

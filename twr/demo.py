@@ -79,8 +79,11 @@ def _demo_identification(console: Console, out: Path) -> bool:
     console.print(f"identifying the virtual motor rig (quick protocol) into {out}/ …", highlight=False)
     run_experiment("sim:motor-rig?fast=1&seed=1", out, protocol_name="quick", force=True)  # its own folder
     params = json.loads((out / "params.json").read_text())
-    ok = abs(params["J_M"]["value"] / 1.032e-3 - 1) < 0.03 and abs(params["B_M"]["value"] / 5.85e-4 - 1) < 0.15
-    console.print(f"the rig's true J_M 1.032e-3 kg·m², B_M 5.85e-4 N·m·s/rad: "
+    from .models.constants import APPENDIX_C
+
+    ok = abs(params["J_M"]["value"] / APPENDIX_C.J_M - 1) < 0.03 \
+        and abs(params["B_M"]["value"] / APPENDIX_C.B_M - 1) < 0.15
+    console.print(f"the rig's true J_M {APPENDIX_C.J_M:.4g} kg·m², B_M {APPENDIX_C.B_M:.3g} N·m·s/rad: "
                   f"{'recovered' if ok else 'MISMATCH'}\n", highlight=False)
     return ok
 

@@ -162,6 +162,7 @@ def t_inputs(data: bytes) -> None:
     from .calibrate import inputs
     from .errors import UserError
     from .identify import data as motor
+    from .models.constants import COUNTS_PER_REV
 
     if data[:1] == b"M":  # an MCAP-looking file: magic, then fuzz
         body = b"\x89MCAP0\r\n" + data[1:]
@@ -170,7 +171,7 @@ def t_inputs(data: bytes) -> None:
                   b"")[data[0] % 4 if data else 3]
         body = header + data[1:]
     _TMP.write_bytes(body)
-    for read in (lambda p: inputs.read(p), lambda p: motor.read(p, 1920)):
+    for read in (lambda p: inputs.read(p), lambda p: motor.read(p, COUNTS_PER_REV)):
         try:
             read(_TMP)
         except UserError:
