@@ -64,30 +64,20 @@ def read(path: Path, args=None) -> Recording:
 
 
 def read_mcap(path: Path) -> Recording:
-    import json
+    from twr.link.mcaplog import read_message
 
-    from twr.link.mcaplog import read_records
-
-    rows, device = [], {}
-    for item in read_records(path):
-        if not isinstance(item, tuple):
-            if getattr(item, "name", None) == "twr":
-                device = device_identity(item.metadata)
-            continue
-        if not item[1].topic.endswith("/imu_raw"):
-            continue
-        try:
-            d = json.loads(item[2].data)
-            # each sample in its own full-scale range: a firmware may change it mid-log
+    docs, meta = read_message(path, "imu_raw", "log a device that streams imu_raw "
+                                               "(`twr log PORT --out FILE.mcap`)")
+    device = device_identity(meta)
+    rows = []
+    for d in docs:
+        try:  # each sample in its own full-scale range: a firmware may change it mid-log
             ka, kg = accel_si_per_count(d["accel_fs_g"]), gyro_si_per_count(d["gyro_fs_dps"])
-            rows.append((d["t_us"], d["ax"] * ka, d["ay"] * ka, d["az"] * ka,
-                         d["gx"] * kg, d["gy"] * kg, d["gz"] * kg, d["accel_fs_g"], d["gyro_fs_dps"]))
-        except (ValueError, KeyError, TypeError):
-            raise UserError(f"{path}: an imu_raw message is not the twr catalog's (damaged, or "
-                            "another tool's log)") from None
-    if not rows:
-        raise UserError(f"{path}: no imu_raw channel; log a device that streams imu_raw "
-                        "(`twr log PORT --out FILE.mcap`)")
+        except (KeyError, TypeError):
+            raise UserError(f"{path}: an imu_raw message has a full-scale range the MPU9250 has not "
+                            f"(±{d['accel_fs_g']} g, ±{d['gyro_fs_dps']} °/s)") from None
+        rows.append((d["t_us"], d["ax"] * ka, d["ay"] * ka, d["az"] * ka,
+                     d["gx"] * kg, d["gy"] * kg, d["gz"] * kg, d["accel_fs_g"], d["gyro_fs_dps"]))
     a = np.array(rows, float)
     src = {"file": str(path), "format": "mcap", "accel_fs_g": int(a[-1, 7]), "gyro_fs_dps": int(a[-1, 8])}
     if device:

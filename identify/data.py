@@ -8,7 +8,6 @@ when known, the terminal ``voltage`` [V] (a ``voltage`` CSV column, or duty × t
 from __future__ import annotations
 
 import csv
-import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -55,26 +54,16 @@ class Run:
 
 
 def read(path: Path, cpr: int = COUNTS_PER_REV, reverse: bool = False) -> Recording:
-    from twr.link.mcaplog import read_records
+    from twr.link.mcaplog import read_message
 
     from twr.files import is_mcap
 
     path = Path(path)
     if is_mcap(path):
-        rows = []
-        for item in read_records(path):
-            if isinstance(item, tuple) and item[1].topic.endswith("/motor_sample"):
-                try:
-                    d = json.loads(item[2].data)
-                    rows.append((d["t_us"] / 1e6, float(d["duty"]), float(d["current"]),
-                                 float(d["count"]), float(d["supply_v"])))
-                except (ValueError, KeyError, TypeError):
-                    raise UserError(f"{path}: a motor_sample message is not the twr catalog's "
-                                    "(damaged, or another tool's log)") from None
-        if not rows:
-            raise UserError(f"{path}: no motor_sample channel; log a motor rig "
-                            "(`twr identify run PORT --out DIR` does it for you)")
-        a = np.array(rows, float)
+        docs, _ = read_message(path, "motor_sample", "log a motor rig "
+                                                     "(`twr identify run PORT --out DIR` does it for you)")
+        a = np.array([(d["t_us"] / 1e6, d["duty"], d["current"], d["count"], d["supply_v"])
+                      for d in docs], float)
         rec = Recording(a[:, 0] - a[0, 0], a[:, 1], a[:, 2], a[:, 3], a[:, 1] * a[:, 4], cpr,
                         {"file": str(path), "format": "mcap"})
     else:

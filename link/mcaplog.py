@@ -282,6 +282,34 @@ def check_mcap(path: Path) -> None:
                         "pass a log written by `twr log`")
 
 
+def read_message(path: Path, message: str, how_to_log: str) -> tuple[list[dict], dict]:
+    """Every ``/<robot>/<message>`` record of a twr log as its JSON (``t_us`` and the
+    catalog's fields, checked), in file order, and the ``twr`` metadata record.  One line
+    when the log has no such message (``how_to_log`` says how to record one) or a record is
+    not the catalog's."""
+    numeric = [f.name for f in CATALOG[message].fields if f.wire != "enum" and not f.wire.startswith("str")]
+    docs, meta = [], {}
+    for item in read_records(path):
+        if not isinstance(item, tuple):
+            if item.name == "twr":
+                meta = dict(item.metadata)
+            continue
+        if not item[1].topic.endswith(f"/{message}"):
+            continue
+        try:
+            d = json.loads(item[2].data)
+        except ValueError:
+            d = None
+        if not isinstance(d, dict) or not isinstance(d.get("t_us"), int) or not all(
+                isinstance(d.get(k), (int, float)) and not isinstance(d.get(k), bool) for k in numeric):
+            raise UserError(f"{path}: a {message} message is not the twr catalog's (damaged, or "
+                            "another tool's log)")
+        docs.append(d)
+    if not docs:
+        raise UserError(f"{path}: no {message} channel; {how_to_log}")
+    return docs, meta
+
+
 def read_records(path: Path, tolerant: bool = False) -> Iterator[tuple[Schema | None, Channel, Message | None] | Metadata]:
     """Metadata records, and (schema, channel, message) for every message, in file order.
 
