@@ -124,9 +124,8 @@ def _say_waiting(port: str) -> Callable[[str], None]:
 
 def _log(port: str, out: Path, duration_s: float | None, baud: int, dialect: str, reconnect: bool,
          robot: str, taps: list, on_second, stop: StopFlag) -> LogSummary:
-    t_start = time.monotonic()
-    # a robot switched on after the logger: wait for it (until --duration or Ctrl-C) unless
-    # told not to reconnect
+    # a robot switched on after the logger: wait for it (up to --duration, or until Ctrl-C)
+    # unless told not to reconnect; the duration then counts the log itself
     wait_s = (math.inf if duration_s is None else duration_s) if reconnect else 0.0
     session = open_session(port, baud, dialect, reconnect, robot, wait_s=wait_s,
                            stop=lambda: stop.reason, on_wait=_say_waiting(port))
@@ -136,7 +135,7 @@ def _log(port: str, out: Path, duration_s: float | None, baud: int, dialect: str
         session.close()
         raise
     with log:
-        reason, rates = _record(session, log, duration_s, t_start, on_second, stop)
+        reason, rates = _record(session, log, duration_s, on_second, stop)
     print(f"twr log: stopped: {reason}; {log.messages} messages in {out}", file=sys.stderr)
     return _summary(session, out, log.started_ns, reason, log.messages, taps)
 
@@ -151,11 +150,10 @@ def _metadata(session, port: str, baud: int, dialect: str) -> dict:
             "started_ns": time.time_ns()}
 
 
-def _record(session, log: McapLog, duration_s: float | None, t_start: float, on_second,
-            stop: StopFlag):
-    """Log until ``duration_s`` after ``t_start`` (monotonic; the wait for the device
-    counts), a stop or the end of the session; the reason and the last second's rates.
-    The session is closed and the last stats written on every path."""
+def _record(session, log: McapLog, duration_s: float | None, on_second, stop: StopFlag):
+    """Log until ``duration_s`` have passed, a stop or the end of the session; the reason
+    and the last second's rates.  The session is closed and the last stats written on
+    every path."""
     t0 = time.monotonic()
     next_stats = t0 + STATS_PERIOD_S
     prev_counts: dict[str, int] = {}
@@ -166,7 +164,7 @@ def _record(session, log: McapLog, duration_s: float | None, t_start: float, on_
             if stop.reason:
                 reason = stop.reason
                 break
-            if duration_s is not None and time.monotonic() - t_start >= duration_s:
+            if duration_s is not None and time.monotonic() - t0 >= duration_s:
                 reason = f"duration reached ({duration_s:g} s)"
                 break
             if session.ended:

@@ -97,6 +97,20 @@ class _Reconnecting:
         self.gaps[-1].end_ns = time.time_ns()
         self._reconnected()
 
+    def _lost_port(self, why: str) -> None:
+        """The port went away: close it, record the gap, forget the half-read frame or line,
+        and either end (no ``reconnect``) or retry with back-off."""
+        self.close()
+        self.gaps.append(Gap(time.time_ns(), None, why))
+        self._flush_decoder()
+        if not self.reconnect:
+            self.ended = f"the device went away ({why})"
+        self._retry = 0
+        self._retry_at = time.monotonic() + BACKOFF_S[0]
+
+    def _flush_decoder(self) -> None:
+        """A hook: what a disconnect cuts short in the parser."""
+
     def _reconnected(self) -> None:
         """A hook: what a new connection resets."""
 
@@ -338,15 +352,6 @@ class Session(_Reconnecting):
         return self._cmd_dialect
 
     # ------------------------------------------------------------ disconnects
-    def _lost_port(self, why: str) -> None:
-        self.close()
-        self.gaps.append(Gap(time.time_ns(), None, why))
-        self._flush_decoder()
-        if not self.reconnect:
-            self.ended = f"the device went away ({why})"
-        self._retry = 0
-        self._retry_at = time.monotonic() + BACKOFF_S[0]
-
     def _flush_decoder(self) -> None:
         """A frame cut by the disconnect must not glue itself to the first one after it."""
         self.decoder.feed(b"\x00" if self.decoder.dialect != "text" else b"\n")
@@ -522,14 +527,12 @@ class PrintSession(_Reconnecting):
         try:
             raw = self.transport.read(timeout)
         except Disconnected as e:
-            self.close()
-            self.gaps.append(Gap(time.time_ns(), None, str(e)))
-            self.parser.reset_stream()
-            if not self.reconnect:
-                self.ended = f"the device went away ({e})"
-            self._retry, self._retry_at = 0, time.monotonic() + BACKOFF_S[0]
+            self._lost_port(str(e))
             return None
         return self._chunk(raw) if raw else None
+
+    def _flush_decoder(self) -> None:
+        self.parser.reset_stream()
 
     def close(self) -> None:
         if self.transport is not None:
