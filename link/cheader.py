@@ -268,6 +268,11 @@ def render() -> str:
 
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
+    unknown = [a for a in argv if a.startswith("-") and a != "--check"]
+    if unknown or len([a for a in argv if not a.startswith("-")]) > 1:
+        print(f"usage: python -m twr.link.cheader [--check] [FILE.h] (default {DEFAULT_PATH}); "
+              f"{'unknown option ' + unknown[0] if unknown else 'one file at most'}", file=sys.stderr)
+        return 0 if unknown == ["--help"] or unknown == ["-h"] else 2
     check = "--check" in argv
     paths = [a for a in argv if a != "--check"]
     path = Path(paths[0]) if paths else DEFAULT_PATH

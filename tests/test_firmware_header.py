@@ -102,3 +102,10 @@ def test_c_unpacks_python_frames(tmp_path):
     r = subprocess.run([str(exe)], input=frames + bytes(bad), capture_output=True, check=True)
     assert r.stdout == frames
     assert r.stderr == b"reject\n"
+
+
+def test_the_generator_takes_no_option_for_a_file_name(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    assert cheader.main(["--help"]) == 0 and cheader.main(["--bogus"]) == 2
+    assert "usage: python -m twr.link.cheader" in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []  # nothing written, not even a file named --help
