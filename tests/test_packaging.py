@@ -162,3 +162,15 @@ def test_the_thesis_constants_are_defined_once():
     from twr.models import constants
 
     assert constants.COUNTS_PER_REV == constants.ENCODER_CPR * constants.TABLE_B1.gear_ratio == 1920
+
+
+def test_the_root_package_is_the_composition_root_only():
+    """The checkout's folders are twr's packages only through the install: the root's twr/
+    no longer extends its own path, so the checkout's tests/ or benchmarks/ are not twr's."""
+    probe = ("import importlib, json\nout = {}\nfor name in ('twr.tests', 'twr.benchmarks', 'twr.firmware'):\n"
+             "    try:\n        importlib.import_module(name)\n        out[name] = 'imported'\n"
+             "    except ImportError:\n        out[name] = 'refused'\nimport twr.link, twr.models\n"
+             "print(json.dumps(out))\n")
+    r = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=60, cwd=RUN_DIR)
+    assert r.returncode == 0, r.stderr
+    assert set(json.loads(r.stdout).values()) == {"refused"}, r.stdout
