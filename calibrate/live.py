@@ -72,7 +72,9 @@ def calibrate_live(port: str, out: Path, *, poses: int = 18, baud: int = 115200,
 
     out = Path(out)
     session_log = Path(session_log) if session_log is not None else session_log_path(out)
-    with Session(port, baud=baud, reconnect=False) as s:
+    from twr.link.logger import SafeInterrupt
+
+    with SafeInterrupt() as interrupt, Session(port, baud=baud, reconnect=False) as s:
         hello = s.open()
         if hello["robot"] not in IMU_ROBOTS:
             raise UserError(f"{port} is a {hello['robot']} ({hello['board']}), which has no robot IMU "
@@ -80,12 +82,12 @@ def calibrate_live(port: str, out: Path, *, poses: int = 18, baud: int = 115200,
         meta = {"port": port, "purpose": "twr calibrate live", **{k: str(v) for k, v in hello.items()}}
         with McapLog(session_log, hello["robot"], meta) as log:
             try:
-                rec = _capture(s, log, port, hello, poses, timeout_s, say)
+                rec = _capture(s, log, port, hello, poses, timeout_s, say, interrupt)
                 say(f"fitting {len(rec.t)} samples…")
                 cal = multipos.calibrate(rec.t, rec.acc, rec.gyr, progress=say)
                 cal = replace(cal, source=rec.source)
                 atomic_write(out, cal.to_json().encode())
-                err = _upload_and_verify(s, log, port, cal, timeout_s, say) if upload else None
+                err = _upload_and_verify(s, log, port, cal, timeout_s, say, interrupt) if upload else None
             except BaseException:
                 say(f"the raw session is kept in {session_log} ({log.messages} messages); "
                     f"`twr calibrate imu {session_log} --out CALIB.json` refits it")
@@ -100,7 +102,7 @@ def session_log_path(out: Path) -> Path:
 
 
 def _capture(s: Session, log, port: str, hello: dict, poses: int, timeout_s: float,
-             say: Callable[[str], None]) -> Recording:
+             say: Callable[[str], None], interrupt=None) -> Recording:
     """Calibration mode, then the poses: the recording of the whole session in SI units."""
     ack = s.command("set_mode", {"mode": "calibrate"})
     if ack["status"] != "ok":
@@ -119,7 +121,7 @@ def _capture(s: Session, log, port: str, hello: dict, poses: int, timeout_s: flo
         if not rows and time.monotonic() > first_by:
             raise UserError(f"{port} sent no imu_raw in {FIRST_IMU_S:g} s of calibration mode; the "
                             "firmware must stream imu_raw to be calibrated")
-        for m, dev in _messages(s, log):
+        for m, dev in _messages(s, log, interrupt):
             if m.name != "imu_raw":
                 continue
             f = m.fields
@@ -136,7 +138,7 @@ def _capture(s: Session, log, port: str, hello: dict, poses: int, timeout_s: flo
     end = rows[-1][0] + LAST_POSE_HOLD_S
     while rows[-1][0] < end:
         deadline.check()
-        for m, dev in _messages(s, log):
+        for m, dev in _messages(s, log, interrupt):
             if m.name == "imu_raw":
                 f = m.fields
                 rows.append((dev / 1e6, f["ax"], f["ay"], f["az"], f["gx"], f["gy"], f["gz"]))
@@ -147,15 +149,16 @@ def _capture(s: Session, log, port: str, hello: dict, poses: int, timeout_s: flo
                       "gyro_fs_dps": fs_range[1], "device": device_identity(hello)})
 
 
-def _messages(s: Session, log):
-    """(message, device µs) of the next chunk, logged; UserError when the device has gone."""
+def _messages(s: Session, log, interrupt=None):
+    """(message, device µs) of the next chunk, logged; UserError when the device has gone,
+    KeyboardInterrupt here after a Ctrl-C (between two writes of the session log)."""
     from twr.link.logger import poll_logged
 
-    return poll_logged(s, log, "the calibration was not finished") or ()
+    return poll_logged(s, log, "the calibration was not finished", interrupt=interrupt) or ()
 
 
 def _upload_and_verify(s: Session, log, port: str, cal: ImuCalibration, timeout_s: float,
-                       say: Callable[[str], None]) -> float:
+                       say: Callable[[str], None], interrupt=None) -> float:
     ack = s.command("set_calibration", set_calibration_fields(cal))
     if ack["status"] != "ok":
         raise UserError(f"the device refused the calibration ({ack['status']})")
@@ -167,7 +170,7 @@ def _upload_and_verify(s: Session, log, port: str, cal: ImuCalibration, timeout_
     # watch VERIFY_S of device time, whatever message the first chunk brings
     while t_end is None or t_last < t_end:
         deadline.check()
-        for m, dev in _messages(s, log):
+        for m, dev in _messages(s, log, interrupt):
             t_last = dev / 1e6
             if t_end is None:
                 t_end = t_last + VERIFY_S

@@ -79,6 +79,7 @@ def run_experiment(port: str, out: Path, *, protocol_name: str = "thesis", baud:
     Gives up (UserError) when no ``motor_sample`` arrives for ``timeout_s`` seconds.  A run
     cut short (Ctrl-C, SIGTERM, the device going away) still publishes ``out`` with the
     finished partial ``run.mcap`` and ``run.json`` saying how far it got."""
+    from twr.link.logger import SafeInterrupt
     from twr.link.mcaplog import McapLog
     from twr.link.session import Session
 
@@ -91,7 +92,7 @@ def run_experiment(port: str, out: Path, *, protocol_name: str = "thesis", baud:
     run = {"port": port, "protocol": protocol_name, "complete": False}
     rows: list = []
     try:
-        with Session(port, baud=baud, reconnect=False) as s:
+        with SafeInterrupt() as interrupt, Session(port, baud=baud, reconnect=False) as s:
             hello = run["hello"] = s.open()
             if hello["robot"] != "motor-rig":
                 raise UserError(f"{port} is a {hello['robot']}, not a motor rig; identification "
@@ -99,7 +100,7 @@ def run_experiment(port: str, out: Path, *, protocol_name: str = "thesis", baud:
             with McapLog(work / "run.mcap", hello["robot"],
                          {"port": port, "protocol": protocol_name,
                           **{k: str(v) for k, v in hello.items()}}) as log:
-                _drive(s, log, plan, total, protocol_name, port, timeout_s, progress, rows, run)
+                _drive(s, log, plan, total, protocol_name, port, timeout_s, progress, rows, run, interrupt)
         run["complete"] = True
     except BaseException:
         _keep_partial(work, out, run, rows, progress)
@@ -141,7 +142,7 @@ def _keep_partial(work: Path, out: Path, run: dict, rows: list, progress: Progre
 
 
 def _drive(s, log, plan, total: float, name: str, port: str, timeout_s: float,
-           progress: Progress, rows: list, run: dict) -> None:
+           progress: Progress, rows: list, run: dict, interrupt=None) -> None:
     """Step through ``plan`` [(duty, hold s)] in device time, logging every chunk; appends
     the motor samples (t s, duty, current A, count, supply V) to ``rows`` and says in
     ``run["reached"]`` how far it got."""
@@ -153,7 +154,7 @@ def _drive(s, log, plan, total: float, name: str, port: str, timeout_s: float,
         if time.monotonic() - last_sample > timeout_s:
             raise UserError(f"no motor_sample from {port} for {timeout_s:g} s (--timeout) at step "
                             f"{step}/{len(plan)}; is the rig powered and streaming?")
-        pairs = poll_logged(s, log, "the experiment was not finished")
+        pairs = poll_logged(s, log, "the experiment was not finished", interrupt=interrupt)
         if pairs is None:
             continue
         for m, dev in pairs:

@@ -16,7 +16,7 @@ from pathlib import Path
 
 from twr.errors import UserError
 from twr.link.catalog import law_of_gains
-from twr.link.logger import poll_logged
+from twr.link.logger import SafeInterrupt, poll_logged
 from twr.link.mcaplog import McapLog
 from twr.link.session import Session
 
@@ -85,12 +85,12 @@ def upload_and_run(port: str, gains: dict, log_path: Path, seconds: float | None
     judged_from = BALANCE_FROM_S if want == "twip" else TRACK_FROM_S
     if seconds <= judged_from:
         raise UserError(f"--seconds {seconds:g}: the run is judged from {judged_from:g} s on; run longer")
-    with Session(port, baud=baud) as session:
+    with SafeInterrupt() as interrupt, Session(port, baud=baud) as session:
         hello = session.open()
         if hello["robot"] != want:
             raise UserError(f"{port} is a {hello['robot']}; these gains are for a {want}")
         with McapLog(log_path, hello["robot"], {"port": port, "gains": gains}) as log:
-            ack, worst, last_s = _run(session, log, port, gains, want, seconds, judged_from)
+            ack, worst, last_s = _run(session, log, port, gains, want, seconds, judged_from, interrupt)
     if want == "twip":
         ok = worst <= BALANCE_RAD
         verdict = "balanced" if ok else "did not balance"
@@ -101,7 +101,7 @@ def upload_and_run(port: str, gains: dict, log_path: Path, seconds: float | None
 
 
 def _run(session: Session, log: McapLog, port: str, gains: dict, want: str, seconds: float,
-         judged_from: float) -> tuple[dict, float, float]:
+         judged_from: float, interrupt: SafeInterrupt | None = None) -> tuple[dict, float, float]:
     """Send the gains, run, and follow the judged message: (ack, worst error, device s run)."""
     ack = session.command("set_gains", gains)
     if ack["status"] != "ok":
@@ -112,7 +112,7 @@ def _run(session: Session, log: McapLog, port: str, gains: dict, want: str, seco
     deadline = time.monotonic() + 3 * seconds + 10
     judged = "twip_state" if want == "twip" else "twmr_pose"
     while time.monotonic() < deadline:
-        pairs = poll_logged(session, log, "the run was not finished")
+        pairs = poll_logged(session, log, "the run was not finished", interrupt=interrupt)
         if pairs is None:
             continue
         for m, dev in pairs:

@@ -194,10 +194,41 @@ def _record(session, log: McapLog, duration_s: float | None, on_second, stop: St
     return reason, rates
 
 
-def poll_logged(session: Session, log: McapLog, doing: str, timeout: float = POLL_S):
+class SafeInterrupt:
+    """Ctrl-C and SIGTERM set a flag instead of raising wherever the program happens to be
+    (a KeyboardInterrupt inside a log write leaves a damaged chunk); :func:`poll_logged`
+    raises KeyboardInterrupt at its next call, between two writes, so the log is finished
+    whole.  A context manager; outside the main thread it does nothing."""
+
+    def __init__(self) -> None:
+        self.reason: str | None = None
+        self._old: dict = {}
+
+    def __enter__(self) -> "SafeInterrupt":
+        if threading.current_thread() is threading.main_thread():
+            self._old = {s: signal.signal(s, self._set) for s in (signal.SIGINT, signal.SIGTERM)}
+        return self
+
+    def __exit__(self, *exc) -> None:
+        for s, h in self._old.items():
+            signal.signal(s, h)
+
+    def _set(self, signum, frame) -> None:
+        self.reason = "Ctrl-C" if signum == signal.SIGINT else "SIGTERM"
+
+    def check(self) -> None:
+        if self.reason:
+            raise KeyboardInterrupt(self.reason)
+
+
+def poll_logged(session: Session, log: McapLog, doing: str, timeout: float = POLL_S,
+                interrupt: SafeInterrupt | None = None):
     """One poll of a session whose traffic goes into ``log`` (flushed once a second), for a
     program that also drives the device: the (message, device µs) pairs that came, or None
-    when nothing did.  Raises UserError, ending with ``doing``, when the device is gone."""
+    when nothing did.  Raises UserError, ending with ``doing``, when the device is gone,
+    and KeyboardInterrupt here, between two writes, after ``interrupt`` caught a signal."""
+    if interrupt is not None:
+        interrupt.check()
     chunk = session.poll(timeout)
     if session.ended:
         raise UserError(f"{session.port}: {session.ended}; {doing}")

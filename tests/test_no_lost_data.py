@@ -82,7 +82,9 @@ def test_calibrate_live_that_times_out_keeps_the_raw_session_to_refit(tmp_path):
     assert "/twip/imu_raw" in _topics(session)
     # it is a log like any other: the fit reads it (and says what it lacks)
     r = run_twr("calibrate", "imu", session, "--out", tmp_path / "again.json")
-    assert "Traceback" not in r.stderr and (r.returncode == 0 or r.stderr.count("\n") <= 3), r.stderr
+    assert r.returncode in (0, 2) and "Traceback" not in r.stderr, r.stderr
+    if r.returncode == 2:  # too few poses were held before the timeout: it says so in its last line
+        assert r.stderr.strip().splitlines()[-1].startswith("twr calibrate: error:"), r.stderr
 
 
 def test_every_command_that_writes_refuses_an_existing_output_without_force(inputs, tmp_path):
