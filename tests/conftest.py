@@ -44,6 +44,21 @@ def twr():
     return run_twr
 
 
+@pytest.fixture
+def params(tmp_path):
+    """params.json of the virtual rig's seed-0 thesis run (identified once per worker: mark
+    the tests xdist_group("rig") to share it)."""
+    import json
+
+    from motor_sessions import identified
+    from twr.identify.report import params_json
+
+    res, _ = identified(0)
+    path = tmp_path / "params.json"
+    path.write_text(json.dumps(params_json(res), default=float))
+    return path
+
+
 def loopback(port: int = 0) -> str:
     """HOST:PORT on an address of its own in 127.0.0.0/8 (Linux answers on all of it), so a
     client of one test that reconnects can never reach another test's TCP device."""

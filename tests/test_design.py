@@ -5,19 +5,9 @@ import json
 import numpy as np
 import pytest
 from conftest import run_twr
-from motor_sessions import identified
 from twr.identify import design
-from twr.identify.report import params_json
 
 pytestmark = pytest.mark.xdist_group("rig")  # the identification is cached on that worker
-
-
-@pytest.fixture
-def params(tmp_path):
-    res, _ = identified(0)
-    path = tmp_path / "params.json"
-    path.write_text(json.dumps(params_json(res), default=float))
-    return path
 
 
 def test_the_thesis_parameters_reproduce_the_structure_of_5_41(tmp_path, params):

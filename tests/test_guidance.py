@@ -34,11 +34,17 @@ def test_a_real_pty_printing_plotter_lines_is_named_by_twr_info():
     assert r.returncode == 2 and "prints plotter lines (Arduino Serial Plotter)" in r.stderr, r.stderr
 
 
-def test_design_upload_to_a_printing_firmware_is_one_line(tmp_path):
+@pytest.fixture
+def thesis_gains(tmp_path):
+    """A gains.json with the thesis's pendulum SMC (δ of (5.36), ρ = 5)."""
     gains = tmp_path / "gains.json"
     gains.write_text(json.dumps({"controller": "twip_smc", "k1": 0, "k2": 0, "rho": 5, "delta": 0,
                                  "delta1": 6.9, "delta2": 2.2, "delta3": 13.7, "kp": 0, "ki": 0, "kd": 0}))
-    r = run_twr("design", "upload", gains, "sim:twip?dialect=jsonl")
+    return gains
+
+
+def test_design_upload_to_a_printing_firmware_is_one_line(thesis_gains):
+    r = run_twr("design", "upload", thesis_gains, "sim:twip?dialect=jsonl")
     assert r.returncode == 2 and "prints jsonl lines" in r.stderr and r.stderr.count("\n") == 1
 
 
@@ -74,10 +80,8 @@ def test_calibrate_upload_sends_a_saved_calibration_and_the_device_acks_it(tmp_p
     assert r.returncode == 0 and "set_calibration → the twip on sim:twip: ok" in r.stdout, r.stderr
 
 
-def test_design_upload_runs_saved_gains_and_judges_them(tmp_path):
-    gains = tmp_path / "gains.json"
-    gains.write_text(json.dumps({"controller": "twip_smc", "k1": 0, "k2": 0, "rho": 5, "delta": 0,
-                                 "delta1": 6.9, "delta2": 2.2, "delta3": 13.7, "kp": 0, "ki": 0, "kd": 0}))
+def test_design_upload_runs_saved_gains_and_judges_them(tmp_path, thesis_gains):
+    gains = thesis_gains
     r = run_twr("design", "upload", gains, "sim:twip?hold=1&fast=1")
     assert r.returncode == 0 and r.stdout.startswith("balanced: max |pitch|"), r.stdout + r.stderr
     assert (tmp_path / "upload.mcap").stat().st_size > 10000
@@ -118,7 +122,9 @@ def test_plot_after_a_device_reset_draws_the_sessions_one_after_the_other(tmp_pa
     series, _, _ = _load(tmp_path / "r.mcap")
     s = series["/twip/twip_state"]
     t = np.asarray(s["t"])
-    assert np.all(np.diff(t) > -0.05)  # one clock across the reset, never back to 0
+    # one clock across the reset, never back to 0 (a restart would step back 1.5 s; the new
+    # session's clock fit starts from a few arrivals and may place it tens of ms early)
+    assert np.all(np.diff(t) > -0.5)
     assert s["~clock"]["resets"] and t.max() > 2.2 and t.min() < 0.5
     r = run_twr("plot", tmp_path / "r.mcap", "twip_state.x3", "--from", "2", "--out", tmp_path / "p.png")
     assert r.returncode == 0, r.stderr  # --from counts from the log's start: after the reset

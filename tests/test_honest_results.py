@@ -15,16 +15,6 @@ from twr import link
 RIG = pytest.mark.xdist_group("rig")  # identified(0) is cached on that worker (as in test_design)
 
 
-@pytest.fixture
-def params(tmp_path):
-    from twr.identify.report import params_json
-
-    res, _ = identified(0)
-    path = tmp_path / "params.json"
-    path.write_text(json.dumps(params_json(res), default=float))
-    return path
-
-
 def _scaled(params, tmp_path, name, **factors):
     p = json.loads(params.read_text())
     for k, f in factors.items():
