@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from twr.errors import UserError
+from twr.common.errors import UserError
 
 
 @dataclass(frozen=True)

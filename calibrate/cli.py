@@ -10,8 +10,8 @@ from pathlib import Path
 
 import numpy as np
 
-from twr.errors import UserError
-from twr.files import atomic_write, check_output_dir, check_output_file, new_dir, publish_dir
+from twr.common.errors import UserError
+from twr.common.files import atomic_write, check_output_dir, check_output_file, new_dir, publish_dir
 
 from . import allan, ferraris, inputs, multipos
 from .biquad import Biquad, design

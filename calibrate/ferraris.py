@@ -19,7 +19,7 @@ import math
 
 import numpy as np
 
-from twr.errors import UserError
+from twr.common.errors import UserError
 from twr.models.constants import G
 
 from .model import ImuCalibration, TriadCalibration

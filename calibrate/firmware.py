@@ -3,7 +3,7 @@ message (:func:`set_calibration_fields`) or as a C header (:func:`c_header`)."""
 
 from __future__ import annotations
 
-from twr.errors import UserError
+from twr.common.errors import UserError
 
 from .biquad import design
 from .model import ImuCalibration

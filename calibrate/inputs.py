@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from twr.errors import UserError
+from twr.common.errors import UserError
 
 from .mpu9250 import ACCEL_LSB_PER_G, GYRO_LSB_PER_DPS, G, accel_si_per_count, gyro_si_per_count
 
@@ -55,7 +55,7 @@ def add_unit_options(p) -> None:
 
 def read(path: Path, args=None) -> Recording:
     """An MCAP log or a CSV (units from ``args``: accel_unit, gyro_unit, accel_fs, gyro_fs)."""
-    from twr.files import is_mcap
+    from twr.common.files import is_mcap
 
     path = Path(path)
     rec = read_mcap(path) if is_mcap(path) else read_csv(path, args)
@@ -222,7 +222,7 @@ def write_csv(path: Path, header: tuple, columns: np.ndarray) -> None:
     """Atomic CSV of (N, len(header)) values."""
     import io
 
-    from twr.files import atomic_write
+    from twr.common.files import atomic_write
 
     buf = io.StringIO()
     buf.write(",".join(header) + "\n")

@@ -20,8 +20,8 @@ from typing import Callable
 import numpy as np
 from twr.link.session import Session
 
-from twr.errors import UserError
-from twr.files import atomic_write
+from twr.common.errors import UserError
+from twr.common.files import atomic_write
 
 from . import multipos
 from .firmware import set_calibration_fields

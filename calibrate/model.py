@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from twr.errors import UserError
+from twr.common.errors import UserError
 
 MODEL = "imu_tk: calibrated = T K (raw - b); raw in nominal SI units; gyro in the accelerometer frame"
 ACCEL_ANGLES = ("yz", "zy", "zx")

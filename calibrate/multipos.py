@@ -16,7 +16,7 @@ from typing import Callable
 import numpy as np
 from scipy.optimize import least_squares
 
-from twr.errors import UserError
+from twr.common.errors import UserError
 
 from .model import ImuCalibration, TriadCalibration, accel_T, gyro_T
 from .static import Interval, distinct_directions, sweep_thresholds

@@ -6,7 +6,8 @@ from pathlib import Path
 
 import numpy as np
 
-from twr.files import atomic_write
+from twr.common.files import atomic_write
+from twr.common.reporting import pyplot, save_png
 
 from .biquad import Biquad, design
 from .inputs import Recording
@@ -16,10 +17,7 @@ FILTER_HZ = 20.0  # the low-pass shown in the "filtered" traces
 
 
 def write(folder: Path, rec: Recording, cal: ImuCalibration, intervals=None) -> list[Path]:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     folder.mkdir(parents=True, exist_ok=True)
     acc_c, gyr_c = cal.apply(rec.acc, rec.gyr)
@@ -94,10 +92,7 @@ def write(folder: Path, rec: Recording, cal: ImuCalibration, intervals=None) -> 
 
 def _save(fig, path: Path) -> Path:
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    import matplotlib.pyplot as plt
-
-    plt.close(fig)
+    save_png(fig, path)
     return path
 
 

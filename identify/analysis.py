@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from twr.errors import UserError
+from twr.common.errors import UserError
 
 from . import data, feedforward, fit
 from .datasheet import Datasheet

@@ -6,7 +6,7 @@ import math
 import sys
 from pathlib import Path
 
-from twr.errors import UserError
+from twr.common.errors import UserError
 from twr.models.constants import COUNTS_PER_REV
 
 

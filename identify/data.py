@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from twr.errors import UserError
+from twr.common.errors import UserError
 from twr.models.constants import COUNTS_PER_REV
 
 STEADY_SKIP_S = 0.5      # after a duty change, at least 7 mechanical time constants
@@ -56,7 +56,7 @@ class Run:
 def read(path: Path, cpr: int = COUNTS_PER_REV, reverse: bool = False) -> Recording:
     from twr.link.mcaplog import read_message
 
-    from twr.files import is_mcap
+    from twr.common.files import is_mcap
 
     path = Path(path)
     if is_mcap(path):

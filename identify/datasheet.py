@@ -13,7 +13,7 @@ import math
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
-from twr.errors import UserError
+from twr.common.errors import UserError
 from twr.models.constants import TABLE_B1
 
 REQUIRED = ("voltage_v", "no_load_speed_rpm", "no_load_current_a", "stall_current_a",

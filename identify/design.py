@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from twr.errors import UserError
+from twr.common.errors import UserError
 from twr.models.constants import APPENDIX_C, PWM_FULL, G  # PWM_FULL: the wheel PID's output unit
 
 GRAVITY = G

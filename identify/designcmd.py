@@ -8,11 +8,11 @@ import sys
 from pathlib import Path
 
 
-from twr.errors import UserError
-from twr.files import atomic_write, check_output_dir, new_dir, publish_dir
+from twr.common.errors import UserError
+from twr.common.files import atomic_write, check_output_dir, new_dir, publish_dir
 
 from . import design
-from .report import json_default
+from twr.common.reporting import json_default, png_bytes, pyplot
 
 
 def register(sub) -> None:
@@ -102,12 +102,7 @@ def _public(d):
 
 def _figure(traces: dict, title: str, ylabel: str, key: str, bound: float | None = None,
             reference: float | None = None) -> bytes:
-    import io
-
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     fig, ax = plt.subplots(figsize=(8, 3.6))
     for name, tr in traces.items():
@@ -123,14 +118,11 @@ def _figure(traces: dict, title: str, ylabel: str, key: str, bound: float | None
     ax.grid(True, alpha=0.3)
     ax.legend()
     fig.tight_layout()
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110)
-    plt.close(fig)
-    return buf.getvalue()
+    return png_bytes(fig)
 
 
 def _html(md: str, figures: dict[str, bytes]) -> str:
-    from .report import html_from_markdown
+    from twr.common.reporting import html_from_markdown
 
     return html_from_markdown(md, figures, "Controller design")
 
@@ -149,7 +141,7 @@ def _upload(args, out: Path, gains: dict) -> int:
 # ---------------------------------------------------------------- upload
 
 def cmd_upload(args) -> int:
-    from twr.files import check_output_file
+    from twr.common.files import check_output_file
 
     from .upload import load_gains, upload_and_run
 

@@ -4,7 +4,7 @@ through a protocol) in, a report folder out.
     res = identify_recording(Path("rig.csv"), Path("report"))          # twr identify motor
     res = run_experiment("sim:motor-rig?fast=1", Path("run"), protocol="quick")  # twr identify run
 
-The report folder is built aside and replaces an old one as a whole (:func:`twr.files.publish_dir`).
+The report folder is built aside and replaces an old one as a whole (:func:`twr.common.files.publish_dir`).
 """
 
 from __future__ import annotations
@@ -18,8 +18,8 @@ from typing import Callable
 
 import numpy as np
 
-from twr.errors import UserError
-from twr.files import atomic_write, check_output_dir, new_dir, publish_dir
+from twr.common.errors import UserError
+from twr.common.files import atomic_write, check_output_dir, new_dir, publish_dir
 from twr.models.constants import COUNTS_PER_REV
 
 from . import analysis, data, protocol, report
@@ -43,7 +43,7 @@ def check_report_dir(out: Path, *, force: bool = False, inputs: tuple = ()) -> N
 def write_report(out: Path, rec: data.Recording, sheet: Datasheet, work: Path | None = None,
                  progress: Progress = say) -> analysis.Identification:
     """Identify ``rec`` and publish the report as the folder ``out``; ``work`` is a folder
-    from :func:`twr.files.new_dir` that already holds files of the run (its log)."""
+    from :func:`twr.common.files.new_dir` that already holds files of the run (its log)."""
     res = analysis.identify(rec, sheet, progress=progress)
     tmp = work or new_dir(out)
     try:

@@ -2,16 +2,15 @@
 
 from __future__ import annotations
 
-import base64
 import json
 import math
-import re
 from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
 
-from twr.files import atomic_write
+from twr.common.files import atomic_write
+from twr.common.reporting import html_from_markdown, json_default, pyplot, save_png
 from twr.models.constants import APPENDIX_C
 
 from . import fit
@@ -33,20 +32,8 @@ def params_json(res: Identification) -> dict:
                       "(K_T, K_E, T_i), / N² (B_M, J_M), / N³ (C_M)"}
 
 
-def json_default(x):
-    """``json.dumps(default=…)`` for numpy arrays and scalars."""
-    if isinstance(x, np.ndarray):
-        return x.tolist()
-    if isinstance(x, (np.floating, np.integer)):
-        return x.item()
-    return str(x)
-
-
 def write(folder: Path, rec: Recording, res: Identification, sheet: Datasheet) -> list[Path]:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     folder.mkdir(parents=True, exist_ok=True)
     ev = res.evidence
@@ -144,8 +131,7 @@ def write(folder: Path, rec: Recording, res: Identification, sheet: Datasheet) -
     files = []
     for name, f in figs.items():
         f.tight_layout()
-        f.savefig(folder / name, dpi=110)
-        plt.close(f)
+        save_png(f, folder / name)
         files.append(folder / name)
     md = markdown(res, sheet, val, list(figs))
     atomic_write(folder / "report.md", md.encode())
@@ -248,22 +234,3 @@ def html_page(md: str, folder: Path, figures) -> str:
     embedded."""
     return html_from_markdown(md, {name: (folder / name).read_bytes() for name in figures},
                               "Motor identification")
-
-
-def html_from_markdown(md: str, figures: dict, title: str) -> str:
-    """Self-contained HTML of the markdown (markdown-it-py, CommonMark with tables), the
-    PNGs ``figures`` (name -> bytes) embedded as data URIs."""
-    from markdown_it import MarkdownIt
-
-    def embed(m: re.Match) -> str:
-        data = figures.get(m.group(2))
-        if data is None:
-            return m.group(0)
-        return f"![{m.group(1)}](data:image/png;base64,{base64.b64encode(data).decode()})"
-
-    body = MarkdownIt("commonmark", {"html": False}).enable("table").render(
-        re.sub(r"!\[([^\]]*)\]\(([^)\s]+)\)", embed, md))
-    style = ("body{font-family:sans-serif;max-width:1100px;margin:2em auto}table{border-collapse:collapse}"
-             "td,th{border:1px solid #bbb;padding:3px 8px;font-size:90%}img{max-width:100%}")
-    return f"<!doctype html><html><head><meta charset='utf-8'><title>{title}</title>" \
-           f"<style>{style}</style></head><body>{body}</body></html>"

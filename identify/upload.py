@@ -14,7 +14,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from twr.errors import UserError
+from twr.common.errors import UserError
 from twr.link.catalog import law_of_gains
 from twr.link.logger import SafeInterrupt, poll_logged
 from twr.link.mcaplog import McapLog

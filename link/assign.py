@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 
-from twr.errors import UserError
+from twr.common.errors import UserError
 
 from .catalog import BY_ID, CATALOG
 

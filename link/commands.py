@@ -12,8 +12,8 @@ from pathlib import Path
 from rich.console import Console
 from rich.table import Table
 
-from twr.errors import UserError
-from twr.files import MCAP_MAGIC, atomic_write, check_output_dir
+from twr.common.errors import UserError
+from twr.common.files import MCAP_MAGIC, atomic_write, check_output_dir
 
 from .catalog import CATALOG
 from .decoder import Decoder

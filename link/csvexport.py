@@ -9,8 +9,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterable
 
-from twr.errors import UserError
-from twr.files import atomic_write
+from twr.common.errors import UserError
+from twr.common.files import atomic_write
 
 from .catalog import CATALOG
 from .mcaplog import RAW_ENCODING, read_records

@@ -11,8 +11,8 @@ from rich.console import Console
 from rich.live import Live
 from rich.table import Table
 
-from twr.errors import UserError
-from twr.files import check_output_dir, check_output_file
+from twr.common.errors import UserError
+from twr.common.files import check_output_dir, check_output_file
 
 from .commands import message_table
 from .csvexport import export_csv

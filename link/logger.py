@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
-from twr.errors import UserError
+from twr.common.errors import UserError
 
 from .mcaplog import McapLog, toolkit_version
 from .prints import PRINT_DIALECTS, Sample

@@ -30,8 +30,8 @@ from mcap.records import Channel, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
 
-from twr.errors import UserError
-from twr.files import MCAP_MAGIC as MAGIC
+from twr.common.errors import UserError
+from twr.common.files import MCAP_MAGIC as MAGIC
 
 from .catalog import CATALOG
 from .prints import field_key, sample_json, schema_of

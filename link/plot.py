@@ -17,13 +17,13 @@ from __future__ import annotations
 
 import base64
 import html
-import io
 import json
 import math
 from pathlib import Path
 
-from twr.errors import UserError
-from twr.files import atomic_write, check_output_file
+from twr.common.errors import UserError
+from twr.common.files import atomic_write, check_output_file
+from twr.common.reporting import png_bytes, pyplot
 
 from .catalog import CATALOG, COUNTS_PER_REV
 from .mcaplog import check_mcap, read_records
@@ -203,11 +203,9 @@ def _one_unit_each(panels, units):
 
 
 def _draw(path: Path, panels, series, units, t_from, t_to) -> bytes:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
     import numpy as np
+
+    plt = pyplot()
 
     fig, axes = plt.subplots(len(panels), 1, figsize=(10, 2.3 * len(panels) + 0.8), sharex=True,
                              squeeze=False)
@@ -247,10 +245,7 @@ def _draw(path: Path, panels, series, units, t_from, t_to) -> bytes:
     axes[-1, 0].set_xlabel("time since the log began [s] (device clock, mapped to host time)")
     fig.suptitle(str(path.name), fontsize=10)
     fig.tight_layout()
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110)
-    plt.close(fig)
-    return buf.getvalue()
+    return png_bytes(fig)
 
 
 def _html(path: Path, panels, png: bytes) -> str:

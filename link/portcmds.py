@@ -10,7 +10,7 @@ import time
 from rich.console import Console
 from rich.table import Table
 
-from twr.errors import UserError
+from twr.common.errors import UserError
 
 from .session import Session
 from .transport import Disconnected, SerialTransport

@@ -18,7 +18,7 @@ import time
 from dataclasses import dataclass, field
 from typing import Callable
 
-from twr.errors import UserError
+from twr.common.errors import UserError
 
 from .catalog import CATALOG, PROTOCOL_VERSION
 from .clock import DeviceClock

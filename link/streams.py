@@ -15,7 +15,7 @@ import socket
 import sys
 from urllib.parse import urlsplit
 
-from twr.errors import UserError
+from twr.common.errors import UserError
 
 FOXGLOVE_DEFAULT = "127.0.0.1:8765"
 PLOTJUGGLER_DEFAULT = "udp://127.0.0.1:9870"

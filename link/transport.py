@@ -29,7 +29,7 @@ import time
 from abc import ABC, abstractmethod
 from urllib.parse import urlsplit
 
-from twr.errors import UserError
+from twr.common.errors import UserError
 
 # The byte stream on a CAN bus travels in standard frames of up to 8 bytes with these
 # ids (PC <- device, PC -> device); a device on the bus uses the same two.

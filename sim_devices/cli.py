@@ -9,8 +9,8 @@ from pathlib import Path
 from twr.link.catalog import CONTROL_LAWS, laws_of
 from twr.link.prints import PRINT_DIALECTS
 
-from twr.errors import UserError
-from twr.files import check_output_file
+from twr.common.errors import UserError
+from twr.common.files import check_output_file
 
 from .device import KINDS, Device
 from .hc05 import Hc05

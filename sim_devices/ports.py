@@ -234,7 +234,7 @@ class SimPort:
 
 
 def write_sidecar(capture: Path, truth: dict) -> None:
-    from twr.files import atomic_write
+    from twr.common.files import atomic_write
 
     atomic_write(Path(str(capture) + ".json"), json.dumps(truth, indent=1).encode())
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from twr.link.transport import Disconnected, Transport
 
-from twr.errors import UserError
+from twr.common.errors import UserError
 
 from .ports import SimPort
 

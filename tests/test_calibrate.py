@@ -78,7 +78,7 @@ def test_twr_calibrate_imu_on_a_csv_in_counts_writes_the_model_and_the_report(tm
     assert np.allclose(counts.bias, true.accel.bias, atol=2.0)  # counts
     assert {p.name for p in rep.iterdir()} >= {"signals.png", "residuals.png", "allan.png", "summary.md"}
     # the modes of an ordinary write (0644 and 0755 under the usual umask), not mkstemp's 0600
-    from twr.files import DIR_MODE, FILE_MODE
+    from twr.common.files import DIR_MODE, FILE_MODE
 
     assert stat.S_IMODE(out.stat().st_mode) == FILE_MODE and stat.S_IMODE(rep.stat().st_mode) == DIR_MODE
     assert {stat.S_IMODE(p.stat().st_mode) for p in rep.iterdir()} == {FILE_MODE}

@@ -169,7 +169,7 @@ def test_a_session_whose_port_vanishes_says_so_instead_of_no_ack(tmp_path):
     from twr.link.session import Session
     from twr.link.transport import Disconnected, Transport
 
-    from twr.errors import UserError
+    from twr.common.errors import UserError
 
     class Vanishing(Transport):
         """Answers the handshake, then goes away while a command waits for its ack."""

@@ -267,7 +267,7 @@ def test_calibrate_live_waits_out_the_check_and_names_what_never_came():
     from twr.link.frame import Message
     from twr.link.session import Chunk
 
-    from twr.errors import UserError
+    from twr.common.errors import UserError
 
     class Device:
         """Acks the upload, then streams attitude and heartbeats but never imu_raw."""

@@ -99,7 +99,7 @@ def test_live_table_says_the_device_is_gone_and_keeps_its_rows_in_place():
     from twr.link.transport import Disconnected, Transport
 
     from twr import link
-    from twr.errors import UserError
+    from twr.common.errors import UserError
 
     class Vanishing(Transport):
         def __init__(self):
@@ -189,7 +189,7 @@ def test_identify_run_gives_up_when_the_rig_stops_streaming(tmp_path):
     from twr.link.transport import TRANSPORTS, Transport, register_transport
 
     from twr import link
-    from twr.errors import UserError
+    from twr.common.errors import UserError
 
     class SilentRig(Transport):
         """Answers hello, pong and ack, and streams nothing."""

@@ -146,7 +146,7 @@ def _modes(folder: Path) -> dict:
 def test_outputs_have_the_modes_of_an_ordinary_write(tmp_path, capsys):
     from motor_sessions import record, write_csv
 
-    from twr import files
+    from twr.common import files
 
     old = os.umask(0o022)
     try:

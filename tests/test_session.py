@@ -13,7 +13,7 @@ from twr.link.session import Session
 from twr.link.transport import Transport
 
 from twr import link
-from twr.errors import UserError
+from twr.common.errors import UserError
 
 
 class Scripted(Transport):

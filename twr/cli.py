@@ -4,7 +4,7 @@ A command module exposes ``register(subparsers)``, which adds its parsers (their
 help comes from :data:`COMMANDS`) and sets ``func`` on each; ``func(args)`` returns the
 exit status.  ``twr --help`` imports no command module at all, and ``twr log`` only the
 link's, so neither pays for scipy, numba or matplotlib.  Errors a user can fix arrive as
-:class:`~twr.errors.UserError` and leave as one line on stderr.
+:class:`~twr.common.errors.UserError` and leave as one line on stderr.
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ import signal
 import sys
 import threading
 
-from .errors import UserError
+from .common.errors import UserError
 
 # command -> (module that registers it, one-line help), in the order of `twr --help`
 COMMANDS = {

@@ -13,7 +13,7 @@ from pathlib import Path
 
 from rich.console import Console
 
-from .files import check_output_dir, check_output_file
+from .common.files import check_output_dir, check_output_file
 from .link.catalog import CATALOG
 from .link.commands import example_fields, print_stats
 from .link.decoder import Decoder

@@ -17,7 +17,7 @@ Targets and what each must never do:
 ``commands``  the virtual firmware's command input (either dialect) and the 10 ms of
               device time after it: raise.
 ``inputs``    the CSV and MCAP readers of ``twr calibrate`` and ``twr identify``: raise
-              anything but :class:`twr.errors.UserError`.
+              anything but :class:`twr.common.errors.UserError`.
 
 Without atheris (``pip install atheris``) the same targets run on random mutations of the
 seed inputs, so the checks still run, unguided.  The last line is one JSON object:
@@ -160,7 +160,7 @@ _TMP = Path(tempfile.gettempdir()) / f"twr-fuzz-{os.getpid()}.input"
 
 def t_inputs(data: bytes) -> None:
     from .calibrate import inputs
-    from .errors import UserError
+    from .common.errors import UserError
     from .identify import data as motor
     from .models.constants import COUNTS_PER_REV
 

@@ -20,7 +20,6 @@ each figure's data, ``reproduce.json`` the numbers.
 
 from __future__ import annotations
 
-import io
 import json
 import math
 import shutil
@@ -31,8 +30,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import UserError
-from .files import atomic_write, check_output_dir, new_dir, publish_dir
+from .common.errors import UserError
+from .common.files import atomic_write, check_output_dir, new_dir, publish_dir
+from .common.reporting import png_bytes, pyplot
 
 CHUNK_S = 0.05  # device time per step of the run loop (as `twr sim --fast` hands out)
 SETTLE_M = 0.02  # tracking error band for the twmr's settling time [m]
@@ -167,10 +167,7 @@ def _figure(panels: list[tuple[str, str, list[tuple[str, np.ndarray, np.ndarray,
             title: str, equal: bool = False) -> bytes:
     """One PNG: ``panels`` of (ylabel, xlabel, [(label, x, y, style)]); ``equal``: the same
     scale on both axes (a path in the plane)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     fig, axes = plt.subplots(len(panels), 1, figsize=(8.5, 2.3 * len(panels) + 0.6), squeeze=False)
     for ax, (ylabel, xlabel, traces) in zip(axes[:, 0], panels):
@@ -184,10 +181,7 @@ def _figure(panels: list[tuple[str, str, list[tuple[str, np.ndarray, np.ndarray,
             ax.set_aspect("equal", adjustable="datalim")
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=90)
-    plt.close(fig)
-    return buf.getvalue()
+    return png_bytes(fig, dpi=90)
 
 
 def _duty_figure(motor: dict[str, np.ndarray], title: str) -> bytes:
@@ -454,7 +448,7 @@ def report_markdown(exps: list[Experiment], quick: bool, seed: int, seconds_wall
 
 def reproduce(out: Path, quick: bool = False, seed: int = 1, say=lambda msg: None) -> dict:
     """Run every experiment and publish the report folder ``out`` as a whole."""
-    from .identify.report import html_from_markdown
+    from .common.reporting import html_from_markdown
 
     pick = 1 if quick else 0
     start = time.monotonic()

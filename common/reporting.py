@@ -1,0 +1,65 @@
+"""Reports: Markdown to one self-contained HTML page, JSON of numpy values, and the one
+figure style (headless matplotlib, PNG at a fixed resolution) every report shares."""
+
+from __future__ import annotations
+
+import base64
+import io
+import re
+from pathlib import Path
+
+import numpy as np
+
+DPI = 110  # every report's PNGs
+
+
+def json_default(x):
+    """``json.dumps(default=…)`` for numpy arrays and scalars."""
+    if isinstance(x, np.ndarray):
+        return x.tolist()
+    if isinstance(x, (np.floating, np.integer)):
+        return x.item()
+    return str(x)
+
+
+def pyplot():
+    """matplotlib's pyplot on the headless Agg backend (no display is ever needed)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def png_bytes(fig, dpi: int = DPI) -> bytes:
+    """The figure as PNG bytes; the figure is closed."""
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi)
+    pyplot().close(fig)
+    return buf.getvalue()
+
+
+def save_png(fig, path: Path, dpi: int = DPI) -> None:
+    """The figure written to ``path`` as PNG; the figure is closed."""
+    fig.savefig(path, dpi=dpi)
+    pyplot().close(fig)
+
+
+def html_from_markdown(md: str, figures: dict, title: str) -> str:
+    """Self-contained HTML of the markdown (markdown-it-py, CommonMark with tables), the
+    PNGs ``figures`` (name -> bytes) embedded as data URIs."""
+    from markdown_it import MarkdownIt
+
+    def embed(m: re.Match) -> str:
+        data = figures.get(m.group(2))
+        if data is None:
+            return m.group(0)
+        return f"![{m.group(1)}](data:image/png;base64,{base64.b64encode(data).decode()})"
+
+    body = MarkdownIt("commonmark", {"html": False}).enable("table").render(
+        re.sub(r"!\[([^\]]*)\]\(([^)\s]+)\)", embed, md))
+    style = ("body{font-family:sans-serif;max-width:1100px;margin:2em auto}table{border-collapse:collapse}"
+             "td,th{border:1px solid #bbb;padding:3px 8px;font-size:90%}img{max-width:100%}")
+    return f"<!doctype html><html><head><meta charset='utf-8'><title>{title}</title>" \
+           f"<style>{style}</style></head><body>{body}</body></html>"
