@@ -24,7 +24,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "tests"))
 
 from twr.calibrate import ferraris, multipos  # noqa: E402
-from twr.calibrate.mpu9250 import accel_si_per_count, gyro_si_per_count  # noqa: E402
+from twr.models.imu import accel_si_per_count, gyro_si_per_count  # noqa: E402
 from twr.calibrate.static import detect  # noqa: E402
 
 DATA = ROOT.parent / "shared" / "data" / "imucal"

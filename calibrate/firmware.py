@@ -7,7 +7,7 @@ from twr.common.errors import UserError
 
 from .biquad import design
 from .model import ImuCalibration
-from .mpu9250 import accel_si_per_count, gyro_si_per_count
+from twr.models.imu import accel_si_per_count, gyro_si_per_count
 
 
 def counts_model(cal: ImuCalibration, accel_fs: int | None, gyro_fs: int | None):

@@ -15,7 +15,7 @@ import numpy as np
 
 from twr.common.errors import UserError
 
-from .mpu9250 import ACCEL_LSB_PER_G, GYRO_LSB_PER_DPS, G, accel_si_per_count, gyro_si_per_count
+from twr.models.imu import ACCEL_LSB_PER_G, GYRO_LSB_PER_DPS, G, accel_si_per_count, gyro_si_per_count
 
 CSV_COLUMNS = ("t", "ax", "ay", "az", "gx", "gy", "gz")
 MAX_DT_S = 0.5          # an IMU log sampled slower than 2 Hz has its time in ms (or µs)

@@ -27,7 +27,7 @@ from . import multipos
 from .firmware import set_calibration_fields
 from .inputs import Recording, device_identity
 from .model import ImuCalibration
-from .mpu9250 import accel_si_per_count, gyro_si_per_count
+from twr.models.imu import accel_si_per_count, gyro_si_per_count
 from .poses import PoseDetector
 
 VERIFY_TOLERANCE_DEG = 0.5

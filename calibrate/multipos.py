@@ -18,7 +18,9 @@ from scipy.optimize import least_squares
 
 from twr.common.errors import UserError
 
-from .model import ImuCalibration, TriadCalibration, accel_T, gyro_T
+from twr.models.imu import TriadCalibration, accel_T, gyro_T
+
+from .model import ImuCalibration
 from .static import Interval, distinct_directions, sweep_thresholds
 
 from twr.models.constants import G
@@ -26,6 +28,12 @@ MIN_INTERVALS = 9           # the accelerometer model has 9 parameters
 WARN_INTERVALS = 12
 MIN_DIRECTIONS = 9          # fewer distinct poses cannot determine the model
 EXCITATION_MIN_EIG = 0.08   # of the gravity directions' second moment (1/3 when uniform)
+
+
+
+class TooFewPoses(UserError):
+    """The session holds fewer distinct orientations than the multi-position fit needs
+    (``twr calibrate imu --method auto`` then falls back to Ferraris' protocol)."""
 
 
 def check_inputs(t: np.ndarray, acc: np.ndarray, gyr: np.ndarray, gravity: float) -> None:
@@ -210,5 +218,5 @@ def _refuse(t: np.ndarray, acc: np.ndarray) -> None:
     if d <= 1:
         raise UserError(f"all {n} static intervals are in one orientation: turn the IMU to "
                         f"at least {MIN_DIRECTIONS} different poses (faces and tilts)")
-    raise UserError(f"{n} static intervals in {d} distinct orientations; the model needs at least "
+    raise TooFewPoses(f"{n} static intervals in {d} distinct orientations; the model needs at least "
                     f"{MIN_DIRECTIONS} (or the six faces and three turns of --method ferraris)")

@@ -12,7 +12,7 @@ import numpy as np
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 from twr.sim_devices.device import Device  # noqa: E402
-from twr.sim_devices.motor import MotorParams  # noqa: E402
+from twr.models.motor import MotorParams  # noqa: E402
 
 
 def pitch(seed: int, feedforward: bool, motor: MotorParams | None = None) -> np.ndarray:

@@ -350,3 +350,20 @@ CATALOG: Mapping[str, MessageDef] = {m.name: m for m in _T}
 BY_ID: Mapping[int, MessageDef] = {m.msg_id: m for m in _T}
 
 assert len(BY_ID) == len(CATALOG), "duplicate message id"
+
+
+def example_fields(name: str, i: int = 0) -> dict:
+    """Plausible values for every field of a message (the demo, the fuzz targets and the tests use them)."""
+    out = {}
+    for k, f in enumerate(CATALOG[name].fields):
+        if f.wire == "enum":
+            out[f.name] = f.labels[(i + k) % len(f.labels)]
+        elif f.wire.startswith("str"):
+            out[f.name] = f"v0.{i % 100}"[: f.str_len]
+        elif f.is_float:
+            out[f.name] = round(0.125 * ((i * 7 + k * 3) % 17 - 8), 6)
+        elif f.wire.startswith("u"):
+            out[f.name] = (i * 31 + k) % 250
+        else:
+            out[f.name] = (i * 31 + k) % 250 - 125
+    return out

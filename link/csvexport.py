@@ -79,3 +79,20 @@ def export_csv(log: Path, folder: Path, topics: Iterable[str] | None = None) -> 
 
 
 __all__ = ["ExportResult", "export_csv"]
+
+
+def write_csvs(directory: Path, rows: dict[str, list]) -> None:
+    """``DIR/<message>.csv`` per message of ``rows`` (name -> decoded messages): seq, t_us,
+    then the catalog's fields."""
+    try:
+        directory.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise UserError(f"cannot create {directory}: {exc.strerror}; choose a writable --csv DIR")
+    for name, msgs in rows.items():
+        fields = CATALOG[name].field_names
+        buf = io.StringIO()
+        w = csv.writer(buf, lineterminator="\n")
+        w.writerow(("seq", "t_us", *fields))
+        for m in msgs:
+            w.writerow((m.seq, m.t_us, *(m.fields[f] for f in fields)))
+        atomic_write(directory / f"{name}.csv", buf.getvalue().encode())

@@ -15,36 +15,24 @@ from collections import Counter, deque
 from dataclasses import replace
 
 import numpy as np
+
 from twr.calibrate.mahony import Mahony
-from twr.calibrate.model import TriadCalibration
+from twr.models.imu import TriadCalibration
 from twr.link import Decoder, encode
 from twr.link.catalog import BY_ID, CATALOG, laws_of
 from twr.link.prints import PRINT_DIALECTS
+from twr.models.constants import COUNTS_PER_REV
+from twr.models.drive import TRAJECTORIES, Twmr, TwmrParams, reference, tracking_error
+from twr.models.laws import TwipSmc, TwipSofc, torque_to_duty, twmr_smc
+from twr.models.motor import MotorParams
+from twr.models.pendulum import TABLE_6_1, Twip, TwipParams, desired_pitch
 
-from .imu import G, Imu, ImuErrorModel
-from .motor import COUNTS_PER_REV, CurrentSensor, MotorParams
+from twr.models.imu import G, ImuErrorModel
+
+from .imu import Imu
 from .programme import CalibrationProgramme
-from .robots import (
-    SOFC_X0,
-    TABLE_6_1,
-    TRAJECTORIES,
-    Rig,
-    Twip,
-    TwipDisturbance,
-    TwipParams,
-    TwipSmc,
-    TwipSofc,
-    Twmr,
-    TwmrDisturbance,
-    TwmrParams,
-    TwmrPid,
-    WheelPid,
-    desired_pitch,
-    reference,
-    torque_to_duty,
-    tracking_error,
-    twmr_smc,
-)
+from .robots import SOFC_X0, Rig, TwipDisturbance, TwmrDisturbance, TwmrPid, WheelPid
+from .sensors import CurrentSensor
 
 KINDS = ("twmr", "twip", "motor-rig")
 TICK = 1e-3  # physics and accelerometer task period [s]
@@ -151,7 +139,7 @@ class Device:
             # and (6.1) with the body's and wheels' friction for the SOFC, which counts on them
             self.controller = controller
             robot, x0 = (TwipParams(), TWIP_X0) if controller == "smc" else (TABLE_6_1, SOFC_X0)
-            self.plant = Twip(replace(robot, alpha=math.radians(slope_deg)), motor=self.motor_params,
+            self.plant = Twip(replace(robot, slope_rad=math.radians(slope_deg)), motor=self.motor_params,
                               x0=x0)
             self.smc = TwipSmc(self.plant.p)
             self.sofc = TwipSofc(x2d=desired_pitch(self.plant.p))

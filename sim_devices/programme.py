@@ -13,7 +13,7 @@ from bisect import bisect_right
 
 import numpy as np
 
-from .imu import G as GRAVITY  # standard gravity [m/s²], one value for the whole simulator
+from twr.models.constants import G as GRAVITY  # standard gravity [m/s²]
 
 
 def _qmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:

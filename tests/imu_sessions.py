@@ -3,7 +3,7 @@
 from functools import lru_cache
 
 import numpy as np
-from twr.calibrate.mpu9250 import accel_si_per_count, gyro_si_per_count
+from twr.models.imu import accel_si_per_count, gyro_si_per_count
 from twr.sim_devices.ports import make_link
 
 from twr import link

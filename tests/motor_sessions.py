@@ -5,7 +5,7 @@ from functools import lru_cache
 import numpy as np
 from twr.identify import data, protocol
 from twr.sim_devices.device import Device
-from twr.sim_devices.motor import MotorParams
+from twr.models.motor import MotorParams
 
 from twr import link
 

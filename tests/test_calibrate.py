@@ -12,7 +12,7 @@ from conftest import SHARED_DATA, run_twr
 from imu_sessions import calibrated, nominal_si, session
 from twr.calibrate import ferraris, multipos
 from twr.calibrate.model import ImuCalibration
-from twr.calibrate.mpu9250 import GYRO_LSB_PER_DPS, G, accel_si_per_count, gyro_si_per_count
+from twr.models.imu import GYRO_LSB_PER_DPS, G, accel_si_per_count, gyro_si_per_count
 from twr.sim_devices.ports import make_link
 
 IMUCAL = SHARED_DATA / "imucal"

@@ -5,7 +5,7 @@ import json
 import shutil
 import subprocess
 
-from twr.link.commands import example_fields
+from twr.link.catalog import example_fields
 
 from twr import link
 

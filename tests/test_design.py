@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 from conftest import run_twr
-from twr.identify import design
+from twr import design
 
 pytestmark = pytest.mark.xdist_group("rig")  # the identification is cached on that worker
 

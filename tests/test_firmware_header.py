@@ -7,7 +7,7 @@ import pytest
 from conftest import ROOT
 from twr.link import cheader
 from twr.link.catalog import CATALOG
-from twr.link.commands import example_fields
+from twr.link.catalog import example_fields
 
 from twr import link
 

@@ -96,7 +96,7 @@ def test_design_upload_runs_saved_gains_and_judges_them(tmp_path, thesis_gains):
 def test_the_live_table_shows_the_latest_values_of_the_key_fields():
     from rich.console import Console
 
-    from twr.link.logcmd import _live_table
+    from twr.cli.log import _live_table
     from twr.link.session import Session
 
     with Session("sim:twip?fast=1") as s:

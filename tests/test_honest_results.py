@@ -70,7 +70,7 @@ def test_a_pendulum_design_the_motors_cannot_carry_writes_no_gains_and_exits_non
 
 @RIG
 def test_the_pendulum_design_reads_the_identified_wheel_inertia(tmp_path, params):
-    from twr.identify import design
+    from twr import design
 
     res, _ = identified(0)
     a, b = tmp_path / "a", tmp_path / "b"
@@ -85,7 +85,7 @@ def test_the_pendulum_design_reads_the_identified_wheel_inertia(tmp_path, params
 
 def test_the_lemniscate_reference_is_4_52_not_the_printed_start():
     from twr.sim_devices.device import Device
-    from twr.sim_devices.robots import LEMNISCATE_PERIOD_S, lemniscate_4_52
+    from twr.models.drive import LEMNISCATE_PERIOD_S, lemniscate_4_52
 
     d = Device("twmr", trajectory="lemniscate")
     worst, t = 0.0, 0.0

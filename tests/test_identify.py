@@ -9,7 +9,7 @@ from conftest import run_twr
 from motor_sessions import identified, record, write_csv
 from twr.identify import fit
 from twr.identify.datasheet import Datasheet
-from twr.sim_devices.motor import MotorParams
+from twr.models.motor import MotorParams
 
 # one worker: the virtual rig's recordings are simulated once per worker (motor_sessions' cache)
 pytestmark = pytest.mark.xdist_group("rig")

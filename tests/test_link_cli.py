@@ -21,7 +21,7 @@ def test_info_identifies_the_due_robot_and_its_rates():
 
 def test_ports_marks_bluetooth_ones(monkeypatch):
     from serial.tools import list_ports_common
-    from twr.link import portcmds
+    from twr.link import bluetooth
 
     def fake(device, desc, hwid):
         p = list_ports_common.ListPortInfo(device, skip_link_detection=True)
@@ -31,7 +31,7 @@ def test_ports_marks_bluetooth_ones(monkeypatch):
     ports = [fake("/dev/rfcomm0", "n/a", "n/a"), fake("/dev/ttyUSB0", "CP2102 USB to UART", "USB VID:PID=10C4:EA60"),
              fake("COM7", "Standard Serial over Bluetooth link (COM7)", r"BTHENUM\{00001101}")]
     monkeypatch.setattr("serial.tools.list_ports.comports", lambda: ports)
-    got = {p["port"]: p["bluetooth"] for p in portcmds.list_ports()}
+    got = {p["port"]: p["bluetooth"] for p in bluetooth.list_ports()}
     assert got == {"/dev/rfcomm0": True, "/dev/ttyUSB0": False, "COM7": True}
     r = run_twr("ports", "--json")
     assert r.returncode == 0 and isinstance(json.loads(r.stdout), list)

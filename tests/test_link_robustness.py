@@ -95,7 +95,7 @@ def test_twmr_over_a_pty_and_through_an_hc05_keeps_moving(tmp_path):
 
 def test_live_table_says_the_device_is_gone_and_keeps_its_rows_in_place():
     from rich.console import Console
-    from twr.link.logcmd import _live_table
+    from twr.cli.log import _live_table
     from twr.link.transport import Disconnected, Transport
 
     from twr import link

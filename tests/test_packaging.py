@@ -47,8 +47,9 @@ def test_the_wheel_holds_exactly_one_top_level_module(tmp_path):
     top = {name.split("/")[0] for name in zipfile.ZipFile(wheel).namelist()}
     assert {t for t in top if not t.endswith(".dist-info")} == {"twr"}, top
     names = zipfile.ZipFile(wheel).namelist()
-    for module in ("twr/cli.py", "twr/link/session.py", "twr/calibrate/mahony.py",
-                   "twr/identify/analysis.py", "twr/sim_devices/device.py"):
+    for module in ("twr/cli/__init__.py", "twr/link/session.py", "twr/calibrate/mahony.py",
+                   "twr/identify/analysis.py", "twr/sim_devices/device.py",
+                   "twr/design/twip.py", "twr/reproduce/report.py", "twr/common/errors.py"):
         assert module in names
     dist = metadata.distribution("twr-toolkit")
     assert [ep.value for ep in dist.entry_points if ep.group == "console_scripts"] == ["twr.cli:main"]
@@ -146,7 +147,8 @@ def test_the_thesis_constants_are_defined_once():
              0.00178: "L"}
     home = {"models/constants.py", "link/catalog.py"}
     found = []
-    for folder in ("link", "models", "calibrate", "identify", "sim_devices", "twr"):
+    for folder in ("common", "link", "models", "calibrate", "identify", "design", "reproduce",
+                   "sim_devices", "twr"):
         for path in (ROOT / folder).rglob("*.py"):
             rel = path.relative_to(ROOT).as_posix()
             for tok in tokenize.generate_tokens(io.StringIO(path.read_text()).readline):

@@ -5,7 +5,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from strategies import f32, messages
 from twr.link.catalog import CATALOG
-from twr.link.commands import example_fields
+from twr.link.catalog import example_fields
 
 from twr import link
 

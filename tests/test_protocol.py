@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from twr.link import frame as fr
 from twr.link.catalog import CATALOG, HEADER
-from twr.link.commands import example_fields
+from twr.link.catalog import example_fields
 
 from twr import link
 

@@ -7,24 +7,14 @@ from dataclasses import replace
 import numpy as np
 from conftest import run_twr
 from twr.sim_devices.device import Device
-from twr.sim_devices.imu import G, ImuErrorModel
-from twr.sim_devices.motor import COUNTS_PER_REV, MotorParams
+from twr.models.imu import G, ImuErrorModel
+from twr.models.constants import COUNTS_PER_REV
+from twr.models.motor import MotorParams
 from twr.sim_devices.ports import SimPort
-from twr.sim_devices.robots import (
-    TABLE_6_1,
-    TRAJECTORIES,
-    Twip,
-    TwipSmc,
-    TwipSofc,
-    Twmr,
-    TwmrDisturbance,
-    WheelPid,
-    desired_pitch,
-    reference,
-    torque_to_duty,
-    twmr_smc,
-    uncertainty_bounds,
-)
+from twr.models.drive import TRAJECTORIES, Twmr, reference
+from twr.models.laws import TwipSmc, TwipSofc, torque_to_duty, twmr_smc, uncertainty_bounds
+from twr.models.pendulum import TABLE_6_1, Twip, desired_pitch
+from twr.sim_devices.robots import TwmrDisturbance, WheelPid
 
 from twr import link
 
@@ -261,7 +251,7 @@ def test_the_sofc_of_chapter_6_reproduces_its_design_numbers():
     assert np.allclose(p, [[0.0378, -0.1237, -0.0689], [-0.1237, 6.4488, 3.3671],
                            [-0.0689, 3.3671, 2.0205]], atol=5e-4)
     assert abs(c.constant_gain - 2972.7) < 0.1 and abs(-1 / c.gcb - 0.00298) < 1e-5
-    assert abs(desired_pitch(replace(TABLE_6_1, alpha=math.radians(5))) - 0.1368) < 5e-5  # (6.9)
+    assert abs(desired_pitch(replace(TABLE_6_1, slope_rad=math.radians(5))) - 0.1368) < 5e-5  # (6.9)
 
 
 def test_set_mode_selects_the_pendulums_controller_and_defaults_to_smc():

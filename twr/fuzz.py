@@ -73,7 +73,7 @@ def _chunks(data: bytes, seed: int):
 
 
 def t_decoder(data: bytes) -> None:
-    from .link import Decoder, encode
+    from twr.link import Decoder, encode
 
     for dialect in ("auto", "binary", "text", "either"):
         dec = Decoder(dialect)
@@ -91,8 +91,8 @@ def t_decoder(data: bytes) -> None:
 
 def _sent_stream(data: bytes) -> tuple[bytes, set]:
     """Messages picked by ``data``, encoded, then damaged as a noisy link damages them."""
-    from .link import CATALOG, encode
-    from .link.commands import example_fields
+    from twr.link import CATALOG, encode
+    from twr.link.catalog import example_fields
 
     names = sorted(CATALOG)
     rng = random.Random(int.from_bytes(data[:8].ljust(8, b"\0"), "little"))
@@ -116,7 +116,7 @@ def _sent_stream(data: bytes) -> tuple[bytes, set]:
 
 
 def t_sent(data: bytes) -> None:
-    from .link import Decoder
+    from twr.link import Decoder
 
     stream, sent = _sent_stream(data)
     for dialect in ("auto", "either"):
@@ -128,7 +128,7 @@ def t_sent(data: bytes) -> None:
 def t_batch(data: bytes) -> None:
     import numpy as np
 
-    from .link import Decoder, decode_batch
+    from twr.link import Decoder, decode_batch
 
     stream = Decoder("binary").feed(data)
     chunked = Decoder("binary")
@@ -146,7 +146,7 @@ def t_batch(data: bytes) -> None:
 
 
 def t_commands(data: bytes) -> None:
-    from .sim_devices.device import Device
+    from twr.sim_devices.device import Device
 
     dev = Device("twip" if data[:1] < b"\x80" else "twmr", seed=1)
     for c in _chunks(data, 7):
@@ -159,10 +159,10 @@ _TMP = Path(tempfile.gettempdir()) / f"twr-fuzz-{os.getpid()}.input"
 
 
 def t_inputs(data: bytes) -> None:
-    from .calibrate import inputs
-    from .common.errors import UserError
-    from .identify import data as motor
-    from .models.constants import COUNTS_PER_REV
+    from twr.calibrate import inputs
+    from twr.common.errors import UserError
+    from twr.identify import data as motor
+    from twr.models.constants import COUNTS_PER_REV
 
     if data[:1] == b"M":  # an MCAP-looking file: magic, then fuzz
         body = b"\x89MCAP0\r\n" + data[1:]
@@ -186,8 +186,8 @@ FUNCS = {"decoder": t_decoder, "sent": t_sent, "batch": t_batch, "commands": t_c
 
 def seeds(target: str) -> list[bytes]:
     """Starting inputs that reach deep: real frames, lines and files."""
-    from .link import CATALOG, encode
-    from .link.commands import example_fields
+    from twr.link import CATALOG, encode
+    from twr.link.catalog import example_fields
 
     frames = [encode(n, example_fields(n, i), seq=i, t_us=i * 1000, dialect=d)
               for i, n in enumerate(CATALOG) for d in ("binary", "text")]

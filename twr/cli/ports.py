@@ -12,12 +12,9 @@ from rich.table import Table
 
 from twr.common.errors import UserError
 
-from .session import Session
-from .transport import Disconnected, SerialTransport
+from twr.link.bluetooth import AT_BAUD, AtPort, answering_baud, list_ports
+from twr.link.session import Session
 
-AT_BAUD = 38400          # HC-05 AT mode (KEY pin high at power-on)
-AT_TIMEOUT_S = 1.0
-BT_HINTS = ("bluetooth", "bthenum", "rfcomm")
 SIM_PORTS = ("sim:twip", "sim:twmr", "sim:motor-rig")
 
 
@@ -110,7 +107,7 @@ def cmd_info(args) -> int:
 # ---------------------------------------------------------------- send
 
 def cmd_send(args) -> int:
-    from .assign import parse_assignments
+    from twr.link.assign import parse_assignments
 
     if not (args.timeout > 0 and math.isfinite(args.timeout)):
         raise UserError(f"--timeout {args.timeout:g}: give a positive number of seconds")
@@ -139,17 +136,6 @@ def cmd_send(args) -> int:
 
 # ---------------------------------------------------------------- ports
 
-def list_ports() -> list[dict]:
-    from serial.tools import list_ports as lp
-
-    out = []
-    for p in sorted(lp.comports(), key=lambda p: p.device):
-        text = f"{p.device} {p.description} {p.hwid}".lower()
-        out.append({"port": p.device, "description": p.description, "hwid": p.hwid,
-                    "bluetooth": any(h in text for h in BT_HINTS)})
-    return out
-
-
 def cmd_ports(args) -> int:
     ports = list_ports()
     if args.json:
@@ -172,69 +158,6 @@ def cmd_ports(args) -> int:
 
 # ---------------------------------------------------------------- bt setup
 
-class AtPort:
-    """Line-oriented AT exchange with an HC-05: command + CR LF, replies end in OK or ERROR."""
-
-    def __init__(self, port: str, baud: int) -> None:
-        self.port, self.baud = port, baud
-        self.t = SerialTransport(port, baud)
-
-    def ask(self, cmd: str, timeout: float = AT_TIMEOUT_S) -> list[str]:
-        self.t.write(cmd.encode("ascii") + b"\r\n")
-        buf = b""
-        deadline = time.monotonic() + timeout
-        try:
-            while time.monotonic() < deadline:
-                buf += self.t.read(0.05)
-                lines = buf.decode("ascii", "replace").split("\r\n")
-                done = [x for x in lines[:-1] if x == "OK" or x.startswith("ERROR")]
-                if done:
-                    return [x for x in lines[:-1] if x]
-        except Disconnected as e:
-            raise UserError(f"{self.port} went away during the AT session ({e})") from None
-        return [x for x in buf.decode("ascii", "replace").split("\r\n") if x] or []
-
-    def must(self, cmd: str) -> list[str]:
-        reply = self.ask(cmd)
-        if not reply or reply[-1] != "OK":
-            raise UserError(f"{cmd} was answered {' / '.join(reply) or 'with nothing'}; "
-                            f"{_hc05_error_hint(reply)}")
-        return reply[:-1]
-
-    def close(self) -> None:
-        self.t.close()
-
-
-def _hc05_error_hint(reply: list[str]) -> str:
-    codes = {"3": "the name is too long (32 characters at most)",
-             "4": "the name is empty", "F": "the PIN is empty", "10": "the PIN is too long",
-             "12": "that baud rate is not one the module supports (4800 … 1382400)",
-             "0": "the module does not know this command (an HC-06 or another firmware?)"}
-    m = re.match(r"ERROR:\((\w+)\)", reply[-1]) if reply else None
-    return codes.get(m.group(1).upper(), f"module error {m.group(1)}") if m else \
-        "the module did not answer; is it still in AT mode?"
-
-
-AT_BAUDS = (38400, 9600, 115200, 57600, 19200, 4800, 230400)  # what a module may answer at
-
-
-def _answering_baud(port: str, tried: int) -> int | None:
-    """The first rate of AT_BAUDS other than ``tried`` at which the module answers ``AT``."""
-    for baud in AT_BAUDS:
-        if baud == tried:
-            continue
-        try:
-            at = AtPort(port, baud)
-        except UserError:
-            return None
-        try:
-            if at.ask("AT", timeout=0.3)[-1:] == ["OK"]:
-                return baud
-        finally:
-            at.close()
-    return None
-
-
 def cmd_bt_setup(args) -> int:
     if len(args.name) > 32 or not args.name:
         raise UserError("--name must be 1 to 32 characters")
@@ -248,7 +171,7 @@ def cmd_bt_setup(args) -> int:
     try:
         if not any(at.ask("AT")[-1:] == ["OK"] for _ in range(3)):
             at.close()
-            other = _answering_baud(args.port, args.at_baud)
+            other = answering_baud(args.port, args.at_baud)
             if other is not None:
                 raise UserError(f"no answer to AT on {args.port} at {args.at_baud} baud, but the "
                                 f"module answers at {other}: pass --at-baud {other}")

@@ -83,8 +83,8 @@ def print_table(res, file=None) -> None:
 
 
 def cmd_motor(args) -> int:
-    from .datasheet import load as load_datasheet
-    from .experiment import check_report_dir, identify_recording
+    from twr.identify.datasheet import load as load_datasheet
+    from twr.identify.experiment import check_report_dir, identify_recording
 
     check_report_dir(args.out, force=args.force, inputs=(args.input,))
     res = identify_recording(args.input, args.out, load_datasheet(args.datasheet), cpr=args.cpr,
@@ -97,8 +97,8 @@ def cmd_motor(args) -> int:
 
 
 def cmd_run(args) -> int:
-    from .datasheet import load as load_datasheet
-    from .experiment import check_report_dir, run_experiment
+    from twr.identify.datasheet import load as load_datasheet
+    from twr.identify.experiment import check_report_dir, run_experiment
 
     if not (args.timeout > 0 and math.isfinite(args.timeout)):
         raise UserError(f"--timeout {args.timeout:g}: give a positive number of seconds")

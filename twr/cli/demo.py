@@ -13,11 +13,13 @@ from pathlib import Path
 
 from rich.console import Console
 
-from .common.files import check_output_dir, check_output_file
-from .link.catalog import CATALOG
-from .link.commands import example_fields, print_stats
-from .link.decoder import Decoder
-from .link.frame import encode
+from twr.common.files import check_output_dir, check_output_file
+from twr.link.catalog import CATALOG
+from twr.link.catalog import example_fields
+
+from .tables import print_stats
+from twr.link.decoder import Decoder
+from twr.link.frame import encode
 
 
 def register(sub) -> None:
@@ -74,12 +76,12 @@ def _demo_report(out: Path) -> Path:
 
 def _demo_identification(console: Console, out: Path) -> bool:
     """`twr identify run sim:motor-rig?fast=1 --protocol quick`: drive, log, fit, report."""
-    from .identify import run_experiment
+    from twr.identify import run_experiment
 
     console.print(f"identifying the virtual motor rig (quick protocol) into {out}/ …", highlight=False)
     run_experiment("sim:motor-rig?fast=1&seed=1", out, protocol_name="quick", force=True)  # its own folder
     params = json.loads((out / "params.json").read_text())
-    from .models.constants import APPENDIX_C
+    from twr.models.constants import APPENDIX_C
 
     ok = abs(params["J_M"]["value"] / APPENDIX_C.J_M - 1) < 0.03 \
         and abs(params["B_M"]["value"] / APPENDIX_C.B_M - 1) < 0.15
@@ -92,9 +94,9 @@ def _demo_calibration(console: Console) -> bool:
     """Calibrate the virtual pendulum's IMU from a hand-turned session; error before/after."""
     import numpy as np
 
-    from .calibrate import multipos
-    from .calibrate.mpu9250 import G, accel_si_per_count, gyro_si_per_count
-    from .sim_devices.ports import make_link
+    from twr.calibrate import multipos
+    from twr.models.imu import G, accel_si_per_count, gyro_si_per_count
+    from twr.sim_devices.ports import make_link
 
     lk = make_link("twip", {"seed": "7"})
     lk.device.receive(encode("set_mode", {"mode": "calibrate"}))
@@ -125,8 +127,8 @@ def _demo_calibration(console: Console) -> bool:
 
 def _demo_log(console: Console, out: Path, seconds: float) -> bool:
     """Log an in-process twip through the live link, as `twr log sim:twip` does."""
-    from .link.logger import log_session
-    from .link.mcaplog import read_records
+    from twr.link.logger import log_session
+    from twr.link.mcaplog import read_records
 
     console.print(f"logging a virtual twip for {seconds:g} s to {out} …", highlight=False)
     summary = log_session("sim:twip?seed=1", out, duration_s=seconds, reconnect=False).to_dict()
@@ -144,7 +146,7 @@ def _demo_log(console: Console, out: Path, seconds: float) -> bool:
 
 def _demo_virtual_devices(console: Console) -> bool:
     """Each virtual device for 10 s of device time, decoded and checked against its ground truth."""
-    from .sim_devices.ports import make_link
+    from twr.sim_devices.ports import make_link
 
     ok = True
     for kind in ("twip", "twmr", "motor-rig"):

@@ -14,13 +14,13 @@ from rich.table import Table
 from twr.common.errors import UserError
 from twr.common.files import check_output_dir, check_output_file
 
-from .commands import message_table
-from .csvexport import export_csv
-from .logger import log_session
-from .mcaplog import check_mcap, recover
-from .prints import PRINT_DIALECTS
-from .streams import FOXGLOVE_DEFAULT, INSTALL_LIVE, PLOTJUGGLER_DEFAULT
-from .session import Session
+from .tables import message_table
+from twr.link.csvexport import export_csv
+from twr.link.logger import log_session
+from twr.link.mcaplog import check_mcap, recover
+from twr.link.prints import PRINT_DIALECTS
+from twr.link.streams import FOXGLOVE_DEFAULT, INSTALL_LIVE, PLOTJUGGLER_DEFAULT
+from twr.link.session import Session
 
 LIVE_REFRESH_HZ = 4
 
@@ -83,7 +83,7 @@ def register(sub) -> None:
 def cmd_log(args) -> int:
     check_output_file(args.out, overwrite=args.force)
     if args.plot is not None:
-        from .plot import check_plot_path
+        from twr.link.plot import check_plot_path
 
         check_plot_path(args.plot, "--plot", overwrite=args.force)
     if args.duration is not None and not (args.duration > 0 and math.isfinite(args.duration)):
@@ -107,7 +107,7 @@ def cmd_log(args) -> int:
         if live:
             live.stop()
     if args.plot is not None:
-        from .plot import plot_log
+        from twr.link.plot import plot_log
 
         plot_log(args.out, args.plot, overwrite=args.force)
         print(f"twr log: plot written to {args.plot}", file=sys.stderr)
@@ -142,7 +142,7 @@ LATEST_FIELDS = 4  # values shown per message in the live table
 def latest_values(robot: str, name: str, fields: dict | None) -> str:
     """The key fields of a message's last sample, for the live table: the robot's key
     signals where the message is one of them (as `twr plot` draws), else its first numbers."""
-    from .plot import DEFAULTS
+    from twr.link.plot import DEFAULTS
 
     if not fields:
         return ""

@@ -12,9 +12,9 @@ from twr.link.prints import PRINT_DIALECTS
 from twr.common.errors import UserError
 from twr.common.files import check_output_file
 
-from .device import KINDS, Device
-from .hc05 import Hc05
-from .ports import Faults, Link, serve
+from twr.sim_devices.device import KINDS, Device
+from twr.sim_devices.hc05 import Hc05
+from twr.sim_devices.ports import Faults, Link, serve
 
 
 def register(sub) -> None:
@@ -177,7 +177,7 @@ def _endpoint(args, device):
     if args.no_port:
         return None
     if args.tcp:
-        from .endpoints import TcpEndpoint
+        from twr.sim_devices.endpoints import TcpEndpoint
 
         host, sep, port = args.tcp.rpartition(":")
         if not sep or not port.isdigit() or int(port) > 65535:
@@ -188,7 +188,7 @@ def _endpoint(args, device):
         except OSError as e:
             raise UserError(f"cannot listen on {args.tcp}: {e.strerror}; choose another port") from None
     try:
-        from .ptys import PtyEndpoint, SlcanEndpoint
+        from twr.sim_devices.ptys import PtyEndpoint, SlcanEndpoint
     except ImportError:
         raise UserError(f"twr sim {'--can' if args.can else '--pty'}: pseudo-terminals need Linux or "
                         "macOS; use --tcp 127.0.0.1:0") from None

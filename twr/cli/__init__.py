@@ -15,28 +15,28 @@ import signal
 import sys
 import threading
 
-from .common.errors import UserError
+from twr.common.errors import UserError
 
 # command -> (module that registers it, one-line help), in the order of `twr --help`
 COMMANDS = {
-    "demo": ("twr.demo", "run the toolkit end to end on built-in virtual devices"),
-    "decode": ("twr.link.commands", "decode a raw capture file and count its messages and errors"),
-    "log": ("twr.link.logcmd", "log a live device to MCAP (survives disconnects, Ctrl-C and crashes)"),
-    "recover": ("twr.link.logcmd", "rescue what is readable of a log cut short (SIGKILL, power loss)"),
-    "export": ("twr.link.logcmd", "export an MCAP log to one CSV per channel"),
-    "plot": ("twr.link.plot", "draw a log's signals against device time (PNG or HTML)"),
-    "info": ("twr.link.portcmds", "identify the device on a port and show one second of rates"),
-    "send": ("twr.link.portcmds", "send one command of the catalog (field=value …) and print its ack"),
-    "ports": ("twr.link.portcmds", "list the serial ports found, Bluetooth ones marked"),
-    "bt": ("twr.link.portcmds", "Bluetooth module set-up"),
-    "sim": ("twr.sim_devices.cli", "run a virtual robot, motor rig or HC-05 on a pseudo-terminal, "
+    "demo": ("twr.cli.demo", "run the toolkit end to end on built-in virtual devices"),
+    "decode": ("twr.cli.decode", "decode a raw capture file and count its messages and errors"),
+    "log": ("twr.cli.log", "log a live device to MCAP (survives disconnects, Ctrl-C and crashes)"),
+    "recover": ("twr.cli.log", "rescue what is readable of a log cut short (SIGKILL, power loss)"),
+    "export": ("twr.cli.log", "export an MCAP log to one CSV per channel"),
+    "plot": ("twr.cli.plot", "draw a log's signals against device time (PNG or HTML)"),
+    "info": ("twr.cli.ports", "identify the device on a port and show one second of rates"),
+    "send": ("twr.cli.ports", "send one command of the catalog (field=value …) and print its ack"),
+    "ports": ("twr.cli.ports", "list the serial ports found, Bluetooth ones marked"),
+    "bt": ("twr.cli.ports", "Bluetooth module set-up"),
+    "sim": ("twr.cli.sim", "run a virtual robot, motor rig or HC-05 on a pseudo-terminal, "
                                    "TCP or SLCAN"),
-    "calibrate": ("twr.calibrate.cli", "IMU calibration: fit, apply, live session, firmware export"),
-    "fuse": ("twr.calibrate.cli", "attitude from gyroscope and accelerometer (Mahony)"),
-    "identify": ("twr.identify.cli", "DC motor identification: K_T, K_E, B_M, J_M and a report"),
-    "design": ("twr.identify.designcmd", "controller gains from identified parameters: wheel PID, "
+    "calibrate": ("twr.cli.calibrate", "IMU calibration: fit, apply, live session, firmware export"),
+    "fuse": ("twr.cli.calibrate", "attitude from gyroscope and accelerometer (Mahony)"),
+    "identify": ("twr.cli.identify", "DC motor identification: K_T, K_E, B_M, J_M and a report"),
+    "design": ("twr.cli.design", "controller gains from identified parameters: wheel PID, "
                                         "pendulum SMC (and LQR); upload and check"),
-    "reproduce": ("twr.reproduce", "run the thesis's experiments on the virtual robots into one "
+    "reproduce": ("twr.cli.reproduce", "run the thesis's experiments on the virtual robots into one "
                                    "HTML report beside the thesis's numbers"),
 }
 
@@ -95,7 +95,7 @@ class _Commands:
 def _version() -> str:
     from importlib import metadata
 
-    from .link.catalog import PROTOCOL_VERSION
+    from twr.link.catalog import PROTOCOL_VERSION
 
     try:
         v = metadata.version("twr-toolkit")

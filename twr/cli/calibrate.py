@@ -13,13 +13,13 @@ import numpy as np
 from twr.common.errors import UserError
 from twr.common.files import atomic_write, check_output_dir, check_output_file, new_dir, publish_dir
 
-from . import allan, ferraris, inputs, multipos
-from .biquad import Biquad, design
-from .mahony import Mahony, euler
-from .model import ImuCalibration
-from .mpu9250 import G
+from twr.calibrate import ferraris, inputs, multipos
+from twr.calibrate.biquad import Biquad, design
+from twr.calibrate.mahony import Mahony, euler
+from twr.calibrate.fitting import fit, with_noise
+from twr.calibrate.model import ImuCalibration
+from twr.models.imu import G
 
-NOISE_MIN_S = 20.0   # a still period this long is used for the Allan deviation
 MIN_POSES = multipos.MIN_DIRECTIONS
 
 
@@ -129,46 +129,6 @@ def _progress(msg: str) -> None:
     print(f"twr calibrate: {msg}", file=sys.stderr, flush=True)
 
 
-def fit(rec: inputs.Recording, method: str = "auto", sections=None, gravity: float = G,
-        progress=_progress) -> ImuCalibration:
-    if method == "ferraris" or sections is not None:
-        cal = ferraris.calibrate(rec.t, rec.acc, rec.gyr, gravity, sections)
-    elif method == "multipos":
-        cal = multipos.calibrate(rec.t, rec.acc, rec.gyr, gravity, progress)
-    else:
-        try:
-            cal = multipos.calibrate(rec.t, rec.acc, rec.gyr, gravity, progress)
-        except UserError as e:
-            if "distinct orientations" not in str(e):
-                raise
-            print(f"twr calibrate: note: {e}; using six faces and three turns", file=sys.stderr)
-            cal = ferraris.calibrate(rec.t, rec.acc, rec.gyr, gravity)
-    return cal
-
-
-def _with_noise(cal: ImuCalibration, rec: inputs.Recording, noise_rec: inputs.Recording | None):
-    from dataclasses import replace
-
-    from .static import detect
-
-    src = noise_rec
-    if src is None:  # the longest still period of the session itself, if long enough
-        ivs = detect(rec.t, rec.acc, 5.0)
-        best = max(ivs, key=len, default=None)
-        if best is None or rec.t[best.stop - 1] - rec.t[best.start] < NOISE_MIN_S:
-            return cal
-        sl = slice(best.start, best.stop)
-        acc, gyr, fs = rec.acc[sl], rec.gyr[sl], rec.sample_rate
-    else:
-        acc, gyr, fs = noise_rec.acc, noise_rec.gyr, noise_rec.sample_rate
-    acc_c, gyr_c = cal.apply(acc, gyr)
-    noise = {"gyro": allan.noise_parameters(gyr_c, fs), "accel": allan.noise_parameters(acc_c, fs),
-             "duration_s": len(acc) / fs,
-             "units": {"gyro_random_walk": "rad/s/sqrt(Hz) (= rad/sqrt(s))",
-                       "accel_random_walk": "m/s^2/sqrt(Hz)", "bias_instability": "rad/s, m/s^2"}}
-    return replace(cal, noise=noise)
-
-
 def cmd_imu(args) -> int:
     check_output_file(args.out, overwrite=args.force)
     if args.report:
@@ -183,8 +143,9 @@ def cmd_imu(args) -> int:
             raise UserError(f"--sections {args.sections}: {e}") from None
         sections = ferraris.sections_from_list(doc, len(rec.t))
     _progress(f"{len(rec.t)} samples at {rec.sample_rate:.1f} Hz from {args.input}")
-    cal = fit(rec, args.method, sections, args.gravity)
-    cal = _with_noise(cal, rec, noise_rec)
+    cal = fit(rec, args.method, sections, args.gravity, progress=_progress,
+              note=lambda msg: print(f"twr calibrate: note: {msg}", file=sys.stderr))
+    cal = with_noise(cal, rec, noise_rec)
     from dataclasses import replace
 
     cal = replace(cal, source=rec.source)
@@ -197,7 +158,7 @@ def cmd_imu(args) -> int:
     for w in cal.warnings:
         print(f"warning: {w}", file=sys.stderr)
     if args.report:
-        from . import report
+        from twr.calibrate import report
 
         _progress("writing the report")
         tmp = new_dir(args.report)
@@ -253,7 +214,7 @@ def cmd_fuse(args) -> int:
     _positive_finite(args.sample_rate, "--sample-rate")
     check_output_file(args.out, overwrite=args.force)
     if args.input.suffix.lower() == ".mat":
-        from . import broad
+        from twr.calibrate import broad
 
         if not args.input.exists():
             raise UserError(f"{args.input}: no such file")
@@ -289,7 +250,7 @@ def cmd_fuse(args) -> int:
 # ---------------------------------------------------------------- export
 
 def cmd_export(args) -> int:
-    from .firmware import c_header
+    from twr.calibrate.firmware import c_header
 
     check_output_file(args.c_header, "--c-header", overwrite=args.force)
     cal = ImuCalibration.load(args.calib)
@@ -306,7 +267,7 @@ def cmd_export(args) -> int:
 def cmd_upload(args) -> int:
     from twr.link.session import Session
 
-    from .firmware import set_calibration_fields
+    from twr.calibrate.firmware import set_calibration_fields
 
     cal = ImuCalibration.load(args.calib)
     fields = set_calibration_fields(cal, args.accel_fs, args.gyro_fs, args.filter_hz, args.sample_rate)
@@ -323,12 +284,12 @@ def cmd_upload(args) -> int:
 # ---------------------------------------------------------------- live
 
 def cmd_live(args) -> int:
-    from .live import calibrate_live
+    from twr.calibrate.live import calibrate_live
 
     if args.poses < MIN_POSES:
         raise UserError(f"--poses {args.poses}: the model needs at least {MIN_POSES} distinct poses "
                         "(18 or more recommended)")
-    from .live import session_log_path
+    from twr.calibrate.live import session_log_path
 
     _positive_finite(args.timeout, "--timeout")
     check_output_file(args.out, overwrite=args.force)

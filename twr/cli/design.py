@@ -11,8 +11,9 @@ from pathlib import Path
 from twr.common.errors import UserError
 from twr.common.files import atomic_write, check_output_dir, new_dir, publish_dir
 
-from . import design
-from twr.common.reporting import json_default, png_bytes, pyplot
+from twr import design
+from twr.common.reporting import json_default
+from twr.design import report
 
 
 def register(sub) -> None:
@@ -100,35 +101,8 @@ def _public(d):
     return {k: v for k, v in d.items() if not k.startswith("_")}
 
 
-def _figure(traces: dict, title: str, ylabel: str, key: str, bound: float | None = None,
-            reference: float | None = None) -> bytes:
-    plt = pyplot()
-
-    fig, ax = plt.subplots(figsize=(8, 3.6))
-    for name, tr in traces.items():
-        ax.plot(tr["t"], tr[key], lw=1.2, label=name)
-    if bound is not None:
-        for i, b in enumerate((bound, -bound)):
-            ax.axhline(b, color="k", lw=0.5, ls="--", label=f"±{bound:g} bound" if not i else None)
-    if reference is not None:
-        ax.axhline(reference, color="k", lw=0.8, ls=":", label=f"reference {reference:.3g}")
-    ax.set_xlabel("time [s]")
-    ax.set_ylabel(ylabel)
-    ax.set_title(title, fontsize=10)
-    ax.grid(True, alpha=0.3)
-    ax.legend()
-    fig.tight_layout()
-    return png_bytes(fig)
-
-
-def _html(md: str, figures: dict[str, bytes]) -> str:
-    from twr.common.reporting import html_from_markdown
-
-    return html_from_markdown(md, figures, "Controller design")
-
-
 def _upload(args, out: Path, gains: dict) -> int:
-    from .upload import upload_and_run
+    from twr.design.upload import upload_and_run
 
     res = upload_and_run(args.upload, gains, out / "upload.mcap", args.seconds, args.baud)
     atomic_write(out / "upload.json", json.dumps({"ack": res.ack, "verdict": res.verdict, "ok": res.ok,
@@ -143,7 +117,7 @@ def _upload(args, out: Path, gains: dict) -> int:
 def cmd_upload(args) -> int:
     from twr.common.files import check_output_file
 
-    from .upload import load_gains, upload_and_run
+    from twr.design.upload import load_gains, upload_and_run
 
     gains = load_gains(args.gains)
     log = args.log or args.gains.parent / "upload.mcap"
@@ -155,14 +129,9 @@ def cmd_upload(args) -> int:
 
 # ---------------------------------------------------------------- wheel-pid
 
-def _warned(md: list[str], warnings: list[str], failure: str | None = None) -> list[str]:
-    """The report with its failure and warnings first; each warning also on stderr (the
-    failure leaves as the command's error line)."""
+def _warn(warnings: list[str]) -> None:
     for w in warnings:
         print(f"twr design: warning: {w}", file=sys.stderr)
-    top = ([f"**Failed:** {failure}; no gains.json written."] if failure else []) + \
-        [f"**Warning:** {w}" for w in warnings]
-    return md[:2] + top + ([""] if top else []) + md[2:]
 
 
 def cmd_wheel_pid(args) -> int:
@@ -174,33 +143,14 @@ def cmd_wheel_pid(args) -> int:
     load = 0.5 * args.robot_mass * (args.wheel_diameter / 2) ** 2
     d = design.design_wheel_pid(motor, args.bandwidth, args.period, wheel_load_kgm2=load)
     d["wheel_load_kgm2"] = load
-    g, m, s = d["gains"], d["model"], d["step"]
-    settling = (f"2 % settling {s['settling_s_2pct']:.3f} s" if s["settling_s_2pct"] is not None
-                else f"did not settle within {s['seconds']:g} s")
-    png = _figure({"wheel speed": d["_traces"]}, f"Closed-loop step at {args.bandwidth:g} Hz "
-                  f"(overshoot {s['overshoot'] * 100:.1f} %, {settling})", "ω [rad/s]", "omega",
-                  reference=s["target_rad_s"])
-    md = "\n".join(_warned([
-        "# Wheel-speed PID design", "",
-        f"Motor: {args.motor} (output shaft). Plant: ω' = (V − k_s·sgn ω − k_v·ω)/k_a with "
-        f"k_s {m['k_s']:.4g} V, k_v {m['k_v']:.4g} V·s/rad, k_a {m['k_a']:.4g} V·s²/rad (the motor's "
-        f"plus the wheel's share of the robot, {load:.4g} kg·m²); open-loop pole "
-        f"{m['open_loop_pole_hz']:.2f} Hz.", "",
-        f"Pole placement: the error's poles at −2π·{args.bandwidth:g} Hz and a tenth of it (the integral; "
-        f"the feedforward carries the steady state), control period {args.period:g} s.", "",
-        "| gain | value | unit |", "|---|---:|---|",
-        f"| kp | {g['kp']:.4g} | PWM counts (of {design.PWM_FULL}) per rad/s |",
-        f"| ki | {g['ki']:.4g} | PWM counts per rad |",
-        f"| kd | {g['kd']:.4g} | PWM counts per rad/s² (a first-order plant needs none) |", "",
-        f"Feedforward: duty = {d['feedforward']['k_s_duty']:.4g}·sgn(ω_ref) + "
-        f"{d['feedforward']['k_v_duty']:.4g}·ω_ref.", "",
-        f"Simulated step to {s['target_rad_s']:.3g} rad/s: overshoot {s['overshoot'] * 100:.2f} %, "
-        f"{settling}, duty saturated in {s['saturated_updates']} of {s['updates']} updates.", "",
-        "![step](step.png)", ""], d["warnings"]))
+    g, s = d["gains"], d["step"]
+    settling = report.settling_text(s)
+    md, png = report.wheel_pid_report(d, args.motor, args.bandwidth, args.period)
+    _warn(d["warnings"])
     _publish(args.out, {"gains.json": json.dumps(g, indent=1).encode(),
                         "design.json": json.dumps(_public(d), indent=1, default=json_default).encode(),
                         "report.md": md.encode(), "step.png": png,
-                        "report.html": _html(md, {"step.png": png}).encode()})
+                        "report.html": report.html(md, {"step.png": png}).encode()})
     print(f"wheel PID: kp {g['kp']:.4g}, ki {g['ki']:.4g}, kd {g['kd']:.4g} (12-bit PWM counts per rad/s); "
           f"step overshoot {s['overshoot'] * 100:.1f} %, {settling}, duty saturated in "
           f"{s['saturated_updates']} of {s['updates']} updates; {args.out / 'gains.json'}")
@@ -210,13 +160,6 @@ def cmd_wheel_pid(args) -> int:
 
 
 # ---------------------------------------------------------------- twip
-
-def _matrix(rows) -> list[str]:
-    out = ["| | 1 | 2 | 3 | 4 |", "|---|---:|---:|---:|---:|"]
-    for i, r in enumerate(rows):
-        out.append(f"| {i + 1} | " + " | ".join(f"{v:.4f}" for v in r) + " |")
-    return out
-
 
 def cmd_twip(args) -> int:
     check_output_dir(args.out, overwrite=args.force)
@@ -231,55 +174,12 @@ def cmd_twip(args) -> int:
     rec = design.reconcile_5_34()
     d["reconcile_5_34"] = rec
     g = d["gains"]
-    png = _figure({"SMC (5.29)": d["_traces"]["smc"], "LQR": d["_traces"]["lqr"]},
-                  "Pitch from 0.4363 rad on the nonlinear model (5.1) through the motors (±0.05 rad dashed)",
-                  "θ_p [rad]", "pitch", bound=0.05)
-    cmp = d["model"]["compare_5_34"]
-    law = d["law_5_41"]
     sims = d["simulation"]
-    best = rec[1]
-    md = "\n".join(_warned([
-        "# Pendulum controller design (Chapter 5)", "",
-        f"Robot: {args.robot or 'Table 5.1'}; motor: {args.motor}; the wheel's inertia "
-        f"{robot.wheel_inertia_kgm2:.4g} kg·m² ({'the robot file' if 'wheel_inertia_kgm2' in given else 'the motor' + chr(39) + 's J_M'}). "
-        "n1…n4 of (5.2): " + ", ".join(f"{v:.6g}" for v in d["n"]) + ".", "",
-        "## Linearised model (5.7)–(5.8) beside (5.34)", "",
-        "| entry | here | (5.34) | difference |", "|---|---:|---:|---:|",
-        *[f"| {k} | {v['here']:.4f} | {v['thesis']:.4f} | {v['difference_pct']:+.1f} % |" for k, v in cmp.items()],
-        "",
-        f"Table 5.1 as printed misses (5.34) by {rec[0]['rms_misfit_pct']:.1f} % RMS. Changed alone, "
-        f"{best['field']} = {best['value']:.4g} (Table 5.1: {best['table_5_1']:.4g}) reproduces all six "
-        f"numbers within {best['rms_misfit_pct']:.2f} %; next, {rec[2]['field']} = {rec[2]['value']:.4g} "
-        f"({rec[2]['rms_misfit_pct']:.2f} %).", "",
-        "## Regular form (5.14)–(5.15), as (5.37)", "", "Ā:", "", *_matrix(d["regular_form"]["A_bar"]), "",
-        f"B̄ = [0, 0, 0, {d['regular_form']['B_bar'][3]:.4f}]ᵀ ((5.37): −400.4251); "
-        f"(n1+n2)/(n2+n4) = {d['regular_form']['c']:.4f} (0.7686); n3/(n2+n4) = "
-        f"{d['regular_form']['n3_over_n2_plus_n4']:.4f} (31.4484).", "",
-        "## Sliding surface (5.18)", "",
-        f"Reduced-order poles {', '.join(d['poles'])} → σ = {g['delta1']:.4g}·ω1 + {g['delta2']:.4g}·ω2 + "
-        f"{g['delta3']:.4g}·ω3 + ω4 ((5.36): 6.9, 2.2, 13.7).", "",
-        "## Law (5.29) in the form (5.41)", "",
-        "| coefficient | here | (5.41) |", "|---|---:|---:|",
-        *[f"| {k} | {v['here']:.5g} | {v['thesis']:.5g} |" for k, v in law.items()], "",
-        "u = scale·{omega2·ω2 + omega3·ω3 + omega4·ω4 + [beta_gain·β + gamma_gain·γ + ρ]·σ/|σ|}, "
-        "β and γ the bounds (5.35).", "",
-        "## LQR on the same model", "",
-        f"K = [{', '.join(f'{k:.4g}' for k in d['lqr']['K'])}] (u = −K·x); closed-loop poles "
-        f"{', '.join(d['lqr']['poles'])}; weights: {d['lqr']['weights']}.", "",
-        "## Simulated from 0.4363 rad", "",
-        "| controller | fell | max pitch from 3 s [rad] | pitch at the end [rad] | time saturated |",
-        "|---|---|---:|---:|---:|",
-        *[f"| {k} | {v['fell']} | "
-          f"{'fell before 3 s' if v['max_pitch_after_3s'] is None else format(v['max_pitch_after_3s'], '.4f')} | "
-          f"{v['pitch_at_end']:.4f} | {v['saturated_fraction'] * 100:.1f} % |" for k, v in sims.items()], "",
-        "The simulation feeds the controller the true state; the firmware feeds it the attitude "
-        "filter's pitch, the gyro's rate and the wheels' rate from the encoders over 20 ms (one "
-        "count is 0.16 rad/s): fast poles whose gains amplify that noise can settle here and "
-        "fall on the robot. `--upload` measures it.", "",
-        "![pitch](pitch.png)", ""], warnings, failure))
+    md, png = report.twip_report(d, robot, args.robot, args.motor, "wheel_inertia_kgm2" in given)
+    _warn(warnings)
     files = {"design.json": json.dumps(_public(d), indent=1, default=json_default).encode(),
              "report.md": md.encode(), "pitch.png": png,
-             "report.html": _html(md, {"pitch.png": png}).encode()}
+             "report.html": report.html(md, {"pitch.png": png}).encode()}
     if not failure:
         files["gains.json"] = json.dumps(g, indent=1).encode()
     _publish(args.out, files)

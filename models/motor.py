@@ -1,4 +1,4 @@
-"""A 12 V brushed DC motor with its 30:1 gearbox, PWM bridge, Hall current sensor and encoder.
+"""The 12 V brushed DC motor of Appendix C with its 30:1 gearbox, PWM bridge and encoder.
 
 Every parameter refers to the **output shaft** of the gearbox (thesis Table B.1 and
 Appendix C.2.2), the shaft the wheel sits on and the encoder is counted against.
@@ -14,9 +14,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field, replace
 
-import numpy as np
-
-from twr.models.constants import APPENDIX_C, COUNTS_PER_REV, SUPPLY_V, TABLE_B1  # noqa: F401
+from .constants import APPENDIX_C, COUNTS_PER_REV, SUPPLY_V, TABLE_B1
 
 
 @dataclass(frozen=True)
@@ -57,19 +55,6 @@ class MotorParams:
 
     def with_(self, **changes) -> "MotorParams":
         return replace(self, **changes)
-
-
-@dataclass
-class CurrentSensor:
-    """Hall-effect current sensor (ACS712-like) read by a 12-bit ADC."""
-
-    offset_a: float = 0.02
-    noise_a: float = 0.01
-    lsb_a: float = 3.3 / 4096 / 0.185  # 185 mV/A behind a 3.3 V 12-bit ADC
-
-    def read(self, current_a: float, rng: np.random.Generator) -> float:
-        value = current_a + self.offset_a + self.noise_a * rng.standard_normal()
-        return round(value / self.lsb_a) * self.lsb_a
 
 
 @dataclass
@@ -179,3 +164,10 @@ class Motor:
     def count(self) -> int:
         """Quadrature encoder count (quantised angle, 1920 per output revolution)."""
         return math.floor(self.theta / (2 * math.pi) * COUNTS_PER_REV)
+
+
+def steady_feedforward(K_T: float, K_E: float, R: float, B_M: float, J_M: float,
+                       T_i: float) -> tuple[float, float, float]:
+    """k_s [V], k_v [V·s/rad], k_a [V·s²/rad] of V = k_s·sgn ω + k_v·ω + k_a·ω' from the
+    motor's parameters (output shaft): (C.1)-(C.3) at steady current (L di/dt = 0)."""
+    return T_i * R / K_T, K_E + R * B_M / K_T, R * J_M / K_T

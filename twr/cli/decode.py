@@ -1,5 +1,4 @@
-"""``twr decode``, the message table the live log and the decoder print, and example fields
-for every message (the demo, the fuzz targets and the tests use them)."""
+"""``twr decode``."""
 
 from __future__ import annotations
 
@@ -9,15 +8,15 @@ import json
 import sys
 from pathlib import Path
 
-from rich.console import Console
-from rich.table import Table
 
 from twr.common.errors import UserError
 from twr.common.files import MCAP_MAGIC, atomic_write, check_output_dir
 
-from .catalog import CATALOG
-from .decoder import Decoder
-from .prints import PRINT_DIALECTS, PrintParser, Sample, detect
+from twr.link.csvexport import write_csvs
+from twr.link.decoder import Decoder
+from twr.link.prints import PRINT_DIALECTS, PrintParser, Sample, detect
+
+from .tables import print_stats
 
 CHUNK = 1 << 16
 
@@ -125,62 +124,3 @@ def _decode_prints(args, data: bytes, dialect: str) -> int:
               f"{stats['lines']} lines, {stats['malformed_lines']} malformed, "
               f"{stats['console_lines']} console")
     return 0
-
-
-def write_csvs(directory: Path, rows: dict[str, list]) -> None:
-    try:
-        directory.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise UserError(f"cannot create {directory}: {exc.strerror}; choose a writable --csv DIR")
-    for name, msgs in rows.items():
-        fields = CATALOG[name].field_names
-        buf = io.StringIO()
-        w = csv.writer(buf, lineterminator="\n")
-        w.writerow(("seq", "t_us", *fields))
-        for m in msgs:
-            w.writerow((m.seq, m.t_us, *(m.fields[f] for f in fields)))
-        atomic_write(directory / f"{name}.csv", buf.getvalue().encode())
-
-
-def message_table(title: str, stats: dict, columns: dict | None = None) -> Table:
-    """One row per message seen, in catalog order (rows never move): name, the ``columns``
-    (header -> f(name) -> text), frames and frames lost, from counters with the
-    ``twr decode --json`` keys."""
-    columns = columns or {}
-    t = Table(title=title)
-    t.add_column("message")
-    for header in (*columns, "frames", "lost"):
-        t.add_column(header, justify="right")
-    order = sorted(stats["by_message"].items(),
-                   key=lambda kv: (CATALOG[kv[0]].msg_id if kv[0] in CATALOG else 256, kv[0]))
-    for name, n in order:
-        t.add_row(name, *(f(name) for f in columns.values()), str(n),
-                  str(stats["lost_by_message"].get(name, 0)))
-    return t
-
-
-def print_stats(stats: dict, title: str, console: Console | None = None) -> None:
-    console = console or Console()
-    console.print(message_table(f"{title} — {stats['dialect']} dialect", stats,
-                                {"id": lambda name: f"0x{CATALOG[name].msg_id:02x}"}))
-    console.print(
-        "frames {frames}   crc_errors {crc_errors}   framing_errors {framing_errors}   "
-        "oversize {oversize}   unknown_ids {unknown_ids}   lost {lost}   duplicates {duplicates}   "
-        "reorders {reorders}".format(**stats), highlight=False)
-
-
-def example_fields(name: str, i: int = 0) -> dict:
-    """Plausible values for every field of a message (used by the demo and tests)."""
-    out = {}
-    for k, f in enumerate(CATALOG[name].fields):
-        if f.wire == "enum":
-            out[f.name] = f.labels[(i + k) % len(f.labels)]
-        elif f.wire.startswith("str"):
-            out[f.name] = f"v0.{i % 100}"[: f.str_len]
-        elif f.is_float:
-            out[f.name] = round(0.125 * ((i * 7 + k * 3) % 17 - 8), 6)
-        elif f.wire.startswith("u"):
-            out[f.name] = (i * 31 + k) % 250
-        else:
-            out[f.name] = (i * 31 + k) % 250 - 125
-    return out

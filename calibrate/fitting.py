@@ -1,0 +1,57 @@
+"""One IMU calibration from a recording: the multi-position fit, or Ferraris' six faces and
+three turns when the session has too few distinct poses, with the noise of its longest
+still period (Allan deviation) attached."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+from twr.models.constants import G
+
+from . import allan, ferraris, multipos
+from .multipos import TooFewPoses
+from .inputs import Recording
+from .model import ImuCalibration
+from .static import detect
+
+NOISE_MIN_S = 20.0   # a still period this long is used for the Allan deviation
+
+
+def _quiet(msg: str) -> None:
+    pass
+
+
+def fit(rec: Recording, method: str = "auto", sections=None, gravity: float = G,
+        progress=_quiet, note=_quiet) -> ImuCalibration:
+    """``method``: "multipos", "ferraris" or "auto" (multipos, and Ferraris' when the
+    session has too few poses; ``note`` says so).  ``sections``: Ferraris' hand-marked
+    sections.  ``progress``: one line per stage."""
+    if method == "ferraris" or sections is not None:
+        return ferraris.calibrate(rec.t, rec.acc, rec.gyr, gravity, sections)
+    if method == "multipos":
+        return multipos.calibrate(rec.t, rec.acc, rec.gyr, gravity, progress)
+    try:
+        return multipos.calibrate(rec.t, rec.acc, rec.gyr, gravity, progress)
+    except TooFewPoses as e:
+        note(f"{e}; using six faces and three turns")
+        return ferraris.calibrate(rec.t, rec.acc, rec.gyr, gravity)
+
+
+def with_noise(cal: ImuCalibration, rec: Recording, noise_rec: Recording | None) -> ImuCalibration:
+    """``cal`` with the noise parameters of ``noise_rec`` (a still recording), or of the
+    session's longest still period when it lasts :data:`NOISE_MIN_S`; else ``cal``."""
+    if noise_rec is None:  # the longest still period of the session itself, if long enough
+        ivs = detect(rec.t, rec.acc, 5.0)
+        best = max(ivs, key=len, default=None)
+        if best is None or rec.t[best.stop - 1] - rec.t[best.start] < NOISE_MIN_S:
+            return cal
+        sl = slice(best.start, best.stop)
+        acc, gyr, fs = rec.acc[sl], rec.gyr[sl], rec.sample_rate
+    else:
+        acc, gyr, fs = noise_rec.acc, noise_rec.gyr, noise_rec.sample_rate
+    acc_c, gyr_c = cal.apply(acc, gyr)
+    noise = {"gyro": allan.noise_parameters(gyr_c, fs), "accel": allan.noise_parameters(acc_c, fs),
+             "duration_s": len(acc) / fs,
+             "units": {"gyro_random_walk": "rad/s/sqrt(Hz) (= rad/sqrt(s))",
+                       "accel_random_walk": "m/s^2/sqrt(Hz)", "bias_instability": "rad/s, m/s^2"}}
+    return replace(cal, noise=noise)

@@ -1,0 +1,118 @@
+"""The differential-drive robot of Chapter 4: Table 4.1, the unicycle kinematics (4.4)
+with the wheel map (4.13)-(4.17), the posture error (4.22) and the reference trajectories
+(4.50)-(4.58) of Section 4.5.1.  Posture q = [x, y, θ] [m, m, rad]."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .constants import PWM_FULL
+from .motor import Motor, MotorParams
+
+
+@dataclass(frozen=True)
+class TwmrParams:
+    """Table 4.1 and the robot's mass (Section 4.4)."""
+
+    d: float = 0.12        # wheel diameter [m]
+    W: float = 0.23        # wheel separation [m]
+    mass: float = 0.674    # [kg]
+    K1: float = 7.0
+    K2: float = 10.0
+    rho: float = 4.0
+    delta: float = 0.6
+    kp: float = 30.0       # wheel-speed PID, output in 12-bit PWM counts per rad/s
+    ki: float = 5.0
+    kd: float = 2.5
+    pwm_full: float = float(PWM_FULL)  # PID output unit: counts of the Due's 12-bit PWM
+
+
+# (4.52) at t = 0: (x, y)' = (0.12, 0.06) m/s, so the reference heads atan2(0.06, 0.12) =
+# 26.6°; Case 3 prints θ_d(0) = 1.3963 rad (80°), from which (4.57)-(4.58) integrate to
+# another curve (at 8 s (0.012, 0.739) where (4.52) gives (0.600, 0.430))
+LEMNISCATE_HEADING_RAD = math.atan2(0.06, 0.12)
+LEMNISCATE_PRINTED_HEADING_RAD = 1.3963
+LEMNISCATE_PERIOD_S = 20 * math.pi  # sin(t/10) of (4.52): one whole figure of eight
+
+TRAJECTORIES = {
+    # name: (q_d(0), q(0)) — initial postures of Section 4.5.1; the lemniscate's reference
+    # heading is (4.52)'s tangent, not the printed 80° (see above)
+    "line": ((0.0, 0.0, 0.7854), (-0.2, -0.2, 1.5708)),
+    "circle": ((0.0, 0.0, 1.5708), (0.28, -0.25, 2.18)),
+    "lemniscate": ((0.0, 0.0, LEMNISCATE_HEADING_RAD), (-0.6, -0.5, 0.7854)),
+}
+
+
+def lemniscate_4_52(t: float) -> tuple[float, float]:
+    """(x_d, y_d) [m] of (4.52) with f_lc = 0.6."""
+    return 0.6 * math.sin(t / 5), 0.6 * math.sin(t / 10)
+
+
+def reference(name: str, t: float) -> tuple[float, float]:
+    """(v_d [m/s], ω_d [rad/s]) from (4.50)–(4.54), (4.57)–(4.58)."""
+    if name == "line":
+        f = 0.1414
+        return math.hypot(f, f), 0.0
+    if name == "circle":
+        f = 0.8
+        return 0.25 * f, f
+    if name == "lemniscate":
+        f = 0.6
+        c2, c1 = math.cos(0.2 * t), math.cos(0.1 * t)
+        s2, s1 = math.sin(0.2 * t), math.sin(0.1 * t)
+        v = f * math.sqrt(0.04 * c2 ** 2 + 0.01 * c1 ** 2)
+        w = (4 * s2 * c1 - 2 * s1 * c2) / (40 * c2 ** 2 + 10 * c1 ** 2)
+        return v, w
+    raise ValueError(f"unknown trajectory {name!r}; use line, circle or lemniscate")
+
+
+def tracking_error(q: np.ndarray, q_d: np.ndarray) -> np.ndarray:
+    """q_e = [x_e, y_e, θ_e] of (4.22): the reference posture in the robot's frame."""
+    c, s = math.cos(q[2]), math.sin(q[2])
+    dx, dy = q_d[0] - q[0], q_d[1] - q[1]
+    th_e = math.atan2(math.sin(q_d[2] - q[2]), math.cos(q_d[2] - q[2]))
+    return np.array([c * dx + s * dy, -s * dx + c * dy, th_e])
+
+
+
+class Twmr:
+    """Unicycle (4.4) on two motors; the robot's mass loads each wheel."""
+
+    def __init__(self, p: TwmrParams | None = None, motor: MotorParams | None = None,
+                 q0=(0.0, 0.0, 0.0)) -> None:
+        self.p = p or TwmrParams()
+        base = motor or MotorParams()
+        r = self.p.d / 2
+        loaded = base.with_(J_M=base.J_M + 0.5 * self.p.mass * r * r)
+        self.motors = [Motor(loaded), Motor(loaded)]  # left, right
+        self.q = np.array(q0, dtype=float)
+        self.v = self.w = 0.0  # linear [m/s] and angular [rad/s] velocity
+
+    def step(self, duties: tuple[float, float], dt: float, matched: np.ndarray | None = None,
+             slip: np.ndarray | None = None) -> None:
+        """``matched``: Φ of (4.5) [m/s, rad/s], entering where u does — through the wheels,
+        as the load torque that would shift each wheel's steady speed by (4.17)·Φ;
+        ``slip``: Ψ of (4.5) [m/s, m/s, rad/s], straight on the posture, unseen by the encoders."""
+        loads = (0.0, 0.0)
+        if matched is not None:
+            m = self.motors[0].params
+            stiffness = m.B_M + m.K_T * m.K_E / m.R  # steady-state dT/dω at fixed voltage
+            loads = tuple(-stiffness * dw for dw in self.wheel_refs(matched))
+        for m, d, load in zip(self.motors, duties, loads):
+            m.step(d, dt, load)
+        wl, wr = self.motors[0].omega, self.motors[1].omega
+        v = self.p.d * (wr + wl) / 4                      # (4.13)
+        w = self.p.d * (wr - wl) / (2 * self.p.W)         # (4.14)
+        th = self.q[2]
+        self.q += dt * np.array([v * math.cos(th), v * math.sin(th), w])
+        if slip is not None:
+            self.q += dt * slip                           # unmatched Ψ of (4.5)
+        self.v, self.w = v, w
+
+    def wheel_refs(self, u: np.ndarray) -> tuple[float, float]:
+        """Actuator map (4.17): wheel rates [rad/s] for u = [v, ω]."""
+        d, W = self.p.d, self.p.W
+        return (2 * u[0] - W * u[1]) / d, (2 * u[0] + W * u[1]) / d

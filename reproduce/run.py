@@ -1,0 +1,71 @@
+"""Running a virtual device as ``twr log`` would record it, and the thesis's own simulation."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+
+CHUNK_S = 0.05  # device time per step of the run loop (as `twr sim --fast` hands out)
+RATES = {"twmr": {"twmr_pose": 50, "encoders": 20, "motor": 20, "attitude": 10, "heartbeat": 1,
+                  "device_stats": 1},
+         "twip": {"twip_state": 100, "attitude": 20, "encoders": 20, "motor": 50, "system": 10,
+                  "heartbeat": 1, "device_stats": 1}}
+
+Series = dict[str, dict[str, np.ndarray]]  # message -> {"t": device s, field: values}
+
+
+def run_logged(kind: str, seconds: float, log_path: Path, seed: int, **device) -> Series:
+    """Run a virtual ``kind`` for ``seconds`` of device time, log its stream to
+    ``log_path`` (MCAP, as ``twr log`` writes it) and return what it streamed: per
+    message, device time [s] and each numeric field."""
+    from twr.link.decoder import Decoder
+    from twr.link.mcaplog import McapLog
+    from twr.sim_devices.device import Device
+
+    dev = Device(kind, seed=seed, rates=dict(RATES[kind]), **device)
+    dec = Decoder()
+    rows: dict[str, list] = {}
+    t0_ns = time.time_ns()
+    log = McapLog(log_path, kind, {"source": f"twr reproduce: virtual {kind}", "seed": seed, **device})
+    try:
+        for _ in range(round(seconds / CHUNK_S)):
+            data = b"".join(frame for _, frame in dev.advance(CHUNK_S))
+            now_ns = t0_ns + int(dev.t * 1e9)
+            log.raw(data, now_ns)
+            for m in dec.feed(data):
+                log.add(m, m.t_us, now_ns, t0_ns + m.t_us * 1000)
+                rows.setdefault(m.name, []).append((m.t_us / 1e6, m.fields))
+            log.tick(now_ns)
+        log.stats(dec.stats, now_ns)
+    finally:
+        log.close()
+    out: Series = {}
+    for name, items in rows.items():
+        keys = [k for k, v in items[0][1].items() if isinstance(v, (int, float)) and not isinstance(v, bool)]
+        out[name] = {"t": np.array([t for t, _ in items]),
+                     **{k: np.array([f[k] for _, f in items], float) for k in keys}}
+    return out
+
+
+def thesis_simulation(seconds: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(t, pitch, duty) of Section 5.5.1's simulation: the model (5.1) under the SMC fed the
+    true state, through motors without Coulomb friction."""
+    from twr.models.motor import MotorParams
+    from twr.models.laws import TwipSmc, torque_to_duty
+    from twr.models.pendulum import Twip
+
+    plant = Twip(motor=MotorParams(T_c=0.0), x0=(0.02, 0.0, 0.4363, 0.0))
+    smc = TwipSmc(plant.p)
+    t, pitch, duty = [], [], []
+    d = 0.0
+    for k in range(round(seconds / 1e-3)):
+        if k % 10 == 0:  # the 10 ms control task
+            u, _ = smc(plant.x)
+            d = torque_to_duty(u, plant.x[1] - plant.x[3], plant.motor_params)
+            t.append(k * 1e-3)
+            pitch.append(plant.x[2])
+            duty.append(d)
+        plant.step((d, d), 1e-3)
+    return np.array(t), np.array(pitch), np.array(duty)
