@@ -14,8 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from twr.common.errors import UserError
-
-from twr.models.imu import ACCEL_LSB_PER_G, GYRO_LSB_PER_DPS, G, accel_si_per_count, gyro_si_per_count
+from twr.models.imu import G, accel_si_per_count, gyro_si_per_count
 
 CSV_COLUMNS = ("t", "ax", "ay", "az", "gx", "gy", "gz")
 MAX_DT_S = 0.5          # an IMU log sampled slower than 2 Hz has its time in ms (or µs)
@@ -42,23 +41,23 @@ class Recording:
         return (len(self.t) - 1) / (self.t[-1] - self.t[0]) if len(self.t) > 1 else float("nan")
 
 
-def add_unit_options(p) -> None:
-    p.add_argument("--accel-unit", choices=ACCEL_UNITS, default="m/s2",
-                   help="CSV accelerometer unit (default m/s2)")
-    p.add_argument("--gyro-unit", choices=GYRO_UNITS, default="rad/s",
-                   help="CSV gyroscope unit (default rad/s)")
-    p.add_argument("--accel-fs", type=int, choices=sorted(ACCEL_LSB_PER_G), metavar="G",
-                   help="accelerometer full scale ±G g, for --accel-unit counts")
-    p.add_argument("--gyro-fs", type=int, choices=sorted(GYRO_LSB_PER_DPS), metavar="DPS",
-                   help="gyroscope full scale ±DPS °/s, for --gyro-unit counts")
+@dataclass(frozen=True)
+class CsvUnits:
+    """The units of a CSV's columns: ``accel_unit`` m/s2, g or counts, ``gyro_unit`` rad/s,
+    deg/s or counts; counts need the full-scale range (``accel_fs_g``, ``gyro_fs_dps``)."""
+
+    accel_unit: str = "m/s2"
+    gyro_unit: str = "rad/s"
+    accel_fs_g: int | None = None
+    gyro_fs_dps: int | None = None
 
 
-def read(path: Path, args=None) -> Recording:
-    """An MCAP log or a CSV (units from ``args``: accel_unit, gyro_unit, accel_fs, gyro_fs)."""
+def read(path: Path, units: CsvUnits = CsvUnits()) -> Recording:
+    """An MCAP log or a CSV (in ``units``)."""
     from twr.common.files import is_mcap
 
     path = Path(path)
-    rec = read_mcap(path) if is_mcap(path) else read_csv(path, args)
+    rec = read_mcap(path) if is_mcap(path) else read_csv(path, units)
     _check(rec, path)
     return rec
 
@@ -110,19 +109,17 @@ def identity_mismatch(calibrated_on: dict | None, recorded_on: dict | None) -> s
             f"{name(recorded_on)}: another IMU's errors (calibrate this device)")
 
 
-def read_csv(path: Path, args=None) -> Recording:
+def read_csv(path: Path, units: CsvUnits = CsvUnits()) -> Recording:
     try:
-        return _parse_csv(path, args)
+        return _parse_csv(path, units)
     except UnicodeDecodeError:
         raise UserError(f"{path} is neither an MCAP log nor a text CSV (bytes that are not "
                         "UTF-8 text)") from None
 
 
-def _parse_csv(path: Path, args=None) -> Recording:
-    accel_unit = getattr(args, "accel_unit", "m/s2")
-    gyro_unit = getattr(args, "gyro_unit", "rad/s")
-    accel_fs = getattr(args, "accel_fs", None)
-    gyro_fs = getattr(args, "gyro_fs", None)
+def _parse_csv(path: Path, units: CsvUnits) -> Recording:
+    accel_unit, gyro_unit = units.accel_unit, units.gyro_unit
+    accel_fs, gyro_fs = units.accel_fs_g, units.gyro_fs_dps
     if accel_unit == "counts" and accel_fs is None:
         raise UserError("--accel-unit counts needs the full-scale range: add --accel-fs 2|4|8|16")
     if gyro_unit == "counts" and gyro_fs is None:

@@ -3,12 +3,12 @@ motor``, output shaft), and the checks they make of it."""
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from twr.common.errors import UserError
+from twr.identify.result import Identification
 from twr.models.constants import TABLE_B1
 from twr.models.motor import MotorParams, steady_feedforward
 
@@ -30,26 +30,20 @@ class DriveMotor:
 
 
 def load_motor(path: Path) -> DriveMotor:
-    """The identified motor from ``twr identify``'s params.json."""
-    if not path.exists():
-        raise UserError(f"{path}: no such file; pass the params.json of `twr identify motor`")
-    try:
-        p = json.loads(path.read_text())
-        drive = p.get("methods", {}).get("drive") or {}
-        ff = p.get("feedforward") or {}
-        R = drive.get("R_ohm") or p.get("methods", {}).get("electrical", {}).get("R")
-        if R is None:
-            raise KeyError("R (methods.drive.R_ohm): identify it again with this twr")
-        vals = {k: float(p[k]["value"]) for k in ("K_T", "K_E", "B_M", "J_M", "T_i")}
-        for k, v in vals.items():
-            if p[k].get("shaft", "output") != "output":
-                raise UserError(f"{path}: {k} refers to the {p[k]['shaft']} shaft; the design needs "
-                                "the output shaft's")
-    except (ValueError, KeyError, TypeError) as e:
-        raise UserError(f"{path}: not a params.json of `twr identify motor` ({e})") from None
-    m = DriveMotor(**vals, R=float(R), supply_v=float(drive.get("supply_v", 12.0)),
-                   k_s=ff.get("k_s", {}).get("value"), k_v=ff.get("k_v", {}).get("value"),
-                   k_a=ff.get("k_a", {}).get("value"))
+    """The identified motor from ``twr identify``'s params.json (read and checked by
+    :meth:`twr.identify.Identification.load`)."""
+    res = Identification.load(path)
+    for k in ("K_T", "K_E", "B_M", "J_M", "T_i"):
+        if res.params[k]["shaft"] != "output":
+            raise UserError(f"{path}: {k} refers to the {res.params[k]['shaft']} shaft; the design needs "
+                            "the output shaft's")
+    R = res.resistance_ohm
+    if R is None:
+        raise UserError(f"{path}: not a params.json of `twr identify motor` (R (methods.drive.R_ohm): "
+                        "identify it again with this twr)")
+    m = DriveMotor(**{k: res.value(k) for k in ("K_T", "K_E", "B_M", "J_M", "T_i")}, R=float(R),
+                   supply_v=res.supply_v, k_s=res.feedforward_value("k_s"),
+                   k_v=res.feedforward_value("k_v"), k_a=res.feedforward_value("k_a"))
     bad = [k for k, v in asdict(m).items() if v is not None and not (math.isfinite(v) and v > 0)
            and k not in ("B_M", "T_i")]
     if bad:

@@ -8,6 +8,7 @@ from pathlib import Path
 from twr.common.reporting import html_from_markdown, png_bytes, pyplot
 from twr.models.constants import PWM_FULL
 
+from .result import Design
 from .twip import TwipRobot
 
 
@@ -57,12 +58,12 @@ def settling_text(step: dict) -> str:
             else f"did not settle within {step['seconds']:g} s")
 
 
-def wheel_pid_report(d: dict, motor_path: Path, bandwidth_hz: float, period_s: float) -> tuple[str, bytes]:
+def wheel_pid_report(d: Design, motor_path: Path, bandwidth_hz: float, period_s: float) -> tuple[str, bytes]:
     """(report.md, step.png) of a :func:`~twr.design.design_wheel_pid` result."""
     g, m, s = d["gains"], d["model"], d["step"]
     load = d["wheel_load_kgm2"]
     settling = settling_text(s)
-    png = figure({"wheel speed": d["_traces"]}, f"Closed-loop step at {bandwidth_hz:g} Hz "
+    png = figure({"wheel speed": d.traces["step"]}, f"Closed-loop step at {bandwidth_hz:g} Hz "
                  f"(overshoot {s['overshoot'] * 100:.1f} %, {settling})", "ω [rad/s]", "omega",
                  reference=s["target_rad_s"])
     md = "\n".join(_warned([
@@ -85,12 +86,12 @@ def wheel_pid_report(d: dict, motor_path: Path, bandwidth_hz: float, period_s: f
     return md, png
 
 
-def twip_report(d: dict, robot: TwipRobot, robot_path: Path | None, motor_path: Path,
+def twip_report(d: Design, robot: TwipRobot, robot_path: Path | None, motor_path: Path,
                 inertia_from_file: bool) -> tuple[str, bytes]:
     """(report.md, pitch.png) of a :func:`~twr.design.design_twip` result with its
     ``warnings``, ``failure`` and ``reconcile_5_34``."""
     g, rec, warnings, failure = d["gains"], d["reconcile_5_34"], d["warnings"], d["failure"]
-    png = figure({"SMC (5.29)": d["_traces"]["smc"], "LQR": d["_traces"]["lqr"]},
+    png = figure({"SMC (5.29)": d.traces["smc"], "LQR": d.traces["lqr"]},
                  "Pitch from 0.4363 rad on the nonlinear model (5.1) through the motors (±0.05 rad dashed)",
                  "θ_p [rad]", "pitch", bound=0.05)
     cmp = d["model"]["compare_5_34"]

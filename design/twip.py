@@ -21,6 +21,7 @@ from twr.common.errors import UserError
 from twr.models.laws import TwipSmc, torque_to_duty
 from twr.models.pendulum import GROUND_RAD, THESIS_X0_PITCH, Twip, TwipParams, twip_model
 
+from .result import Design
 from .motor import FEEDFORWARD_TOLERANCE, DriveMotor, motor_limit_torque, plant_motor
 
 # the robot file's fields (``--robot``): the pendulum's parameters of Table 5.1
@@ -197,9 +198,11 @@ def smc_law(robot: TwipRobot, delta, rho: float, eps: float = 0.05):
 DEFAULT_POLES = (-3.0, -4.0, -5.0)
 
 
-def design_twip(robot: TwipRobot, motor: DriveMotor, poles="default", rho: float = THESIS_RHO) -> dict:
+def design_twip(robot: TwipRobot, motor: DriveMotor, poles="default", rho: float = THESIS_RHO,
+                warnings: list[str] | tuple = ()) -> Design:
     """``poles``: three reduced-order poles, "default" (:data:`DEFAULT_POLES`) or "thesis"
-    (those of the thesis's δ, :func:`thesis_poles`)."""
+    (those of the thesis's δ, :func:`thesis_poles`); ``warnings``: what the caller found
+    (the robot file against the motor), reported first."""
     model = twip_model(robot)
     if isinstance(poles, str):
         if poles not in ("default", "thesis"):
@@ -215,7 +218,7 @@ def design_twip(robot: TwipRobot, motor: DriveMotor, poles="default", rho: float
     A, B, fu = model["A"], model["B"], model["f_u2"]
     mine = {"A23": A[1, 2], "A43": A[3, 2], "B2": B[1], "B4": B[3], "f2": fu[1], "f4": fu[3]}
     thesis = {"A23": THESIS_A["A23"], "A43": THESIS_A["A43"], **THESIS_B, **THESIS_FU2}
-    return {
+    doc = {
         "robot": asdict(robot), "n": list(model["n"]),
         "model": {"A": A.tolist(), "B": B.tolist(), "f_u2": fu.tolist(),
                   "compare_5_34": {k: {"here": float(mine[k]), "thesis": thesis[k],
@@ -231,8 +234,10 @@ def design_twip(robot: TwipRobot, motor: DriveMotor, poles="default", rho: float
         "simulation": {"smc": _sim_summary(sim_smc), "lqr": _sim_summary(sim_lqr)},
         "gains": {"controller": "twip_smc", "delta1": delta[0], "delta2": delta[1], "delta3": delta[2],
                   "rho": rho, "k1": 0.0, "k2": 0.0, "delta": 0.0, "kp": 0.0, "ki": 0.0, "kd": 0.0},
-        "_traces": {"smc": sim_smc, "lqr": sim_lqr},
+        "warnings": list(warnings), "failure": twip_failure(sim_smc),
+        "reconcile_5_34": reconcile_5_34(),
     }
+    return Design("twip", doc, {"smc": sim_smc, "lqr": sim_lqr})
 
 
 def _sim_summary(sim: dict) -> dict:

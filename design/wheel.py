@@ -12,13 +12,14 @@ import numpy as np
 from twr.common.errors import UserError
 from twr.models.constants import PWM_FULL
 
+from .result import Design
 from .motor import DriveMotor, feedforward_disagreements, motor_feedforward
 
 INTEGRAL_POLE_FRACTION = 0.1
 
 
 def design_wheel_pid(m: DriveMotor, bandwidth_hz: float = 4.0, period_s: float = 0.01,
-                     wheel_load_kgm2: float = 0.0) -> dict:
+                     wheel_load_kgm2: float = 0.0) -> Design:
     """PI(D) on the wheel speed by pole placement on the first-order model
     ω' = (V − k_s·sgn ω − k_v·ω)/k_a (k_a grown by the wheel's share of the robot's mass):
     the error's poles at −2π·bandwidth and a tenth of it (the integral, slow: the
@@ -59,7 +60,7 @@ def design_wheel_pid(m: DriveMotor, bandwidth_hz: float = 4.0, period_s: float =
     elif step["saturated_updates"] > step["updates"] / 2:
         warnings.append(f"the duty saturated in {step['saturated_updates']} of {step['updates']} updates: "
                         "the motor cannot follow this bandwidth; lower --bandwidth")
-    return {"model": {"k_s": k_s, "k_v": k_v, "k_a": k_a, "open_loop_pole_hz": k_v / k_a / (2 * math.pi),
+    return Design("wheel-pid", {"model": {"k_s": k_s, "k_v": k_v, "k_a": k_a, "open_loop_pole_hz": k_v / k_a / (2 * math.pi),
                       "shaft": "output", "from": "K_T, K_E, R, B_M, J_M, T_i of the motor (C.1-C.7)"},
             "warnings": warnings,
             "bandwidth_hz": bandwidth_hz, "period_s": period_s,
@@ -67,7 +68,7 @@ def design_wheel_pid(m: DriveMotor, bandwidth_hz: float = 4.0, period_s: float =
             "gains": gains, "units": "kp: 12-bit PWM counts (of 4095) per rad/s; ki: per rad; kd: per rad/s²",
             "feedforward": {"k_s_duty": k_s / m.supply_v, "k_v_duty": k_v / m.supply_v},
             "step": {k: v for k, v in step.items() if k not in ("t", "omega", "duty")},
-            "_traces": step}
+            "wheel_load_kgm2": wheel_load_kgm2}, {"step": step})
 
 
 def simulate_wheel_step(m: DriveMotor, k_s, k_v, k_a, kp_v, ki_v, period_s, target=None,

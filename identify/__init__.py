@@ -10,7 +10,8 @@ Public API::
 Every parameter refers to the output shaft (``motor_side`` divides by the gear ratio).
 """
 
-from .analysis import Identification, identify
+from .analysis import identify
+from .result import Identification
 from .data import Recording, read
 from .datasheet import Datasheet
 from .datasheet import load as load_datasheet

@@ -13,7 +13,7 @@ The chosen value of each parameter (``params.json``):
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+
 
 import numpy as np
 
@@ -21,25 +21,41 @@ from twr.common.errors import UserError
 
 from . import data, feedforward, fit
 from .datasheet import Datasheet
+from .result import PARAM_UNITS, Identification
 
 KALMAN_SUBSTEPS = 10
 MIN_STAGE_DUTY = 0.15  # below, a step barely breaks away: friction, not inertia, shapes it
-PARAM_UNITS = {"K_T": "N·m/A", "K_E": "V·s/rad", "B_M": "N·m·s/rad", "J_M": "kg·m²",
-               "T_i": "N·m", "C_M": "N·m·s²/rad²"}
-
-
-@dataclass
-class Identification:
-    params: dict
-    methods: dict
-    warnings: list
-    evidence: dict
-    feedforward: dict | None = None  # k_s, k_v, k_a (feedforward.py)
 
 
 def identify(rec: data.Recording, sheet: Datasheet, seed: int = 0, progress=lambda s: None) -> Identification:
     rng = np.random.default_rng(seed)
     warnings = list(sheet.warnings())
+    offset, floor, segs, pts, seg_duty = _steady(rec, warnings)
+    progress(f"{len(pts.omega)} steady segments; friction fits")
+    methods: dict = {}
+    K_T, K_T_method, K_E, K_E_std, K_E_method, R, elec = _electrical(pts, sheet, warnings, methods)
+    best_name, best, thesis_fr = _friction(pts, K_T, rng, methods)
+    B, T_i = best["params"]["B_M"], best["params"]["T_i"]
+    C = best["params"].get("C_M", 0.0)
+    m = fit.Motor(K_T, K_E, R, B, T_i, C)
+    stages, coast_idx, J, J_std, n_stages = _inertia(rec, m, best, elec, thesis_fr, offset, warnings, methods,
+                                                      progress)
+    params = _chosen(sheet, best_name, best, (K_T, K_T_method), (K_E, K_E_std, K_E_method), J, J_std, n_stages)
+    supply, supply_from = feedforward.supply_voltage(rec, sheet.voltage_v)
+    methods["drive"] = {"R_ohm": float(R), "R_from": "steady-state slope fit" if elec else "datasheet",
+                        "supply_v": supply, "supply_from": supply_from, "gear_ratio": sheet.gear_ratio}
+    volts = pts.voltage if np.isfinite(pts.voltage).all() else seg_duty * supply
+    ff = feedforward.fit_feedforward(rec, fit.SteadyPoints(pts.omega, pts.current, volts, pts.n_samples),
+                                     stages, supply, supply_from, quadratic=C != 0.0)
+    evidence = {"offset_a": offset, "quantisation_floor_rad_s": floor, "steady": pts, "segments": segs,
+                "stages": stages, "coasts": coast_idx, "model": m, "best_friction": best_name,
+                "datasheet": sheet.table()}
+    return Identification(params, methods, warnings, evidence, ff)
+
+
+def _steady(rec: data.Recording, warnings: list):
+    """(current offset, quantisation floor, steady segments, their points above the floor,
+    the duty of each kept segment)."""
     offset = data.current_offset(rec)
     if abs(offset) > 1e-6:
         warnings.append(f"current sensor offset {offset * 1000:.1f} mA (read at rest with the bridge "
@@ -57,9 +73,11 @@ def identify(rec: data.Recording, sheet: Datasheet, seed: int = 0, progress=lamb
     keep = ~slow
     pts = fit.SteadyPoints(pts.omega[keep], pts.current[keep], pts.voltage[keep], pts.n_samples[keep])
     seg_duty = np.array([d for _, _, d in segs])[keep]
-    progress(f"{len(pts.omega)} steady segments; friction fits")
+    return offset, floor, segs, pts, seg_duty
 
-    methods: dict = {}
+
+def _electrical(pts, sheet: Datasheet, warnings: list, methods: dict):
+    """K_T (datasheet), K_E and R (the steady-state slope fit, or the datasheet)."""
     K_T, K_T_method = sheet.K_T, "datasheet (C.8)" if sheet.torque_constant_nm_per_a is None else "datasheet"
     elec = fit.electrical(pts)
     if elec is not None:
@@ -70,18 +88,23 @@ def identify(rec: data.Recording, sheet: Datasheet, seed: int = 0, progress=lamb
         K_E, K_E_std, K_E_method = sheet.K_E, float("nan"), "datasheet (C.9)"
         R = sheet.resistance_ohm
         warnings.append("no voltage in the data: R and K_E from the datasheet")
+    return K_T, K_T_method, K_E, K_E_std, K_E_method, R, elec
 
+
+def _friction(pts, K_T: float, rng, methods: dict):
+    """Every friction law fitted to the steady points; the lowest-BIC one chosen."""
     torque = K_T * pts.current
     fr = fit.friction_fits(pts.omega, torque, rng)
     methods["friction"] = fr
     group = "both directions" if any(v["group"] == "both directions" for v in fr.values()) else "positive speeds"
     best_name = min((k for k, v in fr.items() if v["group"] == group), key=lambda k: fr[k]["bic"])
-    best = fr[best_name]
-    B, T_i = best["params"]["B_M"], best["params"]["T_i"]
-    C = best["params"].get("C_M", 0.0)
-    thesis_fr = fr.get("parabolic (C.12)")
-    m = fit.Motor(K_T, K_E, R, B, T_i, C)
+    return best_name, fr[best_name], fr.get("parabolic (C.12)")
 
+
+def _inertia(rec, m: fit.Motor, best: dict, elec, thesis_fr, offset: float, warnings: list, methods: dict,
+             progress):
+    """J_M by the output-error fit over the acceleration stages (mean, with the scatter
+    and the shared friction/electrical uncertainty), every other method beside it."""
     stages = [k for k in data.acceleration_stages(rec) if abs(rec.duty[k]) >= MIN_STAGE_DUTY]
     if not stages:
         raise UserError("no acceleration stage (a step from duty 0 with the shaft at rest, held "
@@ -97,7 +120,7 @@ def identify(rec: data.Recording, sheet: Datasheet, seed: int = 0, progress=lamb
     J_cd = np.array([r["J"] for r in cd])
     if thesis_fr is not None:
         p = thesis_fr["params"]
-        m_thesis = fit.Motor(K_T, K_E, R, p["B_M"], p["T_i"], p["C_M"])
+        m_thesis = fit.Motor(m.K_T, m.K_E, m.R, p["B_M"], p["T_i"], p["C_M"])
     else:
         m_thesis = m
     th_pairs = np.array([fit.inertia_thesis(rec, m_thesis, k, offset) for k in stages])
@@ -139,6 +162,14 @@ def identify(rec: data.Recording, sheet: Datasheet, seed: int = 0, progress=lamb
         if summ["agrees"] is False:
             warnings.append(f"inertia: {name} gives {summ['mean']:.4g} kg·m², {summ['z']:.1f} combined "
                             f"standard deviations from the chosen {J:.4g}: {summ['note']}")
+    return stages, coast_idx, J, J_std, len(J_oe)
+
+
+def _chosen(sheet: Datasheet, best_name: str, best: dict, kt, ke, J: float, J_std: float, n_stages: int) -> dict:
+    """The params.json entries: each chosen value with its std, unit, shaft and method."""
+    (K_T, K_T_method), (K_E, K_E_std, K_E_method) = kt, ke
+    B, T_i = best["params"]["B_M"], best["params"]["T_i"]
+    C = best["params"].get("C_M", 0.0)
 
     def entry(value, std, method, shaft="output"):
         return {"value": float(value), "std": None if std is None or not math.isfinite(std) else float(std),
@@ -148,7 +179,7 @@ def identify(rec: data.Recording, sheet: Datasheet, seed: int = 0, progress=lamb
         "K_T": entry(K_T, None, K_T_method),
         "K_E": entry(K_E, K_E_std, K_E_method),
         "B_M": entry(B, best["std"]["B_M"], f"friction fit: {best_name}, lowest BIC; std: {best['std_method']}"),
-        "J_M": entry(J, J_std, f"output-error fit over {len(J_oe)} acceleration stages: their mean; std: "
+        "J_M": entry(J, J_std, f"output-error fit over {n_stages} acceleration stages: their mean; std: "
                                "scatter over stages and the shared friction/electrical uncertainty"),
         "T_i": entry(T_i, best["std"]["T_i"], f"friction fit: {best_name}"),
         "C_M": entry(C, best["std"].get("C_M", 0.0), f"friction fit: {best_name}"),
@@ -158,16 +189,7 @@ def identify(rec: data.Recording, sheet: Datasheet, seed: int = 0, progress=lamb
         v["unit"] = PARAM_UNITS[k]
         div = n if k in ("K_T", "K_E") else (n * n if k in ("B_M", "J_M") else n if k == "T_i" else n ** 3)
         v["motor_side"] = v["value"] / div  # referred to the motor shaft through the 30:1 gearbox
-    supply, supply_from = feedforward.supply_voltage(rec, sheet.voltage_v)
-    methods["drive"] = {"R_ohm": float(R), "R_from": "steady-state slope fit" if elec else "datasheet",
-                        "supply_v": supply, "supply_from": supply_from, "gear_ratio": sheet.gear_ratio}
-    volts = pts.voltage if np.isfinite(pts.voltage).all() else seg_duty * supply
-    ff = feedforward.fit_feedforward(rec, fit.SteadyPoints(pts.omega, pts.current, volts, pts.n_samples),
-                                     stages, supply, supply_from, quadratic=C != 0.0)
-    evidence = {"offset_a": offset, "quantisation_floor_rad_s": floor, "steady": pts, "segments": segs,
-                "stages": stages, "coasts": coast_idx, "model": m, "best_friction": best_name,
-                "datasheet": sheet.table()}
-    return Identification(params, methods, warnings, evidence, ff)
+    return params
 
 
 SENSITIVITY_STAGES = 5

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import asdict
 from pathlib import Path
@@ -10,36 +9,43 @@ from pathlib import Path
 import numpy as np
 
 from twr.common.files import atomic_write
-from twr.common.reporting import html_from_markdown, json_default, pyplot, save_png
+from twr.common.reporting import html_from_markdown, pyplot, save_png
 from twr.models.constants import APPENDIX_C
 
 from . import fit
-from .analysis import Identification
+from .result import Identification
 from .data import ACCEL_WINDOW_S, Recording
 from .datasheet import Datasheet
 
 THESIS = asdict(APPENDIX_C)  # the thesis's identified motor, output shaft
 
 
-def params_json(res: Identification) -> dict:
-    methods = json.loads(json.dumps(res.methods, default=json_default))
-    for v in methods.get("friction", {}).values():
-        for k in ("omega", "torque", "residuals", "cov"):
-            v.pop(k, None)
-    ff = {k: v for k, v in (res.feedforward or {}).items() if k != "evidence"}
-    return {**res.params, "feedforward": ff, "methods": methods, "warnings": res.warnings,
-            "shafts": "every value refers to the output shaft; motor_side = output / gear ratio "
-                      "(K_T, K_E, T_i), / N² (B_M, J_M), / N³ (C_M)"}
-
-
 def write(folder: Path, rec: Recording, res: Identification, sheet: Datasheet) -> list[Path]:
+    """The figures, ``report.md``, ``report.html`` and ``params.json`` into ``folder``."""
     plt = pyplot()
-
     folder.mkdir(parents=True, exist_ok=True)
-    ev = res.evidence
-    figs = {}
-    fr = res.methods["friction"]
+    val = validation(rec, res)
+    figs = {"friction.png": _friction_figure(plt, res), "inertia.png": _inertia_figure(plt, rec, res)}
+    if val is not None:
+        figs["validation.png"] = _validation_figure(plt, val)
+    if "evidence" in (res.feedforward or {}):
+        figs["feedforward.png"] = _feedforward_figure(plt, res.feedforward)
+    files = []
+    for name, f in figs.items():
+        f.tight_layout()
+        save_png(f, folder / name)
+        files.append(folder / name)
+    md = markdown(res, sheet, val, list(figs))
+    atomic_write(folder / "report.md", md.encode())
+    atomic_write(folder / "report.html", html_page(md, folder, list(figs)).encode())
+    atomic_write(folder / "params.json", res.to_json().encode())
+    return files + [folder / "report.md", folder / "report.html", folder / "params.json"]
 
+
+def _friction_figure(plt, res: Identification):
+    """Torque against speed with every friction fit and its band; the chosen one's residuals."""
+    ev = res.evidence
+    fr = res.methods["friction"]
     fig, ax = plt.subplots(1, 2, figsize=(11, 4.2))
     p = ev["steady"]
     T = ev["model"].K_T * p.current
@@ -66,8 +72,12 @@ def write(folder: Path, rec: Recording, res: Identification, sheet: Datasheet) -
     ax[1].set_xlabel("ω [rad/s]")
     ax[1].set_ylabel("residual [mN·m]")
     ax[1].set_title(f"Residuals of {ev['best_friction']}")
-    figs["friction.png"] = fig
+    return fig
 
+
+def _inertia_figure(plt, rec: Recording, res: Identification):
+    """The acceleration stages, J per run by each method, and ∫T dt against Δω."""
+    ev = res.evidence
     inert = res.methods["inertia"]["per_stage"]
     fig, ax = plt.subplots(1, 3, figsize=(15, 4.2))
     w = fit.central_difference(rec.angle, rec.t)
@@ -96,48 +106,39 @@ def write(folder: Path, rec: Recording, res: Identification, sheet: Datasheet) -
     ax[1].set_ylabel("J_M [10⁻³ kg·m²]")
     ax[1].set_title("J over all runs (Figure C.11)")
     ax[1].legend(fontsize=8)
-    figs["inertia.png"] = fig
+    return fig
 
-    val = validation(rec, res)
-    if val is not None:
-        fig, ax = plt.subplots(figsize=(7, 4))
-        ax.plot(val["t"], val["measured"], "k.", ms=3, label="measured (central difference)")
-        ax.plot(val["t"], val["simulated"], lw=1.2, label="simulated with the identified model")
-        ax.set_xlabel("time from the step [s]")
-        ax.set_ylabel("ω [rad/s]")
-        ax.set_title(f"A step the fit did not see: angle RMS {val['rms_counts']:.2f} counts")
-        ax.legend()
-        figs["validation.png"] = fig
 
-    ff = res.feedforward or {}
-    if "evidence" in ff:
-        fig, ax = plt.subplots(figsize=(7, 4))
-        dt = ff["evidence"]["dt"]
-        steps = ff["evidence"].get("step_v")
-        labelled: dict = {}
-        for i, (m, p) in enumerate(zip(ff["evidence"]["measured"][:6], ff["evidence"]["predicted"][:6])):
-            t = (np.arange(len(m)) - 1) * dt
-            name = f"stage {i + 1}" if not steps else f"step to {steps[i]:+.2f} V"
-            labelled.setdefault(name, f"C{len(labelled)}")  # one colour per step size
-            ax.plot(t, m, ".", ms=3, color=labelled[name])
-            ax.plot(t, p, "-", lw=1.0, color=labelled[name],
-                    label=name if i == _first(steps, i) else None)
-        ax.legend(fontsize=8, title="dots measured, lines predicted", title_fontsize=8)
-        ax.set_xlabel("time from the step [s]")
-        ax.set_ylabel("ω, output shaft [rad/s]")
-        ax.set_title(f"Feedforward model: measured (dots) and predicted speed, r² {ff['dynamic']['r2']:.4f}")
-        figs["feedforward.png"] = fig
+def _validation_figure(plt, val: dict):
+    """A step the fit did not see, measured and simulated."""
+    fig, ax = plt.subplots(figsize=(7, 4))
+    ax.plot(val["t"], val["measured"], "k.", ms=3, label="measured (central difference)")
+    ax.plot(val["t"], val["simulated"], lw=1.2, label="simulated with the identified model")
+    ax.set_xlabel("time from the step [s]")
+    ax.set_ylabel("ω [rad/s]")
+    ax.set_title(f"A step the fit did not see: angle RMS {val['rms_counts']:.2f} counts")
+    ax.legend()
+    return fig
 
-    files = []
-    for name, f in figs.items():
-        f.tight_layout()
-        save_png(f, folder / name)
-        files.append(folder / name)
-    md = markdown(res, sheet, val, list(figs))
-    atomic_write(folder / "report.md", md.encode())
-    atomic_write(folder / "report.html", html_page(md, folder, list(figs)).encode())
-    atomic_write(folder / "params.json", json.dumps(params_json(res), indent=1, default=json_default).encode())
-    return files + [folder / "report.md", folder / "report.html", folder / "params.json"]
+
+def _feedforward_figure(plt, ff: dict):
+    """The feedforward model's predicted speed beside the measured, per stage."""
+    fig, ax = plt.subplots(figsize=(7, 4))
+    dt = ff["evidence"]["dt"]
+    steps = ff["evidence"].get("step_v")
+    labelled: dict = {}
+    for i, (m, p) in enumerate(zip(ff["evidence"]["measured"][:6], ff["evidence"]["predicted"][:6])):
+        t = (np.arange(len(m)) - 1) * dt
+        name = f"stage {i + 1}" if not steps else f"step to {steps[i]:+.2f} V"
+        labelled.setdefault(name, f"C{len(labelled)}")  # one colour per step size
+        ax.plot(t, m, ".", ms=3, color=labelled[name])
+        ax.plot(t, p, "-", lw=1.0, color=labelled[name],
+                label=name if i == _first(steps, i) else None)
+    ax.legend(fontsize=8, title="dots measured, lines predicted", title_fontsize=8)
+    ax.set_xlabel("time from the step [s]")
+    ax.set_ylabel("ω, output shaft [rad/s]")
+    ax.set_title(f"Feedforward model: measured (dots) and predicted speed, r² {ff['dynamic']['r2']:.4f}")
+    return fig
 
 
 def _first(steps, i: int) -> int:

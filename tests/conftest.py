@@ -1,3 +1,4 @@
+import json
 import os
 import subprocess
 import sys
@@ -48,14 +49,11 @@ def twr():
 def params(tmp_path):
     """params.json of the virtual rig's seed-0 thesis run (identified once per worker: mark
     the tests xdist_group("rig") to share it)."""
-    import json
-
     from motor_sessions import identified
-    from twr.identify.report import params_json
 
     res, _ = identified(0)
     path = tmp_path / "params.json"
-    path.write_text(json.dumps(params_json(res), default=float))
+    path.write_text(res.to_json())
     return path
 
 
@@ -106,8 +104,6 @@ def wait_for_flushes(path, flushes: int, proc=None, timeout: float = 30.0) -> No
 
 def mcap_messages(path):
     """topic -> list of (log_time, publish_time, decoded JSON or raw bytes) of a finished log."""
-    import json
-
     from mcap.reader import make_reader
 
     out = {}

@@ -7,7 +7,7 @@ import sys
 
 import pytest
 
-from twr.fuzz import TARGETS, seeds
+from twr.cli.fuzz import TARGETS, seeds
 
 
 @pytest.mark.parametrize("target", TARGETS)
@@ -22,7 +22,7 @@ def test_fuzz_target_finds_nothing_in_a_short_run(target, tmp_path):
 
 @pytest.mark.parametrize("target", TARGETS)
 def test_fuzz_seeds_pass_their_own_checks(target):
-    from twr import fuzz
+    from twr.cli import fuzz
 
     for s in seeds(target):
         fuzz.FUNCS[target](s)
@@ -30,7 +30,8 @@ def test_fuzz_seeds_pass_their_own_checks(target):
 
 def test_fuzz_targets_catch_what_they_guard_against(monkeypatch):
     """The checks can fail: a decoder that returns an altered message is caught."""
-    from twr import fuzz, link
+    from twr import link
+    from twr.cli import fuzz
 
     real = link.Decoder.feed
 

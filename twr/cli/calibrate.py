@@ -18,7 +18,7 @@ from twr.calibrate.biquad import Biquad, design
 from twr.calibrate.mahony import Mahony, euler
 from twr.calibrate.fitting import fit, with_noise
 from twr.calibrate.model import ImuCalibration
-from twr.models.imu import G
+from twr.models.imu import ACCEL_LSB_PER_G, GYRO_LSB_PER_DPS, G
 
 MIN_POSES = multipos.MIN_DIRECTIONS
 
@@ -42,7 +42,7 @@ def register(sub) -> None:
     c.add_argument("--noise", type=Path, metavar="STATIC",
                    help="a long still recording (same format) for the Allan deviation")
     c.add_argument("--gravity", type=float, default=G, help=f"local gravity [m/s²] (default {G})")
-    inputs.add_unit_options(c)
+    _unit_options(c)
     _force(c, "CALIB.json and the --report folder")
     c.set_defaults(func=cmd_imu)
 
@@ -52,7 +52,7 @@ def register(sub) -> None:
     c.add_argument("--out", type=Path, required=True, metavar="OUT.csv",
                    help="t,ax,ay,az,gx,gy,gz in s, m/s², rad/s")
     c.add_argument("--filter-hz", type=float, metavar="HZ", help="also low-pass with a biquad at HZ")
-    inputs.add_unit_options(c)
+    _unit_options(c)
     _force(c, "OUT.csv")
     c.set_defaults(func=cmd_apply)
 
@@ -103,9 +103,24 @@ def register(sub) -> None:
     f.add_argument("--ki", type=float, default=0.001, help="integral gain [1/s²] (default 0.001)")
     f.add_argument("--sample-rate", type=float, metavar="HZ", help="override the rate found in the data")
     f.add_argument("--plain", action="store_true", help="the paper's filter: no rest detection, no start-up schedule")
-    inputs.add_unit_options(f)
+    _unit_options(f)
     _force(f, "ATTITUDE.csv")
     f.set_defaults(func=cmd_fuse)
+
+
+def _unit_options(p) -> None:
+    p.add_argument("--accel-unit", choices=inputs.ACCEL_UNITS, default="m/s2",
+                   help="CSV accelerometer unit (default m/s2)")
+    p.add_argument("--gyro-unit", choices=inputs.GYRO_UNITS, default="rad/s",
+                   help="CSV gyroscope unit (default rad/s)")
+    p.add_argument("--accel-fs", type=int, choices=sorted(ACCEL_LSB_PER_G), metavar="G",
+                   help="accelerometer full scale ±G g, for --accel-unit counts")
+    p.add_argument("--gyro-fs", type=int, choices=sorted(GYRO_LSB_PER_DPS), metavar="DPS",
+                   help="gyroscope full scale ±DPS °/s, for --gyro-unit counts")
+
+
+def _units(args) -> inputs.CsvUnits:
+    return inputs.CsvUnits(args.accel_unit, args.gyro_unit, args.accel_fs, args.gyro_fs)
 
 
 def _firmware_options(p) -> None:
@@ -133,8 +148,8 @@ def cmd_imu(args) -> int:
     check_output_file(args.out, overwrite=args.force)
     if args.report:
         check_output_dir(args.report, "--report", overwrite=args.force, inputs=(args.input, args.noise))
-    rec = inputs.read(args.input, args)
-    noise_rec = inputs.read(args.noise, args) if args.noise else None
+    rec = inputs.read(args.input, _units(args))
+    noise_rec = inputs.read(args.noise, _units(args)) if args.noise else None
     sections = None
     if args.sections:
         try:
@@ -177,7 +192,7 @@ def cmd_imu(args) -> int:
 def cmd_apply(args) -> int:
     check_output_file(args.out, overwrite=args.force)
     cal = ImuCalibration.load(args.calib)
-    rec = inputs.read(args.input, args)
+    rec = inputs.read(args.input, _units(args))
     _warn_other_device(cal, rec.source.get("device"), "twr calibrate apply")
     acc, gyr = cal.apply(rec.acc, rec.gyr)
     if args.filter_hz:
@@ -222,7 +237,7 @@ def cmd_fuse(args) -> int:
         t = np.arange(len(trial.gyr)) / trial.sample_rate
         acc, gyr, fs = trial.acc, trial.gyr, trial.sample_rate
     else:
-        rec = inputs.read(args.input, args)
+        rec = inputs.read(args.input, _units(args))
         t, acc, gyr, fs = rec.t, rec.acc, rec.gyr, rec.sample_rate
     if args.calib:
         cal = ImuCalibration.load(args.calib)

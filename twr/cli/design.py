@@ -12,7 +12,6 @@ from twr.common.errors import UserError
 from twr.common.files import atomic_write, check_output_dir, new_dir, publish_dir
 
 from twr import design
-from twr.common.reporting import json_default
 from twr.design import report
 
 
@@ -97,10 +96,6 @@ def _publish(out: Path, files: dict[str, bytes]) -> None:
     publish_dir(tmp, out)
 
 
-def _public(d):
-    return {k: v for k, v in d.items() if not k.startswith("_")}
-
-
 def _upload(args, out: Path, gains: dict) -> int:
     from twr.design.upload import upload_and_run
 
@@ -142,13 +137,12 @@ def cmd_wheel_pid(args) -> int:
     motor = design.load_motor(args.motor)
     load = 0.5 * args.robot_mass * (args.wheel_diameter / 2) ** 2
     d = design.design_wheel_pid(motor, args.bandwidth, args.period, wheel_load_kgm2=load)
-    d["wheel_load_kgm2"] = load
     g, s = d["gains"], d["step"]
     settling = report.settling_text(s)
     md, png = report.wheel_pid_report(d, args.motor, args.bandwidth, args.period)
     _warn(d["warnings"])
     _publish(args.out, {"gains.json": json.dumps(g, indent=1).encode(),
-                        "design.json": json.dumps(_public(d), indent=1, default=json_default).encode(),
+                        "design.json": d.to_json().encode(),
                         "report.md": md.encode(), "step.png": png,
                         "report.html": report.html(md, {"step.png": png}).encode()})
     print(f"wheel PID: kp {g['kp']:.4g}, ki {g['ki']:.4g}, kd {g['kd']:.4g} (12-bit PWM counts per rad/s); "
@@ -168,16 +162,13 @@ def cmd_twip(args) -> int:
     robot, given = design.load_robot_fields(args.robot)
     motor = design.load_motor(args.motor)
     robot, warnings = design.robot_with_motor(robot, motor, "wheel_inertia_kgm2" in given)
-    d = design.design_twip(robot, motor, _poles(args.poles), args.rho)
-    failure = design.twip_failure(d["_traces"]["smc"])
-    d["warnings"], d["failure"] = warnings, failure
-    rec = design.reconcile_5_34()
-    d["reconcile_5_34"] = rec
+    d = design.design_twip(robot, motor, _poles(args.poles), args.rho, warnings)
+    failure = d.failure
     g = d["gains"]
     sims = d["simulation"]
     md, png = report.twip_report(d, robot, args.robot, args.motor, "wheel_inertia_kgm2" in given)
     _warn(warnings)
-    files = {"design.json": json.dumps(_public(d), indent=1, default=json_default).encode(),
+    files = {"design.json": d.to_json().encode(),
              "report.md": md.encode(), "pitch.png": png,
              "report.html": report.html(md, {"pitch.png": png}).encode()}
     if not failure:
