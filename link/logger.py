@@ -23,7 +23,8 @@ from twr.common.errors import UserError
 
 from .mcaplog import McapLog, toolkit_version
 from .prints import PRINT_DIALECTS, Sample
-from .session import PrintChunk, PrintsDetected, PrintSession, Session
+from .printsession import PrintChunk, PrintSession
+from .session import PrintsDetected, Session
 
 STATS_PERIOD_S = 1.0
 POLL_S = 0.05
@@ -47,9 +48,36 @@ class LogSummary:
 
     def to_dict(self) -> dict:
         d = dict(self.stats)
-        d.update({k: getattr(self, k) for k in ("out", "port", "robot", "stopped", "duration_s",
-                                                 "messages_logged", "rates_hz", "gaps", "reconnects")})
+        d.update({k: getattr(self, k) for k in SUMMARY_KEYS})
         return d
+
+    def to_json(self) -> str:
+        import json
+
+        return json.dumps(self.to_dict())
+
+    @staticmethod
+    def from_dict(d: dict) -> "LogSummary":
+        """The summary ``twr log --json`` printed; ValueError names a missing field."""
+        missing = [k for k in SUMMARY_KEYS if k not in d]
+        if missing:
+            raise ValueError(f"not a twr log summary: {', '.join(missing)} missing")
+        return LogSummary(**{k: d[k] for k in SUMMARY_KEYS},
+                          stats={k: v for k, v in d.items() if k not in SUMMARY_KEYS})
+
+    @staticmethod
+    def load(path: Path) -> "LogSummary":
+        """Read a saved ``twr log --json`` summary; a UserError names the bad field."""
+        import json
+
+        try:
+            return LogSummary.from_dict(json.loads(Path(path).read_text()))
+        except (OSError, ValueError, TypeError) as e:
+            raise UserError(f"{path}: {e}") from None
+
+
+SUMMARY_KEYS = ("out", "port", "robot", "stopped", "duration_s", "messages_logged", "rates_hz", "gaps",
+                "reconnects")
 
 
 class StopFlag:
@@ -86,8 +114,8 @@ def log_session(port: str, out: Path, *, duration_s: float | None = None, baud: 
             taps.append(PlotJugglerTap(plotjuggler))
         if foxglove is not None:
             taps.append(FoxgloveTap(foxglove))
-        return _log(port, Path(out), duration_s, baud, dialect, reconnect, robot, taps,
-                    on_second, stop)
+        opts = _Options(port, Path(out), duration_s, baud, dialect, reconnect, robot)
+        return _log(opts, taps, on_second, stop)
     finally:
         for tap in taps:
             tap.close()
@@ -122,22 +150,34 @@ def _say_waiting(port: str) -> Callable[[str], None]:
     return on_wait
 
 
-def _log(port: str, out: Path, duration_s: float | None, baud: int, dialect: str, reconnect: bool,
-         robot: str, taps: list, on_second, stop: StopFlag) -> LogSummary:
+@dataclass(frozen=True)
+class _Options:
+    """What :func:`log_session` was asked for."""
+
+    port: str
+    out: Path
+    duration_s: float | None
+    baud: int
+    dialect: str
+    reconnect: bool
+    robot: str
+
+
+def _log(o: _Options, taps: list, on_second, stop: StopFlag) -> LogSummary:
     # a robot switched on after the logger: wait for it (up to --duration, or until Ctrl-C)
     # unless told not to reconnect; the duration then counts the log itself
-    wait_s = (math.inf if duration_s is None else duration_s) if reconnect else 0.0
-    session = open_session(port, baud, dialect, reconnect, robot, wait_s=wait_s,
-                           stop=lambda: stop.reason, on_wait=_say_waiting(port))
+    wait_s = (math.inf if o.duration_s is None else o.duration_s) if o.reconnect else 0.0
+    session = open_session(o.port, o.baud, o.dialect, o.reconnect, o.robot, wait_s=wait_s,
+                           stop=lambda: stop.reason, on_wait=_say_waiting(o.port))
     try:
-        log = McapLog(out, session.hello["robot"], _metadata(session, port, baud, dialect), taps=taps)
+        log = McapLog(o.out, session.hello["robot"], _metadata(session, o.port, o.baud, o.dialect), taps=taps)
     except BaseException:
         session.close()
         raise
     with log:
-        reason, rates = _record(session, log, duration_s, on_second, stop)
-    print(f"twr log: stopped: {reason}; {log.messages} messages in {out}", file=sys.stderr)
-    return _summary(session, out, log.started_ns, reason, log.messages, taps)
+        reason, rates = _record(session, log, o.duration_s, on_second, stop)
+    print(f"twr log: stopped: {reason}; {log.messages} messages in {o.out}", file=sys.stderr)
+    return _summary(session, o.out, log.started_ns, reason, log.messages, taps)
 
 
 def _metadata(session, port: str, baud: int, dialect: str) -> dict:

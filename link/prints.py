@@ -32,6 +32,7 @@ from dataclasses import dataclass, field
 from typing import NamedTuple
 
 PRINT_DIALECTS = ("plotter", "teleplot", "jsonl")
+PRINT_NAMES = {"plotter": "Arduino Serial Plotter", "teleplot": "Teleplot", "jsonl": "JSON lines"}
 MAX_LINE = 4096  # a longer "line" is noise, not a print
 TIME_KEYS = {"t_us": 1, "micros": 1, "us": 1, "t_ms": 1000, "millis": 1000, "ms": 1000,
              "t": 1_000_000, "t_s": 1_000_000, "time": 1_000_000}

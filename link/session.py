@@ -24,17 +24,16 @@ from .catalog import CATALOG, PROTOCOL_VERSION
 from .clock import DeviceClock
 from .decoder import Decoder
 from .frame import Message, encode
-from .prints import PRINT_DIALECTS, PrintParser, Sample, detect
+from .prints import PRINT_NAMES, detect
+from .reconnect import Gap, _Reconnecting
 from .transport import Disconnected, Transport, has_baud, open_transport
 
-PRINT_NAMES = {"plotter": "Arduino Serial Plotter", "teleplot": "Teleplot", "jsonl": "JSON lines"}
 HEARTBEAT_S = 0.2   # well inside the device's 500 ms watchdog
 HELLO_TIMEOUT_S = 3.0
 HELLO_RETRY_S = 0.5
 # A streaming device shows its dialect within this; the first ping then goes out in it.
 DIALECT_LISTEN_S = 0.3
 HANDSHAKE_KEEP = 1 << 16  # bytes kept from before hello to say what the device speaks
-BACKOFF_S = (0.1, 0.2, 0.5, 1.0, 2.0)  # reconnect delays; the last one repeats
 PENDING_PINGS_MAX = 32
 
 
@@ -62,80 +61,6 @@ class PrintsDetected(Exception):
     def __init__(self, dialect: str, transport: Transport, data: bytes) -> None:
         super().__init__(dialect)
         self.dialect, self.transport, self.data = dialect, transport, data
-
-
-@dataclass
-class Gap:
-    start_ns: int
-    end_ns: int | None
-    reason: str
-
-
-class _Reconnecting:
-    """What both sessions do after a disconnect: reopen the same port string with back-off,
-    close the gap it recorded, and say how the link stands.  Each session reads a live
-    port in its own ``_read_live(timeout)``."""
-
-    port: str
-    baud: int
-    transport: Transport | None
-    gaps: list
-    ended: str | None
-
-    def _try_reconnect(self, timeout: float) -> None:
-        wait = self._retry_at - time.monotonic()
-        if wait > 0:
-            time.sleep(min(wait, timeout))
-            return
-        try:
-            self.transport = self._opener(self.port, self.baud)
-        except UserError:
-            self._retry += 1
-            self._retry_at = time.monotonic() + BACKOFF_S[min(self._retry, len(BACKOFF_S) - 1)]
-            return
-        self.reconnects += 1
-        self.gaps[-1].end_ns = time.time_ns()
-        self._reconnected()
-
-    def _lost_port(self, why: str) -> None:
-        """The port went away: close it, record the gap, forget the half-read frame or line,
-        and either end (no ``reconnect``) or retry with back-off."""
-        self.close()
-        self.gaps.append(Gap(time.time_ns(), None, why))
-        self._flush_decoder()
-        if not self.reconnect:
-            self.ended = f"the device went away ({why})"
-        self._retry = 0
-        self._retry_at = time.monotonic() + BACKOFF_S[0]
-
-    def _flush_decoder(self) -> None:
-        """A hook: what a disconnect cuts short in the parser."""
-
-    def _reconnected(self) -> None:
-        """A hook: what a new connection resets."""
-
-    def poll(self, timeout: float = 0.05):
-        """The next chunk (None if nothing came within ``timeout``).  Never raises on a
-        disconnect: with ``reconnect`` it reopens the port with back-off, otherwise it sets
-        ``ended`` and returns None from then on."""
-        if self._backlog:
-            return self._backlog.pop(0)
-        if self.ended:
-            time.sleep(timeout)
-            return None
-        if self.transport is None:
-            self._try_reconnect(timeout)
-            return None
-        return self._read_live(timeout)
-
-    @property
-    def link_state(self) -> str:
-        """``connected``, ``disconnected — retrying (attempt n)``, or why it ended."""
-        if self.ended:
-            return self.ended
-        if self.transport is None and self.gaps:
-            return f"disconnected — retrying (attempt {self._retry + 1})"
-        return "connected" if self.transport is not None else "not connected"
 
 
 class Session(_Reconnecting):
@@ -439,111 +364,4 @@ class Session(_Reconnecting):
             "link_state": self.link_state,
             "device_state": self.device_state,
         })
-        return s
-
-
-@dataclass
-class PrintChunk:
-    """Bytes read at once, when they arrived, and the samples and console lines in them."""
-
-    raw: bytes
-    host_ns: int
-    items: list = field(default_factory=list)        # prints.Sample | prints.Console
-    device_us: list = field(default_factory=list)    # per item: unwrapped firmware time or None
-
-
-class PrintSession(_Reconnecting):
-    """A firmware that prints lines (``plotter``, ``teleplot``, ``jsonl``): no handshake,
-    no commands; reconnects like :class:`Session`.  ``hello`` is made up from ``robot``."""
-
-    def __init__(self, port: str, dialect: str, *, robot: str = "device", baud: int = 115200,
-                 reconnect: bool = True, first_line_timeout_s: float = HELLO_TIMEOUT_S,
-                 transport: Transport | None = None, initial: bytes = b"",
-                 opener=open_transport) -> None:
-        if dialect not in PRINT_DIALECTS:
-            raise ValueError(f"{dialect!r} is not a print dialect")
-        self.port, self.baud, self.dialect, self.reconnect = port, baud, dialect, reconnect
-        self.timeout_s = first_line_timeout_s
-        self.parser = PrintParser(dialect)
-        self.clock = DeviceClock()
-        self.transport = transport
-        self._opener = opener
-        self._initial = initial
-        self.hello = {"robot": robot, "board": "unknown", "firmware": f"{dialect} prints",
-                      "protocol": None, "serial": ""}
-        self.gaps: list[Gap] = []
-        self.reconnects = 0
-        self.ended: str | None = None
-        self.last_frame_ns: int | None = None
-        self.device_state = None
-        self.latest: dict[str, dict] = {}
-        self._backlog: list[PrintChunk] = []
-        self._retry = 0
-        self._retry_at = 0.0
-
-    def open(self) -> dict:
-        """Open the port (unless handed one) and wait for the first line.  Raises UserError."""
-        if self.transport is None:
-            self.transport = self._opener(self.port, self.baud)
-        if self._initial:
-            self._backlog.append(self._chunk(self._initial))
-            self._initial = b""
-        deadline = time.monotonic() + self.timeout_s
-        while not self.parser.stats.lines:
-            now = time.monotonic()
-            if now >= deadline:
-                self.close()
-                got = self.parser.stats.bytes
-                baud = f" at {self.baud} baud" if has_baud(self.port) else ""
-                hint = "the baud rate (--baud), " if has_baud(self.port) else ""
-                raise NoAnswer(f"no {self.dialect} lines in {self.timeout_s:g} s on {self.port}{baud} "
-                               f"({got} bytes): check {hint}the --dialect and that the firmware prints")
-            try:
-                raw = self.transport.read(min(0.05, deadline - now))
-            except Disconnected as e:
-                self.close()
-                raise UserError(f"{self.port} went away before the first line ({e})") from None
-            if raw:
-                self._backlog.append(self._chunk(raw))
-        return self.hello
-
-    def _chunk(self, raw: bytes) -> PrintChunk:
-        now = time.time_ns()
-        items = self.parser.feed(raw)
-        chunk = PrintChunk(raw, now, items)
-        for it in items:
-            dev = None
-            if isinstance(it, Sample):
-                self.latest[it.channel] = it.fields
-            if isinstance(it, Sample) and it.device_us is not None:
-                dev = self.clock.unwrap(max(0, it.device_us))
-                self.clock.arrival(dev, now)
-            chunk.device_us.append(dev)
-        if items:
-            self.last_frame_ns = now
-        return chunk
-
-    def _read_live(self, timeout: float) -> PrintChunk | None:
-        try:
-            raw = self.transport.read(timeout)
-        except Disconnected as e:
-            self._lost_port(str(e))
-            return None
-        return self._chunk(raw) if raw else None
-
-    def _flush_decoder(self) -> None:
-        self.parser.reset_stream()
-
-    def close(self) -> None:
-        if self.transport is not None:
-            self.transport.close()
-            self.transport = None
-
-    def stats(self) -> dict:
-        s = self.parser.stats.as_dict(self.dialect)
-        now = time.time_ns()
-        s.update({"reconnects": self.reconnects, "gaps": len(self.gaps), "rtt_ms": None,
-                  "rtt_min_ms": None, "link_state": self.link_state, "device_state": None,
-                  "age_s": None if self.last_frame_ns is None else (now - self.last_frame_ns) / 1e9,
-                  "clock_drift_ppm": 0.0, "device_resets": self.clock.resets})
         return s

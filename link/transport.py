@@ -72,7 +72,26 @@ class Transport(ABC):
         self.close()
 
 
-class SerialTransport(Transport):
+class StreamTransport(Transport):
+    """A byte stream read in batches: while data flows, each read first lets
+    :data:`COALESCE_S` of it gather, so a fast stream wakes the reader once per batch
+    rather than once per frame.  A subclass reads what is there in ``_read_available``."""
+
+    _streaming = False
+
+    def read(self, timeout: float) -> bytes:
+        if self._streaming:  # data was flowing: let more gather, wake up once per batch
+            time.sleep(min(COALESCE_S, timeout))
+        data = self._read_available(timeout)
+        self._streaming = bool(data)
+        return data
+
+    @abstractmethod
+    def _read_available(self, timeout: float) -> bytes:
+        """What the port holds, waiting at most ``timeout`` s for the first byte."""
+
+
+class SerialTransport(StreamTransport):
     """A serial port or any pyserial URL (``socket://``, ``rfc2217://``, ``loop://``)."""
 
     def __init__(self, port: str, baud: int = 115200) -> None:
@@ -92,20 +111,16 @@ class SerialTransport(Transport):
         if exclusive:
             _exclusive_tty(self.ser)
         self._timeout = 0.1
-        self._streaming = False
 
-    def read(self, timeout: float) -> bytes:
+    def _read_available(self, timeout: float) -> bytes:
         try:
-            if self._streaming:  # data was flowing: let more gather, wake up once per batch
-                time.sleep(min(COALESCE_S, timeout))
             n = self.ser.in_waiting
             if n:
                 return self.ser.read(n)
             if timeout != self._timeout:
                 self.ser.timeout = self._timeout = timeout
             data = self.ser.read(1)  # blocks in select until a byte or the timeout
-            self._streaming = bool(data)
-            if data:
+            if data:  # the first byte of a batch: let the rest of it arrive
                 time.sleep(min(COALESCE_S, timeout))
                 n = self.ser.in_waiting
                 if n:
@@ -127,7 +142,7 @@ class SerialTransport(Transport):
             pass
 
 
-class SocketTransport(Transport):
+class SocketTransport(StreamTransport):
     """A TCP byte stream, ``socket://host:port`` (a serial-to-WiFi bridge, ``twr sim --tcp``).
 
     pyserial's own ``socket://`` handler reports ``in_waiting`` as 0 or 1 (readable or
@@ -149,7 +164,6 @@ class SocketTransport(Transport):
             raise UserError(_open_error(port, e)) from None
         self.sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
         self.sock.setblocking(False)
-        self._streaming = False
 
     def _recv(self) -> bytes:
         try:
@@ -162,16 +176,12 @@ class SocketTransport(Transport):
             raise Disconnected(f"{self.port}: the other end closed the connection")
         return data
 
-    def read(self, timeout: float) -> bytes:
-        if self._streaming:  # data was flowing: let more gather, wake up once per batch
-            time.sleep(min(COALESCE_S, timeout))
+    def _read_available(self, timeout: float) -> bytes:
         try:
             ready, _, _ = select.select([self.sock], [], [], timeout)
         except (OSError, ValueError) as e:
             raise Disconnected(f"{self.port}: {e}") from None
-        data = self._recv() if ready else b""
-        self._streaming = bool(data)
-        return data
+        return self._recv() if ready else b""
 
     def write(self, data: bytes) -> None:
         view = memoryview(data)

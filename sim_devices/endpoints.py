@@ -19,7 +19,40 @@ import time
 READER_STALL_S = 0.05
 
 
-class TcpEndpoint:
+class Endpoint:
+    """What every endpoint of :func:`twr.sim_devices.ports.serve` does; a subclass moves the
+    bytes (``send``, ``poll``, ``close``) and says where it is (``announce``)."""
+
+    announce = "none"
+    payload_rate = 11520.0  # device bytes per second the wire carries (115200 baud 8N1)
+    connected = True
+
+    def opened(self) -> bool:
+        """Whether a program has opened the port (the device boots then, ``--boot-on-open``)."""
+        return True
+
+    def set_line_baud(self, baud: int) -> None:
+        """The device side's UART rate changed (an HC-05 between AT and data mode)."""
+        self.payload_rate = baud / 10
+
+    def drop_client(self) -> bool:
+        """What ``--disconnect-at`` does: drop the client and keep serving (True), or end
+        the run, for a port that cannot lose its client alone (False)."""
+        return False
+
+    def send(self, data: bytes, block: bool) -> int:
+        """Put device bytes on the wire; the number lost (nobody reading, a full buffer)."""
+        raise NotImplementedError
+
+    def poll(self, timeout: float) -> bytes:
+        """Bytes the PC sent, waiting up to ``timeout`` s."""
+        raise NotImplementedError
+
+    def close(self) -> None:
+        pass
+
+
+class TcpEndpoint(Endpoint):
     """A TCP listener (a serial-to-WiFi bridge in front of the robot); one client at a time,
     and a new one is accepted after the previous one leaves."""
 
@@ -35,6 +68,9 @@ class TcpEndpoint:
     @property
     def announce(self) -> str:
         return f"socket://{self.host}:{self.port}"
+
+    def set_line_baud(self, baud: int) -> None:
+        pass  # the bridge's WiFi side sets the pace, not the UART behind it
 
     @property
     def connected(self) -> bool:

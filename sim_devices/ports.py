@@ -13,6 +13,7 @@ import signal
 import sys
 import time
 from collections import Counter
+from dataclasses import dataclass
 from pathlib import Path
 from urllib.parse import parse_qsl
 
@@ -20,6 +21,7 @@ import numpy as np
 from twr.link import Decoder
 
 from .device import Device
+from .endpoints import Endpoint
 
 TX_BUFFER = 2048  # bytes of the firmware's UART TX ring buffer
 BOOT_DELAY_S = 0.3  # --boot-on-open: bootloader time after the DTR reset
@@ -145,29 +147,11 @@ def parse_sim_url(url: str) -> tuple[str, dict]:
 
 
 def make_link(kind: str, opts: dict) -> Link:
-    """A Link from ``sim:`` query options (all optional): seed, dialect, trajectory, drop,
-    flip, burst, garbage (s), baud, disturb (0…1 of the bounds 4.55–4.56), slope (deg),
-    poses (how many poses `set_mode calibrate` turns it through; 0: it is never moved),
-    decay (the motor rig's H-bridge: slow or coast), hold (1: the robot is held where it
-    starts until set_mode run lets it go), controller (twip: smc or sofc; twmr: smc or pid;
-    see ``twr sim --controller``),
-    vanish (device time [s] at which the port goes away, as an unplugged cable)."""
-    known = {"seed", "dialect", "trajectory", "drop", "flip", "burst", "garbage", "baud", "speed",
-             "fast", "disturb", "slope", "poses", "vanish", "decay", "hold", "controller"}
-    unknown = set(opts) - known
-    if unknown:
-        raise ValueError(f"unknown sim option(s) {', '.join(sorted(unknown))}; known: "
-                         f"{', '.join(sorted(known))}")
-    seed = int(opts.get("seed", 0))
-    dev = Device(kind, seed=seed, dialect=opts.get("dialect"),
-                 trajectory=opts.get("trajectory", "circle"),
-                 disturbance=float(opts.get("disturb", 0)), slope_deg=float(opts.get("slope", 0)),
-                 calibration_poses=int(opts.get("poses", 18)), decay=opts.get("decay", "slow"),
-                 hold=opts.get("hold", "0") not in ("0", "", "false"),
-                 controller=opts.get("controller", "smc"))
-    faults = Faults(seed, float(opts.get("drop", 0)), float(opts.get("flip", 0)),
-                    float(opts.get("burst", 0)), float(opts.get("garbage", 0)))
-    return Link(dev, faults, int(opts.get("baud", 115200)))
+    """A Link from ``sim:`` query options (all optional, :class:`SimConfig` lists them and
+    checks their ranges as ``twr sim`` does)."""
+    from .config import SimConfig
+
+    return SimConfig.from_query(kind, opts).link()
 
 
 class SimPort:
@@ -178,13 +162,13 @@ class SimPort:
     """
 
     def __init__(self, url: str, timeout: float | None = 0.1) -> None:
-        kind, opts = parse_sim_url(url)
-        self.link = make_link(kind, opts)
+        from .config import SimConfig
+
+        config = SimConfig.from_query(*parse_sim_url(url))
+        self.link = config.link()
         self.port = url
         self.timeout = timeout
-        self.speed = float(opts.get("speed", 1.0))
-        self.fast = opts.get("fast", "0") not in ("0", "false", "")
-        self.vanish_s = float(opts["vanish"]) if "vanish" in opts else None
+        self.speed, self.fast, self.vanish_s = config.speed, config.fast, config.vanish_s
         self._t0 = time.monotonic()
         self.is_open = True
 
@@ -249,114 +233,151 @@ def _delivered(ranges: list, offset: int, n: int) -> None:
         ranges.append([offset, offset + n])
 
 
-def serve(link: Link, endpoint=None, *, speed: float = 1.0, fast: bool = False,
-          duration: float | None = None, capture: Path | None = None,
-          disconnect_at=None, hc05=None, boot_on_open: bool = False,
-          reset_at=(), out=None) -> dict:
-    """Run the device on an endpoint (``sim_devices.endpoints``; None: no port at all)
-    until its duration ends, it is signalled, or ``disconnect_at`` (device time [s], one or a
-    list) ends a port that cannot
-    lose its client alone (a pty; a TCP listener drops the client and keeps serving).
-    ``reset_at``: device times [s] at which the firmware resets (:meth:`Device.reset`).
-    The truth's ``delivered`` lists the [start, end) byte ranges of the capture that
-    reached a reader (the rest was lost on the wire: nobody connected, nobody reading)."""
-    drops = sorted([disconnect_at] if isinstance(disconnect_at, (int, float)) else (disconnect_at or []))
-    resets = sorted(reset_at or ())
-    delivered: list[list[int]] = []
-    out = out or sys.stdout
-    stop = {"flag": False}
+@dataclass(frozen=True)
+class Serving:
+    """How :func:`serve` runs a device: ``speed`` device seconds per host second, or
+    ``fast`` (as fast as a reader takes the bytes); until ``duration`` device seconds (None:
+    until signalled); every byte sent also into ``capture``; ``disconnect_at`` and
+    ``reset_at`` device times [s] at which the client is dropped and the firmware resets;
+    ``boot_on_open``: the device boots when a program opens the port (DTR reset)."""
 
-    def on_signal(signum, frame):
-        stop["flag"] = True
+    speed: float = 1.0
+    fast: bool = False
+    duration: float | None = None
+    capture: Path | None = None
+    disconnect_at: tuple[float, ...] = ()
+    reset_at: tuple[float, ...] = ()
+    boot_on_open: bool = False
 
-    cap = None
-    written = lost_on_wire = 0
+
+def serve(link: Link, endpoint: Endpoint | None = None, run: Serving = Serving(), *, hc05=None,
+          out=None) -> dict:
+    """Run the device on an endpoint (:class:`~twr.sim_devices.endpoints.Endpoint`; None: no
+    port at all) as ``run`` says, until its duration ends, it is signalled, or a
+    disconnection ends a port that cannot lose its client alone (a pty; a TCP listener
+    drops the client and keeps serving).  The truth's ``delivered`` lists the [start, end)
+    byte ranges of the capture that reached a reader (the rest was lost on the wire:
+    nobody connected, nobody reading)."""
+    server = _Server(link, endpoint, run, hc05)
     old: dict = {}
     try:
-        cap = open(capture, "wb") if capture else None  # a failed open leaves no handler behind
-        old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
-        print(f"port: {endpoint.announce if endpoint is not None else 'none'}", file=out,
+        server.cap = open(run.capture, "wb") if run.capture else None  # a failed open leaves no handler
+        old = {s: signal.signal(s, server.on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+        print(f"port: {endpoint.announce if endpoint is not None else 'none'}", file=out or sys.stdout,
               flush=True)
-        if boot_on_open:
-            while not endpoint.opened() and not stop["flag"]:
+        server.loop()
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
+        truth = server.finish()
+    return truth
+
+
+class _Server:
+    """The state of one :func:`serve` run: the wire's byte budget, what was written and
+    delivered, the pending disconnections and resets."""
+
+    def __init__(self, link: Link, endpoint: Endpoint | None, run: Serving, hc05) -> None:
+        self.link, self.endpoint, self.run, self.hc05 = link, endpoint, run, hc05
+        self.drops = sorted(run.disconnect_at)
+        self.resets = sorted(run.reset_at)
+        self.delivered: list[list[int]] = []
+        self.stopped = False
+        self.cap = None
+        self.written = self.lost_on_wire = 0
+        self.tokens = 0.0  # byte budget of the wire (a UART: baud / 10 bytes per second)
+        self.reader = True  # --fast: someone takes the bytes (the last send lost none)
+
+    def on_signal(self, signum, frame) -> None:
+        self.stopped = True
+
+    def loop(self) -> None:
+        run, link, endpoint = self.run, self.link, self.endpoint
+        if run.boot_on_open:
+            while not endpoint.opened() and not self.stopped:
                 time.sleep(0.005)
             time.sleep(BOOT_DELAY_S)  # the device has not run yet: it boots now
         # the host loop wakes every few ms; at --speed X that is X times as much device time,
         # in which a real UART would have drained its ring buffer continuously
-        link.tx_buffer = max(link.tx_buffer, int(TX_BUFFER * speed))
-        last = t_start = time.monotonic()
-        tokens = 0.0  # byte budget of the wire (a UART: baud / 10 bytes per second)
-        reader = True  # --fast: someone takes the bytes (the last send lost none)
-        while not stop["flag"]:
+        link.tx_buffer = max(link.tx_buffer, int(TX_BUFFER * run.speed))
+        self.last = self.t_start = time.monotonic()
+        while not self.stopped:
             dev_t = link.device.t
-            if duration is not None and dev_t >= duration - 1e-9:
-                rest = link.take()  # the UART finishes sending its TX buffer
-                if rest and endpoint is not None:
-                    lost = endpoint.send(rest, block=True)
-                    _delivered(delivered, written, len(rest) - lost)
-                    lost_on_wire += lost
-                if rest and cap:
-                    cap.write(rest)
-                written += len(rest)
+            if run.duration is not None and dev_t >= run.duration - 1e-9:
+                self._send(link.take(), block=True)  # the UART finishes sending its TX buffer
                 break
-            if drops and dev_t >= drops[0]:
+            if self.drops and dev_t >= self.drops[0]:
                 if endpoint is None or not endpoint.drop_client():
                     break
-                drops.pop(0)
-            if resets and dev_t >= resets[0]:
+                self.drops.pop(0)
+            if self.resets and dev_t >= self.resets[0]:
                 link.device.reset()
-                resets.pop(0)
-            if fast:
-                step = 0.05 if duration is None else min(0.05, duration - dev_t)
-                link.run(step, bounded=False)
-                data = link.take()
-            else:
-                now = time.monotonic()
-                rate = hc05.baud / 10 if hc05 is not None else (
-                    endpoint.payload_rate if endpoint is not None else link.baud / 10)
-                tokens = min(tokens + (now - last) * rate, max(64.0, rate * 0.05))
-                last = now
-                if not link.tx:
-                    tokens = min(tokens, 64.0)
-                link.catch_up((now - t_start) * speed)
-                data = link.take(int(tokens))
-                tokens -= len(data)
-            if hc05 is not None:
-                data = hc05.to_pc(data, link.device.t)
+                self.resets.pop(0)
+            data = self._produce(dev_t)
+            if self.hc05 is not None:
+                data = self.hc05.to_pc(data, link.device.t)
                 if endpoint is not None:
-                    endpoint.set_line_baud(hc05.baud)
-            if data:
-                if endpoint is not None:
-                    # --fast is paced by a reader while one takes the bytes, and runs as
-                    # fast as the CPU allows (the bytes lost on the wire) while none does
-                    lost = endpoint.send(data, block=fast and reader)
-                    reader = lost == 0
-                    lost_on_wire += lost
-                    _delivered(delivered, written, len(data) - lost)
-                if cap:
-                    cap.write(data)
-                written += len(data)
-            if endpoint is not None:
-                incoming = endpoint.poll(0 if fast else 0.002)
-                if hc05 is not None and incoming:
-                    incoming, answer = hc05.from_pc(incoming)
-                    if answer:
-                        endpoint.send(answer, block=True)
-                if incoming:
-                    link.device.receive(incoming)
-            elif not fast:
+                    endpoint.set_line_baud(self.hc05.baud)
+            # --fast is paced by a reader while one takes the bytes, and runs as fast as
+            # the CPU allows (the bytes lost on the wire) while none does
+            self._send(data, block=run.fast and self.reader)
+            self._receive()
+
+    def _produce(self, dev_t: float) -> bytes:
+        """The next device bytes: 50 ms of device time with ``fast``, else what the wire's
+        byte budget allows of the device run up to the host clock."""
+        run, link = self.run, self.link
+        if run.fast:
+            link.run(0.05 if run.duration is None else min(0.05, run.duration - dev_t), bounded=False)
+            return link.take()
+        now = time.monotonic()
+        rate = self.hc05.baud / 10 if self.hc05 is not None else (
+            self.endpoint.payload_rate if self.endpoint is not None else link.baud / 10)
+        self.tokens = min(self.tokens + (now - self.last) * rate, max(64.0, rate * 0.05))
+        self.last = now
+        if not link.tx:
+            self.tokens = min(self.tokens, 64.0)
+        link.catch_up((now - self.t_start) * run.speed)
+        data = link.take(int(self.tokens))
+        self.tokens -= len(data)
+        return data
+
+    def _send(self, data: bytes, block: bool) -> None:
+        if not data:
+            return
+        if self.endpoint is not None:
+            lost = self.endpoint.send(data, block=block)
+            self.reader = lost == 0
+            self.lost_on_wire += lost
+            _delivered(self.delivered, self.written, len(data) - lost)
+        if self.cap:
+            self.cap.write(data)
+        self.written += len(data)
+
+    def _receive(self) -> None:
+        endpoint = self.endpoint
+        if endpoint is None:
+            if not self.run.fast:
                 time.sleep(0.002)
-    finally:
-        for s, h in old.items():
-            signal.signal(s, h)
-        truth = link.truth()
-        truth["bytes_written"] = written
+            return
+        incoming = endpoint.poll(0 if self.run.fast else 0.002)
+        if self.hc05 is not None and incoming:
+            incoming, answer = self.hc05.from_pc(incoming)
+            if answer:
+                endpoint.send(answer, block=True)
+        if incoming:
+            self.link.device.receive(incoming)
+
+    def finish(self) -> dict:
+        """The run's truth, the capture and its sidecar written, the endpoint closed."""
+        truth = self.link.truth()
+        truth["bytes_written"] = self.written
         # bytes the wire lost because nobody read them in time (no client, full buffers)
-        truth["bytes_lost_on_wire"] = lost_on_wire
-        truth["delivered"] = delivered
-        if cap:
-            cap.close()
-            write_sidecar(capture, truth)
-        if endpoint is not None:
-            endpoint.close()
-    return truth
+        truth["bytes_lost_on_wire"] = self.lost_on_wire
+        truth["delivered"] = self.delivered
+        if self.cap:
+            self.cap.close()
+            write_sidecar(self.run.capture, truth)
+        if self.endpoint is not None:
+            self.endpoint.close()
+        return truth

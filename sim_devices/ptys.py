@@ -17,7 +17,7 @@ import tty
 
 from twr.link.transport import CAN_ID_FROM_DEVICE, CAN_ID_TO_DEVICE
 
-from .endpoints import READER_STALL_S
+from .endpoints import READER_STALL_S, Endpoint
 
 # One CAN 2.0A data frame with 8 data bytes: 44 bits of frame + 64 of data + 3 of
 # interframe space, plus worst-case-ish bit stuffing (about one bit in eight).
@@ -27,7 +27,7 @@ SLCAN_BITRATES = {"S0": 10_000, "S1": 20_000, "S2": 50_000, "S3": 100_000, "S4":
 SLCAN_LINE_MAX = 64  # longest SLCAN command ("T" + 8 id + dlc + 16 data + CR = 27) with room
 
 
-class _Pty:
+class _Pty(Endpoint):
     """A raw pseudo-terminal pair; the PC opens the slave path like a USB-serial port."""
 
     def __init__(self) -> None:
@@ -45,10 +45,6 @@ class _Pty:
             return os.read(self.master, 4096)
         except OSError:  # EIO while no process holds the slave open
             return b""
-
-    def drop_client(self) -> bool:
-        """A port cannot lose its client without the device vanishing: end the run."""
-        return False
 
     def close(self) -> None:
         os.close(self.master)
@@ -135,6 +131,9 @@ class SlcanEndpoint(_Pty):
     @property
     def payload_rate(self) -> float:
         return self.bitrate / CAN_BITS_PER_FULL_FRAME * 8
+
+    def set_line_baud(self, baud: int) -> None:
+        pass  # the CAN bit rate (``Sn``) sets the pace
 
     @property
     def connected(self) -> bool:

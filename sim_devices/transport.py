@@ -21,7 +21,7 @@ class SimTransport(Transport):
         self.port = port
         try:
             self.sim = SimPort(port)
-        except (ValueError, KeyError) as e:
+        except (UserError, ValueError, KeyError) as e:
             raise UserError(f"{port}: {e}") from None
 
     def read(self, timeout: float) -> bytes:

@@ -231,9 +231,9 @@ def test_a_log_writer_that_fails_to_start_closes_its_file(tmp_path, monkeypatch)
 
 
 def test_a_virtual_device_whose_capture_cannot_open_leaves_ctrl_c_working(tmp_path):
-    from twr.sim_devices.ports import make_link, serve
+    from twr.sim_devices.ports import Serving, make_link, serve
 
     before = signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)
     with pytest.raises(OSError):
-        serve(make_link("twip", {}), None, fast=True, duration=0.1, capture=tmp_path / "no" / "x.bin")
+        serve(make_link("twip", {}), None, Serving(fast=True, duration=0.1, capture=tmp_path / "no" / "x.bin"))
     assert (signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)) == before

@@ -6,15 +6,16 @@ import math
 import sys
 from pathlib import Path
 
-from twr.link.catalog import CONTROL_LAWS, laws_of
+from twr.link.catalog import CONTROL_LAWS
 from twr.link.prints import PRINT_DIALECTS
 
 from twr.common.errors import UserError
 from twr.common.files import check_output_file
 
-from twr.sim_devices.device import KINDS, Device
+from twr.sim_devices.config import SimConfig
+from twr.sim_devices.device import KINDS
 from twr.sim_devices.hc05 import Hc05
-from twr.sim_devices.ports import Faults, Link, serve
+from twr.sim_devices.ports import Serving, serve
 
 
 def register(sub) -> None:
@@ -110,35 +111,19 @@ def _times(text: str) -> list[float]:
 
 
 def cmd_sim(args) -> int:
-    if args.seed < 0:
-        raise UserError(f"--seed {args.seed}: give a non-negative whole number")
-    for name, positive in (("duration", True), ("speed", True), ("garbage", False)):
-        v = getattr(args, name)
-        if v is not None and not (math.isfinite(v) and (v > 0 if positive else v >= 0)):
-            raise UserError(f"--{name.replace('_', '-')} {v:g}: give a "
-                            f"{'positive' if positive else 'non-negative'} finite number")
-    for name in ("drop_bytes", "flip_bits", "burst_loss"):
-        v = getattr(args, name)
-        if not 0.0 <= v <= 1.0:
-            raise UserError(f"--{name.replace('_', '-')} is a probability; give a value in 0..1")
-    if args.baud <= 0 or args.speed <= 0:
-        raise UserError("--baud and --speed must be positive")
+    config = SimConfig(args.device, seed=args.seed, dialect=args.dialect, trajectory=args.trajectory,
+                       disturb=args.disturb, slope_deg=args.slope, decay=args.decay, hold=args.hold,
+                       controller=args.controller, drop_bytes=args.drop_bytes, flip_bits=args.flip_bits,
+                       burst_loss=args.burst_loss, garbage_s=args.garbage, baud=args.baud,
+                       speed=args.speed, fast=args.fast).check()
+    if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
+        raise UserError(f"--duration {args.duration:g}: give a positive finite number")
     if args.no_port and not args.fast and args.duration is None:
         raise UserError("--no-port runs until --duration; give --duration S (and usually --fast)")
     if args.capture is not None:
         check_output_file(args.capture, "--capture", overwrite=args.force)
         check_output_file(Path(f"{args.capture}.json"), "--capture", overwrite=args.force)
-    if not 0.0 <= args.disturb <= 1.0:
-        raise UserError("--disturb is a fraction of the thesis's bounds; give a value in 0..1")
-    if not -30.0 <= args.slope <= 30.0:
-        raise UserError("--slope is an inclination in degrees; give a value in -30..30")
-    laws = laws_of(args.device) or ("smc",)
-    if args.controller not in laws:
-        raise UserError(f"--controller {args.controller}: the {args.device} runs "
-                        f"{' or '.join(laws)}")
-    device = Device(args.device, seed=args.seed, dialect=args.dialect, trajectory=args.trajectory,
-                    disturbance=args.disturb, slope_deg=args.slope, decay=args.decay,
-                    hold=args.hold, controller=args.controller)
+    device = config.device()
     for item in args.stream_rate:
         name, _, hz = item.partition("=")
         try:
@@ -149,8 +134,7 @@ def cmd_sim(args) -> int:
             raise UserError(f"--stream-rate {item}: give MESSAGE=HZ with one of "
                             f"{', '.join(device.rates)} and 0..1000 Hz")
         device.set_rate(name, rate)
-    faults = Faults(args.seed, args.drop_bytes, args.flip_bits, args.burst_loss, args.garbage)
-    link = Link(device, faults, args.baud)
+    link = config.link(device)
     hc05 = None
     if args.hc05:
         hc05 = Hc05(at_mode=args.at, seed=args.seed, dropout_per_s=args.dropouts)
@@ -162,9 +146,10 @@ def cmd_sim(args) -> int:
     if args.boot_on_open and (args.tcp or args.can or args.no_port):
         raise UserError("--boot-on-open needs a pty (the port a program opens); drop --tcp/--can/--no-port")
     endpoint = _endpoint(args, device)
-    truth = serve(link, endpoint, speed=args.speed, fast=args.fast, duration=args.duration,
-                  capture=args.capture, disconnect_at=args.disconnect_at, hc05=hc05,
-                  boot_on_open=args.boot_on_open, reset_at=args.reset_at)
+    run = Serving(speed=args.speed, fast=args.fast, duration=args.duration, capture=args.capture,
+                  disconnect_at=tuple(args.disconnect_at or ()), reset_at=tuple(args.reset_at or ()),
+                  boot_on_open=args.boot_on_open)
+    truth = serve(link, endpoint, run, hc05=hc05)
     sent = sum(truth["frames_sent"].values())
     intact = sum(truth["frames_intact"].values())
     print(f"twr sim: {args.device} stopped at t = {truth['t_s']:.3f} s: {sent} frames sent, "
