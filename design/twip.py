@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from twr.common.errors import UserError
-from twr.models.laws import TwipSmc, torque_to_duty
+from twr.models.laws import SECTION_5_5_DELTA, SECTION_5_5_RHO, TwipSmc, torque_to_duty
 from twr.models.pendulum import GROUND_RAD, THESIS_X0_PITCH, Twip, TwipParams, twip_model
 
 from .result import Design
@@ -30,8 +30,8 @@ ROBOT_FILE_FIELDS = ("body_mass_kg", "wheel_mass_kg", "wheel_radius_m", "cog_hei
                      "wheel_inertia_kgm2", "body_pitch_inertia_kgm2", "gravity_mps2")
 X0_PITCH = THESIS_X0_PITCH
 # the thesis's design (Section 5.5): δ of (5.36) and ρ, and the numbers it prints
-THESIS_DELTA = (6.9, 2.2, 13.7)
-THESIS_RHO = 5.0
+THESIS_DELTA = SECTION_5_5_DELTA
+THESIS_RHO = SECTION_5_5_RHO
 THESIS_A = {"A12": 1.0, "A23": -137.0893, "A34": 1.0, "A43": 219.2744}
 THESIS_B = {"B2": 307.7729, "B4": -400.4251}
 THESIS_FU2 = {"f2": -153.7336, "f4": 154.0393}

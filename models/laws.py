@@ -21,15 +21,18 @@ from .pendulum import TwipParams, slope_bounds
 
 # ---------------------------------------------------------------- the pendulum
 
+SECTION_5_5_DELTA = (6.9, 2.2, 13.7)  # the sliding surface (5.36)
+SECTION_5_5_RHO = 5.0                 # the reaching gain
+
 @dataclass
 class TwipSmc:
     """State-feedback SMC (5.18), (5.29) for x_d = 0, with a boundary layer ``eps``."""
 
     params: TwipParams
-    delta1: float = 6.9
-    delta2: float = 2.2
-    delta3: float = 13.7
-    rho: float = 5.0
+    delta1: float = SECTION_5_5_DELTA[0]
+    delta2: float = SECTION_5_5_DELTA[1]
+    delta3: float = SECTION_5_5_DELTA[2]
+    rho: float = SECTION_5_5_RHO
     eps: float = 0.05  # σ/(|σ|+eps) replaces sgn(σ) against chattering (Remark 4.6 applied here)
 
     def __call__(self, x: np.ndarray) -> tuple[float, float]:

@@ -18,6 +18,7 @@ from .constants import APPENDIX_C, G
 from .motor import Motor, MotorParams
 
 THESIS_X0_PITCH = 0.4363  # rad: the thesis's initial tilt (25°), Figure 5.9
+SECTION_5_5_X0 = (0.02, 0.0, THESIS_X0_PITCH, 0.0)  # Section 5.5: x1 0.02, tilted, at rest
 GROUND_RAD = 1.35  # the body's edge touches the floor (about 77°)
 
 

@@ -54,9 +54,9 @@ def thesis_simulation(seconds: float) -> tuple[np.ndarray, np.ndarray, np.ndarra
     true state, through motors without Coulomb friction."""
     from twr.models.motor import MotorParams
     from twr.models.laws import TwipSmc, torque_to_duty
-    from twr.models.pendulum import Twip
+    from twr.models.pendulum import SECTION_5_5_X0, Twip
 
-    plant = Twip(motor=MotorParams(T_c=0.0), x0=(0.02, 0.0, 0.4363, 0.0))
+    plant = Twip(motor=MotorParams(T_c=0.0), x0=SECTION_5_5_X0)
     smc = TwipSmc(plant.p)
     t, pitch, duty = [], [], []
     d = 0.0

@@ -25,7 +25,7 @@ from twr.models.constants import COUNTS_PER_REV
 from twr.models.drive import TRAJECTORIES, Twmr, TwmrParams, reference, tracking_error
 from twr.models.laws import TwipSmc, TwipSofc, torque_to_duty, twmr_smc
 from twr.models.motor import MotorParams
-from twr.models.pendulum import TABLE_6_1, Twip, TwipParams, desired_pitch
+from twr.models.pendulum import SECTION_5_5_X0, TABLE_6_1, Twip, TwipParams, desired_pitch
 
 from twr.models.imu import G, ImuErrorModel
 
@@ -40,7 +40,7 @@ TICK = 1e-3  # physics and accelerometer task period [s]
 # ends well before; Section 5.5 starts at 0.4363 rad): the firmware says "fallen" and stops
 # the motors instead of spinning the wheels against the floor.
 FALLEN_RAD = 0.9
-TWIP_X0 = (0.02, 0.0, 0.4363, 0.0)  # Section 5.5: x1 0.02, tilted 0.4363 rad, at rest
+TWIP_X0 = SECTION_5_5_X0
 # Mahony's proportional gain in the firmwares [1/s]; while the pendulum balances its
 # accelerometer reads the axle's acceleration too (up to 0.6 g as it catches itself), so at
 # 2 the estimate follows it and the pendulum limit-cycles (#14); 0.3 trusts the gyro for ~3 s

@@ -90,7 +90,10 @@ def register(sub) -> None:
     _firmware_options(c)
     _force(c, "FILE.h")
     c.set_defaults(func=cmd_export)
+    _register_fuse(sub)
 
+
+def _register_fuse(sub) -> None:
     f = sub.add_parser("fuse",
                        description="Run the Mahony filter over a recording; writes "
                                    "t,qw,qx,qy,qz,roll,pitch,yaw (quaternion sensor→earth, z up; "
