@@ -35,7 +35,8 @@ from rich.console import Console
 
 ROOT = Path(__file__).resolve().parent.parent
 
-from twr.link import logcmd, logger  # noqa: E402
+from twr.cli import log as logcmd  # noqa: E402
+from twr.link import logger  # noqa: E402
 from twr.link.mcaplog import McapLog  # noqa: E402
 from twr.link.session import Session  # noqa: E402
 from twr.link.streams import INSTALL_LIVE  # noqa: E402

@@ -27,7 +27,7 @@ GYRO_UNITS = ("rad/s", "deg/s", "counts")
 
 
 @dataclass
-class Recording:
+class ImuRecording:
     """``t`` (N,) s from the first sample; ``acc`` (N, 3) m/s², ``gyr`` (N, 3) rad/s in
     nominal units (counts times the datasheet sensitivity), sensor frame."""
 
@@ -39,6 +39,10 @@ class Recording:
     @property
     def sample_rate(self) -> float:
         return (len(self.t) - 1) / (self.t[-1] - self.t[0]) if len(self.t) > 1 else float("nan")
+
+
+Recording = ImuRecording  # the name earlier versions used
+
 
 
 @dataclass(frozen=True)

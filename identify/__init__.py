@@ -12,10 +12,10 @@ Every parameter refers to the output shaft (``motor_side`` divides by the gear r
 
 from .analysis import identify
 from .result import Identification
-from .data import Recording, read
+from .data import MotorRecording, Recording, read
 from .datasheet import Datasheet
 from .datasheet import load as load_datasheet
 from .experiment import identify_recording, run_experiment
 
-__all__ = ["Datasheet", "Identification", "Recording", "identify", "identify_recording",
+__all__ = ["Datasheet", "Identification", "MotorRecording", "Recording", "identify", "identify_recording",
            "load_datasheet", "read", "run_experiment"]

@@ -25,7 +25,10 @@ REST_RAD_S = 0.05
 
 
 @dataclass
-class Recording:
+class MotorRecording:
+    """A motor rig's run: time [s], duty (−1…1), current [A], encoder count, voltage [V]
+    when measured, counts per output revolution."""
+
     t: np.ndarray
     duty: np.ndarray
     current: np.ndarray
@@ -42,6 +45,10 @@ class Recording:
     @property
     def dt(self) -> float:
         return float(np.median(np.diff(self.t)))
+
+
+Recording = MotorRecording  # the name earlier versions exported
+
 
 
 @dataclass(frozen=True)

@@ -151,3 +151,20 @@ def test_a_sim_url_gets_the_range_checks_twr_sim_does(twr, tmp_path):
         SimConfig("twip", seed=3, slope_deg=5.0, fast=True)
     assert math.isclose(SimConfig.from_query("twip", {"slope": "5"}).device(rates={}).plant.p.slope_rad,
                         math.radians(5))
+
+
+def test_every_command_answers_help_and_python_m_twr_runs(twr):
+    """Each command module of twr/cli imports and parses (what an install has to get right:
+    the folders mapped under twr), in process; ``python -m twr`` in a child."""
+    import contextlib
+    import io
+
+    from twr.cli import COMMANDS, main
+
+    for name in COMMANDS:
+        out = io.StringIO()
+        with contextlib.redirect_stdout(out):
+            assert main([name, "--help"]) == 0, name
+        assert out.getvalue().startswith(f"usage: twr {name}"), name
+    r = twr("--version", process=True)
+    assert r.returncode == 0 and r.stdout.startswith("twr ") and "protocol" in r.stdout
