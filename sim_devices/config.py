@@ -13,6 +13,7 @@ from twr.common.errors import UserError
 from twr.link.catalog import laws_of
 
 from .device import KINDS, Device
+from .wire import Faults, Link
 
 # field -> the sim: query key (the twr sim option is the field with dashes: --drop-bytes)
 QUERY_KEYS = {"seed": "seed", "dialect": "dialect", "trajectory": "trajectory", "disturb": "disturb",
@@ -89,10 +90,8 @@ class SimConfig:
                       disturbance=self.disturb, slope_deg=self.slope_deg, calibration_poses=self.poses,
                       decay=self.decay, hold=self.hold, controller=self.controller, **rates)
 
-    def link(self, device: Device | None = None):
-        """The device behind its wire: a :class:`~twr.sim_devices.ports.Link` with the faults."""
-        from .ports import Faults, Link
-
+    def link(self, device: Device | None = None) -> Link:
+        """The device behind its wire: a :class:`~twr.sim_devices.wire.Link` with the faults."""
         faults = Faults(self.seed, self.drop_bytes, self.flip_bits, self.burst_loss, self.garbage_s)
         return Link(device or self.device(), faults, self.baud)
 
