@@ -1,32 +1,45 @@
-"""The robots' control laws, once, as plain functions of (state, gains): the pendulum's
-state-feedback SMC (5.29)/(5.41), its static output feedback SMC on a slope (6.49), the
-differential-drive robot's tracking SMC (4.41) and PID baseline, the wheel-speed PID of
-Table 4.1 on its feed-forward, and the firmware's torque-to-duty inversion of (C.1), (C.5).
+"""The robots' control laws, as the firmware runs them: the pendulum's state-feedback SMC
+(5.29)/(5.41), its static output feedback SMC on a slope (6.49), the differential-drive
+robot's tracking SMC (4.41) and PID baseline, the wheel-speed PID of Table 4.1 on its
+feed-forward, and the firmware's torque-to-duty inversion of (C.1), (C.5).
 
-A law keeps no state of its own: what a controller integrates (the PIDs' integrals, the
-last measurement) is passed in and handed back, so the simulator's firmware and
-``twr design`` call the same functions.
+Each is the C of ``firmware/core/twr_laws.c``, compiled for the host (``twr.models._core``)
+and called with the gains and state; single precision, as on the boards.  A law keeps no
+state of its own: what a controller integrates (the PIDs' integrals, the last
+measurement) is passed in and handed back, so the simulator's firmware and ``twr design``
+call the same functions.
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from .drive import TwmrParams, tracking_error
+from ._core import ffi, lib
+from .drive import TwmrParams
 from .motor import MotorParams
-from .pendulum import TwipParams, slope_bounds
+from .pendulum import TwipParams
 
 # ---------------------------------------------------------------- the pendulum
 
 SECTION_5_5_DELTA = (6.9, 2.2, 13.7)  # the sliding surface (5.36)
 SECTION_5_5_RHO = 5.0                 # the reaching gain
 
+
+def _floats(values) -> object:
+    return ffi.new(f"float[{len(values)}]", [float(v) for v in values])
+
+
+def _motor(m: MotorParams):
+    return ffi.new("twr_motor_t *", {"K_T": m.K_T, "K_E": m.K_E, "R": m.R, "B_M": m.B_M, "T_c": m.T_c,
+                                      "C_M": m.C_M, "supply_v": m.supply_v})
+
+
 @dataclass
 class TwipSmc:
-    """State-feedback SMC (5.18), (5.29) for x_d = 0, with a boundary layer ``eps``."""
+    """State-feedback SMC (5.18), (5.29) for x_d = 0, with a boundary layer ``eps``
+    (``twr_twip_smc``)."""
 
     params: TwipParams
     delta1: float = SECTION_5_5_DELTA[0]
@@ -37,18 +50,12 @@ class TwipSmc:
 
     def __call__(self, x: np.ndarray) -> tuple[float, float]:
         """(u [N·m] total wheel torque, σ) for state x = [Ψ_W, Ψ̇_W, θ_p, θ̇_p]."""
-        n1, n2, n3, n4 = self.params.n
-        det = n1 * n4 - n2 * n2
-        c = (n1 + n2) / (n2 + n4)
-        b2 = -(n2 + n4) / det
-        w1, w2, w3, w4 = x[0], x[1] + c * x[3], x[2], x[3]  # ω = T_r e (5.12, 5.13)
-        sigma = self.delta1 * w1 + self.delta2 * w2 + self.delta3 * w3 + w4
-        beta = abs(x[3]) / 40 + 7 / 200 * math.sin(x[3]) ** 2          # (5.35)
-        gamma = 217.6284 * (11 / 200 * abs(x[1]) + 6 / 125 * math.sin(x[1]) ** 2) + 5.0
-        gain = abs(b2) * beta + (abs(self.delta2) + 1) * gamma + self.rho
-        inner = (self.delta1 * w2 + (n3 * n4 / det + n3 / (n2 + n4) * self.delta2) * w3
-                 + (self.delta3 - c * self.delta1) * w4 + gain * sigma / (abs(sigma) + self.eps))
-        return -inner / b2, sigma
+        g = ffi.new("twr_twip_smc_t *", {"n": list(self.params.n), "delta1": self.delta1,
+                                          "delta2": self.delta2, "delta3": self.delta3,
+                                          "rho": self.rho, "eps": self.eps})
+        sigma = ffi.new("float *")
+        u = lib.twr_twip_smc(g, _floats(x), sigma)
+        return u, sigma[0]
 
 
 @dataclass
@@ -78,39 +85,32 @@ class TwipSofc:
     rho: float = 10.0
     eps: float = 7.0
 
-    C = np.array([[1.0, 0, 0, 0], [0, 1.0, 0, 0], [0, 0, 0, 1.0]])  # y = C x (6.6)
-
     def __post_init__(self) -> None:
+        self._g = ffi.new("twr_twip_sofc_t *")
+        if lib.twr_twip_sofc_init(self._g, _floats(np.ravel(self.A)), _floats(self.B), _floats(self.E),
+                                  self.K1, self.K2, self.L_zeta, self.L_xi, self.delta, self.rho,
+                                  self.eps, self.x2d):
+            raise ValueError("the model makes T (6.12) or Ĉ2 (6.14) singular")
+        self.gcb, self.gce = self._g.gcb, self._g.gce
+        self.constant_gain = self._g.constant_gain
+
+    @property
+    def T(self) -> np.ndarray:
+        """T of (6.12), (6.56): its first row annihilates B, its last is [K1, K2, 0, 1]."""
         b3, b4 = self.B[2], self.B[3]
-        self.T = np.array([[0, 0, -1, b3 / b4], [1, 0, 0, 0], [0, 1, 0, 0], [self.K1, self.K2, 0, 1]])
-        t_inv = np.linalg.inv(self.T)
-        self.C2 = (self.C @ t_inv)[:, 1:]                       # Ĉ2 of (6.14)
-        self.reconstruct = t_inv[:, 1:] @ np.linalg.inv(self.C2)  # Θ2 Ĉ2⁻¹ of (6.48)
-        self.gamma = np.array([self.K1, self.K2, 1.0])
-        self.gcb = float(self.gamma @ self.C @ self.B)
-        self.gce = float(self.gamma @ self.C @ self.E)
-        self.gca = self.gamma @ self.C @ self.A
-        self.constant_gain = ((abs(self.gcb) * self.L_zeta + abs(self.gce) * self.L_xi
-                               + float(np.linalg.norm(self.gca))) * self.delta + self.rho)
+        return np.array([[0, 0, -1, b3 / b4], [1, 0, 0, 0], [0, 1, 0, 0], [self.K1, self.K2, 0, 1]])
 
     def regular_form(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(T A T⁻¹, T B, T E) of (6.15)-(6.16), printed in (6.57)."""
-        t_inv = np.linalg.inv(self.T)
-        return self.T @ self.A @ t_inv, self.T @ self.B, self.T @ self.E
+        t = self.T
+        t_inv = np.linalg.inv(t)
+        return t @ self.A @ t_inv, t @ self.B, t @ self.E
 
     def __call__(self, y: np.ndarray) -> tuple[float, float]:
-        """(u [N·m] total wheel torque, σ) for outputs y = [Ω_W, θ_p, θ̇_p]."""
-        x_hat = self.reconstruct @ y
-        sigma = float(self.gamma @ (y - np.array([0.0, self.x2d, 0.0])))  # (6.31), x_d of 6.3
-        zeta, xi = slope_bounds(y)  # x̂4 = y3: ζ1 and ξ1 at the reconstruction are at y
-        gain = abs(self.gcb) * zeta + abs(self.gce) * xi + self.constant_gain
-        # (6.49); its x_d terms cancel: Θ2 (T x_d)_2 = x_d since (T x_d)_1 = 0, and ẋ_d = 0
-        inner = float(self.gca @ x_hat) + gain * sigma / (abs(sigma) + self.eps)
-        return -inner / self.gcb, sigma
-
-
-FRICTION_SPEED_RAD_S = 0.1   # below this relative speed the firmware deems a motor at rest
-FRICTION_TORQUE_MIN = 0.005  # [N·m] per motor: smaller requests at rest get no break-away push
+        """(u [N·m] total wheel torque, σ) for outputs y = [Ω_W, θ_p, θ̇_p] (``twr_twip_sofc``)."""
+        sigma = ffi.new("float *")
+        u = lib.twr_twip_sofc(self._g, _floats(y), sigma)
+        return u, sigma[0]
 
 
 def torque_to_duty(u_total: float, rel_speed: float, motor: MotorParams,
@@ -121,41 +121,24 @@ def torque_to_duty(u_total: float, rel_speed: float, motor: MotorParams,
     k_s of ``twr identify``) in the direction it turns, or at rest in the direction asked
     for.  Without it the pendulum's small corrections vanish in the dead band and it
     limit-cycles by ±0.015 rad even on the true state (#14)."""
-    tau = 0.5 * u_total
-    if compensate_friction:
-        if abs(rel_speed) > FRICTION_SPEED_RAD_S:
-            tau += math.copysign(motor.T_c, rel_speed)
-        elif abs(tau) > FRICTION_TORQUE_MIN:
-            tau += math.copysign(motor.T_c, tau)
-    v = motor.R * tau / motor.K_T + motor.K_E * rel_speed
-    return max(-1.0, min(1.0, v / motor.supply_v))
-
+    return lib.twr_torque_to_duty(u_total, rel_speed, _motor(motor), int(compensate_friction))
 
 
 # ---------------------------------------------------------------- the twmr
 
 def uncertainty_bounds(qe: np.ndarray, v_d: float, w_d: float) -> tuple[float, float]:
     """ϖ of (4.55) bounding ‖Φ‖ and γ of (4.56) bounding ‖Ψ‖."""
-    return (0.8 * float(np.linalg.norm(qe)) + 0.5 * abs(v_d * w_d),
-            0.1 * math.sin(qe[2]) ** 2)
+    varpi, gamma = ffi.new("float *"), ffi.new("float *")
+    lib.twr_uncertainty_bounds(_floats(qe), v_d, w_d, varpi, gamma)
+    return varpi[0], gamma[0]
 
 
 def twmr_smc(q: np.ndarray, q_d: np.ndarray, v_d: float, w_d: float, p: TwmrParams):
     """Tracking SMC (4.41); returns (u = [v, ω], q_e, σ)."""
-    qe = tracking_error(q, q_d)
-    xe, ye, th_e = qe
-    k = p.K2 / (1 + ye * ye)
-    sigma = np.array([xe, p.K1 * th_e + p.K2 * math.atan(ye)])      # (4.31)
-    gamma_m = np.array([[1, 0, 0], [0, k, p.K1]])                   # (4.42)
-    lam = np.array([[-1, ye], [0, -(p.K1 + k * xe)]])               # (4.43)
-    a = q_d[2] - th_e
-    xi = np.array([[-math.cos(a), -math.sin(a), 0],
-                   [k * math.sin(a), -k * math.cos(a), -p.K1]])     # (4.44)
-    varpi, gamma = uncertainty_bounds(qe, v_d, w_d)
-    gain = np.linalg.norm(lam, 2) * varpi + np.linalg.norm(xi, 2) * gamma + p.rho
-    drift = gamma_m @ np.array([v_d * math.cos(th_e), v_d * math.sin(th_e), w_d])
-    u = -np.linalg.solve(lam, drift + gain * sigma / (np.linalg.norm(sigma) + p.delta))
-    return u, qe, sigma
+    g = ffi.new("twr_twmr_smc_t *", {"K1": p.K1, "K2": p.K2, "rho": p.rho, "delta": p.delta})
+    u, qe, sigma = ffi.new("float[2]"), ffi.new("float[3]"), ffi.new("float[2]")
+    lib.twr_twmr_smc(g, _floats(q), _floats(q_d), v_d, w_d, u, qe, sigma)
+    return np.array(list(u)), np.array(list(qe)), np.array(list(sigma))
 
 
 @dataclass(frozen=True)
@@ -180,12 +163,10 @@ def twmr_pid(q: np.ndarray, q_d: np.ndarray, v_d: float, w_d: float, dt: float,
              integral: np.ndarray, g: TwmrPidGains = TwmrPidGains()
              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(u = [v, ω], q_e, the posture errors' integral after this step)."""
-    qe = tracking_error(q, q_d)
-    integral = np.clip(integral + qe * dt, -1.0, 1.0)  # anti-windup
-    xe, ye, th_e = qe + g.ki * integral  # PI: each integral time 1/ki = 10 s
-    v = v_d * math.cos(qe[2]) + g.kx * xe
-    w = w_d + v_d * g.ky * ye + g.kth * th_e
-    return np.array([v, w]), qe, integral
+    gains = ffi.new("twr_twmr_pid_t *", {"kx": g.kx, "ky": g.ky, "kth": g.kth, "ki": g.ki})
+    integ, u, qe = _floats(integral), ffi.new("float[2]"), ffi.new("float[3]")
+    lib.twr_twmr_pid(gains, _floats(q), _floats(q_d), v_d, w_d, dt, integ, u, qe)
+    return np.array(list(u)), np.array(list(qe)), np.array(list(integ))
 
 
 def wheel_pid(ref: float, omega: float, prev_omega: float | None, integral: float, dt: float,
@@ -197,9 +178,8 @@ def wheel_pid(ref: float, omega: float, prev_omega: float | None, integral: floa
     rad/s of error; the feed-forward (C.5 at steady state against the C.12 friction)
     carries the bulk of the duty.  ``prev_omega``: the last call's measurement (None on
     the first), for the derivative on the measurement: a step in the reference gives no kick."""
-    err = ref - omega
-    integral = max(-50.0, min(50.0, integral + err * dt))  # anti-windup
-    deriv = 0.0 if prev_omega is None else -(omega - prev_omega) / dt
-    pid = (p.kp * err + p.ki * integral + p.kd * deriv) / p.pwm_full
-    ff = (m.K_E * ref + m.R / m.K_T * m.friction_torque(ref)) / m.supply_v
-    return max(-1.0, min(1.0, ff + pid)), integral
+    g = ffi.new("twr_wheel_pid_t *", {"kp": p.kp, "ki": p.ki, "kd": p.kd, "pwm_full": p.pwm_full})
+    integ = ffi.new("float *", integral)
+    prev = ffi.NULL if prev_omega is None else ffi.new("float *", prev_omega)
+    duty = lib.twr_wheel_pid(g, _motor(m), ref, omega, prev, integ, dt)
+    return duty, integ[0]

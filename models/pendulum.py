@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -49,9 +50,9 @@ class TwipParams:
     c_b = property(lambda self: self.body_friction_nms)
     c_r = property(lambda self: self.rolling_friction_nms)
 
-    @property
+    @cached_property
     def n(self) -> tuple[float, float, float, float]:
-        """n1…n4 of (5.2)."""
+        """n1…n4 of (5.2) (computed once: the parameters are frozen)."""
         n1 = self.M_B * self.L ** 2 + self.J_P
         n2 = 2 * self.M_B * self.L * self.R
         n3 = self.M_B * self.gravity_mps2 * self.L
@@ -88,10 +89,13 @@ def desired_pitch(p: TwipParams) -> float:
 
 def slope_bounds(y: np.ndarray) -> tuple[float, float]:
     """ζ1 + ζ2 of (6.54) bounding the matched τ_M and ξ1 + ξ2 of (6.55) bounding the
-    unmatched τ_W [N·m], at the outputs y = [Ω_W, θ_p, θ̇_p] (x4 = y3)."""
-    s = math.sin(y[2])
-    return (0.25 * abs(s) + 0.4 * float(np.linalg.norm(y)),
-            0.005 * s * s + 0.001 * s * s * abs(y[0]))
+    unmatched τ_W [N·m], at the outputs y = [Ω_W, θ_p, θ̇_p] (x4 = y3): the firmware's
+    ``twr_slope_bounds``."""
+    from ._core import ffi, lib
+
+    zeta, xi = ffi.new("float *"), ffi.new("float *")
+    lib.twr_slope_bounds(ffi.new("float[3]", [float(v) for v in y]), zeta, xi)
+    return zeta[0], xi[0]
 
 
 def _right_sides(p: TwipParams, x, u: float, tau_w: float) -> tuple[float, float, float]:

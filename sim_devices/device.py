@@ -16,8 +16,6 @@ from dataclasses import replace
 
 import numpy as np
 
-from twr.calibrate.mahony import Mahony
-from twr.models.imu import TriadCalibration
 from twr.link import Decoder, encode
 from twr.link.catalog import BY_ID, CATALOG, laws_of
 from twr.link.prints import PRINT_DIALECTS
@@ -27,8 +25,9 @@ from twr.models.laws import TwipSmc, TwipSofc, torque_to_duty, twmr_smc
 from twr.models.motor import MotorParams
 from twr.models.pendulum import SECTION_5_5_X0, TABLE_6_1, Twip, TwipParams, desired_pitch
 
-from twr.models.imu import G, ImuErrorModel
+from twr.models.imu import G, ImuErrorModel, TriadCalibration
 
+from .firmware import Mahony, Streams, Triad, Watchdog
 from .imu import Imu
 from .programme import CalibrationProgramme
 from .robots import SOFC_X0, Rig, TwipDisturbance, TwmrDisturbance, TwmrPid, WheelPid
@@ -89,9 +88,11 @@ class Device:
         self.rng = np.random.default_rng(seed)
         self.dialect = dialect or ("text" if kind == "twmr" else "binary")
         self.motor_params = motor or MotorParams()
-        self.rates = dict(DEFAULT_RATES[kind] if rates is None else rates)
-        self._next = {name: 0.0 for name in self.rates}
         self.watchdog_s = watchdog_s
+        self.streams = Streams()    # the firmware's stream scheduler
+        for name, hz in (DEFAULT_RATES[kind] if rates is None else rates).items():
+            self.streams.set_rate(name, hz, 0.0)
+        self.watchdog = Watchdog(watchdog_s)  # the firmware's command watchdog
         self.serial = serial if serial is not None else 1000 + seed
         self.t = 0.0       # physics time [s]
         self.boot_t = 0.0  # physics time of the last boot: the wire's clock starts there
@@ -107,7 +108,6 @@ class Device:
         self.held = bool(hold)
         if self.held:
             self.state, self.mode = "idle", "idle"
-        self._last_cmd: float | None = None
         self._rx = Decoder("either")  # commands in either dialect, at any time
         self._out: list[tuple[str, bytes]] = []
         # the pendulum's firmware sets the gyro to ±2000 °/s: catching itself from 0.4363 rad
@@ -117,7 +117,7 @@ class Device:
         self.current_sensor = CurrentSensor()
         self.calibration: dict | None = None
         nominal = ImuErrorModel.nominal(self.imu_model.gyro_fs_dps, self.imu_model.accel_fs_g)
-        self._triads = (nominal.gyro, nominal.accel)  # what the firmware applies to raw counts
+        self._triads = (Triad(nominal.gyro), Triad(nominal.accel))  # what the firmware applies to raw counts
         self.programme: CalibrationProgramme | None = None
         self.duty = [0.0, 0.0]
         self.gains: dict = {}
@@ -125,7 +125,7 @@ class Device:
         self._imu_on = self._imu_wanted()
         # the firmware runs the paper's filter; the balancing pendulum's trusts its
         # accelerometer less, since the axle's acceleration is a large part of what it reads
-        self.fusion = Mahony.plain(kp=KP, ki=KI)
+        self.fusion = Mahony(kp=KP, ki=KI)
         # what the gyro (125 µs) and accelerometer (1 ms) tasks accumulate for the attitude task
         self._imu_sum = np.zeros(6)
         self._imu_n = 0
@@ -183,10 +183,14 @@ class Device:
         self.sent[name] += 1
         self._out.append((name, frame))
 
+    @property
+    def rates(self) -> dict[str, float]:
+        """Each stream's rate [Hz] as the firmware's scheduler holds it."""
+        return self.streams.rates
+
     def set_rate(self, name: str, hz: float) -> None:
         """Stream ``name`` at ``hz`` (0 stops it), from now on."""
-        self.rates[name] = hz
-        self._next[name] = self.t
+        self.streams.set_rate(name, hz, self.t)
         self._imu_on = self._imu_wanted()
 
     def _imu_wanted(self) -> bool:
@@ -224,7 +228,7 @@ class Device:
         self.boot_t = self.t
         self.resets += 1
         self.seq.clear()
-        self._last_cmd = None
+        self.watchdog.disarm()
         self.emit("hello", self.hello())
 
     def hello(self) -> dict:
@@ -250,7 +254,7 @@ class Device:
         m = CATALOG[msg.name]
         if m.direction != "pc->device":
             return
-        self._last_cmd = self.t
+        self.watchdog.feed(self.t)
         if self.state == "watchdog":
             self.state = "running" if self.mode != "idle" else "idle"
         f = msg.fields
@@ -328,7 +332,7 @@ class Device:
         """Let go to balance from rest: the firmware takes its tilt afresh from the
         accelerometer (a fresh filter's first update), as at boot, instead of trusting an
         attitude it carried through a calibration or a fall."""
-        self.fusion = Mahony.plain(kp=TWIP_KP, ki=KI)
+        self.fusion = Mahony(kp=TWIP_KP, ki=KI)
         self._imu_sum[:] = 0.0
         self._imu_n = 0
 
@@ -343,8 +347,7 @@ class Device:
 
     def _tick(self) -> None:
         t = self.t
-        watchdog = (self._last_cmd is not None and self.state not in ("watchdog", "fallen")
-                    and t - self._last_cmd > self.watchdog_s)
+        watchdog = self.state not in ("watchdog", "fallen") and self.watchdog.expired(t)
         if watchdog:
             self.state = "watchdog"
             self.watchdog_trips += 1
@@ -396,7 +399,7 @@ class Device:
         self._imu_sum[:] = 0.0
         self._imu_n = 0
         gyro, accel = self._triads
-        return gyro.TK @ (raw[:3] - self._gyro_zero), accel.apply(raw[3:])
+        return gyro.scale(raw[:3] - self._gyro_zero), accel.apply(raw[3:])
 
     def _boot_still(self) -> None:
         """A robot's power-up, standing still where it starts (the pendulum tilted at x0 in
@@ -502,12 +505,7 @@ class Device:
 
     # ----------------------------------------------------------- telemetry
     def _telemetry(self) -> None:
-        for name, hz in self.rates.items():
-            if hz <= 0 or self.t + 1e-9 < self._next[name]:
-                continue
-            self._next[name] += 1.0 / hz
-            if self._next[name] < self.t:
-                self._next[name] = self.t + 1.0 / hz
+        for name in self.streams.due(self.t):
             fields = self._fields(name)
             if fields is not None:
                 self.emit(name, fields)
@@ -588,7 +586,7 @@ class Device:
         return out
 
 
-def _triads_from(cal: dict) -> tuple[TriadCalibration, TriadCalibration]:
+def _triads_from(cal: dict) -> tuple[Triad, Triad]:
     """(gyro, accel) error models from the fields of a ``set_calibration`` message."""
     acc = TriadCalibration(tuple(cal[f"acc_scale_{a}"] for a in "xyz"),
                            tuple(cal[f"acc_mis_{k}"] for k in ("yz", "zy", "zx")),
@@ -596,7 +594,7 @@ def _triads_from(cal: dict) -> tuple[TriadCalibration, TriadCalibration]:
     gyr = TriadCalibration(tuple(cal[f"gyro_scale_{a}"] for a in "xyz"),
                            tuple(cal[f"gyro_mis_{k}"] for k in ("yz", "zy", "xz", "zx", "xy", "yx")),
                            tuple(cal[f"gyro_bias_{a}"] for a in "xyz"), "rad/s")
-    return gyr, acc
+    return Triad(gyr), Triad(acc)
 
 
 def _q_yaw(th: float) -> np.ndarray:

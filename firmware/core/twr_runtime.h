@@ -1,0 +1,43 @@
+/* The link runtime's clocks: the stream scheduler (each message at its rate) and the
+ * command watchdog (the motors stop when the PC falls silent).  Times are the board's
+ * microsecond counter (micros(), SysTick), uint32_t, wrapping every 71.6 minutes: every
+ * comparison is of a difference, so the wrap is harmless. */
+#ifndef TWR_RUNTIME_H
+#define TWR_RUNTIME_H
+
+#include <stdint.h>
+
+#define TWR_STREAMS_MAX 16
+
+typedef struct {
+    uint8_t id[TWR_STREAMS_MAX];          /* message ids, in the order they were first set */
+    uint32_t period_us[TWR_STREAMS_MAX];  /* 0: stopped */
+    uint32_t next_us[TWR_STREAMS_MAX];
+    uint8_t count;
+} twr_streams_t;
+
+void twr_streams_init(twr_streams_t *s);
+/* stream message id at rate_hz (0 stops it) from now on; -1 when rate_hz is out of
+ * 0..1000 or the table is full */
+int twr_streams_set_rate(twr_streams_t *s, uint8_t id, float rate_hz, uint32_t now_us);
+/* the rate of id [Hz], 0 when it is not streamed */
+float twr_streams_rate(const twr_streams_t *s, uint8_t id);
+/* the messages due at now_us, in table order, into ids (at most max); each one's next
+ * time moves on by its period, or past now when it fell behind by more than a period */
+int twr_streams_due(twr_streams_t *s, uint32_t now_us, uint8_t *ids, int max);
+
+typedef struct {
+    uint32_t timeout_us;
+    uint32_t last_us;
+    uint8_t armed;     /* a command has arrived since boot */
+} twr_watchdog_t;
+
+void twr_watchdog_init(twr_watchdog_t *w, uint32_t timeout_us);
+/* a command arrived */
+void twr_watchdog_feed(twr_watchdog_t *w, uint32_t now_us);
+/* the PC has been silent for longer than the timeout since its last command */
+int twr_watchdog_expired(const twr_watchdog_t *w, uint32_t now_us);
+/* forget the PC (a reset): the watchdog waits for a first command again */
+void twr_watchdog_disarm(twr_watchdog_t *w);
+
+#endif

@@ -1,0 +1,238 @@
+"""Issue #22, first part: the firmware's C core (firmware/core), through its host binding
+twr.models._core, against the thesis's equations written out here in double precision,
+against twr.calibrate.Mahony on a BROAD trial, and built for both boards."""
+
+import math
+import shutil
+import subprocess
+
+import numpy as np
+import pytest
+from conftest import SHARED_DATA
+
+from twr.models import laws
+from twr.models.drive import TwmrParams, tracking_error
+from twr.models.motor import MotorParams
+from twr.models.pendulum import TABLE_5_1, TABLE_6_1, slope_bounds
+
+ROOT = __import__("pathlib").Path(__file__).resolve().parents[1]
+BROAD = SHARED_DATA / "broad"
+FLOAT_REL = 2e-5  # single precision against double, through a few operations
+
+
+def _states(n, scale, seed=0):
+    return np.random.default_rng(seed).uniform(-1, 1, (n, len(scale))) * np.asarray(scale)
+
+
+def _twip_smc_5_29(p, x, d1, d2, d3, rho, eps):
+    """(5.12), (5.18), (5.29) with the bounds (5.35), in double."""
+    n1, n2, n3, n4 = p.n
+    det = n1 * n4 - n2 * n2
+    c = (n1 + n2) / (n2 + n4)
+    b2 = -(n2 + n4) / det
+    w2 = x[1] + c * x[3]
+    sigma = d1 * x[0] + d2 * w2 + d3 * x[2] + x[3]
+    beta = abs(x[3]) / 40 + 7 / 200 * math.sin(x[3]) ** 2
+    gamma = 217.6284 * (11 / 200 * abs(x[1]) + 6 / 125 * math.sin(x[1]) ** 2) + 5.0
+    gain = abs(b2) * beta + (abs(d2) + 1) * gamma + rho
+    inner = d1 * w2 + (n3 * n4 / det + n3 / (n2 + n4) * d2) * x[2] + (d3 - c * d1) * x[3] \
+        + gain * sigma / (abs(sigma) + eps)
+    return -inner / b2, sigma
+
+
+def test_the_pendulums_smc_is_5_29():
+    for x in _states(200, (3.0, 10.0, 0.8, 6.0)):
+        law = laws.TwipSmc(TABLE_5_1, 3.0, 2.0, 11.0, 4.0)
+        u, sigma = law(x)
+        u_ref, s_ref = _twip_smc_5_29(TABLE_5_1, x, 3.0, 2.0, 11.0, 4.0, 0.05)
+        assert u == pytest.approx(u_ref, rel=FLOAT_REL, abs=1e-4) and sigma == pytest.approx(s_ref, rel=FLOAT_REL, abs=1e-5)
+
+
+def test_the_sofc_is_6_49_with_the_reconstruction_of_6_48():
+    c = laws.TwipSofc()
+    t_inv = np.linalg.inv(c.T)
+    C = np.array([[1.0, 0, 0, 0], [0, 1.0, 0, 0], [0, 0, 0, 1.0]])
+    reconstruct = t_inv[:, 1:] @ np.linalg.inv((C @ t_inv)[:, 1:])
+    gamma = np.array([c.K1, c.K2, 1.0])
+    gcb, gce, gca = gamma @ C @ c.B, gamma @ C @ c.E, gamma @ C @ c.A
+    assert c.gcb == pytest.approx(gcb, rel=FLOAT_REL) and c.gce == pytest.approx(gce, rel=FLOAT_REL)
+    for y in _states(200, (2.0, 0.5, 3.0), seed=1):
+        sigma_ref = gamma @ (y - [0.0, c.x2d, 0.0])
+        s = math.sin(y[2])
+        zeta, xi = 0.25 * abs(s) + 0.4 * np.linalg.norm(y), 0.005 * s * s + 0.001 * s * s * abs(y[0])
+        assert slope_bounds(y) == pytest.approx((zeta, xi), rel=FLOAT_REL)
+        gain = abs(gcb) * zeta + abs(gce) * xi + c.constant_gain
+        u_ref = -(gca @ (reconstruct @ y) + gain * sigma_ref / (abs(sigma_ref) + c.eps)) / gcb
+        u, sigma = c(y)
+        assert u == pytest.approx(u_ref, rel=1e-4, abs=1e-4) and sigma == pytest.approx(sigma_ref, abs=1e-5)
+
+
+def _norm2(m):
+    return float(np.linalg.norm(np.asarray(m, float), 2))
+
+
+def test_the_twmrs_tracking_smc_is_4_41():
+    p = TwmrParams()
+    rng = np.random.default_rng(2)
+    for _ in range(200):
+        q, q_d = rng.uniform(-1, 1, 3), rng.uniform(-1, 1, 3)
+        v_d, w_d = rng.uniform(0, 0.3), rng.uniform(-1, 1)
+        qe = tracking_error(q, q_d)
+        xe, ye, th = qe
+        k = p.K2 / (1 + ye * ye)
+        sigma = np.array([xe, p.K1 * th + p.K2 * math.atan(ye)])
+        lam = np.array([[-1, ye], [0, -(p.K1 + k * xe)]])
+        a = q_d[2] - th
+        xi = [[-math.cos(a), -math.sin(a), 0], [k * math.sin(a), -k * math.cos(a), -p.K1]]
+        varpi, gam = 0.8 * np.linalg.norm(qe) + 0.5 * abs(v_d * w_d), 0.1 * math.sin(th) ** 2
+        gain = _norm2(lam) * varpi + _norm2(xi) * gam + p.rho
+        drift = np.array([[1, 0, 0], [0, k, p.K1]]) @ [v_d * math.cos(th), v_d * math.sin(th), w_d]
+        u_ref = -np.linalg.solve(lam, drift + gain * sigma / (np.linalg.norm(sigma) + p.delta))
+        u, qe_c, sigma_c = laws.twmr_smc(q, q_d, v_d, w_d, p)
+        assert np.allclose(u, u_ref, rtol=1e-4, atol=1e-5) and np.allclose(qe_c, qe, atol=1e-6)
+        assert laws.uncertainty_bounds(qe, v_d, w_d) == pytest.approx((varpi, gam), rel=FLOAT_REL, abs=1e-7)
+
+
+def test_the_pid_baseline_the_wheel_pid_and_the_duty_inversion():
+    m = MotorParams()
+    p = TwmrParams()
+    g = laws.TwmrPidGains()
+    q, q_d = np.array([0.1, -0.2, 0.3]), np.array([0.0, 0.0, 0.5])
+    u, qe, integ = laws.twmr_pid(q, q_d, 0.2, 0.4, 0.01, np.array([0.5, -0.5, 0.99]), g)
+    integ_ref = np.clip(np.array([0.5, -0.5, 0.99]) + tracking_error(q, q_d) * 0.01, -1, 1)
+    e = tracking_error(q, q_d) + g.ki * integ_ref
+    assert np.allclose(integ, integ_ref, atol=1e-6)
+    assert np.allclose(u, [0.2 * math.cos(qe[2]) + g.kx * e[0], 0.4 + 0.2 * g.ky * e[1] + g.kth * e[2]], atol=1e-5)
+    for ref, omega, prev in ((10.0, 8.0, 7.5), (-5.0, 0.0, None), (30.0, 2.0, 1.0)):
+        duty, integral = laws.wheel_pid(ref, omega, prev, 49.99, 0.01, p, m)
+        integral_ref = min(50.0, 49.99 + (ref - omega) * 0.01)
+        deriv = 0.0 if prev is None else -(omega - prev) / 0.01
+        ff = (m.K_E * ref + m.R / m.K_T * m.friction_torque(ref)) / m.supply_v
+        pid = (p.kp * (ref - omega) + p.ki * integral_ref + p.kd * deriv) / p.pwm_full
+        assert integral == pytest.approx(integral_ref, abs=1e-4)
+        assert duty == pytest.approx(max(-1.0, min(1.0, ff + pid)), abs=1e-5)
+    for u_total, rel, comp in ((0.5, 3.0, True), (0.02, 0.05, True), (0.004, 0.0, True), (-0.3, -2.0, False),
+                               (9.0, 0.0, False)):
+        tau = 0.5 * u_total
+        if comp:
+            tau += math.copysign(m.T_c, rel) if abs(rel) > 0.1 else (math.copysign(m.T_c, tau) if abs(tau) > 0.005 else 0)
+        ref = max(-1.0, min(1.0, (m.R * tau / m.K_T + m.K_E * rel) / m.supply_v))
+        assert laws.torque_to_duty(u_total, rel, m, comp) == pytest.approx(ref, abs=1e-6)
+
+
+@pytest.mark.skipif(not BROAD.is_dir(), reason="../shared/data/broad is absent")
+def test_the_firmwares_mahony_follows_twr_calibrate_on_a_broad_trial():
+    """The C filter in single precision against the Python one in double, sample by sample,
+    on a whole BROAD trial (the paper's filter, the firmware's gains)."""
+    from twr.calibrate import Mahony, broad
+    from twr.models._core import ffi, lib
+
+    t = broad.load(broad.trials(BROAD)[0])
+    n = min(len(t.gyr), 12000)
+    ref = Mahony.plain(kp=2.0, ki=0.02, sample_rate=t.sample_rate).run(t.gyr[:n], t.acc[:n])
+    f = ffi.new("twr_mahony_t *")
+    lib.twr_mahony_init(f, 2.0, 0.02)
+    g, a, dt = ffi.new("float[3]"), ffi.new("float[3]"), 1.0 / t.sample_rate
+    rpy = ffi.new("float[3]")
+    worst = 0.0
+    from twr.calibrate.mahony import euler
+
+    ref_rpy = euler(ref)
+    for i in range(n):
+        g[0:3], a[0:3] = t.gyr[i].tolist(), t.acc[i].tolist()
+        lib.twr_mahony_update(f, g, a, dt)
+        lib.twr_mahony_euler(f, rpy)
+        d = np.abs(np.angle(np.exp(1j * (np.array(list(rpy)) - ref_rpy[i]))))
+        worst = max(worst, float(d.max()))
+    assert n > 5000 and worst < 1e-4, worst
+
+
+def test_the_virtual_robots_laws_scheduler_and_watchdog_run_in_the_compiled_core(monkeypatch):
+    """The twip's control task, its stream scheduler and its watchdog call the C core:
+    every call through the binding counted by name."""
+    from twr.sim_devices import firmware
+    from twr.sim_devices.device import Device
+
+    calls: dict[str, int] = {}
+    core = laws.lib
+
+    class Counting:
+        def __getattr__(self, name):
+            real = getattr(core, name)
+            if not callable(real):
+                return real
+
+            def call(*a):
+                calls[name] = calls.get(name, 0) + 1
+                return real(*a)
+            return call
+
+    monkeypatch.setattr(laws, "lib", Counting())
+    monkeypatch.setattr(firmware, "lib", Counting())
+    dev = Device("twip", seed=0, rates={"twip_state": 20.0})
+    dev.advance(0.5)
+    assert calls["twr_twip_smc"] == 50 and calls["twr_torque_to_duty"] == 50  # every 10 ms
+    assert calls["twr_mahony_update"] >= 50 and calls["twr_streams_due"] == 500  # every 1 ms
+    assert calls["twr_watchdog_expired"] == 500
+    assert "ffi" in laws.TwipSmc.__call__.__code__.co_names
+
+
+def test_make_builds_the_core_for_both_boards_with_warnings_as_errors(tmp_path):
+    if shutil.which("arm-none-eabi-gcc") is None or shutil.which("make") is None:
+        pytest.skip("arm-none-eabi-gcc or make is absent (apt-get install gcc-arm-none-eabi "
+                    "libnewlib-arm-none-eabi make)")
+    r = subprocess.run(["make", "-C", str(ROOT / "firmware"), f"BUILD={tmp_path}"], capture_output=True,
+                       text=True, timeout=240)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "-Werror" in r.stdout and "-mfloat-abi=hard" in r.stdout and "-mfloat-abi=soft" in r.stdout
+    for board in ("host", "stm32f407", "due"):
+        assert (tmp_path / board / "libtwrcore.a").stat().st_size > 1000
+    sizes = [line for line in r.stdout.splitlines() if "(TOTALS)" in line]
+    assert len(sizes) == 2 and all(int(line.split()[0]) < 64 * 1024 for line in sizes)
+
+
+def test_the_firmwares_error_model_is_the_calibrations():
+    """T K (raw − b) of twr_imu.c against TriadCalibration.apply, both triads."""
+    from twr.models.imu import ImuErrorModel
+    from twr.sim_devices.firmware import Triad
+
+    model = ImuErrorModel.draw(np.random.default_rng(4))
+    raw = np.random.default_rng(5).integers(-30000, 30000, (50, 3)).astype(float)
+    for cal in (model.gyro, model.accel):
+        c = Triad(cal)
+        for r in raw:
+            assert np.allclose(c.apply(r), cal.apply(r), rtol=2e-6, atol=1e-6 * np.abs(cal.apply(r)).max())
+            assert np.allclose(c.scale(r), cal.TK @ r, rtol=2e-6, atol=1e-6 * np.abs(cal.TK @ r).max())
+
+
+def test_the_stream_scheduler_and_the_watchdog_keep_time_across_the_counters_wrap():
+    """twr_runtime.c: each message at its rate, in the order the rates were set, a
+    stream that falls behind restarts from now, and both survive the uint32 wrap of the
+    board's microsecond counter (71.6 minutes)."""
+    from twr.models._core import ffi, lib
+
+    s = ffi.new("twr_streams_t *")
+    lib.twr_streams_init(s)
+    start = 2 ** 32 - 500_000  # half a second before the wrap
+    for msg_id, hz in ((3, 100.0), (2, 1.0), (4, 20.0)):
+        assert lib.twr_streams_set_rate(s, msg_id, hz, start) == 0
+    assert lib.twr_streams_set_rate(s, 9, 1500.0, start) == -1 and lib.twr_streams_rate(s, 9) == 0.0
+    ids = ffi.new("uint8_t[16]")
+    counts, first = {}, []
+    for k in range(0, 10_000_001, 1000):  # 10 s in 1 ms ticks
+        n = lib.twr_streams_due(s, (start + k) & 0xFFFFFFFF, ids, 16)
+        for i in range(n):
+            counts[ids[i]] = counts.get(ids[i], 0) + 1
+        if k == 0:
+            first = [ids[i] for i in range(n)]
+    assert first == [3, 2, 4] and counts == {3: 1001, 2: 11, 4: 201}
+    lib.twr_streams_due(s, (start + 30_000_000) & 0xFFFFFFFF, ids, 16)  # a 20 s stall: one each, then on time
+    assert lib.twr_streams_due(s, (start + 30_010_000) & 0xFFFFFFFF, ids, 16) == 1 and ids[0] == 3
+
+    w = ffi.new("twr_watchdog_t *")
+    lib.twr_watchdog_init(w, 500_000)
+    assert not lib.twr_watchdog_expired(w, 10 ** 9)  # no command yet: nothing to time out
+    lib.twr_watchdog_feed(w, 2 ** 32 - 100_000)
+    assert not lib.twr_watchdog_expired(w, 300_000) and lib.twr_watchdog_expired(w, 400_001)
+    lib.twr_watchdog_disarm(w)
+    assert not lib.twr_watchdog_expired(w, 400_001)
