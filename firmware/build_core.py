@@ -8,8 +8,26 @@ from pathlib import Path
 from cffi import FFI
 
 CORE = Path(__file__).resolve().parent / "core"
-HEADERS = ("twr_laws.h", "twr_mahony.h", "twr_imu.h", "twr_runtime.h")
-SOURCES = ("twr_laws.c", "twr_mahony.c", "twr_imu.c", "twr_runtime.c")
+HEADERS = ("twr_laws.h", "twr_mahony.h", "twr_imu.h", "twr_runtime.h", "twr_version.h")
+SOURCES = ("twr_laws.c", "twr_mahony.c", "twr_imu.c", "twr_runtime.c", "twr_version.c")
+
+
+def build_version() -> str:
+    """hello's firmware field: "twr-" and the checkout's commit ("+" when the tree has
+    changes), or "twr-dev" outside a git checkout (12 characters at most)."""
+    import subprocess
+
+    def git(*args):
+        return subprocess.run(["git", "-C", str(CORE.parent.parent), *args], capture_output=True,
+                              text=True, timeout=10)
+    try:
+        head = git("rev-parse", "--short=7", "HEAD")
+        if head.returncode != 0:
+            return "twr-dev"
+        dirty = git("status", "--porcelain", "--untracked-files=no").stdout.strip()
+        return f"twr-{head.stdout.strip()}" + ("+" if dirty else "")
+    except (OSError, subprocess.SubprocessError):
+        return "twr-dev"
 
 
 def _declarations() -> str:
@@ -28,6 +46,7 @@ ffibuilder.set_source(
              else str(CORE / s) for s in SOURCES],
     include_dirs=[str(CORE)],
     extra_compile_args=["-std=c99", "-O2"],
+    define_macros=[("TWR_FIRMWARE_VERSION", f'"{build_version()}"')],
     libraries=["m"],
 )
 

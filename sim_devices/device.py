@@ -28,6 +28,7 @@ from twr.models.pendulum import SECTION_5_5_X0, TABLE_6_1, Twip, TwipParams, des
 from twr.models.imu import G, ImuErrorModel, TriadCalibration
 
 from .firmware import Mahony, Streams, Triad, Watchdog
+from .firmware import version as firmware_version
 from .imu import Imu
 from .programme import CalibrationProgramme
 from .robots import SOFC_X0, Rig, TwipDisturbance, TwmrDisturbance, TwmrPid, WheelPid
@@ -233,7 +234,7 @@ class Device:
 
     def hello(self) -> dict:
         board = "arduino-due" if self.kind == "twmr" else "stm32f407"
-        return {"robot": self.kind, "board": board, "firmware": "twr-sim-1.0", "protocol": 1,
+        return {"robot": self.kind, "board": board, "firmware": firmware_version(), "protocol": 1,
                 "serial": self.serial}
 
     # ----------------------------------------------------------- input

@@ -12,6 +12,11 @@ from twr.models._core import ffi, lib
 from twr.models.imu import TriadCalibration
 
 
+def version() -> str:
+    """The firmware build's name (hello's ``firmware`` field): "twr-" and its commit."""
+    return ffi.string(lib.twr_firmware_version()).decode()
+
+
 class Mahony:
     """The firmware's filter (``twr_mahony_t``): the paper's, single precision."""
 

@@ -236,3 +236,18 @@ def test_the_stream_scheduler_and_the_watchdog_keep_time_across_the_counters_wra
     assert not lib.twr_watchdog_expired(w, 300_000) and lib.twr_watchdog_expired(w, 400_001)
     lib.twr_watchdog_disarm(w)
     assert not lib.twr_watchdog_expired(w, 400_001)
+
+
+def test_hello_names_the_firmware_build(twr):
+    """`twr sim --firmware-version` and the virtual device's hello both name the C build:
+    "twr-" and the commit it was compiled from ("+" for a changed tree)."""
+    import re
+
+    from twr.link.session import Session
+
+    r = twr("sim", "--firmware-version")
+    assert r.returncode == 0
+    version = r.stdout.split()[0]
+    assert re.fullmatch(r"twr-([0-9a-f]{7}\+?|dev)", version) and len(version) <= 12
+    with Session("sim:twip?seed=1&fast=1", reconnect=False) as s:
+        assert s.open()["firmware"] == version

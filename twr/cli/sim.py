@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import math
 import sys
 from pathlib import Path
@@ -18,12 +19,26 @@ from twr.sim_devices.hc05 import Hc05
 from twr.sim_devices.ports import Serving, serve
 
 
+class _FirmwareVersion(argparse.Action):
+    def __init__(self, option_strings, dest, **kw):
+        super().__init__(option_strings, dest, nargs=0, help=kw.get("help"))
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        from twr.sim_devices.firmware import version
+
+        print(f"{version()} (firmware/core, the C the virtual devices run and hello names)")
+        raise SystemExit(0)
+
+
 def register(sub) -> None:
     p = sub.add_parser(
         "sim",
         description="Run a virtual device that speaks the twr protocol. The first line on stdout "
                     "is `port: <path>`; connect any serial tool to that path.")
     p.add_argument("device", choices=KINDS, help="which device to emulate")
+    p.add_argument("--firmware-version", action=_FirmwareVersion,
+                   help="print the firmware build the virtual devices run (firmware/core, compiled "
+                        "at install) and exit")
     where = p.add_mutually_exclusive_group()
     where.add_argument("--pty", action="store_true", help="serve on a pseudo-terminal (default)")
     where.add_argument("--tcp", metavar="HOST:PORT",
@@ -99,8 +114,6 @@ def register(sub) -> None:
 
 def _times(text: str) -> list[float]:
     """``S`` or ``S,S,…``: non-negative finite device times [s]."""
-    import argparse
-
     try:
         out = [float(x) for x in text.split(",")]
     except ValueError:
