@@ -3,7 +3,7 @@
 #   make -C firmware host|stm32f407|due
 # The boards' cores need Debian's gcc-arm-none-eabi and libnewlib-arm-none-eabi; each
 # build prints the size of its objects (text = flash, data + bss = RAM).
-CORE := core/twr_laws.c core/twr_mahony.c core/twr_imu.c core/twr_runtime.c core/twr_version.c
+CORE := core/twr_laws.c core/twr_mahony.c core/twr_imu.c core/twr_estimators.c core/twr_runtime.c core/twr_version.c
 # hello's firmware field: twr- and the commit, + for a changed tree (firmware/build_core.py does the same)
 VERSION ?= twr-$(shell git rev-parse --short=7 HEAD 2>/dev/null || echo dev)$(shell git diff --quiet HEAD 2>/dev/null || echo +)
 WARN := -std=c99 -Wall -Wextra -Werror -Wdouble-promotion -Wshadow -Wconversion -Wno-sign-conversion

@@ -8,8 +8,8 @@ from pathlib import Path
 from cffi import FFI
 
 CORE = Path(__file__).resolve().parent / "core"
-HEADERS = ("twr_laws.h", "twr_mahony.h", "twr_imu.h", "twr_runtime.h", "twr_version.h")
-SOURCES = ("twr_laws.c", "twr_mahony.c", "twr_imu.c", "twr_runtime.c", "twr_version.c")
+HEADERS = ("twr_laws.h", "twr_mahony.h", "twr_imu.h", "twr_estimators.h", "twr_runtime.h", "twr_version.h")
+SOURCES = ("twr_laws.c", "twr_mahony.c", "twr_imu.c", "twr_estimators.c", "twr_runtime.c", "twr_version.c")
 
 
 def build_version() -> str:

@@ -27,7 +27,7 @@ from twr.models.pendulum import SECTION_5_5_X0, TABLE_6_1, Twip, TwipParams, des
 
 from twr.models.imu import G, ImuErrorModel, TriadCalibration
 
-from .firmware import Mahony, Streams, Triad, Watchdog
+from .firmware import ImuMean, Mahony, Odometry, Streams, Triad, Watchdog, Wheel
 from .firmware import version as firmware_version
 from .imu import Imu
 from .programme import CalibrationProgramme
@@ -54,7 +54,6 @@ BOOT_STILL_S = 0.5
 # task differ by more than this [rad] (0.4 rad/s; one count of both wheels is 0.0017 rad)
 SLIP_RAD = 0.004
 TRACE_ROWS = 12000  # 10 minutes of the capture's estimate-beside-truth trace at 20 Hz
-SPEED_WINDOW = 2  # the wheel rate is the change of Ψ_W over 20 ms: one encoder count is 0.16 rad/s
 
 # control laws each firmware runs (set_mode's controller field); the first one at boot
 PLOTTER_MESSAGE = {"twip": "twip_state", "twmr": "twmr_pose", "motor-rig": "motor_sample"}
@@ -128,8 +127,7 @@ class Device:
         # accelerometer less, since the axle's acceleration is a large part of what it reads
         self.fusion = Mahony(kp=KP, ki=KI)
         # what the gyro (125 µs) and accelerometer (1 ms) tasks accumulate for the attitude task
-        self._imu_sum = np.zeros(6)
-        self._imu_n = 0
+        self._imu_mean = ImuMean()
         self._gyro_zero: np.ndarray | None = None  # zero-rate output measured at boot [count]
         self.estimate_trace: deque = deque(maxlen=TRACE_ROWS)  # see _trace
         self.trajectory = trajectory
@@ -147,7 +145,7 @@ class Device:
             self.disturb = TwipDisturbance(self.rng, disturbance) if disturbance else None
             self.sigma = 0.0
             self.u = 0.0
-            self._psi_prev: list[float] | None = None
+            self._wheel = Wheel(COUNTS_PER_REV)
             self.friction_feedforward = True  # the firmware adds the motors' Coulomb torque
             self._boot_still()
         elif kind == "twmr":
@@ -155,7 +153,6 @@ class Device:
             self.plant = Twmr(motor=self.motor_params, q0=q0)
             self.twmr_p = TwmrParams()
             self.q_d = np.array(qd0, dtype=float)
-            self.q_est = np.array(q0, dtype=float)  # odometry + fused heading
             self.pids = [WheelPid(self.twmr_p, self.motor_params) for _ in range(2)]
             self.controller = controller
             self.twmr_pid = TwmrPid()
@@ -164,8 +161,8 @@ class Device:
             self.u_cmd = np.zeros(2)
             self._boot_still()
             self.fusion.q = _q_yaw(q0[2])  # placed at its start pose, heading known
-            self._yaw_prev = q0[2]
-            self._enc_prev = [0, 0]
+            # odometry with the heading by gyrodometry, from the start pose it was placed at
+            self.odometry = Odometry(q0, q0[2], self.twmr_p.d, self.twmr_p.W, SLIP_RAD, COUNTS_PER_REV)
             self.v_d, self.w_d = reference(trajectory, 0.0)
         else:
             self.plant = Rig(self.motor_params, pwm_hz=pwm_hz, decay=decay)
@@ -334,8 +331,7 @@ class Device:
         accelerometer (a fresh filter's first update), as at boot, instead of trusting an
         attitude it carried through a calibration or a fall."""
         self.fusion = Mahony(kp=TWIP_KP, ki=KI)
-        self._imu_sum[:] = 0.0
-        self._imu_n = 0
+        self._imu_mean.clear()
 
     # ----------------------------------------------------------- time
     def advance(self, dt: float) -> list[tuple[str, bytes]]:
@@ -388,17 +384,13 @@ class Device:
     def _imu_read(self, omega: np.ndarray, force: np.ndarray) -> None:
         """One 1 ms reading (the mean of eight gyro reads), kept for the attitude task."""
         self._imu_last = g, a = self.imu.sample(omega, force, TICK, average_over=8)
-        self._imu_sum[:3] += g
-        self._imu_sum[3:] += a
-        self._imu_n += 1
+        self._imu_mean.add(g, a)
 
     def _imu_task_mean(self) -> tuple[np.ndarray, np.ndarray]:
         """Gyro [rad/s] and accel [m/s²] averaged over the readings since the last attitude
         task (the STM32's gyro task integrates every 125 µs reading), the gyro less its
         zero-rate output measured at boot, both through the firmware's error model."""
-        raw = self._imu_sum / max(1, self._imu_n)
-        self._imu_sum[:] = 0.0
-        self._imu_n = 0
+        raw = self._imu_mean.take()
         gyro, accel = self._triads
         return gyro.scale(raw[:3] - self._gyro_zero), accel.apply(raw[3:])
 
@@ -411,21 +403,10 @@ class Device:
         still = np.zeros(3)
         for _ in range(round(BOOT_STILL_S / TICK)):
             self._imu_read(still, force)
-        self._gyro_zero = self._imu_sum[:3] / self._imu_n
-        _, accel = self._imu_task_mean()
+        raw = self._imu_mean.take()
+        self._gyro_zero = raw[:3]
+        accel = self._triads[1].apply(raw[3:])
         self.fusion.update(still, accel, 0.0)  # a fresh filter's first update: tilt from gravity
-
-    def _wheel_state(self, pitch: float) -> tuple[float, float]:
-        """Wheel angle Ψ_W [rad] and rate [rad/s] as the control task knows them: the
-        encoders count the wheels against the body, the pitch adds the body's turn, and
-        the rate is the difference over the 10 ms task."""
-        m = self.plant.motors
-        psi = 0.5 * (m[0].count + m[1].count) * 2 * math.pi / COUNTS_PER_REV + pitch
-        if self._psi_prev is None:
-            self._psi_prev = [psi] * SPEED_WINDOW
-        self._psi_prev.append(psi)
-        prev = self._psi_prev.pop(0)
-        return psi, (psi - prev) / (SPEED_WINDOW * 10 * TICK)
 
     def _trace(self, estimate: np.ndarray, true: np.ndarray) -> None:
         """Every 50 ms: the firmware's state estimate beside the true one, for the capture's
@@ -448,7 +429,8 @@ class Device:
                     and abs(pitch) > FALLEN_RAD:
                 self.state, active = "fallen", False
             # attitude from the filter, pitch rate from the gyro, the wheels from the encoders
-            x = np.array([*self._wheel_state(pitch), pitch, gyro[1]])
+            x = np.array([*self._wheel.update(*(m.count for m in self.plant.motors), pitch, 10 * TICK),
+                          pitch, gyro[1]])
             self._trace(x, self.plant.x)
             if self.controller == "sofc":  # the outputs y = [Ω_W, θ_p, θ̇_p] only (6.6)
                 self.u, self.sigma = self.sofc(x[[0, 2, 3]])
@@ -461,32 +443,22 @@ class Device:
             self.duty = [d, d] if active and self.mode == "run" else (self.duty if active else [0.0, 0.0])
         elif self.kind == "twmr":
             p = self.twmr_p
-            enc = [m.count for m in self.plant.motors]
-            turns = [(e - e0) * 2 * math.pi / COUNTS_PER_REV for e, e0 in zip(enc, self._enc_prev)]
-            rates = [a / (10 * TICK) for a in turns]
-            self._enc_prev = enc
-            v = p.d * (rates[0] + rates[1]) / 4
             # heading by gyrodometry (Borenstein & Feng 1996): the wheels' turn (4.14), which
             # an uncalibrated gyro's ±3 % scale error cannot bend, unless the gyro disagrees by
             # more than the encoders' resolution can explain (a wheel slips)
-            yaw = self.fusion.euler[2]
-            turn_gyro = math.remainder(yaw - self._yaw_prev, 2 * math.pi)
-            self._yaw_prev = yaw
-            turn = p.d * (turns[1] - turns[0]) / (2 * p.W)
-            if abs(turn_gyro - turn) > SLIP_RAD:
-                turn = turn_gyro
-            th = self.q_est[2] + 0.5 * turn
-            self.q_est += np.array([10 * TICK * v * math.cos(th), 10 * TICK * v * math.sin(th), turn])
-            self._trace(self.q_est, self.plant.q)
+            rates, _ = self.odometry.update(*(m.count for m in self.plant.motors), self.fusion.euler[2],
+                                            10 * TICK)
+            q_est = self.odometry.q
+            self._trace(q_est, self.plant.q)
             v_d, w_d = reference(self.trajectory, self.t)
             if self.disturb is not None:
                 self._phi_psi = self.disturb(self.t, tracking_error(self.plant.q, self.q_d),
                                              v_d, w_d)
             if active and self.mode == "run":
                 if self.controller == "pid":
-                    self.u_cmd, _ = self.twmr_pid(self.q_est, self.q_d, v_d, w_d, 10 * TICK)
+                    self.u_cmd, _ = self.twmr_pid(q_est, self.q_d, v_d, w_d, 10 * TICK)
                 else:
-                    self.u_cmd, _, _ = twmr_smc(self.q_est, self.q_d, v_d, w_d, p)
+                    self.u_cmd, _, _ = twmr_smc(q_est, self.q_d, v_d, w_d, p)
                 refs = self.plant.wheel_refs(self.u_cmd)
                 self.duty = [pid(r, w, 10 * TICK) for pid, r, w in zip(self.pids, refs, rates)]
             elif not active:
@@ -549,7 +521,7 @@ class Device:
             x = self.plant.x
             return {"x1": x[0], "x2": x[1], "x3": x[2], "x4": x[3], "sigma": self.sigma, "u": self.u}
         if name == "twmr_pose" and self.kind == "twmr":
-            q, qd = self.q_est, self.q_d
+            q, qd = self.odometry.q, self.q_d
             return {"x": q[0], "y": q[1], "theta": q[2], "x_d": qd[0], "y_d": qd[1], "theta_d": qd[2],
                     "v": self.plant.v, "omega": self.plant.w, "v_d": self.v_d, "omega_d": self.w_d,
                     "u1": float(self.u_cmd[0]), "u2": float(self.u_cmd[1])}

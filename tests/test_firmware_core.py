@@ -251,3 +251,47 @@ def test_hello_names_the_firmware_build(twr):
     assert re.fullmatch(r"twr-([0-9a-f]{7}\+?|dev)", version) and len(version) <= 12
     with Session("sim:twip?seed=1&fast=1", reconnect=False) as s:
         assert s.open()["firmware"] == version
+
+
+def test_the_firmwares_estimators_follow_their_equations():
+    """twr_estimators.c: the task's mean of raw readings (exact), the pendulum's wheel
+    state over 20 ms, the twmr's odometry with its gyrodometry heading (4.13)-(4.14)."""
+    from twr.models.constants import COUNTS_PER_REV
+    from twr.sim_devices.firmware import ImuMean, Odometry, Wheel
+
+    rng = np.random.default_rng(7)
+    m = ImuMean()
+    g, a = rng.integers(-32768, 32767, (500, 3)), rng.integers(-32768, 32767, (500, 3))
+    for gi, ai in zip(g, a):
+        m.add(gi, ai)
+    assert m.n == 500 and np.allclose(m.take(), np.concatenate([g.mean(0), a.mean(0)]), rtol=1e-6)
+    assert m.n == 0 and not m.take().any()
+
+    w, history = Wheel(COUNTS_PER_REV), []
+    counts = np.cumsum(rng.integers(-20, 40, (50, 2)), axis=0)
+    for (left, right), pitch in zip(counts, rng.uniform(-0.3, 0.3, 50)):
+        psi = 0.5 * (left + right) * 2 * math.pi / COUNTS_PER_REV + pitch
+        history.append(psi)
+        ref_rate = (psi - history[max(0, len(history) - 3)]) / 0.02
+        got = w.update(int(left), int(right), float(pitch), 0.01)
+        assert got == pytest.approx((psi, ref_rate), rel=1e-5, abs=1e-4)
+
+    d, W, slip = 0.12, 0.23, 0.004
+    o, q, yaw_prev, prev = Odometry([0.1, -0.2, 0.5], 0.5, d, W, slip, COUNTS_PER_REV), np.array([0.1, -0.2, 0.5]), 0.5, (0, 0)
+    yaw = 0.5
+    for k in range(300):
+        enc = (prev[0] + int(rng.integers(5, 15)), prev[1] + int(rng.integers(5, 25)))
+        turns = [(e - e0) * 2 * math.pi / COUNTS_PER_REV for e, e0 in zip(enc, prev)]
+        prev = enc
+        v = d * (turns[0] + turns[1]) / 0.01 / 4
+        turn = d * (turns[1] - turns[0]) / (2 * W)
+        yaw += turn + (0.05 if k % 50 == 0 else 0.0)  # now and then a wheel slips
+        turn_gyro = math.remainder(yaw - yaw_prev, 2 * math.pi)
+        yaw_prev = yaw
+        if abs(turn_gyro - turn) > slip:
+            turn = turn_gyro
+        th = q[2] + 0.5 * turn
+        q = q + [0.01 * v * math.cos(th), 0.01 * v * math.sin(th), turn]
+        rates, v_c = o.update(enc[0], enc[1], math.remainder(yaw, 2 * math.pi), 0.01)
+        assert v_c == pytest.approx(v, rel=1e-5)
+    assert np.allclose(o.q, q, atol=1e-4)

@@ -1,0 +1,49 @@
+/* The firmware's state estimators besides the attitude filter: the IMU readings a task
+ * averages (and the gyroscope's zero-rate output taken at rest at boot), the pendulum's
+ * wheel state from its encoders, and the differential-drive robot's odometry with its
+ * heading by gyrodometry (Borenstein & Feng 1996).  Single precision, no heap. */
+#ifndef TWR_ESTIMATORS_H
+#define TWR_ESTIMATORS_H
+
+#include <stdint.h>
+
+/* raw IMU counts summed exactly (int32) over the readings of one task */
+typedef struct {
+    int32_t sum[6]; /* gx, gy, gz, ax, ay, az */
+    uint32_t n;
+} twr_imu_mean_t;
+
+void twr_imu_mean_init(twr_imu_mean_t *m);
+void twr_imu_mean_add(twr_imu_mean_t *m, const int16_t gyro[3], const int16_t accel[3]);
+/* the mean of the readings added since the last take [count], then empty; n 0 gives 0 */
+void twr_imu_mean_take(twr_imu_mean_t *m, float out[6]);
+
+/* Psi_W and its rate: the encoders count the wheels against the body, the pitch adds the
+ * body's turn; the rate is the change over the last two control periods (one encoder
+ * count over 20 ms is 0.16 rad/s) */
+typedef struct {
+    float prev[2];
+    int started;
+} twr_wheel_t;
+
+void twr_wheel_init(twr_wheel_t *w);
+void twr_wheel_update(twr_wheel_t *w, int32_t left, int32_t right, int32_t counts_per_rev, float pitch,
+                      float period_s, float *psi, float *rate);
+
+/* the twmr's posture [x, y, theta] from its encoders and the attitude filter's yaw: the
+ * wheels' turn (4.14), unless the gyro's turn differs by more than slip_rad (a wheel
+ * slipped); the wheel rates and the speed (4.13) of the last period come out too */
+typedef struct {
+    float q[3];
+    int32_t enc_prev[2];
+    float yaw_prev;
+    float wheel_diameter_m, wheel_separation_m, slip_rad;
+    int32_t counts_per_rev;
+} twr_odometry_t;
+
+void twr_odometry_init(twr_odometry_t *o, const float q0[3], float yaw0, float wheel_diameter_m,
+                       float wheel_separation_m, float slip_rad, int32_t counts_per_rev);
+void twr_odometry_update(twr_odometry_t *o, int32_t left, int32_t right, float yaw, float period_s,
+                         float rates[2], float *v);
+
+#endif
