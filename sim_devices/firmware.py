@@ -95,6 +95,7 @@ class Streams:
         lib.twr_streams_init(self._s)
         self._ids = ffi.new("uint8_t[]", lib.TWR_STREAMS_MAX)
         self._by_id, self._catalog = BY_ID, CATALOG
+        self._due, self._max = lib.twr_streams_due, lib.TWR_STREAMS_MAX
 
     def set_rate(self, name: str, hz: float, t_s: float) -> None:
         if lib.twr_streams_set_rate(self._s, self._catalog[name].msg_id, hz, _us(t_s)):
@@ -106,8 +107,11 @@ class Streams:
         s = self._s
         return {self._by_id[s.id[i]].name: lib.twr_streams_rate(s, s.id[i]) for i in range(s.count)}
 
-    def due(self, t_s: float) -> list[str]:
-        n = lib.twr_streams_due(self._s, _us(t_s), self._ids, lib.TWR_STREAMS_MAX)
+    def due(self, t_s: float) -> list[str] | tuple:
+        """The messages due at ``t_s`` (called every tick: the empty answer is cheap)."""
+        n = self._due(self._s, int(round(t_s * 1e6)) & 0xFFFFFFFF, self._ids, self._max)
+        if not n:
+            return ()
         return [self._by_id[self._ids[i]].name for i in range(n)]
 
 
@@ -117,12 +121,13 @@ class Watchdog:
     def __init__(self, timeout_s: float) -> None:
         self._w = ffi.new("twr_watchdog_t *")
         lib.twr_watchdog_init(self._w, min(int(round(timeout_s * 1e6)), 0xFFFFFFFF))
+        self._expired = lib.twr_watchdog_expired
 
     def feed(self, t_s: float) -> None:
         lib.twr_watchdog_feed(self._w, _us(t_s))
 
     def expired(self, t_s: float) -> bool:
-        return bool(lib.twr_watchdog_expired(self._w, _us(t_s)))
+        return self._expired(self._w, int(round(t_s * 1e6)) & 0xFFFFFFFF) != 0
 
     def disarm(self) -> None:
         lib.twr_watchdog_disarm(self._w)
