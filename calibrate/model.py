@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from twr.common.errors import UserError
+from twr.common.files import read_json
 from twr.models.imu import ACCEL_ANGLES, GYRO_ANGLES, MODEL, TriadCalibration, _finite, _plain
 
 
@@ -42,15 +43,7 @@ class ImuCalibration:
     def load(path: Path) -> "ImuCalibration":
         """Read and check a calibration file; every command that takes one uses this, so a
         bad file is one line naming the field, never a traceback or a NaN in firmware."""
-        path = Path(path)
-        try:
-            doc = json.loads(path.read_text())
-        except FileNotFoundError:
-            raise UserError(f"{path}: no such calibration file") from None
-        except IsADirectoryError:
-            raise UserError(f"{path} is a folder; give the CALIB.json file") from None
-        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
-            raise UserError(f"{path}: not a calibration file (not JSON: {e})") from None
+        doc = read_json(path, "the CALIB.json of `twr calibrate imu`", "a calibration file")
         try:
             return ImuCalibration.from_document(doc)
         except ValueError as e:

@@ -34,6 +34,27 @@ DIR_MODE = 0o777 & ~UMASK
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 
 
+def read_json(path: Path, what: str, how: str):
+    """The JSON document in ``path``, or one UserError naming the file: missing, a folder,
+    not text, not JSON.  ``what`` names the file a user should pass ("the params.json of
+    `twr identify motor`"), ``how`` what it is not ("a params.json of `twr identify motor`")."""
+    import json
+
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except FileNotFoundError:
+        raise UserError(f"{path}: no such file; pass {what}") from None
+    except IsADirectoryError:
+        raise UserError(f"{path} is a folder; pass {what}") from None
+    except (OSError, UnicodeDecodeError) as e:
+        raise UserError(f"{path}: not {how} ({e})") from None
+    try:
+        return json.loads(text)
+    except ValueError as e:
+        raise UserError(f"{path}: not {how} (not JSON: {e})") from None
+
+
 def is_mcap(path: Path, what: str = "an .mcap log or a .csv file") -> bool:
     """Whether an input file is an MCAP log (by its magic); one clear line when it is not
     a file at all."""

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from twr.common.errors import UserError
+from twr.common.files import read_json
 from twr.common.reporting import json_default
 
 DESIGN_VERSION = 1
@@ -59,13 +60,7 @@ class Design(Mapping):
         """Read ``design.json``; a UserError names the file and the first bad field."""
         from twr.link.catalog import law_of_gains
 
-        path = Path(path)
-        try:
-            doc = json.loads(path.read_text())
-        except FileNotFoundError:
-            raise UserError(f"{path}: no such file; pass the design.json of `twr design`") from None
-        except (ValueError, UnicodeDecodeError) as e:
-            raise UserError(f"{path}: not a design.json of `twr design` ({e})") from None
+        doc = read_json(path, "the design.json of `twr design`", "a design.json of `twr design`")
         if not isinstance(doc, dict):
             raise UserError(f"{path}: not a design.json of `twr design` (no JSON object)")
         if doc.get("version", DESIGN_VERSION) != DESIGN_VERSION:

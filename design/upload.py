@@ -15,6 +15,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from twr.common.errors import UserError
+from twr.common.files import read_json
 from twr.link.catalog import law_of_gains
 from twr.link.logger import SafeInterrupt, poll_logged
 from twr.link.mcaplog import McapLog
@@ -46,16 +47,9 @@ class UploadResult:
 
 def load_gains(path: Path) -> dict:
     """A ``gains.json`` of ``twr design``: the ``set_gains`` fields, checked against the catalog."""
-    import json
-
     from twr.link.catalog import CATALOG
 
-    if not path.exists():
-        raise UserError(f"{path}: no such file; pass the gains.json of `twr design twip|wheel-pid`")
-    try:
-        doc = json.loads(path.read_text())
-    except (ValueError, UnicodeDecodeError) as e:
-        raise UserError(f"{path}: not JSON ({e})") from None
+    doc = read_json(path, "the gains.json of `twr design twip|wheel-pid`", "a gains.json of `twr design`")
     names = CATALOG["set_gains"].field_names
     if not isinstance(doc, dict) or set(doc) != set(names):
         raise UserError(f"{path}: not a gains.json of `twr design` (it needs exactly the set_gains fields "

@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from twr.common.errors import UserError
+from twr.common.files import read_json
 from twr.common.reporting import json_default
 
 PARAMS_VERSION = 2
@@ -76,13 +77,8 @@ class Identification:
     @staticmethod
     def load(path: Path) -> "Identification":
         """Read ``params.json``; a UserError names the file and the first bad field."""
-        path = Path(path)
-        if not path.exists():
-            raise UserError(f"{path}: no such file; pass the params.json of `twr identify motor`")
-        try:
-            doc = json.loads(path.read_text())
-        except (ValueError, UnicodeDecodeError) as e:
-            raise UserError(f"{path}: not a params.json of `twr identify motor` (not JSON: {e})") from None
+        doc = read_json(path, "the params.json of `twr identify motor`",
+                        "a params.json of `twr identify motor`")
         try:
             return Identification.from_document(doc)
         except ValueError as e:
