@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from twr.common.errors import UserError
-from twr.models.laws import SECTION_5_5_DELTA, SECTION_5_5_RHO, TwipSmc, torque_to_duty
+from twr.models.laws import SECTION_5_5_DELTA, SECTION_5_5_RHO, TwipSmc, on_true_state
 from twr.models.pendulum import GROUND_RAD, THESIS_X0_PITCH, Twip, TwipParams, twip_model
 
 from .result import Design
@@ -150,40 +150,29 @@ def simulate_twip(robot: TwipRobot, m: DriveMotor, controller, seconds: float = 
     """The simulator's plant (:class:`twr.models.pendulum.Twip`, (6.1) on flat ground) with
     the identified motor (:func:`~twr.design.motor.plant_motor`) under ``controller``
     (x -> u, the wheels' total torque [N·m]) every ``period``, realised as the firmware
-    does: the duty that gives u at steady current (:func:`twr.models.laws.torque_to_duty`),
+    does (:func:`twr.models.laws.on_true_state`): the duty that gives u at steady current,
     saturated at the supply."""
     plant = Twip(robot, plant_motor(m), x0=x0)
-    motor = plant.motor_params
     ts, pitch, torque, states = [], [], [], []
-    duty = u_cmd = 0.0
-    steps = int(round(seconds / h))
-    every = int(round(period / h))
+    steps = int(round(seconds / h)) + 1
     sat = 0
     peak = 0.0
-    for k in range(steps + 1):
-        x = plant.x
-        if k % every == 0:
-            u_cmd = float(controller(x.copy()))
-            peak = max(peak, abs(u_cmd))
-            duty = torque_to_duty(u_cmd, x[1] - x[3], motor)
-        rel = x[1] - x[3]
-        if abs(motor.R * (0.5 * u_cmd) / motor.K_T + motor.K_E * rel) > motor.supply_v:
-            sat += 1
+    for k, u, duty in on_true_state(plant, controller, steps, int(round(period / h)), h):
+        peak = max(peak, abs(u))
+        sat += abs(duty) >= 1.0  # the duty the law asked for is beyond the supply
         ts.append(k * h)
-        pitch.append(float(x[2]))
-        states.append(x.tolist())
-        if abs(x[2]) >= GROUND_RAD:  # on the floor
-            torque.append(plant.torque)
+        pitch.append(float(plant.x[2]))
+        states.append(plant.x.tolist())
+        torque.append(plant.torque)  # realised over the step that ended at ts[k]
+        if abs(plant.x[2]) >= GROUND_RAD:  # on the floor
             break
-        plant.step((duty, duty), h)
-        torque.append(plant.torque)
     pitch_a = np.array(pitch)
     after = pitch_a[np.array(ts) >= min(3.0, seconds) - 1e-9]
     return {"t": ts, "pitch": pitch, "torque": torque, "x": states,
             "fell": bool(abs(pitch_a).max() >= GROUND_RAD),
             "pitch_at_end": float(pitch_a[-1]),
             "max_pitch_after_3s": float(np.abs(after).max()) if len(after) else None,
-            "saturated_fraction": sat / (steps + 1), "peak_demand_nm": peak,
+            "saturated_fraction": sat / steps, "peak_demand_nm": peak,
             "stall_torque_nm": motor_limit_torque(m)}
 
 

@@ -68,11 +68,12 @@ class LogSummary:
     @staticmethod
     def load(path: Path) -> "LogSummary":
         """Read a saved ``twr log --json`` summary; a UserError names the bad field."""
-        import json
+        from twr.common.files import read_json
 
+        doc = read_json(path, "the output of `twr log --json`", "a twr log summary")
         try:
-            return LogSummary.from_dict(json.loads(Path(path).read_text()))
-        except (OSError, ValueError, TypeError) as e:
+            return LogSummary.from_dict(doc)
+        except (ValueError, TypeError) as e:
             raise UserError(f"{path}: {e}") from None
 
 

@@ -9,6 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ._core import ffi, lib
 from .constants import PWM_FULL
 from .motor import Motor, MotorParams
 
@@ -70,11 +71,11 @@ def reference(name: str, t: float) -> tuple[float, float]:
 
 
 def tracking_error(q: np.ndarray, q_d: np.ndarray) -> np.ndarray:
-    """q_e = [x_e, y_e, θ_e] of (4.22): the reference posture in the robot's frame."""
-    c, s = math.cos(q[2]), math.sin(q[2])
-    dx, dy = q_d[0] - q[0], q_d[1] - q[1]
-    th_e = math.atan2(math.sin(q_d[2] - q[2]), math.cos(q_d[2] - q[2]))
-    return np.array([c * dx + s * dy, -s * dx + c * dy, th_e])
+    """q_e = [x_e, y_e, θ_e] of (4.22): the reference posture in the robot's frame (the
+    firmware's ``twr_tracking_error``)."""
+    qe = ffi.new("float[3]")
+    lib.twr_tracking_error(ffi.new("float[]", list(map(float, q))), ffi.new("float[]", list(map(float, q_d))), qe)
+    return np.frombuffer(ffi.buffer(qe), np.float32).astype(float)
 
 
 

@@ -13,6 +13,7 @@ call the same functions.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import lru_cache
 
 import numpy as np
 
@@ -28,12 +29,37 @@ SECTION_5_5_RHO = 5.0                 # the reaching gain
 
 
 def _floats(values) -> object:
-    return ffi.new(f"float[{len(values)}]", [float(v) for v in values])
+    """A C float array of ``values`` (a numpy array or a sequence)."""
+    return ffi.new("float[]", values.tolist() if isinstance(values, np.ndarray) else list(values))
 
 
+def _array(c) -> np.ndarray:
+    """A C float array as float64 numpy."""
+    return np.frombuffer(ffi.buffer(c), np.float32).astype(float)
+
+
+# the gains' and the motor's C structs, built once per (frozen) value: a control task calls
+# its law every 10 ms with the same ones
+@lru_cache(maxsize=64)
 def _motor(m: MotorParams):
     return ffi.new("twr_motor_t *", {"K_T": m.K_T, "K_E": m.K_E, "R": m.R, "B_M": m.B_M, "T_c": m.T_c,
                                       "C_M": m.C_M, "supply_v": m.supply_v})
+
+
+@lru_cache(maxsize=64)
+def _twip_smc_gains(n: tuple, delta1: float, delta2: float, delta3: float, rho: float, eps: float):
+    return ffi.new("twr_twip_smc_t *", {"n": list(n), "delta1": delta1, "delta2": delta2, "delta3": delta3,
+                                         "rho": rho, "eps": eps})
+
+
+@lru_cache(maxsize=64)
+def _twmr_smc_gains(p: TwmrParams):
+    return ffi.new("twr_twmr_smc_t *", {"K1": p.K1, "K2": p.K2, "rho": p.rho, "delta": p.delta})
+
+
+@lru_cache(maxsize=64)
+def _wheel_pid_gains(p: TwmrParams):
+    return ffi.new("twr_wheel_pid_t *", {"kp": p.kp, "ki": p.ki, "kd": p.kd, "pwm_full": p.pwm_full})
 
 
 @dataclass
@@ -50,9 +76,7 @@ class TwipSmc:
 
     def __call__(self, x: np.ndarray) -> tuple[float, float]:
         """(u [N·m] total wheel torque, σ) for state x = [Ψ_W, Ψ̇_W, θ_p, θ̇_p]."""
-        g = ffi.new("twr_twip_smc_t *", {"n": list(self.params.n), "delta1": self.delta1,
-                                          "delta2": self.delta2, "delta3": self.delta3,
-                                          "rho": self.rho, "eps": self.eps})
+        g = _twip_smc_gains(self.params.n, self.delta1, self.delta2, self.delta3, self.rho, self.eps)
         sigma = ffi.new("float *")
         u = lib.twr_twip_smc(g, _floats(x), sigma)
         return u, sigma[0]
@@ -124,6 +148,23 @@ def torque_to_duty(u_total: float, rel_speed: float, motor: MotorParams,
     return lib.twr_torque_to_duty(u_total, rel_speed, _motor(motor), int(compensate_friction))
 
 
+def on_true_state(plant, law, steps: int, every: int = 10, h: float = 1e-3,
+                  compensate_friction: bool = False):
+    """The pendulum's control task fed the true state: every ``every`` steps of ``h`` the
+    ``law`` (x -> u, the wheels' total torque [N·m]) and the duty that realises it
+    (:func:`torque_to_duty`), held on both motors until the next task.  Yields (k, u,
+    duty) before ``plant``'s step k, so the caller reads the state it acts on and may stop
+    early (the plant: :class:`twr.models.pendulum.Twip`)."""
+    u = duty = 0.0
+    for k in range(steps):
+        x = plant.x
+        if k % every == 0:
+            u = float(law(x.copy()))
+            duty = torque_to_duty(u, x[1] - x[3], plant.motor_params, compensate_friction)
+        yield k, u, duty
+        plant.step((duty, duty), h)
+
+
 # ---------------------------------------------------------------- the twmr
 
 def uncertainty_bounds(qe: np.ndarray, v_d: float, w_d: float) -> tuple[float, float]:
@@ -135,10 +176,10 @@ def uncertainty_bounds(qe: np.ndarray, v_d: float, w_d: float) -> tuple[float, f
 
 def twmr_smc(q: np.ndarray, q_d: np.ndarray, v_d: float, w_d: float, p: TwmrParams):
     """Tracking SMC (4.41); returns (u = [v, ω], q_e, σ)."""
-    g = ffi.new("twr_twmr_smc_t *", {"K1": p.K1, "K2": p.K2, "rho": p.rho, "delta": p.delta})
+    g = _twmr_smc_gains(p)
     u, qe, sigma = ffi.new("float[2]"), ffi.new("float[3]"), ffi.new("float[2]")
     lib.twr_twmr_smc(g, _floats(q), _floats(q_d), v_d, w_d, u, qe, sigma)
-    return np.array(list(u)), np.array(list(qe)), np.array(list(sigma))
+    return _array(u), _array(qe), _array(sigma)
 
 
 @dataclass(frozen=True)
@@ -159,14 +200,19 @@ class TwmrPidGains:
     ki: float = 0.1
 
 
+@lru_cache(maxsize=16)
+def _twmr_pid_gains(g: TwmrPidGains):
+    return ffi.new("twr_twmr_pid_t *", {"kx": g.kx, "ky": g.ky, "kth": g.kth, "ki": g.ki})
+
+
 def twmr_pid(q: np.ndarray, q_d: np.ndarray, v_d: float, w_d: float, dt: float,
              integral: np.ndarray, g: TwmrPidGains = TwmrPidGains()
              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(u = [v, ω], q_e, the posture errors' integral after this step)."""
-    gains = ffi.new("twr_twmr_pid_t *", {"kx": g.kx, "ky": g.ky, "kth": g.kth, "ki": g.ki})
+    gains = _twmr_pid_gains(g)
     integ, u, qe = _floats(integral), ffi.new("float[2]"), ffi.new("float[3]")
     lib.twr_twmr_pid(gains, _floats(q), _floats(q_d), v_d, w_d, dt, integ, u, qe)
-    return np.array(list(u)), np.array(list(qe)), np.array(list(integ))
+    return _array(u), _array(qe), _array(integ)
 
 
 def wheel_pid(ref: float, omega: float, prev_omega: float | None, integral: float, dt: float,
@@ -178,7 +224,7 @@ def wheel_pid(ref: float, omega: float, prev_omega: float | None, integral: floa
     rad/s of error; the feed-forward (C.5 at steady state against the C.12 friction)
     carries the bulk of the duty.  ``prev_omega``: the last call's measurement (None on
     the first), for the derivative on the measurement: a step in the reference gives no kick."""
-    g = ffi.new("twr_wheel_pid_t *", {"kp": p.kp, "ki": p.ki, "kd": p.kd, "pwm_full": p.pwm_full})
+    g = _wheel_pid_gains(p)
     integ = ffi.new("float *", integral)
     prev = ffi.NULL if prev_omega is None else ffi.new("float *", prev_omega)
     duty = lib.twr_wheel_pid(g, _motor(m), ref, omega, prev, integ, dt)

@@ -15,6 +15,7 @@ from functools import cached_property
 
 import numpy as np
 
+from ._core import ffi, lib
 from .constants import APPENDIX_C, G
 from .motor import Motor, MotorParams
 
@@ -91,8 +92,6 @@ def slope_bounds(y: np.ndarray) -> tuple[float, float]:
     """ζ1 + ζ2 of (6.54) bounding the matched τ_M and ξ1 + ξ2 of (6.55) bounding the
     unmatched τ_W [N·m], at the outputs y = [Ω_W, θ_p, θ̇_p] (x4 = y3): the firmware's
     ``twr_slope_bounds``."""
-    from ._core import ffi, lib
-
     zeta, xi = ffi.new("float *"), ffi.new("float *")
     lib.twr_slope_bounds(ffi.new("float[3]", [float(v) for v in y]), zeta, xi)
     return zeta[0], xi[0]

@@ -52,20 +52,16 @@ def run_logged(kind: str, seconds: float, log_path: Path, seed: int, **device) -
 def thesis_simulation(seconds: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(t, pitch, duty) of Section 5.5.1's simulation: the model (5.1) under the SMC fed the
     true state, through motors without Coulomb friction."""
+    from twr.models.laws import TwipSmc, on_true_state
     from twr.models.motor import MotorParams
-    from twr.models.laws import TwipSmc, torque_to_duty
     from twr.models.pendulum import SECTION_5_5_X0, Twip
 
     plant = Twip(motor=MotorParams(T_c=0.0), x0=SECTION_5_5_X0)
     smc = TwipSmc(plant.p)
     t, pitch, duty = [], [], []
-    d = 0.0
-    for k in range(round(seconds / 1e-3)):
-        if k % 10 == 0:  # the 10 ms control task
-            u, _ = smc(plant.x)
-            d = torque_to_duty(u, plant.x[1] - plant.x[3], plant.motor_params)
+    for k, _, d in on_true_state(plant, lambda x: smc(x)[0], round(seconds / 1e-3)):
+        if k % 10 == 0:  # what the 10 ms control task saw and sent
             t.append(k * 1e-3)
             pitch.append(plant.x[2])
             duty.append(d)
-        plant.step((d, d), 1e-3)
     return np.array(t), np.array(pitch), np.array(duty)

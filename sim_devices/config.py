@@ -7,7 +7,7 @@ port strings (their query), with the same range checks for both.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
 from twr.common.errors import UserError
 from twr.link.catalog import laws_of
@@ -22,6 +22,15 @@ QUERY_KEYS = {"seed": "seed", "dialect": "dialect", "trajectory": "trajectory", 
               "burst_loss": "burst", "garbage_s": "garbage", "baud": "baud", "speed": "speed",
               "fast": "fast", "vanish_s": "vanish"}
 CLI_OPTIONS = {"slope_deg": "--slope", "garbage_s": "--garbage"}
+
+
+def _flag(text: str) -> bool:
+    return text not in ("0", "", "false")
+
+
+# how a sim: query value is read, by field (the others are numbers)
+QUERY_PARSERS = {"seed": int, "poses": int, "baud": int, "hold": _flag, "fast": _flag, "dialect": str,
+                 "trajectory": str, "decay": str, "controller": str}
 
 
 @dataclass(frozen=True)
@@ -103,20 +112,12 @@ class SimConfig:
         if unknown:
             raise UserError(f"unknown sim option(s) {', '.join(sorted(unknown))}; known: "
                             f"{', '.join(sorted(by_key))}")
-        types = {f.name: f.type for f in fields(SimConfig)}
         values: dict = {}
         for key, text in opts.items():
             name = by_key[key]
-            kind_of = types[name]
+            parse = QUERY_PARSERS.get(name, float)
             try:
-                if "bool" in kind_of:
-                    values[name] = text not in ("0", "", "false")
-                elif kind_of.startswith("int"):
-                    values[name] = int(text)
-                elif kind_of.startswith("float"):
-                    values[name] = float(text)
-                else:
-                    values[name] = text
+                values[name] = parse(text)
             except ValueError:
-                raise UserError(f"{key}={text}: not a {kind_of.split(' ')[0]}") from None
+                raise UserError(f"{key}={text}: not a {'whole number' if parse is int else 'number'}") from None
         return SimConfig(kind, **values).check(url=True)

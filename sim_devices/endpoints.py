@@ -10,6 +10,7 @@ PC sent, ``payload_rate`` is how many device bytes per second the wire carries, 
 from __future__ import annotations
 
 import select
+from abc import ABC, abstractmethod
 import socket
 import time
 
@@ -19,7 +20,7 @@ import time
 READER_STALL_S = 0.05
 
 
-class Endpoint:
+class Endpoint(ABC):
     """What every endpoint of :func:`twr.sim_devices.ports.serve` does; a subclass moves the
     bytes (``send``, ``poll``, ``close``) and says where it is (``announce``)."""
 
@@ -40,13 +41,13 @@ class Endpoint:
         the run, for a port that cannot lose its client alone (False)."""
         return False
 
+    @abstractmethod
     def send(self, data: bytes, block: bool) -> int:
         """Put device bytes on the wire; the number lost (nobody reading, a full buffer)."""
-        raise NotImplementedError
 
+    @abstractmethod
     def poll(self, timeout: float) -> bytes:
         """Bytes the PC sent, waiting up to ``timeout`` s."""
-        raise NotImplementedError
 
     def close(self) -> None:
         pass

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from twr.link.catalog import BY_ID, CATALOG
 from twr.models._core import ffi, lib
 from twr.models.imu import TriadCalibration
 
@@ -89,30 +90,27 @@ class Streams:
     """The firmware's stream scheduler (``twr_streams_t``), by message name."""
 
     def __init__(self) -> None:
-        from twr.link.catalog import BY_ID, CATALOG
-
         self._s = ffi.new("twr_streams_t *")
         lib.twr_streams_init(self._s)
         self._ids = ffi.new("uint8_t[]", lib.TWR_STREAMS_MAX)
-        self._by_id, self._catalog = BY_ID, CATALOG
         self._due, self._max = lib.twr_streams_due, lib.TWR_STREAMS_MAX
 
     def set_rate(self, name: str, hz: float, t_s: float) -> None:
-        if lib.twr_streams_set_rate(self._s, self._catalog[name].msg_id, hz, _us(t_s)):
+        if lib.twr_streams_set_rate(self._s, CATALOG[name].msg_id, hz, _us(t_s)):
             raise ValueError(f"{name} at {hz} Hz: a rate is 0..1000 Hz, and {lib.TWR_STREAMS_MAX} "
                              "streams at most")
 
     @property
     def rates(self) -> dict[str, float]:
         s = self._s
-        return {self._by_id[s.id[i]].name: lib.twr_streams_rate(s, s.id[i]) for i in range(s.count)}
+        return {BY_ID[s.id[i]].name: lib.twr_streams_rate(s, s.id[i]) for i in range(s.count)}
 
     def due(self, t_s: float) -> list[str] | tuple:
         """The messages due at ``t_s`` (called every tick: the empty answer is cheap)."""
-        n = self._due(self._s, int(round(t_s * 1e6)) & 0xFFFFFFFF, self._ids, self._max)
+        n = self._due(self._s, _us(t_s), self._ids, self._max)
         if not n:
             return ()
-        return [self._by_id[self._ids[i]].name for i in range(n)]
+        return [BY_ID[self._ids[i]].name for i in range(n)]
 
 
 class Watchdog:
@@ -127,7 +125,7 @@ class Watchdog:
         lib.twr_watchdog_feed(self._w, _us(t_s))
 
     def expired(self, t_s: float) -> bool:
-        return self._expired(self._w, int(round(t_s * 1e6)) & 0xFFFFFFFF) != 0
+        return self._expired(self._w, _us(t_s)) != 0
 
     def disarm(self) -> None:
         lib.twr_watchdog_disarm(self._w)

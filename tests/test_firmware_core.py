@@ -11,9 +11,9 @@ import pytest
 from conftest import SHARED_DATA
 
 from twr.models import laws
-from twr.models.drive import TwmrParams, tracking_error
+from twr.models.drive import TwmrParams
 from twr.models.motor import MotorParams
-from twr.models.pendulum import TABLE_5_1, TABLE_6_1, slope_bounds
+from twr.models.pendulum import TABLE_5_1, slope_bounds
 
 ROOT = __import__("pathlib").Path(__file__).resolve().parents[1]
 BROAD = SHARED_DATA / "broad"
@@ -65,6 +65,14 @@ def test_the_sofc_is_6_49_with_the_reconstruction_of_6_48():
         u_ref = -(gca @ (reconstruct @ y) + gain * sigma_ref / (abs(sigma_ref) + c.eps)) / gcb
         u, sigma = c(y)
         assert u == pytest.approx(u_ref, rel=1e-4, abs=1e-4) and sigma == pytest.approx(sigma_ref, abs=1e-5)
+
+
+def tracking_error(q, q_d):
+    """(4.22) in double."""
+    c, s = math.cos(q[2]), math.sin(q[2])
+    dx, dy = q_d[0] - q[0], q_d[1] - q[1]
+    th_e = math.atan2(math.sin(q_d[2] - q[2]), math.cos(q_d[2] - q[2]))
+    return np.array([c * dx + s * dy, -s * dx + c * dy, th_e])
 
 
 def _norm2(m):
@@ -178,9 +186,13 @@ def test_the_virtual_robots_laws_scheduler_and_watchdog_run_in_the_compiled_core
 
 
 def test_make_builds_the_core_for_both_boards_with_warnings_as_errors(tmp_path):
-    if shutil.which("arm-none-eabi-gcc") is None or shutil.which("make") is None:
-        pytest.skip("arm-none-eabi-gcc or make is absent (apt-get install gcc-arm-none-eabi "
-                    "libnewlib-arm-none-eabi make)")
+    """Skips only where apt is absent (no Debian to install the toolchain from); where it is
+    there, .ci/run has installed it, so a missing compiler fails."""
+    missing = [tool for tool in ("arm-none-eabi-gcc", "make") if shutil.which(tool) is None]
+    if missing and shutil.which("apt-get") is None:
+        pytest.skip(f"{', '.join(missing)} absent and no apt-get to install them from")
+    assert not missing, (f"{', '.join(missing)} absent: apt-get install gcc-arm-none-eabi "
+                         "libnewlib-arm-none-eabi make (.ci/run does, as root)")
     r = subprocess.run(["make", "-C", str(ROOT / "firmware"), f"BUILD={tmp_path}"], capture_output=True,
                        text=True, timeout=240)
     assert r.returncode == 0, r.stdout + r.stderr

@@ -25,6 +25,11 @@ def test_log_over_a_pty_keeps_every_message_at_the_task_rates(tmp_path):
     assert r.returncode == 0, r.stderr
     summary = json.loads(r.stdout)
     assert summary["robot"] == "twip" and summary["crc_errors"] == summary["lost"] == 0
+    from twr.link.logger import LogSummary
+
+    saved = tmp_path / "summary.json"  # the summary a script keeps reads back whole
+    saved.write_text(r.stdout)
+    assert LogSummary.load(saved).to_dict() == summary
     truth = json.loads(Path(str(cap) + ".json").read_text())
     assert truth["bytes_lost_on_wire"] == 0
     ch = mcap_messages(out)

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import math
 import sys
 from pathlib import Path
@@ -102,7 +101,7 @@ def cmd_log(args) -> int:
                               dialect=args.dialect, reconnect=not args.no_reconnect,
                               robot=args.robot, foxglove=args.foxglove,
                               plotjuggler=args.plotjuggler,
-                              on_second=on_second if live else None).to_dict()
+                              on_second=on_second if live else None)
     finally:
         if live:
             live.stop()
@@ -112,9 +111,9 @@ def cmd_log(args) -> int:
         plot_log(args.out, args.plot, overwrite=args.force)
         print(f"twr log: plot written to {args.plot}", file=sys.stderr)
     if args.json:
-        print(json.dumps(summary))
+        print(summary.to_json())
     elif not args.quiet:
-        Console().print(_summary_table(summary))
+        Console().print(_summary_table(summary.to_dict()))
     return 0
 
 
