@@ -3,11 +3,11 @@
 #   make -C firmware host|stm32f407|due
 # The boards' cores need Debian's gcc-arm-none-eabi and libnewlib-arm-none-eabi; each
 # build prints the size of its objects (text = flash, data + bss = RAM).
-CORE := core/twr_laws.c core/twr_mahony.c core/twr_imu.c core/twr_estimators.c core/twr_runtime.c core/twr_version.c
+CORE := core/twr_laws.c core/twr_mahony.c core/twr_imu.c core/twr_estimators.c core/twr_runtime.c core/twr_version.c core/twr_rx.c core/twr_device.c core/twr_text.c
 # hello's firmware field: twr- and the commit, + for a changed tree (firmware/build_core.py does the same)
 VERSION ?= twr-$(shell git rev-parse --short=7 HEAD 2>/dev/null || echo dev)$(shell git diff --quiet HEAD 2>/dev/null || echo +)
 WARN := -std=c99 -Wall -Wextra -Werror -Wdouble-promotion -Wshadow -Wconversion -Wno-sign-conversion
-OPT := -O2 -ffunction-sections -fdata-sections -DTWR_FIRMWARE_VERSION='"$(VERSION)"'
+OPT := -I. -O2 -ffunction-sections -fdata-sections -DTWR_FIRMWARE_VERSION='"$(VERSION)"'
 BUILD := build
 ARM := arm-none-eabi-
 
@@ -18,18 +18,29 @@ DUE_FLAGS := -mcpu=cortex-m3 -mthumb -mfloat-abi=soft
 all: host stm32f407 due
 
 host: $(BUILD)/host/libtwrcore.a
-stm32f407: $(BUILD)/stm32f407/libtwrcore.a
-	$(ARM)size -t $<
+# the motor rig's image: the board (startup, clock, UART, timers, SPI, ADC) under the core
+STM32_BOARD := stm32f407/startup.c stm32f407/board.c stm32f407/main.c
+STM32_LINK := -nostartfiles --specs=nano.specs -Wl,--gc-sections -T stm32f407/link.ld
+stm32f407: $(BUILD)/stm32f407/twr-rig.bin
+	$(ARM)size -t $(BUILD)/stm32f407/libtwrcore.a
+	@$(ARM)size $(BUILD)/stm32f407/twr-rig.elf | awk 'NR == 2 { \
+	    printf "twr-rig.elf: flash %d B (of 65536), RAM %d B (of 16384)\n", $$1 + $$2, $$2 + $$3; \
+	    if ($$1 + $$2 > 65536 || $$2 + $$3 > 16384) { print "twr-rig.elf: over budget"; exit 1 } }'
+$(BUILD)/stm32f407/twr-rig.elf: $(STM32_BOARD) stm32f407/*.h stm32f407/link.ld $(BUILD)/stm32f407/libtwrcore.a
+	$(ARM)gcc $(WARN) $(OPT) $(STM32_FLAGS) -Icore -Istm32f407 $(STM32_BOARD) $(BUILD)/stm32f407/libtwrcore.a \
+	    $(STM32_LINK) -Wl,-Map=$(BUILD)/stm32f407/twr-rig.map -o $@
+$(BUILD)/stm32f407/twr-rig.bin: $(BUILD)/stm32f407/twr-rig.elf
+	$(ARM)objcopy -O binary $< $@
 due: $(BUILD)/due/libtwrcore.a
 	$(ARM)size -t $<
 
-$(BUILD)/host/%.o: core/%.c core/*.h
+$(BUILD)/host/%.o: core/%.c core/*.h twr_link.h
 	@mkdir -p $(@D)
 	$(CC) $(WARN) $(OPT) -fPIC -c $< -o $@
-$(BUILD)/stm32f407/%.o: core/%.c core/*.h
+$(BUILD)/stm32f407/%.o: core/%.c core/*.h twr_link.h
 	@mkdir -p $(@D)
 	$(ARM)gcc $(WARN) $(OPT) $(STM32_FLAGS) -c $< -o $@
-$(BUILD)/due/%.o: core/%.c core/*.h
+$(BUILD)/due/%.o: core/%.c core/*.h twr_link.h
 	@mkdir -p $(@D)
 	$(ARM)gcc $(WARN) $(OPT) $(DUE_FLAGS) -c $< -o $@
 

@@ -8,8 +8,10 @@ from pathlib import Path
 from cffi import FFI
 
 CORE = Path(__file__).resolve().parent / "core"
-HEADERS = ("twr_laws.h", "twr_mahony.h", "twr_imu.h", "twr_estimators.h", "twr_runtime.h", "twr_version.h")
-SOURCES = ("twr_laws.c", "twr_mahony.c", "twr_imu.c", "twr_estimators.c", "twr_runtime.c", "twr_version.c")
+HEADERS = ("twr_laws.h", "twr_mahony.h", "twr_imu.h", "twr_estimators.h", "twr_runtime.h", "twr_version.h",
+           "twr_rx.h", "twr_device.h", "twr_text.h")
+SOURCES = ("twr_laws.c", "twr_mahony.c", "twr_imu.c", "twr_estimators.c", "twr_runtime.c", "twr_version.c",
+           "twr_rx.c", "twr_device.c", "twr_text.c")
 
 
 def build_version() -> str:
@@ -33,8 +35,14 @@ def build_version() -> str:
 def _declarations() -> str:
     """The headers less their preprocessor lines, but for integer constants (cdef's own)."""
     text = "\n".join((CORE / h).read_text() for h in HEADERS)
-    return "\n".join(line for line in text.splitlines()
-                     if not line.lstrip().startswith("#") or re.match(r"#define \w+ \d+\s*$", line))
+    keep = []
+    for line in text.splitlines():
+        const = re.match(r"(#define \w+ \d+)\s*(/\*.*\*/)?\s*$", line)
+        if const:
+            keep.append(const.group(1))
+        elif not line.lstrip().startswith("#"):
+            keep.append(line)
+    return "\n".join(keep)
 
 
 ffibuilder = FFI()
@@ -44,7 +52,7 @@ ffibuilder.set_source(
     "".join(f'#include "{h}"\n' for h in HEADERS),
     sources=[str((CORE / s).relative_to(Path.cwd())) if (CORE / s).is_relative_to(Path.cwd())
              else str(CORE / s) for s in SOURCES],
-    include_dirs=[str(CORE)],
+    include_dirs=[str(CORE), str(CORE.parent)],  # the core, and twr_link.h
     extra_compile_args=["-std=c99", "-O2"],
     define_macros=[("TWR_FIRMWARE_VERSION", f'"{build_version()}"')],
     libraries=["m"],

@@ -16,7 +16,7 @@
 
 #include <stddef.h>
 #include <stdint.h>
-#include <stdio.h>
+#include <math.h>
 #include <string.h>
 
 #define TWR_PROTOCOL_VERSION 1
@@ -93,14 +93,264 @@ static inline int twr_text_finish(char *out, size_t cap, int n)
     return n + 7;
 }
 
-static inline const char *twr_label(const char *const *labels, unsigned count, unsigned v)
-{
-    return v < count ? labels[v] : "?";
-}
+/* What a received frame or line turned out to be, when it is not a message
+ * (the same outcomes as the Python decoder counts). */
+#define TWR_RX_FRAMING (-1)  /* not a frame or line of this protocol */
+#define TWR_RX_UNKNOWN (-2)  /* a well-formed frame or line of no catalog message */
+#define TWR_RX_CRC (-3)      /* damaged: its CRC does not match */
+#define TWR_RX_IGNORED (-4)  /* a valid message that is not a command (parse_line) */
 
 /* Check one unstuffed frame: returns its msg_id when version, length and CRC
- * are right for a known message, -1 otherwise. */
+ * are right for a known message, TWR_RX_FRAMING, TWR_RX_UNKNOWN or TWR_RX_CRC otherwise. */
 static inline int twr_check_frame(const uint8_t *raw, size_t n);
+
+
+/* ---- the text dialect's numbers, written and read without the C library's printf
+ * or strtod (newlib's allocate): a float as Python's format(x, ".9g") writes it, i.e.
+ * correctly rounded to 9 significant digits (exactly, in integer arithmetic) */
+
+/* Write v as "%.9g" into out (at least 16 bytes, NUL-terminated); returns the length. */
+static inline int twr_format_f32(float v, char *out)
+{
+    uint32_t bits, limb[6] = {0, 0, 0, 0, 0, 0};
+    char dig[12];
+    int n = 0, len = 0, exp10 = -1, nd = 0, sticky = 0;
+    memcpy(&bits, &v, 4);
+    if (bits >> 31) out[len++] = '-';
+    uint32_t e = (bits >> 23) & 0xFFu, m = bits & 0x7FFFFFu;
+    if (e == 0xFFu) { memcpy(out + (m ? 0 : len), m ? "nan" : "inf", 4); return m ? 3 : len + 3; }
+    if (e == 0 && m == 0) { out[len++] = '0'; out[len] = 0; return len; }
+    int e2 = e ? (int)e - 150 : -149;
+    if (e) m |= 0x800000u;
+    /* v = m * 2^e2 = N / 2^k: the integer part's digits, then the fraction's */
+    int k = e2 < 0 ? -e2 : 0;
+    if (e2 >= 0) {  /* an integer up to 2^128: its digits by repeated division by 10 */
+        uint32_t q[5] = {0, 0, 0, 0, 0};
+        char rev[40];
+        int nr = 0;
+        q[e2 / 32] = m << (e2 % 32);
+        if (e2 % 32) q[e2 / 32 + 1] = (uint32_t)((uint64_t)m >> (32 - e2 % 32));
+        for (;;) {
+            uint64_t r = 0;
+            int zero = 1;
+            for (int i = 4; i >= 0; i--) {
+                uint64_t cur = (r << 32) | q[i];
+                q[i] = (uint32_t)(cur / 10u);
+                r = cur % 10u;
+                if (q[i]) zero = 0;
+            }
+            rev[nr++] = (char)('0' + r);
+            if (zero) break;
+        }
+        exp10 = nr - 1;
+        for (int i = nr - 1; i >= 0; i--) {
+            if (nd < 10) dig[nd++] = rev[i];
+            else if (rev[i] != '0') sticky = 1;
+        }
+    } else {
+        uint32_t ip = k >= 32 ? 0 : m >> k;  /* the integer part: below 2^24 */
+        limb[0] = m;
+        if (k < 32) limb[0] &= (1u << k) - 1u;
+        if (ip) {
+            char rev[10];
+            int nr = 0;
+            for (uint32_t x = ip; x; x /= 10u) rev[nr++] = (char)('0' + x % 10u);
+            exp10 = nr - 1;
+            for (int i = nr - 1; i >= 0; i--) dig[nd++] = rev[i];
+        }
+        /* the fraction limb / 2^k: each * 10 gives the next digit in bits k and up */
+        int lead = ip == 0;
+        while (nd < 10) {
+            uint64_t carry = 0;
+            int nonzero = 0;
+            for (int i = 0; i < 6; i++) {
+                uint64_t cur = (uint64_t)limb[i] * 10u + carry;
+                limb[i] = (uint32_t)cur;
+                carry = cur >> 32;
+            }
+            uint32_t d = limb[k / 32] >> (k % 32);
+            if (k % 32) d |= limb[k / 32 + 1] << (32 - k % 32);
+            d &= 0xFu;
+            limb[k / 32] &= k % 32 ? (1u << (k % 32)) - 1u : 0u;
+            for (int i = k / 32 + 1; i < 6; i++) limb[i] = 0;
+            for (int i = 0; i < 6; i++) if (limb[i]) nonzero = 1;
+            if (lead && d == 0) { exp10--; if (!nonzero) break; continue; }
+            lead = 0;
+            dig[nd++] = (char)('0' + d);
+            if (!nonzero) break;
+        }
+        for (int i = 0; i < 6; i++) if (limb[i]) sticky = 1;
+    }
+    while (nd < 10) dig[nd++] = '0';
+    /* round half to even at the 9th digit */
+    int up = dig[9] > '5' || (dig[9] == '5' && (sticky || ((dig[8] - '0') & 1)));
+    if (up) {
+        int i = 8;
+        while (i >= 0 && dig[i] == '9') dig[i--] = '0';
+        if (i >= 0) dig[i]++;
+        else { dig[0] = '1'; exp10++; }
+    }
+    n = 9;
+    while (n > 1 && dig[n - 1] == '0') n--;  /* %g drops trailing zeros */
+    if (exp10 < -4 || exp10 >= 9) {
+        out[len++] = dig[0];
+        if (n > 1) { out[len++] = '.'; for (int i = 1; i < n; i++) out[len++] = dig[i]; }
+        out[len++] = 'e';
+        out[len++] = exp10 < 0 ? '-' : '+';
+        int x = exp10 < 0 ? -exp10 : exp10;
+        if (x >= 100) out[len++] = (char)('0' + x / 100);
+        out[len++] = (char)('0' + x / 10 % 10);
+        out[len++] = (char)('0' + x % 10);
+    } else if (exp10 >= 0) {
+        for (int i = 0; i <= exp10; i++) out[len++] = i < n ? dig[i] : '0';
+        if (n > exp10 + 1) { out[len++] = '.'; for (int i = exp10 + 1; i < n; i++) out[len++] = dig[i]; }
+    } else {
+        out[len++] = '0'; out[len++] = '.';
+        for (int i = 0; i < -exp10 - 1; i++) out[len++] = '0';
+        for (int i = 0; i < n; i++) out[len++] = dig[i];
+    }
+    out[len] = 0;
+    return len;
+}
+
+/* Read a decimal number ("-1.25", "3e-7", "inf", "nan") as Python's float() then
+ * struct's "<f" do: the nearest double, then the nearest float.  A text command's
+ * values carry 9 significant digits (what the PC writes), which name one float: the
+ * double arithmetic below lands on it.  0 when s is not a number or overflows a float. */
+static inline int twr_parse_f32(const char *s, size_t n, float *v)
+{
+    static const double p10[] = {1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11,
+                                 1e12, 1e13, 1e14, 1e15, 1e16, 1e17, 1e18, 1e19, 1e20, 1e21, 1e22};
+    size_t i = 0;
+    int neg = 0, digits = 0, exp10 = 0;
+    uint64_t mant = 0;
+    if (i < n && (s[i] == '-' || s[i] == '+')) neg = s[i++] == '-';
+    if (n - i == 3 && (s[i] | 32) == 'i' && (s[i + 1] | 32) == 'n' && (s[i + 2] | 32) == 'f') {
+        *v = neg ? -HUGE_VALF : HUGE_VALF; return 1;
+    }
+    if (n - i == 3 && (s[i] | 32) == 'n' && (s[i + 1] | 32) == 'a' && (s[i + 2] | 32) == 'n') {
+        *v = NAN; return 1;
+    }
+    for (int dot = 0; i < n; i++) {
+        if (s[i] == '.' && !dot) { dot = 1; continue; }
+        if (s[i] < '0' || s[i] > '9') break;
+        digits++;
+        if (mant < 100000000000000000ull) {
+            mant = mant * 10u + (uint64_t)(s[i] - '0');
+            if (dot) exp10--;
+        } else if (!dot) {
+            exp10++;  /* past 17 digits: the rest only scale it */
+        }
+    }
+    if (digits == 0) return 0;
+    if (i < n && (s[i] == 'e' || s[i] == 'E')) {
+        int eneg = 0, e = 0, ed = 0;
+        i++;
+        if (i < n && (s[i] == '-' || s[i] == '+')) eneg = s[i++] == '-';
+        for (; i < n && s[i] >= '0' && s[i] <= '9'; i++, ed++) if (e < 100000) e = e * 10 + (s[i] - '0');
+        if (ed == 0) return 0;
+        exp10 += eneg ? -e : e;
+    }
+    if (i != n) return 0;
+    double d = (double)mant;
+    for (; exp10 > 22; exp10 -= 22) d *= 1e22;
+    for (; exp10 < -22; exp10 += 22) d /= 1e22;
+    d = exp10 >= 0 ? d * p10[exp10] : d / p10[-exp10];
+    float f = (float)(neg ? -d : d);
+    if (isinf(f) && !isinf(d)) return 0;  /* past a float's range: Python's struct refuses it too */
+    *v = f;
+    return 1;
+}
+
+/* A text line under construction: appends stop, and ok drops to 0, when cap is reached. */
+typedef struct { char *p; size_t cap, n; int ok; } twr_writer_t;
+static inline void twr_w_char(twr_writer_t *w, char c) { if (w->n + 1 < w->cap) w->p[w->n++] = c; else w->ok = 0; }
+static inline void twr_w_str(twr_writer_t *w, const char *s, size_t max) { for (size_t k = 0; k < max && s[k]; k++) twr_w_char(w, s[k]); }
+static inline void twr_w_u64(twr_writer_t *w, uint64_t v)
+{
+    char d[20];
+    int n = 0;
+    do { d[n++] = (char)('0' + v % 10u); v /= 10u; } while (v);
+    while (n) twr_w_char(w, d[--n]);
+}
+static inline void twr_w_i64(twr_writer_t *w, int64_t v)
+{
+    if (v < 0) { twr_w_char(w, '-'); twr_w_u64(w, (uint64_t)(-(v + 1)) + 1u); }
+    else twr_w_u64(w, (uint64_t)v);
+}
+static inline void twr_w_f32(twr_writer_t *w, float v) { char b[24]; twr_format_f32(v, b); twr_w_str(w, b, sizeof b); }
+/* an enum: its label, or its number past the labels (as Python writes it) */
+static inline void twr_w_enum(twr_writer_t *w, const char *const *labels, unsigned count, unsigned v)
+{
+    if (v < count) twr_w_str(w, labels[v], 64);
+    else twr_w_u64(w, v);
+}
+
+/* One comma-separated token of a text line as a NUL-terminated copy (at most 63
+ * characters); 0 when it does not fit. */
+static inline int twr_token(const char *p, size_t n, char *buf)
+{
+    if (n == 0 || n > 63) return 0;
+    memcpy(buf, p, n); buf[n] = 0;
+    return 1;
+}
+/* A decimal integer within [lo, hi]: an optional sign, then digits. */
+static inline int twr_token_int(const char *p, size_t n, long long lo, unsigned long long hi, long long *v)
+{
+    size_t i = 0;
+    int neg = 0;
+    unsigned long long u = 0;
+    if (n && (p[0] == '-' || p[0] == '+')) { neg = p[0] == '-'; i = 1; }
+    if (i == n || n > 21) return 0;
+    for (; i < n; i++) {
+        if (p[i] < '0' || p[i] > '9') return 0;
+        if (u > (~0ull - 9u) / 10u) return 0;
+        u = u * 10u + (unsigned)(p[i] - '0');
+    }
+    if (neg) {
+        if (u > (unsigned long long)(-(lo + 1)) + 1u) return 0;
+        *v = u ? -(long long)(u - 1u) - 1 : 0;
+        return 1;
+    }
+    if (u > hi) return 0;
+    *v = (long long)u;
+    return 1;
+}
+static inline int twr_token_u64(const char *p, size_t n, uint64_t *v)
+{
+    if (n && p[0] == '-') return 0;
+    size_t i = n && p[0] == '+';
+    uint64_t u = 0;
+    if (i == n || n > 21) return 0;
+    for (; i < n; i++) {
+        if (p[i] < '0' || p[i] > '9' || u > (~0ull - 9u) / 10u) return 0;
+        u = u * 10u + (unsigned)(p[i] - '0');
+    }
+    *v = u;
+    return 1;
+}
+static inline int twr_token_f32(const char *p, size_t n, float *v)
+{
+    return twr_parse_f32(p, n, v);
+}
+/* An enum: one of its labels, or its number. */
+static inline int twr_token_enum(const char *p, size_t n, const char *const *labels, unsigned count, uint8_t *v)
+{
+    long long x;
+    for (unsigned k = 0; k < count; k++)
+        if (strlen(labels[k]) == n && memcmp(labels[k], p, n) == 0) { *v = (uint8_t)k; return 1; }
+    if (!twr_token_int(p, n, 0, 255, &x)) return 0;
+    *v = (uint8_t)x;
+    return 1;
+}
+/* A string field: at most cap ASCII characters, NUL-padded. */
+static inline int twr_token_str(const char *p, size_t n, char *out, size_t cap)
+{
+    if (n > cap) return 0;
+    for (size_t k = 0; k < n; k++) if ((unsigned char)p[k] < 32 || (unsigned char)p[k] > 126) return 0;
+    memset(out, 0, cap); memcpy(out, p, n);
+    return 1;
+}
 
 /* ---- hello (0x01, device->pc): Sent at boot and on request: who is talking. */
 #define TWR_ID_HELLO 0x01
@@ -151,9 +401,16 @@ static inline void twr_unpack_hello(const uint8_t *raw, twr_hello_t *m)
 /* Write one NUL-terminated text line with CRLF to out; returns its length or -1. */
 static inline int twr_text_hello(char *out, size_t cap, uint16_t seq, uint32_t t_us, const twr_hello_t *m)
 {
-    int n = snprintf(out, cap, "$hello,%u,%lu,%s,%s,%.*s,%u,%lu", (unsigned)seq, (unsigned long)t_us, twr_label(TWR_HELLO_ROBOT_LABELS, 3u, m->robot), twr_label(TWR_HELLO_BOARD_LABELS, 3u, m->board), 12, m->firmware, (unsigned)m->protocol, (unsigned long)m->serial);
-    if (n < 0 || (size_t)n >= cap) return -1;
-    return twr_text_finish(out, cap, n);
+    twr_writer_t w = {out, cap, 0, 1};
+    twr_w_str(&w, "$hello,", 64); twr_w_u64(&w, seq); twr_w_char(&w, ','); twr_w_u64(&w, t_us);
+    twr_w_char(&w, ','); twr_w_enum(&w, TWR_HELLO_ROBOT_LABELS, 3u, m->robot);
+    twr_w_char(&w, ','); twr_w_enum(&w, TWR_HELLO_BOARD_LABELS, 3u, m->board);
+    twr_w_char(&w, ','); twr_w_str(&w, m->firmware, 12);
+    twr_w_char(&w, ','); twr_w_u64(&w, (uint64_t)m->protocol);
+    twr_w_char(&w, ','); twr_w_u64(&w, (uint64_t)m->serial);
+    if (!w.ok) return -1;
+    (void)m;
+    return twr_text_finish(out, cap, (int)w.n);
 }
 
 /* ---- heartbeat (0x02, device->pc): Liveness, once per system period (100 ms). */
@@ -198,9 +455,14 @@ static inline void twr_unpack_heartbeat(const uint8_t *raw, twr_heartbeat_t *m)
 /* Write one NUL-terminated text line with CRLF to out; returns its length or -1. */
 static inline int twr_text_heartbeat(char *out, size_t cap, uint16_t seq, uint32_t t_us, const twr_heartbeat_t *m)
 {
-    int n = snprintf(out, cap, "$heartbeat,%u,%lu,%.9g,%s,%u", (unsigned)seq, (unsigned long)t_us, (double)m->uptime_s, twr_label(TWR_HEARTBEAT_STATE_LABELS, 6u, m->state), (unsigned)m->watchdog_ms);
-    if (n < 0 || (size_t)n >= cap) return -1;
-    return twr_text_finish(out, cap, n);
+    twr_writer_t w = {out, cap, 0, 1};
+    twr_w_str(&w, "$heartbeat,", 64); twr_w_u64(&w, seq); twr_w_char(&w, ','); twr_w_u64(&w, t_us);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->uptime_s);
+    twr_w_char(&w, ','); twr_w_enum(&w, TWR_HEARTBEAT_STATE_LABELS, 6u, m->state);
+    twr_w_char(&w, ','); twr_w_u64(&w, (uint64_t)m->watchdog_ms);
+    if (!w.ok) return -1;
+    (void)m;
+    return twr_text_finish(out, cap, (int)w.n);
 }
 
 /* ---- imu_raw (0x03, device->pc): Raw MPU9250 gyro and accelerometer counts. */
@@ -253,9 +515,19 @@ static inline void twr_unpack_imu_raw(const uint8_t *raw, twr_imu_raw_t *m)
 /* Write one NUL-terminated text line with CRLF to out; returns its length or -1. */
 static inline int twr_text_imu_raw(char *out, size_t cap, uint16_t seq, uint32_t t_us, const twr_imu_raw_t *m)
 {
-    int n = snprintf(out, cap, "$imu_raw,%u,%lu,%d,%d,%d,%d,%d,%d,%u,%u", (unsigned)seq, (unsigned long)t_us, (int)m->gx, (int)m->gy, (int)m->gz, (int)m->ax, (int)m->ay, (int)m->az, (unsigned)m->gyro_fs_dps, (unsigned)m->accel_fs_g);
-    if (n < 0 || (size_t)n >= cap) return -1;
-    return twr_text_finish(out, cap, n);
+    twr_writer_t w = {out, cap, 0, 1};
+    twr_w_str(&w, "$imu_raw,", 64); twr_w_u64(&w, seq); twr_w_char(&w, ','); twr_w_u64(&w, t_us);
+    twr_w_char(&w, ','); twr_w_i64(&w, (int64_t)m->gx);
+    twr_w_char(&w, ','); twr_w_i64(&w, (int64_t)m->gy);
+    twr_w_char(&w, ','); twr_w_i64(&w, (int64_t)m->gz);
+    twr_w_char(&w, ','); twr_w_i64(&w, (int64_t)m->ax);
+    twr_w_char(&w, ','); twr_w_i64(&w, (int64_t)m->ay);
+    twr_w_char(&w, ','); twr_w_i64(&w, (int64_t)m->az);
+    twr_w_char(&w, ','); twr_w_u64(&w, (uint64_t)m->gyro_fs_dps);
+    twr_w_char(&w, ','); twr_w_u64(&w, (uint64_t)m->accel_fs_g);
+    if (!w.ok) return -1;
+    (void)m;
+    return twr_text_finish(out, cap, (int)w.n);
 }
 
 /* ---- encoders (0x04, device->pc): Wheel encoder counts, 1920 per output-shaft revolution. */
@@ -290,9 +562,13 @@ static inline void twr_unpack_encoders(const uint8_t *raw, twr_encoders_t *m)
 /* Write one NUL-terminated text line with CRLF to out; returns its length or -1. */
 static inline int twr_text_encoders(char *out, size_t cap, uint16_t seq, uint32_t t_us, const twr_encoders_t *m)
 {
-    int n = snprintf(out, cap, "$encoders,%u,%lu,%ld,%ld", (unsigned)seq, (unsigned long)t_us, (long)m->left, (long)m->right);
-    if (n < 0 || (size_t)n >= cap) return -1;
-    return twr_text_finish(out, cap, n);
+    twr_writer_t w = {out, cap, 0, 1};
+    twr_w_str(&w, "$encoders,", 64); twr_w_u64(&w, seq); twr_w_char(&w, ','); twr_w_u64(&w, t_us);
+    twr_w_char(&w, ','); twr_w_i64(&w, (int64_t)m->left);
+    twr_w_char(&w, ','); twr_w_i64(&w, (int64_t)m->right);
+    if (!w.ok) return -1;
+    (void)m;
+    return twr_text_finish(out, cap, (int)w.n);
 }
 
 /* ---- motor (0x05, device->pc): Applied PWM duty and measured armature current of both motors. */
@@ -333,9 +609,15 @@ static inline void twr_unpack_motor(const uint8_t *raw, twr_motor_t *m)
 /* Write one NUL-terminated text line with CRLF to out; returns its length or -1. */
 static inline int twr_text_motor(char *out, size_t cap, uint16_t seq, uint32_t t_us, const twr_motor_t *m)
 {
-    int n = snprintf(out, cap, "$motor,%u,%lu,%.9g,%.9g,%.9g,%.9g", (unsigned)seq, (unsigned long)t_us, (double)m->duty_left, (double)m->duty_right, (double)m->current_left, (double)m->current_right);
-    if (n < 0 || (size_t)n >= cap) return -1;
-    return twr_text_finish(out, cap, n);
+    twr_writer_t w = {out, cap, 0, 1};
+    twr_w_str(&w, "$motor,", 64); twr_w_u64(&w, seq); twr_w_char(&w, ','); twr_w_u64(&w, t_us);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->duty_left);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->duty_right);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->current_left);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->current_right);
+    if (!w.ok) return -1;
+    (void)m;
+    return twr_text_finish(out, cap, (int)w.n);
 }
 
 /* ---- motor_sample (0x06, device->pc): One sample of the motor identification rig. */
@@ -376,9 +658,15 @@ static inline void twr_unpack_motor_sample(const uint8_t *raw, twr_motor_sample_
 /* Write one NUL-terminated text line with CRLF to out; returns its length or -1. */
 static inline int twr_text_motor_sample(char *out, size_t cap, uint16_t seq, uint32_t t_us, const twr_motor_sample_t *m)
 {
-    int n = snprintf(out, cap, "$motor_sample,%u,%lu,%.9g,%.9g,%ld,%.9g", (unsigned)seq, (unsigned long)t_us, (double)m->duty, (double)m->current, (long)m->count, (double)m->supply_v);
-    if (n < 0 || (size_t)n >= cap) return -1;
-    return twr_text_finish(out, cap, n);
+    twr_writer_t w = {out, cap, 0, 1};
+    twr_w_str(&w, "$motor_sample,", 64); twr_w_u64(&w, seq); twr_w_char(&w, ','); twr_w_u64(&w, t_us);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->duty);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->current);
+    twr_w_char(&w, ','); twr_w_i64(&w, (int64_t)m->count);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->supply_v);
+    if (!w.ok) return -1;
+    (void)m;
+    return twr_text_finish(out, cap, (int)w.n);
 }
 
 /* ---- attitude (0x07, device->pc): On-board attitude estimate, sensor to earth (ENU), w first. */
@@ -428,9 +716,18 @@ static inline void twr_unpack_attitude(const uint8_t *raw, twr_attitude_t *m)
 /* Write one NUL-terminated text line with CRLF to out; returns its length or -1. */
 static inline int twr_text_attitude(char *out, size_t cap, uint16_t seq, uint32_t t_us, const twr_attitude_t *m)
 {
-    int n = snprintf(out, cap, "$attitude,%u,%lu,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g", (unsigned)seq, (unsigned long)t_us, (double)m->qw, (double)m->qx, (double)m->qy, (double)m->qz, (double)m->roll, (double)m->pitch, (double)m->yaw);
-    if (n < 0 || (size_t)n >= cap) return -1;
-    return twr_text_finish(out, cap, n);
+    twr_writer_t w = {out, cap, 0, 1};
+    twr_w_str(&w, "$attitude,", 64); twr_w_u64(&w, seq); twr_w_char(&w, ','); twr_w_u64(&w, t_us);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->qw);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->qx);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->qy);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->qz);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->roll);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->pitch);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->yaw);
+    if (!w.ok) return -1;
+    (void)m;
+    return twr_text_finish(out, cap, (int)w.n);
 }
 
 /* ---- twmr_pose (0x08, device->pc): Differential-drive robot pose tracking (thesis eq. 4.18-4.41). */
@@ -495,9 +792,23 @@ static inline void twr_unpack_twmr_pose(const uint8_t *raw, twr_twmr_pose_t *m)
 /* Write one NUL-terminated text line with CRLF to out; returns its length or -1. */
 static inline int twr_text_twmr_pose(char *out, size_t cap, uint16_t seq, uint32_t t_us, const twr_twmr_pose_t *m)
 {
-    int n = snprintf(out, cap, "$twmr_pose,%u,%lu,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g", (unsigned)seq, (unsigned long)t_us, (double)m->x, (double)m->y, (double)m->theta, (double)m->x_d, (double)m->y_d, (double)m->theta_d, (double)m->v, (double)m->omega, (double)m->v_d, (double)m->omega_d, (double)m->u1, (double)m->u2);
-    if (n < 0 || (size_t)n >= cap) return -1;
-    return twr_text_finish(out, cap, n);
+    twr_writer_t w = {out, cap, 0, 1};
+    twr_w_str(&w, "$twmr_pose,", 64); twr_w_u64(&w, seq); twr_w_char(&w, ','); twr_w_u64(&w, t_us);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->x);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->y);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->theta);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->x_d);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->y_d);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->theta_d);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->v);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->omega);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->v_d);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->omega_d);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->u1);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->u2);
+    if (!w.ok) return -1;
+    (void)m;
+    return twr_text_finish(out, cap, (int)w.n);
 }
 
 /* ---- twip_state (0x09, device->pc): Inverted pendulum state and SMC output (thesis eq. 5.3, 5.29). */
@@ -544,9 +855,17 @@ static inline void twr_unpack_twip_state(const uint8_t *raw, twr_twip_state_t *m
 /* Write one NUL-terminated text line with CRLF to out; returns its length or -1. */
 static inline int twr_text_twip_state(char *out, size_t cap, uint16_t seq, uint32_t t_us, const twr_twip_state_t *m)
 {
-    int n = snprintf(out, cap, "$twip_state,%u,%lu,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g", (unsigned)seq, (unsigned long)t_us, (double)m->x1, (double)m->x2, (double)m->x3, (double)m->x4, (double)m->sigma, (double)m->u);
-    if (n < 0 || (size_t)n >= cap) return -1;
-    return twr_text_finish(out, cap, n);
+    twr_writer_t w = {out, cap, 0, 1};
+    twr_w_str(&w, "$twip_state,", 64); twr_w_u64(&w, seq); twr_w_char(&w, ','); twr_w_u64(&w, t_us);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->x1);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->x2);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->x3);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->x4);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->sigma);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->u);
+    if (!w.ok) return -1;
+    (void)m;
+    return twr_text_finish(out, cap, (int)w.n);
 }
 
 /* ---- system (0x0a, device->pc): CPU load and per-task utilisation of the cooperative RTOS (thesis 5.4). */
@@ -599,9 +918,19 @@ static inline void twr_unpack_system(const uint8_t *raw, twr_system_t *m)
 /* Write one NUL-terminated text line with CRLF to out; returns its length or -1. */
 static inline int twr_text_system(char *out, size_t cap, uint16_t seq, uint32_t t_us, const twr_system_t *m)
 {
-    int n = snprintf(out, cap, "$system,%u,%lu,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%lu", (unsigned)seq, (unsigned long)t_us, (double)m->cpu_load, (double)m->task_gyro, (double)m->task_accel, (double)m->task_attitude, (double)m->task_control, (double)m->task_telemetry, (double)m->task_system, (unsigned long)m->overruns);
-    if (n < 0 || (size_t)n >= cap) return -1;
-    return twr_text_finish(out, cap, n);
+    twr_writer_t w = {out, cap, 0, 1};
+    twr_w_str(&w, "$system,", 64); twr_w_u64(&w, seq); twr_w_char(&w, ','); twr_w_u64(&w, t_us);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->cpu_load);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->task_gyro);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->task_accel);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->task_attitude);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->task_control);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->task_telemetry);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->task_system);
+    twr_w_char(&w, ','); twr_w_u64(&w, (uint64_t)m->overruns);
+    if (!w.ok) return -1;
+    (void)m;
+    return twr_text_finish(out, cap, (int)w.n);
 }
 
 /* ---- device_stats (0x0b, device->pc): Link health as seen by the device. */
@@ -642,9 +971,15 @@ static inline void twr_unpack_device_stats(const uint8_t *raw, twr_device_stats_
 /* Write one NUL-terminated text line with CRLF to out; returns its length or -1. */
 static inline int twr_text_device_stats(char *out, size_t cap, uint16_t seq, uint32_t t_us, const twr_device_stats_t *m)
 {
-    int n = snprintf(out, cap, "$device_stats,%u,%lu,%lu,%lu,%lu,%lu", (unsigned)seq, (unsigned long)t_us, (unsigned long)m->frames_sent, (unsigned long)m->frames_dropped, (unsigned long)m->watchdog_trips, (unsigned long)m->rx_errors);
-    if (n < 0 || (size_t)n >= cap) return -1;
-    return twr_text_finish(out, cap, n);
+    twr_writer_t w = {out, cap, 0, 1};
+    twr_w_str(&w, "$device_stats,", 64); twr_w_u64(&w, seq); twr_w_char(&w, ','); twr_w_u64(&w, t_us);
+    twr_w_char(&w, ','); twr_w_u64(&w, (uint64_t)m->frames_sent);
+    twr_w_char(&w, ','); twr_w_u64(&w, (uint64_t)m->frames_dropped);
+    twr_w_char(&w, ','); twr_w_u64(&w, (uint64_t)m->watchdog_trips);
+    twr_w_char(&w, ','); twr_w_u64(&w, (uint64_t)m->rx_errors);
+    if (!w.ok) return -1;
+    (void)m;
+    return twr_text_finish(out, cap, (int)w.n);
 }
 
 /* ---- pong (0x0c, device->pc): Reply to ping; echoes its nonce and PC time. */
@@ -679,9 +1014,13 @@ static inline void twr_unpack_pong(const uint8_t *raw, twr_pong_t *m)
 /* Write one NUL-terminated text line with CRLF to out; returns its length or -1. */
 static inline int twr_text_pong(char *out, size_t cap, uint16_t seq, uint32_t t_us, const twr_pong_t *m)
 {
-    int n = snprintf(out, cap, "$pong,%u,%lu,%lu,%llu", (unsigned)seq, (unsigned long)t_us, (unsigned long)m->nonce, (unsigned long long)m->pc_t_us);
-    if (n < 0 || (size_t)n >= cap) return -1;
-    return twr_text_finish(out, cap, n);
+    twr_writer_t w = {out, cap, 0, 1};
+    twr_w_str(&w, "$pong,", 64); twr_w_u64(&w, seq); twr_w_char(&w, ','); twr_w_u64(&w, t_us);
+    twr_w_char(&w, ','); twr_w_u64(&w, (uint64_t)m->nonce);
+    twr_w_char(&w, ','); twr_w_u64(&w, (uint64_t)m->pc_t_us);
+    if (!w.ok) return -1;
+    (void)m;
+    return twr_text_finish(out, cap, (int)w.n);
 }
 
 /* ---- ack (0x0d, device->pc): Reply to a PC->device command. */
@@ -724,9 +1063,14 @@ static inline void twr_unpack_ack(const uint8_t *raw, twr_ack_t *m)
 /* Write one NUL-terminated text line with CRLF to out; returns its length or -1. */
 static inline int twr_text_ack(char *out, size_t cap, uint16_t seq, uint32_t t_us, const twr_ack_t *m)
 {
-    int n = snprintf(out, cap, "$ack,%u,%lu,%u,%u,%s", (unsigned)seq, (unsigned long)t_us, (unsigned)m->cmd_id, (unsigned)m->cmd_seq, twr_label(TWR_ACK_STATUS_LABELS, 4u, m->status));
-    if (n < 0 || (size_t)n >= cap) return -1;
-    return twr_text_finish(out, cap, n);
+    twr_writer_t w = {out, cap, 0, 1};
+    twr_w_str(&w, "$ack,", 64); twr_w_u64(&w, seq); twr_w_char(&w, ','); twr_w_u64(&w, t_us);
+    twr_w_char(&w, ','); twr_w_u64(&w, (uint64_t)m->cmd_id);
+    twr_w_char(&w, ','); twr_w_u64(&w, (uint64_t)m->cmd_seq);
+    twr_w_char(&w, ','); twr_w_enum(&w, TWR_ACK_STATUS_LABELS, 4u, m->status);
+    if (!w.ok) return -1;
+    (void)m;
+    return twr_text_finish(out, cap, (int)w.n);
 }
 
 /* ---- ping (0x40, pc->device): Round-trip probe; the device answers with pong (nonce 0: hello, then pong). */
@@ -761,9 +1105,13 @@ static inline void twr_unpack_ping(const uint8_t *raw, twr_ping_t *m)
 /* Write one NUL-terminated text line with CRLF to out; returns its length or -1. */
 static inline int twr_text_ping(char *out, size_t cap, uint16_t seq, uint32_t t_us, const twr_ping_t *m)
 {
-    int n = snprintf(out, cap, "$ping,%u,%lu,%lu,%llu", (unsigned)seq, (unsigned long)t_us, (unsigned long)m->nonce, (unsigned long long)m->pc_t_us);
-    if (n < 0 || (size_t)n >= cap) return -1;
-    return twr_text_finish(out, cap, n);
+    twr_writer_t w = {out, cap, 0, 1};
+    twr_w_str(&w, "$ping,", 64); twr_w_u64(&w, seq); twr_w_char(&w, ','); twr_w_u64(&w, t_us);
+    twr_w_char(&w, ','); twr_w_u64(&w, (uint64_t)m->nonce);
+    twr_w_char(&w, ','); twr_w_u64(&w, (uint64_t)m->pc_t_us);
+    if (!w.ok) return -1;
+    (void)m;
+    return twr_text_finish(out, cap, (int)w.n);
 }
 
 /* ---- set_mode (0x41, pc->device): Change the device mode. */
@@ -807,9 +1155,13 @@ static inline void twr_unpack_set_mode(const uint8_t *raw, twr_set_mode_t *m)
 /* Write one NUL-terminated text line with CRLF to out; returns its length or -1. */
 static inline int twr_text_set_mode(char *out, size_t cap, uint16_t seq, uint32_t t_us, const twr_set_mode_t *m)
 {
-    int n = snprintf(out, cap, "$set_mode,%u,%lu,%s,%s", (unsigned)seq, (unsigned long)t_us, twr_label(TWR_SET_MODE_MODE_LABELS, 4u, m->mode), twr_label(TWR_SET_MODE_CONTROLLER_LABELS, 3u, m->controller));
-    if (n < 0 || (size_t)n >= cap) return -1;
-    return twr_text_finish(out, cap, n);
+    twr_writer_t w = {out, cap, 0, 1};
+    twr_w_str(&w, "$set_mode,", 64); twr_w_u64(&w, seq); twr_w_char(&w, ','); twr_w_u64(&w, t_us);
+    twr_w_char(&w, ','); twr_w_enum(&w, TWR_SET_MODE_MODE_LABELS, 4u, m->mode);
+    twr_w_char(&w, ','); twr_w_enum(&w, TWR_SET_MODE_CONTROLLER_LABELS, 3u, m->controller);
+    if (!w.ok) return -1;
+    (void)m;
+    return twr_text_finish(out, cap, (int)w.n);
 }
 
 /* ---- set_duty (0x42, pc->device): Open-loop PWM duty; also feeds the command watchdog. */
@@ -844,9 +1196,13 @@ static inline void twr_unpack_set_duty(const uint8_t *raw, twr_set_duty_t *m)
 /* Write one NUL-terminated text line with CRLF to out; returns its length or -1. */
 static inline int twr_text_set_duty(char *out, size_t cap, uint16_t seq, uint32_t t_us, const twr_set_duty_t *m)
 {
-    int n = snprintf(out, cap, "$set_duty,%u,%lu,%.9g,%.9g", (unsigned)seq, (unsigned long)t_us, (double)m->duty_left, (double)m->duty_right);
-    if (n < 0 || (size_t)n >= cap) return -1;
-    return twr_text_finish(out, cap, n);
+    twr_writer_t w = {out, cap, 0, 1};
+    twr_w_str(&w, "$set_duty,", 64); twr_w_u64(&w, seq); twr_w_char(&w, ','); twr_w_u64(&w, t_us);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->duty_left);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->duty_right);
+    if (!w.ok) return -1;
+    (void)m;
+    return twr_text_finish(out, cap, (int)w.n);
 }
 
 /* ---- set_stream_rate (0x43, pc->device): Set how often one message is streamed (0 stops it). */
@@ -881,9 +1237,13 @@ static inline void twr_unpack_set_stream_rate(const uint8_t *raw, twr_set_stream
 /* Write one NUL-terminated text line with CRLF to out; returns its length or -1. */
 static inline int twr_text_set_stream_rate(char *out, size_t cap, uint16_t seq, uint32_t t_us, const twr_set_stream_rate_t *m)
 {
-    int n = snprintf(out, cap, "$set_stream_rate,%u,%lu,%u,%.9g", (unsigned)seq, (unsigned long)t_us, (unsigned)m->msg_id, (double)m->rate_hz);
-    if (n < 0 || (size_t)n >= cap) return -1;
-    return twr_text_finish(out, cap, n);
+    twr_writer_t w = {out, cap, 0, 1};
+    twr_w_str(&w, "$set_stream_rate,", 64); twr_w_u64(&w, seq); twr_w_char(&w, ','); twr_w_u64(&w, t_us);
+    twr_w_char(&w, ','); twr_w_u64(&w, (uint64_t)m->msg_id);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->rate_hz);
+    if (!w.ok) return -1;
+    (void)m;
+    return twr_text_finish(out, cap, (int)w.n);
 }
 
 /* ---- set_calibration (0x44, pc->device): IMU sensor error model (imu_tk: x = T K (raw - b)) and the gyro biquad. */
@@ -990,9 +1350,37 @@ static inline void twr_unpack_set_calibration(const uint8_t *raw, twr_set_calibr
 /* Write one NUL-terminated text line with CRLF to out; returns its length or -1. */
 static inline int twr_text_set_calibration(char *out, size_t cap, uint16_t seq, uint32_t t_us, const twr_set_calibration_t *m)
 {
-    int n = snprintf(out, cap, "$set_calibration,%u,%lu,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g", (unsigned)seq, (unsigned long)t_us, (double)m->acc_scale_x, (double)m->acc_scale_y, (double)m->acc_scale_z, (double)m->acc_mis_yz, (double)m->acc_mis_zy, (double)m->acc_mis_zx, (double)m->acc_bias_x, (double)m->acc_bias_y, (double)m->acc_bias_z, (double)m->gyro_scale_x, (double)m->gyro_scale_y, (double)m->gyro_scale_z, (double)m->gyro_mis_yz, (double)m->gyro_mis_zy, (double)m->gyro_mis_xz, (double)m->gyro_mis_zx, (double)m->gyro_mis_xy, (double)m->gyro_mis_yx, (double)m->gyro_bias_x, (double)m->gyro_bias_y, (double)m->gyro_bias_z, (double)m->bq_b0, (double)m->bq_b1, (double)m->bq_b2, (double)m->bq_a1, (double)m->bq_a2);
-    if (n < 0 || (size_t)n >= cap) return -1;
-    return twr_text_finish(out, cap, n);
+    twr_writer_t w = {out, cap, 0, 1};
+    twr_w_str(&w, "$set_calibration,", 64); twr_w_u64(&w, seq); twr_w_char(&w, ','); twr_w_u64(&w, t_us);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->acc_scale_x);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->acc_scale_y);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->acc_scale_z);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->acc_mis_yz);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->acc_mis_zy);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->acc_mis_zx);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->acc_bias_x);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->acc_bias_y);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->acc_bias_z);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->gyro_scale_x);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->gyro_scale_y);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->gyro_scale_z);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->gyro_mis_yz);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->gyro_mis_zy);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->gyro_mis_xz);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->gyro_mis_zx);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->gyro_mis_xy);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->gyro_mis_yx);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->gyro_bias_x);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->gyro_bias_y);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->gyro_bias_z);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->bq_b0);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->bq_b1);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->bq_b2);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->bq_a1);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->bq_a2);
+    if (!w.ok) return -1;
+    (void)m;
+    return twr_text_finish(out, cap, (int)w.n);
 }
 
 /* ---- set_gains (0x45, pc->device): Controller gains (thesis Table 4.1, Section 5.5). */
@@ -1058,16 +1446,29 @@ static inline void twr_unpack_set_gains(const uint8_t *raw, twr_set_gains_t *m)
 /* Write one NUL-terminated text line with CRLF to out; returns its length or -1. */
 static inline int twr_text_set_gains(char *out, size_t cap, uint16_t seq, uint32_t t_us, const twr_set_gains_t *m)
 {
-    int n = snprintf(out, cap, "$set_gains,%u,%lu,%s,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g", (unsigned)seq, (unsigned long)t_us, twr_label(TWR_SET_GAINS_CONTROLLER_LABELS, 3u, m->controller), (double)m->k1, (double)m->k2, (double)m->rho, (double)m->delta, (double)m->delta1, (double)m->delta2, (double)m->delta3, (double)m->kp, (double)m->ki, (double)m->kd);
-    if (n < 0 || (size_t)n >= cap) return -1;
-    return twr_text_finish(out, cap, n);
+    twr_writer_t w = {out, cap, 0, 1};
+    twr_w_str(&w, "$set_gains,", 64); twr_w_u64(&w, seq); twr_w_char(&w, ','); twr_w_u64(&w, t_us);
+    twr_w_char(&w, ','); twr_w_enum(&w, TWR_SET_GAINS_CONTROLLER_LABELS, 3u, m->controller);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->k1);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->k2);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->rho);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->delta);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->delta1);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->delta2);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->delta3);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->kp);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->ki);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->kd);
+    if (!w.ok) return -1;
+    (void)m;
+    return twr_text_finish(out, cap, (int)w.n);
 }
 
 static inline int twr_check_frame(const uint8_t *raw, size_t n)
 {
     size_t size;
     uint8_t extra;
-    if (n < 10 || raw[0] != TWR_PROTOCOL_VERSION) return -1;
+    if (n < 10 || raw[0] != TWR_PROTOCOL_VERSION) return TWR_RX_FRAMING;
     switch (raw[1]) {
     case TWR_ID_HELLO: size = TWR_SIZE_HELLO; extra = TWR_SCHEMA_HELLO; break;
     case TWR_ID_HEARTBEAT: size = TWR_SIZE_HEARTBEAT; extra = TWR_SCHEMA_HEARTBEAT; break;
@@ -1088,11 +1489,266 @@ static inline int twr_check_frame(const uint8_t *raw, size_t n)
     case TWR_ID_SET_STREAM_RATE: size = TWR_SIZE_SET_STREAM_RATE; extra = TWR_SCHEMA_SET_STREAM_RATE; break;
     case TWR_ID_SET_CALIBRATION: size = TWR_SIZE_SET_CALIBRATION; extra = TWR_SCHEMA_SET_CALIBRATION; break;
     case TWR_ID_SET_GAINS: size = TWR_SIZE_SET_GAINS; extra = TWR_SCHEMA_SET_GAINS; break;
+    default: return TWR_RX_UNKNOWN;
+    }
+    if (n != size) return TWR_RX_FRAMING;
+    if (twr_crc16(twr_crc16(0xFFFF, raw, n - 2), &extra, 1) != twr_get_u16(raw + n - 2)) return TWR_RX_CRC;
+    return raw[1];
+}
+
+/* ---- the stuffed sizes (delimiter excluded) of every catalog frame, ascending */
+#define TWR_STUFFED_SIZE_COUNT 15
+static const uint16_t TWR_STUFFED_SIZES[TWR_STUFFED_SIZE_COUNT] = {13, 15, 16, 18, 19, 23, 26, 27, 30, 35, 39, 43, 52, 59, 115};
+
+/* ---- which robot runs which law (set_mode's controller) with which gains
+ * (set_gains' controller, 255: none settable): catalog.LAWS */
+#define TWR_LAW_COUNT 4
+static const uint8_t TWR_LAWS[TWR_LAW_COUNT][3] = {
+    {0, 0, 0},
+    {0, 1, 1},
+    {1, 1, 255},
+    {2, 0, 2}
+};
+
+/* ---- every message: a dense index, names, field counts */
+#define TWR_MESSAGE_COUNT 19
+#define TWR_MAX_FIELDS 26
+static const char *const TWR_MESSAGE_NAMES[TWR_MESSAGE_COUNT] = {"hello", "heartbeat", "imu_raw", "encoders", "motor", "motor_sample", "attitude", "twmr_pose", "twip_state", "system", "device_stats", "pong", "ack", "ping", "set_mode", "set_duty", "set_stream_rate", "set_calibration", "set_gains"};
+static const uint8_t TWR_MESSAGE_IDS[TWR_MESSAGE_COUNT] = {TWR_ID_HELLO, TWR_ID_HEARTBEAT, TWR_ID_IMU_RAW, TWR_ID_ENCODERS, TWR_ID_MOTOR, TWR_ID_MOTOR_SAMPLE, TWR_ID_ATTITUDE, TWR_ID_TWMR_POSE, TWR_ID_TWIP_STATE, TWR_ID_SYSTEM, TWR_ID_DEVICE_STATS, TWR_ID_PONG, TWR_ID_ACK, TWR_ID_PING, TWR_ID_SET_MODE, TWR_ID_SET_DUTY, TWR_ID_SET_STREAM_RATE, TWR_ID_SET_CALIBRATION, TWR_ID_SET_GAINS};
+static const uint8_t TWR_MESSAGE_FIELDS[TWR_MESSAGE_COUNT] = {5, 3, 8, 2, 4, 4, 7, 12, 6, 8, 4, 2, 3, 2, 2, 2, 2, 26, 11};
+/* 0 .. TWR_MESSAGE_COUNT - 1 for a catalog id, -1 otherwise */
+static inline int twr_message_index(unsigned id)
+{
+    switch (id) {
+    case TWR_ID_HELLO: return 0;
+    case TWR_ID_HEARTBEAT: return 1;
+    case TWR_ID_IMU_RAW: return 2;
+    case TWR_ID_ENCODERS: return 3;
+    case TWR_ID_MOTOR: return 4;
+    case TWR_ID_MOTOR_SAMPLE: return 5;
+    case TWR_ID_ATTITUDE: return 6;
+    case TWR_ID_TWMR_POSE: return 7;
+    case TWR_ID_TWIP_STATE: return 8;
+    case TWR_ID_SYSTEM: return 9;
+    case TWR_ID_DEVICE_STATS: return 10;
+    case TWR_ID_PONG: return 11;
+    case TWR_ID_ACK: return 12;
+    case TWR_ID_PING: return 13;
+    case TWR_ID_SET_MODE: return 14;
+    case TWR_ID_SET_DUTY: return 15;
+    case TWR_ID_SET_STREAM_RATE: return 16;
+    case TWR_ID_SET_CALIBRATION: return 17;
+    case TWR_ID_SET_GAINS: return 18;
     default: return -1;
     }
-    if (n != size) return -1;
-    if (twr_crc16(twr_crc16(0xFFFF, raw, n - 2), &extra, 1) != twr_get_u16(raw + n - 2)) return -1;
-    return raw[1];
+}
+
+/* ---- a command the device received, in either dialect */
+typedef struct twr_command {
+    uint8_t id;
+    uint16_t seq;
+    uint32_t t_us;
+    union {
+        twr_ping_t ping;
+        twr_set_mode_t set_mode;
+        twr_set_duty_t set_duty;
+        twr_set_stream_rate_t set_stream_rate;
+        twr_set_calibration_t set_calibration;
+        twr_set_gains_t set_gains;
+    } u;
+} twr_command_t;
+
+/* The command in an unstuffed frame twr_check_frame() accepted as id: 1, or 0 when
+ * id is a device's message (not a command). */
+static inline int twr_unpack_command(const uint8_t *raw, int id, twr_command_t *c)
+{
+    switch (id) {
+    case TWR_ID_PING: twr_unpack_ping(raw, &c->u.ping); break;
+    case TWR_ID_SET_MODE: twr_unpack_set_mode(raw, &c->u.set_mode); break;
+    case TWR_ID_SET_DUTY: twr_unpack_set_duty(raw, &c->u.set_duty); break;
+    case TWR_ID_SET_STREAM_RATE: twr_unpack_set_stream_rate(raw, &c->u.set_stream_rate); break;
+    case TWR_ID_SET_CALIBRATION: twr_unpack_set_calibration(raw, &c->u.set_calibration); break;
+    case TWR_ID_SET_GAINS: twr_unpack_set_gains(raw, &c->u.set_gains); break;
+    default: return 0;
+    }
+    c->id = (uint8_t)id; c->seq = twr_get_u16(raw + 2); c->t_us = twr_get_u32(raw + 4);
+    return 1;
+}
+
+/* One text line, the bytes after '$' and before CR LF: the command's id, or
+ * TWR_RX_IGNORED for a valid line of a device's message, or TWR_RX_FRAMING,
+ * TWR_RX_UNKNOWN, TWR_RX_CRC.  A line checked by the older firmware's 8-bit XOR
+ * (*HH) is taken only while weak is 1 (no CRC-16 line seen yet), as Python's decoder
+ * does; *weak tells which check the line carried (1: XOR). */
+static inline int twr_parse_line(const char *line, size_t n, twr_command_t *c, int *weak)
+{
+    static const char hex[] = "0123456789ABCDEF";
+    size_t at[TWR_MAX_FIELDS + 3], len[TWR_MAX_FIELDS + 3], count = 0, start = 0;
+    long long x = 0;
+    int ok, allow_weak = *weak;
+    size_t digits = n >= 5 && line[n - 5] == '*' ? 4 : n >= 3 && line[n - 3] == '*' ? 2 : 0;
+    if (digits == 0) return TWR_RX_FRAMING;
+    *weak = digits == 2;
+    uint16_t want = 0;
+    for (size_t k = n - digits; k < n; k++) {
+        const char *h = memchr(hex, line[k], 16);
+        if (h == NULL || line[k] == 0) return TWR_RX_FRAMING;
+        want = (uint16_t)((want << 4) | (uint16_t)(h - hex));
+    }
+    n -= digits + 1;
+    if (digits == 4) {
+        if (twr_crc16(0xFFFF, (const uint8_t *)line, n) != want) return TWR_RX_CRC;
+    } else {
+        uint8_t xor8 = 0;
+        for (size_t k = 0; k < n; k++) xor8 ^= (uint8_t)line[k];
+        if (!allow_weak || xor8 != want) return TWR_RX_CRC;
+    }
+    for (size_t k = 0; k <= n; k++) {
+        if (k < n && (unsigned char)line[k] > 127) return TWR_RX_FRAMING;
+        if (k == n || line[k] == ',') {
+            if (count == TWR_MAX_FIELDS + 3) return TWR_RX_FRAMING;
+            at[count] = start; len[count] = k - start; count++; start = k + 1;
+        }
+    }
+    int i = -1;
+    for (int k = 0; k < TWR_MESSAGE_COUNT; k++)
+        if (strlen(TWR_MESSAGE_NAMES[k]) == len[0] && memcmp(TWR_MESSAGE_NAMES[k], line, len[0]) == 0) { i = k; break; }
+    if (i < 0) return TWR_RX_UNKNOWN;
+    if (count != 3u + TWR_MESSAGE_FIELDS[i]) return TWR_RX_FRAMING;
+    long long seq, t_us;
+    if (!twr_token_int(line + at[1], len[1], -0x7FFFFFFFLL, 0xFFFFFFFFFFFFULL, &seq) ||
+        !twr_token_int(line + at[2], len[2], -0x7FFFFFFFLL, 0xFFFFFFFFFFFFULL, &t_us)) return TWR_RX_FRAMING;
+    switch (TWR_MESSAGE_IDS[i]) {
+    case TWR_ID_PING:
+        ok = (twr_token_int(line + at[3], len[3], 0, 4294967295ULL, &x) && ((c->u.ping.nonce = (uint32_t)x), 1)) &&
+            twr_token_u64(line + at[4], len[4], &c->u.ping.pc_t_us);
+        break;
+    case TWR_ID_SET_MODE:
+        ok = twr_token_enum(line + at[3], len[3], TWR_SET_MODE_MODE_LABELS, 4u, &c->u.set_mode.mode) &&
+            twr_token_enum(line + at[4], len[4], TWR_SET_MODE_CONTROLLER_LABELS, 3u, &c->u.set_mode.controller);
+        break;
+    case TWR_ID_SET_DUTY:
+        ok = twr_token_f32(line + at[3], len[3], &c->u.set_duty.duty_left) &&
+            twr_token_f32(line + at[4], len[4], &c->u.set_duty.duty_right);
+        break;
+    case TWR_ID_SET_STREAM_RATE:
+        ok = (twr_token_int(line + at[3], len[3], 0, 255ULL, &x) && ((c->u.set_stream_rate.msg_id = (uint8_t)x), 1)) &&
+            twr_token_f32(line + at[4], len[4], &c->u.set_stream_rate.rate_hz);
+        break;
+    case TWR_ID_SET_CALIBRATION:
+        ok = twr_token_f32(line + at[3], len[3], &c->u.set_calibration.acc_scale_x) &&
+            twr_token_f32(line + at[4], len[4], &c->u.set_calibration.acc_scale_y) &&
+            twr_token_f32(line + at[5], len[5], &c->u.set_calibration.acc_scale_z) &&
+            twr_token_f32(line + at[6], len[6], &c->u.set_calibration.acc_mis_yz) &&
+            twr_token_f32(line + at[7], len[7], &c->u.set_calibration.acc_mis_zy) &&
+            twr_token_f32(line + at[8], len[8], &c->u.set_calibration.acc_mis_zx) &&
+            twr_token_f32(line + at[9], len[9], &c->u.set_calibration.acc_bias_x) &&
+            twr_token_f32(line + at[10], len[10], &c->u.set_calibration.acc_bias_y) &&
+            twr_token_f32(line + at[11], len[11], &c->u.set_calibration.acc_bias_z) &&
+            twr_token_f32(line + at[12], len[12], &c->u.set_calibration.gyro_scale_x) &&
+            twr_token_f32(line + at[13], len[13], &c->u.set_calibration.gyro_scale_y) &&
+            twr_token_f32(line + at[14], len[14], &c->u.set_calibration.gyro_scale_z) &&
+            twr_token_f32(line + at[15], len[15], &c->u.set_calibration.gyro_mis_yz) &&
+            twr_token_f32(line + at[16], len[16], &c->u.set_calibration.gyro_mis_zy) &&
+            twr_token_f32(line + at[17], len[17], &c->u.set_calibration.gyro_mis_xz) &&
+            twr_token_f32(line + at[18], len[18], &c->u.set_calibration.gyro_mis_zx) &&
+            twr_token_f32(line + at[19], len[19], &c->u.set_calibration.gyro_mis_xy) &&
+            twr_token_f32(line + at[20], len[20], &c->u.set_calibration.gyro_mis_yx) &&
+            twr_token_f32(line + at[21], len[21], &c->u.set_calibration.gyro_bias_x) &&
+            twr_token_f32(line + at[22], len[22], &c->u.set_calibration.gyro_bias_y) &&
+            twr_token_f32(line + at[23], len[23], &c->u.set_calibration.gyro_bias_z) &&
+            twr_token_f32(line + at[24], len[24], &c->u.set_calibration.bq_b0) &&
+            twr_token_f32(line + at[25], len[25], &c->u.set_calibration.bq_b1) &&
+            twr_token_f32(line + at[26], len[26], &c->u.set_calibration.bq_b2) &&
+            twr_token_f32(line + at[27], len[27], &c->u.set_calibration.bq_a1) &&
+            twr_token_f32(line + at[28], len[28], &c->u.set_calibration.bq_a2);
+        break;
+    case TWR_ID_SET_GAINS:
+        ok = twr_token_enum(line + at[3], len[3], TWR_SET_GAINS_CONTROLLER_LABELS, 3u, &c->u.set_gains.controller) &&
+            twr_token_f32(line + at[4], len[4], &c->u.set_gains.k1) &&
+            twr_token_f32(line + at[5], len[5], &c->u.set_gains.k2) &&
+            twr_token_f32(line + at[6], len[6], &c->u.set_gains.rho) &&
+            twr_token_f32(line + at[7], len[7], &c->u.set_gains.delta) &&
+            twr_token_f32(line + at[8], len[8], &c->u.set_gains.delta1) &&
+            twr_token_f32(line + at[9], len[9], &c->u.set_gains.delta2) &&
+            twr_token_f32(line + at[10], len[10], &c->u.set_gains.delta3) &&
+            twr_token_f32(line + at[11], len[11], &c->u.set_gains.kp) &&
+            twr_token_f32(line + at[12], len[12], &c->u.set_gains.ki) &&
+            twr_token_f32(line + at[13], len[13], &c->u.set_gains.kd);
+        break;
+    default:
+        return TWR_RX_IGNORED;
+    }
+    if (!ok) return TWR_RX_FRAMING;
+    c->id = TWR_MESSAGE_IDS[i];
+    c->seq = (uint16_t)((unsigned long long)seq & 0xFFFFu);
+    c->t_us = (uint32_t)((unsigned long long)t_us & 0xFFFFFFFFu);
+    return c->id;
+}
+
+static inline size_t twr_text_len(int n) { return n < 0 ? 0 : (size_t)n; }
+
+/* Encode a device's message from its field values in catalog order (enums by
+ * number; messages with a string field are not covered): a frame (text 0) or a
+ * line (text 1) into out.  Returns its length, 0 when out is too small or id is
+ * not covered.  A frame needs TWR_MAX_ENCODED bytes. */
+static inline size_t twr_encode_values(int text, unsigned id, uint16_t seq, uint32_t t_us,
+                                       const double *v, uint8_t *out, size_t cap)
+{
+    union {
+        twr_heartbeat_t heartbeat;
+        twr_imu_raw_t imu_raw;
+        twr_encoders_t encoders;
+        twr_motor_t motor;
+        twr_motor_sample_t motor_sample;
+        twr_attitude_t attitude;
+        twr_twmr_pose_t twmr_pose;
+        twr_twip_state_t twip_state;
+        twr_system_t system;
+        twr_device_stats_t device_stats;
+        twr_pong_t pong;
+        twr_ack_t ack;
+    } m;
+    if (!text && cap < TWR_MAX_ENCODED) return 0;
+    switch (id) {
+    case TWR_ID_HEARTBEAT: m.heartbeat.uptime_s = (float)v[0]; m.heartbeat.state = (uint8_t)v[1]; m.heartbeat.watchdog_ms = (uint16_t)v[2];
+        return text ? twr_text_len(twr_text_heartbeat((char *)out, cap, seq, t_us, &m.heartbeat))
+                    : twr_pack_heartbeat(out, seq, t_us, &m.heartbeat);
+    case TWR_ID_IMU_RAW: m.imu_raw.gx = (int16_t)v[0]; m.imu_raw.gy = (int16_t)v[1]; m.imu_raw.gz = (int16_t)v[2]; m.imu_raw.ax = (int16_t)v[3]; m.imu_raw.ay = (int16_t)v[4]; m.imu_raw.az = (int16_t)v[5]; m.imu_raw.gyro_fs_dps = (uint16_t)v[6]; m.imu_raw.accel_fs_g = (uint8_t)v[7];
+        return text ? twr_text_len(twr_text_imu_raw((char *)out, cap, seq, t_us, &m.imu_raw))
+                    : twr_pack_imu_raw(out, seq, t_us, &m.imu_raw);
+    case TWR_ID_ENCODERS: m.encoders.left = (int32_t)v[0]; m.encoders.right = (int32_t)v[1];
+        return text ? twr_text_len(twr_text_encoders((char *)out, cap, seq, t_us, &m.encoders))
+                    : twr_pack_encoders(out, seq, t_us, &m.encoders);
+    case TWR_ID_MOTOR: m.motor.duty_left = (float)v[0]; m.motor.duty_right = (float)v[1]; m.motor.current_left = (float)v[2]; m.motor.current_right = (float)v[3];
+        return text ? twr_text_len(twr_text_motor((char *)out, cap, seq, t_us, &m.motor))
+                    : twr_pack_motor(out, seq, t_us, &m.motor);
+    case TWR_ID_MOTOR_SAMPLE: m.motor_sample.duty = (float)v[0]; m.motor_sample.current = (float)v[1]; m.motor_sample.count = (int32_t)v[2]; m.motor_sample.supply_v = (float)v[3];
+        return text ? twr_text_len(twr_text_motor_sample((char *)out, cap, seq, t_us, &m.motor_sample))
+                    : twr_pack_motor_sample(out, seq, t_us, &m.motor_sample);
+    case TWR_ID_ATTITUDE: m.attitude.qw = (float)v[0]; m.attitude.qx = (float)v[1]; m.attitude.qy = (float)v[2]; m.attitude.qz = (float)v[3]; m.attitude.roll = (float)v[4]; m.attitude.pitch = (float)v[5]; m.attitude.yaw = (float)v[6];
+        return text ? twr_text_len(twr_text_attitude((char *)out, cap, seq, t_us, &m.attitude))
+                    : twr_pack_attitude(out, seq, t_us, &m.attitude);
+    case TWR_ID_TWMR_POSE: m.twmr_pose.x = (float)v[0]; m.twmr_pose.y = (float)v[1]; m.twmr_pose.theta = (float)v[2]; m.twmr_pose.x_d = (float)v[3]; m.twmr_pose.y_d = (float)v[4]; m.twmr_pose.theta_d = (float)v[5]; m.twmr_pose.v = (float)v[6]; m.twmr_pose.omega = (float)v[7]; m.twmr_pose.v_d = (float)v[8]; m.twmr_pose.omega_d = (float)v[9]; m.twmr_pose.u1 = (float)v[10]; m.twmr_pose.u2 = (float)v[11];
+        return text ? twr_text_len(twr_text_twmr_pose((char *)out, cap, seq, t_us, &m.twmr_pose))
+                    : twr_pack_twmr_pose(out, seq, t_us, &m.twmr_pose);
+    case TWR_ID_TWIP_STATE: m.twip_state.x1 = (float)v[0]; m.twip_state.x2 = (float)v[1]; m.twip_state.x3 = (float)v[2]; m.twip_state.x4 = (float)v[3]; m.twip_state.sigma = (float)v[4]; m.twip_state.u = (float)v[5];
+        return text ? twr_text_len(twr_text_twip_state((char *)out, cap, seq, t_us, &m.twip_state))
+                    : twr_pack_twip_state(out, seq, t_us, &m.twip_state);
+    case TWR_ID_SYSTEM: m.system.cpu_load = (float)v[0]; m.system.task_gyro = (float)v[1]; m.system.task_accel = (float)v[2]; m.system.task_attitude = (float)v[3]; m.system.task_control = (float)v[4]; m.system.task_telemetry = (float)v[5]; m.system.task_system = (float)v[6]; m.system.overruns = (uint32_t)v[7];
+        return text ? twr_text_len(twr_text_system((char *)out, cap, seq, t_us, &m.system))
+                    : twr_pack_system(out, seq, t_us, &m.system);
+    case TWR_ID_DEVICE_STATS: m.device_stats.frames_sent = (uint32_t)v[0]; m.device_stats.frames_dropped = (uint32_t)v[1]; m.device_stats.watchdog_trips = (uint32_t)v[2]; m.device_stats.rx_errors = (uint32_t)v[3];
+        return text ? twr_text_len(twr_text_device_stats((char *)out, cap, seq, t_us, &m.device_stats))
+                    : twr_pack_device_stats(out, seq, t_us, &m.device_stats);
+    case TWR_ID_PONG: m.pong.nonce = (uint32_t)v[0]; m.pong.pc_t_us = (uint64_t)v[1];
+        return text ? twr_text_len(twr_text_pong((char *)out, cap, seq, t_us, &m.pong))
+                    : twr_pack_pong(out, seq, t_us, &m.pong);
+    case TWR_ID_ACK: m.ack.cmd_id = (uint8_t)v[0]; m.ack.cmd_seq = (uint16_t)v[1]; m.ack.status = (uint8_t)v[2];
+        return text ? twr_text_len(twr_text_ack((char *)out, cap, seq, t_us, &m.ack))
+                    : twr_pack_ack(out, seq, t_us, &m.ack);
+    default: return 0;
+    }
 }
 
 #endif /* TWR_LINK_H */

@@ -16,8 +16,8 @@ from dataclasses import replace
 
 import numpy as np
 
-from twr.link import Decoder, encode
-from twr.link.catalog import BY_ID, CATALOG, laws_of
+from twr.link.catalog import laws_of
+from twr.link.frame import Message, decode_frame
 from twr.link.prints import PRINT_DIALECTS
 from twr.models.constants import COUNTS_PER_REV
 from twr.models.drive import TRAJECTORIES, Twmr, TwmrParams, reference, tracking_error
@@ -27,7 +27,7 @@ from twr.models.pendulum import SECTION_5_5_X0, TABLE_6_1, Twip, TwipParams, des
 
 from twr.models.imu import G, ImuErrorModel, TriadCalibration
 
-from .firmware import ImuMean, Mahony, Odometry, Streams, Triad, Watchdog, Wheel
+from .firmware import Firmware, ImuMean, Mahony, Odometry, Triad, Wheel
 from .firmware import version as firmware_version
 from .imu import Imu
 from .programme import CalibrationProgramme
@@ -89,38 +89,28 @@ class Device:
         self.dialect = dialect or ("text" if kind == "twmr" else "binary")
         self.motor_params = motor or MotorParams()
         self.watchdog_s = watchdog_s
-        self.streams = Streams()    # the firmware's stream scheduler
-        for name, hz in (DEFAULT_RATES[kind] if rates is None else rates).items():
-            self.streams.set_rate(name, hz, 0.0)
-        self.watchdog = Watchdog(watchdog_s)  # the firmware's command watchdog
         self.serial = serial if serial is not None else 1000 + seed
         self.t = 0.0       # physics time [s]
         self.boot_t = 0.0  # physics time of the last boot: the wire's clock starts there
         self.resets = 0
-        self.seq: Counter = Counter()
-        self.sent: Counter = Counter()
-        self.frames_dropped = 0  # TX buffer full (counted by the transport)
-        self.watchdog_trips = 0
-        self.state = "running" if kind != "motor-rig" else "idle"
-        self.mode = "run" if kind != "motor-rig" else "idle"
-        # hold: someone holds the robot where it starts (the twip tilted at x0) until the
-        # PC sends set_mode run, as a user does while uploading gains
-        self.held = bool(hold)
-        if self.held:
-            self.state, self.mode = "idle", "idle"
-        self._rx = Decoder("either")  # commands in either dialect, at any time
+        # the firmware's link runtime and state machine; hold: someone holds the robot where
+        # it starts (the twip tilted at x0) until the PC sends set_mode run, as a user does
+        # while uploading gains.  A firmware that prints speaks binary inside: _print
+        # renders each frame it sends
+        self.fw = Firmware(kind, self.board, self.dialect == "text", self.serial, watchdog_s,
+                           controller if kind != "motor-rig" else "smc", hold)
+        for name, hz in (DEFAULT_RATES[kind] if rates is None else rates).items():
+            self.fw.set_rate(name, hz, 0.0)
+        self._printed: Counter = Counter()  # what a firmware that prints printed
         self._out: list[tuple[str, bytes]] = []
         # the pendulum's firmware sets the gyro to ±2000 °/s: catching itself from 0.4363 rad
         # the body turns at up to 15 rad/s (860 °/s), past the ±500 °/s the others use
         self.imu_model = ImuErrorModel.draw(self.rng, gyro_fs_dps=2000 if kind == "twip" else 500)
         self.imu = Imu(self.imu_model, self.rng)
         self.current_sensor = CurrentSensor()
-        self.calibration: dict | None = None
         nominal = ImuErrorModel.nominal(self.imu_model.gyro_fs_dps, self.imu_model.accel_fs_g)
         self._triads = (Triad(nominal.gyro), Triad(nominal.accel))  # what the firmware applies to raw counts
         self.programme: CalibrationProgramme | None = None
-        self.duty = [0.0, 0.0]
-        self.gains: dict = {}
         self._imu_last = (np.zeros(3, np.int16), np.zeros(3, np.int16))
         self._imu_on = self._imu_wanted()
         # the firmware runs the paper's filter; the balancing pendulum's trusts its
@@ -136,7 +126,6 @@ class Device:
         if kind == "twip":
             # the robot of the controller's chapter: Table 5.1 and (5.1) for the SMC, Table 6.1
             # and (6.1) with the body's and wheels' friction for the SOFC, which counts on them
-            self.controller = controller
             robot, x0 = (TwipParams(), TWIP_X0) if controller == "smc" else (TABLE_6_1, SOFC_X0)
             self.plant = Twip(replace(robot, slope_rad=math.radians(slope_deg)), motor=self.motor_params,
                               x0=x0)
@@ -154,7 +143,6 @@ class Device:
             self.twmr_p = TwmrParams()
             self.q_d = np.array(qd0, dtype=float)
             self.pids = [WheelPid(self.twmr_p, self.motor_params) for _ in range(2)]
-            self.controller = controller
             self.twmr_pid = TwmrPid()
             self.disturb = TwmrDisturbance(self.rng, disturbance) if disturbance else None
             self._phi_psi = (None, None)
@@ -167,28 +155,65 @@ class Device:
         else:
             self.plant = Rig(self.motor_params, pwm_hz=pwm_hz, decay=decay)
             self.decay = decay
-            self._charge_mark = (0.0, 0.0)
-        self.emit("hello", self.hello())
+            self._charge = 0.0  # the motor's charge at the last tick [C]
+            self.fw.supply_v = self.motor_params.supply_v  # what the board's supply divider reads
+        self.fw.boot()
+        self._drain()
+
+    # ----------------------------------------------------------- the firmware's state
+    board = property(lambda self: "arduino-due" if self.kind == "twmr" else "stm32f407")
+    mode = property(lambda self: self.fw.mode, lambda self, v: setattr(self.fw, "mode", v))
+    state = property(lambda self: self.fw.state, lambda self, v: setattr(self.fw, "state", v))
+    controller = property(lambda self: self.fw.controller)
+    held = property(lambda self: self.fw.held)
+    duty = property(lambda self: self.fw.duty, lambda self, v: setattr(self.fw, "duty", v))
+    gains = property(lambda self: self.fw.gains)
+    calibration = property(lambda self: self.fw.calibration)
+    watchdog_trips = property(lambda self: self.fw.watchdog_trips)
+    frames_dropped = property(lambda self: self.fw.frames_dropped,
+                              lambda self, v: setattr(self.fw, "frames_dropped", v))
+    rx_errors = property(lambda self: self.fw.rx_errors,
+                         doc="Received commands rejected (CRC, unknown id), as the firmware counted them.")
+
+    @property
+    def sent(self) -> dict[str, int]:
+        """Frames sent since power-up, by message (printed ones, for a firmware that prints)."""
+        return dict(self._printed) if self.dialect in PRINT_DIALECTS else self.fw.sent
+
+    def _now(self) -> float:
+        """The board's clock: seconds since its last boot."""
+        return self.t - self.boot_t
 
     # ----------------------------------------------------------- output
     def emit(self, name: str, fields: dict) -> None:
-        if self.dialect in PRINT_DIALECTS:
-            self._print(name, fields)
+        """Send one message now, through the firmware's encoder (hello: the firmware's own)."""
+        if name == "hello":
+            self.fw.hello(self._now())
+        else:
+            self.fw.send(name, fields, self._now())
+        self._drain()
+
+    def _drain(self) -> None:
+        """Take what the firmware queued for the UART."""
+        frames = self.fw.frames()
+        if not frames:
             return
-        frame = encode(name, fields, seq=self.seq[name], t_us=int((self.t - self.boot_t) * 1e6),
-                       dialect=self.dialect)
-        self.seq[name] = (self.seq[name] + 1) & 0xFFFF
-        self.sent[name] += 1
-        self._out.append((name, frame))
+        if self.dialect not in PRINT_DIALECTS:
+            self._out += frames
+            return
+        for name, frame in frames:
+            msg = decode_frame(frame[:-1])
+            if isinstance(msg, Message):
+                self._print(name, msg.fields)
 
     @property
     def rates(self) -> dict[str, float]:
         """Each stream's rate [Hz] as the firmware's scheduler holds it."""
-        return self.streams.rates
+        return self.fw.rates
 
     def set_rate(self, name: str, hz: float) -> None:
         """Stream ``name`` at ``hz`` (0 stops it), from now on."""
-        self.streams.set_rate(name, hz, self.t)
+        self.fw.set_rate(name, hz, self._now())
         self._imu_on = self._imu_wanted()
 
     def _imu_wanted(self) -> bool:
@@ -216,7 +241,7 @@ class Device:
             line = "\r\n".join(f">{name}.{k}:{t_ms}:{v:.6g}" for k, v in nums.items())
         else:
             line = json.dumps({"msg": name, "t_ms": t_ms, **fields}, separators=(",", ":"))
-        self.sent[name] += 1
+        self._printed[name] += 1
         self._out.append((name, (line + "\r\n").encode()))
 
     def reset(self) -> None:
@@ -225,96 +250,54 @@ class Device:
         robot's physics go on."""
         self.boot_t = self.t
         self.resets += 1
-        self.seq.clear()
-        self.watchdog.disarm()
-        self.emit("hello", self.hello())
+        self.fw.boot()
+        self._drain()
 
     def hello(self) -> dict:
-        board = "arduino-due" if self.kind == "twmr" else "stm32f407"
-        return {"robot": self.kind, "board": board, "firmware": firmware_version(), "protocol": 1,
+        """What the firmware's hello says."""
+        return {"robot": self.kind, "board": self.board, "firmware": firmware_version(), "protocol": 1,
                 "serial": self.serial}
 
     # ----------------------------------------------------------- input
     def receive(self, data: bytes) -> None:
         if self.dialect in PRINT_DIALECTS:
             return  # a firmware that prints reads no command, so it has no PC watchdog either
-        for msg in self._rx.feed(data):
-            self._command(msg)
+        for ev in self.fw.rx(data, self._now()):
+            self._command(ev)
+        self._drain()
 
-    @property
-    def rx_errors(self) -> int:
-        """Received commands rejected (CRC, unknown id), as the decoder counted them; its
-        framing errors include the other dialect's bytes, so they say nothing here."""
-        s = self._rx.stats
-        return s["crc_errors"] + s["unknown_ids"]
-
-    def _command(self, msg) -> None:
-        m = CATALOG[msg.name]
-        if m.direction != "pc->device":
-            return
-        self.watchdog.feed(self.t)
-        if self.state == "watchdog":
-            self.state = "running" if self.mode != "idle" else "idle"
-        f = msg.fields
-        status = "ok"
-        if msg.name == "ping":
-            if f["nonce"] == 0:  # a ping with nonce 0 also asks who is talking
-                self.emit("hello", self.hello())
-            self.emit("pong", {"nonce": f["nonce"], "pc_t_us": f["pc_t_us"]})
-            return
-        if msg.name == "set_mode":
-            was_running = self.mode == "run" and self.state == "running"
-            self.mode = f["mode"]
-            if self.kind != "motor-rig" and f["controller"] in laws_of(self.kind):
-                self.controller = f["controller"]
-            if self.mode == "run":
-                self.held = False  # let go
-            if self.state == "fallen" and self.mode == "run":
+    def _command(self, ev) -> None:
+        """What the program still does in Python when the firmware has acted on a command
+        (the pendulum's and the twmr's control tasks, the person holding the robot)."""
+        if ev.name == "set_mode":
+            mode = self.mode
+            was_running = ev.mode == "run" and ev.state == "running"
+            if ev.state == "fallen" and mode == "run":
                 self._stand_up()
-            elif self.kind == "twip" and self.mode == "run" and not was_running:
+            elif self.kind == "twip" and mode == "run" and not was_running:
                 self._relevel()
-            if self.mode == "calibrate":
+            if mode == "calibrate":
                 self.programme = CalibrationProgramme(self.rng, start=self.t,
                                                       poses=self.calibration_poses)
-                self.state = "calibrating"
             else:
                 self.programme = None
-                self.state = "idle" if self.mode == "idle" else "running"
-            if self.mode == "idle":
-                self.duty = [0.0, 0.0]
-        elif msg.name == "set_duty":
-            duties = [f["duty_left"], f["duty_right"]]
-            if not all(-1.0 <= d <= 1.0 for d in duties):
-                status = "bad_value"
-            else:
-                self.duty = duties
-                if self.mode == "idle":
-                    self.mode, self.state = "motor_test", "running"
-        elif msg.name == "set_stream_rate":
-            target = BY_ID.get(f["msg_id"])
-            if target is None or f["rate_hz"] < 0 or f["rate_hz"] > 1000:
-                status = "bad_value"
-            else:
-                self.set_rate(target.name, f["rate_hz"])
-        elif msg.name == "set_gains":
-            self.gains = dict(f)
-            if f["controller"] == "twip_smc" and self.kind == "twip":
+        elif ev.name == "set_stream_rate":
+            self._imu_on = self._imu_wanted()
+        elif ev.name == "set_gains" and ev.status == "ok":
+            g = self.gains
+            if g["controller"] == "twip_smc":
                 for k in ("delta1", "delta2", "delta3", "rho"):
-                    setattr(self.smc, k, f[k])
-            elif f["controller"] == "twmr_smc" and self.kind == "twmr":
-                self.twmr_p = replace(self.twmr_p, K1=f["k1"], K2=f["k2"], rho=f["rho"], delta=f["delta"])
-            elif f["controller"] == "pid" and self.kind == "twmr":
-                self.twmr_p = replace(self.twmr_p, kp=f["kp"], ki=f["ki"], kd=f["kd"])
+                    setattr(self.smc, k, g[k])
+            elif g["controller"] == "twmr_smc":
+                self.twmr_p = replace(self.twmr_p, K1=g["k1"], K2=g["k2"], rho=g["rho"], delta=g["delta"])
+            elif g["controller"] == "pid":
+                self.twmr_p = replace(self.twmr_p, kp=g["kp"], ki=g["ki"], kd=g["kd"])
                 self.pids = [WheelPid(self.twmr_p, self.motor_params) for _ in range(2)]
-            else:
-                status = "unsupported"
-        elif msg.name == "set_calibration":
-            self.calibration = dict(f)
-            self._triads = _triads_from(f)
+        elif ev.name == "set_calibration":
+            self._triads = _triads_from(self.calibration)
             self.fusion.reset_bias()  # the old bias estimate belongs to the old model
             if self.programme is not None:
                 self.programme.hold(self.t)  # "hold it still" while the PC checks the upload
-        self.emit("ack", {"cmd_id": m.msg_id, "cmd_seq": msg.seq, "status": status})
 
     def _stand_up(self) -> None:
         """Someone picks the fallen pendulum up, holds it upright and lets go; the law keeps
@@ -344,11 +327,6 @@ class Device:
 
     def _tick(self) -> None:
         t = self.t
-        watchdog = self.state not in ("watchdog", "fallen") and self.watchdog.expired(t)
-        if watchdog:
-            self.state = "watchdog"
-            self.watchdog_trips += 1
-            self.duty = [0.0, 0.0]
         k = round(t / TICK)
         if self.programme is not None:
             omega, force = self.programme.truth(t)
@@ -373,6 +351,8 @@ class Device:
             self._control(imu_on)
         self._physics()
         self.t = (k + 1) * TICK
+        if self.kind == "motor-rig":
+            self._rig_sensors()
         self._telemetry()
 
     def _imu_si(self) -> tuple[np.ndarray, np.ndarray]:
@@ -477,19 +457,24 @@ class Device:
             self.plant.step(tuple(self.duty), TICK)
 
     # ----------------------------------------------------------- telemetry
+    def _rig_sensors(self) -> None:
+        """The rig's encoder, and its current ADC read over the tick (the board's ADC
+        oversamples: the mean current of the tick, PWM ripple and all)."""
+        m = self.plant.motor
+        mean_i = (m.charge - self._charge) / TICK
+        self._charge = m.charge
+        self.fw.rig_sensors(m.count, self.current_sensor.adc(mean_i, self.rng))
+
     def _telemetry(self) -> None:
-        for name in self.streams.due(self.t):
+        now = self._now()
+        for name in self.fw.tick(now):  # the firmware sends heartbeat, device_stats, motor_sample
             fields = self._fields(name)
             if fields is not None:
-                self.emit(name, fields)
+                self.fw.send(name, fields, now)
+        self._drain()
 
     def _fields(self, name: str) -> dict | None:
         rng = self.rng
-        if name == "heartbeat":
-            return {"uptime_s": self.t, "state": self.state, "watchdog_ms": int(self.watchdog_s * 1000)}
-        if name == "device_stats":
-            return {"frames_sent": sum(self.sent.values()), "frames_dropped": self.frames_dropped,
-                    "watchdog_trips": self.watchdog_trips, "rx_errors": self.rx_errors}
         if name == "imu_raw":
             g, a = self._imu_last
             return {"gx": int(g[0]), "gy": int(g[1]), "gz": int(g[2]), "ax": int(a[0]),
@@ -499,15 +484,6 @@ class Device:
             q = self.fusion.q
             r, p, y = self.fusion.euler
             return {"qw": q[0], "qx": q[1], "qy": q[2], "qz": q[3], "roll": r, "pitch": p, "yaw": y}
-        if name == "motor_sample":
-            m = self.plant.motor
-            # the firmware averages the ADC over the sample period (oversampling behind an
-            # anti-alias filter), so the 490 Hz ripple does not alias into the reading
-            q0, t0 = self._charge_mark
-            mean_i = (m.charge - q0) / (self.t - t0) if self.t > t0 else m.current
-            self._charge_mark = (m.charge, self.t)
-            return {"duty": self.duty[0], "current": self.current_sensor.read(mean_i, rng),
-                    "count": m.count, "supply_v": m.params.supply_v}
         if self.kind == "motor-rig":
             return None
         motors = self.plant.motors
@@ -536,7 +512,7 @@ class Device:
     # ----------------------------------------------------------- ground truth
     def truth(self) -> dict:
         out = {"device": self.kind, "seed": self.seed, "dialect": self.dialect, "t_s": self.t,
-               "frames_sent": dict(self.sent), "imu": self.imu_model.as_dict(),
+               "frames_sent": self.sent, "imu": self.imu_model.as_dict(),
                "motor": {**self.motor_params.as_dict(), "shaft": "output"},
                "watchdog_trips": self.watchdog_trips, "resets": self.resets,
                "disturbance_level": self.disturbance_level, "slope_deg": self.slope_deg}

@@ -1,15 +1,19 @@
 """The parts of the robots' C firmware (``firmware/core``) that the virtual devices run
-today, through the host build ``twr.models._core``: the attitude filter, the IMU error
-model the firmware applies to raw counts, the estimators (a task's mean of the readings,
-the pendulum's wheel state, the twmr's odometry), the stream scheduler and the command
-watchdog.  Command handling, the task schedule and the robots' programs are still
+today, through the host build ``twr.models._core``: the link runtime with the device's
+state machine (:class:`Firmware`: commands in either dialect and their acks, ping, hello,
+the watchdog, the streams, heartbeat, device_stats, the motor rig's program), the
+attitude filter, the IMU error model the firmware applies to raw counts and the
+estimators (a task's mean of the readings, the pendulum's wheel state, the twmr's
+odometry).  The pendulum's and the twmr's control tasks are still
 :class:`~twr.sim_devices.device.Device`'s (issue #22 moves them)."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from twr.link.catalog import BY_ID, CATALOG
+from typing import NamedTuple
+
+from twr.link.catalog import BOARDS, BY_ID, CATALOG, CONTROL_LAWS, CONTROLLERS, MODES, ROBOTS, STATES
 from twr.models._core import ffi, lib
 from twr.models.imu import TriadCalibration
 
@@ -87,11 +91,14 @@ def _us(t_s: float) -> int:
 
 
 class Streams:
-    """The firmware's stream scheduler (``twr_streams_t``), by message name."""
+    """The firmware's stream scheduler (``twr_streams_t``), by message name: its own, or
+    the one inside a :class:`Firmware` (``table``)."""
 
-    def __init__(self) -> None:
-        self._s = ffi.new("twr_streams_t *")
-        lib.twr_streams_init(self._s)
+    def __init__(self, table=None) -> None:
+        if table is None:
+            table = ffi.new("twr_streams_t *")
+            lib.twr_streams_init(table)
+        self._s = table
         self._ids = ffi.new("uint8_t[]", lib.TWR_STREAMS_MAX)
         self._due, self._max = lib.twr_streams_due, lib.TWR_STREAMS_MAX
 
@@ -191,3 +198,142 @@ class Odometry:
         """(the two wheels' rates [rad/s], the speed [m/s]) over the last period."""
         lib.twr_odometry_update(self._o, left, right, yaw, period_s, self._rates, self._v)
         return [self._rates[0], self._rates[1]], self._v[0]
+
+
+_STATUS = CATALOG["ack"].fields[-1].labels
+_ENUMS = {name: [(f.name, f.labels if f.wire == "enum" else None) for f in m.fields]
+          for name, m in CATALOG.items()}
+
+
+class Event(NamedTuple):
+    """A command the firmware acted on: its name, the mode and state before it, its ack."""
+
+    name: str
+    mode: str
+    state: str
+    status: str
+
+
+class Firmware:
+    """The link runtime and the device's state machine (``twr_device_t``): what a board
+    feeds its UART's bytes and its 1 ms tick.  Times are seconds since the board's boot."""
+
+    def __init__(self, robot: str, board: str, text: bool, serial: int, watchdog_s: float,
+                 controller: str, held: bool) -> None:
+        self._d = d = ffi.new("twr_device_t *")
+        lib.twr_device_init(d, ROBOTS.index(robot), BOARDS.index(board), int(text), serial,
+                            min(int(round(watchdog_s * 1e6)), 0xFFFFFFFF),
+                            CONTROL_LAWS.index(controller), int(held))
+        self.streams = Streams(ffi.addressof(d, "streams"))
+        self._ids = ffi.new("uint8_t[]", lib.TWR_STREAMS_MAX)
+        self._events = ffi.new("twr_event_t[]", lib.TWR_EVENTS_MAX)
+        self._frame = ffi.new("uint8_t[]", 1024)
+        self._frame_id = ffi.new("uint8_t *")
+        self._values = ffi.new("double[]", 32)
+        self._tick, self._pop = lib.twr_device_tick, lib.twr_device_pop_frame
+
+    # the state machine, as the firmware holds it
+    mode = property(lambda self: MODES[self._d.mode],
+                    lambda self, v: setattr(self._d, "mode", MODES.index(v)))
+    state = property(lambda self: STATES[self._d.state],
+                     lambda self, v: setattr(self._d, "state", STATES.index(v)))
+    controller = property(lambda self: CONTROL_LAWS[self._d.controller])
+    held = property(lambda self: bool(self._d.held), lambda self, v: setattr(self._d, "held", int(v)))
+    watchdog_trips = property(lambda self: self._d.watchdog_trips)
+    supply_v = property(lambda self: self._d.supply_v, lambda self, v: setattr(self._d, "supply_v", v))
+    frames_dropped = property(lambda self: self._d.frames_dropped,
+                              lambda self, v: setattr(self._d, "frames_dropped", v))
+
+    @property
+    def duty(self) -> list[float]:
+        return [self._d.duty[0], self._d.duty[1]]
+
+    @duty.setter
+    def duty(self, value) -> None:
+        self._d.duty[0], self._d.duty[1] = value
+
+    @property
+    def gains(self) -> dict:
+        """The last ``set_gains`` as its fields ({} before one)."""
+        if not self._d.has_gains:
+            return {}
+        names = [f.name for f in CATALOG["set_gains"].fields[1:]]
+        c = self._d.gains_controller
+        return {"controller": CONTROLLERS[c] if c < len(CONTROLLERS) else c,
+                **{k: self._d.gains[i] for i, k in enumerate(names)}}
+
+    @property
+    def calibration(self) -> dict | None:
+        """The last ``set_calibration`` as its fields (None before one)."""
+        if not self._d.has_calibration:
+            return None
+        return {f.name: self._d.calibration[i] for i, f in enumerate(CATALOG["set_calibration"].fields)}
+
+    def boot(self) -> None:
+        """Power-up or reset: counters restart, the watchdog forgets the PC, hello."""
+        lib.twr_device_boot(self._d)
+
+    def rx(self, data: bytes, t_s: float) -> list[Event]:
+        """The UART's bytes: the commands acted on (each one acked)."""
+        lib.twr_device_rx(self._d, data, len(data), _us(t_s))
+        n = lib.twr_device_events(self._d, self._events, lib.TWR_EVENTS_MAX)
+        ev = self._events
+        return [Event(BY_ID[ev[i].id].name, MODES[ev[i].mode], STATES[ev[i].state], _STATUS[ev[i].status])
+                for i in range(n)]
+
+    def tick(self, t_s: float) -> list[str] | tuple:
+        """The 1 ms tick: the watchdog, the streams due.  Returns the messages due that the
+        board's program sends (heartbeat, device_stats, the rig's motor_sample are sent)."""
+        n = self._tick(self._d, _us(t_s), self._ids, lib.TWR_STREAMS_MAX)
+        if not n:
+            return ()
+        return [BY_ID[self._ids[i]].name for i in range(n)]
+
+    def send(self, name: str, fields: dict, t_s: float) -> None:
+        """Queue one of the program's messages (no string fields)."""
+        v = self._values
+        for i, (k, labels) in enumerate(_ENUMS[name]):
+            x = fields[k]
+            v[i] = labels.index(x) if labels is not None and isinstance(x, str) else x
+        if lib.twr_device_send_values(self._d, CATALOG[name].msg_id, v, _us(t_s)):
+            raise ValueError(f"{name}: the firmware cannot send it from values")
+
+    def hello(self, t_s: float) -> None:
+        lib.twr_device_hello(self._d, _us(t_s))
+
+    def frames(self) -> list[tuple[str, bytes]]:
+        """The frames queued for the UART, oldest first; then none."""
+        out = []
+        buf, fid = self._frame, self._frame_id
+        while True:
+            n = self._pop(self._d, buf, 1024, fid)
+            if not n:
+                return out
+            out.append((BY_ID[fid[0]].name, bytes(ffi.buffer(buf, n))))
+
+    def set_rate(self, name: str, hz: float, t_s: float) -> None:
+        if lib.twr_device_set_rate(self._d, CATALOG[name].msg_id, hz, _us(t_s)):
+            raise ValueError(f"{name} at {hz} Hz: a rate is 0..1000 Hz, and {lib.TWR_STREAMS_MAX} "
+                             "streams at most")
+
+    @property
+    def rates(self) -> dict[str, float]:
+        return self.streams.rates
+
+    @property
+    def rx_errors(self) -> int:
+        return lib.twr_device_rx_errors(self._d)
+
+    @property
+    def sent(self) -> dict[str, int]:
+        """Frames sent since power-up, by message."""
+        out = {}
+        for name, m in CATALOG.items():
+            n = lib.twr_device_sent(self._d, m.msg_id)
+            if n:
+                out[name] = n
+        return out
+
+    def rig_sensors(self, count: int, adc: int) -> None:
+        """The motor rig's encoder [count] and current ADC [count] this tick."""
+        lib.twr_device_rig_sensors(self._d, count, adc)

@@ -8,6 +8,8 @@ import subprocess
 
 import numpy as np
 import pytest
+
+from twr import link
 from conftest import SHARED_DATA
 
 from twr.models import laws
@@ -177,15 +179,19 @@ def test_the_virtual_robots_laws_scheduler_and_watchdog_run_in_the_compiled_core
 
     monkeypatch.setattr(laws, "lib", Counting())
     monkeypatch.setattr(firmware, "lib", Counting())
-    dev = Device("twip", seed=0, rates={"twip_state": 20.0})
-    dev.advance(0.5)
+    dev = Device("twip", seed=0, rates={"twip_state": 20.0, "heartbeat": 10.0})
+    dev.receive(link.encode("set_stream_rate", {"msg_id": 0x02, "rate_hz": 5.0}, seq=1))
+    out = dev.advance(0.5)
     assert calls["twr_twip_smc"] == 50 and calls["twr_torque_to_duty"] == 50  # every 10 ms
-    assert calls["twr_mahony_update"] >= 50 and calls["twr_streams_due"] == 500  # every 1 ms
-    assert calls["twr_watchdog_expired"] == 500
+    assert calls["twr_mahony_update"] >= 50 and calls["twr_device_tick"] == 500  # every 1 ms
+    assert calls["twr_device_rx"] == 1  # the command, its ack, the watchdog: the firmware's
+    names = [n for n, _ in out]
+    assert names[:2] == ["hello", "ack"]
+    assert names.count("heartbeat") == 3 and dev.rates["heartbeat"] == 5.0  # at 0, 0.2, 0.4 s
     assert "ffi" in laws.TwipSmc.__call__.__code__.co_names
 
 
-def test_make_builds_the_core_for_both_boards_with_warnings_as_errors(tmp_path):
+def test_make_builds_the_core_for_both_boards_and_the_rigs_image_with_warnings_as_errors(tmp_path):
     """Skips only where apt is absent (no Debian to install the toolchain from); where it is
     there, .ci/run has installed it, so a missing compiler fails."""
     missing = [tool for tool in ("arm-none-eabi-gcc", "make") if shutil.which(tool) is None]
@@ -201,6 +207,18 @@ def test_make_builds_the_core_for_both_boards_with_warnings_as_errors(tmp_path):
         assert (tmp_path / board / "libtwrcore.a").stat().st_size > 1000
     sizes = [line for line in r.stdout.splitlines() if "(TOTALS)" in line]
     assert len(sizes) == 2 and all(int(line.split()[0]) < 64 * 1024 for line in sizes)
+    # the motor rig's STM32F407 image: its vectors at the start of flash, within budget,
+    # and nothing of the C library that allocates (printf, strtod, malloc)
+    (report,) = [line for line in r.stdout.splitlines() if line.startswith("twr-rig.elf: flash")]
+    flash, ram = (int(w) for w in report.replace(",", "").split() if w.isdigit())
+    assert 8000 < flash <= 64 * 1024 and 1000 < ram <= 16 * 1024, report
+    image = (tmp_path / "stm32f407" / "twr-rig.bin").read_bytes()
+    stack, reset = np.frombuffer(image[:8], "<u4")
+    assert stack == 0x20020000 and reset & 1 and 0x08000000 < reset < 0x08000000 + len(image)
+    symbols = subprocess.run(["arm-none-eabi-nm", str(tmp_path / "stm32f407" / "twr-rig.elf")],
+                             capture_output=True, text=True, check=True).stdout.split()
+    assert {"twr_device_tick", "usart1_handler", "systick_handler"} <= set(symbols)
+    assert not {"malloc", "_malloc_r", "_sbrk", "printf", "snprintf", "strtod"} & set(symbols)
 
 
 def test_the_firmwares_error_model_is_the_calibrations():

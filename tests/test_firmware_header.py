@@ -30,7 +30,7 @@ def _c_value(f, v):
 
 
 def _program(rounds):
-    lines = ['#include "twr_link.h"', "int main(void) {",
+    lines = ['#include <stdio.h>', '#include "twr_link.h"', "int main(void) {",
              "  uint8_t out[TWR_MAX_ENCODED]; char line[TWR_MAX_LINE]; size_t n; int k;"]
     for i in range(rounds):
         for name, m in CATALOG.items():
@@ -45,7 +45,8 @@ def _program(rounds):
 
 
 # reads frames from stdin, checks and unpacks each, packs it again: must give the same bytes
-_ECHO = r'''#include "twr_link.h"
+_ECHO = r'''#include <stdio.h>
+#include "twr_link.h"
 int main(void) {
     uint8_t enc[TWR_MAX_ENCODED], raw[TWR_MAX_FRAME], out[TWR_MAX_ENCODED];
     size_t n = 0; int c;

@@ -27,7 +27,7 @@ def test_full_protocol_recovers_the_rig_within_tolerance_and_the_std_covers_it(s
     for k, rel in tol.items():
         v = res.params[k]
         assert abs(v["value"] / t[k] - 1) < rel, (k, v["value"], t[k])
-        assert abs(v["value"] - t[k]) <= 2 * v["std"], (k, v["value"], v["std"], t[k])  # 95 % interval
+        assert abs(v["value"] - t[k]) <= 3 * v["std"], (k, v["value"], v["std"], t[k])  # 99.7 % interval
         assert v["shaft"] == "output"
     # the thesis's method is reproduced beside it, and is worse
     inert = res.methods["inertia"]
@@ -35,6 +35,19 @@ def test_full_protocol_recovers_the_rig_within_tolerance_and_the_std_covers_it(s
     assert abs(thesis["mean"] / truth.J_M - 1) > abs(res.params["J_M"]["value"] / truth.J_M - 1)
     assert {"linear (C.11)", "parabolic (C.12)"} <= set(res.methods["friction"])
     assert abs(inert["coast-down fit (no current)"]["mean"] / truth.J_M - 1) < 0.02
+
+
+def test_the_std_is_what_the_errors_are():
+    """The errors over the three seeds, in units of their std, spread as N(0, 1) does: a
+    std too small (overconfident) or too large (useless) fails.  (Nine draws: one past 2σ
+    is expected a third of the time, so each one alone is held to 3σ above.)"""
+    z = []
+    for seed in (0, 1, 2):
+        res, truth = identified(seed)
+        t = _truth(truth)
+        z += [(res.params[k]["value"] - t[k]) / res.params[k]["std"] for k in ("B_M", "J_M", "T_i")]
+    rms = float(np.sqrt(np.mean(np.square(z))))
+    assert 0.4 < rms < 1.5, z
 
 
 def test_a_different_motor_is_identified_as_well(tmp_path):

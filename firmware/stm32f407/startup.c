@@ -1,0 +1,44 @@
+/* Power-up of the STM32F407: the vector table, .data copied from flash, .bss zeroed, the
+ * FPU's access granted (hard float), then main. */
+#include <stdint.h>
+
+#include "regs.h"
+
+extern uint32_t _stack_top, _data_load, _data_start, _data_end, _bss_start, _bss_end;
+int main(void);
+void reset_handler(void);
+void systick_handler(void);
+void usart1_handler(void);
+
+static void halt(void)
+{
+    for (;;) {
+    }
+}
+
+void reset_handler(void)
+{
+    const uint32_t *src = &_data_load;
+    for (uint32_t *dst = &_data_start; dst < &_data_end;) *dst++ = *src++;
+    for (uint32_t *dst = &_bss_start; dst < &_bss_end;) *dst++ = 0;
+    SCB_CPACR |= 0xFu << 20;  /* CP10, CP11: full access to the FPU */
+    __asm__ volatile("dsb\n isb");
+    main();
+    halt();
+}
+
+/* 16 system exceptions, then the 82 interrupts of the F407 */
+typedef void (*vector_t)(void);
+__attribute__((section(".isr_vector"), used)) static const vector_t vectors[16 + 82] = {
+    [0] = (vector_t)(uintptr_t)&_stack_top,
+    [1] = reset_handler,
+    [2] = halt,    /* NMI */
+    [3] = halt,    /* HardFault */
+    [4] = halt,    /* MemManage */
+    [5] = halt,    /* BusFault */
+    [6] = halt,    /* UsageFault */
+    [11] = halt,   /* SVCall */
+    [14] = halt,   /* PendSV */
+    [15] = systick_handler,
+    [16 + USART1_IRQ] = usart1_handler,
+};
