@@ -1,18 +1,20 @@
 # The firmware core, C99, warnings as errors, for the three places it runs:
 #   make -C firmware            the host (what the Python binding links) and both boards' cores
 #   make -C firmware host|stm32f407|due
-# The boards' cores need Debian's gcc-arm-none-eabi and libnewlib-arm-none-eabi; each
-# build prints the size of its objects (text = flash, data + bss = RAM).
-CORE := core/twr_laws.c core/twr_mahony.c core/twr_imu.c core/twr_estimators.c core/twr_runtime.c core/twr_version.c core/twr_rx.c core/twr_device.c core/twr_text.c
+#   make -C firmware stm32f407    also the STM32F407 images (the motor rig's, the pendulum's)
+# The boards are built for size (-Os), the host for speed (-O2).  The boards need Debian's
+# gcc-arm-none-eabi and libnewlib-arm-none-eabi; each build prints the size of its objects
+# (text = flash, data + bss = RAM) and each image's flash and RAM against its budget.
+CORE := core/twr_laws.c core/twr_mahony.c core/twr_imu.c core/twr_estimators.c core/twr_runtime.c core/twr_version.c core/twr_rx.c core/twr_device.c core/twr_text.c core/twr_twip.c
 # hello's firmware field: twr- and the commit, + for a changed tree (firmware/build_core.py does the same)
 VERSION ?= twr-$(shell git rev-parse --short=7 HEAD 2>/dev/null || echo dev)$(shell git diff --quiet HEAD 2>/dev/null || echo +)
 WARN := -std=c99 -Wall -Wextra -Werror -Wdouble-promotion -Wshadow -Wconversion -Wno-sign-conversion
-OPT := -I. -O2 -ffunction-sections -fdata-sections -DTWR_FIRMWARE_VERSION='"$(VERSION)"'
+OPT := -I. -ffunction-sections -fdata-sections -DTWR_FIRMWARE_VERSION='"$(VERSION)"'
 BUILD := build
 ARM := arm-none-eabi-
 
-STM32_FLAGS := -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard
-DUE_FLAGS := -mcpu=cortex-m3 -mthumb -mfloat-abi=soft
+STM32_FLAGS := -Os -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard
+DUE_FLAGS := -Os -mcpu=cortex-m3 -mthumb -mfloat-abi=soft
 
 .PHONY: all host stm32f407 due clean
 all: host stm32f407 due
@@ -20,23 +22,26 @@ all: host stm32f407 due
 host: $(BUILD)/host/libtwrcore.a
 # the motor rig's image: the board (startup, clock, UART, timers, SPI, ADC) under the core
 STM32_BOARD := stm32f407/startup.c stm32f407/board.c stm32f407/main.c
-STM32_LINK := -nostartfiles --specs=nano.specs -Wl,--gc-sections -T stm32f407/link.ld
-stm32f407: $(BUILD)/stm32f407/twr-rig.bin
+STM32_LINK := -nostartfiles --specs=nano.specs -Wl,--gc-sections -T stm32f407/link.ld -lm
+stm32f407: $(BUILD)/stm32f407/twr-rig.bin $(BUILD)/stm32f407/twr-twip.bin
 	$(ARM)size -t $(BUILD)/stm32f407/libtwrcore.a
-	@$(ARM)size $(BUILD)/stm32f407/twr-rig.elf | awk 'NR == 2 { \
-	    printf "twr-rig.elf: flash %d B (of 65536), RAM %d B (of 16384)\n", $$1 + $$2, $$2 + $$3; \
-	    if ($$1 + $$2 > 65536 || $$2 + $$3 > 16384) { print "twr-rig.elf: over budget"; exit 1 } }'
-$(BUILD)/stm32f407/twr-rig.elf: $(STM32_BOARD) stm32f407/*.h stm32f407/link.ld $(BUILD)/stm32f407/libtwrcore.a
-	$(ARM)gcc $(WARN) $(OPT) $(STM32_FLAGS) -Icore -Istm32f407 $(STM32_BOARD) $(BUILD)/stm32f407/libtwrcore.a \
-	    $(STM32_LINK) -Wl,-Map=$(BUILD)/stm32f407/twr-rig.map -o $@
-$(BUILD)/stm32f407/twr-rig.bin: $(BUILD)/stm32f407/twr-rig.elf
+	@for image in twr-rig twr-twip; do $(ARM)size $(BUILD)/stm32f407/$$image.elf | awk -v name=$$image.elf 'NR == 2 { \
+	    printf "%s: flash %d B (of 65536), RAM %d B (of 16384)\n", name, $$1 + $$2, $$2 + $$3; \
+	    if ($$1 + $$2 > 65536 || $$2 + $$3 > 16384) { print name ": over budget"; exit 1 } }' || exit 1; done
+# one image per robot: TWR_ROBOT is hello's robot (1 the pendulum, 2 the motor rig)
+$(BUILD)/stm32f407/twr-rig.elf: ROBOT := 2
+$(BUILD)/stm32f407/twr-twip.elf: ROBOT := 1
+$(BUILD)/stm32f407/%.elf: $(STM32_BOARD) stm32f407/*.h stm32f407/link.ld twr_defaults.h $(BUILD)/stm32f407/libtwrcore.a
+	$(ARM)gcc $(WARN) $(OPT) $(STM32_FLAGS) -DTWR_ROBOT=$(ROBOT) -Icore -Istm32f407 $(STM32_BOARD) \
+	    $(BUILD)/stm32f407/libtwrcore.a $(STM32_LINK) -Wl,-Map=$(BUILD)/stm32f407/$*.map -o $@
+$(BUILD)/stm32f407/%.bin: $(BUILD)/stm32f407/%.elf
 	$(ARM)objcopy -O binary $< $@
 due: $(BUILD)/due/libtwrcore.a
 	$(ARM)size -t $<
 
 $(BUILD)/host/%.o: core/%.c core/*.h twr_link.h
 	@mkdir -p $(@D)
-	$(CC) $(WARN) $(OPT) -fPIC -c $< -o $@
+	$(CC) $(WARN) $(OPT) -O2 -fPIC -c $< -o $@
 $(BUILD)/stm32f407/%.o: core/%.c core/*.h twr_link.h
 	@mkdir -p $(@D)
 	$(ARM)gcc $(WARN) $(OPT) $(STM32_FLAGS) -c $< -o $@

@@ -1751,4 +1751,55 @@ static inline size_t twr_encode_values(int text, unsigned id, uint16_t seq, uint
     }
 }
 
+/* Encode a device's message id from its struct m (twr_<message>_t): a frame (text 0)
+ * or a line (text 1) into out.  Returns its length, 0 when out is too small or id is
+ * not a device's message.  A frame needs TWR_MAX_ENCODED bytes. */
+static inline size_t twr_encode_message(int text, unsigned id, uint16_t seq, uint32_t t_us,
+                                        const void *m, uint8_t *out, size_t cap)
+{
+    if (!text && cap < TWR_MAX_ENCODED) return 0;
+    switch (id) {
+    case TWR_ID_HELLO:
+        return text ? twr_text_len(twr_text_hello((char *)out, cap, seq, t_us, (const twr_hello_t *)m))
+                    : twr_pack_hello(out, seq, t_us, (const twr_hello_t *)m);
+    case TWR_ID_HEARTBEAT:
+        return text ? twr_text_len(twr_text_heartbeat((char *)out, cap, seq, t_us, (const twr_heartbeat_t *)m))
+                    : twr_pack_heartbeat(out, seq, t_us, (const twr_heartbeat_t *)m);
+    case TWR_ID_IMU_RAW:
+        return text ? twr_text_len(twr_text_imu_raw((char *)out, cap, seq, t_us, (const twr_imu_raw_t *)m))
+                    : twr_pack_imu_raw(out, seq, t_us, (const twr_imu_raw_t *)m);
+    case TWR_ID_ENCODERS:
+        return text ? twr_text_len(twr_text_encoders((char *)out, cap, seq, t_us, (const twr_encoders_t *)m))
+                    : twr_pack_encoders(out, seq, t_us, (const twr_encoders_t *)m);
+    case TWR_ID_MOTOR:
+        return text ? twr_text_len(twr_text_motor((char *)out, cap, seq, t_us, (const twr_motor_t *)m))
+                    : twr_pack_motor(out, seq, t_us, (const twr_motor_t *)m);
+    case TWR_ID_MOTOR_SAMPLE:
+        return text ? twr_text_len(twr_text_motor_sample((char *)out, cap, seq, t_us, (const twr_motor_sample_t *)m))
+                    : twr_pack_motor_sample(out, seq, t_us, (const twr_motor_sample_t *)m);
+    case TWR_ID_ATTITUDE:
+        return text ? twr_text_len(twr_text_attitude((char *)out, cap, seq, t_us, (const twr_attitude_t *)m))
+                    : twr_pack_attitude(out, seq, t_us, (const twr_attitude_t *)m);
+    case TWR_ID_TWMR_POSE:
+        return text ? twr_text_len(twr_text_twmr_pose((char *)out, cap, seq, t_us, (const twr_twmr_pose_t *)m))
+                    : twr_pack_twmr_pose(out, seq, t_us, (const twr_twmr_pose_t *)m);
+    case TWR_ID_TWIP_STATE:
+        return text ? twr_text_len(twr_text_twip_state((char *)out, cap, seq, t_us, (const twr_twip_state_t *)m))
+                    : twr_pack_twip_state(out, seq, t_us, (const twr_twip_state_t *)m);
+    case TWR_ID_SYSTEM:
+        return text ? twr_text_len(twr_text_system((char *)out, cap, seq, t_us, (const twr_system_t *)m))
+                    : twr_pack_system(out, seq, t_us, (const twr_system_t *)m);
+    case TWR_ID_DEVICE_STATS:
+        return text ? twr_text_len(twr_text_device_stats((char *)out, cap, seq, t_us, (const twr_device_stats_t *)m))
+                    : twr_pack_device_stats(out, seq, t_us, (const twr_device_stats_t *)m);
+    case TWR_ID_PONG:
+        return text ? twr_text_len(twr_text_pong((char *)out, cap, seq, t_us, (const twr_pong_t *)m))
+                    : twr_pack_pong(out, seq, t_us, (const twr_pong_t *)m);
+    case TWR_ID_ACK:
+        return text ? twr_text_len(twr_text_ack((char *)out, cap, seq, t_us, (const twr_ack_t *)m))
+                    : twr_pack_ack(out, seq, t_us, (const twr_ack_t *)m);
+    default: return 0;
+    }
+}
+
 #endif /* TWR_LINK_H */

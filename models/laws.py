@@ -41,8 +41,9 @@ def _array(c) -> np.ndarray:
 # the gains' and the motor's C structs, built once per (frozen) value: a control task calls
 # its law every 10 ms with the same ones
 @lru_cache(maxsize=64)
-def _motor(m: MotorParams):
-    return ffi.new("twr_motor_t *", {"K_T": m.K_T, "K_E": m.K_E, "R": m.R, "B_M": m.B_M, "T_c": m.T_c,
+def c_motor(m: MotorParams):
+    """The motor as the firmware holds it (``twr_motor_params_t *``)."""
+    return ffi.new("twr_motor_params_t *", {"K_T": m.K_T, "K_E": m.K_E, "R": m.R, "B_M": m.B_M, "T_c": m.T_c,
                                       "C_M": m.C_M, "supply_v": m.supply_v})
 
 
@@ -74,11 +75,15 @@ class TwipSmc:
     rho: float = SECTION_5_5_RHO
     eps: float = 0.05  # σ/(|σ|+eps) replaces sgn(σ) against chattering (Remark 4.6 applied here)
 
+    @property
+    def c_gains(self):
+        """The gains as the firmware holds them (``twr_twip_smc_t *``)."""
+        return _twip_smc_gains(self.params.n, self.delta1, self.delta2, self.delta3, self.rho, self.eps)
+
     def __call__(self, x: np.ndarray) -> tuple[float, float]:
         """(u [N·m] total wheel torque, σ) for state x = [Ψ_W, Ψ̇_W, θ_p, θ̇_p]."""
-        g = _twip_smc_gains(self.params.n, self.delta1, self.delta2, self.delta3, self.rho, self.eps)
         sigma = ffi.new("float *")
-        u = lib.twr_twip_smc(g, _floats(x), sigma)
+        u = lib.twr_twip_smc(self.c_gains, _floats(x), sigma)
         return u, sigma[0]
 
 
@@ -130,6 +135,11 @@ class TwipSofc:
         t_inv = np.linalg.inv(t)
         return t @ self.A @ t_inv, t @ self.B, t @ self.E
 
+    @property
+    def c_gains(self):
+        """The law's constants as the firmware holds them (``twr_twip_sofc_t *``)."""
+        return self._g
+
     def __call__(self, y: np.ndarray) -> tuple[float, float]:
         """(u [N·m] total wheel torque, σ) for outputs y = [Ω_W, θ_p, θ̇_p] (``twr_twip_sofc``)."""
         sigma = ffi.new("float *")
@@ -145,7 +155,7 @@ def torque_to_duty(u_total: float, rel_speed: float, motor: MotorParams,
     k_s of ``twr identify``) in the direction it turns, or at rest in the direction asked
     for.  Without it the pendulum's small corrections vanish in the dead band and it
     limit-cycles by ±0.015 rad even on the true state (#14)."""
-    return lib.twr_torque_to_duty(u_total, rel_speed, _motor(motor), int(compensate_friction))
+    return lib.twr_torque_to_duty(u_total, rel_speed, c_motor(motor), int(compensate_friction))
 
 
 def on_true_state(plant, law, steps: int, every: int = 10, h: float = 1e-3,
@@ -227,5 +237,5 @@ def wheel_pid(ref: float, omega: float, prev_omega: float | None, integral: floa
     g = _wheel_pid_gains(p)
     integ = ffi.new("float *", integral)
     prev = ffi.NULL if prev_omega is None else ffi.new("float *", prev_omega)
-    duty = lib.twr_wheel_pid(g, _motor(m), ref, omega, prev, integ, dt)
+    duty = lib.twr_wheel_pid(g, c_motor(m), ref, omega, prev, integ, dt)
     return duty, integ[0]

@@ -21,13 +21,13 @@ from twr.link.frame import Message, decode_frame
 from twr.link.prints import PRINT_DIALECTS
 from twr.models.constants import COUNTS_PER_REV
 from twr.models.drive import TRAJECTORIES, Twmr, TwmrParams, reference, tracking_error
-from twr.models.laws import TwipSmc, TwipSofc, torque_to_duty, twmr_smc
+from twr.models.laws import TwipSmc, TwipSofc, twmr_smc
 from twr.models.motor import MotorParams
 from twr.models.pendulum import SECTION_5_5_X0, TABLE_6_1, Twip, TwipParams, desired_pitch
 
 from twr.models.imu import G, ImuErrorModel, TriadCalibration
 
-from .firmware import Firmware, ImuMean, Mahony, Odometry, Triad, Wheel
+from .firmware import Firmware, ImuMean, Mahony, Odometry, Triad, TwipProgram
 from .firmware import version as firmware_version
 from .imu import Imu
 from .programme import CalibrationProgramme
@@ -132,10 +132,12 @@ class Device:
             self.smc = TwipSmc(self.plant.p)
             self.sofc = TwipSofc(x2d=desired_pitch(self.plant.p))
             self.disturb = TwipDisturbance(self.rng, disturbance) if disturbance else None
-            self.sigma = 0.0
-            self.u = 0.0
-            self._wheel = Wheel(COUNTS_PER_REV)
-            self.friction_feedforward = True  # the firmware adds the motors' Coulomb torque
+            # the firmware's program: attitude, fall detection, the law, the duty with the
+            # motors' Coulomb torque fed forward; the filter and the readings are its own
+            self.program = TwipProgram(self.smc, self.sofc, self.motor_params, *self._triads, kp_still=KP,
+                                       kp_balance=TWIP_KP, ki=KI, fallen_rad=FALLEN_RAD,
+                                       counts_per_rev=COUNTS_PER_REV)
+            self.fusion, self._imu_mean = self.program.fusion, self.program.mean
             self._boot_still()
         elif kind == "twmr":
             qd0, q0 = TRAJECTORIES[trajectory]
@@ -288,6 +290,7 @@ class Device:
             if g["controller"] == "twip_smc":
                 for k in ("delta1", "delta2", "delta3", "rho"):
                     setattr(self.smc, k, g[k])
+                self.program.set_smc(self.smc)
             elif g["controller"] == "twmr_smc":
                 self.twmr_p = replace(self.twmr_p, K1=g["k1"], K2=g["k2"], rho=g["rho"], delta=g["delta"])
             elif g["controller"] == "pid":
@@ -295,6 +298,8 @@ class Device:
                 self.pids = [WheelPid(self.twmr_p, self.motor_params) for _ in range(2)]
         elif ev.name == "set_calibration":
             self._triads = _triads_from(self.calibration)
+            if self.kind == "twip":
+                self.program.set_triads(*self._triads)
             self.fusion.reset_bias()  # the old bias estimate belongs to the old model
             if self.programme is not None:
                 self.programme.hold(self.t)  # "hold it still" while the PC checks the upload
@@ -308,13 +313,13 @@ class Device:
         if self.gains.get("controller") == "twip_smc":
             for k in ("delta1", "delta2", "delta3", "rho"):
                 setattr(self.smc, k, self.gains[k])
+        self.program.set_smc(self.smc)
 
     def _relevel(self) -> None:
         """Let go to balance from rest: the firmware takes its tilt afresh from the
         accelerometer (a fresh filter's first update), as at boot, instead of trusting an
         attitude it carried through a calibration or a fall."""
-        self.fusion = Mahony(kp=TWIP_KP, ki=KI)
-        self._imu_mean.clear()
+        self.program.relevel()
 
     # ----------------------------------------------------------- time
     def advance(self, dt: float) -> list[tuple[str, bytes]]:
@@ -383,6 +388,9 @@ class Device:
         still = np.zeros(3)
         for _ in range(round(BOOT_STILL_S / TICK)):
             self._imu_read(still, force)
+        if self.kind == "twip":
+            self.program.boot()
+            return
         raw = self._imu_mean.take()
         self._gyro_zero = raw[:3]
         accel = self._triads[1].apply(raw[3:])
@@ -397,31 +405,17 @@ class Device:
 
     def _control(self, imu_on: bool = True) -> None:
         """The 10 ms attitude and control tasks."""
-        if imu_on:
-            gyro, accel = self._imu_task_mean() if self._gyro_zero is not None else self._imu_si()
-            if self.kind == "twip":  # the accelerometer reads the axle's push only while it balances
-                self.fusion.kp = TWIP_KP if self.mode == "run" and self.state == "running" else KP
-            self.fusion.update(gyro, accel, 10 * TICK)
-        active = self.state == "running" and self.programme is None
         if self.kind == "twip":
-            _, pitch, _ = self.fusion.euler
-            if self.state in ("running", "watchdog") and self.programme is None \
-                    and abs(pitch) > FALLEN_RAD:
-                self.state, active = "fallen", False
-            # attitude from the filter, pitch rate from the gyro, the wheels from the encoders
-            x = np.array([*self._wheel.update(*(m.count for m in self.plant.motors), pitch, 10 * TICK),
-                          pitch, gyro[1]])
-            self._trace(x, self.plant.x)
-            if self.controller == "sofc":  # the outputs y = [Ω_W, θ_p, θ̇_p] only (6.6)
-                self.u, self.sigma = self.sofc(x[[0, 2, 3]])
-            else:
-                self.u, self.sigma = self.smc(x)
             if self.disturb is not None:
                 self.plant.tau_m, self.plant.tau_w = self.disturb(self.t, self.plant.x)
-            d = torque_to_duty(self.u, x[1] - x[3], self.motor_params,
-                               compensate_friction=self.friction_feedforward)
-            self.duty = [d, d] if active and self.mode == "run" else (self.duty if active else [0.0, 0.0])
-        elif self.kind == "twmr":
+            self.program.control(self.fw, *(m.count for m in self.plant.motors), self.programme is not None)
+            self._trace(self.program.x, self.plant.x)
+            return
+        if imu_on:
+            gyro, accel = self._imu_task_mean() if self._gyro_zero is not None else self._imu_si()
+            self.fusion.update(gyro, accel, 10 * TICK)
+        active = self.state == "running" and self.programme is None
+        if self.kind == "twmr":
             p = self.twmr_p
             # heading by gyrodometry (Borenstein & Feng 1996): the wheels' turn (4.14), which
             # an uncalibrated gyro's ±3 % scale error cannot bend, unless the gyro disagrees by
@@ -495,7 +489,8 @@ class Device:
                     "current_right": self.current_sensor.read(motors[1].current, rng)}
         if name == "twip_state" and self.kind == "twip":
             x = self.plant.x
-            return {"x1": x[0], "x2": x[1], "x3": x[2], "x4": x[3], "sigma": self.sigma, "u": self.u}
+            return {"x1": x[0], "x2": x[1], "x3": x[2], "x4": x[3], "sigma": self.program.sigma,
+                    "u": self.program.u}
         if name == "twmr_pose" and self.kind == "twmr":
             q, qd = self.odometry.q, self.q_d
             return {"x": q[0], "y": q[1], "theta": q[2], "x_d": qd[0], "y_d": qd[1], "theta_d": qd[2],

@@ -16,6 +16,8 @@ from typing import NamedTuple
 from twr.link.catalog import BOARDS, BY_ID, CATALOG, CONTROL_LAWS, CONTROLLERS, MODES, ROBOTS, STATES
 from twr.models._core import ffi, lib
 from twr.models.imu import TriadCalibration
+from twr.models.laws import TwipSmc, TwipSofc, c_motor
+from twr.models.motor import MotorParams
 
 
 def version() -> str:
@@ -24,11 +26,14 @@ def version() -> str:
 
 
 class Mahony:
-    """The firmware's filter (``twr_mahony_t``): the paper's, single precision."""
+    """The firmware's filter (``twr_mahony_t``): the paper's, single precision; its own,
+    or one inside a program (``inside``)."""
 
-    def __init__(self, kp: float, ki: float) -> None:
-        self._f = ffi.new("twr_mahony_t *")
-        lib.twr_mahony_init(self._f, kp, ki)
+    def __init__(self, kp: float = 0.0, ki: float = 0.0, inside=None) -> None:
+        if inside is None:
+            inside = ffi.new("twr_mahony_t *")
+            lib.twr_mahony_init(inside, kp, ki)
+        self._f = inside
         self._g, self._a, self._rpy = ffi.new("float[3]"), ffi.new("float[3]"), ffi.new("float[3]")
 
     @property
@@ -90,60 +95,15 @@ def _us(t_s: float) -> int:
     return int(round(t_s * 1e6)) & 0xFFFFFFFF
 
 
-class Streams:
-    """The firmware's stream scheduler (``twr_streams_t``), by message name: its own, or
-    the one inside a :class:`Firmware` (``table``)."""
-
-    def __init__(self, table=None) -> None:
-        if table is None:
-            table = ffi.new("twr_streams_t *")
-            lib.twr_streams_init(table)
-        self._s = table
-        self._ids = ffi.new("uint8_t[]", lib.TWR_STREAMS_MAX)
-        self._due, self._max = lib.twr_streams_due, lib.TWR_STREAMS_MAX
-
-    def set_rate(self, name: str, hz: float, t_s: float) -> None:
-        if lib.twr_streams_set_rate(self._s, CATALOG[name].msg_id, hz, _us(t_s)):
-            raise ValueError(f"{name} at {hz} Hz: a rate is 0..1000 Hz, and {lib.TWR_STREAMS_MAX} "
-                             "streams at most")
-
-    @property
-    def rates(self) -> dict[str, float]:
-        s = self._s
-        return {BY_ID[s.id[i]].name: lib.twr_streams_rate(s, s.id[i]) for i in range(s.count)}
-
-    def due(self, t_s: float) -> list[str] | tuple:
-        """The messages due at ``t_s`` (called every tick: the empty answer is cheap)."""
-        n = self._due(self._s, _us(t_s), self._ids, self._max)
-        if not n:
-            return ()
-        return [BY_ID[self._ids[i]].name for i in range(n)]
-
-
-class Watchdog:
-    """The firmware's command watchdog (``twr_watchdog_t``)."""
-
-    def __init__(self, timeout_s: float) -> None:
-        self._w = ffi.new("twr_watchdog_t *")
-        lib.twr_watchdog_init(self._w, min(int(round(timeout_s * 1e6)), 0xFFFFFFFF))
-        self._expired = lib.twr_watchdog_expired
-
-    def feed(self, t_s: float) -> None:
-        lib.twr_watchdog_feed(self._w, _us(t_s))
-
-    def expired(self, t_s: float) -> bool:
-        return self._expired(self._w, _us(t_s)) != 0
-
-    def disarm(self) -> None:
-        lib.twr_watchdog_disarm(self._w)
-
-
 class ImuMean:
-    """The readings one task averages (``twr_imu_mean_t``): raw counts, summed exactly."""
+    """The readings one task averages (``twr_imu_mean_t``): raw counts, summed exactly;
+    its own, or one inside a program (``inside``)."""
 
-    def __init__(self) -> None:
-        self._m = ffi.new("twr_imu_mean_t *")
-        lib.twr_imu_mean_init(self._m)
+    def __init__(self, inside=None) -> None:
+        if inside is None:
+            inside = ffi.new("twr_imu_mean_t *")
+            lib.twr_imu_mean_init(inside)
+        self._m = inside
         self._g, self._a, self._out = ffi.new("int16_t[3]"), ffi.new("int16_t[3]"), ffi.new("float[6]")
 
     @property
@@ -224,7 +184,6 @@ class Firmware:
         lib.twr_device_init(d, ROBOTS.index(robot), BOARDS.index(board), int(text), serial,
                             min(int(round(watchdog_s * 1e6)), 0xFFFFFFFF),
                             CONTROL_LAWS.index(controller), int(held))
-        self.streams = Streams(ffi.addressof(d, "streams"))
         self._ids = ffi.new("uint8_t[]", lib.TWR_STREAMS_MAX)
         self._events = ffi.new("twr_event_t[]", lib.TWR_EVENTS_MAX)
         self._frame = ffi.new("uint8_t[]", 1024)
@@ -318,7 +277,9 @@ class Firmware:
 
     @property
     def rates(self) -> dict[str, float]:
-        return self.streams.rates
+        """Each stream's rate [Hz] as the scheduler holds it."""
+        s = ffi.addressof(self._d, "streams")
+        return {BY_ID[s.id[i]].name: lib.twr_streams_rate(s, s.id[i]) for i in range(s.count)}
 
     @property
     def rx_errors(self) -> int:
@@ -337,3 +298,44 @@ class Firmware:
     def rig_sensors(self, count: int, adc: int) -> None:
         """The motor rig's encoder [count] and current ADC [count] this tick."""
         lib.twr_device_rig_sensors(self._d, count, adc)
+
+
+class TwipProgram:
+    """The pendulum's program (``twr_twip_t``): its attitude and control tasks, what it
+    estimates, and the law's torque."""
+
+    def __init__(self, smc: TwipSmc, sofc: TwipSofc, motor: MotorParams, gyro: Triad, accel: Triad,
+                 kp_still: float, kp_balance: float, ki: float, fallen_rad: float, counts_per_rev: int) -> None:
+        self._p = p = ffi.new("twr_twip_t *")
+        lib.twr_twip_init(p, smc.c_gains, sofc.c_gains, c_motor(motor), gyro._t, accel._t, kp_still,
+                          kp_balance, ki, fallen_rad, counts_per_rev)
+        self.fusion = Mahony(inside=ffi.addressof(p, "fusion"))
+        self.mean = ImuMean(inside=ffi.addressof(p, "mean"))
+        self._attitude, self._control = lib.twr_twip_attitude, lib.twr_twip_control
+
+    def boot(self) -> None:
+        """The still period's readings are in: the gyro's zero, the first attitude."""
+        lib.twr_twip_boot(self._p)
+
+    def relevel(self) -> None:
+        lib.twr_twip_relevel(self._p)
+
+    def set_smc(self, smc: TwipSmc) -> None:
+        self._p.smc = smc.c_gains[0]
+
+    def set_triads(self, gyro: Triad, accel: Triad) -> None:
+        self._p.gyro, self._p.accel = gyro._t[0], accel._t[0]
+
+    def control(self, fw: Firmware, left: int, right: int, in_hands: bool) -> None:
+        """The 10 ms attitude and control tasks: the estimate, fall detection, the duty."""
+        self._attitude(self._p, fw._d)
+        self._control(self._p, fw._d, left, right, int(in_hands))
+
+    @property
+    def x(self) -> tuple[float, float, float, float]:
+        """The state estimate [Ψ_W, Ψ̇_W, θ_p, θ̇_p]."""
+        x = self._p.x
+        return x[0], x[1], x[2], x[3]
+
+    sigma = property(lambda self: self._p.sigma)
+    u = property(lambda self: self._p.u)

@@ -182,8 +182,9 @@ def test_the_virtual_robots_laws_scheduler_and_watchdog_run_in_the_compiled_core
     dev = Device("twip", seed=0, rates={"twip_state": 20.0, "heartbeat": 10.0})
     dev.receive(link.encode("set_stream_rate", {"msg_id": 0x02, "rate_hz": 5.0}, seq=1))
     out = dev.advance(0.5)
-    assert calls["twr_twip_smc"] == 50 and calls["twr_torque_to_duty"] == 50  # every 10 ms
-    assert calls["twr_mahony_update"] >= 50 and calls["twr_device_tick"] == 500  # every 1 ms
+    # the attitude and control tasks every 10 ms, Mahony, the law and the duty inside them
+    assert calls["twr_twip_control"] == 50 and "twr_twip_smc" not in calls and "twr_mahony_update" not in calls
+    assert calls["twr_device_tick"] == 500  # every 1 ms
     assert calls["twr_device_rx"] == 1  # the command, its ack, the watchdog: the firmware's
     names = [n for n, _ in out]
     assert names[:2] == ["hello", "ack"]
@@ -207,18 +208,19 @@ def test_make_builds_the_core_for_both_boards_and_the_rigs_image_with_warnings_a
         assert (tmp_path / board / "libtwrcore.a").stat().st_size > 1000
     sizes = [line for line in r.stdout.splitlines() if "(TOTALS)" in line]
     assert len(sizes) == 2 and all(int(line.split()[0]) < 64 * 1024 for line in sizes)
-    # the motor rig's STM32F407 image: its vectors at the start of flash, within budget,
-    # and nothing of the C library that allocates (printf, strtod, malloc)
-    (report,) = [line for line in r.stdout.splitlines() if line.startswith("twr-rig.elf: flash")]
-    flash, ram = (int(w) for w in report.replace(",", "").split() if w.isdigit())
-    assert 8000 < flash <= 64 * 1024 and 1000 < ram <= 16 * 1024, report
-    image = (tmp_path / "stm32f407" / "twr-rig.bin").read_bytes()
-    stack, reset = np.frombuffer(image[:8], "<u4")
-    assert stack == 0x20020000 and reset & 1 and 0x08000000 < reset < 0x08000000 + len(image)
-    symbols = subprocess.run(["arm-none-eabi-nm", str(tmp_path / "stm32f407" / "twr-rig.elf")],
-                             capture_output=True, text=True, check=True).stdout.split()
-    assert {"twr_device_tick", "usart1_handler", "systick_handler"} <= set(symbols)
-    assert not {"malloc", "_malloc_r", "_sbrk", "printf", "snprintf", "strtod"} & set(symbols)
+    # the STM32F407 images, the motor rig's and the pendulum's: their vectors at the start
+    # of flash, within budget, and nothing of the C library that allocates
+    for image, program in (("twr-rig", "twr_device_rig_sensors"), ("twr-twip", "twr_twip_control")):
+        (report,) = [line for line in r.stdout.splitlines() if line.startswith(f"{image}.elf: flash")]
+        flash, ram = (int(w) for w in report.replace(",", "").split() if w.isdigit())
+        assert 8000 < flash <= 64 * 1024 and 1000 < ram <= 16 * 1024, report
+        binary = (tmp_path / "stm32f407" / f"{image}.bin").read_bytes()
+        stack, reset = np.frombuffer(binary[:8], "<u4")
+        assert stack == 0x20020000 and reset & 1 and 0x08000000 < reset < 0x08000000 + len(binary)
+        symbols = subprocess.run(["arm-none-eabi-nm", str(tmp_path / "stm32f407" / f"{image}.elf")],
+                                 capture_output=True, text=True, check=True).stdout.split()
+        assert {"twr_device_tick", "usart1_handler", "systick_handler", program} <= set(symbols)
+        assert not {"malloc", "_malloc_r", "_sbrk", "printf", "snprintf", "strtod"} & set(symbols)
 
 
 def test_the_firmwares_error_model_is_the_calibrations():
@@ -325,3 +327,33 @@ def test_the_firmwares_estimators_follow_their_equations():
         rates, v_c = o.update(enc[0], enc[1], math.remainder(yaw, 2 * math.pi), 0.01)
         assert v_c == pytest.approx(v, rel=1e-5)
     assert np.allclose(o.q, q, atol=1e-4)
+
+
+def test_the_boards_start_with_the_virtual_robots_numbers():
+    from twr.sim_devices import cdefaults
+
+    assert cdefaults.main(["--check", str(ROOT / "firmware" / "twr_defaults.h")]) == 0, \
+        "run `python -m twr.sim_devices.cdefaults` and commit firmware/twr_defaults.h"
+
+
+def test_the_pendulums_program_sends_what_it_estimates():
+    """twr_twip_send (the boards' telemetry): the firmware's estimate, attitude and readings,
+    as Python's decoder reads them."""
+    from twr.models._core import ffi, lib
+    from twr.sim_devices.device import Device
+
+    dev = Device("twip", seed=3)
+    dev.advance(0.2)
+    r = ffi.new("twr_twip_readings_t *", {"gyro": [1, -2, 3], "accel": [4, 5, -4096], "encoder": [120, -7],
+                                           "current_adc": [2048 + 230, 2048], "gyro_fs_dps": 2000, "accel_fs_g": 4})
+    p, d = dev.program._p, dev.fw._d
+    for name in ("imu_raw", "attitude", "twip_state", "encoders", "motor"):
+        assert lib.twr_twip_send(p, d, link.CATALOG[name].msg_id, r, 5000) == 1
+    assert lib.twr_twip_send(p, d, link.CATALOG["heartbeat"].msg_id, r, 5000) == 0
+    msgs = {m.name: m.fields for m in link.Decoder("binary").feed(b"".join(f for _, f in dev.fw.frames()))}
+    assert msgs["imu_raw"] == {"gx": 1, "gy": -2, "gz": 3, "ax": 4, "ay": 5, "az": -4096, "gyro_fs_dps": 2000,
+                               "accel_fs_g": 4}
+    assert [msgs["twip_state"][k] for k in ("x1", "x2", "x3", "x4")] == pytest.approx(dev.program.x, abs=1e-6)
+    assert msgs["attitude"]["pitch"] == pytest.approx(dev.fusion.euler[1], abs=1e-6)
+    assert msgs["encoders"] == {"left": 120, "right": -7}
+    assert msgs["motor"]["current_left"] == pytest.approx(230 * 3.3 / 4096 / 0.185, rel=1e-5)

@@ -140,7 +140,7 @@ def test_the_watchdog_stops_the_motors_and_a_command_brings_it_back():
 
 def _stream(rng, n_commands):
     """Commands in both dialects, some damaged, between line noise."""
-    out, intact = bytearray(), 0
+    out = bytearray()
     for k in range(n_commands):
         name = COMMANDS[int(rng.integers(len(COMMANDS)))]
         dialect = "text" if rng.random() < 0.5 else "binary"

@@ -86,13 +86,13 @@ static uint16_t seq_of(const twr_device_t *d, uint8_t id)
     return i < 0 ? 0 : d->seq[i];
 }
 
-/* each message's encoding in the device's dialect */
-#define SEND(d, name, id, m, now_us) do { \
-        uint8_t buf_[TWR_MAX_LINE]; size_t n_; \
-        if ((d)->text) n_ = twr_text_len(twr_text_##name((char *)buf_, sizeof buf_, seq_of(d, id), now_us, m)); \
-        else n_ = twr_pack_##name(buf_, seq_of(d, id), now_us, m); \
-        queue(d, id, buf_, n_); \
-    } while (0)
+void twr_device_send(twr_device_t *d, uint8_t id, const void *msg, uint32_t now_us)
+{
+    uint8_t buf[TWR_MAX_LINE];
+    queue(d, id, buf, twr_encode_message(d->text, id, seq_of(d, id), now_us, msg, buf, sizeof buf));
+}
+
+#define SEND(d, name, id, m, now_us) twr_device_send(d, id, m, now_us)
 
 void twr_device_hello(twr_device_t *d, uint32_t now_us)
 {

@@ -82,6 +82,8 @@ int twr_device_set_rate(twr_device_t *d, uint8_t id, float hz, uint32_t now_us);
 int twr_device_tick(twr_device_t *d, uint32_t now_us, uint8_t *ids, int max);
 /* queue message id from its field values in catalog order (enums by number) */
 int twr_device_send_values(twr_device_t *d, uint8_t id, const double *values, uint32_t now_us);
+/* queue message id from its struct msg (twr_<message>_t) */
+void twr_device_send(twr_device_t *d, uint8_t id, const void *msg, uint32_t now_us);
 /* queue hello */
 void twr_device_hello(twr_device_t *d, uint32_t now_us);
 /* one queued frame into out (cap bytes): its length and msg id, 0 when none is queued */

@@ -10,14 +10,14 @@
 static float clampf(float v, float lo, float hi) { return v < lo ? lo : (v > hi ? hi : v); }
 
 /* ------------------------------------------------------------ the motor */
-float twr_friction_torque(const twr_motor_t *m, float omega)
+float twr_friction_torque(const twr_motor_params_t *m, float omega)
 {
     if (omega == 0.0f)
         return 0.0f;
     return m->B_M * omega + copysignf(m->T_c + m->C_M * omega * omega, omega);
 }
 
-float twr_torque_to_duty(float u_total, float rel_speed, const twr_motor_t *m, int compensate_friction)
+float twr_torque_to_duty(float u_total, float rel_speed, const twr_motor_params_t *m, int compensate_friction)
 {
     float tau = 0.5f * u_total;
     if (compensate_friction) {
@@ -230,7 +230,7 @@ void twr_twmr_pid(const twr_twmr_pid_t *g, const float q[3], const float q_d[3],
             qe_out[i] = qe[i];
 }
 
-float twr_wheel_pid(const twr_wheel_pid_t *g, const twr_motor_t *m, float ref, float omega,
+float twr_wheel_pid(const twr_wheel_pid_t *g, const twr_motor_params_t *m, float ref, float omega,
                     const float *prev_omega, float *integral, float dt)
 {
     const float err = ref - omega;

@@ -18,15 +18,15 @@ typedef struct {
     float T_c;      /* Coulomb friction [N m] */
     float C_M;      /* quadratic friction [N m s^2/rad^2] */
     float supply_v; /* H-bridge supply [V] */
-} twr_motor_t;
+} twr_motor_params_t;
 
 /* (C.12): viscous, Coulomb and quadratic friction torque at speed omega [N m] */
-float twr_friction_torque(const twr_motor_t *m, float omega);
+float twr_friction_torque(const twr_motor_params_t *m, float omega);
 
 /* The firmware's inversion of (C.1), (C.5) at steady current: the duty (-1..1) that gives
  * half of u_total on a motor turning at rel_speed [rad/s]; with compensate_friction each
  * motor also supplies its Coulomb torque in the direction it turns (or is asked to). */
-float twr_torque_to_duty(float u_total, float rel_speed, const twr_motor_t *m, int compensate_friction);
+float twr_torque_to_duty(float u_total, float rel_speed, const twr_motor_params_t *m, int compensate_friction);
 
 /* ------------------------------------------------------------ the pendulum */
 /* State-feedback SMC (5.18), (5.29) for x_d = 0 with the bounds (5.35) and a boundary
@@ -81,7 +81,7 @@ void twr_twmr_pid(const twr_twmr_pid_t *g, const float q[3], const float q_d[3],
 /* Wheel-speed PID (Table 4.1) on the motor model's feed-forward: the duty; *integral is
  * the error's integral (in/out); prev_omega the last measurement, or NULL on the first. */
 typedef struct { float kp, ki, kd, pwm_full; } twr_wheel_pid_t;
-float twr_wheel_pid(const twr_wheel_pid_t *g, const twr_motor_t *m, float ref, float omega,
+float twr_wheel_pid(const twr_wheel_pid_t *g, const twr_motor_params_t *m, float ref, float omega,
                     const float *prev_omega, float *integral, float dt);
 
 #endif

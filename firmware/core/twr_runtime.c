@@ -73,3 +73,49 @@ void twr_watchdog_disarm(twr_watchdog_t *w)
 {
     w->armed = 0;
 }
+
+const uint32_t TWR_TASK_PERIOD_US[TWR_TASKS] = {125u, 1000u, 10000u, 10000u, 50000u, 100000u};
+
+void twr_tasks_init(twr_tasks_t *t, uint32_t now_us)
+{
+    for (int k = 0; k < TWR_TASKS; k++) {
+        t->next_us[k] = now_us;
+        t->cycles[k] = 0;
+    }
+    t->overruns = 0;
+    t->window_us = now_us;
+}
+
+unsigned twr_tasks_due(twr_tasks_t *t, uint32_t now_us)
+{
+    unsigned due = 0;
+    for (int k = 0; k < TWR_TASKS; k++) {
+        int32_t late = (int32_t)(now_us - t->next_us[k]);
+        if (late < 0) continue;
+        due |= 1u << k;
+        if ((uint32_t)late >= TWR_TASK_PERIOD_US[k]) {  /* a period missed: start afresh */
+            t->overruns++;
+            t->next_us[k] = now_us + TWR_TASK_PERIOD_US[k];
+        } else {
+            t->next_us[k] += TWR_TASK_PERIOD_US[k];
+        }
+    }
+    return due;
+}
+
+void twr_tasks_spent(twr_tasks_t *t, int task, uint32_t cycles)
+{
+    t->cycles[task] += cycles;
+}
+
+float twr_tasks_load(twr_tasks_t *t, uint32_t cpu_hz, uint32_t now_us, float share[TWR_TASKS])
+{
+    float window = (float)(now_us - t->window_us) * 1e-6f * (float)cpu_hz, total = 0.0f;
+    for (int k = 0; k < TWR_TASKS; k++) {
+        share[k] = window > 0.0f ? (float)t->cycles[k] / window : 0.0f;
+        total += share[k];
+        t->cycles[k] = 0;
+    }
+    t->window_us = now_us;
+    return total > 1.0f ? 1.0f : total;
+}

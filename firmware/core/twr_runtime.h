@@ -40,4 +40,34 @@ int twr_watchdog_expired(const twr_watchdog_t *w, uint32_t now_us);
 /* forget the PC (a reset): the watchdog waits for a first command again */
 void twr_watchdog_disarm(twr_watchdog_t *w);
 
+/* The pendulum's cooperative scheduler (Section 5.4): the gyro task every 125 us, the
+ * accelerometer every 1 ms, attitude and control every 10 ms, telemetry every 50 ms,
+ * system every 100 ms; what each one spends (the board's cycle counter) makes the
+ * system message's utilisation. */
+#define TWR_TASK_GYRO 0
+#define TWR_TASK_ACCEL 1
+#define TWR_TASK_ATTITUDE 2
+#define TWR_TASK_CONTROL 3
+#define TWR_TASK_TELEMETRY 4
+#define TWR_TASK_SYSTEM 5
+#define TWR_TASKS 6
+
+typedef struct {
+    uint32_t next_us[TWR_TASKS];
+    uint32_t cycles[TWR_TASKS];  /* spent since the last system message */
+    uint32_t overruns;           /* a task found a whole period late */
+    uint32_t window_us;          /* when the utilisation's window began */
+} twr_tasks_t;
+
+extern const uint32_t TWR_TASK_PERIOD_US[TWR_TASKS];
+
+void twr_tasks_init(twr_tasks_t *t, uint32_t now_us);
+/* the tasks due at now_us, a bit (1 << TWR_TASK_*) each; each one's next time moves on */
+unsigned twr_tasks_due(twr_tasks_t *t, uint32_t now_us);
+/* task spent cycles of the CPU */
+void twr_tasks_spent(twr_tasks_t *t, int task, uint32_t cycles);
+/* each task's share of a cpu_hz CPU since the last call into share[TWR_TASKS], then a
+ * new window; returns the total (the CPU's load, 0..1) */
+float twr_tasks_load(twr_tasks_t *t, uint32_t cpu_hz, uint32_t now_us, float share[TWR_TASKS]);
+
 #endif

@@ -260,7 +260,7 @@ static void imu_init(unsigned gyro_fs_dps)
     mpu_write(0x1A, 0x01);  /* CONFIG: gyro DLPF 184 Hz */
     uint8_t fs = gyro_fs_dps >= 2000 ? 3 : gyro_fs_dps >= 1000 ? 2 : gyro_fs_dps >= 500 ? 1 : 0;
     mpu_write(0x1B, (uint8_t)(fs << 3));  /* GYRO_CONFIG */
-    mpu_write(0x1C, 0x00);  /* ACCEL_CONFIG: ±2 g */
+    mpu_write(0x1C, 0x08);  /* ACCEL_CONFIG: ±4 g */
     mpu_write(0x1D, 0x01);  /* ACCEL_CONFIG2: DLPF 184 Hz */
 }
 

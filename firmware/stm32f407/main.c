@@ -1,18 +1,28 @@
-/* The STM32F407 image: the board (board.c) under the portable core.  The 125 µs SysTick
- * paces the loop; every 1 ms the sensors are read, the firmware ticks and its duty goes
- * to the PWM.  The UART's bytes reach the firmware as they arrive; its frames leave from
- * the TXE interrupt.  Built for the motor rig (TWR_ROBOT=2, the default). */
+/* The STM32F407 images: the board (board.c) under the portable core.  SysTick's 125 us
+ * paces the pendulum's cooperative scheduler (Section 5.4): the gyro task reads the
+ * MPU9250 every 125 us, the accelerometer task every 1 ms hands the reading and the gyro
+ * reads' mean to the program and ticks the link, attitude and control run every 10 ms,
+ * telemetry goes out as each stream falls due and system reports the tasks' utilisation
+ * from the cycle counter.  The motor rig's image (TWR_ROBOT=2) reads its encoder and its
+ * current ADC every 1 ms instead.  The UART's bytes reach the firmware as they arrive;
+ * its frames leave from the TXE interrupt. */
 #include "board.h"
+#include "twr_defaults.h"
 #include "twr_device.h"
 #include "twr_link.h"
+#include "twr_twip.h"
 
 #ifndef TWR_ROBOT
 #define TWR_ROBOT TWR_HELLO_ROBOT_MOTOR_RIG
 #endif
-#define WATCHDOG_US 500000u
 #define UID ((volatile const uint32_t *)0x1FFF7A10u)  /* the chip's 96-bit unique id */
 
 static twr_device_t dev;
+static twr_twip_t twip;
+static twr_tasks_t tasks;
+static twr_twip_readings_t readings;
+static int32_t gyro_sum[3];
+static uint32_t gyro_reads, boot_ms;
 
 /* the UART interrupt's source: the firmware's queue (TXEIE is off while main touches it) */
 static int next_byte(uint8_t *byte)
@@ -25,17 +35,72 @@ static uint32_t serial_number(void)
     return UID[0] ^ UID[1] ^ UID[2];
 }
 
+static void twip_init(void)
+{
+    twr_twip_sofc_t sofc;
+    twr_triad_t gyro, accel;
+    static const float none[6] = {0, 0, 0, 0, 0, 0}, zero[3] = {0, 0, 0};
+    const float gs[3] = {TWR_GYRO_SCALE, TWR_GYRO_SCALE, TWR_GYRO_SCALE};
+    const float as[3] = {TWR_ACCEL_SCALE, TWR_ACCEL_SCALE, TWR_ACCEL_SCALE};
+    twr_twip_sofc_init(&sofc, TWR_SOFC_A, TWR_SOFC_B, TWR_SOFC_E, TWR_SOFC_K1, TWR_SOFC_K2, TWR_SOFC_L_ZETA,
+                       TWR_SOFC_L_XI, TWR_SOFC_DELTA, TWR_SOFC_RHO, TWR_SOFC_EPS, 0.0f);
+    twr_triad_set(&gyro, gs, none, 6, zero);
+    twr_triad_set(&accel, as, none, 3, zero);
+    twr_twip_init(&twip, &TWR_TWIP_SMC, &sofc, &TWR_MOTOR, &gyro, &accel, TWR_MAHONY_KP,
+                  TWR_MAHONY_KP_BALANCE, TWR_MAHONY_KI, TWR_FALLEN_RAD, TWR_COUNTS_PER_REV);
+    readings.gyro_fs_dps = TWR_GYRO_FS_DPS;
+    readings.accel_fs_g = TWR_ACCEL_FS_G;
+    twr_device_set_rate(&dev, TWR_ID_IMU_RAW, 100.0f, 0);
+    twr_device_set_rate(&dev, TWR_ID_ATTITUDE, 20.0f, 0);
+    twr_device_set_rate(&dev, TWR_ID_TWIP_STATE, 20.0f, 0);
+    twr_device_set_rate(&dev, TWR_ID_ENCODERS, 20.0f, 0);
+    twr_device_set_rate(&dev, TWR_ID_MOTOR, 20.0f, 0);
+    twr_device_set_rate(&dev, TWR_ID_SYSTEM, 10.0f, 0);
+}
+
+/* the 1 ms task: the accelerometer (with the gyro reads' mean), the link's tick, the
+ * program's messages */
+static void accel_task(uint32_t now_us)
+{
+    uint8_t due[TWR_STREAMS_MAX];
+    int16_t g[3], a[3];
+    if (TWR_ROBOT == TWR_HELLO_ROBOT_TWIP && board_imu(g, a)) {
+        for (int k = 0; k < 3; k++) {
+            readings.gyro[k] = gyro_reads ? (int16_t)(gyro_sum[k] / (int32_t)gyro_reads) : g[k];
+            readings.accel[k] = a[k];
+            gyro_sum[k] = 0;
+        }
+        gyro_reads = 0;
+        twr_twip_read(&twip, readings.gyro, readings.accel);
+        if (boot_ms < TWR_BOOT_STILL_MS && ++boot_ms == TWR_BOOT_STILL_MS) twr_twip_boot(&twip);
+    }
+    board_encoders(readings.encoder);
+    board_currents(readings.current_adc);
+    board_uart_hold();
+    if (TWR_ROBOT == TWR_HELLO_ROBOT_MOTOR_RIG)
+        twr_device_rig_sensors(&dev, readings.encoder[0], readings.current_adc[0]);
+    int n = twr_device_tick(&dev, now_us, due, TWR_STREAMS_MAX);
+    for (int k = 0; k < n; k++) {
+        if (due[k] == TWR_ID_SYSTEM) twr_twip_system(&tasks, &dev, board_clock_hz, now_us);
+        else twr_twip_send(&twip, &dev, due[k], &readings, now_us);
+    }
+    board_uart_kick(next_byte);
+}
+
 int main(void)
 {
-    uint8_t rx[64], due[TWR_STREAMS_MAX];
-    board_init(BOARD_BAUD, 500);
-    twr_device_init(&dev, TWR_ROBOT, TWR_HELLO_BOARD_STM32F407, 0, serial_number(), WATCHDOG_US, 0, 0);
-    twr_device_set_rate(&dev, TWR_ID_MOTOR_SAMPLE, 100.0f, 0);
+    uint8_t rx[64];
+    board_init(BOARD_BAUD, TWR_ROBOT == TWR_HELLO_ROBOT_TWIP ? TWR_GYRO_FS_DPS : 500u);
+    twr_device_init(&dev, TWR_ROBOT, TWR_HELLO_BOARD_STM32F407, 0, serial_number(),
+                    TWR_WATCHDOG_MS * 1000u, TWR_SET_MODE_CONTROLLER_SMC, 0);
+    if (TWR_ROBOT == TWR_HELLO_ROBOT_TWIP) twip_init();
+    else twr_device_set_rate(&dev, TWR_ID_MOTOR_SAMPLE, 100.0f, 0);
     twr_device_set_rate(&dev, TWR_ID_HEARTBEAT, 1.0f, 0);
     twr_device_set_rate(&dev, TWR_ID_DEVICE_STATS, 1.0f, 0);
     twr_device_boot(&dev);
+    twr_tasks_init(&tasks, board_micros());
     board_uart_kick(next_byte);
-    uint32_t next_ms = board_ticks() + 8u;
+    uint32_t seen = board_ticks();
     for (;;) {
         size_t n = board_uart_read(rx, sizeof rx);
         if (n) {
@@ -43,19 +108,34 @@ int main(void)
             twr_device_rx(&dev, rx, n, board_micros());
             board_uart_kick(next_byte);
         }
-        if ((int32_t)(board_ticks() - next_ms) >= 0) {  /* the 1 ms task */
-            next_ms += 8u;
-            int32_t enc[2];
-            uint16_t adc[2];
-            board_encoders(enc);
-            board_currents(adc);
-            board_uart_hold();
-            twr_device_rig_sensors(&dev, enc[0], adc[0]);
-            twr_device_tick(&dev, board_micros(), due, TWR_STREAMS_MAX);
-            board_uart_kick(next_byte);
-            int32_t top = board_pwm_top();
-            for (int k = 0; k < 2; k++) board_pwm(k, (int32_t)(dev.duty[k] * (float)top));
+        if (board_ticks() == seen) {
+            __asm__ volatile("wfi");  /* until the next interrupt: SysTick or the UART */
+            continue;
         }
-        __asm__ volatile("wfi");  /* until the next interrupt: SysTick or the UART */
+        seen = board_ticks();
+        uint32_t now = board_micros();
+        unsigned due = twr_tasks_due(&tasks, now);
+        for (int task = 0; task < TWR_TASKS; task++) {
+            if (!(due & (1u << task))) continue;
+            uint32_t start = board_cycles();
+            if (task == TWR_TASK_GYRO && TWR_ROBOT == TWR_HELLO_ROBOT_TWIP) {
+                int16_t g[3], a[3];
+                if (board_imu(g, a)) {
+                    for (int k = 0; k < 3; k++) gyro_sum[k] += g[k];
+                    gyro_reads++;
+                }
+            } else if (task == TWR_TASK_ACCEL) {
+                accel_task(now);
+            } else if (TWR_ROBOT == TWR_HELLO_ROBOT_TWIP && boot_ms >= TWR_BOOT_STILL_MS) {
+                if (task == TWR_TASK_ATTITUDE) twr_twip_attitude(&twip, &dev);
+                if (task == TWR_TASK_CONTROL)
+                    twr_twip_control(&twip, &dev, readings.encoder[0], readings.encoder[1], 0);
+            }
+            if (task == TWR_TASK_ACCEL || task == TWR_TASK_CONTROL) {
+                int32_t top = board_pwm_top();
+                for (int k = 0; k < 2; k++) board_pwm(k, (int32_t)(dev.duty[k] * (float)top));
+            }
+            twr_tasks_spent(&tasks, task, board_cycles() - start);
+        }
     }
 }

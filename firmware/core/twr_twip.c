@@ -1,0 +1,142 @@
+#include "twr_twip.h"
+
+#include <math.h>
+#include <string.h>
+
+#include "twr_link.h"
+
+#define TASK_S 0.01f  /* the attitude and control tasks' period */
+
+void twr_twip_init(twr_twip_t *p, const twr_twip_smc_t *smc, const twr_twip_sofc_t *sofc,
+                   const twr_motor_params_t *motor, const twr_triad_t *gyro, const twr_triad_t *accel,
+                   float kp_still, float kp_balance, float ki, float fallen_rad, int32_t counts_per_rev)
+{
+    memset(p, 0, sizeof *p);
+    p->smc = *smc;
+    p->sofc = *sofc;
+    p->motor = *motor;
+    p->gyro = *gyro;
+    p->accel = *accel;
+    p->kp_still = kp_still;
+    p->kp_balance = kp_balance;
+    p->ki = ki;
+    p->fallen_rad = fallen_rad;
+    p->counts_per_rev = counts_per_rev;
+    twr_mahony_init(&p->fusion, kp_still, ki);
+    twr_imu_mean_init(&p->mean);
+    twr_wheel_init(&p->wheel);
+}
+
+void twr_twip_read(twr_twip_t *p, const int16_t gyro[3], const int16_t accel[3])
+{
+    twr_imu_mean_add(&p->mean, gyro, accel);
+}
+
+void twr_twip_boot(twr_twip_t *p)
+{
+    float raw[6], accel[3];
+    static const float still[3] = {0.0f, 0.0f, 0.0f};
+    twr_imu_mean_take(&p->mean, raw);
+    memcpy(p->gyro_zero, raw, sizeof p->gyro_zero);
+    twr_triad_apply(&p->accel, raw + 3, accel);
+    twr_mahony_update(&p->fusion, still, accel, 0.0f);  /* a fresh filter's first update: tilt from gravity */
+}
+
+void twr_twip_relevel(twr_twip_t *p)
+{
+    twr_mahony_init(&p->fusion, p->kp_balance, p->ki);
+    twr_imu_mean_init(&p->mean);
+}
+
+void twr_twip_attitude(twr_twip_t *p, const twr_device_t *d)
+{
+    float raw[6], zeroed[3], accel[3];
+    int balancing = d->mode == TWR_SET_MODE_MODE_RUN && d->state == TWR_HEARTBEAT_STATE_RUNNING;
+    twr_imu_mean_take(&p->mean, raw);
+    for (int k = 0; k < 3; k++) zeroed[k] = raw[k] - p->gyro_zero[k];
+    twr_triad_scale(&p->gyro, zeroed, p->rate);
+    twr_triad_apply(&p->accel, raw + 3, accel);
+    /* the accelerometer reads the axle's push only while it balances: trust it less then */
+    p->fusion.kp = balancing ? p->kp_balance : p->kp_still;
+    twr_mahony_update(&p->fusion, p->rate, accel, TASK_S);
+}
+
+void twr_twip_control(twr_twip_t *p, twr_device_t *d, int32_t left, int32_t right, int in_hands)
+{
+    float rpy[3];
+    int active = d->state == TWR_HEARTBEAT_STATE_RUNNING && !in_hands;
+    twr_mahony_euler(&p->fusion, rpy);
+    float pitch = rpy[1];
+    if ((d->state == TWR_HEARTBEAT_STATE_RUNNING || d->state == TWR_HEARTBEAT_STATE_WATCHDOG) && !in_hands &&
+        fabsf(pitch) > p->fallen_rad) {
+        d->state = TWR_HEARTBEAT_STATE_FALLEN;  /* stop instead of spinning the wheels on the floor */
+        active = 0;
+    }
+    /* attitude from the filter, pitch rate from the gyro, the wheels from the encoders */
+    twr_wheel_update(&p->wheel, left, right, p->counts_per_rev, pitch, TASK_S, &p->x[0], &p->x[1]);
+    p->x[2] = pitch;
+    p->x[3] = p->rate[1];
+    if (d->controller == TWR_SET_MODE_CONTROLLER_SOFC) {  /* the outputs y = [Omega_W, theta_p, dtheta_p] (6.6) */
+        float y[3] = {p->x[0], p->x[2], p->x[3]};
+        p->u = twr_twip_sofc(&p->sofc, y, &p->sigma);
+    } else {
+        p->u = twr_twip_smc(&p->smc, p->x, &p->sigma);
+    }
+    float duty = twr_torque_to_duty(p->u, p->x[1] - p->x[3], &p->motor, 1);
+    if (active && d->mode == TWR_SET_MODE_MODE_RUN) {
+        d->duty[0] = d->duty[1] = duty;
+    } else if (!active) {
+        d->duty[0] = d->duty[1] = 0.0f;
+    }
+}
+
+static float amps(const twr_device_t *d, uint16_t adc)
+{
+    return ((float)adc - (float)d->adc_zero) * d->current_lsb_a;
+}
+
+int twr_twip_send(const twr_twip_t *p, twr_device_t *d, uint8_t id, const twr_twip_readings_t *r,
+                  uint32_t now_us)
+{
+    switch (id) {
+    case TWR_ID_IMU_RAW: {
+        twr_imu_raw_t m = {r->gyro[0], r->gyro[1], r->gyro[2], r->accel[0], r->accel[1], r->accel[2],
+                           r->gyro_fs_dps, r->accel_fs_g};
+        twr_device_send(d, id, &m, now_us);
+        return 1;
+    }
+    case TWR_ID_ATTITUDE: {
+        float rpy[3];
+        twr_mahony_euler(&p->fusion, rpy);
+        twr_attitude_t m = {p->fusion.q[0], p->fusion.q[1], p->fusion.q[2], p->fusion.q[3], rpy[0], rpy[1], rpy[2]};
+        twr_device_send(d, id, &m, now_us);
+        return 1;
+    }
+    case TWR_ID_TWIP_STATE: {
+        twr_twip_state_t m = {p->x[0], p->x[1], p->x[2], p->x[3], p->sigma, p->u};
+        twr_device_send(d, id, &m, now_us);
+        return 1;
+    }
+    case TWR_ID_ENCODERS: {
+        twr_encoders_t m = {r->encoder[0], r->encoder[1]};
+        twr_device_send(d, id, &m, now_us);
+        return 1;
+    }
+    case TWR_ID_MOTOR: {
+        twr_motor_t m = {d->duty[0], d->duty[1], amps(d, r->current_adc[0]), amps(d, r->current_adc[1])};
+        twr_device_send(d, id, &m, now_us);
+        return 1;
+    }
+    default:
+        return 0;
+    }
+}
+
+void twr_twip_system(twr_tasks_t *t, twr_device_t *d, uint32_t cpu_hz, uint32_t now_us)
+{
+    float share[TWR_TASKS];
+    float load = twr_tasks_load(t, cpu_hz, now_us, share);
+    twr_system_t m = {load, share[TWR_TASK_GYRO], share[TWR_TASK_ACCEL], share[TWR_TASK_ATTITUDE],
+                      share[TWR_TASK_CONTROL], share[TWR_TASK_TELEMETRY], share[TWR_TASK_SYSTEM], t->overruns};
+    twr_device_send(d, TWR_ID_SYSTEM, &m, now_us);
+}

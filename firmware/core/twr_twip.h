@@ -1,0 +1,71 @@
+/* The pendulum's program (thesis Chapter 5, Section 5.4): each 1 ms the accelerometer
+ * task's reading (with the mean of the gyro task's eight 125 µs reads) is kept; each
+ * 10 ms the attitude task runs Mahony on the readings' mean through the IMU's error
+ * model, less the gyro's zero-rate output measured at boot, and the control task
+ * estimates the state (the wheels from the encoders), says "fallen" past FALLEN_RAD,
+ * runs the SMC (5.29) or the SOFC (6.49) and turns its torque into the PWM duty with
+ * the motors' Coulomb friction fed forward. */
+#ifndef TWR_TWIP_H
+#define TWR_TWIP_H
+
+#include <stdint.h>
+
+#include "twr_device.h"
+#include "twr_estimators.h"
+#include "twr_imu.h"
+#include "twr_laws.h"
+#include "twr_mahony.h"
+#include "twr_runtime.h"
+
+typedef struct {
+    twr_mahony_t fusion;
+    twr_imu_mean_t mean;        /* the 1 ms readings since the last attitude task [count] */
+    float gyro_zero[3];         /* the zero-rate output measured at boot [count] */
+    twr_triad_t gyro, accel;    /* the error model applied to raw counts */
+    twr_wheel_t wheel;
+    twr_twip_smc_t smc;
+    twr_twip_sofc_t sofc;
+    twr_motor_params_t motor;
+    int32_t counts_per_rev;
+    float kp_still, kp_balance, ki;  /* Mahony's gains: held or calibrating, balancing */
+    float fallen_rad;           /* past this estimated pitch it cannot be caught */
+    float rate[3];              /* the attitude task's body rate [rad/s] */
+    float x[4];                 /* the estimate [Psi_W, dPsi_W, theta_p, dtheta_p] */
+    float sigma, u;             /* the law's switching function and torque [N m] */
+} twr_twip_t;
+
+/* the program with its laws' gains, the motor, the IMU's model (nominal until
+ * set_calibration) and Mahony's gains */
+void twr_twip_init(twr_twip_t *p, const twr_twip_smc_t *smc, const twr_twip_sofc_t *sofc,
+                   const twr_motor_params_t *motor, const twr_triad_t *gyro, const twr_triad_t *accel,
+                   float kp_still, float kp_balance, float ki, float fallen_rad, int32_t counts_per_rev);
+/* the 1 ms reading: the gyro (the mean of the gyro task's reads) and the accelerometer */
+void twr_twip_read(twr_twip_t *p, const int16_t gyro[3], const int16_t accel[3]);
+/* power-up done, still in its stand: the readings' mean gyro is the zero-rate output,
+ * the mean accelerometer the first attitude */
+void twr_twip_boot(twr_twip_t *p);
+/* let go to balance from rest: a fresh filter, its tilt afresh from the accelerometer */
+void twr_twip_relevel(twr_twip_t *p);
+/* the 10 ms attitude task: the readings' mean through the error model into Mahony */
+void twr_twip_attitude(twr_twip_t *p, const twr_device_t *d);
+/* the 10 ms control task, after it: the state estimate, fall detection, the law, the
+ * duty (into d); in_hands: someone holds the robot (a calibration), no law runs */
+void twr_twip_control(twr_twip_t *p, twr_device_t *d, int32_t left, int32_t right, int in_hands);
+
+/* what the board read, for the program's messages */
+typedef struct {
+    int16_t gyro[3], accel[3];  /* the last reading [count] */
+    int32_t encoder[2];         /* [count] */
+    uint16_t current_adc[2];    /* [count] */
+    uint16_t gyro_fs_dps;       /* the IMU's ranges */
+    uint8_t accel_fs_g;
+} twr_twip_readings_t;
+
+/* send the program's message id (imu_raw, attitude, twip_state with the estimate,
+ * encoders, motor): 1, or 0 when it is not the program's */
+int twr_twip_send(const twr_twip_t *p, twr_device_t *d, uint8_t id, const twr_twip_readings_t *r,
+                  uint32_t now_us);
+/* the system message: the tasks' utilisation since the last one */
+void twr_twip_system(twr_tasks_t *t, twr_device_t *d, uint32_t cpu_hz, uint32_t now_us);
+
+#endif

@@ -1,0 +1,112 @@
+#include "twr_twmr.h"
+
+#include <math.h>
+#include <string.h>
+
+#include "twr_link.h"
+
+#define TASK_S 0.01f
+
+void twr_trajectory(uint8_t trajectory, float t, float *v_d, float *w_d)
+{
+    if (trajectory == TWR_TRAJECTORY_LINE) {  /* (4.50)-(4.51) */
+        *v_d = hypotf(0.1414f, 0.1414f);
+        *w_d = 0.0f;
+    } else if (trajectory == TWR_TRAJECTORY_CIRCLE) {  /* (4.53)-(4.54) */
+        *v_d = 0.25f * 0.8f;
+        *w_d = 0.8f;
+    } else {  /* the lemniscate (4.52), (4.57)-(4.58) */
+        float c2 = cosf(0.2f * t), c1 = cosf(0.1f * t), s2 = sinf(0.2f * t), s1 = sinf(0.1f * t);
+        *v_d = 0.6f * sqrtf(0.04f * c2 * c2 + 0.01f * c1 * c1);
+        *w_d = (4.0f * s2 * c1 - 2.0f * s1 * c2) / (40.0f * c2 * c2 + 10.0f * c1 * c1);
+    }
+}
+
+void twr_twmr_init(twr_twmr_t *p, uint8_t trajectory, const float q_d0[3], const float q0[3],
+                   const twr_twmr_smc_t *smc, const twr_twmr_pid_t *pid, const twr_wheel_pid_t *wheel,
+                   const twr_motor_params_t *motor, const twr_triad_t *gyro, const twr_triad_t *accel,
+                   float kp, float ki, float wheel_diameter_m, float wheel_separation_m, float slip_rad,
+                   int32_t counts_per_rev)
+{
+    memset(p, 0, sizeof *p);
+    p->trajectory = trajectory;
+    memcpy(p->q_d, q_d0, sizeof p->q_d);
+    p->smc = *smc;
+    p->pid = *pid;
+    p->wheel = *wheel;
+    p->motor = *motor;
+    p->gyro = *gyro;
+    p->accel = *accel;
+    p->wheel_diameter_m = wheel_diameter_m;
+    p->wheel_separation_m = wheel_separation_m;
+    twr_mahony_init(&p->fusion, kp, ki);
+    twr_imu_mean_init(&p->mean);
+    /* odometry with the heading by gyrodometry, from the start pose it was placed at */
+    twr_odometry_init(&p->odometry, q0, q0[2], wheel_diameter_m, wheel_separation_m, slip_rad, counts_per_rev);
+    twr_trajectory(trajectory, 0.0f, &p->v_d, &p->w_d);
+}
+
+void twr_twmr_read(twr_twmr_t *p, const int16_t gyro[3], const int16_t accel[3])
+{
+    twr_imu_mean_add(&p->mean, gyro, accel);
+}
+
+void twr_twmr_boot(twr_twmr_t *p, float heading)
+{
+    float raw[6], accel[3];
+    static const float still[3] = {0.0f, 0.0f, 0.0f};
+    twr_imu_mean_take(&p->mean, raw);
+    memcpy(p->gyro_zero, raw, sizeof p->gyro_zero);
+    twr_triad_apply(&p->accel, raw + 3, accel);
+    twr_mahony_update(&p->fusion, still, accel, 0.0f);
+    const float q[4] = {cosf(0.5f * heading), 0.0f, 0.0f, sinf(0.5f * heading)};  /* placed, heading known */
+    twr_mahony_set_q(&p->fusion, q);
+}
+
+void twr_twmr_wheel_gains(twr_twmr_t *p, const twr_wheel_pid_t *wheel)
+{
+    p->wheel = *wheel;
+    p->wheel_integral[0] = p->wheel_integral[1] = 0.0f;
+    p->wheel_started = 0;
+}
+
+void twr_twmr_control(twr_twmr_t *p, twr_device_t *d, int32_t left, int32_t right, int in_hands)
+{
+    float raw[6], zeroed[3], gyro[3], accel[3], rpy[3], rates[2], v, qe[3];
+    twr_imu_mean_take(&p->mean, raw);
+    for (int k = 0; k < 3; k++) zeroed[k] = raw[k] - p->gyro_zero[k];
+    twr_triad_scale(&p->gyro, zeroed, gyro);
+    twr_triad_apply(&p->accel, raw + 3, accel);
+    twr_mahony_update(&p->fusion, gyro, accel, TASK_S);
+    twr_mahony_euler(&p->fusion, rpy);
+    int active = d->state == TWR_HEARTBEAT_STATE_RUNNING && !in_hands;
+    /* the heading by gyrodometry (Borenstein & Feng 1996): the wheels' turn, unless the gyro
+     * disagrees by more than the encoders' resolution explains (a wheel slips) */
+    twr_odometry_update(&p->odometry, left, right, rpy[2], TASK_S, rates, &v);
+    float v_d, w_d;
+    twr_trajectory(p->trajectory, (float)p->steps * TASK_S, &v_d, &w_d);
+    if (active && d->mode == TWR_SET_MODE_MODE_RUN) {
+        if (d->controller == TWR_SET_MODE_CONTROLLER_PID)
+            twr_twmr_pid(&p->pid, p->odometry.q, p->q_d, v_d, w_d, TASK_S, p->pid_integral, p->u, qe);
+        else
+            twr_twmr_smc(&p->smc, p->odometry.q, p->q_d, v_d, w_d, p->u, NULL, NULL);
+        /* the actuator map (4.17): the wheels' rates for [v, omega] */
+        float dm = p->wheel_diameter_m, w = p->wheel_separation_m;
+        float refs[2] = {(2.0f * p->u[0] - w * p->u[1]) / dm, (2.0f * p->u[0] + w * p->u[1]) / dm};
+        for (int k = 0; k < 2; k++)
+            d->duty[k] = twr_wheel_pid(&p->wheel, &p->motor, refs[k], rates[k],
+                                       p->wheel_started ? &p->wheel_prev[k] : NULL, &p->wheel_integral[k], TASK_S);
+        p->wheel_prev[0] = rates[0];
+        p->wheel_prev[1] = rates[1];
+        p->wheel_started = 1;
+    } else if (!active) {
+        d->duty[0] = d->duty[1] = 0.0f;
+    }
+    float th = p->q_d[2];
+    p->q_d[0] += TASK_S * v_d * cosf(th);
+    p->q_d[1] += TASK_S * v_d * sinf(th);
+    p->q_d[2] += TASK_S * w_d;
+    p->v_d = v_d;
+    p->w_d = w_d;
+    p->steps++;
+}

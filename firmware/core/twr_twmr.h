@@ -1,0 +1,56 @@
+/* The differential-drive robot's program (thesis Chapter 4, on the Due): each 10 ms the
+ * attitude task runs Mahony on the readings' mean (its yaw feeds the gyrodometry), the
+ * odometry estimates the posture, the reference posture moves along the trajectory
+ * (4.50)-(4.58), the tracking SMC (4.41) or the PID baseline gives [v, omega], the
+ * actuator map (4.17) the two wheels' rates, and each wheel's PI on the motor model's
+ * feed-forward the PWM duty. */
+#ifndef TWR_TWMR_H
+#define TWR_TWMR_H
+
+#include <stdint.h>
+
+#include "twr_device.h"
+#include "twr_estimators.h"
+#include "twr_imu.h"
+#include "twr_laws.h"
+#include "twr_mahony.h"
+
+#define TWR_TRAJECTORY_LINE 0
+#define TWR_TRAJECTORY_CIRCLE 1
+#define TWR_TRAJECTORY_LEMNISCATE 2
+
+typedef struct {
+    twr_mahony_t fusion;
+    twr_imu_mean_t mean;        /* the 1 ms readings since the last attitude task [count] */
+    float gyro_zero[3];         /* the zero-rate output measured at boot [count] */
+    twr_triad_t gyro, accel;
+    twr_odometry_t odometry;
+    twr_twmr_smc_t smc;
+    twr_twmr_pid_t pid;
+    float pid_integral[3];
+    twr_wheel_pid_t wheel;
+    twr_motor_params_t motor;
+    float wheel_integral[2], wheel_prev[2];
+    uint8_t wheel_started, trajectory;
+    float wheel_diameter_m, wheel_separation_m;
+    uint32_t steps;             /* control tasks run: the trajectory's clock */
+    float q_d[3], v_d, w_d;     /* the reference posture and its speeds */
+    float u[2];                 /* the law's [v, omega] */
+} twr_twmr_t;
+
+/* (v_d, omega_d) of trajectory at t [s] */
+void twr_trajectory(uint8_t trajectory, float t, float *v_d, float *w_d);
+void twr_twmr_init(twr_twmr_t *p, uint8_t trajectory, const float q_d0[3], const float q0[3],
+                   const twr_twmr_smc_t *smc, const twr_twmr_pid_t *pid, const twr_wheel_pid_t *wheel,
+                   const twr_motor_params_t *motor, const twr_triad_t *gyro, const twr_triad_t *accel,
+                   float kp, float ki, float wheel_diameter_m, float wheel_separation_m, float slip_rad,
+                   int32_t counts_per_rev);
+void twr_twmr_read(twr_twmr_t *p, const int16_t gyro[3], const int16_t accel[3]);
+/* power-up done, still: the gyro's zero-rate output, the first attitude, heading q0's */
+void twr_twmr_boot(twr_twmr_t *p, float heading);
+/* new wheel-PI gains: the PIs start afresh */
+void twr_twmr_wheel_gains(twr_twmr_t *p, const twr_wheel_pid_t *wheel);
+/* the 10 ms attitude and control tasks; in_hands: no law runs */
+void twr_twmr_control(twr_twmr_t *p, twr_device_t *d, int32_t left, int32_t right, int in_hands);
+
+#endif
