@@ -21,17 +21,17 @@ from twr.link.frame import Message, decode_frame
 from twr.link.prints import PRINT_DIALECTS
 from twr.models.constants import COUNTS_PER_REV
 from twr.models.drive import TRAJECTORIES, Twmr, TwmrParams, reference, tracking_error
-from twr.models.laws import TwipSmc, TwipSofc, twmr_smc
+from twr.models.laws import TwipSmc, TwipSofc
 from twr.models.motor import MotorParams
 from twr.models.pendulum import SECTION_5_5_X0, TABLE_6_1, Twip, TwipParams, desired_pitch
 
 from twr.models.imu import G, ImuErrorModel, TriadCalibration
 
-from .firmware import Firmware, ImuMean, Mahony, Odometry, Triad, TwipProgram
+from .firmware import Firmware, ImuMean, Mahony, Triad, TwipProgram, TwmrProgram
 from .firmware import version as firmware_version
 from .imu import Imu
 from .programme import CalibrationProgramme
-from .robots import SOFC_X0, Rig, TwipDisturbance, TwmrDisturbance, TwmrPid, WheelPid
+from .robots import SOFC_X0, Rig, TwipDisturbance, TwmrDisturbance
 from .sensors import CurrentSensor
 
 KINDS = ("twmr", "twip", "motor-rig")
@@ -143,17 +143,14 @@ class Device:
             qd0, q0 = TRAJECTORIES[trajectory]
             self.plant = Twmr(motor=self.motor_params, q0=q0)
             self.twmr_p = TwmrParams()
-            self.q_d = np.array(qd0, dtype=float)
-            self.pids = [WheelPid(self.twmr_p, self.motor_params) for _ in range(2)]
-            self.twmr_pid = TwmrPid()
             self.disturb = TwmrDisturbance(self.rng, disturbance) if disturbance else None
             self._phi_psi = (None, None)
-            self.u_cmd = np.zeros(2)
+            # the firmware's program: odometry with gyrodometry from the start pose it was
+            # placed at, the reference trajectory, the law, the wheels' PIs
+            self.program = TwmrProgram(trajectory, qd0, q0, self.twmr_p, self.motor_params, *self._triads,
+                                       kp=KP, ki=KI, slip_rad=SLIP_RAD, counts_per_rev=COUNTS_PER_REV)
+            self.fusion, self._imu_mean = self.program.fusion, self.program.mean
             self._boot_still()
-            self.fusion.q = _q_yaw(q0[2])  # placed at its start pose, heading known
-            # odometry with the heading by gyrodometry, from the start pose it was placed at
-            self.odometry = Odometry(q0, q0[2], self.twmr_p.d, self.twmr_p.W, SLIP_RAD, COUNTS_PER_REV)
-            self.v_d, self.w_d = reference(trajectory, 0.0)
         else:
             self.plant = Rig(self.motor_params, pwm_hz=pwm_hz, decay=decay)
             self.decay = decay
@@ -164,6 +161,7 @@ class Device:
 
     # ----------------------------------------------------------- the firmware's state
     board = property(lambda self: "arduino-due" if self.kind == "twmr" else "stm32f407")
+    q_d = property(lambda self: np.array(self.program.q_d), doc="The twmr's reference posture.")
     mode = property(lambda self: self.fw.mode, lambda self, v: setattr(self.fw, "mode", v))
     state = property(lambda self: self.fw.state, lambda self, v: setattr(self.fw, "state", v))
     controller = property(lambda self: self.fw.controller)
@@ -293,12 +291,13 @@ class Device:
                 self.program.set_smc(self.smc)
             elif g["controller"] == "twmr_smc":
                 self.twmr_p = replace(self.twmr_p, K1=g["k1"], K2=g["k2"], rho=g["rho"], delta=g["delta"])
+                self.program.set_smc(self.twmr_p)
             elif g["controller"] == "pid":
                 self.twmr_p = replace(self.twmr_p, kp=g["kp"], ki=g["ki"], kd=g["kd"])
-                self.pids = [WheelPid(self.twmr_p, self.motor_params) for _ in range(2)]
+                self.program.set_wheel_pid(self.twmr_p)
         elif ev.name == "set_calibration":
             self._triads = _triads_from(self.calibration)
-            if self.kind == "twip":
+            if self.kind != "motor-rig":
                 self.program.set_triads(*self._triads)
             self.fusion.reset_bias()  # the old bias estimate belongs to the old model
             if self.programme is not None:
@@ -388,7 +387,7 @@ class Device:
         still = np.zeros(3)
         for _ in range(round(BOOT_STILL_S / TICK)):
             self._imu_read(still, force)
-        if self.kind == "twip":
+        if self.kind != "motor-rig":
             self.program.boot()
             return
         raw = self._imu_mean.take()
@@ -411,34 +410,16 @@ class Device:
             self.program.control(self.fw, *(m.count for m in self.plant.motors), self.programme is not None)
             self._trace(self.program.x, self.plant.x)
             return
+        if self.kind == "twmr":
+            if self.disturb is not None:  # the floor's and the load's share, from the true pose
+                v_d, w_d = reference(self.trajectory, self.t)
+                self._phi_psi = self.disturb(self.t, tracking_error(self.plant.q, self.q_d), v_d, w_d)
+            self.program.control(self.fw, *(m.count for m in self.plant.motors), self.programme is not None)
+            self._trace(self.program.q, self.plant.q)
+            return
         if imu_on:
             gyro, accel = self._imu_task_mean() if self._gyro_zero is not None else self._imu_si()
             self.fusion.update(gyro, accel, 10 * TICK)
-        active = self.state == "running" and self.programme is None
-        if self.kind == "twmr":
-            p = self.twmr_p
-            # heading by gyrodometry (Borenstein & Feng 1996): the wheels' turn (4.14), which
-            # an uncalibrated gyro's ±3 % scale error cannot bend, unless the gyro disagrees by
-            # more than the encoders' resolution can explain (a wheel slips)
-            rates, _ = self.odometry.update(*(m.count for m in self.plant.motors), self.fusion.euler[2],
-                                            10 * TICK)
-            q_est = self.odometry.q
-            self._trace(q_est, self.plant.q)
-            v_d, w_d = reference(self.trajectory, self.t)
-            if self.disturb is not None:
-                self._phi_psi = self.disturb(self.t, tracking_error(self.plant.q, self.q_d),
-                                             v_d, w_d)
-            if active and self.mode == "run":
-                if self.controller == "pid":
-                    self.u_cmd, _ = self.twmr_pid(q_est, self.q_d, v_d, w_d, 10 * TICK)
-                else:
-                    self.u_cmd, _, _ = twmr_smc(q_est, self.q_d, v_d, w_d, p)
-                refs = self.plant.wheel_refs(self.u_cmd)
-                self.duty = [pid(r, w, 10 * TICK) for pid, r, w in zip(self.pids, refs, rates)]
-            elif not active:
-                self.duty = [0.0, 0.0]
-            self.q_d += 10 * TICK * np.array([v_d * math.cos(self.q_d[2]), v_d * math.sin(self.q_d[2]), w_d])
-            self.v_d, self.w_d = v_d, w_d
 
     def _physics(self) -> None:
         if self.programme is not None or self.held:
@@ -492,10 +473,11 @@ class Device:
             return {"x1": x[0], "x2": x[1], "x3": x[2], "x4": x[3], "sigma": self.program.sigma,
                     "u": self.program.u}
         if name == "twmr_pose" and self.kind == "twmr":
-            q, qd = self.odometry.q, self.q_d
+            pr = self.program
+            q, qd, (u1, u2) = pr.q, self.q_d, pr.u
             return {"x": q[0], "y": q[1], "theta": q[2], "x_d": qd[0], "y_d": qd[1], "theta_d": qd[2],
-                    "v": self.plant.v, "omega": self.plant.w, "v_d": self.v_d, "omega_d": self.w_d,
-                    "u1": float(self.u_cmd[0]), "u2": float(self.u_cmd[1])}
+                    "v": self.plant.v, "omega": self.plant.w, "v_d": pr.v_d, "omega_d": pr.w_d,
+                    "u1": u1, "u2": u2}
         if name == "system" and self.kind == "twip":
             util = {k: TASK_COST[k] / TASK_PERIOD[k] * (1 + 0.05 * rng.standard_normal()) for k in TASK_COST}
             return {"cpu_load": min(1.0, sum(util.values())), "task_gyro": util["gyro"],

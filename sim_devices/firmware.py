@@ -16,7 +16,8 @@ from typing import NamedTuple
 from twr.link.catalog import BOARDS, BY_ID, CATALOG, CONTROL_LAWS, CONTROLLERS, MODES, ROBOTS, STATES
 from twr.models._core import ffi, lib
 from twr.models.imu import TriadCalibration
-from twr.models.laws import TwipSmc, TwipSofc, c_motor
+from twr.models.drive import TRAJECTORIES, TwmrParams
+from twr.models.laws import TwipSmc, TwipSofc, TwmrPidGains, c_motor
 from twr.models.motor import MotorParams
 
 
@@ -339,3 +340,53 @@ class TwipProgram:
 
     sigma = property(lambda self: self._p.sigma)
     u = property(lambda self: self._p.u)
+
+
+class TwmrProgram:
+    """The twmr's program (``twr_twmr_t``): attitude, odometry, the reference posture, the
+    law and the wheels' PIs."""
+
+    def __init__(self, trajectory: str, q_d0, q0, p: TwmrParams, motor: MotorParams, gyro: Triad,
+                 accel: Triad, kp: float, ki: float, slip_rad: float, counts_per_rev: int) -> None:
+        self._p = pr = ffi.new("twr_twmr_t *")
+        g = TwmrPidGains()
+        lib.twr_twmr_init(pr, list(TRAJECTORIES).index(trajectory), [float(v) for v in q_d0],
+                          [float(v) for v in q0], _smc(p),
+                          ffi.new("twr_twmr_pid_t *", {"kx": g.kx, "ky": g.ky, "kth": g.kth, "ki": g.ki}),
+                          _wheel(p), c_motor(motor), gyro._t, accel._t, kp, ki, p.d, p.W, slip_rad,
+                          counts_per_rev)
+        self._heading = float(q0[2])
+        self.fusion = Mahony(inside=ffi.addressof(pr, "fusion"))
+        self.mean = ImuMean(inside=ffi.addressof(pr, "mean"))
+        self._control = lib.twr_twmr_control
+
+    def boot(self) -> None:
+        """The still period's readings are in: the gyro's zero, the first attitude, placed
+        at its start pose with its heading known."""
+        lib.twr_twmr_boot(self._p, self._heading)
+
+    def set_smc(self, p: TwmrParams) -> None:
+        self._p.smc = _smc(p)[0]
+
+    def set_wheel_pid(self, p: TwmrParams) -> None:
+        lib.twr_twmr_wheel_gains(self._p, _wheel(p))
+
+    def set_triads(self, gyro: Triad, accel: Triad) -> None:
+        self._p.gyro, self._p.accel = gyro._t[0], accel._t[0]
+
+    def control(self, fw: Firmware, left: int, right: int, in_hands: bool) -> None:
+        self._control(self._p, fw._d, left, right, int(in_hands))
+
+    q = property(lambda self: tuple(self._p.odometry.q), doc="The posture the firmware estimates.")
+    q_d = property(lambda self: tuple(self._p.q_d), doc="The reference posture.")
+    u = property(lambda self: (self._p.u[0], self._p.u[1]), doc="The law's [v, ω].")
+    v_d = property(lambda self: self._p.v_d)
+    w_d = property(lambda self: self._p.w_d)
+
+
+def _smc(p: TwmrParams):
+    return ffi.new("twr_twmr_smc_t *", {"K1": p.K1, "K2": p.K2, "rho": p.rho, "delta": p.delta})
+
+
+def _wheel(p: TwmrParams):
+    return ffi.new("twr_wheel_pid_t *", {"kp": p.kp, "ki": p.ki, "kd": p.kd, "pwm_full": p.pwm_full})

@@ -12,8 +12,6 @@ import math
 
 import numpy as np
 
-from twr.models import laws
-from twr.models.drive import TwmrParams
 from twr.models.motor import Motor, MotorParams
 from twr.models.pendulum import slope_bounds
 from twr.models.laws import uncertainty_bounds
@@ -53,37 +51,6 @@ class TwmrDisturbance:
         u = np.array([math.cos(a[1]) * math.cos(a[2]), math.sin(a[1]) * math.cos(a[2]),
                       math.sin(a[2])])
         return phi, self.level * gamma * u
-
-
-class TwmrPid:
-    """The PID baseline's state on the Due (:func:`twr.models.laws.twmr_pid`): the
-    posture errors' integral."""
-
-    def __init__(self, gains: laws.TwmrPidGains = laws.TwmrPidGains()) -> None:
-        self.gains = gains
-        self.integral = np.zeros(3)
-
-    def __call__(self, q: np.ndarray, q_d: np.ndarray, v_d: float, w_d: float,
-                 dt: float) -> tuple[np.ndarray, np.ndarray]:
-        """(u = [v, ω], q_e)."""
-        u, qe, self.integral = laws.twmr_pid(q, q_d, v_d, w_d, dt, self.integral, self.gains)
-        return u, qe
-
-
-class WheelPid:
-    """One wheel-speed PID's state on the Due (:func:`twr.models.laws.wheel_pid`): the
-    integral and the last measured rate."""
-
-    def __init__(self, p: TwmrParams, motor: MotorParams) -> None:
-        self.p = p
-        self.m = motor
-        self.integral = 0.0
-        self.prev: float | None = None
-
-    def __call__(self, ref: float, omega: float, dt: float) -> float:
-        duty, self.integral = laws.wheel_pid(ref, omega, self.prev, self.integral, dt, self.p, self.m)
-        self.prev = omega
-        return duty
 
 
 # ------------------------------------------------------------------------- rig

@@ -158,7 +158,7 @@ def test_the_firmwares_mahony_follows_twr_calibrate_on_a_broad_trial():
 
 
 def test_the_virtual_robots_laws_scheduler_and_watchdog_run_in_the_compiled_core(monkeypatch):
-    """The twip's control task, its stream scheduler and its watchdog call the C core:
+    """The twip's and the twmr's control tasks, the stream scheduler and the watchdog call the C core:
     every call through the binding counted by name."""
     from twr.sim_devices import firmware
     from twr.sim_devices.device import Device
@@ -188,6 +188,10 @@ def test_the_virtual_robots_laws_scheduler_and_watchdog_run_in_the_compiled_core
     assert calls["twr_device_rx"] == 1  # the command, its ack, the watchdog: the firmware's
     names = [n for n, _ in out]
     assert names[:2] == ["hello", "ack"]
+    calls.clear()
+    Device("twmr", seed=0).advance(0.5)  # the Due's program: odometry, the law, the wheels' PIs
+    assert calls["twr_twmr_control"] == 50 and calls["twr_device_tick"] == 500
+    assert not {"twr_twmr_smc", "twr_wheel_pid", "twr_odometry_update", "twr_mahony_update"} & set(calls)
     assert names.count("heartbeat") == 3 and dev.rates["heartbeat"] == 5.0  # at 0, 0.2, 0.4 s
     assert "ffi" in laws.TwipSmc.__call__.__code__.co_names
 

@@ -12,11 +12,26 @@ from twr.models.constants import COUNTS_PER_REV
 from twr.models.motor import MotorParams
 from twr.sim_devices.ports import SimPort
 from twr.models.drive import TRAJECTORIES, Twmr, reference
+from twr.models import laws
 from twr.models.laws import TwipSmc, TwipSofc, torque_to_duty, twmr_smc, uncertainty_bounds
 from twr.models.pendulum import TABLE_6_1, Twip, desired_pitch
-from twr.sim_devices.robots import TwmrDisturbance, WheelPid
+from twr.sim_devices.robots import TwmrDisturbance
 
 from twr import link
+
+
+class WheelPid:
+    """One wheel-speed PI's state between control ticks (the firmware's twr_twmr_t keeps
+    it), for the law run on the true state."""
+
+    def __init__(self, p, motor) -> None:
+        self.p, self.m = p, motor
+        self.integral, self.prev = 0.0, None
+
+    def __call__(self, ref: float, omega: float, dt: float) -> float:
+        duty, self.integral = laws.wheel_pid(ref, omega, self.prev, self.integral, dt, self.p, self.m)
+        self.prev = omega
+        return duty
 
 
 def test_pendulum_balances_from_thesis_initial_tilt():
