@@ -2,6 +2,7 @@
 #   make -C firmware            the host (what the Python binding links) and both boards' cores
 #   make -C firmware host|stm32f407|due
 #   make -C firmware stm32f407    also the STM32F407 images (the motor rig's, the pendulum's)
+#   make -C firmware due          also the Due's sketch with the core beside it (build/due/twr_due/)
 # The boards are built for size (-Os), the host for speed (-O2).  The boards need Debian's
 # gcc-arm-none-eabi and libnewlib-arm-none-eabi; each build prints the size of its objects
 # (text = flash, data + bss = RAM) and each image's flash and RAM against its budget.
@@ -36,8 +37,15 @@ $(BUILD)/stm32f407/%.elf: $(STM32_BOARD) stm32f407/*.h stm32f407/link.ld twr_def
 	    $(BUILD)/stm32f407/libtwrcore.a $(STM32_LINK) -Wl,-Map=$(BUILD)/stm32f407/$*.map -o $@
 $(BUILD)/stm32f407/%.bin: $(BUILD)/stm32f407/%.elf
 	$(ARM)objcopy -O binary $< $@
-due: $(BUILD)/due/libtwrcore.a
+# the Due: its core, and the sketch ready for the Arduino IDE: $(BUILD)/due/twr_due/ holds
+# twr_due.ino and, in src/, the core it compiles
+due: $(BUILD)/due/libtwrcore.a $(BUILD)/due/twr_due/twr_due.ino
 	$(ARM)size -t $<
+$(BUILD)/due/twr_due/twr_due.ino: due/twr_due/twr_due.ino $(CORE) core/*.h twr_link.h twr_defaults.h
+	@mkdir -p $(@D)/src
+	cp $(CORE) core/*.h twr_link.h twr_defaults.h $(@D)/src/
+	sed 's/"twr-unknown"/"$(VERSION)"/' core/twr_version.c > $(@D)/src/twr_version.c
+	cp $< $@
 
 $(BUILD)/host/%.o: core/%.c core/*.h twr_link.h
 	@mkdir -p $(@D)

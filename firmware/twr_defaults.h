@@ -13,6 +13,8 @@
 /* the MPU9250's nominal scales at those ranges [(rad/s)/count], [(m/s^2)/count] */
 #define TWR_GYRO_SCALE 0.0010642251536550791f
 #define TWR_ACCEL_SCALE 0.001197100830078125f
+#define TWR_TWMR_GYRO_FS_DPS 500
+#define TWR_TWMR_GYRO_SCALE 0.00026646248122050834f
 /* Mahony: held or calibrating, balancing; the integral gain; the fall limit [rad] */
 #define TWR_MAHONY_KP 2.0f
 #define TWR_MAHONY_KP_BALANCE 0.3f
@@ -34,6 +36,17 @@ static const float TWR_SOFC_E[4] = {0.0f, 0.0f, -127.22f, 125.19f};
 #define TWR_SOFC_DELTA 7.7626f
 #define TWR_SOFC_RHO 10.0f
 #define TWR_SOFC_EPS 7.0f
+/* the twmr (Table 4.1): its wheels [m], the tracking SMC (4.41), the PID baseline, the
+ * wheels' PIs (12-bit PWM counts per rad/s), the gyrodometry's slip limit [rad], and the
+ * circle's start of Section 4.5.1 (the reference posture, the robot's) */
+#define TWR_TWMR_WHEEL_DIAMETER_M 0.12f
+#define TWR_TWMR_WHEEL_SEPARATION_M 0.23f
+static const twr_twmr_smc_t TWR_TWMR_SMC = {7.0f, 10.0f, 4.0f, 0.6f};
+static const twr_twmr_pid_t TWR_TWMR_PID = {1.0f, 25.0f, 2.0f, 0.1f};
+static const twr_wheel_pid_t TWR_WHEEL_PID = {30.0f, 5.0f, 2.5f, 4095.0f};
+#define TWR_SLIP_RAD 0.004f
+static const float TWR_CIRCLE_Q_D0[3] = {0.0f, 0.0f, 1.5708f};
+static const float TWR_CIRCLE_Q0[3] = {0.28f, -0.25f, 2.18f};
 /* Appendix C's motor, output shaft */
 static const twr_motor_params_t TWR_MOTOR = {0.1653f, 0.2996f, 3.4f, 0.000585f, 0.028f, -8.295e-06f, 12.0f};
 

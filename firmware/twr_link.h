@@ -1591,7 +1591,7 @@ static inline int twr_parse_line(const char *line, size_t n, twr_command_t *c, i
     *weak = digits == 2;
     uint16_t want = 0;
     for (size_t k = n - digits; k < n; k++) {
-        const char *h = memchr(hex, line[k], 16);
+        const char *h = (const char *)memchr(hex, line[k], 16);
         if (h == NULL || line[k] == 0) return TWR_RX_FRAMING;
         want = (uint16_t)((want << 4) | (uint16_t)(h - hex));
     }

@@ -14,7 +14,8 @@ from pathlib import Path
 
 from twr.models.constants import COUNTS_PER_REV
 from twr.models.imu import ImuErrorModel
-from twr.models.laws import TwipSmc, TwipSofc
+from twr.models.drive import TRAJECTORIES, TwmrParams
+from twr.models.laws import TwipSmc, TwipSofc, TwmrPidGains
 from twr.models.motor import MotorParams
 from twr.models.pendulum import TwipParams
 
@@ -22,6 +23,7 @@ from . import device
 
 DEFAULT_PATH = Path("firmware") / "twr_defaults.h"
 GYRO_FS_DPS, ACCEL_FS_G = 2000, 4  # the pendulum's ranges (device.Device: ±2000 °/s, ±4 g)
+TWMR_GYRO_FS_DPS = 500              # the twmr's gyro (device.Device: ±500 °/s)
 
 
 def _f(v: float) -> str:
@@ -35,6 +37,9 @@ def _floats(vs) -> str:
 def render() -> str:
     smc, sofc, motor = TwipSmc(TwipParams()), TwipSofc(x2d=0.0), MotorParams()
     imu = ImuErrorModel.nominal(GYRO_FS_DPS, ACCEL_FS_G)
+    twmr_imu = ImuErrorModel.nominal(TWMR_GYRO_FS_DPS, ACCEL_FS_G)
+    tw, pid = TwmrParams(), TwmrPidGains()
+    q_d0, q0 = TRAJECTORIES["circle"]
     m = {"K_T": motor.K_T, "K_E": motor.K_E, "R": motor.R, "B_M": motor.B_M, "T_c": motor.T_c,
          "C_M": motor.C_M, "supply_v": motor.supply_v}
     return f"""/*
@@ -52,6 +57,8 @@ def render() -> str:
 /* the MPU9250's nominal scales at those ranges [(rad/s)/count], [(m/s^2)/count] */
 #define TWR_GYRO_SCALE {_f(imu.gyro.scale[0])}
 #define TWR_ACCEL_SCALE {_f(imu.accel.scale[0])}
+#define TWR_TWMR_GYRO_FS_DPS {TWMR_GYRO_FS_DPS}
+#define TWR_TWMR_GYRO_SCALE {_f(twmr_imu.gyro.scale[0])}
 /* Mahony: held or calibrating, balancing; the integral gain; the fall limit [rad] */
 #define TWR_MAHONY_KP {_f(device.KP)}
 #define TWR_MAHONY_KP_BALANCE {_f(device.TWIP_KP)}
@@ -74,6 +81,17 @@ static const float TWR_SOFC_E[4] = {_floats(sofc.E)};
 #define TWR_SOFC_DELTA {_f(sofc.delta)}
 #define TWR_SOFC_RHO {_f(sofc.rho)}
 #define TWR_SOFC_EPS {_f(sofc.eps)}
+/* the twmr (Table 4.1): its wheels [m], the tracking SMC (4.41), the PID baseline, the
+ * wheels' PIs (12-bit PWM counts per rad/s), the gyrodometry's slip limit [rad], and the
+ * circle's start of Section 4.5.1 (the reference posture, the robot's) */
+#define TWR_TWMR_WHEEL_DIAMETER_M {_f(tw.d)}
+#define TWR_TWMR_WHEEL_SEPARATION_M {_f(tw.W)}
+static const twr_twmr_smc_t TWR_TWMR_SMC = {{{_f(tw.K1)}, {_f(tw.K2)}, {_f(tw.rho)}, {_f(tw.delta)}}};
+static const twr_twmr_pid_t TWR_TWMR_PID = {{{_f(pid.kx)}, {_f(pid.ky)}, {_f(pid.kth)}, {_f(pid.ki)}}};
+static const twr_wheel_pid_t TWR_WHEEL_PID = {{{_f(tw.kp)}, {_f(tw.ki)}, {_f(tw.kd)}, {_f(tw.pwm_full)}}};
+#define TWR_SLIP_RAD {_f(device.SLIP_RAD)}
+static const float TWR_CIRCLE_Q_D0[3] = {_floats(q_d0)};
+static const float TWR_CIRCLE_Q0[3] = {_floats(q0)};
 /* Appendix C's motor, output shaft */
 static const twr_motor_params_t TWR_MOTOR = {{{", ".join(_f(v) for v in m.values())}}};
 

@@ -210,6 +210,12 @@ def test_make_builds_the_core_for_both_boards_and_the_rigs_image_with_warnings_a
     assert "-Werror" in r.stdout and "-mfloat-abi=hard" in r.stdout and "-mfloat-abi=soft" in r.stdout
     for board in ("host", "stm32f407", "due"):
         assert (tmp_path / board / "libtwrcore.a").stat().st_size > 1000
+    # the Due's sketch, ready for the Arduino IDE: the .ino and the core in its src/
+    sketch = tmp_path / "due" / "twr_due"
+    assert "twr_twmr_control(&prog, &dev" in (sketch / "twr_due.ino").read_text()
+    core = {p.name for p in (ROOT / "firmware" / "core").iterdir()} | {"twr_link.h", "twr_defaults.h"}
+    assert core <= {p.name for p in (sketch / "src").iterdir()}
+    assert '"twr-' in (sketch / "src" / "twr_version.c").read_text()
     sizes = [line for line in r.stdout.splitlines() if "(TOTALS)" in line]
     assert len(sizes) == 2 and all(int(line.split()[0]) < 64 * 1024 for line in sizes)
     # the STM32F407 images, the motor rig's and the pendulum's: their vectors at the start

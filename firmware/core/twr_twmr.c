@@ -83,6 +83,8 @@ void twr_twmr_control(twr_twmr_t *p, twr_device_t *d, int32_t left, int32_t righ
     /* the heading by gyrodometry (Borenstein & Feng 1996): the wheels' turn, unless the gyro
      * disagrees by more than the encoders' resolution explains (a wheel slips) */
     twr_odometry_update(&p->odometry, left, right, rpy[2], TASK_S, rates, &v);
+    p->v = v;
+    p->w = 0.5f * p->wheel_diameter_m * (rates[1] - rates[0]) / p->wheel_separation_m;
     float v_d, w_d;
     twr_trajectory(p->trajectory, (float)p->steps * TASK_S, &v_d, &w_d);
     if (active && d->mode == TWR_SET_MODE_MODE_RUN) {
