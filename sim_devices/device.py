@@ -1,10 +1,14 @@
-"""The firmware of a virtual device, sans I/O: ``advance(dt)`` returns the frames it sent.
+"""A virtual device, sans I/O: the robot's C firmware (:mod:`.firmware`, SITL) on a
+simulated robot; ``advance(dt)`` returns the frames it sent.
 
 One :class:`Device` plays the Arduino Due robot (``twmr``), the STM32 pendulum (``twip``)
-or the motor rig (``motor-rig``).  Physics runs in 1 ms ticks; the STM32's cooperative
-scheduler (Section 5.4: gyro 125 µs, accelerometer 1 ms, attitude and control 10 ms,
-telemetry 50 ms, system 100 ms) decides what is measured and when.  The eight 125 µs gyro
-reads of each tick are represented by one read with the noise of their mean.
+or the motor rig (``motor-rig``).  Each 1 ms tick turns the plant's state into raw counts
+(the MPU9250, the encoders, the current ADC), hands them to the firmware, ticks it and
+drives the plant with its PWM duty; the firmware's control tasks run every 10 ms (Section
+5.4).  The eight 125 µs gyro reads of each tick are represented by one read with the noise
+of their mean.  What stays here: the plants and sensor models, the person who holds,
+turns and picks up the robot, the disturbances, the modelled task costs of the ``system``
+message, and the firmwares that print (plotter, Teleplot, JSON lines) instead of speaking twr.
 """
 
 from __future__ import annotations
@@ -129,27 +133,26 @@ class Device:
             robot, x0 = (TwipParams(), TWIP_X0) if controller == "smc" else (TABLE_6_1, SOFC_X0)
             self.plant = Twip(replace(robot, slope_rad=math.radians(slope_deg)), motor=self.motor_params,
                               x0=x0)
-            self.smc = TwipSmc(self.plant.p)
-            self.sofc = TwipSofc(x2d=desired_pitch(self.plant.p))
+            smc, sofc = TwipSmc(self.plant.p), TwipSofc(x2d=desired_pitch(self.plant.p))
             self.disturb = TwipDisturbance(self.rng, disturbance) if disturbance else None
             # the firmware's program: attitude, fall detection, the law, the duty with the
             # motors' Coulomb torque fed forward; the filter and the readings are its own
-            self.program = TwipProgram(self.smc, self.sofc, self.motor_params, *self._triads, kp_still=KP,
+            self.program = TwipProgram(smc, sofc, self.motor_params, *self._triads, kp_still=KP,
                                        kp_balance=TWIP_KP, ki=KI, fallen_rad=FALLEN_RAD,
                                        counts_per_rev=COUNTS_PER_REV)
-            self.fusion, self._imu_mean = self.program.fusion, self.program.mean
+            self.fusion = self.program.fusion
             self._boot_still()
         elif kind == "twmr":
             qd0, q0 = TRAJECTORIES[trajectory]
             self.plant = Twmr(motor=self.motor_params, q0=q0)
-            self.twmr_p = TwmrParams()
+            tw = TwmrParams()
             self.disturb = TwmrDisturbance(self.rng, disturbance) if disturbance else None
             self._phi_psi = (None, None)
             # the firmware's program: odometry with gyrodometry from the start pose it was
             # placed at, the reference trajectory, the law, the wheels' PIs
-            self.program = TwmrProgram(trajectory, qd0, q0, self.twmr_p, self.motor_params, *self._triads,
+            self.program = TwmrProgram(trajectory, qd0, q0, tw, self.motor_params, *self._triads,
                                        kp=KP, ki=KI, slip_rad=SLIP_RAD, counts_per_rev=COUNTS_PER_REV)
-            self.fusion, self._imu_mean = self.program.fusion, self.program.mean
+            self.fusion = self.program.fusion
             self._boot_still()
         else:
             self.plant = Rig(self.motor_params, pwm_hz=pwm_hz, decay=decay)
@@ -161,6 +164,8 @@ class Device:
 
     # ----------------------------------------------------------- the firmware's state
     board = property(lambda self: "arduino-due" if self.kind == "twmr" else "stm32f407")
+    smc = property(lambda self: replace(TwipSmc(self.plant.p), **self.program.smc_gains),
+                   doc="The pendulum's SMC as its firmware runs it (Section 5.5's, or uploaded).")
     q_d = property(lambda self: np.array(self.program.q_d), doc="The twmr's reference posture.")
     mode = property(lambda self: self.fw.mode, lambda self, v: setattr(self.fw, "mode", v))
     state = property(lambda self: self.fw.state, lambda self, v: setattr(self.fw, "state", v))
@@ -267,58 +272,28 @@ class Device:
         self._drain()
 
     def _command(self, ev) -> None:
-        """What the program still does in Python when the firmware has acted on a command
-        (the pendulum's and the twmr's control tasks, the person holding the robot)."""
+        """What stays outside the firmware when it has acted on a command: the robot's
+        programs take theirs (gains, the IMU's model, letting go to balance); the person
+        holding the robot picks it up when it has fallen, turns it through a calibration, or
+        holds it still while the PC checks an upload."""
+        if self.kind != "motor-rig":
+            self.program.event(self.fw, ev)
         if ev.name == "set_mode":
-            mode = self.mode
-            was_running = ev.mode == "run" and ev.state == "running"
-            if ev.state == "fallen" and mode == "run":
-                self._stand_up()
-            elif self.kind == "twip" and mode == "run" and not was_running:
-                self._relevel()
-            if mode == "calibrate":
+            if ev.state == "fallen" and self.mode == "run":
+                self.plant.stand_up()  # picked up, held upright, let go; the gains stay in RAM
+            if self.mode == "calibrate":
                 self.programme = CalibrationProgramme(self.rng, start=self.t,
                                                       poses=self.calibration_poses)
             else:
                 self.programme = None
         elif ev.name == "set_stream_rate":
             self._imu_on = self._imu_wanted()
-        elif ev.name == "set_gains" and ev.status == "ok":
-            g = self.gains
-            if g["controller"] == "twip_smc":
-                for k in ("delta1", "delta2", "delta3", "rho"):
-                    setattr(self.smc, k, g[k])
-                self.program.set_smc(self.smc)
-            elif g["controller"] == "twmr_smc":
-                self.twmr_p = replace(self.twmr_p, K1=g["k1"], K2=g["k2"], rho=g["rho"], delta=g["delta"])
-                self.program.set_smc(self.twmr_p)
-            elif g["controller"] == "pid":
-                self.twmr_p = replace(self.twmr_p, kp=g["kp"], ki=g["ki"], kd=g["kd"])
-                self.program.set_wheel_pid(self.twmr_p)
         elif ev.name == "set_calibration":
-            self._triads = _triads_from(self.calibration)
-            if self.kind != "motor-rig":
-                self.program.set_triads(*self._triads)
-            self.fusion.reset_bias()  # the old bias estimate belongs to the old model
+            if self.kind == "motor-rig":  # the rig's attitude, for whoever streams it
+                self._triads = _triads_from(self.calibration)
+                self.fusion.reset_bias()
             if self.programme is not None:
                 self.programme.hold(self.t)  # "hold it still" while the PC checks the upload
-
-    def _stand_up(self) -> None:
-        """Someone picks the fallen pendulum up, holds it upright and lets go; the law keeps
-        the gains uploaded before the fall (the firmware keeps them in RAM)."""
-        self.plant.stand_up()
-        self._relevel()
-        self.smc = TwipSmc(self.plant.p)
-        if self.gains.get("controller") == "twip_smc":
-            for k in ("delta1", "delta2", "delta3", "rho"):
-                setattr(self.smc, k, self.gains[k])
-        self.program.set_smc(self.smc)
-
-    def _relevel(self) -> None:
-        """Let go to balance from rest: the firmware takes its tilt afresh from the
-        accelerometer (a fresh filter's first update), as at boot, instead of trusting an
-        attitude it carried through a calibration or a fall."""
-        self.program.relevel()
 
     # ----------------------------------------------------------- time
     def advance(self, dt: float) -> list[tuple[str, bytes]]:
@@ -368,7 +343,10 @@ class Device:
     def _imu_read(self, omega: np.ndarray, force: np.ndarray) -> None:
         """One 1 ms reading (the mean of eight gyro reads), kept for the attitude task."""
         self._imu_last = g, a = self.imu.sample(omega, force, TICK, average_over=8)
-        self._imu_mean.add(g, a)
+        if self.kind == "motor-rig":
+            self._imu_mean.add(g, a)
+        else:
+            self.program.read(g, a)
 
     def _imu_task_mean(self) -> tuple[np.ndarray, np.ndarray]:
         """Gyro [rad/s] and accel [m/s²] averaged over the readings since the last attitude

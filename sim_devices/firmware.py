@@ -4,8 +4,9 @@ state machine (:class:`Firmware`: commands in either dialect and their acks, pin
 the watchdog, the streams, heartbeat, device_stats, the motor rig's program), the
 attitude filter, the IMU error model the firmware applies to raw counts and the
 estimators (a task's mean of the readings, the pendulum's wheel state, the twmr's
-odometry).  The pendulum's and the twmr's control tasks are still
-:class:`~twr.sim_devices.device.Device`'s (issue #22 moves them)."""
+odometry), and the robots' programs (:class:`TwipProgram`, :class:`TwmrProgram`).  The
+plants, the sensors, the person holding the robot and the ports are Python
+(:class:`~twr.sim_devices.device.Device`)."""
 
 from __future__ import annotations
 
@@ -97,14 +98,11 @@ def _us(t_s: float) -> int:
 
 
 class ImuMean:
-    """The readings one task averages (``twr_imu_mean_t``): raw counts, summed exactly;
-    its own, or one inside a program (``inside``)."""
+    """The readings one task averages (``twr_imu_mean_t``): raw counts, summed exactly."""
 
-    def __init__(self, inside=None) -> None:
-        if inside is None:
-            inside = ffi.new("twr_imu_mean_t *")
-            lib.twr_imu_mean_init(inside)
-        self._m = inside
+    def __init__(self) -> None:
+        self._m = ffi.new("twr_imu_mean_t *")
+        lib.twr_imu_mean_init(self._m)
         self._g, self._a, self._out = ffi.new("int16_t[3]"), ffi.new("int16_t[3]"), ffi.new("float[6]")
 
     @property
@@ -167,12 +165,14 @@ _ENUMS = {name: [(f.name, f.labels if f.wire == "enum" else None) for f in m.fie
 
 
 class Event(NamedTuple):
-    """A command the firmware acted on: its name, the mode and state before it, its ack."""
+    """A command the firmware acted on: its name, the mode and state before it, its ack
+    (and the firmware's own record, for its programs)."""
 
     name: str
     mode: str
     state: str
     status: str
+    c: object = None
 
 
 class Firmware:
@@ -238,7 +238,8 @@ class Firmware:
         lib.twr_device_rx(self._d, data, len(data), _us(t_s))
         n = lib.twr_device_events(self._d, self._events, lib.TWR_EVENTS_MAX)
         ev = self._events
-        return [Event(BY_ID[ev[i].id].name, MODES[ev[i].mode], STATES[ev[i].state], _STATUS[ev[i].status])
+        return [Event(BY_ID[ev[i].id].name, MODES[ev[i].mode], STATES[ev[i].state], _STATUS[ev[i].status],
+                      ffi.new("twr_event_t *", ev[i]))
                 for i in range(n)]
 
     def tick(self, t_s: float) -> list[str] | tuple:
@@ -311,21 +312,27 @@ class TwipProgram:
         lib.twr_twip_init(p, smc.c_gains, sofc.c_gains, c_motor(motor), gyro._t, accel._t, kp_still,
                           kp_balance, ki, fallen_rad, counts_per_rev)
         self.fusion = Mahony(inside=ffi.addressof(p, "fusion"))
-        self.mean = ImuMean(inside=ffi.addressof(p, "mean"))
+        self._g, self._a = ffi.new("int16_t[3]"), ffi.new("int16_t[3]")
         self._attitude, self._control = lib.twr_twip_attitude, lib.twr_twip_control
 
     def boot(self) -> None:
         """The still period's readings are in: the gyro's zero, the first attitude."""
         lib.twr_twip_boot(self._p)
 
-    def relevel(self) -> None:
-        lib.twr_twip_relevel(self._p)
+    def read(self, gyro, accel) -> None:
+        """One 1 ms reading [count]."""
+        self._g[0:3], self._a[0:3] = [int(v) for v in gyro], [int(v) for v in accel]
+        lib.twr_twip_read(self._p, self._g, self._a)
 
-    def set_smc(self, smc: TwipSmc) -> None:
-        self._p.smc = smc.c_gains[0]
+    def event(self, fw: Firmware, ev: Event) -> None:
+        """A command the firmware acted on: gains, the IMU's model, let go to balance."""
+        lib.twr_twip_event(self._p, fw._d, ev.c)
 
-    def set_triads(self, gyro: Triad, accel: Triad) -> None:
-        self._p.gyro, self._p.accel = gyro._t[0], accel._t[0]
+    @property
+    def smc_gains(self) -> dict[str, float]:
+        """The surface's and the reaching law's gains the program runs."""
+        g = self._p.smc
+        return {"delta1": g.delta1, "delta2": g.delta2, "delta3": g.delta3, "rho": g.rho}
 
     def control(self, fw: Firmware, left: int, right: int, in_hands: bool) -> None:
         """The 10 ms attitude and control tasks: the estimate, fall detection, the duty."""
@@ -357,7 +364,7 @@ class TwmrProgram:
                           counts_per_rev)
         self._heading = float(q0[2])
         self.fusion = Mahony(inside=ffi.addressof(pr, "fusion"))
-        self.mean = ImuMean(inside=ffi.addressof(pr, "mean"))
+        self._g, self._a = ffi.new("int16_t[3]"), ffi.new("int16_t[3]")
         self._control = lib.twr_twmr_control
 
     def boot(self) -> None:
@@ -365,14 +372,14 @@ class TwmrProgram:
         at its start pose with its heading known."""
         lib.twr_twmr_boot(self._p, self._heading)
 
-    def set_smc(self, p: TwmrParams) -> None:
-        self._p.smc = _smc(p)[0]
+    def read(self, gyro, accel) -> None:
+        """One 1 ms reading [count]."""
+        self._g[0:3], self._a[0:3] = [int(v) for v in gyro], [int(v) for v in accel]
+        lib.twr_twmr_read(self._p, self._g, self._a)
 
-    def set_wheel_pid(self, p: TwmrParams) -> None:
-        lib.twr_twmr_wheel_gains(self._p, _wheel(p))
-
-    def set_triads(self, gyro: Triad, accel: Triad) -> None:
-        self._p.gyro, self._p.accel = gyro._t[0], accel._t[0]
+    def event(self, fw: Firmware, ev: Event) -> None:
+        """A command the firmware acted on: gains, the IMU's model."""
+        lib.twr_twmr_event(self._p, fw._d, ev.c)
 
     def control(self, fw: Firmware, left: int, right: int, in_hands: bool) -> None:
         self._control(self._p, fw._d, left, right, int(in_hands))

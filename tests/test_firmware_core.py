@@ -367,3 +367,38 @@ def test_the_pendulums_program_sends_what_it_estimates():
     assert msgs["attitude"]["pitch"] == pytest.approx(dev.fusion.euler[1], abs=1e-6)
     assert msgs["encoders"] == {"left": 120, "right": -7}
     assert msgs["motor"]["current_left"] == pytest.approx(230 * 3.3 / 4096 / 0.185, rel=1e-5)
+
+
+def test_the_firmwares_low_pass_is_the_calibrations_biquad():
+    """twr_biquad3 (the low-pass set_calibration uploads) against twr.calibrate.Biquad
+    (scipy's sosfilt, started settled) on a noisy gyro, and a twip that is sent one runs it."""
+    from twr.calibrate.biquad import Biquad, design
+    from twr.models._core import ffi, lib
+    from twr.sim_devices.device import Device
+
+    d = design(20.0, 1000.0)
+    c = d.coefficients
+    f = ffi.new("twr_biquad3_t *")
+    lib.twr_biquad3_set(f, [c["b0"], c["b1"], c["b2"], c["a1"], c["a2"]])
+    x = np.random.default_rng(4).normal(0, 100, (2000, 3)) + [500, -20, 3]
+    xi, yo, got = ffi.new("float[3]"), ffi.new("float[3]"), []
+    for row in x:
+        xi[0:3] = [float(v) for v in row]
+        lib.twr_biquad3_step(f, xi, yo)
+        got.append(list(yo))
+    assert np.allclose(got, Biquad(d)(x), rtol=1e-4, atol=0.02)  # single against double precision
+    assert np.std(np.diff(np.array(got)[:, 0])) < 0.2 * np.std(np.diff(x[:, 0]))  # it low-passes
+
+    dev = Device("twip", seed=1)
+    fields = {f"acc_scale_{a}": s for a, s in zip("xyz", dev.imu_model.accel.scale)}
+    fields.update({k: 0.0 for k in CATALOG_CAL if k not in fields})
+    fields.update({f"gyro_scale_{a}": s for a, s in zip("xyz", dev.imu_model.gyro.scale)})
+    fields.update({f"bq_{k}": v for k, v in c.items()})
+    dev.receive(link.encode("set_calibration", fields))
+    flt = dev.program._p.imu.filter
+    assert (flt.b0, flt.a1) == pytest.approx((c["b0"], c["a1"]), rel=1e-6) and flt.primed == 0
+    dev.advance(0.5)
+    assert flt.primed == 1 and abs(dev.fusion.euler[1]) < 0.6  # it runs, the attitude stays sane
+
+
+CATALOG_CAL = [f.name for f in link.CATALOG["set_calibration"].fields]

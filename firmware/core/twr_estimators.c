@@ -83,3 +83,32 @@ void twr_odometry_update(twr_odometry_t *o, int32_t left, int32_t right, float y
     o->q[1] += period_s * *v * sinf(th);
     o->q[2] += turn;
 }
+
+void twr_biquad3_set(twr_biquad3_t *f, const float c[5])
+{
+    f->b0 = c[0];
+    f->b1 = c[1];
+    f->b2 = c[2];
+    f->a1 = c[3];
+    f->a2 = c[4];
+    f->primed = 0;
+}
+
+void twr_biquad3_step(twr_biquad3_t *f, const float x[3], float y[3])
+{
+    if (!f->primed) {  /* settled on x: the state a constant x leaves */
+        float den = 1.0f + f->a1 + f->a2;
+        float gain = den != 0.0f ? (f->b0 + f->b1 + f->b2) / den : 1.0f;
+        for (int k = 0; k < 3; k++) {
+            float y0 = gain * x[k];
+            f->z2[k] = f->b2 * x[k] - f->a2 * y0;
+            f->z1[k] = f->b1 * x[k] - f->a1 * y0 + f->z2[k];
+        }
+        f->primed = 1;
+    }
+    for (int k = 0; k < 3; k++) {
+        y[k] = f->b0 * x[k] + f->z1[k];
+        f->z1[k] = f->b1 * x[k] - f->a1 * y[k] + f->z2[k];
+        f->z2[k] = f->b2 * x[k] - f->a2 * y[k];
+    }
+}

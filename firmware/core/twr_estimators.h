@@ -46,4 +46,17 @@ void twr_odometry_init(twr_odometry_t *o, const float q0[3], float yaw0, float w
 void twr_odometry_update(twr_odometry_t *o, int32_t left, int32_t right, float yaw, float period_s,
                          float rates[2], float *v);
 
+/* A second-order section per axis (Direct Form II transposed), y = b0 x + b1 x1 + b2 x2
+ * - a1 y1 - a2 y2: the uploaded low-pass of set_calibration.  It starts settled on its
+ * first sample (as twr.calibrate.Biquad does: no step from zero). */
+typedef struct {
+    float b0, b1, b2, a1, a2;
+    float z1[3], z2[3];
+    int primed;
+} twr_biquad3_t;
+
+/* coefficients b0, b1, b2, a1, a2; the state starts afresh */
+void twr_biquad3_set(twr_biquad3_t *f, const float c[5]);
+void twr_biquad3_step(twr_biquad3_t *f, const float x[3], float y[3]);
+
 #endif

@@ -15,47 +15,58 @@ void twr_twip_init(twr_twip_t *p, const twr_twip_smc_t *smc, const twr_twip_sofc
     p->smc = *smc;
     p->sofc = *sofc;
     p->motor = *motor;
-    p->gyro = *gyro;
-    p->accel = *accel;
+    twr_sensing_init(&p->imu, gyro, accel);
     p->kp_still = kp_still;
     p->kp_balance = kp_balance;
     p->ki = ki;
     p->fallen_rad = fallen_rad;
     p->counts_per_rev = counts_per_rev;
     twr_mahony_init(&p->fusion, kp_still, ki);
-    twr_imu_mean_init(&p->mean);
     twr_wheel_init(&p->wheel);
 }
 
 void twr_twip_read(twr_twip_t *p, const int16_t gyro[3], const int16_t accel[3])
 {
-    twr_imu_mean_add(&p->mean, gyro, accel);
+    twr_sensing_read(&p->imu, gyro, accel);
 }
 
 void twr_twip_boot(twr_twip_t *p)
 {
-    float raw[6], accel[3];
+    float accel[3];
     static const float still[3] = {0.0f, 0.0f, 0.0f};
-    twr_imu_mean_take(&p->mean, raw);
-    memcpy(p->gyro_zero, raw, sizeof p->gyro_zero);
-    twr_triad_apply(&p->accel, raw + 3, accel);
+    twr_sensing_boot(&p->imu, accel);
     twr_mahony_update(&p->fusion, still, accel, 0.0f);  /* a fresh filter's first update: tilt from gravity */
 }
 
 void twr_twip_relevel(twr_twip_t *p)
 {
     twr_mahony_init(&p->fusion, p->kp_balance, p->ki);
-    twr_imu_mean_init(&p->mean);
+    twr_sensing_clear(&p->imu);
+}
+
+void twr_twip_event(twr_twip_t *p, const twr_device_t *d, const twr_event_t *ev)
+{
+    if (ev->id == TWR_ID_SET_MODE) {
+        int was_running = ev->mode == TWR_SET_MODE_MODE_RUN && ev->state == TWR_HEARTBEAT_STATE_RUNNING;
+        if (d->mode == TWR_SET_MODE_MODE_RUN && !was_running)
+            twr_twip_relevel(p);  /* let go to balance from rest: its tilt afresh, as at boot */
+    } else if (ev->id == TWR_ID_SET_GAINS && ev->status == TWR_ACK_STATUS_OK &&
+               d->gains_controller == TWR_SET_GAINS_CONTROLLER_TWIP_SMC) {
+        p->smc.delta1 = d->gains[4];  /* k1, k2, rho, delta, delta1, delta2, delta3, kp, ki, kd */
+        p->smc.delta2 = d->gains[5];
+        p->smc.delta3 = d->gains[6];
+        p->smc.rho = d->gains[2];
+    } else if (ev->id == TWR_ID_SET_CALIBRATION) {
+        twr_sensing_calibrate(&p->imu, d->calibration);
+        twr_mahony_reset_bias(&p->fusion);  /* the old bias estimate belongs to the old model */
+    }
 }
 
 void twr_twip_attitude(twr_twip_t *p, const twr_device_t *d)
 {
-    float raw[6], zeroed[3], accel[3];
+    float accel[3];
     int balancing = d->mode == TWR_SET_MODE_MODE_RUN && d->state == TWR_HEARTBEAT_STATE_RUNNING;
-    twr_imu_mean_take(&p->mean, raw);
-    for (int k = 0; k < 3; k++) zeroed[k] = raw[k] - p->gyro_zero[k];
-    twr_triad_scale(&p->gyro, zeroed, p->rate);
-    twr_triad_apply(&p->accel, raw + 3, accel);
+    twr_sensing_take(&p->imu, p->rate, accel);
     /* the accelerometer reads the axle's push only while it balances: trust it less then */
     p->fusion.kp = balancing ? p->kp_balance : p->kp_still;
     twr_mahony_update(&p->fusion, p->rate, accel, TASK_S);

@@ -16,12 +16,11 @@
 #include "twr_laws.h"
 #include "twr_mahony.h"
 #include "twr_runtime.h"
+#include "twr_sensing.h"
 
 typedef struct {
     twr_mahony_t fusion;
-    twr_imu_mean_t mean;        /* the 1 ms readings since the last attitude task [count] */
-    float gyro_zero[3];         /* the zero-rate output measured at boot [count] */
-    twr_triad_t gyro, accel;    /* the error model applied to raw counts */
+    twr_sensing_t imu;          /* the readings, the gyro's zero, the error model, the low-pass */
     twr_wheel_t wheel;
     twr_twip_smc_t smc;
     twr_twip_sofc_t sofc;
@@ -46,6 +45,9 @@ void twr_twip_read(twr_twip_t *p, const int16_t gyro[3], const int16_t accel[3])
 void twr_twip_boot(twr_twip_t *p);
 /* let go to balance from rest: a fresh filter, its tilt afresh from the accelerometer */
 void twr_twip_relevel(twr_twip_t *p);
+/* a command the device acted on (twr_device_events): new gains, a new IMU model, let go
+ * to balance (a fresh filter) */
+void twr_twip_event(twr_twip_t *p, const twr_device_t *d, const twr_event_t *ev);
 /* the 10 ms attitude task: the readings' mean through the error model into Mahony */
 void twr_twip_attitude(twr_twip_t *p, const twr_device_t *d);
 /* the 10 ms control task, after it: the state estimate, fall detection, the law, the

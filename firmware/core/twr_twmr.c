@@ -35,12 +35,10 @@ void twr_twmr_init(twr_twmr_t *p, uint8_t trajectory, const float q_d0[3], const
     p->pid = *pid;
     p->wheel = *wheel;
     p->motor = *motor;
-    p->gyro = *gyro;
-    p->accel = *accel;
+    twr_sensing_init(&p->imu, gyro, accel);
     p->wheel_diameter_m = wheel_diameter_m;
     p->wheel_separation_m = wheel_separation_m;
     twr_mahony_init(&p->fusion, kp, ki);
-    twr_imu_mean_init(&p->mean);
     /* odometry with the heading by gyrodometry, from the start pose it was placed at */
     twr_odometry_init(&p->odometry, q0, q0[2], wheel_diameter_m, wheel_separation_m, slip_rad, counts_per_rev);
     twr_trajectory(trajectory, 0.0f, &p->v_d, &p->w_d);
@@ -48,16 +46,14 @@ void twr_twmr_init(twr_twmr_t *p, uint8_t trajectory, const float q_d0[3], const
 
 void twr_twmr_read(twr_twmr_t *p, const int16_t gyro[3], const int16_t accel[3])
 {
-    twr_imu_mean_add(&p->mean, gyro, accel);
+    twr_sensing_read(&p->imu, gyro, accel);
 }
 
 void twr_twmr_boot(twr_twmr_t *p, float heading)
 {
-    float raw[6], accel[3];
+    float accel[3];
     static const float still[3] = {0.0f, 0.0f, 0.0f};
-    twr_imu_mean_take(&p->mean, raw);
-    memcpy(p->gyro_zero, raw, sizeof p->gyro_zero);
-    twr_triad_apply(&p->accel, raw + 3, accel);
+    twr_sensing_boot(&p->imu, accel);
     twr_mahony_update(&p->fusion, still, accel, 0.0f);
     const float q[4] = {cosf(0.5f * heading), 0.0f, 0.0f, sinf(0.5f * heading)};  /* placed, heading known */
     twr_mahony_set_q(&p->fusion, q);
@@ -70,13 +66,27 @@ void twr_twmr_wheel_gains(twr_twmr_t *p, const twr_wheel_pid_t *wheel)
     p->wheel_started = 0;
 }
 
+void twr_twmr_event(twr_twmr_t *p, const twr_device_t *d, const twr_event_t *ev)
+{
+    if (ev->id == TWR_ID_SET_GAINS && ev->status == TWR_ACK_STATUS_OK) {
+        const float *g = d->gains;  /* k1, k2, rho, delta, delta1, delta2, delta3, kp, ki, kd */
+        if (d->gains_controller == TWR_SET_GAINS_CONTROLLER_TWMR_SMC) {
+            twr_twmr_smc_t smc = {g[0], g[1], g[2], g[3]};
+            p->smc = smc;
+        } else if (d->gains_controller == TWR_SET_GAINS_CONTROLLER_PID) {
+            twr_wheel_pid_t wheel = {g[7], g[8], g[9], p->wheel.pwm_full};
+            twr_twmr_wheel_gains(p, &wheel);
+        }
+    } else if (ev->id == TWR_ID_SET_CALIBRATION) {
+        twr_sensing_calibrate(&p->imu, d->calibration);
+        twr_mahony_reset_bias(&p->fusion);  /* the old bias estimate belongs to the old model */
+    }
+}
+
 void twr_twmr_control(twr_twmr_t *p, twr_device_t *d, int32_t left, int32_t right, int in_hands)
 {
-    float raw[6], zeroed[3], gyro[3], accel[3], rpy[3], rates[2], v, qe[3];
-    twr_imu_mean_take(&p->mean, raw);
-    for (int k = 0; k < 3; k++) zeroed[k] = raw[k] - p->gyro_zero[k];
-    twr_triad_scale(&p->gyro, zeroed, gyro);
-    twr_triad_apply(&p->accel, raw + 3, accel);
+    float gyro[3], accel[3], rpy[3], rates[2], v, qe[3];
+    twr_sensing_take(&p->imu, gyro, accel);
     twr_mahony_update(&p->fusion, gyro, accel, TASK_S);
     twr_mahony_euler(&p->fusion, rpy);
     int active = d->state == TWR_HEARTBEAT_STATE_RUNNING && !in_hands;

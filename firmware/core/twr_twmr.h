@@ -14,6 +14,7 @@
 #include "twr_imu.h"
 #include "twr_laws.h"
 #include "twr_mahony.h"
+#include "twr_sensing.h"
 
 #define TWR_TRAJECTORY_LINE 0
 #define TWR_TRAJECTORY_CIRCLE 1
@@ -21,9 +22,7 @@
 
 typedef struct {
     twr_mahony_t fusion;
-    twr_imu_mean_t mean;        /* the 1 ms readings since the last attitude task [count] */
-    float gyro_zero[3];         /* the zero-rate output measured at boot [count] */
-    twr_triad_t gyro, accel;
+    twr_sensing_t imu;          /* the readings, the gyro's zero, the error model, the low-pass */
     twr_odometry_t odometry;
     twr_twmr_smc_t smc;
     twr_twmr_pid_t pid;
@@ -51,6 +50,8 @@ void twr_twmr_read(twr_twmr_t *p, const int16_t gyro[3], const int16_t accel[3])
 void twr_twmr_boot(twr_twmr_t *p, float heading);
 /* new wheel-PI gains: the PIs start afresh */
 void twr_twmr_wheel_gains(twr_twmr_t *p, const twr_wheel_pid_t *wheel);
+/* a command the device acted on (twr_device_events): new gains, a new IMU model */
+void twr_twmr_event(twr_twmr_t *p, const twr_device_t *d, const twr_event_t *ev);
 /* the 10 ms attitude and control tasks; in_hands: no law runs */
 void twr_twmr_control(twr_twmr_t *p, twr_device_t *d, int32_t left, int32_t right, int in_hands);
 
