@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from .catalog import CATALOG, CONTROL_LAWS, CONTROLLERS, LAWS, ROBOTS, Field, MessageDef
 
-_C_STORE = {"u8": "uint8_t", "i8": "int8_t", "u16": "uint16_t", "i16": "int16_t",
+C_STORE = {"u8": "uint8_t", "i8": "int8_t", "u16": "uint16_t", "i16": "int16_t",
             "u32": "uint32_t", "i32": "int32_t", "u64": "uint64_t", "f32": "float", "f64": "double"}
 
 
@@ -31,11 +31,11 @@ def _parse_stmt(m: MessageDef, f: Field, k: int) -> str:
     if f.wire == "u64":
         return f"twr_token_u64({tok}, &{dst})"
     lo, hi = _int_range(f)
-    return f"(twr_token_int({tok}, {lo}, {hi}, &x) && (({dst} = ({_C_STORE[f.wire]})x), 1))"
+    return f"(twr_token_int({tok}, {lo}, {hi}, &x) && (({dst} = ({C_STORE[f.wire]})x), 1))"
 
 
 def _value_stmt(m: MessageDef, f: Field, k: int) -> str:
-    return f"m.{m.name}.{f.name} = ({'uint8_t' if f.wire == 'enum' else _C_STORE[f.wire]})v[{k}];"
+    return f"m.{m.name}.{f.name} = ({'uint8_t' if f.wire == 'enum' else C_STORE[f.wire]})v[{k}];"
 
 
 def tables() -> str:

@@ -11,14 +11,12 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+from .cdispatch import C_STORE as _C_STORE
 from .cdispatch import encode_message, encode_values, parse_line, tables
 from .cprelude import NUMBERS, PRELUDE
 from .catalog import CATALOG, MAX_FRAME, PROTOCOL_VERSION, Field, MessageDef
 
 DEFAULT_PATH = Path("firmware") / "twr_link.h"  # run from the repository's root
-
-_C_STORE = {"u8": "uint8_t", "i8": "int8_t", "u16": "uint16_t", "i16": "int16_t",
-            "u32": "uint32_t", "i32": "int32_t", "u64": "uint64_t", "f32": "float", "f64": "double"}
 
 
 def _c_member(f: Field) -> str:
