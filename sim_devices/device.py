@@ -31,8 +31,7 @@ from twr.models.pendulum import SECTION_5_5_X0, TABLE_6_1, Twip, TwipParams, des
 
 from twr.models.imu import G, ImuErrorModel, TriadCalibration
 
-from .firmware import Firmware, ImuMean, Mahony, Triad, TwipProgram, TwmrProgram
-from .firmware import version as firmware_version
+from .firmware import Firmware, Mahony, Triad, TwipProgram, TwmrProgram
 from .imu import Imu
 from .programme import CalibrationProgramme
 from .robots import SOFC_X0, Rig, TwipDisturbance, TwmrDisturbance
@@ -121,8 +120,6 @@ class Device:
         # accelerometer less, since the axle's acceleration is a large part of what it reads
         self.fusion = Mahony(kp=KP, ki=KI)
         # what the gyro (125 µs) and accelerometer (1 ms) tasks accumulate for the attitude task
-        self._imu_mean = ImuMean()
-        self._gyro_zero: np.ndarray | None = None  # zero-rate output measured at boot [count]
         self.estimate_trace: deque = deque(maxlen=TRACE_ROWS)  # see _trace
         self.trajectory = trajectory
         self.disturbance_level, self.slope_deg = disturbance, slope_deg
@@ -258,11 +255,6 @@ class Device:
         self.fw.boot()
         self._drain()
 
-    def hello(self) -> dict:
-        """What the firmware's hello says."""
-        return {"robot": self.kind, "board": self.board, "firmware": firmware_version(), "protocol": 1,
-                "serial": self.serial}
-
     # ----------------------------------------------------------- input
     def receive(self, data: bytes) -> None:
         if self.dialect in PRINT_DIALECTS:
@@ -343,18 +335,8 @@ class Device:
     def _imu_read(self, omega: np.ndarray, force: np.ndarray) -> None:
         """One 1 ms reading (the mean of eight gyro reads), kept for the attitude task."""
         self._imu_last = g, a = self.imu.sample(omega, force, TICK, average_over=8)
-        if self.kind == "motor-rig":
-            self._imu_mean.add(g, a)
-        else:
+        if self.kind != "motor-rig":  # the rig's attitude task reads the last one
             self.program.read(g, a)
-
-    def _imu_task_mean(self) -> tuple[np.ndarray, np.ndarray]:
-        """Gyro [rad/s] and accel [m/s²] averaged over the readings since the last attitude
-        task (the STM32's gyro task integrates every 125 µs reading), the gyro less its
-        zero-rate output measured at boot, both through the firmware's error model."""
-        raw = self._imu_mean.take()
-        gyro, accel = self._triads
-        return gyro.scale(raw[:3] - self._gyro_zero), accel.apply(raw[3:])
 
     def _boot_still(self) -> None:
         """A robot's power-up, standing still where it starts (the pendulum tilted at x0 in
@@ -365,13 +347,7 @@ class Device:
         still = np.zeros(3)
         for _ in range(round(BOOT_STILL_S / TICK)):
             self._imu_read(still, force)
-        if self.kind != "motor-rig":
-            self.program.boot()
-            return
-        raw = self._imu_mean.take()
-        self._gyro_zero = raw[:3]
-        accel = self._triads[1].apply(raw[3:])
-        self.fusion.update(still, accel, 0.0)  # a fresh filter's first update: tilt from gravity
+        self.program.boot()
 
     def _trace(self, estimate: np.ndarray, true: np.ndarray) -> None:
         """Every 50 ms: the firmware's state estimate beside the true one, for the capture's
@@ -396,7 +372,7 @@ class Device:
             self._trace(self.program.q, self.plant.q)
             return
         if imu_on:
-            gyro, accel = self._imu_task_mean() if self._gyro_zero is not None else self._imu_si()
+            gyro, accel = self._imu_si()
             self.fusion.update(gyro, accel, 10 * TICK)
 
     def _physics(self) -> None:

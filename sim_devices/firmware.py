@@ -2,9 +2,8 @@
 today, through the host build ``twr.models._core``: the link runtime with the device's
 state machine (:class:`Firmware`: commands in either dialect and their acks, ping, hello,
 the watchdog, the streams, heartbeat, device_stats, the motor rig's program), the
-attitude filter, the IMU error model the firmware applies to raw counts and the
-estimators (a task's mean of the readings, the pendulum's wheel state, the twmr's
-odometry), and the robots' programs (:class:`TwipProgram`, :class:`TwmrProgram`).  The
+attitude filter and the IMU error model the firmware applies to raw counts (the rig's
+attitude), and the robots' programs (:class:`TwipProgram`, :class:`TwmrProgram`).  The
 plants, the sensors, the person holding the robot and the ports are Python
 (:class:`~twr.sim_devices.device.Device`)."""
 
@@ -95,68 +94,6 @@ class Triad:
 def _us(t_s: float) -> int:
     """The board's microsecond counter at device time ``t_s`` (uint32, wrapping)."""
     return int(round(t_s * 1e6)) & 0xFFFFFFFF
-
-
-class ImuMean:
-    """The readings one task averages (``twr_imu_mean_t``): raw counts, summed exactly."""
-
-    def __init__(self) -> None:
-        self._m = ffi.new("twr_imu_mean_t *")
-        lib.twr_imu_mean_init(self._m)
-        self._g, self._a, self._out = ffi.new("int16_t[3]"), ffi.new("int16_t[3]"), ffi.new("float[6]")
-
-    @property
-    def n(self) -> int:
-        return self._m.n
-
-    def add(self, gyro, accel) -> None:
-        self._g[0:3] = [int(v) for v in gyro]
-        self._a[0:3] = [int(v) for v in accel]
-        lib.twr_imu_mean_add(self._m, self._g, self._a)
-
-    def take(self) -> np.ndarray:
-        """The mean [count] of gx, gy, gz, ax, ay, az since the last take; then empty."""
-        lib.twr_imu_mean_take(self._m, self._out)
-        return np.array(list(self._out), float)
-
-    def clear(self) -> None:
-        lib.twr_imu_mean_init(self._m)
-
-
-class Wheel:
-    """The pendulum's wheel state from its encoders (``twr_wheel_t``)."""
-
-    def __init__(self, counts_per_rev: int) -> None:
-        self._w = ffi.new("twr_wheel_t *")
-        lib.twr_wheel_init(self._w)
-        self.cpr = counts_per_rev
-        self._psi, self._rate = ffi.new("float *"), ffi.new("float *")
-
-    def update(self, left: int, right: int, pitch: float, period_s: float) -> tuple[float, float]:
-        """(Ψ_W [rad], its rate [rad/s])."""
-        lib.twr_wheel_update(self._w, left, right, self.cpr, pitch, period_s, self._psi, self._rate)
-        return self._psi[0], self._rate[0]
-
-
-class Odometry:
-    """The twmr's posture by odometry and gyrodometry (``twr_odometry_t``)."""
-
-    def __init__(self, q0, yaw0: float, wheel_diameter_m: float, wheel_separation_m: float,
-                 slip_rad: float, counts_per_rev: int) -> None:
-        self._o = ffi.new("twr_odometry_t *")
-        lib.twr_odometry_init(self._o, ffi.new("float[3]", [float(v) for v in q0]), yaw0, wheel_diameter_m,
-                              wheel_separation_m, slip_rad, counts_per_rev)
-        self._rates, self._v = ffi.new("float[2]"), ffi.new("float *")
-
-    @property
-    def q(self) -> np.ndarray:
-        """[x, y, θ] [m, m, rad] as the firmware knows it."""
-        return np.array(list(self._o.q), float)
-
-    def update(self, left: int, right: int, yaw: float, period_s: float) -> tuple[list[float], float]:
-        """(the two wheels' rates [rad/s], the speed [m/s]) over the last period."""
-        lib.twr_odometry_update(self._o, left, right, yaw, period_s, self._rates, self._v)
-        return [self._rates[0], self._rates[1]], self._v[0]
 
 
 _STATUS = CATALOG["ack"].fields[-1].labels

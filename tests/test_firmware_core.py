@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from twr import link
+from twr.models._core import ffi, lib
 from conftest import SHARED_DATA
 
 from twr.models import laws
@@ -295,11 +296,73 @@ def test_hello_names_the_firmware_build(twr):
         assert s.open()["firmware"] == version
 
 
+# the estimators behind the binding, as the programs call them
+class ImuMean:
+    """twr_imu_mean_t: the readings one task averages (``twr_imu_mean_t``): raw counts, summed exactly."""
+
+    def __init__(self) -> None:
+        self._m = ffi.new("twr_imu_mean_t *")
+        lib.twr_imu_mean_init(self._m)
+        self._g, self._a, self._out = ffi.new("int16_t[3]"), ffi.new("int16_t[3]"), ffi.new("float[6]")
+
+    @property
+    def n(self) -> int:
+        return self._m.n
+
+    def add(self, gyro, accel) -> None:
+        self._g[0:3] = [int(v) for v in gyro]
+        self._a[0:3] = [int(v) for v in accel]
+        lib.twr_imu_mean_add(self._m, self._g, self._a)
+
+    def take(self) -> np.ndarray:
+        """The mean [count] of gx, gy, gz, ax, ay, az since the last take; then empty."""
+        lib.twr_imu_mean_take(self._m, self._out)
+        return np.array(list(self._out), float)
+
+    def clear(self) -> None:
+        lib.twr_imu_mean_init(self._m)
+
+
+class Wheel:
+    """The pendulum's wheel state from its encoders (``twr_wheel_t``)."""
+
+    def __init__(self, counts_per_rev: int) -> None:
+        self._w = ffi.new("twr_wheel_t *")
+        lib.twr_wheel_init(self._w)
+        self.cpr = counts_per_rev
+        self._psi, self._rate = ffi.new("float *"), ffi.new("float *")
+
+    def update(self, left: int, right: int, pitch: float, period_s: float) -> tuple[float, float]:
+        """(Ψ_W [rad], its rate [rad/s])."""
+        lib.twr_wheel_update(self._w, left, right, self.cpr, pitch, period_s, self._psi, self._rate)
+        return self._psi[0], self._rate[0]
+
+
+class Odometry:
+    """The twmr's posture by odometry and gyrodometry (``twr_odometry_t``)."""
+
+    def __init__(self, q0, yaw0: float, wheel_diameter_m: float, wheel_separation_m: float,
+                 slip_rad: float, counts_per_rev: int) -> None:
+        self._o = ffi.new("twr_odometry_t *")
+        lib.twr_odometry_init(self._o, ffi.new("float[3]", [float(v) for v in q0]), yaw0, wheel_diameter_m,
+                              wheel_separation_m, slip_rad, counts_per_rev)
+        self._rates, self._v = ffi.new("float[2]"), ffi.new("float *")
+
+    @property
+    def q(self) -> np.ndarray:
+        """[x, y, θ] [m, m, rad] as the firmware knows it."""
+        return np.array(list(self._o.q), float)
+
+    def update(self, left: int, right: int, yaw: float, period_s: float) -> tuple[list[float], float]:
+        """(the two wheels' rates [rad/s], the speed [m/s]) over the last period."""
+        lib.twr_odometry_update(self._o, left, right, yaw, period_s, self._rates, self._v)
+        return [self._rates[0], self._rates[1]], self._v[0]
+
+
 def test_the_firmwares_estimators_follow_their_equations():
     """twr_estimators.c: the task's mean of raw readings (exact), the pendulum's wheel
     state over 20 ms, the twmr's odometry with its gyrodometry heading (4.13)-(4.14)."""
     from twr.models.constants import COUNTS_PER_REV
-    from twr.sim_devices.firmware import ImuMean, Odometry, Wheel
 
     rng = np.random.default_rng(7)
     m = ImuMean()
