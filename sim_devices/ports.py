@@ -18,9 +18,27 @@ from pathlib import Path
 from urllib.parse import parse_qsl
 
 from .endpoints import Endpoint
-from .wire import TX_BUFFER, Link
+from .wire import Link
 
 BOOT_DELAY_S = 0.3  # --boot-on-open: bootloader time after the DTR reset
+MAX_STEP_S = 0.25  # device seconds one look at the clock may run (half the watchdog's)
+
+
+class DeviceClock:
+    """The device time the host clock allows: host seconds times ``speed``.  A host that
+    cannot keep up (stalled, starved, slower than ``speed`` asks) slips: one look runs at
+    most ``MAX_STEP_S`` of device time, as a simulator that cannot keep real time slows
+    down, instead of running the whole lag in one burst in which the PC could not answer
+    (its pings would miss the watchdog) and behind which every answer waits."""
+
+    def __init__(self, speed: float, start_s: float = 0.0) -> None:
+        self.speed, self.last, self.t = speed, time.monotonic(), start_s
+
+    def now(self) -> float:
+        host = time.monotonic()
+        self.t += min((host - self.last) * self.speed, MAX_STEP_S)
+        self.last = host
+        return self.t
 
 
 def parse_sim_url(url: str) -> tuple[str, dict]:
@@ -41,8 +59,9 @@ def make_link(kind: str, opts: dict) -> Link:
 class SimPort:
     """An in-process virtual device with the parts of ``serial.Serial`` the toolkit uses.
 
-    Device time follows the wall clock (times ``speed``), or with ``fast=1`` advances
-    50 ms per ``read`` call, as fast as the caller reads.
+    Device time follows the wall clock (times ``speed``, slipping where the host cannot
+    keep up: :class:`DeviceClock`), or with ``fast=1`` advances 50 ms per ``read`` call, as
+    fast as the caller reads.
     """
 
     def __init__(self, url: str, timeout: float | None = 0.1) -> None:
@@ -53,19 +72,19 @@ class SimPort:
         self.port = url
         self.timeout = timeout
         self.speed, self.fast, self.vanish_s = config.speed, config.fast, config.vanish_s
-        self._t0 = time.monotonic()
+        self.clock = DeviceClock(self.speed)
         self.is_open = True
 
     def _pump(self) -> None:
         if self.fast:
             self.link.run(0.05, bounded=False)
             return
-        self.link.catch_up((time.monotonic() - self._t0) * self.speed)
+        self.link.catch_up(self.clock.now())
 
     @property
     def in_waiting(self) -> int:
         self._pump()
-        return len(self.link.tx)
+        return self.link.sent
 
     def _check_open(self) -> None:
         if self.vanish_s is not None and self.link.device.t >= self.vanish_s:
@@ -79,8 +98,8 @@ class SimPort:
         deadline = time.monotonic() + (self.timeout or 0)
         while True:
             self._pump()
-            if self.link.tx or self.timeout == 0 or time.monotonic() >= deadline:
-                return self.link.take(size)
+            if self.link.sent or self.timeout == 0 or time.monotonic() >= deadline:
+                return self.link.take(min(size, self.link.sent))
             time.sleep(0.002)
 
     def write(self, data: bytes) -> int:
@@ -158,8 +177,8 @@ def serve(link: Link, endpoint: Endpoint | None = None, run: Serving = Serving()
 
 
 class _Server:
-    """The state of one :func:`serve` run: the wire's byte budget, what was written and
-    delivered, the pending disconnections and resets."""
+    """The state of one :func:`serve` run: what was written and delivered, the pending
+    disconnections and resets."""
 
     def __init__(self, link: Link, endpoint: Endpoint | None, run: Serving, hc05) -> None:
         self.link, self.endpoint, self.run, self.hc05 = link, endpoint, run, hc05
@@ -169,7 +188,6 @@ class _Server:
         self.stopped = False
         self.cap = None
         self.written = self.lost_on_wire = 0
-        self.tokens = 0.0  # byte budget of the wire (a UART: baud / 10 bytes per second)
         self.reader = True  # --fast: someone takes the bytes (the last send lost none)
 
     def on_signal(self, signum, frame) -> None:
@@ -181,10 +199,7 @@ class _Server:
             while not endpoint.opened() and not self.stopped:
                 time.sleep(0.005)
             time.sleep(BOOT_DELAY_S)  # the device has not run yet: it boots now
-        # the host loop wakes every few ms; at --speed X that is X times as much device time,
-        # in which a real UART would have drained its ring buffer continuously
-        link.tx_buffer = max(link.tx_buffer, int(TX_BUFFER * run.speed))
-        self.last = self.t_start = time.monotonic()
+        self.clock = DeviceClock(run.speed, link.device.t)
         while not self.stopped:
             dev_t = link.device.t
             if run.duration is not None and dev_t >= run.duration - 1e-9:
@@ -208,23 +223,18 @@ class _Server:
             self._receive()
 
     def _produce(self, dev_t: float) -> bytes:
-        """The next device bytes: 50 ms of device time with ``fast``, else what the wire's
-        byte budget allows of the device run up to the host clock."""
+        """The next device bytes: 50 ms of device time with ``fast``, else what the UART put
+        on the wire while the device ran up to the host clock (the wire's rate is in host
+        time: at ``--speed X`` a device second carries 1/X of it)."""
         run, link = self.run, self.link
         if run.fast:
             link.run(0.05 if run.duration is None else min(0.05, run.duration - dev_t), bounded=False)
             return link.take()
-        now = time.monotonic()
         rate = self.hc05.baud / 10 if self.hc05 is not None else (
             self.endpoint.payload_rate if self.endpoint is not None else link.baud / 10)
-        self.tokens = min(self.tokens + (now - self.last) * rate, max(64.0, rate * 0.05))
-        self.last = now
-        if not link.tx:
-            self.tokens = min(self.tokens, 64.0)
-        link.catch_up((now - self.t_start) * run.speed)
-        data = link.take(int(self.tokens))
-        self.tokens -= len(data)
-        return data
+        link.drain_rate = rate / run.speed
+        link.catch_up(self.clock.now())
+        return link.take(link.sent)
 
     def _send(self, data: bytes, block: bool) -> None:
         if not data:

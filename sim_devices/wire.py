@@ -12,6 +12,7 @@ from twr.link import Decoder
 from .device import Device
 
 TX_BUFFER = 2048  # bytes of the firmware's UART TX ring buffer
+SLICE_S = 0.01  # device time run between two looks at the ring [s]
 
 
 class Faults:
@@ -74,12 +75,22 @@ def _still_intact(frame: bytes, damaged: bytes) -> bool:
 
 
 class Link:
-    """A device, its faults and its TX buffer; ``pull(dt)`` gives the bytes it put out."""
+    """A device, its faults and its TX buffer; ``run(dt)`` runs the device, ``take(n)``
+    gives the bytes it put out.
+
+    ``tx`` holds every byte the device sent that nobody has taken yet; its last ``ring``
+    bytes are still in the firmware's UART ring buffer, the rest are on the wire or in the
+    host's receive buffer.  The UART drains the ring at ``drain_rate`` bytes per second of
+    device time, so a host that reads late (a stalled or starved process) loses nothing
+    that a real serial port would have kept; only a device that sends faster than its
+    wire for longer than its ring holds drops frames."""
 
     def __init__(self, device: Device, faults: Faults, baud: int = 115200,
                  tx_buffer: int = TX_BUFFER) -> None:
         self.device, self.faults, self.baud, self.tx_buffer = device, faults, baud, tx_buffer
+        self.drain_rate = baud / 10  # bytes per second of device time (8N1)
         self.tx = bytearray(faults.garbage(baud))
+        self.ring = 0.0
         self.dropped_tx: Counter = Counter()
         # with faults on, a reference receiver decodes exactly the bytes put on the wire, so
         # the truth says what any correct receiver must count (a lost delimiter merges two
@@ -89,26 +100,37 @@ class Link:
             self.receiver.feed(bytes(self.tx))
 
     def run(self, dt: float, bounded: bool = True) -> None:
+        """Run ``dt`` of device time; ``bounded``: frames that find the ring full are dropped."""
+        t0 = self.device.t
         for name, frame in self.device.advance(dt):
             data = self.faults.apply(name, frame)
-            if bounded and len(self.tx) + len(data) > self.tx_buffer:
+            if bounded and self.ring + len(data) > self.tx_buffer:
                 self.dropped_tx[name] += 1
                 self.device.frames_dropped += 1
                 continue
             self.tx += data
+            if bounded:
+                self.ring += len(data)
             if self.receiver is not None:
                 self.receiver.feed(data)
+        self.ring = max(0.0, self.ring - self.drain_rate * (self.device.t - t0))
 
     def catch_up(self, device_time: float) -> None:
-        """Run the device (TX buffer bounded) until ``device_time`` [s], in whole 1 ms ticks."""
-        dt = device_time - self.device.t
-        if dt >= 1e-3:
-            self.run(dt)
+        """Run the device (TX ring bounded) until ``device_time`` [s], in whole 1 ms ticks,
+        the UART draining the ring as it goes."""
+        while device_time - self.device.t >= 1e-3:
+            self.run(min(SLICE_S, device_time - self.device.t))
+
+    @property
+    def sent(self) -> int:
+        """How many of ``tx``'s bytes have left the ring (a reader can have them)."""
+        return len(self.tx) - int(self.ring + 0.999)
 
     def take(self, n: int | None = None) -> bytes:
         n = len(self.tx) if n is None else min(n, len(self.tx))
         out = bytes(self.tx[:n])
         del self.tx[:n]
+        self.ring = min(self.ring, len(self.tx))
         return out
 
     def truth(self) -> dict:

@@ -89,6 +89,24 @@ def test_pty_carries_no_more_than_115200_baud_in_device_time():
     assert dropped > 1000, err  # the firmware's TX ring overflows, as it would
 
 
+def test_a_host_that_reads_late_loses_nothing_a_real_uart_would_keep():
+    """The UART drains the firmware's ring in device time: a stalled or starved host that
+    catches up 2 s at once (the demo's log lost frames so on a slow CI machine) finds every
+    frame; a device asked for more than the wire carries still overflows its ring."""
+    from twr.sim_devices.ports import make_link
+
+    lk = make_link("twip", {"seed": "3"})
+    lk.catch_up(2.0)
+    dec = link.Decoder()
+    msgs = dec.feed(lk.take())
+    assert len(msgs) > 300 and dec.stats["lost"] == 0 and not lk.dropped_tx, lk.dropped_tx
+    lk.device.receive(link.encode("set_stream_rate", {"msg_id": 0x03, "rate_hz": 1000.0}))
+    lk.catch_up(4.0)
+    dec.feed(lk.take())
+    dropped = sum(lk.dropped_tx.values())  # a frame lost after its message's last is silent
+    assert dropped > 500 and 0.8 * dropped < dec.stats["lost"] <= dropped
+
+
 @pytest.mark.parametrize("faults", [(), ("--drop-bytes", "0.002", "--burst-loss", "0.01")])
 def test_capture_sidecar_matches_decode(tmp_path, faults):
     cap = tmp_path / "twip.bin"
