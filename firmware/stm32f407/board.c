@@ -1,7 +1,14 @@
 /* The STM32F407 board: 168 MHz from the 8 MHz crystal, SysTick at the gyro task's 125 µs,
  * USART1 with interrupt ring buffers (the Bluetooth module), TIM1's PWM at 20 kHz, TIM2
  * and TIM4 as quadrature encoders, the MPU9250 on SPI1, the current sensors on ADC1.
- * Register level, RM0090; every wait on the hardware has a bound. */
+ * Register level, RM0090; every wait on the hardware has a bound.
+ *
+ * The same image boots in QEMU's STM32F4 (-M netduinoplus2), which models no RCC: its
+ * registers read 0 where a real chip's HSI is on and ready from reset (HSIRDY).  The board
+ * then takes the emulator's fixed 168 MHz core clock, reads no unique id (QEMU maps none),
+ * counts cycles with SysTick (its DWT is not modelled), sends each queued byte at once
+ * (its USART is synchronous: TXE is always set and raises no interrupt) and takes the ADC's
+ * value without waiting for an EOC that QEMU never sets. */
 #include "board.h"
 
 #include "regs.h"
@@ -9,7 +16,10 @@
 #define HSE_HZ 8000000u
 #define SPIN 100000u  /* bound of every busy wait on a flag [iterations] */
 
+#define EMULATOR_HZ 168000000u  /* QEMU's netduinoplus2: the core's clock, fixed */
+
 uint32_t board_clock_hz = 16000000u;  /* HSI until the PLL runs */
+int board_emulated;                   /* QEMU, told by its RCC (see above) */
 static volatile uint32_t ticks;       /* SysTick interrupts since boot, 125 µs each */
 
 /* ---------------------------------------------------------------- clock */
@@ -23,6 +33,11 @@ static int wait_set(volatile uint32_t *reg, uint32_t mask)
 
 static void clock_init(void)
 {
+    if (!(RCC_CR & (1u << 1))) {  /* no HSIRDY: no RCC at all, the emulator */
+        board_emulated = 1;
+        board_clock_hz = EMULATOR_HZ;
+        return;
+    }
     RCC_CR |= 1u << 16;  /* HSE on */
     if (!wait_set(&RCC_CR, 1u << 17)) return;  /* no crystal: stay on the 16 MHz HSI */
     FLASH_ACR = (1u << 8) | (1u << 9) | (1u << 10) | 5u;  /* prefetch, caches, 5 wait states */
@@ -39,6 +54,12 @@ static void clock_init(void)
 
 static uint32_t apb1_hz(void) { return board_clock_hz == 168000000u ? 42000000u : board_clock_hz; }
 static uint32_t apb2_hz(void) { return board_clock_hz == 168000000u ? 84000000u : board_clock_hz; }
+
+uint32_t board_serial(void)
+{
+    volatile const uint32_t *uid = (volatile const uint32_t *)0x1FFF7A10u;  /* 96-bit unique id */
+    return board_emulated ? 0u : uid[0] ^ uid[1] ^ uid[2];
+}
 
 static void pin_af(int port, int pin, uint32_t af)
 {
@@ -88,7 +109,13 @@ uint32_t board_micros(void)
 
 uint32_t board_cycles(void)
 {
-    return DWT_CYCCNT;
+    if (!board_emulated) return DWT_CYCCNT;
+    uint32_t t0, v;  /* SysTick counts core cycles down from its reload, once per tick */
+    do {
+        t0 = ticks;
+        v = SYST_CVR;
+    } while (t0 != ticks);
+    return t0 * (SYST_RVR + 1u) + (SYST_RVR - v);
 }
 
 /* ---------------------------------------------------------------- UART */
@@ -133,6 +160,11 @@ size_t board_uart_read(uint8_t *out, size_t cap)
 void board_uart_kick(board_tx_source_t source)
 {
     tx_source = source;
+    if (board_emulated) {  /* a synchronous USART: every byte goes out as it is written */
+        uint8_t b;
+        while (source(&b)) USART_DR(USART1) = b;
+        return;
+    }
     USART_CR1(USART1) |= USART_CR1_TXEIE;
 }
 
@@ -270,6 +302,7 @@ static uint16_t adc_read(uint32_t channel)
 {
     ADC_SQR3(ADC1) = channel;
     ADC_CR2(ADC1) |= 1u << 30;  /* start */
+    if (board_emulated) return (uint16_t)ADC_DR(ADC1);  /* QEMU sets no EOC: DR holds a value */
     if (!wait_set(&ADC_SR(ADC1), 1u << 1)) return 2048;  /* no conversion: read as 0 A */
     return (uint16_t)ADC_DR(ADC1);
 }

@@ -10,6 +10,7 @@
 #define BOARD_BAUD 115200u    /* the Bluetooth module's UART */
 
 extern uint32_t board_clock_hz;
+extern int board_emulated;  /* running in QEMU's STM32F4, which models no RCC */
 
 typedef int (*board_tx_source_t)(uint8_t *byte);  /* the next byte to send: 1, or 0 when none */
 
@@ -17,6 +18,7 @@ void board_init(uint32_t baud, unsigned gyro_fs_dps);
 uint32_t board_ticks(void);
 uint32_t board_micros(void);
 uint32_t board_cycles(void);
+uint32_t board_serial(void);  /* from the chip's unique id (0 in the emulator) */
 size_t board_uart_read(uint8_t *out, size_t cap);
 void board_uart_kick(board_tx_source_t source);  /* send from source, by interrupt */
 void board_uart_hold(void);                       /* until the next kick, send nothing */

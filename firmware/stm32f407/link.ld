@@ -13,7 +13,7 @@ SECTIONS
     .ARM.exidx : { *(.ARM.exidx*) } > FLASH
     _data_load = LOADADDR(.data);
     .data : { _data_start = .; *(.data*) . = ALIGN(4); _data_end = .; } > RAM AT > FLASH
-    .bss (NOLOAD) : { _bss_start = .; *(.bss*) *(COMMON) . = ALIGN(4); _bss_end = .; } > RAM
+    .bss (NOLOAD) : { _bss_start = .; *(.bss*) *(COMMON) . = ALIGN(4); _bss_end = .; } > RAM AT > RAM
     /* the stack: what is left; the build checks 4 KB of it are free */
     _stack_min = 4K;
     ASSERT(_bss_end + _stack_min <= _stack_top, "no room for the stack")

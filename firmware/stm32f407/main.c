@@ -15,7 +15,6 @@
 #ifndef TWR_ROBOT
 #define TWR_ROBOT TWR_HELLO_ROBOT_MOTOR_RIG
 #endif
-#define UID ((volatile const uint32_t *)0x1FFF7A10u)  /* the chip's 96-bit unique id */
 
 static twr_device_t dev;
 static twr_twip_t twip;
@@ -28,11 +27,6 @@ static uint32_t gyro_reads, boot_ms;
 static int next_byte(uint8_t *byte)
 {
     return twr_device_tx_byte(&dev, byte);
-}
-
-static uint32_t serial_number(void)
-{
-    return UID[0] ^ UID[1] ^ UID[2];
 }
 
 static void twip_init(void)
@@ -91,7 +85,7 @@ int main(void)
 {
     uint8_t rx[64];
     board_init(BOARD_BAUD, TWR_ROBOT == TWR_HELLO_ROBOT_TWIP ? TWR_GYRO_FS_DPS : 500u);
-    twr_device_init(&dev, TWR_ROBOT, TWR_HELLO_BOARD_STM32F407, 0, serial_number(),
+    twr_device_init(&dev, TWR_ROBOT, TWR_HELLO_BOARD_STM32F407, 0, board_serial(),
                     TWR_WATCHDOG_MS * 1000u, TWR_SET_MODE_CONTROLLER_SMC, 0);
     if (TWR_ROBOT == TWR_HELLO_ROBOT_TWIP) twip_init();
     else twr_device_set_rate(&dev, TWR_ID_MOTOR_SAMPLE, 100.0f, 0);
