@@ -49,6 +49,14 @@ def register(sub) -> None:
                             "the device on its bus; first line `port: can:slcan:<path>`")
     where.add_argument("--no-port", action="store_true",
                    help="run without a port (with --capture: write a capture as fast as possible)")
+    p.add_argument("--qemu", action="store_true",
+                   help="twip, motor-rig: boot the STM32F407 image (make -C firmware stm32f407) in "
+                        "QEMU's emulated STM32F4 (qemu-system-arm -M netduinoplus2) and relay its "
+                        "USART1 to the port (default --tcp 127.0.0.1:0); the firmware runs on the "
+                        "emulated Cortex-M4F, its sensors read the emulator's idle peripherals")
+    p.add_argument("--image", type=Path, metavar="ELF",
+                   help="with --qemu: the image to boot (default: the checkout's "
+                        "firmware/build/stm32f407/twr-<device>.elf)")
     p.add_argument("--baud", type=int, default=115200,
                    help="UART rate [bit/s], 8N1; output is paced to baud/10 bytes per second")
     p.add_argument("--dialect", choices=("binary", "text", *PRINT_DIALECTS),
@@ -123,7 +131,57 @@ def _times(text: str) -> list[float]:
     return out
 
 
+# what only the virtual device has: with --qemu the firmware runs on the emulated board
+_NOT_WITH_QEMU = ("can", "no_port", "hc05", "capture", "fast", "dialect", "hold", "disturb", "slope",
+                  "drop_bytes", "flip_bits", "burst_loss", "garbage", "reset_at", "disconnect_at",
+                  "stream_rate", "boot_on_open", "at", "dropouts")
+
+
+def _cmd_qemu(args) -> int:
+    """``twr sim DEVICE --qemu``: the STM32 image in QEMU, its USART1 on the PC's port."""
+    import signal
+
+    from twr.sim_devices import qemu
+
+    for name in _NOT_WITH_QEMU:
+        if getattr(args, name) not in (None, False, 0, 0.0, [], ()):
+            raise UserError(f"--{name.replace('_', '-')} is the virtual device's; with --qemu the "
+                            "firmware runs on the emulated board: drop it")
+    if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
+        raise UserError(f"--duration {args.duration:g}: give a positive finite number")
+    image = qemu.find_image(args.device, args.image)
+    qemu.qemu_binary()
+    if args.pty:
+        endpoint = _endpoint(args, None)
+    else:
+        args.tcp = args.tcp or "127.0.0.1:0"
+        endpoint = _endpoint(args, None)
+    stop = []
+    old = {sig: signal.signal(sig, lambda *_: stop.append(1)) for sig in (signal.SIGINT, signal.SIGTERM)}
+    board = None
+    try:
+        board = qemu.QemuBoard(image)
+        print(f"port: {endpoint.announce}", flush=True)
+        counts = qemu.relay(board, endpoint, lambda: bool(stop), args.duration)
+    except OSError as e:
+        raise UserError(f"the emulated board stopped: {e}") from None
+    finally:
+        for sig, handler in old.items():
+            signal.signal(sig, handler)
+        if board is not None:
+            board.close()
+        endpoint.close()
+    print(f"twr sim: {args.device} on QEMU ({image.name}) stopped: {counts['bytes_from_board']} bytes "
+          f"from the board, {counts['bytes_to_board']} to it, {counts['bytes_lost_on_wire']} lost "
+          "on the wire (no client)", file=sys.stderr)
+    return 0
+
+
 def cmd_sim(args) -> int:
+    if args.qemu:
+        return _cmd_qemu(args)
+    if args.image is not None:
+        raise UserError("--image is the STM32 image for --qemu; add --qemu or drop --image")
     config = SimConfig(args.device, seed=args.seed, dialect=args.dialect, trajectory=args.trajectory,
                        disturb=args.disturb, slope_deg=args.slope, decay=args.decay, hold=args.hold,
                        controller=args.controller, drop_bytes=args.drop_bytes, flip_bits=args.flip_bits,
@@ -182,7 +240,7 @@ def _endpoint(args, device):
             raise UserError(f"--tcp {args.tcp}: give HOST:PORT, e.g. 127.0.0.1:5760 or :0")
         try:
             return TcpEndpoint(host or "127.0.0.1", int(port), args.baud,
-                               on_connect=lambda: device.emit("hello", {}))
+                               on_connect=None if device is None else lambda: device.emit("hello", {}))
         except OSError as e:
             raise UserError(f"cannot listen on {args.tcp}: {e.strerror}; choose another port") from None
     try:
