@@ -1073,6 +1073,55 @@ static inline int twr_text_ack(char *out, size_t cap, uint16_t seq, uint32_t t_u
     return twr_text_finish(out, cap, (int)w.n);
 }
 
+/* ---- pil_actuators (0x0e, device->pc): Processor in the loop: the PWM a PIL board sets after one tick's sensors (never sent by the real boards). */
+#define TWR_ID_PIL_ACTUATORS 0x0e
+#define TWR_SIZE_PIL_ACTUATORS 26  /* unstuffed frame bytes */
+#define TWR_SCHEMA_PIL_ACTUATORS 0x68
+typedef struct {
+    uint32_t tick;  /* the tick of the pil_sensors answered [-] */
+    int32_t pwm_left;  /* left H-bridge PWM, signed, of pwm_top [count] */
+    int32_t pwm_right;  /* right H-bridge PWM, signed, of pwm_top [count] */
+    int32_t pwm_top;  /* the PWM timer's full scale [count] */
+} twr_pil_actuators_t;
+/* Write one stuffed frame with its delimiter to out (TWR_MAX_ENCODED bytes); returns its length. */
+static inline size_t twr_pack_pil_actuators(uint8_t *out, uint16_t seq, uint32_t t_us, const twr_pil_actuators_t *m)
+{
+    uint8_t raw[TWR_SIZE_PIL_ACTUATORS];
+    size_t i = 8;
+    raw[0] = TWR_PROTOCOL_VERSION; raw[1] = TWR_ID_PIL_ACTUATORS;
+    twr_put_u16(raw + 2, seq); twr_put_u32(raw + 4, t_us);
+    twr_put_u32(raw + i, m->tick); i += 4;
+    twr_put_u32(raw + i, (uint32_t)m->pwm_left); i += 4;
+    twr_put_u32(raw + i, (uint32_t)m->pwm_right); i += 4;
+    twr_put_u32(raw + i, (uint32_t)m->pwm_top); i += 4;
+    uint8_t extra = TWR_SCHEMA_PIL_ACTUATORS;
+    twr_put_u16(raw + i, twr_crc16(twr_crc16(0xFFFF, raw, i), &extra, 1));
+    return twr_cobs_encode(raw, i + 2, out);
+}
+/* Read the fields of an unstuffed frame that twr_check_frame() accepted. */
+static inline void twr_unpack_pil_actuators(const uint8_t *raw, twr_pil_actuators_t *m)
+{
+    size_t i = 8;
+    m->tick = (uint32_t)twr_get_u32(raw + i); i += 4;
+    m->pwm_left = (int32_t)twr_get_u32(raw + i); i += 4;
+    m->pwm_right = (int32_t)twr_get_u32(raw + i); i += 4;
+    m->pwm_top = (int32_t)twr_get_u32(raw + i); i += 4;
+    (void)i;
+}
+/* Write one NUL-terminated text line with CRLF to out; returns its length or -1. */
+static inline int twr_text_pil_actuators(char *out, size_t cap, uint16_t seq, uint32_t t_us, const twr_pil_actuators_t *m)
+{
+    twr_writer_t w = {out, cap, 0, 1};
+    twr_w_str(&w, "$pil_actuators,", 64); twr_w_u64(&w, seq); twr_w_char(&w, ','); twr_w_u64(&w, t_us);
+    twr_w_char(&w, ','); twr_w_u64(&w, (uint64_t)m->tick);
+    twr_w_char(&w, ','); twr_w_i64(&w, (int64_t)m->pwm_left);
+    twr_w_char(&w, ','); twr_w_i64(&w, (int64_t)m->pwm_right);
+    twr_w_char(&w, ','); twr_w_i64(&w, (int64_t)m->pwm_top);
+    if (!w.ok) return -1;
+    (void)m;
+    return twr_text_finish(out, cap, (int)w.n);
+}
+
 /* ---- ping (0x40, pc->device): Round-trip probe; the device answers with pong (nonce 0: hello, then pong). */
 #define TWR_ID_PING 0x40
 #define TWR_SIZE_PING 22  /* unstuffed frame bytes */
@@ -1464,6 +1513,83 @@ static inline int twr_text_set_gains(char *out, size_t cap, uint16_t seq, uint32
     return twr_text_finish(out, cap, (int)w.n);
 }
 
+/* ---- pil_sensors (0x46, pc->device): Processor in the loop: one 1 ms tick's raw sensor counts from the PC's plant for a PIL board, which answers pil_actuators (never sent to the real boards). */
+#define TWR_ID_PIL_SENSORS 0x46
+#define TWR_SIZE_PIL_SENSORS 38  /* unstuffed frame bytes */
+#define TWR_SCHEMA_PIL_SENSORS 0x1d
+typedef struct {
+    uint32_t tick;  /* tick number: the board's clock reads tick x 1 ms [-] */
+    int16_t gx;  /* gyro x, the mean of the tick's eight reads [count] */
+    int16_t gy;  /* gyro y [count] */
+    int16_t gz;  /* gyro z [count] */
+    int16_t ax;  /* accelerometer x [count] */
+    int16_t ay;  /* accelerometer y [count] */
+    int16_t az;  /* accelerometer z [count] */
+    int32_t enc_left;  /* left wheel encoder [count] */
+    int32_t enc_right;  /* right wheel encoder [count] */
+    uint16_t adc_left;  /* left current sensor ADC [count] */
+    uint16_t adc_right;  /* right current sensor ADC [count] */
+} twr_pil_sensors_t;
+/* Write one stuffed frame with its delimiter to out (TWR_MAX_ENCODED bytes); returns its length. */
+static inline size_t twr_pack_pil_sensors(uint8_t *out, uint16_t seq, uint32_t t_us, const twr_pil_sensors_t *m)
+{
+    uint8_t raw[TWR_SIZE_PIL_SENSORS];
+    size_t i = 8;
+    raw[0] = TWR_PROTOCOL_VERSION; raw[1] = TWR_ID_PIL_SENSORS;
+    twr_put_u16(raw + 2, seq); twr_put_u32(raw + 4, t_us);
+    twr_put_u32(raw + i, m->tick); i += 4;
+    twr_put_u16(raw + i, (uint16_t)m->gx); i += 2;
+    twr_put_u16(raw + i, (uint16_t)m->gy); i += 2;
+    twr_put_u16(raw + i, (uint16_t)m->gz); i += 2;
+    twr_put_u16(raw + i, (uint16_t)m->ax); i += 2;
+    twr_put_u16(raw + i, (uint16_t)m->ay); i += 2;
+    twr_put_u16(raw + i, (uint16_t)m->az); i += 2;
+    twr_put_u32(raw + i, (uint32_t)m->enc_left); i += 4;
+    twr_put_u32(raw + i, (uint32_t)m->enc_right); i += 4;
+    twr_put_u16(raw + i, m->adc_left); i += 2;
+    twr_put_u16(raw + i, m->adc_right); i += 2;
+    uint8_t extra = TWR_SCHEMA_PIL_SENSORS;
+    twr_put_u16(raw + i, twr_crc16(twr_crc16(0xFFFF, raw, i), &extra, 1));
+    return twr_cobs_encode(raw, i + 2, out);
+}
+/* Read the fields of an unstuffed frame that twr_check_frame() accepted. */
+static inline void twr_unpack_pil_sensors(const uint8_t *raw, twr_pil_sensors_t *m)
+{
+    size_t i = 8;
+    m->tick = (uint32_t)twr_get_u32(raw + i); i += 4;
+    m->gx = (int16_t)twr_get_u16(raw + i); i += 2;
+    m->gy = (int16_t)twr_get_u16(raw + i); i += 2;
+    m->gz = (int16_t)twr_get_u16(raw + i); i += 2;
+    m->ax = (int16_t)twr_get_u16(raw + i); i += 2;
+    m->ay = (int16_t)twr_get_u16(raw + i); i += 2;
+    m->az = (int16_t)twr_get_u16(raw + i); i += 2;
+    m->enc_left = (int32_t)twr_get_u32(raw + i); i += 4;
+    m->enc_right = (int32_t)twr_get_u32(raw + i); i += 4;
+    m->adc_left = (uint16_t)twr_get_u16(raw + i); i += 2;
+    m->adc_right = (uint16_t)twr_get_u16(raw + i); i += 2;
+    (void)i;
+}
+/* Write one NUL-terminated text line with CRLF to out; returns its length or -1. */
+static inline int twr_text_pil_sensors(char *out, size_t cap, uint16_t seq, uint32_t t_us, const twr_pil_sensors_t *m)
+{
+    twr_writer_t w = {out, cap, 0, 1};
+    twr_w_str(&w, "$pil_sensors,", 64); twr_w_u64(&w, seq); twr_w_char(&w, ','); twr_w_u64(&w, t_us);
+    twr_w_char(&w, ','); twr_w_u64(&w, (uint64_t)m->tick);
+    twr_w_char(&w, ','); twr_w_i64(&w, (int64_t)m->gx);
+    twr_w_char(&w, ','); twr_w_i64(&w, (int64_t)m->gy);
+    twr_w_char(&w, ','); twr_w_i64(&w, (int64_t)m->gz);
+    twr_w_char(&w, ','); twr_w_i64(&w, (int64_t)m->ax);
+    twr_w_char(&w, ','); twr_w_i64(&w, (int64_t)m->ay);
+    twr_w_char(&w, ','); twr_w_i64(&w, (int64_t)m->az);
+    twr_w_char(&w, ','); twr_w_i64(&w, (int64_t)m->enc_left);
+    twr_w_char(&w, ','); twr_w_i64(&w, (int64_t)m->enc_right);
+    twr_w_char(&w, ','); twr_w_u64(&w, (uint64_t)m->adc_left);
+    twr_w_char(&w, ','); twr_w_u64(&w, (uint64_t)m->adc_right);
+    if (!w.ok) return -1;
+    (void)m;
+    return twr_text_finish(out, cap, (int)w.n);
+}
+
 static inline int twr_check_frame(const uint8_t *raw, size_t n)
 {
     size_t size;
@@ -1483,12 +1609,14 @@ static inline int twr_check_frame(const uint8_t *raw, size_t n)
     case TWR_ID_DEVICE_STATS: size = TWR_SIZE_DEVICE_STATS; extra = TWR_SCHEMA_DEVICE_STATS; break;
     case TWR_ID_PONG: size = TWR_SIZE_PONG; extra = TWR_SCHEMA_PONG; break;
     case TWR_ID_ACK: size = TWR_SIZE_ACK; extra = TWR_SCHEMA_ACK; break;
+    case TWR_ID_PIL_ACTUATORS: size = TWR_SIZE_PIL_ACTUATORS; extra = TWR_SCHEMA_PIL_ACTUATORS; break;
     case TWR_ID_PING: size = TWR_SIZE_PING; extra = TWR_SCHEMA_PING; break;
     case TWR_ID_SET_MODE: size = TWR_SIZE_SET_MODE; extra = TWR_SCHEMA_SET_MODE; break;
     case TWR_ID_SET_DUTY: size = TWR_SIZE_SET_DUTY; extra = TWR_SCHEMA_SET_DUTY; break;
     case TWR_ID_SET_STREAM_RATE: size = TWR_SIZE_SET_STREAM_RATE; extra = TWR_SCHEMA_SET_STREAM_RATE; break;
     case TWR_ID_SET_CALIBRATION: size = TWR_SIZE_SET_CALIBRATION; extra = TWR_SCHEMA_SET_CALIBRATION; break;
     case TWR_ID_SET_GAINS: size = TWR_SIZE_SET_GAINS; extra = TWR_SCHEMA_SET_GAINS; break;
+    case TWR_ID_PIL_SENSORS: size = TWR_SIZE_PIL_SENSORS; extra = TWR_SCHEMA_PIL_SENSORS; break;
     default: return TWR_RX_UNKNOWN;
     }
     if (n != size) return TWR_RX_FRAMING;
@@ -1511,11 +1639,11 @@ static const uint8_t TWR_LAWS[TWR_LAW_COUNT][3] = {
 };
 
 /* ---- every message: a dense index, names, field counts */
-#define TWR_MESSAGE_COUNT 19
+#define TWR_MESSAGE_COUNT 21
 #define TWR_MAX_FIELDS 26
-static const char *const TWR_MESSAGE_NAMES[TWR_MESSAGE_COUNT] = {"hello", "heartbeat", "imu_raw", "encoders", "motor", "motor_sample", "attitude", "twmr_pose", "twip_state", "system", "device_stats", "pong", "ack", "ping", "set_mode", "set_duty", "set_stream_rate", "set_calibration", "set_gains"};
-static const uint8_t TWR_MESSAGE_IDS[TWR_MESSAGE_COUNT] = {TWR_ID_HELLO, TWR_ID_HEARTBEAT, TWR_ID_IMU_RAW, TWR_ID_ENCODERS, TWR_ID_MOTOR, TWR_ID_MOTOR_SAMPLE, TWR_ID_ATTITUDE, TWR_ID_TWMR_POSE, TWR_ID_TWIP_STATE, TWR_ID_SYSTEM, TWR_ID_DEVICE_STATS, TWR_ID_PONG, TWR_ID_ACK, TWR_ID_PING, TWR_ID_SET_MODE, TWR_ID_SET_DUTY, TWR_ID_SET_STREAM_RATE, TWR_ID_SET_CALIBRATION, TWR_ID_SET_GAINS};
-static const uint8_t TWR_MESSAGE_FIELDS[TWR_MESSAGE_COUNT] = {5, 3, 8, 2, 4, 4, 7, 12, 6, 8, 4, 2, 3, 2, 2, 2, 2, 26, 11};
+static const char *const TWR_MESSAGE_NAMES[TWR_MESSAGE_COUNT] = {"hello", "heartbeat", "imu_raw", "encoders", "motor", "motor_sample", "attitude", "twmr_pose", "twip_state", "system", "device_stats", "pong", "ack", "pil_actuators", "ping", "set_mode", "set_duty", "set_stream_rate", "set_calibration", "set_gains", "pil_sensors"};
+static const uint8_t TWR_MESSAGE_IDS[TWR_MESSAGE_COUNT] = {TWR_ID_HELLO, TWR_ID_HEARTBEAT, TWR_ID_IMU_RAW, TWR_ID_ENCODERS, TWR_ID_MOTOR, TWR_ID_MOTOR_SAMPLE, TWR_ID_ATTITUDE, TWR_ID_TWMR_POSE, TWR_ID_TWIP_STATE, TWR_ID_SYSTEM, TWR_ID_DEVICE_STATS, TWR_ID_PONG, TWR_ID_ACK, TWR_ID_PIL_ACTUATORS, TWR_ID_PING, TWR_ID_SET_MODE, TWR_ID_SET_DUTY, TWR_ID_SET_STREAM_RATE, TWR_ID_SET_CALIBRATION, TWR_ID_SET_GAINS, TWR_ID_PIL_SENSORS};
+static const uint8_t TWR_MESSAGE_FIELDS[TWR_MESSAGE_COUNT] = {5, 3, 8, 2, 4, 4, 7, 12, 6, 8, 4, 2, 3, 4, 2, 2, 2, 2, 26, 11, 11};
 /* 0 .. TWR_MESSAGE_COUNT - 1 for a catalog id, -1 otherwise */
 static inline int twr_message_index(unsigned id)
 {
@@ -1533,12 +1661,14 @@ static inline int twr_message_index(unsigned id)
     case TWR_ID_DEVICE_STATS: return 10;
     case TWR_ID_PONG: return 11;
     case TWR_ID_ACK: return 12;
-    case TWR_ID_PING: return 13;
-    case TWR_ID_SET_MODE: return 14;
-    case TWR_ID_SET_DUTY: return 15;
-    case TWR_ID_SET_STREAM_RATE: return 16;
-    case TWR_ID_SET_CALIBRATION: return 17;
-    case TWR_ID_SET_GAINS: return 18;
+    case TWR_ID_PIL_ACTUATORS: return 13;
+    case TWR_ID_PING: return 14;
+    case TWR_ID_SET_MODE: return 15;
+    case TWR_ID_SET_DUTY: return 16;
+    case TWR_ID_SET_STREAM_RATE: return 17;
+    case TWR_ID_SET_CALIBRATION: return 18;
+    case TWR_ID_SET_GAINS: return 19;
+    case TWR_ID_PIL_SENSORS: return 20;
     default: return -1;
     }
 }
@@ -1555,6 +1685,7 @@ typedef struct twr_command {
         twr_set_stream_rate_t set_stream_rate;
         twr_set_calibration_t set_calibration;
         twr_set_gains_t set_gains;
+        twr_pil_sensors_t pil_sensors;
     } u;
 } twr_command_t;
 
@@ -1569,6 +1700,7 @@ static inline int twr_unpack_command(const uint8_t *raw, int id, twr_command_t *
     case TWR_ID_SET_STREAM_RATE: twr_unpack_set_stream_rate(raw, &c->u.set_stream_rate); break;
     case TWR_ID_SET_CALIBRATION: twr_unpack_set_calibration(raw, &c->u.set_calibration); break;
     case TWR_ID_SET_GAINS: twr_unpack_set_gains(raw, &c->u.set_gains); break;
+    case TWR_ID_PIL_SENSORS: twr_unpack_pil_sensors(raw, &c->u.pil_sensors); break;
     default: return 0;
     }
     c->id = (uint8_t)id; c->seq = twr_get_u16(raw + 2); c->t_us = twr_get_u32(raw + 4);
@@ -1676,6 +1808,19 @@ static inline int twr_parse_line(const char *line, size_t n, twr_command_t *c, i
             twr_token_f32(line + at[12], len[12], &c->u.set_gains.ki) &&
             twr_token_f32(line + at[13], len[13], &c->u.set_gains.kd);
         break;
+    case TWR_ID_PIL_SENSORS:
+        ok = (twr_token_int(line + at[3], len[3], 0, 4294967295ULL, &x) && ((c->u.pil_sensors.tick = (uint32_t)x), 1)) &&
+            (twr_token_int(line + at[4], len[4], -32768LL, 32767ULL, &x) && ((c->u.pil_sensors.gx = (int16_t)x), 1)) &&
+            (twr_token_int(line + at[5], len[5], -32768LL, 32767ULL, &x) && ((c->u.pil_sensors.gy = (int16_t)x), 1)) &&
+            (twr_token_int(line + at[6], len[6], -32768LL, 32767ULL, &x) && ((c->u.pil_sensors.gz = (int16_t)x), 1)) &&
+            (twr_token_int(line + at[7], len[7], -32768LL, 32767ULL, &x) && ((c->u.pil_sensors.ax = (int16_t)x), 1)) &&
+            (twr_token_int(line + at[8], len[8], -32768LL, 32767ULL, &x) && ((c->u.pil_sensors.ay = (int16_t)x), 1)) &&
+            (twr_token_int(line + at[9], len[9], -32768LL, 32767ULL, &x) && ((c->u.pil_sensors.az = (int16_t)x), 1)) &&
+            (twr_token_int(line + at[10], len[10], -2147483648LL, 2147483647ULL, &x) && ((c->u.pil_sensors.enc_left = (int32_t)x), 1)) &&
+            (twr_token_int(line + at[11], len[11], -2147483648LL, 2147483647ULL, &x) && ((c->u.pil_sensors.enc_right = (int32_t)x), 1)) &&
+            (twr_token_int(line + at[12], len[12], 0, 65535ULL, &x) && ((c->u.pil_sensors.adc_left = (uint16_t)x), 1)) &&
+            (twr_token_int(line + at[13], len[13], 0, 65535ULL, &x) && ((c->u.pil_sensors.adc_right = (uint16_t)x), 1));
+        break;
     default:
         return TWR_RX_IGNORED;
     }
@@ -1708,6 +1853,7 @@ static inline size_t twr_encode_values(int text, unsigned id, uint16_t seq, uint
         twr_device_stats_t device_stats;
         twr_pong_t pong;
         twr_ack_t ack;
+        twr_pil_actuators_t pil_actuators;
     } m;
     if (!text && cap < TWR_MAX_ENCODED) return 0;
     switch (id) {
@@ -1747,6 +1893,9 @@ static inline size_t twr_encode_values(int text, unsigned id, uint16_t seq, uint
     case TWR_ID_ACK: m.ack.cmd_id = (uint8_t)v[0]; m.ack.cmd_seq = (uint16_t)v[1]; m.ack.status = (uint8_t)v[2];
         return text ? twr_text_len(twr_text_ack((char *)out, cap, seq, t_us, &m.ack))
                     : twr_pack_ack(out, seq, t_us, &m.ack);
+    case TWR_ID_PIL_ACTUATORS: m.pil_actuators.tick = (uint32_t)v[0]; m.pil_actuators.pwm_left = (int32_t)v[1]; m.pil_actuators.pwm_right = (int32_t)v[2]; m.pil_actuators.pwm_top = (int32_t)v[3];
+        return text ? twr_text_len(twr_text_pil_actuators((char *)out, cap, seq, t_us, &m.pil_actuators))
+                    : twr_pack_pil_actuators(out, seq, t_us, &m.pil_actuators);
     default: return 0;
     }
 }
@@ -1798,6 +1947,9 @@ static inline size_t twr_encode_message(int text, unsigned id, uint16_t seq, uin
     case TWR_ID_ACK:
         return text ? twr_text_len(twr_text_ack((char *)out, cap, seq, t_us, (const twr_ack_t *)m))
                     : twr_pack_ack(out, seq, t_us, (const twr_ack_t *)m);
+    case TWR_ID_PIL_ACTUATORS:
+        return text ? twr_text_len(twr_text_pil_actuators((char *)out, cap, seq, t_us, (const twr_pil_actuators_t *)m))
+                    : twr_pack_pil_actuators(out, seq, t_us, (const twr_pil_actuators_t *)m);
     default: return 0;
     }
 }

@@ -281,6 +281,14 @@ _T = (
         F("cmd_seq", "u16", "-", "seq of the command acknowledged"),
         F("status", "enum", "-", "outcome", ("ok", "rejected", "bad_value", "unsupported")),
     )),
+    MessageDef(0x0E, "pil_actuators", DEVICE_TO_PC,
+               "Processor in the loop: the PWM a PIL board sets after one tick's sensors (never "
+               "sent by the real boards).", (
+        F("tick", "u32", "-", "the tick of the pil_sensors answered"),
+        F("pwm_left", "i32", "count", "left H-bridge PWM, signed, of pwm_top"),
+        F("pwm_right", "i32", "count", "right H-bridge PWM, signed, of pwm_top"),
+        F("pwm_top", "i32", "count", "the PWM timer's full scale"),
+    )),
     MessageDef(0x40, "ping", PC_TO_DEVICE, "Round-trip probe; the device answers with pong (nonce 0: hello, then pong).", (
         F("nonce", "u32", "-", "number echoed back; 0 also requests hello"),
         F("pc_t_us", "u64", "us", "PC time when sent"),
@@ -341,6 +349,21 @@ _T = (
         F("kp", "f32", "-", "PID proportional gain"),
         F("ki", "f32", "-", "PID integral gain"),
         F("kd", "f32", "-", "PID derivative gain"),
+    )),
+    MessageDef(0x46, "pil_sensors", PC_TO_DEVICE,
+               "Processor in the loop: one 1 ms tick's raw sensor counts from the PC's plant for a "
+               "PIL board, which answers pil_actuators (never sent to the real boards).", (
+        F("tick", "u32", "-", "tick number: the board's clock reads tick x 1 ms"),
+        F("gx", "i16", "count", "gyro x, the mean of the tick's eight reads"),
+        F("gy", "i16", "count", "gyro y"),
+        F("gz", "i16", "count", "gyro z"),
+        F("ax", "i16", "count", "accelerometer x"),
+        F("ay", "i16", "count", "accelerometer y"),
+        F("az", "i16", "count", "accelerometer z"),
+        F("enc_left", "i32", "count", "left wheel encoder"),
+        F("enc_right", "i32", "count", "right wheel encoder"),
+        F("adc_left", "u16", "count", "left current sensor ADC"),
+        F("adc_right", "u16", "count", "right current sensor ADC"),
     )),
 )
 

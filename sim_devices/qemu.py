@@ -2,10 +2,8 @@
 same Cortex-M4F and USART), its USART1 on a local TCP socket that this process holds and
 relays to the PC's port (:func:`relay`), as a USB-serial bridge relays a real board's.
 
-QEMU runs with ``-icount``: each instruction takes ``2**ICOUNT_SHIFT`` ns of device time and,
-while the firmware waits for its next interrupt, device time follows the host clock, so
-the firmware's SysTick, its watchdog and its stream rates run in real time while the CPU
-work it does per tick is counted in instructions.
+QEMU's clock follows the host's, so the firmware's SysTick, its watchdog and its stream
+rates run in real time, as on the board.
 """
 
 from __future__ import annotations
@@ -14,6 +12,7 @@ import select
 import shutil
 import socket
 import subprocess
+import tempfile
 import time
 from pathlib import Path
 
@@ -21,7 +20,7 @@ from twr.common.errors import UserError
 
 MACHINE = "netduinoplus2"
 IMAGES = {"twip": "twr-twip.elf", "motor-rig": "twr-rig.elf"}
-ICOUNT_SHIFT = 2       # 4 ns per instruction: a 168 MHz core at about 1.5 cycles each
+PIL_IMAGE = "twr-twip-pil.elf"  # the pendulum's, its sensors from the PC's plant on USART2
 BOOT_TIMEOUT_S = 10.0  # QEMU's socket listening, from its start
 STOP_TIMEOUT_S = 2.0   # QEMU's exit after SIGTERM, then SIGKILL
 INSTALL = "apt-get install qemu-system-arm (Debian's QEMU emulates the STM32F4 as -M netduinoplus2)"
@@ -61,18 +60,27 @@ def _free_port() -> int:
 
 
 class QemuBoard:
-    """QEMU booting ``image``; ``read``/``write`` are its USART1's bytes.  QEMU waits for
-    this process's connection before the core starts, so no byte of the boot is lost."""
+    """QEMU booting ``image``; ``read``/``write`` are a USART's bytes (``usart`` 0 is USART1,
+    the telemetry; 1 is USART2, the PIL image's plant link).  QEMU waits for this process's
+    connection to each before the core starts, so no byte of the boot is lost."""
 
-    def __init__(self, image: Path) -> None:
+    def __init__(self, image: Path, plant_link: bool = False, machine: str = MACHINE) -> None:
         port = _free_port()
-        self.command = [qemu_binary(), "-M", MACHINE, "-nographic", "-monitor", "none",
-                        "-serial", f"tcp:127.0.0.1:{port},server=on,wait=on,nodelay=on", "-kernel", str(image)]
+        self.command = [qemu_binary(), "-M", machine, "-nographic", "-monitor", "none",
+                        "-serial", f"tcp:127.0.0.1:{port},server=on,wait=on,nodelay=on"]
+        self._dir = None
+        if plant_link:  # a Unix socket: QEMU's USART takes a byte at a time, each one a round
+            # of its main loop, which costs less than on TCP (2.0 against 3.0 ms a tick)
+            self._dir = tempfile.TemporaryDirectory(prefix="twr-pil-")
+            self.command += ["-serial", f"unix:{self._dir.name}/usart2,server=on,wait=on"]
+        self.command += ["-kernel", str(image)]
         self.proc = subprocess.Popen(self.command, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
                                      stderr=subprocess.PIPE)
-        self.sock = self._connect(port)
+        self.socks: list[socket.socket] = [self._connect(("127.0.0.1", port))]
+        if plant_link:
+            self.socks.append(self._connect(f"{self._dir.name}/usart2"))
 
-    def _connect(self, port: int) -> socket.socket:
+    def _connect(self, address) -> socket.socket:
         deadline = time.monotonic() + BOOT_TIMEOUT_S
         while time.monotonic() < deadline:
             if self.proc.poll() is not None:
@@ -80,7 +88,13 @@ class QemuBoard:
                 raise UserError(f"qemu-system-arm exited ({self.proc.returncode}): "
                                 f"{err[-1] if err else 'no message'}")
             try:
-                sock = socket.create_connection(("127.0.0.1", port), timeout=0.2)
+                if isinstance(address, str):
+                    sock = socket.socket(socket.AF_UNIX)
+                    sock.settimeout(0.2)
+                    sock.connect(address)
+                else:
+                    sock = socket.create_connection(address, timeout=0.2)
+                    sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
             except OSError:
                 time.sleep(0.02)
                 continue
@@ -89,31 +103,31 @@ class QemuBoard:
         self.close()
         raise UserError(f"qemu-system-arm did not open its USART's socket within {BOOT_TIMEOUT_S:g} s")
 
-    def read(self, timeout: float) -> bytes:
-        """The board's bytes within ``timeout`` [s] (b"" when none came)."""
-        ready, _, _ = select.select([self.sock], [], [], timeout)
+    def read(self, timeout: float, usart: int = 0) -> bytes:
+        """A USART's bytes within ``timeout`` [s] (b"" when none came)."""
+        sock = self.socks[usart]
+        ready, _, _ = select.select([sock], [], [], timeout)
         if not ready:
             return b""
         try:
-            data = self.sock.recv(65536)
+            data = sock.recv(65536)
         except BlockingIOError:
             return b""
         if not data:
             raise OSError("QEMU closed the board's USART")
         return data
 
-    def write(self, data: bytes) -> None:
-        self.sock.setblocking(True)
+    def write(self, data: bytes, usart: int = 0) -> None:
+        sock = self.socks[usart]
+        sock.setblocking(True)
         try:
-            self.sock.sendall(data)
+            sock.sendall(data)
         finally:
-            self.sock.setblocking(False)
+            sock.setblocking(False)
 
     def close(self) -> None:
-        try:
-            self.sock.close()
-        except (AttributeError, OSError):
-            pass
+        for sock in getattr(self, "socks", []):
+            sock.close()
         if self.proc.poll() is None:
             self.proc.terminate()
             try:
@@ -123,6 +137,8 @@ class QemuBoard:
                 self.proc.wait(STOP_TIMEOUT_S)
         if self.proc.stderr is not None:
             self.proc.stderr.close()
+        if self._dir is not None:
+            self._dir.cleanup()
 
 
 def relay(board: QemuBoard, endpoint, stopped, duration_s: float | None = None) -> dict:

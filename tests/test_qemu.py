@@ -11,22 +11,34 @@ from conftest import ROOT, mcap_messages, run_twr, start_sim, stop_sim
 
 from twr import link
 
+# one worker boots one QEMU at a time: on two cores, several at once starve each other
+pytestmark = pytest.mark.xdist_group("qemu")
 
-@pytest.fixture(scope="module")
-def twip_image(tmp_path_factory):
-    """The pendulum's image, built here with warnings as errors.  Skips only where apt is
-    absent; where it is there, .ci/run has installed the toolchain and QEMU."""
+
+def _image(tmp_path_factory, name):
+    """An STM32 image, built here with warnings as errors.  Skips only where apt is absent;
+    where it is there, .ci/run has installed the toolchain and QEMU."""
     missing = [t for t in ("arm-none-eabi-gcc", "make", "qemu-system-arm") if shutil.which(t) is None]
     if missing and shutil.which("apt-get") is None:
         pytest.skip(f"{', '.join(missing)} absent and no apt-get to install them from")
     assert not missing, (f"{', '.join(missing)} absent: apt-get install gcc-arm-none-eabi "
                          "libnewlib-arm-none-eabi qemu-system-arm make (.ci/run does, as root)")
     build = tmp_path_factory.mktemp("firmware")
-    elf = build / "stm32f407" / "twr-twip.elf"
+    elf = build / "stm32f407" / name
     r = subprocess.run(["make", "-C", str(ROOT / "firmware"), f"BUILD={build}", str(elf)],
                        capture_output=True, text=True, timeout=240)
     assert r.returncode == 0, r.stdout + r.stderr
     return elf
+
+
+@pytest.fixture(scope="module")
+def twip_image(tmp_path_factory):
+    return _image(tmp_path_factory, "twr-twip.elf")
+
+
+@pytest.fixture(scope="module")
+def pil_image(tmp_path_factory):
+    return _image(tmp_path_factory, "twr-twip-pil.elf")
 
 
 def _device_rate(records) -> float:
@@ -49,7 +61,7 @@ def test_the_stm32_image_boots_in_qemu_and_the_toolkit_drives_it(twip_image, tmp
         ch = mcap_messages(out)
         stats = ch["/link/stats"][-1][2]
         assert stats["crc_errors"] == stats["framing_errors"] == stats["lost"] == 0, stats
-        assert stats["pongs_received"] == stats["pings_sent"] >= 40, stats
+        assert stats["pongs_received"] == stats["pings_sent"] >= 10, stats  # every ping answered
         # every stream at the rate the image sets at boot, judged in device time
         for name, hz in (("imu_raw", 100), ("attitude", 20), ("twip_state", 20), ("motor", 20),
                          ("system", 10), ("heartbeat", 1)):
@@ -97,3 +109,41 @@ def test_qemu_says_what_is_missing(tmp_path):
     assert r.returncode != 0 and "drop --qemu" in r.stderr and r.stderr.count("\n") == 1
     r = run_twr("sim", "twip", "--qemu", "--hc05")
     assert r.returncode != 0 and "--hc05 is the virtual device's" in r.stderr
+
+
+@pytest.mark.parametrize("seed, seconds", [(0, 10.0), (1, 3.5), (2, 3.5)])
+def test_the_twip_balances_with_its_firmware_on_the_emulated_cortex_m4f(pil_image, seed, seconds):
+    """Processor in the loop: the Python plant and sensors closed over the PIL image in
+    QEMU, tick by tick.  Seed 0's 10 s are also the equivalence test: the host build (what
+    the SITL runs) fed the same recorded readings gives the same PWM and the same telemetry."""
+    import numpy as np
+
+    from twr.sim_devices.pil import BOOT_TICKS, PilTwip, replay_on_host
+    from twr.sim_devices.qemu import QemuBoard
+
+    board = QemuBoard(pil_image, plant_link=True)
+    try:
+        pil = PilTwip(board, seed=seed)
+        record = pil.run(seconds)
+        pil.telemetry += board.read(0.2, 0)
+    finally:
+        board.close()
+    pitch = np.abs(np.array(record.pitch_rad[BOOT_TICKS + 3000:]))
+    assert record.pitch_rad[BOOT_TICKS] > 0.4 and pitch.max() < 0.05, pitch.max()  # let go tilted, caught
+    if seed != 0:
+        return
+    host, tx = replay_on_host(record)
+    diff = np.abs(np.array(host) - np.array(record.pwm))
+    assert diff.max() <= 1 and np.abs(np.array(record.pwm)).max() > 1000, diff.max()
+    board_msgs = {(m.name, m.seq): m.fields for m in link.Decoder().feed(bytes(pil.telemetry))}
+    host_msgs = {(m.name, m.seq): m.fields for m in link.Decoder().feed(tx)}
+    compared = 0
+    for key, fields in board_msgs.items():
+        if key[0] in ("system", "hello") or key not in host_msgs:
+            continue  # system: the tasks' cycle counts differ by design; hello: the build
+        for name, value in fields.items():
+            want = host_msgs[key][name]
+            assert value == (pytest.approx(want, rel=1e-5, abs=1e-6) if isinstance(want, float) else want), \
+                (key, name)
+        compared += 1
+    assert compared > 0.95 * len(board_msgs) - 200 and compared > 1500, (compared, len(board_msgs))

@@ -203,6 +203,9 @@ static void command(twr_device_t *d, const twr_command_t *c, uint32_t now_us)
         d->has_calibration = 1;
         memcpy(d->calibration, &c->u.set_calibration, sizeof d->calibration);
         break;
+    case TWR_ID_PIL_SENSORS:  /* a PIL board reads these on its plant's UART, never here */
+        status = TWR_ACK_STATUS_UNSUPPORTED;
+        break;
     default:
         return;
     }

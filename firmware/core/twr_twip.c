@@ -151,3 +151,28 @@ void twr_twip_system(twr_tasks_t *t, twr_device_t *d, uint32_t cpu_hz, uint32_t 
                       share[TWR_TASK_CONTROL], share[TWR_TASK_TELEMETRY], share[TWR_TASK_SYSTEM], t->overruns};
     twr_device_send(d, TWR_ID_SYSTEM, &m, now_us);
 }
+
+/* One 1 ms tick as the virtual twip runs it, and the processor-in-the-loop board on the
+ * readings its PC's plant sends: the reading (the first boot_ticks of them the still
+ * period that ends with the gyro's zero), every tenth tick after it the attitude and
+ * control tasks, then at the tick's end the link's tick with the program's telemetry
+ * ("system" from the tasks' cycle counts).  The board's clock reads tick x 1 ms; pwm gets
+ * each motor's duty in counts of top. */
+void twr_twip_tick(twr_twip_t *p, twr_device_t *d, twr_tasks_t *t, const twr_twip_readings_t *r,
+                   uint32_t tick, uint32_t boot_ticks, uint32_t cpu_hz, int32_t top, int32_t pwm[2])
+{
+    uint8_t due[TWR_STREAMS_MAX];
+    twr_twip_read(p, r->gyro, r->accel);
+    if (tick + 1u == boot_ticks) twr_twip_boot(p);
+    if (tick >= boot_ticks && (tick - boot_ticks) % 10u == 0) {
+        twr_twip_attitude(p, d);
+        twr_twip_control(p, d, r->encoder[0], r->encoder[1], 0);
+    }
+    uint32_t now_us = (tick + 1u) * 1000u;
+    int n = twr_device_tick(d, now_us, due, TWR_STREAMS_MAX);
+    for (int k = 0; k < n; k++) {
+        if (due[k] == TWR_ID_SYSTEM) twr_twip_system(t, d, cpu_hz, now_us);
+        else twr_twip_send(p, d, due[k], r, now_us);
+    }
+    for (int k = 0; k < 2; k++) pwm[k] = (int32_t)(d->duty[k] * (float)top);
+}

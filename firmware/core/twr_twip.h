@@ -69,5 +69,8 @@ int twr_twip_send(const twr_twip_t *p, twr_device_t *d, uint8_t id, const twr_tw
                   uint32_t now_us);
 /* the system message: the tasks' utilisation since the last one */
 void twr_twip_system(twr_tasks_t *t, twr_device_t *d, uint32_t cpu_hz, uint32_t now_us);
+/* one 1 ms tick on the readings r, as the virtual twip and the PIL board run it (twr_twip.c) */
+void twr_twip_tick(twr_twip_t *p, twr_device_t *d, twr_tasks_t *t, const twr_twip_readings_t *r,
+                   uint32_t tick, uint32_t boot_ticks, uint32_t cpu_hz, int32_t top, int32_t pwm[2]);
 
 #endif

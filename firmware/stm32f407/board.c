@@ -183,6 +183,53 @@ static void uart_init(uint32_t baud)
     NVIC_ISER(USART1_IRQ / 32) = 1u << (USART1_IRQ % 32);
 }
 
+/* USART2: the PIL image's plant link (PA2 TX, PA3 RX); a second ring, blocking sends */
+static volatile uint8_t pil_ring[RX_RING];
+static volatile uint16_t pil_head, pil_tail;
+
+void usart2_handler(void)
+{
+    if (USART_SR(USART2) & (USART_SR_RXNE | USART_SR_ORE)) {
+        uint8_t b = (uint8_t)USART_DR(USART2);
+        uint16_t next = (uint16_t)((pil_head + 1u) % RX_RING);
+        if (next != pil_tail) {
+            pil_ring[pil_head] = b;
+            pil_head = next;
+        } else {
+            rx_overruns++;
+        }
+    }
+}
+
+void board_pil_init(uint32_t baud)
+{
+    RCC_APB1ENR |= 1u << 17;  /* USART2 */
+    pin_af(PA, 2, 7);
+    pin_af(PA, 3, 7);
+    USART_BRR(USART2) = (apb1_hz() + baud / 2u) / baud;
+    USART_CR1(USART2) = USART_CR1_UE | USART_CR1_TE | USART_CR1_RE | USART_CR1_RXNEIE;
+    NVIC_ISER(USART2_IRQ / 32) = 1u << (USART2_IRQ % 32);
+    SYST_CSR = 5u;  /* the PC's ticks are the clock: SysTick counts on, without its 8 kHz interrupt */
+}
+
+size_t board_pil_read(uint8_t *out, size_t cap)
+{
+    size_t n = 0;
+    while (n < cap && pil_tail != pil_head) {
+        out[n++] = pil_ring[pil_tail];
+        pil_tail = (uint16_t)((pil_tail + 1u) % RX_RING);
+    }
+    return n;
+}
+
+void board_pil_write(const uint8_t *data, size_t n)
+{
+    for (size_t k = 0; k < n; k++) {
+        if (!wait_set(&USART_SR(USART2), USART_SR_TXE)) return;
+        USART_DR(USART2) = data[k];
+    }
+}
+
 /* ---------------------------------------------------------------- PWM, encoders */
 
 static void pwm_init(void)
@@ -203,7 +250,7 @@ static void pwm_init(void)
 
 int32_t board_pwm_top(void)
 {
-    return (int32_t)TIM_ARR(TIM1) + 1;
+    return (int32_t)(2u * apb2_hz() / BOARD_PWM_HZ);  /* TIM1's ARR + 1, as pwm_init set it */
 }
 
 void board_pwm(int motor, int32_t counts)
@@ -346,5 +393,4 @@ void board_init(uint32_t baud, unsigned gyro_fs_dps)
     SYST_RVR = board_clock_hz / (1000000u / BOARD_TICK_US) - 1u;
     SYST_CVR = 0;
     SYST_CSR = 7u;           /* processor clock, interrupt, on */
-    (void)apb1_hz;
 }

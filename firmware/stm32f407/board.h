@@ -22,6 +22,10 @@ uint32_t board_serial(void);  /* from the chip's unique id (0 in the emulator) *
 size_t board_uart_read(uint8_t *out, size_t cap);
 void board_uart_kick(board_tx_source_t source);  /* send from source, by interrupt */
 void board_uart_hold(void);                       /* until the next kick, send nothing */
+/* USART2, the processor-in-the-loop image's link to the PC's plant: interrupt RX, blocking TX */
+void board_pil_init(uint32_t baud);
+size_t board_pil_read(uint8_t *out, size_t cap);
+void board_pil_write(const uint8_t *data, size_t n);
 int32_t board_pwm_top(void);
 void board_pwm(int motor, int32_t counts);
 void board_encoders(int32_t counts[2]);

@@ -5,15 +5,26 @@
  * telemetry goes out as each stream falls due and system reports the tasks' utilisation
  * from the cycle counter.  The motor rig's image (TWR_ROBOT=2) reads its encoder and its
  * current ADC every 1 ms instead.  The UART's bytes reach the firmware as they arrive;
- * its frames leave from the TXE interrupt. */
+ * its frames leave from the TXE interrupt; the commands it acted on go to the program.
+ *
+ * The processor-in-the-loop image (TWR_PIL=1, the pendulum only) takes its sensors from
+ * the PC's plant instead, on USART2: each pil_sensors frame is one 1 ms tick (the board's
+ * clock reads its tick number in ms), run as the SITL runs it (the reading, every tenth
+ * tick the attitude and control tasks, the link's tick and telemetry), and is answered by
+ * pil_actuators with the PWM the tick left. */
 #include "board.h"
 #include "twr_defaults.h"
 #include "twr_device.h"
 #include "twr_link.h"
 #include "twr_twip.h"
 
+#include "twr_rx.h"
+
 #ifndef TWR_ROBOT
 #define TWR_ROBOT TWR_HELLO_ROBOT_MOTOR_RIG
+#endif
+#ifndef TWR_PIL
+#define TWR_PIL 0
 #endif
 
 static twr_device_t dev;
@@ -22,11 +33,22 @@ static twr_tasks_t tasks;
 static twr_twip_readings_t readings;
 static int32_t gyro_sum[3];
 static uint32_t gyro_reads, boot_ms;
-
 /* the UART interrupt's source: the firmware's queue (TXEIE is off while main touches it) */
 static int next_byte(uint8_t *byte)
 {
     return twr_device_tx_byte(&dev, byte);
+}
+
+/* the UART's bytes to the link, and the commands it acted on to the program */
+static void link_rx(const uint8_t *rx, size_t n, uint32_t now_us)
+{
+    twr_event_t ev[TWR_EVENTS_MAX];
+    board_uart_hold();
+    twr_device_rx(&dev, rx, n, now_us);
+    board_uart_kick(next_byte);
+    int m = twr_device_events(&dev, ev, TWR_EVENTS_MAX);
+    for (int k = 0; k < m; k++)
+        if (TWR_ROBOT == TWR_HELLO_ROBOT_TWIP) twr_twip_event(&twip, &dev, &ev[k]);
 }
 
 static void twip_init(void)
@@ -81,10 +103,54 @@ static void accel_task(uint32_t now_us)
     board_uart_kick(next_byte);
 }
 
+#if TWR_PIL
+/* the processor in the loop: USART2's pil_sensors frames, one 1 ms tick each, each answered
+ * by pil_actuators; the clock is the PC's (tick x 1 ms), the telemetry goes out on USART1 */
+static void pil_loop(void)
+{
+    static twr_rx_t pil;
+    twr_command_t c;
+    uint8_t rx[64], frame[TWR_MAX_ENCODED];
+    uint32_t now = 0;
+    twr_rx_init(&pil);
+    for (;;) {
+        size_t n = board_uart_read(rx, sizeof rx);
+        if (n) link_rx(rx, n, now);
+        n = board_pil_read(rx, sizeof rx);
+        for (size_t k = 0; k < n; k++) {
+            if (!twr_rx_byte(&pil, rx[k], &c) || c.id != TWR_ID_PIL_SENSORS) continue;
+            const twr_pil_sensors_t *s = &c.u.pil_sensors;
+            const int16_t g[3] = {s->gx, s->gy, s->gz}, a[3] = {s->ax, s->ay, s->az};
+            for (int i = 0; i < 3; i++) {
+                readings.gyro[i] = g[i];
+                readings.accel[i] = a[i];
+            }
+            readings.encoder[0] = s->enc_left;
+            readings.encoder[1] = s->enc_right;
+            readings.current_adc[0] = s->adc_left;
+            readings.current_adc[1] = s->adc_right;
+            int32_t top = board_pwm_top(), pwm[2];
+            uint32_t start = board_cycles();
+            board_uart_hold();
+            twr_twip_tick(&twip, &dev, &tasks, &readings, s->tick, TWR_BOOT_STILL_MS, board_clock_hz, top, pwm);
+            board_uart_kick(next_byte);
+            twr_tasks_spent(&tasks, TWR_TASK_ACCEL, board_cycles() - start);
+            now = (s->tick + 1u) * 1000u;
+            twr_pil_actuators_t out = {s->tick, pwm[0], pwm[1], top};
+            board_pil_write(frame, twr_pack_pil_actuators(frame, (uint16_t)s->tick, now, &out));
+        }
+        if (!n) __asm__ volatile("wfi");  /* until the PC's next tick or command */
+    }
+}
+#endif
+
 int main(void)
 {
     uint8_t rx[64];
     board_init(BOARD_BAUD, TWR_ROBOT == TWR_HELLO_ROBOT_TWIP ? TWR_GYRO_FS_DPS : 500u);
+#if TWR_PIL
+    board_pil_init(BOARD_BAUD);  /* before hello: the PC starts the ticks when it sees hello */
+#endif
     twr_device_init(&dev, TWR_ROBOT, TWR_HELLO_BOARD_STM32F407, 0, board_serial(),
                     TWR_WATCHDOG_MS * 1000u, TWR_SET_MODE_CONTROLLER_SMC, 0);
     if (TWR_ROBOT == TWR_HELLO_ROBOT_TWIP) twip_init();
@@ -94,14 +160,13 @@ int main(void)
     twr_device_boot(&dev);
     twr_tasks_init(&tasks, board_micros());
     board_uart_kick(next_byte);
+#if TWR_PIL
+    pil_loop();
+#endif
     uint32_t seen = board_ticks();
     for (;;) {
         size_t n = board_uart_read(rx, sizeof rx);
-        if (n) {
-            board_uart_hold();
-            twr_device_rx(&dev, rx, n, board_micros());
-            board_uart_kick(next_byte);
-        }
+        if (n) link_rx(rx, n, board_micros());
         if (board_ticks() == seen) {
             __asm__ volatile("wfi");  /* until the next interrupt: SysTick or the UART */
             continue;

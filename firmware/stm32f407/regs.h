@@ -32,6 +32,7 @@
 
 /* USART1 (APB2) */
 #define USART1 0x40011000u
+#define USART2 0x40004400u  /* APB1: the PIL image's plant link */
 #define USART_SR(u) REG(u, 0x00)
 #define USART_DR(u) REG(u, 0x04)
 #define USART_BRR(u) REG(u, 0x08)
@@ -91,5 +92,6 @@
 #define DWT_CYCCNT REG(0xE0001000u, 0x04)
 
 #define USART1_IRQ 37
+#define USART2_IRQ 38
 
 #endif

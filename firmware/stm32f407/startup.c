@@ -9,6 +9,7 @@ int main(void);
 void reset_handler(void);
 void systick_handler(void);
 void usart1_handler(void);
+void usart2_handler(void);
 
 static void halt(void)
 {
@@ -41,4 +42,5 @@ __attribute__((section(".isr_vector"), used)) static const vector_t vectors[16 +
     [14] = halt,   /* PendSV */
     [15] = systick_handler,
     [16 + USART1_IRQ] = usart1_handler,
+    [16 + USART2_IRQ] = usart2_handler,
 };

@@ -154,7 +154,12 @@ void loop()
     size_t n = 0;
     while (n < sizeof rx && Serial1.available() > 0) rx[n++] = (uint8_t)Serial1.read();
     uint32_t now = micros();
-    if (n) twr_device_rx(&dev, rx, n, now);
+    if (n) {
+        twr_event_t ev[TWR_EVENTS_MAX];
+        twr_device_rx(&dev, rx, n, now);
+        int m = twr_device_events(&dev, ev, TWR_EVENTS_MAX);  // gains, the IMU's model: the program's
+        for (int k = 0; k < m; k++) twr_twmr_event(&prog, &dev, &ev[k]);
+    }
     if ((int32_t)(now - next_ms) >= 0) {  // the 1 ms task
         next_ms += 1000u;
         mpu_read(gyro, accel);

@@ -1,0 +1,157 @@
+"""Processor in the loop: the virtual twip's plant and sensors (Python, as under SITL)
+closed over the pendulum's PIL image running on QEMU's emulated Cortex-M4F.
+
+Each 1 ms tick the PC turns the plant's state into raw counts (the MPU9250's mean of eight
+gyro reads and its accelerometer, the encoders, the current ADCs), sends them to the board
+as ``pil_sensors`` on its USART2, waits for the ``pil_actuators`` the board answers with
+(the firmware ran its tick: ``twr_twip_tick``, the same C the SITL calls) and drives the
+plant with that PWM: lock step, so the emulator's speed changes nothing the plant sees.
+For its first ``BOOT_TICKS`` the robot stands still in its stand while the firmware takes
+the gyro's zero, as at power-up.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from twr.common.errors import UserError
+from twr.link import Decoder, encode
+from twr.models.imu import ImuErrorModel
+from twr.models.motor import MotorParams
+from twr.models.pendulum import SECTION_5_5_X0, Twip, TwipParams
+
+from .imu import Imu
+from .qemu import QemuBoard
+from .sensors import CurrentSensor
+
+TICK_S = 1e-3
+BOOT_TICKS = 500       # the firmware's still period at power-up (TWR_BOOT_STILL_MS)
+ANSWER_TIMEOUT_S = 5.0  # the board's answer to one tick
+PLANT_USART = 1         # USART2
+
+
+@dataclass
+class PilRecord:
+    """What crossed the plant link: per tick the readings sent and the PWM answered."""
+
+    sensors: list[tuple] = field(default_factory=list)  # (gx, gy, gz, ax, ay, az, enc_l, enc_r, adc_l, adc_r)
+    pwm: list[tuple[int, int]] = field(default_factory=list)
+    pwm_top: int = 0
+    pitch_rad: list[float] = field(default_factory=list)  # the plant's true pitch after each tick
+
+
+class PilTwip:
+    """The twip's plant on the PC, its firmware on ``board`` (a :class:`QemuBoard` booted
+    with the PIL image and two USARTs)."""
+
+    def __init__(self, board: QemuBoard, seed: int = 0, motor: MotorParams | None = None) -> None:
+        self.board, self.rng = board, np.random.default_rng(seed)
+        self.motor = motor or MotorParams()
+        self.plant = Twip(TwipParams(), motor=self.motor, x0=SECTION_5_5_X0)
+        self.imu = Imu(ImuErrorModel.draw(self.rng, gyro_fs_dps=2000), self.rng)
+        self.current = CurrentSensor()
+        self.decoder = Decoder("binary")
+        self.tick = 0
+        self.record = PilRecord()
+        self.telemetry = bytearray()  # USART1's bytes, for whoever wants them
+        self._wait_for_hello()
+
+    def _wait_for_hello(self) -> None:
+        """The board's hello on USART1: it has booted and listens on USART2."""
+        deadline, dec = time.monotonic() + ANSWER_TIMEOUT_S, Decoder()
+        while time.monotonic() < deadline:
+            data = self.board.read(0.05, 0)
+            self.telemetry += data
+            if any(m.name == "hello" for m in dec.feed(data)):
+                return
+        raise UserError(f"the PIL board sent no hello within {ANSWER_TIMEOUT_S:g} s of its boot")
+
+    def readings(self) -> tuple:
+        """The tick's raw counts from the plant (held still in its stand while booting)."""
+        omega, force = self.plant.imu_truth()
+        if self.tick < BOOT_TICKS:
+            omega = np.zeros(3)
+        g, a = self.imu.sample(omega, force, TICK_S, average_over=8)
+        motors = self.plant.motors
+        adc = [self.current.adc(m.current, self.rng) for m in motors]
+        return (*(int(v) for v in g), *(int(v) for v in a), motors[0].count, motors[1].count, *adc)
+
+    def step(self) -> tuple[int, int]:
+        """One tick in lock step with the board; returns its PWM [count]."""
+        r = self.readings()
+        names = ("gx", "gy", "gz", "ax", "ay", "az", "enc_left", "enc_right", "adc_left", "adc_right")
+        self.board.write(encode("pil_sensors", {"tick": self.tick, **dict(zip(names, r))},
+                                seq=self.tick & 0xFFFF, t_us=self.tick * 1000), PLANT_USART)
+        answer = self._answer()
+        pwm = (answer["pwm_left"], answer["pwm_right"])
+        top = answer["pwm_top"]
+        if self.tick >= BOOT_TICKS:
+            self.plant.step((pwm[0] / top, pwm[1] / top), TICK_S)
+        self.record.sensors.append(r)
+        self.record.pwm.append(pwm)
+        self.record.pwm_top = top
+        self.record.pitch_rad.append(float(self.plant.x[2]))
+        self.tick += 1
+        return pwm
+
+    def _answer(self) -> dict:
+        sock = self.board.socks[PLANT_USART]
+        deadline = time.monotonic() + ANSWER_TIMEOUT_S
+        sock.settimeout(ANSWER_TIMEOUT_S)
+        try:
+            while time.monotonic() < deadline:
+                data = sock.recv(4096)
+                if not data:
+                    break
+                for m in self.decoder.feed(data):
+                    if m.name == "pil_actuators" and m.fields["tick"] == self.tick:
+                        return m.fields
+        except TimeoutError:
+            pass
+        finally:
+            sock.setblocking(False)
+        raise UserError(f"the PIL board did not answer tick {self.tick} within {ANSWER_TIMEOUT_S:g} s")
+
+    def run(self, seconds: float) -> PilRecord:
+        """Boot, then ``seconds`` of balancing."""
+        for _ in range(BOOT_TICKS + round(seconds / TICK_S) - self.tick):
+            self.step()
+            if self.tick % 50 == 0:
+                self.telemetry += self.board.read(0, 0)
+        return self.record
+
+
+def replay_on_host(record: PilRecord) -> tuple[list[tuple[int, int]], bytes]:
+    """The host build of the firmware (the SITL's compiled core) fed ``record``'s readings
+    tick by tick through the same ``twr_twip_tick`` the PIL board runs, set up as the
+    board's main.c sets it up: its PWM per tick and its telemetry bytes."""
+    from twr.models._core import ffi, lib
+    from twr.models.constants import COUNTS_PER_REV
+    from twr.models.laws import TwipSmc, TwipSofc
+    from twr.models.pendulum import desired_pitch
+
+    from .device import DEFAULT_RATES, FALLEN_RAD, KI, KP, TWIP_KP
+    from .firmware import Firmware, Triad, TwipProgram
+
+    robot = TwipParams()
+    nominal = ImuErrorModel.nominal(2000, 4)
+    fw = Firmware("twip", "stm32f407", False, 0, 0.5, "smc", False)
+    program = TwipProgram(TwipSmc(robot), TwipSofc(x2d=desired_pitch(robot)), MotorParams(),
+                          Triad(nominal.gyro), Triad(nominal.accel), kp_still=KP, kp_balance=TWIP_KP,
+                          ki=KI, fallen_rad=FALLEN_RAD, counts_per_rev=COUNTS_PER_REV)
+    for name, hz in DEFAULT_RATES["twip"].items():
+        fw.set_rate(name, hz, 0.0)
+    fw.boot()
+    tasks, r, pwm = ffi.new("twr_tasks_t *"), ffi.new("twr_twip_readings_t *"), ffi.new("int32_t[2]")
+    lib.twr_tasks_init(tasks, 0)
+    r.gyro_fs_dps, r.accel_fs_g = nominal.gyro_fs_dps, nominal.accel_fs_g
+    out, tx = [], bytearray(b"".join(f for _, f in fw.frames()))
+    for k, s in enumerate(record.sensors):
+        r.gyro[0:3], r.accel[0:3], r.encoder[0:2], r.current_adc[0:2] = s[0:3], s[3:6], s[6:8], s[8:10]
+        lib.twr_twip_tick(program._p, fw._d, tasks, r, k, BOOT_TICKS, 168_000_000, record.pwm_top, pwm)
+        out.append((pwm[0], pwm[1]))
+        tx += b"".join(f for _, f in fw.frames())
+    return out, bytes(tx)
