@@ -209,7 +209,9 @@ void board_pil_init(uint32_t baud)
     USART_BRR(USART2) = (apb1_hz() + baud / 2u) / baud;
     USART_CR1(USART2) = USART_CR1_UE | USART_CR1_TE | USART_CR1_RE | USART_CR1_RXNEIE;
     NVIC_ISER(USART2_IRQ / 32) = 1u << (USART2_IRQ % 32);
-    SYST_CSR = 5u;  /* the PC's ticks are the clock: SysTick counts on, without its 8 kHz interrupt */
+    /* the PC's ticks are the clock: SysTick only counts the cycles, an interrupt each 2^24 */
+    SYST_RVR = 0xFFFFFFu;
+    SYST_CVR = 0;
 }
 
 size_t board_pil_read(uint8_t *out, size_t cap)
