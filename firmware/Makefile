@@ -6,19 +6,19 @@
 # The boards are built for size (-Os), the host for speed (-O2).  The boards need Debian's
 # gcc-arm-none-eabi and libnewlib-arm-none-eabi; each build prints the size of its objects
 # (text = flash, data + bss = RAM) and each image's flash and RAM against its budget.
-CORE := core/twr_laws.c core/twr_mahony.c core/twr_imu.c core/twr_estimators.c core/twr_runtime.c core/twr_version.c core/twr_rx.c core/twr_device.c core/twr_text.c core/twr_sensing.c core/twr_twip.c core/twr_twmr.c
+CORE := core/twr_laws.c core/twr_mahony.c core/twr_imu.c core/twr_estimators.c core/twr_runtime.c core/twr_version.c core/twr_rx.c core/twr_device.c core/twr_readings.c core/twr_text.c core/twr_sensing.c core/twr_twip.c core/twr_twmr.c
 # hello's firmware field: twr- and the commit, + for a changed tree (firmware/build_core.py does the same)
 VERSION ?= twr-$(shell git rev-parse --short=7 HEAD 2>/dev/null || echo dev)$(shell git diff --quiet HEAD 2>/dev/null || echo +)
 WARN := -std=c99 -Wall -Wextra -Werror -Wdouble-promotion -Wshadow -Wconversion -Wno-sign-conversion
-OPT := -I. -ffunction-sections -fdata-sections -DTWR_FIRMWARE_VERSION='"$(VERSION)"'
+OPT := -I. -Icore -ffunction-sections -fdata-sections -DTWR_FIRMWARE_VERSION='"$(VERSION)"'
 BUILD := build
 ARM := arm-none-eabi-
 
 STM32_FLAGS := -Os -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard
 DUE_FLAGS := -Os -mcpu=cortex-m3 -mthumb -mfloat-abi=soft
 
-.PHONY: all host stm32f407 due clean
-all: host stm32f407 due
+.PHONY: all host stm32f407 due cortex-m3 clean
+all: host stm32f407 due cortex-m3
 
 host: $(BUILD)/host/libtwrcore.a
 # the motor rig's image: the board (startup, clock, UART, timers, SPI, ADC) under the core
@@ -41,6 +41,14 @@ $(BUILD)/stm32f407/%.elf: $(STM32_BOARD) stm32f407/*.h stm32f407/link.ld twr_def
 	    $(BUILD)/stm32f407/libtwrcore.a $(STM32_LINK) -Wl,-Map=$(BUILD)/stm32f407/$*.map -o $@
 $(BUILD)/stm32f407/%.bin: $(BUILD)/stm32f407/%.elf
 	$(ARM)objcopy -O binary $< $@
+# the Due's core on a Cortex-M3: the twmr program on the STM32 board layer, soft float, for
+# QEMU's Netduino 2 (an STM32F205; there is no SAM3X in QEMU)
+M3_BOARD := stm32f407/startup.c stm32f407/board.c stm32f407/main_twmr.c
+cortex-m3: $(BUILD)/cortex-m3/twr-twmr.elf
+	@$(ARM)size $< | awk 'NR == 2 { printf "twr-twmr.elf (Cortex-M3): flash %d B, RAM %d B\n", $$1 + $$2, $$2 + $$3 }'
+$(BUILD)/cortex-m3/twr-twmr.elf: $(M3_BOARD) stm32f407/*.h stm32f407/link.ld twr_defaults.h $(BUILD)/due/libtwrcore.a
+	@mkdir -p $(@D)
+	$(ARM)gcc $(WARN) $(OPT) $(DUE_FLAGS) -Icore -Istm32f407 $(M3_BOARD) $(BUILD)/due/libtwrcore.a $(STM32_LINK) -o $@
 # the Due: its core, and the sketch ready for the Arduino IDE: $(BUILD)/due/twr_due/ holds
 # twr_due.ino and, in src/, the core it compiles
 due: $(BUILD)/due/libtwrcore.a $(BUILD)/due/twr_due/twr_due.ino

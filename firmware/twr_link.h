@@ -355,7 +355,7 @@ static inline int twr_token_str(const char *p, size_t n, char *out, size_t cap)
 /* ---- hello (0x01, device->pc): Sent at boot and on request: who is talking. */
 #define TWR_ID_HELLO 0x01
 #define TWR_SIZE_HELLO 29  /* unstuffed frame bytes */
-#define TWR_SCHEMA_HELLO 0x26
+#define TWR_SCHEMA_HELLO 0xed
 #define TWR_HELLO_ROBOT_TWMR 0
 #define TWR_HELLO_ROBOT_TWIP 1
 #define TWR_HELLO_ROBOT_MOTOR_RIG 2
@@ -363,7 +363,8 @@ static const char *const TWR_HELLO_ROBOT_LABELS[] = {"twmr", "twip", "motor-rig"
 #define TWR_HELLO_BOARD_ARDUINO_DUE 0
 #define TWR_HELLO_BOARD_STM32F407 1
 #define TWR_HELLO_BOARD_PC 2
-static const char *const TWR_HELLO_BOARD_LABELS[] = {"arduino-due", "stm32f407", "pc"};
+#define TWR_HELLO_BOARD_STM32F205 3
+static const char *const TWR_HELLO_BOARD_LABELS[] = {"arduino-due", "stm32f407", "pc", "stm32f205"};
 typedef struct {
     uint8_t robot;  /* robot kind: TWR_*_ROBOT_* */
     uint8_t board;  /* controller board: TWR_*_BOARD_* */
@@ -404,7 +405,7 @@ static inline int twr_text_hello(char *out, size_t cap, uint16_t seq, uint32_t t
     twr_writer_t w = {out, cap, 0, 1};
     twr_w_str(&w, "$hello,", 64); twr_w_u64(&w, seq); twr_w_char(&w, ','); twr_w_u64(&w, t_us);
     twr_w_char(&w, ','); twr_w_enum(&w, TWR_HELLO_ROBOT_LABELS, 3u, m->robot);
-    twr_w_char(&w, ','); twr_w_enum(&w, TWR_HELLO_BOARD_LABELS, 3u, m->board);
+    twr_w_char(&w, ','); twr_w_enum(&w, TWR_HELLO_BOARD_LABELS, 4u, m->board);
     twr_w_char(&w, ','); twr_w_str(&w, m->firmware, 12);
     twr_w_char(&w, ','); twr_w_u64(&w, (uint64_t)m->protocol);
     twr_w_char(&w, ','); twr_w_u64(&w, (uint64_t)m->serial);
@@ -1075,13 +1076,14 @@ static inline int twr_text_ack(char *out, size_t cap, uint16_t seq, uint32_t t_u
 
 /* ---- pil_actuators (0x0e, device->pc): Processor in the loop: the PWM a PIL board sets after one tick's sensors (never sent by the real boards). */
 #define TWR_ID_PIL_ACTUATORS 0x0e
-#define TWR_SIZE_PIL_ACTUATORS 26  /* unstuffed frame bytes */
-#define TWR_SCHEMA_PIL_ACTUATORS 0x68
+#define TWR_SIZE_PIL_ACTUATORS 30  /* unstuffed frame bytes */
+#define TWR_SCHEMA_PIL_ACTUATORS 0x42
 typedef struct {
     uint32_t tick;  /* the tick of the pil_sensors answered [-] */
     int32_t pwm_left;  /* left H-bridge PWM, signed, of pwm_top [count] */
     int32_t pwm_right;  /* right H-bridge PWM, signed, of pwm_top [count] */
     int32_t pwm_top;  /* the PWM timer's full scale [count] */
+    uint32_t cycles;  /* core cycles the tick took (the board's cycle counter; in QEMU its clock at the core's rate, with -icount the instructions' time) [cycle] */
 } twr_pil_actuators_t;
 /* Write one stuffed frame with its delimiter to out (TWR_MAX_ENCODED bytes); returns its length. */
 static inline size_t twr_pack_pil_actuators(uint8_t *out, uint16_t seq, uint32_t t_us, const twr_pil_actuators_t *m)
@@ -1094,6 +1096,7 @@ static inline size_t twr_pack_pil_actuators(uint8_t *out, uint16_t seq, uint32_t
     twr_put_u32(raw + i, (uint32_t)m->pwm_left); i += 4;
     twr_put_u32(raw + i, (uint32_t)m->pwm_right); i += 4;
     twr_put_u32(raw + i, (uint32_t)m->pwm_top); i += 4;
+    twr_put_u32(raw + i, m->cycles); i += 4;
     uint8_t extra = TWR_SCHEMA_PIL_ACTUATORS;
     twr_put_u16(raw + i, twr_crc16(twr_crc16(0xFFFF, raw, i), &extra, 1));
     return twr_cobs_encode(raw, i + 2, out);
@@ -1106,6 +1109,7 @@ static inline void twr_unpack_pil_actuators(const uint8_t *raw, twr_pil_actuator
     m->pwm_left = (int32_t)twr_get_u32(raw + i); i += 4;
     m->pwm_right = (int32_t)twr_get_u32(raw + i); i += 4;
     m->pwm_top = (int32_t)twr_get_u32(raw + i); i += 4;
+    m->cycles = (uint32_t)twr_get_u32(raw + i); i += 4;
     (void)i;
 }
 /* Write one NUL-terminated text line with CRLF to out; returns its length or -1. */
@@ -1117,6 +1121,7 @@ static inline int twr_text_pil_actuators(char *out, size_t cap, uint16_t seq, ui
     twr_w_char(&w, ','); twr_w_i64(&w, (int64_t)m->pwm_left);
     twr_w_char(&w, ','); twr_w_i64(&w, (int64_t)m->pwm_right);
     twr_w_char(&w, ','); twr_w_i64(&w, (int64_t)m->pwm_top);
+    twr_w_char(&w, ','); twr_w_u64(&w, (uint64_t)m->cycles);
     if (!w.ok) return -1;
     (void)m;
     return twr_text_finish(out, cap, (int)w.n);
@@ -1625,8 +1630,8 @@ static inline int twr_check_frame(const uint8_t *raw, size_t n)
 }
 
 /* ---- the stuffed sizes (delimiter excluded) of every catalog frame, ascending */
-#define TWR_STUFFED_SIZE_COUNT 15
-static const uint16_t TWR_STUFFED_SIZES[TWR_STUFFED_SIZE_COUNT] = {13, 15, 16, 18, 19, 23, 26, 27, 30, 35, 39, 43, 52, 59, 115};
+#define TWR_STUFFED_SIZE_COUNT 16
+static const uint16_t TWR_STUFFED_SIZES[TWR_STUFFED_SIZE_COUNT] = {13, 15, 16, 18, 19, 23, 26, 27, 30, 31, 35, 39, 43, 52, 59, 115};
 
 /* ---- which robot runs which law (set_mode's controller) with which gains
  * (set_gains' controller, 255: none settable): catalog.LAWS */
@@ -1643,7 +1648,7 @@ static const uint8_t TWR_LAWS[TWR_LAW_COUNT][3] = {
 #define TWR_MAX_FIELDS 26
 static const char *const TWR_MESSAGE_NAMES[TWR_MESSAGE_COUNT] = {"hello", "heartbeat", "imu_raw", "encoders", "motor", "motor_sample", "attitude", "twmr_pose", "twip_state", "system", "device_stats", "pong", "ack", "pil_actuators", "ping", "set_mode", "set_duty", "set_stream_rate", "set_calibration", "set_gains", "pil_sensors"};
 static const uint8_t TWR_MESSAGE_IDS[TWR_MESSAGE_COUNT] = {TWR_ID_HELLO, TWR_ID_HEARTBEAT, TWR_ID_IMU_RAW, TWR_ID_ENCODERS, TWR_ID_MOTOR, TWR_ID_MOTOR_SAMPLE, TWR_ID_ATTITUDE, TWR_ID_TWMR_POSE, TWR_ID_TWIP_STATE, TWR_ID_SYSTEM, TWR_ID_DEVICE_STATS, TWR_ID_PONG, TWR_ID_ACK, TWR_ID_PIL_ACTUATORS, TWR_ID_PING, TWR_ID_SET_MODE, TWR_ID_SET_DUTY, TWR_ID_SET_STREAM_RATE, TWR_ID_SET_CALIBRATION, TWR_ID_SET_GAINS, TWR_ID_PIL_SENSORS};
-static const uint8_t TWR_MESSAGE_FIELDS[TWR_MESSAGE_COUNT] = {5, 3, 8, 2, 4, 4, 7, 12, 6, 8, 4, 2, 3, 4, 2, 2, 2, 2, 26, 11, 11};
+static const uint8_t TWR_MESSAGE_FIELDS[TWR_MESSAGE_COUNT] = {5, 3, 8, 2, 4, 4, 7, 12, 6, 8, 4, 2, 3, 5, 2, 2, 2, 2, 26, 11, 11};
 /* 0 .. TWR_MESSAGE_COUNT - 1 for a catalog id, -1 otherwise */
 static inline int twr_message_index(unsigned id)
 {
@@ -1893,7 +1898,7 @@ static inline size_t twr_encode_values(int text, unsigned id, uint16_t seq, uint
     case TWR_ID_ACK: m.ack.cmd_id = (uint8_t)v[0]; m.ack.cmd_seq = (uint16_t)v[1]; m.ack.status = (uint8_t)v[2];
         return text ? twr_text_len(twr_text_ack((char *)out, cap, seq, t_us, &m.ack))
                     : twr_pack_ack(out, seq, t_us, &m.ack);
-    case TWR_ID_PIL_ACTUATORS: m.pil_actuators.tick = (uint32_t)v[0]; m.pil_actuators.pwm_left = (int32_t)v[1]; m.pil_actuators.pwm_right = (int32_t)v[2]; m.pil_actuators.pwm_top = (int32_t)v[3];
+    case TWR_ID_PIL_ACTUATORS: m.pil_actuators.tick = (uint32_t)v[0]; m.pil_actuators.pwm_left = (int32_t)v[1]; m.pil_actuators.pwm_right = (int32_t)v[2]; m.pil_actuators.pwm_top = (int32_t)v[3]; m.pil_actuators.cycles = (uint32_t)v[4];
         return text ? twr_text_len(twr_text_pil_actuators((char *)out, cap, seq, t_us, &m.pil_actuators))
                     : twr_pack_pil_actuators(out, seq, t_us, &m.pil_actuators);
     default: return 0;

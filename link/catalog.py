@@ -146,7 +146,7 @@ def F(name: str, wire: str, unit: str, meaning: str, labels: tuple[str, ...] = (
 
 
 ROBOTS = ("twmr", "twip", "motor-rig")
-BOARDS = ("arduino-due", "stm32f407", "pc")
+BOARDS = ("arduino-due", "stm32f407", "pc", "stm32f205")
 # "fallen": a pendulum past FALLEN_RAD; its firmware stops driving until set_mode run
 STATES = ("idle", "running", "calibrating", "fault", "watchdog", "fallen")
 MODES = ("idle", "run", "calibrate", "motor_test")
@@ -288,6 +288,8 @@ _T = (
         F("pwm_left", "i32", "count", "left H-bridge PWM, signed, of pwm_top"),
         F("pwm_right", "i32", "count", "right H-bridge PWM, signed, of pwm_top"),
         F("pwm_top", "i32", "count", "the PWM timer's full scale"),
+        F("cycles", "u32", "cycle", "core cycles the tick took (the board's cycle counter; in QEMU "
+          "its clock at the core's rate, with -icount the instructions' time)"),
     )),
     MessageDef(0x40, "ping", PC_TO_DEVICE, "Round-trip probe; the device answers with pong (nonce 0: hello, then pong).", (
         F("nonce", "u32", "-", "number echoed back; 0 also requests hello"),

@@ -40,6 +40,7 @@ class PilRecord:
     sensors: list[tuple] = field(default_factory=list)  # (gx, gy, gz, ax, ay, az, enc_l, enc_r, adc_l, adc_r)
     pwm: list[tuple[int, int]] = field(default_factory=list)
     pwm_top: int = 0
+    cycles: list[int] = field(default_factory=list)  # the board's cycle count per tick
     pitch_rad: list[float] = field(default_factory=list)  # the plant's true pitch after each tick
 
 
@@ -93,6 +94,7 @@ class PilTwip:
         self.record.sensors.append(r)
         self.record.pwm.append(pwm)
         self.record.pwm_top = top
+        self.record.cycles.append(answer["cycles"])
         self.record.pitch_rad.append(float(self.plant.x[2]))
         self.tick += 1
         return pwm
@@ -145,7 +147,7 @@ def replay_on_host(record: PilRecord) -> tuple[list[tuple[int, int]], bytes]:
     for name, hz in DEFAULT_RATES["twip"].items():
         fw.set_rate(name, hz, 0.0)
     fw.boot()
-    tasks, r, pwm = ffi.new("twr_tasks_t *"), ffi.new("twr_twip_readings_t *"), ffi.new("int32_t[2]")
+    tasks, r, pwm = ffi.new("twr_tasks_t *"), ffi.new("twr_readings_t *"), ffi.new("int32_t[2]")
     lib.twr_tasks_init(tasks, 0)
     r.gyro_fs_dps, r.accel_fs_g = nominal.gyro_fs_dps, nominal.accel_fs_g
     out, tx = [], bytearray(b"".join(f for _, f in fw.frames()))

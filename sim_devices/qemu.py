@@ -1,6 +1,7 @@
-"""The STM32F407 image on an emulated STM32F4: QEMU's Netduino Plus 2 (an STM32F405, the
-same Cortex-M4F and USART), its USART1 on a local TCP socket that this process holds and
-relays to the PC's port (:func:`relay`), as a USB-serial bridge relays a real board's.
+"""The firmware's images on QEMU's STM32 boards: the STM32F407's on the Netduino Plus 2 (an
+STM32F405, the same Cortex-M4F and USART), the Due's core on the Netduino 2's Cortex-M3;
+USART1 on a local TCP socket that this process holds and relays to the PC's port
+(:func:`relay`), as a USB-serial bridge relays a real board's.
 
 QEMU's clock follows the host's, so the firmware's SysTick, its watchdog and its stream
 rates run in real time, as on the board.
@@ -18,32 +19,34 @@ from pathlib import Path
 
 from twr.common.errors import UserError
 
-MACHINE = "netduinoplus2"
-IMAGES = {"twip": "twr-twip.elf", "motor-rig": "twr-rig.elf"}
+MACHINE = "netduinoplus2"  # an STM32F405: the F407's Cortex-M4F, USART, SysTick
+# each device: the build folder, the image and the QEMU machine that runs it; the twmr's is
+# the Due's soft-float core on the STM32 board layer, on the Cortex-M3 of the Netduino 2 (an
+# STM32F205), since QEMU has no SAM3X
+IMAGES = {"twip": ("stm32f407", "twr-twip.elf", MACHINE), "motor-rig": ("stm32f407", "twr-rig.elf", MACHINE),
+          "twmr": ("cortex-m3", "twr-twmr.elf", "netduino2")}
 PIL_IMAGE = "twr-twip-pil.elf"  # the pendulum's, its sensors from the PC's plant on USART2
 BOOT_TIMEOUT_S = 10.0  # QEMU's socket listening, from its start
 STOP_TIMEOUT_S = 2.0   # QEMU's exit after SIGTERM, then SIGKILL
 INSTALL = "apt-get install qemu-system-arm (Debian's QEMU emulates the STM32F4 as -M netduinoplus2)"
-BUILD = ("make -C firmware stm32f407 in a twr checkout (needs Debian's gcc-arm-none-eabi and "
-         "libnewlib-arm-none-eabi)")
+NEEDS = "needs Debian's gcc-arm-none-eabi and libnewlib-arm-none-eabi"
 
 
 def find_image(kind: str, image: Path | None = None) -> Path:
-    """The STM32 image for ``kind``: ``image`` if given, else the checkout's build (the one
-    this package was installed from, then the working directory's)."""
-    if kind not in IMAGES:
-        raise UserError(f"--qemu runs the STM32F407 images ({', '.join(IMAGES)}); {kind} runs on the "
-                        "Due, or only as a virtual device: drop --qemu")
+    """The image for ``kind``: ``image`` if given, else the checkout's build (the one this
+    package was installed from, then the working directory's)."""
+    folder, name, _ = IMAGES[kind]
+    build = f"make -C firmware {folder} in a twr checkout ({NEEDS})"
     if image is not None:
         if not image.is_file():
-            raise UserError(f"--image {image}: no such file; build it with {BUILD}")
+            raise UserError(f"--image {image}: no such file; build it with {build}")
         return image
     roots = [Path(__file__).resolve().parents[1], Path.cwd()]
     for root in roots:
-        path = root / "firmware" / "build" / "stm32f407" / IMAGES[kind]
+        path = root / "firmware" / "build" / folder / name
         if path.is_file():
             return path
-    raise UserError(f"no {IMAGES[kind]} to boot: build it with {BUILD}, or give --image PATH")
+    raise UserError(f"no {name} to boot: build it with {build}, or give --image PATH")
 
 
 def qemu_binary() -> str:
@@ -64,10 +67,13 @@ class QemuBoard:
     the telemetry; 1 is USART2, the PIL image's plant link).  QEMU waits for this process's
     connection to each before the core starts, so no byte of the boot is lost."""
 
-    def __init__(self, image: Path, plant_link: bool = False, machine: str = MACHINE) -> None:
+    def __init__(self, image: Path, plant_link: bool = False, machine: str = MACHINE,
+                 icount: str | None = None) -> None:
         port = _free_port()
         self.command = [qemu_binary(), "-M", machine, "-nographic", "-monitor", "none",
                         "-serial", f"tcp:127.0.0.1:{port},server=on,wait=on,nodelay=on"]
+        if icount is not None:  # e.g. "shift=3,sleep=off": 8 ns a instruction, idle time skipped
+            self.command += ["-icount", icount]
         self._dir = None
         if plant_link:  # a Unix socket: QEMU's USART takes a byte at a time, each one a round
             # of its main loop, which costs less than on TCP (2.0 against 3.0 ms a tick)

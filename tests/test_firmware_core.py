@@ -417,7 +417,7 @@ def test_the_pendulums_program_sends_what_it_estimates():
 
     dev = Device("twip", seed=3)
     dev.advance(0.2)
-    r = ffi.new("twr_twip_readings_t *", {"gyro": [1, -2, 3], "accel": [4, 5, -4096], "encoder": [120, -7],
+    r = ffi.new("twr_readings_t *", {"gyro": [1, -2, 3], "accel": [4, 5, -4096], "encoder": [120, -7],
                                            "current_adc": [2048 + 230, 2048], "gyro_fs_dps": 2000, "accel_fs_g": 4})
     p, d = dev.program._p, dev.fw._d
     for name in ("imu_raw", "attitude", "twip_state", "encoders", "motor"):

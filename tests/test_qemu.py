@@ -15,7 +15,7 @@ from twr import link
 pytestmark = pytest.mark.xdist_group("qemu")
 
 
-def _image(tmp_path_factory, name):
+def _image(tmp_path_factory, name, folder="stm32f407"):
     """An STM32 image, built here with warnings as errors.  Skips only where apt is absent;
     where it is there, .ci/run has installed the toolchain and QEMU."""
     missing = [t for t in ("arm-none-eabi-gcc", "make", "qemu-system-arm") if shutil.which(t) is None]
@@ -24,7 +24,7 @@ def _image(tmp_path_factory, name):
     assert not missing, (f"{', '.join(missing)} absent: apt-get install gcc-arm-none-eabi "
                          "libnewlib-arm-none-eabi qemu-system-arm make (.ci/run does, as root)")
     build = tmp_path_factory.mktemp("firmware")
-    elf = build / "stm32f407" / name
+    elf = build / folder / name
     r = subprocess.run(["make", "-C", str(ROOT / "firmware"), f"BUILD={build}", str(elf)],
                        capture_output=True, text=True, timeout=240)
     assert r.returncode == 0, r.stdout + r.stderr
@@ -39,6 +39,11 @@ def twip_image(tmp_path_factory):
 @pytest.fixture(scope="module")
 def pil_image(tmp_path_factory):
     return _image(tmp_path_factory, "twr-twip-pil.elf")
+
+
+@pytest.fixture(scope="module")
+def m3_image(tmp_path_factory):
+    return _image(tmp_path_factory, "twr-twmr.elf", "cortex-m3")
 
 
 def _device_rate(records) -> float:
@@ -98,15 +103,15 @@ def test_the_stm32_image_boots_in_qemu_and_the_toolkit_drives_it(twip_image, tmp
             assert beat.fields["state"] == "running"
     finally:
         err = stop_sim(proc)
-    assert "on QEMU (twr-twip.elf) stopped" in err, err
+    assert "on QEMU netduinoplus2 (twr-twip.elf) stopped" in err, err
 
 
 def test_qemu_says_what_is_missing(tmp_path):
     r = run_twr("sim", "twip", "--qemu", "--image", tmp_path / "none.elf")
     assert r.returncode != 0 and "no such file" in r.stderr and "make -C firmware stm32f407" in r.stderr
     assert r.stderr.count("\n") == 1, r.stderr
-    r = run_twr("sim", "twmr", "--qemu")
-    assert r.returncode != 0 and "drop --qemu" in r.stderr and r.stderr.count("\n") == 1
+    r = run_twr("sim", "twmr", "--qemu", "--image", tmp_path / "none.elf")
+    assert r.returncode != 0 and "make -C firmware cortex-m3" in r.stderr and r.stderr.count("\n") == 1
     r = run_twr("sim", "twip", "--qemu", "--hc05")
     assert r.returncode != 0 and "--hc05 is the virtual device's" in r.stderr
 
@@ -147,3 +152,32 @@ def test_the_twip_balances_with_its_firmware_on_the_emulated_cortex_m4f(pil_imag
                 (key, name)
         compared += 1
     assert compared > 0.95 * len(board_msgs) - 200 and compared > 1500, (compared, len(board_msgs))
+
+
+def test_the_dues_core_runs_on_a_cortex_m3_and_streams_its_pose_as_text(m3_image):
+    """No SAM3X in QEMU: the Due's soft-float core with the twmr program, on the STM32 board
+    layer, on the Netduino 2's Cortex-M3; -icount makes its clock the instructions' (8 ns
+    each), so its 10 s are the same on any host."""
+    from twr.sim_devices.qemu import QemuBoard
+
+    attrs = subprocess.run(["arm-none-eabi-readelf", "-A", str(m3_image)], capture_output=True,
+                           text=True, check=True).stdout
+    assert "Tag_CPU_name: \"7-M\"" in attrs and "Tag_FP_arch" not in attrs, attrs  # Cortex-M3, no FPU
+    board = QemuBoard(m3_image, machine="netduino2", icount="shift=3,sleep=off")
+    dec, poses, hello = link.Decoder(), [], None
+    try:
+        board.write(link.encode("ping", {"nonce": 0, "pc_t_us": 0}, dialect="text"))
+        end = time.monotonic() + 90
+        while time.monotonic() < end and (len(poses) < 2 or poses[-1].t_us - poses[0].t_us < 10e6):
+            for m in dec.feed(board.read(0.05)):
+                poses += [m] if m.name == "twmr_pose" else []
+                hello = m if m.name == "hello" else hello
+    finally:
+        board.close()
+    assert poses and poses[-1].t_us - poses[0].t_us >= 10e6, "under 10 s of device time in 90 s"
+    stats = dec.stats
+    assert stats["dialect"] == "text" and stats["crc_errors"] == stats["framing_errors"] == 0, stats
+    assert stats["lost"] == 0 and stats["by_message"]["twmr_pose"] == len(poses)
+    assert hello is not None and hello.fields["robot"] == "twmr" and hello.fields["board"] == "stm32f205"
+    rate = (len(poses) - 1) / ((poses[-1].t_us - poses[0].t_us) / 1e6)
+    assert abs(rate - 20) < 0.2, rate  # at its rate in device time

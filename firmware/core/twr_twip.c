@@ -101,46 +101,13 @@ void twr_twip_control(twr_twip_t *p, twr_device_t *d, int32_t left, int32_t righ
     }
 }
 
-static float amps(const twr_device_t *d, uint16_t adc)
-{
-    return ((float)adc - (float)d->adc_zero) * d->current_lsb_a;
-}
-
-int twr_twip_send(const twr_twip_t *p, twr_device_t *d, uint8_t id, const twr_twip_readings_t *r,
+int twr_twip_send(const twr_twip_t *p, twr_device_t *d, uint8_t id, const twr_readings_t *r,
                   uint32_t now_us)
 {
-    switch (id) {
-    case TWR_ID_IMU_RAW: {
-        twr_imu_raw_t m = {r->gyro[0], r->gyro[1], r->gyro[2], r->accel[0], r->accel[1], r->accel[2],
-                           r->gyro_fs_dps, r->accel_fs_g};
-        twr_device_send(d, id, &m, now_us);
-        return 1;
-    }
-    case TWR_ID_ATTITUDE: {
-        float rpy[3];
-        twr_mahony_euler(&p->fusion, rpy);
-        twr_attitude_t m = {p->fusion.q[0], p->fusion.q[1], p->fusion.q[2], p->fusion.q[3], rpy[0], rpy[1], rpy[2]};
-        twr_device_send(d, id, &m, now_us);
-        return 1;
-    }
-    case TWR_ID_TWIP_STATE: {
-        twr_twip_state_t m = {p->x[0], p->x[1], p->x[2], p->x[3], p->sigma, p->u};
-        twr_device_send(d, id, &m, now_us);
-        return 1;
-    }
-    case TWR_ID_ENCODERS: {
-        twr_encoders_t m = {r->encoder[0], r->encoder[1]};
-        twr_device_send(d, id, &m, now_us);
-        return 1;
-    }
-    case TWR_ID_MOTOR: {
-        twr_motor_t m = {d->duty[0], d->duty[1], amps(d, r->current_adc[0]), amps(d, r->current_adc[1])};
-        twr_device_send(d, id, &m, now_us);
-        return 1;
-    }
-    default:
-        return 0;
-    }
+    if (id != TWR_ID_TWIP_STATE) return twr_readings_send(d, &p->fusion, id, r, now_us);
+    twr_twip_state_t m = {p->x[0], p->x[1], p->x[2], p->x[3], p->sigma, p->u};
+    twr_device_send(d, id, &m, now_us);
+    return 1;
 }
 
 void twr_twip_system(twr_tasks_t *t, twr_device_t *d, uint32_t cpu_hz, uint32_t now_us)
@@ -158,7 +125,7 @@ void twr_twip_system(twr_tasks_t *t, twr_device_t *d, uint32_t cpu_hz, uint32_t 
  * control tasks, then at the tick's end the link's tick with the program's telemetry
  * ("system" from the tasks' cycle counts).  The board's clock reads tick x 1 ms; pwm gets
  * each motor's duty in counts of top. */
-void twr_twip_tick(twr_twip_t *p, twr_device_t *d, twr_tasks_t *t, const twr_twip_readings_t *r,
+void twr_twip_tick(twr_twip_t *p, twr_device_t *d, twr_tasks_t *t, const twr_readings_t *r,
                    uint32_t tick, uint32_t boot_ticks, uint32_t cpu_hz, int32_t top, int32_t pwm[2])
 {
     uint8_t due[TWR_STREAMS_MAX];

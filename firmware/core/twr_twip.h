@@ -15,6 +15,7 @@
 #include "twr_imu.h"
 #include "twr_laws.h"
 #include "twr_mahony.h"
+#include "twr_readings.h"
 #include "twr_runtime.h"
 #include "twr_sensing.h"
 
@@ -54,23 +55,15 @@ void twr_twip_attitude(twr_twip_t *p, const twr_device_t *d);
  * duty (into d); in_hands: someone holds the robot (a calibration), no law runs */
 void twr_twip_control(twr_twip_t *p, twr_device_t *d, int32_t left, int32_t right, int in_hands);
 
-/* what the board read, for the program's messages */
-typedef struct {
-    int16_t gyro[3], accel[3];  /* the last reading [count] */
-    int32_t encoder[2];         /* [count] */
-    uint16_t current_adc[2];    /* [count] */
-    uint16_t gyro_fs_dps;       /* the IMU's ranges */
-    uint8_t accel_fs_g;
-} twr_twip_readings_t;
 
 /* send the program's message id (imu_raw, attitude, twip_state with the estimate,
  * encoders, motor): 1, or 0 when it is not the program's */
-int twr_twip_send(const twr_twip_t *p, twr_device_t *d, uint8_t id, const twr_twip_readings_t *r,
+int twr_twip_send(const twr_twip_t *p, twr_device_t *d, uint8_t id, const twr_readings_t *r,
                   uint32_t now_us);
 /* the system message: the tasks' utilisation since the last one */
 void twr_twip_system(twr_tasks_t *t, twr_device_t *d, uint32_t cpu_hz, uint32_t now_us);
 /* one 1 ms tick on the readings r, as the virtual twip and the PIL board run it (twr_twip.c) */
-void twr_twip_tick(twr_twip_t *p, twr_device_t *d, twr_tasks_t *t, const twr_twip_readings_t *r,
+void twr_twip_tick(twr_twip_t *p, twr_device_t *d, twr_tasks_t *t, const twr_readings_t *r,
                    uint32_t tick, uint32_t boot_ticks, uint32_t cpu_hz, int32_t top, int32_t pwm[2]);
 
 #endif

@@ -3,6 +3,7 @@
 #include <math.h>
 #include <string.h>
 
+#include "twr_defaults.h"
 #include "twr_link.h"
 
 #define TASK_S 0.01f
@@ -121,4 +122,34 @@ void twr_twmr_control(twr_twmr_t *p, twr_device_t *d, int32_t left, int32_t righ
     p->v_d = v_d;
     p->w_d = w_d;
     p->steps++;
+}
+
+int twr_twmr_send(const twr_twmr_t *p, twr_device_t *d, uint8_t id, const twr_readings_t *r, uint32_t now_us)
+{
+    if (id != TWR_ID_TWMR_POSE) return twr_readings_send(d, &p->fusion, id, r, now_us);
+    const float *q = p->odometry.q;
+    twr_twmr_pose_t m = {q[0], q[1], q[2], p->q_d[0], p->q_d[1], p->q_d[2], p->v, p->w,
+                         p->v_d, p->w_d, p->u[0], p->u[1]};
+    twr_device_send(d, id, &m, now_us);
+    return 1;
+}
+
+void twr_twmr_setup(twr_twmr_t *p, twr_device_t *d, uint8_t board, uint32_t serial)
+{
+    static const float none[6] = {0, 0, 0, 0, 0, 0}, zero[3] = {0, 0, 0};
+    const float gs[3] = {TWR_TWMR_GYRO_SCALE, TWR_TWMR_GYRO_SCALE, TWR_TWMR_GYRO_SCALE};
+    const float as[3] = {TWR_ACCEL_SCALE, TWR_ACCEL_SCALE, TWR_ACCEL_SCALE};
+    twr_triad_t gyro, accel;
+    twr_device_init(d, TWR_HELLO_ROBOT_TWMR, board, 1, serial, TWR_WATCHDOG_MS * 1000u, TWR_SET_MODE_CONTROLLER_SMC, 0);
+    twr_triad_set(&gyro, gs, none, 6, zero);
+    twr_triad_set(&accel, as, none, 3, zero);
+    /* the circle of Section 4.5.1, from where the robot is placed; Table 4.1's gains */
+    twr_twmr_init(p, TWR_TRAJECTORY_CIRCLE, TWR_CIRCLE_Q_D0, TWR_CIRCLE_Q0, &TWR_TWMR_SMC, &TWR_TWMR_PID,
+                  &TWR_WHEEL_PID, &TWR_MOTOR, &gyro, &accel, TWR_MAHONY_KP, TWR_MAHONY_KI,
+                  TWR_TWMR_WHEEL_DIAMETER_M, TWR_TWMR_WHEEL_SEPARATION_M, TWR_SLIP_RAD, TWR_COUNTS_PER_REV);
+    twr_device_set_rate(d, TWR_ID_TWMR_POSE, 20.0f, 0);
+    twr_device_set_rate(d, TWR_ID_ENCODERS, 20.0f, 0);
+    twr_device_set_rate(d, TWR_ID_HEARTBEAT, 1.0f, 0);
+    twr_device_set_rate(d, TWR_ID_DEVICE_STATS, 1.0f, 0);
+    twr_device_boot(d);
 }

@@ -10,6 +10,7 @@
 #include <stdint.h>
 
 #include "twr_device.h"
+#include "twr_readings.h"
 #include "twr_estimators.h"
 #include "twr_imu.h"
 #include "twr_laws.h"
@@ -54,5 +55,11 @@ void twr_twmr_wheel_gains(twr_twmr_t *p, const twr_wheel_pid_t *wheel);
 void twr_twmr_event(twr_twmr_t *p, const twr_device_t *d, const twr_event_t *ev);
 /* the 10 ms attitude and control tasks; in_hands: no law runs */
 void twr_twmr_control(twr_twmr_t *p, twr_device_t *d, int32_t left, int32_t right, int in_hands);
+/* send the program's message id (twmr_pose with the odometry and the reference, or one of
+ * twr_readings_send's): 1, or 0 when it is not one of them */
+int twr_twmr_send(const twr_twmr_t *p, twr_device_t *d, uint8_t id, const twr_readings_t *r, uint32_t now_us);
+/* the device (text dialect) and the program as a board boots them (twr_defaults.h): the
+ * circle of Section 4.5.1 with Table 4.1's gains, its streams, hello */
+void twr_twmr_setup(twr_twmr_t *p, twr_device_t *d, uint8_t board, uint32_t serial);
 
 #endif

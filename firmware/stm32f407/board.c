@@ -5,7 +5,8 @@
  *
  * The same image boots in QEMU's STM32F4 (-M netduinoplus2), which models no RCC: its
  * registers read 0 where a real chip's HSI is on and ready from reset (HSIRDY).  The board
- * then takes the emulator's fixed 168 MHz core clock, reads no unique id (QEMU maps none),
+ * then takes the emulator's fixed core clock (168 MHz; 120 MHz on the Cortex-M3 of its
+ * STM32F205 machine, -M netduino2, which runs the Due's core through this layer), reads no unique id (QEMU maps none),
  * counts cycles with SysTick (its DWT is not modelled), sends each queued byte at once
  * (its USART is synchronous: TXE is always set and raises no interrupt) and takes the ADC's
  * value without waiting for an EOC that QEMU never sets. */
@@ -16,7 +17,9 @@
 #define HSE_HZ 8000000u
 #define SPIN 100000u  /* bound of every busy wait on a flag [iterations] */
 
-#define EMULATOR_HZ 168000000u  /* QEMU's netduinoplus2: the core's clock, fixed */
+#define EMULATOR_HZ 168000000u     /* QEMU's netduinoplus2 (Cortex-M4F): the core's clock, fixed */
+#define EMULATOR_M3_HZ 120000000u  /* its netduino2 (an STM32F205, Cortex-M3) */
+#define SCB_CPUID (*(volatile const uint32_t *)0xE000ED00u)
 
 uint32_t board_clock_hz = 16000000u;  /* HSI until the PLL runs */
 int board_emulated;                   /* QEMU, told by its RCC (see above) */
@@ -34,8 +37,8 @@ static int wait_set(volatile uint32_t *reg, uint32_t mask)
 static void clock_init(void)
 {
     if (!(RCC_CR & (1u << 1))) {  /* no HSIRDY: no RCC at all, the emulator */
-        board_emulated = 1;
-        board_clock_hz = EMULATOR_HZ;
+        board_emulated = 1;  /* the part number tells QEMU's two STM32 machines apart */
+        board_clock_hz = ((SCB_CPUID >> 4) & 0xFFFu) == 0xC23u ? EMULATOR_M3_HZ : EMULATOR_HZ;
         return;
     }
     RCC_CR |= 1u << 16;  /* HSE on */

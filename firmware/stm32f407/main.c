@@ -30,7 +30,7 @@
 static twr_device_t dev;
 static twr_twip_t twip;
 static twr_tasks_t tasks;
-static twr_twip_readings_t readings;
+static twr_readings_t readings;
 static int32_t gyro_sum[3];
 static uint32_t gyro_reads, boot_ms;
 /* the UART interrupt's source: the firmware's queue (TXEIE is off while main touches it) */
@@ -130,13 +130,14 @@ static void pil_loop(void)
             readings.current_adc[0] = s->adc_left;
             readings.current_adc[1] = s->adc_right;
             int32_t top = board_pwm_top(), pwm[2];
-            uint32_t start = board_cycles();
             board_uart_hold();
+            uint32_t start = board_cycles();
             twr_twip_tick(&twip, &dev, &tasks, &readings, s->tick, TWR_BOOT_STILL_MS, board_clock_hz, top, pwm);
+            uint32_t cycles = board_cycles() - start;  /* the tick, less the emulator's synchronous sends */
             board_uart_kick(next_byte);
-            twr_tasks_spent(&tasks, TWR_TASK_ACCEL, board_cycles() - start);
+            twr_tasks_spent(&tasks, TWR_TASK_ACCEL, cycles);
             now = (s->tick + 1u) * 1000u;
-            twr_pil_actuators_t out = {s->tick, pwm[0], pwm[1], top};
+            twr_pil_actuators_t out = {s->tick, pwm[0], pwm[1], top, cycles};
             board_pil_write(frame, twr_pack_pil_actuators(frame, (uint16_t)s->tick, now, &out));
         }
         if (!n) __asm__ volatile("wfi");  /* until the PC's next tick or command */

@@ -22,8 +22,10 @@ void reset_handler(void)
     const uint32_t *src = &_data_load;
     for (uint32_t *dst = &_data_start; dst < &_data_end;) *dst++ = *src++;
     for (uint32_t *dst = &_bss_start; dst < &_bss_end;) *dst++ = 0;
-    SCB_CPACR |= 0xFu << 20;  /* CP10, CP11: full access to the FPU */
+#if defined(__ARM_FP)
+    SCB_CPACR |= 0xFu << 20;  /* CP10, CP11: full access to the FPU (a Cortex-M3 build has none) */
     __asm__ volatile("dsb\n isb");
+#endif
     main();
     halt();
 }

@@ -50,13 +50,14 @@ def register(sub) -> None:
     where.add_argument("--no-port", action="store_true",
                    help="run without a port (with --capture: write a capture as fast as possible)")
     p.add_argument("--qemu", action="store_true",
-                   help="twip, motor-rig: boot the STM32F407 image (make -C firmware stm32f407) in "
-                        "QEMU's emulated STM32F4 (qemu-system-arm -M netduinoplus2) and relay its "
-                        "USART1 to the port (default --tcp 127.0.0.1:0); the firmware runs on the "
-                        "emulated Cortex-M4F, its sensors read the emulator's idle peripherals")
+                   help="boot the firmware's image in QEMU and relay its USART1 to the port (default "
+                        "--tcp 127.0.0.1:0): twip, motor-rig the STM32F407's (make -C firmware "
+                        "stm32f407) on an emulated STM32F4 (-M netduinoplus2), twmr the Due's core "
+                        "on the Cortex-M3 of -M netduino2 (make -C firmware cortex-m3); its sensors "
+                        "read the emulator's idle peripherals")
     p.add_argument("--image", type=Path, metavar="ELF",
                    help="with --qemu: the image to boot (default: the checkout's "
-                        "firmware/build/stm32f407/twr-<device>.elf)")
+                        "firmware/build/stm32f407/twr-<device>.elf, cortex-m3/twr-twmr.elf)")
     p.add_argument("--baud", type=int, default=115200,
                    help="UART rate [bit/s], 8N1; output is paced to baud/10 bytes per second")
     p.add_argument("--dialect", choices=("binary", "text", *PRINT_DIALECTS),
@@ -150,6 +151,7 @@ def _cmd_qemu(args) -> int:
     if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
         raise UserError(f"--duration {args.duration:g}: give a positive finite number")
     image = qemu.find_image(args.device, args.image)
+    machine = qemu.IMAGES[args.device][2]
     qemu.qemu_binary()
     if args.pty:
         endpoint = _endpoint(args, None)
@@ -160,7 +162,7 @@ def _cmd_qemu(args) -> int:
     old = {sig: signal.signal(sig, lambda *_: stop.append(1)) for sig in (signal.SIGINT, signal.SIGTERM)}
     board = None
     try:
-        board = qemu.QemuBoard(image)
+        board = qemu.QemuBoard(image, machine=machine)
         print(f"port: {endpoint.announce}", flush=True)
         counts = qemu.relay(board, endpoint, lambda: bool(stop), args.duration)
     except OSError as e:
@@ -171,7 +173,7 @@ def _cmd_qemu(args) -> int:
         if board is not None:
             board.close()
         endpoint.close()
-    print(f"twr sim: {args.device} on QEMU ({image.name}) stopped: {counts['bytes_from_board']} bytes "
+    print(f"twr sim: {args.device} on QEMU {machine} ({image.name}) stopped: {counts['bytes_from_board']} bytes "
           f"from the board, {counts['bytes_to_board']} to it, {counts['bytes_lost_on_wire']} lost "
           "on the wire (no client)", file=sys.stderr)
     return 0

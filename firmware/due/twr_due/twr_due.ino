@@ -78,31 +78,19 @@ static void send_pending()
 // the program's messages when their streams fall due
 static void telemetry(uint8_t id, uint32_t now, const int16_t gyro[3], const int16_t accel[3])
 {
-    if (id == TWR_ID_IMU_RAW) {
-        twr_imu_raw_t m = {gyro[0], gyro[1], gyro[2], accel[0], accel[1], accel[2], TWR_TWMR_GYRO_FS_DPS,
-                           TWR_ACCEL_FS_G};
-        twr_device_send(&dev, id, &m, now);
-    } else if (id == TWR_ID_ENCODERS) {
-        twr_encoders_t m = {enc[0], enc[1]};
-        twr_device_send(&dev, id, &m, now);
-    } else if (id == TWR_ID_ATTITUDE) {
-        float rpy[3];
-        twr_mahony_euler(&prog.fusion, rpy);
-        const float *q = prog.fusion.q;
-        twr_attitude_t m = {q[0], q[1], q[2], q[3], rpy[0], rpy[1], rpy[2]};
-        twr_device_send(&dev, id, &m, now);
-    } else if (id == TWR_ID_MOTOR) {
-        float amps[2];
-        for (int k = 0; k < 2; k++)
-            amps[k] = ((float)analogRead(CURRENT_PIN[k]) - (float)dev.adc_zero) * dev.current_lsb_a;
-        twr_motor_t m = {dev.duty[0], dev.duty[1], amps[0], amps[1]};
-        twr_device_send(&dev, id, &m, now);
-    } else if (id == TWR_ID_TWMR_POSE) {
-        const float *q = prog.odometry.q;
-        twr_twmr_pose_t m = {q[0], q[1], q[2], prog.q_d[0], prog.q_d[1], prog.q_d[2], prog.v, prog.w,
-                             prog.v_d, prog.w_d, prog.u[0], prog.u[1]};
-        twr_device_send(&dev, id, &m, now);
+    twr_readings_t r;
+    for (int k = 0; k < 3; k++) {
+        r.gyro[k] = gyro[k];
+        r.accel[k] = accel[k];
     }
+    noInterrupts();
+    r.encoder[0] = enc[0];
+    r.encoder[1] = enc[1];
+    interrupts();
+    for (int k = 0; k < 2; k++) r.current_adc[k] = (uint16_t)analogRead(CURRENT_PIN[k]);
+    r.gyro_fs_dps = TWR_TWMR_GYRO_FS_DPS;
+    r.accel_fs_g = TWR_ACCEL_FS_G;
+    twr_twmr_send(&prog, &dev, id, &r, now);  // the core's: imu_raw, encoders, motor, attitude, twmr_pose
 }
 
 void setup()
@@ -127,23 +115,7 @@ void setup()
     mpu_write(0x1A, 0x01);  // CONFIG: gyro DLPF 184 Hz
     mpu_write(0x1B, 0x08);  // GYRO_CONFIG: ±500 °/s
     mpu_write(0x1C, 0x08);  // ACCEL_CONFIG: ±4 g
-    twr_device_init(&dev, TWR_HELLO_ROBOT_TWMR, TWR_HELLO_BOARD_ARDUINO_DUE, 1, 0, TWR_WATCHDOG_MS * 1000u,
-                    TWR_SET_MODE_CONTROLLER_SMC, 0);
-    static const float none[6] = {0, 0, 0, 0, 0, 0}, zero[3] = {0, 0, 0};
-    const float gs[3] = {TWR_TWMR_GYRO_SCALE, TWR_TWMR_GYRO_SCALE, TWR_TWMR_GYRO_SCALE};
-    const float as[3] = {TWR_ACCEL_SCALE, TWR_ACCEL_SCALE, TWR_ACCEL_SCALE};
-    twr_triad_t gyro, accel;
-    twr_triad_set(&gyro, gs, none, 6, zero);
-    twr_triad_set(&accel, as, none, 3, zero);
-    // the circle of Section 4.5.1, from where the robot is placed; Table 4.1's gains
-    twr_twmr_init(&prog, TWR_TRAJECTORY_CIRCLE, TWR_CIRCLE_Q_D0, TWR_CIRCLE_Q0, &TWR_TWMR_SMC, &TWR_TWMR_PID,
-                  &TWR_WHEEL_PID, &TWR_MOTOR, &gyro, &accel, TWR_MAHONY_KP, TWR_MAHONY_KI,
-                  TWR_TWMR_WHEEL_DIAMETER_M, TWR_TWMR_WHEEL_SEPARATION_M, TWR_SLIP_RAD, TWR_COUNTS_PER_REV);
-    twr_device_set_rate(&dev, TWR_ID_TWMR_POSE, 20.0f, 0);
-    twr_device_set_rate(&dev, TWR_ID_ENCODERS, 20.0f, 0);
-    twr_device_set_rate(&dev, TWR_ID_HEARTBEAT, 1.0f, 0);
-    twr_device_set_rate(&dev, TWR_ID_DEVICE_STATS, 1.0f, 0);
-    twr_device_boot(&dev);
+    twr_twmr_setup(&prog, &dev, TWR_HELLO_BOARD_ARDUINO_DUE, 0);  // the core's defaults, hello
     next_ms = micros();
 }
 

@@ -1,0 +1,61 @@
+"""The pendulum's 1 ms tick on the STM32F407 image against its 1 ms budget (issue #23).
+
+The PIL image runs in QEMU with ``-icount shift=3,sleep=off``: each instruction takes 8 ns
+of the emulator's clock, which the board's SysTick counts at 168 MHz, so the cycles the
+image reports per tick (``pil_actuators.cycles``) are 1.344 per instruction executed.  The
+virtual twip balances over it for a few seconds (processor in the loop); the table gives
+the instructions per tick, the control ticks (every tenth: attitude and control tasks)
+apart, against the 168,000 cycles of 1 ms at 168 MHz.  The peer is the same tick
+(``twr_twip_tick``) of the host build on this machine's CPU, fed the same readings.
+
+    make -C firmware stm32f407 && python benchmarks/bench_pil_tick.py [--seconds 3]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+import numpy as np
+
+from twr.sim_devices.pil import BOOT_TICKS, PilTwip, replay_on_host
+from twr.sim_devices.qemu import PIL_IMAGE, QemuBoard
+
+SHIFT = 3
+CYCLES_PER_INSTRUCTION = 168e6 * 2**SHIFT * 1e-9  # SysTick at 168 MHz counting 8 ns a instruction
+BUDGET_CYCLES = 168_000  # 1 ms at 168 MHz
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seconds", type=float, default=3.0, help="balancing after the boot [s]")
+    ap.add_argument("--image", type=Path,
+                    default=Path(__file__).resolve().parents[1] / "firmware" / "build" / "stm32f407" / PIL_IMAGE)
+    args = ap.parse_args()
+    board = QemuBoard(args.image, plant_link=True, icount=f"shift={SHIFT},sleep=off")
+    try:
+        t0 = time.perf_counter()
+        record = PilTwip(board, seed=0).run(args.seconds)
+        wall = time.perf_counter() - t0
+    finally:
+        board.close()
+    instr = np.array(record.cycles[BOOT_TICKS:], float) / CYCLES_PER_INSTRUCTION
+    control = instr[::10]  # the ticks that ran the attitude and control tasks
+    other = np.delete(instr, np.s_[::10])
+    t0 = time.perf_counter()
+    replay_on_host(record)
+    host_us = (time.perf_counter() - t0) / len(record.sensors) * 1e6
+    print(f"{len(instr)} balancing ticks after {BOOT_TICKS} boot ticks; PIL {wall:.1f} s of host time")
+    print("| tick | instructions, mean | p99 | max | max of the 1 ms budget (at 1 cycle each) |")
+    print("|---|---:|---:|---:|---:|")
+    for name, x in (("control (every 10th: attitude, control)", control),
+                    ("the other nine (reading, link tick, telemetry)", other)):
+        print(f"| {name} | {x.mean():,.0f} | {np.percentile(x, 99):,.0f} | {x.max():,.0f} | "
+              f"{x.max() / BUDGET_CYCLES:.1%} |")
+    print(f"| peer: the host build's same tick (cffi, its Python loop included) | {host_us:.1f} µs "
+          "a tick on this CPU | | | |")
+
+
+if __name__ == "__main__":
+    main()
