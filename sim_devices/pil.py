@@ -48,7 +48,8 @@ class PilTwip:
     """The twip's plant on the PC, its firmware on ``board`` (a :class:`QemuBoard` booted
     with the PIL image and two USARTs)."""
 
-    def __init__(self, board: QemuBoard, seed: int = 0, motor: MotorParams | None = None) -> None:
+    def __init__(self, board: QemuBoard, seed: int = 0, motor: MotorParams | None = None,
+                 keep_record: bool = True) -> None:
         self.board, self.rng = board, np.random.default_rng(seed)
         self.motor = motor or MotorParams()
         self.plant = Twip(TwipParams(), motor=self.motor, x0=SECTION_5_5_X0)
@@ -57,6 +58,7 @@ class PilTwip:
         self.decoder = Decoder("binary")
         self.tick = 0
         self.record = PilRecord()
+        self.keep_record = keep_record  # False: a long run keeps no per-tick record
         self.telemetry = bytearray()  # USART1's bytes, for whoever wants them
         self._wait_for_hello()
 
@@ -91,11 +93,12 @@ class PilTwip:
         top = answer["pwm_top"]
         if self.tick >= BOOT_TICKS:
             self.plant.step((pwm[0] / top, pwm[1] / top), TICK_S)
-        self.record.sensors.append(r)
-        self.record.pwm.append(pwm)
         self.record.pwm_top = top
-        self.record.cycles.append(answer["cycles"])
-        self.record.pitch_rad.append(float(self.plant.x[2]))
+        if self.keep_record:
+            self.record.sensors.append(r)
+            self.record.pwm.append(pwm)
+            self.record.cycles.append(answer["cycles"])
+            self.record.pitch_rad.append(float(self.plant.x[2]))
         self.tick += 1
         return pwm
 
@@ -124,6 +127,23 @@ class PilTwip:
             if self.tick % 50 == 0:
                 self.telemetry += self.board.read(0, 0)
         return self.record
+
+    def serve(self, endpoint, stopped, duration_s: float | None = None) -> int:
+        """Run in lock step until ``stopped()`` or ``duration_s`` of device time after the
+        boot, relaying USART1 (the telemetry, the PC's commands) to ``endpoint`` every 10
+        ticks; returns the bytes lost on the wire (no client)."""
+        lost = 0
+        end = None if duration_s is None else BOOT_TICKS + round(duration_s / TICK_S)
+        while not stopped() and (end is None or self.tick < end):
+            self.step()
+            if self.tick % 10 == 0:
+                data = self.board.read(0, 0)
+                if data:
+                    lost += endpoint.send(data, block=False)
+                incoming = endpoint.poll(0)
+                if incoming:
+                    self.board.write(incoming, 0)
+        return lost
 
 
 def replay_on_host(record: PilRecord) -> tuple[list[tuple[int, int]], bytes]:

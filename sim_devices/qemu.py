@@ -32,10 +32,15 @@ INSTALL = "apt-get install qemu-system-arm (Debian's QEMU emulates the STM32F4 a
 NEEDS = "needs Debian's gcc-arm-none-eabi and libnewlib-arm-none-eabi"
 
 
-def find_image(kind: str, image: Path | None = None) -> Path:
-    """The image for ``kind``: ``image`` if given, else the checkout's build (the one this
-    package was installed from, then the working directory's)."""
+def find_image(kind: str, image: Path | None = None, pil: bool = False) -> Path:
+    """The image for ``kind`` (``pil``: the pendulum's processor-in-the-loop one): ``image``
+    if given, else the checkout's build (the one this package was installed from, then the
+    working directory's)."""
     folder, name, _ = IMAGES[kind]
+    if pil:
+        if kind != "twip":
+            raise UserError(f"--pil is the pendulum's processor in the loop; {kind} has none: drop --pil")
+        name = PIL_IMAGE
     build = f"make -C firmware {folder} in a twr checkout ({NEEDS})"
     if image is not None:
         if not image.is_file():

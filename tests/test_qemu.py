@@ -116,7 +116,8 @@ def test_qemu_says_what_is_missing(tmp_path):
     assert r.returncode != 0 and "--hc05 is the virtual device's" in r.stderr
 
 
-@pytest.mark.parametrize("seed, seconds", [(0, 10.0), (1, 3.5), (2, 3.5)])
+# the third seed of the issue's three is test_twr_sim_pil_balances_…'s, through the CLI
+@pytest.mark.parametrize("seed, seconds", [(0, 10.0), (1, 3.5)])
 def test_the_twip_balances_with_its_firmware_on_the_emulated_cortex_m4f(pil_image, seed, seconds):
     """Processor in the loop: the Python plant and sensors closed over the PIL image in
     QEMU, tick by tick.  Seed 0's 10 s are also the equivalence test: the host build (what
@@ -181,3 +182,22 @@ def test_the_dues_core_runs_on_a_cortex_m3_and_streams_its_pose_as_text(m3_image
     assert hello is not None and hello.fields["robot"] == "twmr" and hello.fields["board"] == "stm32f205"
     rate = (len(poses) - 1) / ((poses[-1].t_us - poses[0].t_us) / 1e6)
     assert abs(rate - 20) < 0.2, rate  # at its rate in device time
+
+
+def test_twr_sim_pil_balances_the_virtual_twip_on_the_emulated_board(pil_image):
+    """`twr sim twip --qemu --pil`: the plant closed over the emulated board, its USART1's
+    telemetry on the port.  No PC talks to it, so its watchdog stays unarmed (a PC that
+    spoke and went quiet would trip it, and the robot would stop and fall, as on the bench)."""
+    import re
+
+    proc, port = start_sim("twip", "--qemu", "--pil", "--image", pil_image, "--seed", "4",
+                           "--duration", "3.5")
+    assert port.startswith("socket://")
+    try:
+        _, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0, err
+    m = re.search(r"processor in the loop\) stopped at tick 4000: pitch ([-+.\d]+) rad, (\d+) bytes", err)
+    assert m and abs(float(m.group(1))) < 0.05 and int(m.group(2)) > 10000, err  # upright, streaming

@@ -55,6 +55,10 @@ def register(sub) -> None:
                         "stm32f407) on an emulated STM32F4 (-M netduinoplus2), twmr the Due's core "
                         "on the Cortex-M3 of -M netduino2 (make -C firmware cortex-m3); its sensors "
                         "read the emulator's idle peripherals")
+    p.add_argument("--pil", action="store_true",
+                   help="with --qemu, twip: processor in the loop: boot the PIL image and close the "
+                        "virtual twip's plant (--seed) over its USART2 tick by tick; --duration is "
+                        "then device time after the 0.5 s boot")
     p.add_argument("--image", type=Path, metavar="ELF",
                    help="with --qemu: the image to boot (default: the checkout's "
                         "firmware/build/stm32f407/twr-<device>.elf, cortex-m3/twr-twmr.elf)")
@@ -150,7 +154,7 @@ def _cmd_qemu(args) -> int:
                             "firmware runs on the emulated board: drop it")
     if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
         raise UserError(f"--duration {args.duration:g}: give a positive finite number")
-    image = qemu.find_image(args.device, args.image)
+    image = qemu.find_image(args.device, args.image, pil=args.pil)
     machine = qemu.IMAGES[args.device][2]
     qemu.qemu_binary()
     if args.pty:
@@ -162,7 +166,9 @@ def _cmd_qemu(args) -> int:
     old = {sig: signal.signal(sig, lambda *_: stop.append(1)) for sig in (signal.SIGINT, signal.SIGTERM)}
     board = None
     try:
-        board = qemu.QemuBoard(image, machine=machine)
+        board = qemu.QemuBoard(image, plant_link=args.pil, machine=machine)
+        if args.pil:
+            return _serve_pil(args, board, endpoint, lambda: bool(stop), image)
         print(f"port: {endpoint.announce}", flush=True)
         counts = qemu.relay(board, endpoint, lambda: bool(stop), args.duration)
     except OSError as e:
@@ -179,7 +185,27 @@ def _cmd_qemu(args) -> int:
     return 0
 
 
+def _serve_pil(args, board, endpoint, stopped, image) -> int:
+    from twr.sim_devices.pil import PilTwip
+
+    pil = PilTwip(board, seed=args.seed, keep_record=False)
+    print(f"port: {endpoint.announce}", flush=True)
+    lost = pil.serve(endpoint, stopped, args.duration)
+    print(f"twr sim: twip on QEMU {qemu_machine(args)} ({image.name}, processor in the loop) stopped at "
+          f"tick {pil.tick}: pitch {pil.plant.x[2]:+.4f} rad, {lost} bytes lost on the wire (no client)",
+          file=sys.stderr)
+    return 0
+
+
+def qemu_machine(args) -> str:
+    from twr.sim_devices.qemu import IMAGES
+
+    return IMAGES[args.device][2]
+
+
 def cmd_sim(args) -> int:
+    if args.pil and not args.qemu:
+        raise UserError("--pil runs the PIL image in QEMU; add --qemu")
     if args.qemu:
         return _cmd_qemu(args)
     if args.image is not None:
