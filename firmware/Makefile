@@ -1,8 +1,11 @@
 # The firmware core, C99, warnings as errors, for the three places it runs:
-#   make -C firmware            the host (what the Python binding links) and both boards' cores
-#   make -C firmware host|stm32f407|due
-#   make -C firmware stm32f407    also the STM32F407 images (the motor rig's, the pendulum's)
-#   make -C firmware due          also the Due's sketch with the core beside it (build/due/twr_due/)
+#   make -C firmware            all of these:
+#   make -C firmware host         the host's core (what the Python binding links)
+#   make -C firmware stm32f407    the STM32F407 images (the motor rig's, the pendulum's and its
+#                                 processor-in-the-loop one), which QEMU's netduinoplus2 boots too
+#   make -C firmware due          the Due's core and its sketch beside it (build/due/twr_due/)
+#   make -C firmware cortex-m3    the Due's core with its twmr program on the STM32 board layer,
+#                                 for QEMU's Cortex-M3 (netduino2; QEMU has no SAM3X)
 # The boards are built for size (-Os), the host for speed (-O2).  The boards need Debian's
 # gcc-arm-none-eabi and libnewlib-arm-none-eabi; each build prints the size of its objects
 # (text = flash, data + bss = RAM) and each image's flash and RAM against its budget.
