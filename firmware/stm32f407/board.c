@@ -124,26 +124,41 @@ uint32_t board_cycles(void)
 /* ---------------------------------------------------------------- UART */
 
 #define RX_RING 512u
-#define TX_RING 512u
-static volatile uint8_t rx_ring[RX_RING];
-static volatile uint16_t rx_head, rx_tail;
+typedef struct {  /* a receive ring: the interrupt puts, the main loop takes */
+    volatile uint8_t buf[RX_RING];
+    volatile uint16_t head, tail;
+} ring_t;
+static ring_t rx, pil_rx;  /* USART1's; USART2's (the PIL image's plant link) */
 static volatile uint32_t rx_overruns;
 static board_tx_source_t tx_source;
 
+static void ring_received(ring_t *r, uint32_t usart)
+{
+    if (!(USART_SR(usart) & (USART_SR_RXNE | USART_SR_ORE))) return;
+    uint8_t b = (uint8_t)USART_DR(usart);
+    uint16_t next = (uint16_t)((r->head + 1u) % RX_RING);
+    if (next != r->tail) {
+        r->buf[r->head] = b;
+        r->head = next;
+    } else {
+        rx_overruns++;
+    }
+}
+
+static size_t ring_take(ring_t *r, uint8_t *out, size_t cap)
+{
+    size_t n = 0;
+    while (n < cap && r->tail != r->head) {
+        out[n++] = r->buf[r->tail];
+        r->tail = (uint16_t)((r->tail + 1u) % RX_RING);
+    }
+    return n;
+}
+
 void usart1_handler(void)
 {
-    uint32_t sr = USART_SR(USART1);
-    if (sr & (USART_SR_RXNE | USART_SR_ORE)) {
-        uint8_t b = (uint8_t)USART_DR(USART1);
-        uint16_t next = (uint16_t)((rx_head + 1u) % RX_RING);
-        if (next != rx_tail) {
-            rx_ring[rx_head] = b;
-            rx_head = next;
-        } else {
-            rx_overruns++;
-        }
-    }
-    if ((sr & USART_SR_TXE) && (USART_CR1(USART1) & USART_CR1_TXEIE)) {
+    ring_received(&rx, USART1);
+    if ((USART_SR(USART1) & USART_SR_TXE) && (USART_CR1(USART1) & USART_CR1_TXEIE)) {
         uint8_t b;
         if (tx_source != 0 && tx_source(&b)) USART_DR(USART1) = b;
         else USART_CR1(USART1) &= ~USART_CR1_TXEIE;  /* nothing left: until board_uart_kick */
@@ -152,12 +167,7 @@ void usart1_handler(void)
 
 size_t board_uart_read(uint8_t *out, size_t cap)
 {
-    size_t n = 0;
-    while (n < cap && rx_tail != rx_head) {
-        out[n++] = rx_ring[rx_tail];
-        rx_tail = (uint16_t)((rx_tail + 1u) % RX_RING);
-    }
-    return n;
+    return ring_take(&rx, out, cap);
 }
 
 void board_uart_kick(board_tx_source_t source)
@@ -186,22 +196,10 @@ static void uart_init(uint32_t baud)
     NVIC_ISER(USART1_IRQ / 32) = 1u << (USART1_IRQ % 32);
 }
 
-/* USART2: the PIL image's plant link (PA2 TX, PA3 RX); a second ring, blocking sends */
-static volatile uint8_t pil_ring[RX_RING];
-static volatile uint16_t pil_head, pil_tail;
-
+/* USART2: the PIL image's plant link (PA2 TX, PA3 RX); its own ring, blocking sends */
 void usart2_handler(void)
 {
-    if (USART_SR(USART2) & (USART_SR_RXNE | USART_SR_ORE)) {
-        uint8_t b = (uint8_t)USART_DR(USART2);
-        uint16_t next = (uint16_t)((pil_head + 1u) % RX_RING);
-        if (next != pil_tail) {
-            pil_ring[pil_head] = b;
-            pil_head = next;
-        } else {
-            rx_overruns++;
-        }
-    }
+    ring_received(&pil_rx, USART2);
 }
 
 void board_pil_init(uint32_t baud)
@@ -219,12 +217,7 @@ void board_pil_init(uint32_t baud)
 
 size_t board_pil_read(uint8_t *out, size_t cap)
 {
-    size_t n = 0;
-    while (n < cap && pil_tail != pil_head) {
-        out[n++] = pil_ring[pil_tail];
-        pil_tail = (uint16_t)((pil_tail + 1u) % RX_RING);
-    }
-    return n;
+    return ring_take(&pil_rx, out, cap);
 }
 
 void board_pil_write(const uint8_t *data, size_t n)
