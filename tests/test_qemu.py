@@ -106,6 +106,56 @@ def test_the_stm32_image_boots_in_qemu_and_the_toolkit_drives_it(twip_image, tmp
     assert "on QEMU netduinoplus2 (twr-twip.elf) stopped" in err, err
 
 
+def test_commands_are_acknowledged_and_take_effect_on_the_emulated_board(twip_image):
+    """set_stream_rate, set_gains and set_calibration reach the firmware on the Cortex-M4F
+    and change what it does, seen in its own telemetry."""
+    from twr.link.catalog import CATALOG
+
+    proc, port = start_sim("twip", "--qemu", "--image", twip_image)
+    try:
+        with serial.serial_for_url(port, timeout=0.05) as s:
+            dec = link.Decoder()
+
+            def collect(seconds, pred):
+                out, end, next_ping = [], time.monotonic() + seconds, 0.0
+                while time.monotonic() < end:
+                    if time.monotonic() >= next_ping:  # the PC stays, so the watchdog does not trip
+                        s.write(link.encode("ping", {"nonce": 9, "pc_t_us": 0}))
+                        next_ping = time.monotonic() + 0.1
+                    out += [m for m in dec.feed(s.read(4096)) if pred(m)]
+                return out
+
+            def command(name, fields):
+                s.write(link.encode(name, fields))
+                acks = collect(2, lambda m: m.name == "ack" and m.fields["cmd_id"] == CATALOG[name].msg_id)
+                assert acks and acks[0].fields["status"] == "ok", (name, acks)
+
+            # as a Session opens: ping until hello (bytes that reach a booting board are lost)
+            for _ in range(20):
+                s.write(link.encode("ping", {"nonce": 0, "pc_t_us": 0}))
+                if collect(0.25, lambda m: m.name == "hello"):
+                    break
+            command("set_stream_rate", {"msg_id": CATALOG["imu_raw"].msg_id, "rate_hz": 50.0})
+            imu = collect(2.5, lambda m: m.name == "imu_raw")[5:]  # those queued before the ack out
+            rate = (len(imu) - 1) / ((imu[-1].t_us - imu[0].t_us) / 1e6)
+            assert abs(rate - 50) < 1.5, rate  # was 100 Hz, in device time
+            # all of the surface's deltas 0: the switching function is the body rate alone
+            command("set_gains", {"controller": "twip_smc", "k1": 0.0, "k2": 0.0, "rho": 5.0, "delta": 0.0,
+                                  "delta1": 0.0, "delta2": 0.0, "delta3": 0.0, "kp": 0.0, "ki": 0.0, "kd": 0.0})
+            states = collect(1, lambda m: m.name == "twip_state")[3:]
+            assert states and all(m.fields["sigma"] == pytest.approx(m.fields["x4"], abs=1e-6) for m in states)
+            # an error model whose bias puts gravity along the body's x axis: the attitude
+            # filter, fed the emulator's zero accelerometer, tips the robot over
+            cal = {f: 0.0 for f in CATALOG["set_calibration"].field_names}
+            cal.update({f"acc_scale_{a}": 1e-3 for a in "xyz"}, acc_bias_x=-9806.65, bq_b0=1.0,
+                       **{f"gyro_scale_{a}": 1e-3 for a in "xyz"})
+            command("set_calibration", cal)
+            tipped = collect(8, lambda m: m.name == "heartbeat" and m.fields["state"] == "fallen")
+            assert tipped, "the uploaded model did not change the attitude"
+    finally:
+        stop_sim(proc)
+
+
 def test_qemu_says_what_is_missing(tmp_path):
     r = run_twr("sim", "twip", "--qemu", "--image", tmp_path / "none.elf")
     assert r.returncode != 0 and "no such file" in r.stderr and "make -C firmware stm32f407" in r.stderr
