@@ -733,8 +733,8 @@ static inline int twr_text_attitude(char *out, size_t cap, uint16_t seq, uint32_
 
 /* ---- twmr_pose (0x08, device->pc): Differential-drive robot pose tracking (thesis eq. 4.18-4.41). */
 #define TWR_ID_TWMR_POSE 0x08
-#define TWR_SIZE_TWMR_POSE 58  /* unstuffed frame bytes */
-#define TWR_SCHEMA_TWMR_POSE 0xcb
+#define TWR_SIZE_TWMR_POSE 66  /* unstuffed frame bytes */
+#define TWR_SCHEMA_TWMR_POSE 0x7c
 typedef struct {
     float x;  /* actual x position x_G [m] */
     float y;  /* actual y position y_G [m] */
@@ -748,6 +748,8 @@ typedef struct {
     float omega_d;  /* desired angular velocity [rad/s] */
     float u1;  /* SMC output, linear velocity command [m/s] */
     float u2;  /* SMC output, angular velocity command [rad/s] */
+    float sigma1;  /* sliding surface sigma1 = x_e (4.31), whichever law runs [m] */
+    float sigma2;  /* sliding surface sigma2 = K1 theta_e + K2 atan(y_e) (4.31) [-] */
 } twr_twmr_pose_t;
 /* Write one stuffed frame with its delimiter to out (TWR_MAX_ENCODED bytes); returns its length. */
 static inline size_t twr_pack_twmr_pose(uint8_t *out, uint16_t seq, uint32_t t_us, const twr_twmr_pose_t *m)
@@ -768,6 +770,8 @@ static inline size_t twr_pack_twmr_pose(uint8_t *out, uint16_t seq, uint32_t t_u
     twr_put_f32(raw + i, m->omega_d); i += 4;
     twr_put_f32(raw + i, m->u1); i += 4;
     twr_put_f32(raw + i, m->u2); i += 4;
+    twr_put_f32(raw + i, m->sigma1); i += 4;
+    twr_put_f32(raw + i, m->sigma2); i += 4;
     uint8_t extra = TWR_SCHEMA_TWMR_POSE;
     twr_put_u16(raw + i, twr_crc16(twr_crc16(0xFFFF, raw, i), &extra, 1));
     return twr_cobs_encode(raw, i + 2, out);
@@ -788,6 +792,8 @@ static inline void twr_unpack_twmr_pose(const uint8_t *raw, twr_twmr_pose_t *m)
     m->omega_d = (float)twr_get_f32(raw + i); i += 4;
     m->u1 = (float)twr_get_f32(raw + i); i += 4;
     m->u2 = (float)twr_get_f32(raw + i); i += 4;
+    m->sigma1 = (float)twr_get_f32(raw + i); i += 4;
+    m->sigma2 = (float)twr_get_f32(raw + i); i += 4;
     (void)i;
 }
 /* Write one NUL-terminated text line with CRLF to out; returns its length or -1. */
@@ -807,6 +813,8 @@ static inline int twr_text_twmr_pose(char *out, size_t cap, uint16_t seq, uint32
     twr_w_char(&w, ','); twr_w_f32(&w, m->omega_d);
     twr_w_char(&w, ','); twr_w_f32(&w, m->u1);
     twr_w_char(&w, ','); twr_w_f32(&w, m->u2);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->sigma1);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->sigma2);
     if (!w.ok) return -1;
     (void)m;
     return twr_text_finish(out, cap, (int)w.n);
@@ -1631,7 +1639,7 @@ static inline int twr_check_frame(const uint8_t *raw, size_t n)
 
 /* ---- the stuffed sizes (delimiter excluded) of every catalog frame, ascending */
 #define TWR_STUFFED_SIZE_COUNT 16
-static const uint16_t TWR_STUFFED_SIZES[TWR_STUFFED_SIZE_COUNT] = {13, 15, 16, 18, 19, 23, 26, 27, 30, 31, 35, 39, 43, 52, 59, 115};
+static const uint16_t TWR_STUFFED_SIZES[TWR_STUFFED_SIZE_COUNT] = {13, 15, 16, 18, 19, 23, 26, 27, 30, 31, 35, 39, 43, 52, 67, 115};
 
 /* ---- which robot runs which law (set_mode's controller) with which gains
  * (set_gains' controller, 255: none settable): catalog.LAWS */
@@ -1648,7 +1656,7 @@ static const uint8_t TWR_LAWS[TWR_LAW_COUNT][3] = {
 #define TWR_MAX_FIELDS 26
 static const char *const TWR_MESSAGE_NAMES[TWR_MESSAGE_COUNT] = {"hello", "heartbeat", "imu_raw", "encoders", "motor", "motor_sample", "attitude", "twmr_pose", "twip_state", "system", "device_stats", "pong", "ack", "pil_actuators", "ping", "set_mode", "set_duty", "set_stream_rate", "set_calibration", "set_gains", "pil_sensors"};
 static const uint8_t TWR_MESSAGE_IDS[TWR_MESSAGE_COUNT] = {TWR_ID_HELLO, TWR_ID_HEARTBEAT, TWR_ID_IMU_RAW, TWR_ID_ENCODERS, TWR_ID_MOTOR, TWR_ID_MOTOR_SAMPLE, TWR_ID_ATTITUDE, TWR_ID_TWMR_POSE, TWR_ID_TWIP_STATE, TWR_ID_SYSTEM, TWR_ID_DEVICE_STATS, TWR_ID_PONG, TWR_ID_ACK, TWR_ID_PIL_ACTUATORS, TWR_ID_PING, TWR_ID_SET_MODE, TWR_ID_SET_DUTY, TWR_ID_SET_STREAM_RATE, TWR_ID_SET_CALIBRATION, TWR_ID_SET_GAINS, TWR_ID_PIL_SENSORS};
-static const uint8_t TWR_MESSAGE_FIELDS[TWR_MESSAGE_COUNT] = {5, 3, 8, 2, 4, 4, 7, 12, 6, 8, 4, 2, 3, 5, 2, 2, 2, 2, 26, 11, 11};
+static const uint8_t TWR_MESSAGE_FIELDS[TWR_MESSAGE_COUNT] = {5, 3, 8, 2, 4, 4, 7, 14, 6, 8, 4, 2, 3, 5, 2, 2, 2, 2, 26, 11, 11};
 /* 0 .. TWR_MESSAGE_COUNT - 1 for a catalog id, -1 otherwise */
 static inline int twr_message_index(unsigned id)
 {
@@ -1880,7 +1888,7 @@ static inline size_t twr_encode_values(int text, unsigned id, uint16_t seq, uint
     case TWR_ID_ATTITUDE: m.attitude.qw = (float)v[0]; m.attitude.qx = (float)v[1]; m.attitude.qy = (float)v[2]; m.attitude.qz = (float)v[3]; m.attitude.roll = (float)v[4]; m.attitude.pitch = (float)v[5]; m.attitude.yaw = (float)v[6];
         return text ? twr_text_len(twr_text_attitude((char *)out, cap, seq, t_us, &m.attitude))
                     : twr_pack_attitude(out, seq, t_us, &m.attitude);
-    case TWR_ID_TWMR_POSE: m.twmr_pose.x = (float)v[0]; m.twmr_pose.y = (float)v[1]; m.twmr_pose.theta = (float)v[2]; m.twmr_pose.x_d = (float)v[3]; m.twmr_pose.y_d = (float)v[4]; m.twmr_pose.theta_d = (float)v[5]; m.twmr_pose.v = (float)v[6]; m.twmr_pose.omega = (float)v[7]; m.twmr_pose.v_d = (float)v[8]; m.twmr_pose.omega_d = (float)v[9]; m.twmr_pose.u1 = (float)v[10]; m.twmr_pose.u2 = (float)v[11];
+    case TWR_ID_TWMR_POSE: m.twmr_pose.x = (float)v[0]; m.twmr_pose.y = (float)v[1]; m.twmr_pose.theta = (float)v[2]; m.twmr_pose.x_d = (float)v[3]; m.twmr_pose.y_d = (float)v[4]; m.twmr_pose.theta_d = (float)v[5]; m.twmr_pose.v = (float)v[6]; m.twmr_pose.omega = (float)v[7]; m.twmr_pose.v_d = (float)v[8]; m.twmr_pose.omega_d = (float)v[9]; m.twmr_pose.u1 = (float)v[10]; m.twmr_pose.u2 = (float)v[11]; m.twmr_pose.sigma1 = (float)v[12]; m.twmr_pose.sigma2 = (float)v[13];
         return text ? twr_text_len(twr_text_twmr_pose((char *)out, cap, seq, t_us, &m.twmr_pose))
                     : twr_pack_twmr_pose(out, seq, t_us, &m.twmr_pose);
     case TWR_ID_TWIP_STATE: m.twip_state.x1 = (float)v[0]; m.twip_state.x2 = (float)v[1]; m.twip_state.x3 = (float)v[2]; m.twip_state.x4 = (float)v[3]; m.twip_state.sigma = (float)v[4]; m.twip_state.u = (float)v[5];

@@ -247,6 +247,8 @@ _T = (
         F("omega_d", "f32", "rad/s", "desired angular velocity"),
         F("u1", "f32", "m/s", "SMC output, linear velocity command"),
         F("u2", "f32", "rad/s", "SMC output, angular velocity command"),
+        F("sigma1", "f32", "m", "sliding surface sigma1 = x_e (4.31), whichever law runs"),
+        F("sigma2", "f32", "-", "sliding surface sigma2 = K1 theta_e + K2 atan(y_e) (4.31)"),
     )),
     MessageDef(0x09, "twip_state", DEVICE_TO_PC, "Inverted pendulum state and SMC output (thesis eq. 5.3, 5.29).", (
         F("x1", "f32", "rad", "wheel angle Psi_W"),

@@ -34,7 +34,7 @@ DEFAULTS = {
     "twip": [("twip_state", ["x1", "x2"]), ("twip_state", ["x3", "x4"]), ("twip_state", ["sigma"]),
              ("twip_state", ["u"])],
     "twmr": [("twmr_pose", ["x", "x_d", "y", "y_d"]), ("twmr_pose", ["theta", "theta_d"]),
-             ("twmr_pose", ["~e_x", "~e_y", "~e_theta"])],
+             ("twmr_pose", ["~e_x", "~e_y", "~e_theta"]), ("twmr_pose", ["sigma1", "sigma2"])],
     "motor-rig": [("motor_sample", ["duty"]), ("motor_sample", ["current"]),
                   ("motor_sample", ["~speed"])],
 }

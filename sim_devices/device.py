@@ -431,7 +431,7 @@ class Device:
             q, qd, (u1, u2) = pr.q, self.q_d, pr.u
             return {"x": q[0], "y": q[1], "theta": q[2], "x_d": qd[0], "y_d": qd[1], "theta_d": qd[2],
                     "v": self.plant.v, "omega": self.plant.w, "v_d": pr.v_d, "omega_d": pr.w_d,
-                    "u1": u1, "u2": u2}
+                    "u1": u1, "u2": u2, "sigma1": pr.sigma[0], "sigma2": pr.sigma[1]}
         if name == "system" and self.kind == "twip":
             util = {k: TASK_COST[k] / TASK_PERIOD[k] * (1 + 0.05 * rng.standard_normal()) for k in TASK_COST}
             return {"cpu_load": min(1.0, sum(util.values())), "task_gyro": util["gyro"],

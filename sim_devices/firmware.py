@@ -324,6 +324,7 @@ class TwmrProgram:
     q = property(lambda self: tuple(self._p.odometry.q), doc="The posture the firmware estimates.")
     q_d = property(lambda self: tuple(self._p.q_d), doc="The reference posture.")
     u = property(lambda self: (self._p.u[0], self._p.u[1]), doc="The law's [v, ω].")
+    sigma = property(lambda self: (self._p.sigma[0], self._p.sigma[1]), doc="The surfaces (4.31).")
     v_d = property(lambda self: self._p.v_d)
     w_d = property(lambda self: self._p.w_d)
 

@@ -1,6 +1,7 @@
 """Issue #13: live Foxglove and PlotJuggler streams, firmware that prints, `twr plot`."""
 
 import json
+import math
 import os
 import socket
 import struct
@@ -290,6 +291,16 @@ def test_plot_draws_the_key_signals_of_each_robot_and_named_fields(tmp_path):
         assert r.returncode == 0, r.stderr
         png = (tmp_path / f"{robot}.png").read_bytes()
         assert png.startswith(b"\x89PNG") and len(png) > 20000
+    # the twmr's sliding surfaces are on the wire (Fig. C.2) and in its key signals:
+    # sigma1 is x_e (4.31) of the pose the message carries and of the reference one control
+    # step (10 ms at v_d) before the one it carries, which the task moved on after the law
+    r = run_twr("plot", tmp_path / "twmr.mcap", "--out", tmp_path / "twmr2.png")
+    assert r.returncode == 0 and "6 panels" in r.stdout, r.stdout + r.stderr  # sigma1 [m], sigma2 [-] too
+    poses = [b for _, _, b in mcap_messages(tmp_path / "twmr.mcap")["/twmr/twmr_pose"] if b["t_us"] > 6e5]
+    assert poses and any(abs(b["sigma1"]) > 1e-3 for b in poses)
+    for b in poses:
+        x_e = math.cos(b["theta"]) * (b["x_d"] - b["x"]) + math.sin(b["theta"]) * (b["y_d"] - b["y"])
+        assert b["sigma1"] == pytest.approx(x_e, abs=0.01 * abs(b["v_d"]) + 1e-5), b
     r = run_twr("plot", tmp_path / "twip.mcap", "twip_state.x3", "/twip/attitude.pitch",
                 "--out", tmp_path / "p.html", "--from", "0.5", "--to", "1.0")
     assert r.returncode == 0 and "2 panels" in r.stdout, r.stderr

@@ -99,10 +99,13 @@ void twr_twmr_control(twr_twmr_t *p, twr_device_t *d, int32_t left, int32_t righ
     float v_d, w_d;
     twr_trajectory(p->trajectory, (float)p->steps * TASK_S, &v_d, &w_d);
     if (active && d->mode == TWR_SET_MODE_MODE_RUN) {
-        if (d->controller == TWR_SET_MODE_CONTROLLER_PID)
+        if (d->controller == TWR_SET_MODE_CONTROLLER_PID) {
+            float u_smc[2];  /* the surfaces (4.31) still say how far from sliding it tracks */
             twr_twmr_pid(&p->pid, p->odometry.q, p->q_d, v_d, w_d, TASK_S, p->pid_integral, p->u, qe);
-        else
-            twr_twmr_smc(&p->smc, p->odometry.q, p->q_d, v_d, w_d, p->u, NULL, NULL);
+            twr_twmr_smc(&p->smc, p->odometry.q, p->q_d, v_d, w_d, u_smc, NULL, p->sigma);
+        } else {
+            twr_twmr_smc(&p->smc, p->odometry.q, p->q_d, v_d, w_d, p->u, NULL, p->sigma);
+        }
         /* the actuator map (4.17): the wheels' rates for [v, omega] */
         float dm = p->wheel_diameter_m, w = p->wheel_separation_m;
         float refs[2] = {(2.0f * p->u[0] - w * p->u[1]) / dm, (2.0f * p->u[0] + w * p->u[1]) / dm};
@@ -129,7 +132,7 @@ int twr_twmr_send(const twr_twmr_t *p, twr_device_t *d, uint8_t id, const twr_re
     if (id != TWR_ID_TWMR_POSE) return twr_readings_send(d, &p->fusion, id, r, now_us);
     const float *q = p->odometry.q;
     twr_twmr_pose_t m = {q[0], q[1], q[2], p->q_d[0], p->q_d[1], p->q_d[2], p->v, p->w,
-                         p->v_d, p->w_d, p->u[0], p->u[1]};
+                         p->v_d, p->w_d, p->u[0], p->u[1], p->sigma[0], p->sigma[1]};
     twr_device_send(d, id, &m, now_us);
     return 1;
 }

@@ -36,6 +36,7 @@ typedef struct {
     uint32_t steps;             /* control tasks run: the trajectory's clock */
     float q_d[3], v_d, w_d;     /* the reference posture and its speeds */
     float u[2];                 /* the law's [v, omega] */
+    float sigma[2];             /* the sliding surfaces (4.31), whichever law runs */
     float v, w;                 /* the speed [m/s] and turn rate [rad/s] the encoders measured */
 } twr_twmr_t;
 
