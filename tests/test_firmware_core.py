@@ -460,8 +460,29 @@ def test_the_firmwares_low_pass_is_the_calibrations_biquad():
     dev.receive(link.encode("set_calibration", fields))
     flt = dev.program._p.imu.filter
     assert (flt.b0, flt.a1) == pytest.approx((c["b0"], c["a1"]), rel=1e-6) and flt.primed == 0
+    afl = dev.program._p.imu.accel_filter  # Appendix C: the accelerometer goes through it too
+    assert (afl.b0, afl.a2) == pytest.approx((c["b0"], c["a2"]), rel=1e-6) and afl.primed == 0
     dev.advance(0.5)
-    assert flt.primed == 1 and abs(dev.fusion.euler[1]) < 0.6  # it runs, the attitude stays sane
+    assert flt.primed == afl.primed == 1 and abs(dev.fusion.euler[1]) < 0.6  # it runs, the attitude stays sane
+
+    # the attitude task's accelerometer is the mean of the filtered readings: unit error
+    # model, so the task's specific force is that mean in counts
+    s = ffi.new("twr_sensing_t *")
+    unit, none, zero = ffi.new("twr_triad_t *"), [0.0] * 6, [0.0] * 3
+    lib.twr_triad_set(unit, [1.0] * 3, none, 3, zero)
+    lib.twr_sensing_init(s, unit, unit)
+    lib.twr_sensing_calibrate(s, [1.0] * 3 + [0.0] * 6 + [1.0] * 3 + [0.0] * 9
+                              + [c["b0"], c["b1"], c["b2"], c["a1"], c["a2"]])
+    acc = np.rint(np.random.default_rng(5).normal(0, 300, (40, 3)) + [0, 0, 8192])
+    g3, a3, gyro, force = ffi.new("int16_t[3]"), ffi.new("int16_t[3]"), ffi.new("float[3]"), ffi.new("float[3]")
+    lib.twr_sensing_read(s, g3, a3)
+    lib.twr_sensing_boot(s, force)
+    for row in acc[:30]:  # primed on the first, as Biquad starts settled on it
+        a3[0:3] = [int(v) for v in row]
+        lib.twr_sensing_read(s, g3, a3)
+    lib.twr_sensing_take(s, gyro, force)
+    assert list(force) == pytest.approx(Biquad(d)(acc[:30]).mean(axis=0), rel=1e-4, abs=0.05)
+    assert abs(force[0] - acc[:30, 0].mean()) > 1  # filtered, not the raw mean
 
 
 CATALOG_CAL = [f.name for f in link.CATALOG["set_calibration"].fields]

@@ -10,16 +10,24 @@ void twr_sensing_init(twr_sensing_t *s, const twr_triad_t *gyro, const twr_triad
     s->accel = *accel;
     twr_imu_mean_init(&s->mean);
     twr_biquad3_set(&s->filter, identity);
+    twr_biquad3_set(&s->accel_filter, identity);
 }
 
 void twr_sensing_read(twr_sensing_t *s, const int16_t gyro[3], const int16_t accel[3])
 {
     twr_imu_mean_add(&s->mean, gyro, accel);
     if (!s->booted) return;
-    float x[3], y[3];
-    for (int k = 0; k < 3; k++) x[k] = (float)gyro[k] - s->gyro_zero[k];
+    float x[3], y[3], a[3], b[3];
+    for (int k = 0; k < 3; k++) {
+        x[k] = (float)gyro[k] - s->gyro_zero[k];
+        a[k] = (float)accel[k];
+    }
     twr_biquad3_step(&s->filter, x, y);
-    for (int k = 0; k < 3; k++) s->gyro_sum[k] += y[k];
+    twr_biquad3_step(&s->accel_filter, a, b);
+    for (int k = 0; k < 3; k++) {
+        s->gyro_sum[k] += y[k];
+        s->accel_sum[k] += b[k];
+    }
     s->gyro_n++;
 }
 
@@ -38,6 +46,8 @@ void twr_sensing_take(twr_sensing_t *s, float gyro[3], float accel[3])
     twr_imu_mean_take(&s->mean, raw);
     for (int k = 0; k < 3; k++) mean[k] = s->gyro_n ? s->gyro_sum[k] / (float)s->gyro_n : 0.0f;
     twr_triad_scale(&s->gyro, mean, gyro);
+    if (s->gyro_n)  /* the filtered readings' mean; before boot, the raw one */
+        for (int k = 0; k < 3; k++) raw[3 + k] = s->accel_sum[k] / (float)s->gyro_n;
     twr_triad_apply(&s->accel, raw + 3, accel);
     twr_sensing_clear(s);
 }
@@ -46,6 +56,7 @@ void twr_sensing_clear(twr_sensing_t *s)
 {
     twr_imu_mean_init(&s->mean);
     memset(s->gyro_sum, 0, sizeof s->gyro_sum);
+    memset(s->accel_sum, 0, sizeof s->accel_sum);
     s->gyro_n = 0;
 }
 
@@ -55,4 +66,5 @@ void twr_sensing_calibrate(twr_sensing_t *s, const float cal[26])
     twr_triad_set(&s->accel, cal + 0, cal + 3, 3, cal + 6);
     twr_triad_set(&s->gyro, cal + 9, cal + 12, 6, cal + 18);
     twr_biquad3_set(&s->filter, cal + 21);
+    twr_biquad3_set(&s->accel_filter, cal + 21);
 }

@@ -1,8 +1,8 @@
 /* The IMU's side of a robot's program: what the 1 ms readings become for the 10 ms
  * attitude task.  At power-up, still, the readings' mean gyro is its zero-rate output;
- * then each gyro reading less that zero goes through the uploaded low-pass (identity until
- * set_calibration brings one) into the task's sum, and the accelerometer's readings into
- * its mean; the task takes both through the IMU's error model. */
+ * then each gyro reading less that zero, and each accelerometer reading, goes through the
+ * uploaded low-pass (identity until set_calibration brings one; each primed on its first
+ * input) into the task's sums; the task takes their means through the IMU's error model. */
 #ifndef TWR_SENSING_H
 #define TWR_SENSING_H
 
@@ -15,8 +15,10 @@ typedef struct {
     twr_imu_mean_t mean;      /* raw readings: the still period's, then the accelerometer's */
     twr_triad_t gyro, accel;  /* the error model (nominal until set_calibration) */
     twr_biquad3_t filter;     /* the uploaded low-pass, on the gyro */
+    twr_biquad3_t accel_filter;  /* the same low-pass, on the accelerometer (Appendix C) */
     float gyro_zero[3];       /* the zero-rate output measured at boot [count] */
     float gyro_sum[3];        /* the filtered readings since the last task [count] */
+    float accel_sum[3];       /* the filtered accelerometer readings since then [count] */
     uint32_t gyro_n;
     uint8_t booted;
 } twr_sensing_t;
