@@ -24,7 +24,7 @@ from twr.models.motor import MotorParams
 from twr.models.pendulum import SECTION_5_5_X0, Twip, TwipParams
 
 from .imu import Imu
-from .qemu import QemuBoard
+from .qemu import FrameStart, QemuBoard
 from .sensors import CurrentSensor
 
 TICK_S = 1e-3
@@ -132,12 +132,13 @@ class PilTwip:
         """Run in lock step until ``stopped()`` or ``duration_s`` of device time after the
         boot, relaying USART1 (the telemetry, the PC's commands) to ``endpoint`` every 10
         ticks; returns the bytes lost on the wire (no client)."""
-        lost = 0
+        lost, start = 0, FrameStart(endpoint)
         end = None if duration_s is None else BOOT_TICKS + round(duration_s / TICK_S)
         while not stopped() and (end is None or self.tick < end):
             self.step()
             if self.tick % 10 == 0:
-                data = self.board.read(0, 0)
+                data, lost_now = start(self.board.read(0, 0))
+                lost += lost_now
                 if data:
                     lost += endpoint.send(data, block=False)
                 incoming = endpoint.poll(0)

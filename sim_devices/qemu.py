@@ -152,16 +152,42 @@ class QemuBoard:
             self._dir.cleanup()
 
 
-def relay(board: QemuBoard, endpoint, stopped, duration_s: float | None = None) -> dict:
+class FrameStart:
+    """The board's bytes as a newly connected client of ``endpoint`` gets them: from the
+    next frame's start (after the dialect's ``delimiter``: 0x00 binary, a newline text), as
+    the device's own ports give whole frames, never a tail cut by the client's arrival."""
+
+    def __init__(self, endpoint, delimiter: bytes = b"\x00") -> None:
+        self.endpoint, self.delimiter = endpoint, delimiter
+        self.clients, self.aligned = getattr(endpoint, "connections", 0), True
+
+    def __call__(self, data: bytes) -> tuple[bytes, int]:
+        """(the bytes to send, the bytes dropped)."""
+        clients = getattr(self.endpoint, "connections", 0)
+        if clients != self.clients:
+            self.clients, self.aligned = clients, False
+        if self.aligned or not data:
+            return data, 0
+        at = data.find(self.delimiter)
+        self.aligned = at >= 0
+        cut = at + 1 if at >= 0 else len(data)
+        return data[cut:], cut
+
+
+def relay(board: QemuBoard, endpoint, stopped, duration_s: float | None = None,
+          delimiter: bytes = b"\x00") -> dict:
     """Bytes both ways between the board's USART and the PC's ``endpoint`` until
-    ``stopped()`` or ``duration_s`` of host time; the bytes counted each way."""
+    ``stopped()`` or ``duration_s`` of host time (each new client from a frame's start:
+    :class:`FrameStart`); the bytes counted each way."""
     sent = received = lost = 0
+    start = FrameStart(endpoint, delimiter)
     end = None if duration_s is None else time.monotonic() + duration_s
     while not stopped() and (end is None or time.monotonic() < end):
-        data = board.read(0.002)
+        data, dropped = start(board.read(0.002))
+        lost += dropped
+        sent += dropped + len(data)
         if data:
             lost += endpoint.send(data, block=False)
-            sent += len(data)
         incoming = endpoint.poll(0)
         if incoming:
             board.write(incoming)

@@ -251,3 +251,21 @@ def test_twr_sim_pil_balances_the_virtual_twip_on_the_emulated_board(pil_image):
     assert proc.returncode == 0, err
     m = re.search(r"processor in the loop\) stopped at tick 4000: pitch ([-+.\d]+) rad, (\d+) bytes", err)
     assert m and abs(float(m.group(1))) < 0.05 and int(m.group(2)) > 10000, err  # upright, streaming
+
+
+def test_a_client_that_connects_mid_frame_gets_the_stream_from_the_next_frame():
+    """The relay's FrameStart: a new client never sees the tail of a frame it came in on."""
+    from types import SimpleNamespace
+
+    from twr.sim_devices.qemu import FrameStart
+
+    frames = [link.encode("heartbeat", {"uptime_s": k, "state": "idle", "watchdog_ms": 500}, seq=k)
+              for k in range(3)]
+    endpoint = SimpleNamespace(connections=0)
+    start = FrameStart(endpoint)
+    assert start(frames[0][:5]) == (frames[0][:5], 0)  # the client it had: as it comes
+    endpoint.connections = 1  # a new one, in the middle of frame 0
+    data, dropped = start(frames[0][5:] + frames[1])
+    assert dropped == len(frames[0]) - 5 and data == frames[1]
+    dec = link.Decoder()
+    assert [m.seq for m in dec.feed(data + frames[2])] == [1, 2] and dec.stats["framing_errors"] == 0

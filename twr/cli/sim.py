@@ -170,7 +170,8 @@ def _cmd_qemu(args) -> int:
         if args.pil:
             return _serve_pil(args, board, endpoint, lambda: bool(stop), image)
         print(f"port: {endpoint.announce}", flush=True)
-        counts = qemu.relay(board, endpoint, lambda: bool(stop), args.duration)
+        counts = qemu.relay(board, endpoint, lambda: bool(stop), args.duration,
+                            b"\n" if args.device == "twmr" else b"\x00")  # its dialect's frame end
     except OSError as e:
         raise UserError(f"the emulated board stopped: {e}") from None
     finally:
