@@ -160,13 +160,17 @@ class FrameStart:
     def __init__(self, endpoint, delimiter: bytes = b"\x00") -> None:
         self.endpoint, self.delimiter = endpoint, delimiter
         self.clients, self.aligned = getattr(endpoint, "connections", 0), True
+        self.at_boundary = True  # the last byte the board sent ended a frame
 
     def __call__(self, data: bytes) -> tuple[bytes, int]:
         """(the bytes to send, the bytes dropped)."""
         clients = getattr(self.endpoint, "connections", 0)
-        if clients != self.clients:
-            self.clients, self.aligned = clients, False
-        if self.aligned or not data:
+        if clients != self.clients:  # a new client: whole frames from now on
+            self.clients, self.aligned = clients, self.at_boundary
+        if not data:
+            return data, 0
+        self.at_boundary = data.endswith(self.delimiter)
+        if self.aligned:
             return data, 0
         at = data.find(self.delimiter)
         self.aligned = at >= 0

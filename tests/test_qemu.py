@@ -269,3 +269,5 @@ def test_a_client_that_connects_mid_frame_gets_the_stream_from_the_next_frame():
     assert dropped == len(frames[0]) - 5 and data == frames[1]
     dec = link.Decoder()
     assert [m.seq for m in dec.feed(data + frames[2])] == [1, 2] and dec.stats["framing_errors"] == 0
+    endpoint.connections = 2  # one that comes between two frames loses none
+    assert start(frames[2]) == (frames[2], 0)
