@@ -43,8 +43,10 @@ def test_foxglove_stream_advertises_the_files_channels_and_streams_its_messages(
     pytest.importorskip("foxglove")
     ws_client = pytest.importorskip("websockets.sync.client")
     out = tmp_path / "live.mcap"
+    # 8 s: on a loaded machine the client subscribes to a channel a few seconds after the
+    # server advertises it (4 s once left /twip/attitude with nothing streamed)
     proc = subprocess.Popen([sys.executable, "-m", "twr", "log", "sim:twip?seed=2", "--out", str(out),
-                             "--duration", "4", "--quiet", "--foxglove", "127.0.0.1:0"],
+                             "--duration", "8", "--quiet", "--foxglove", "127.0.0.1:0"],
                             cwd=RUN_DIR, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         line = proc.stderr.readline()  # the readiness signal: printed once listening
