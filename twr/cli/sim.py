@@ -157,18 +157,16 @@ def _cmd_qemu(args) -> int:
     image = qemu.find_image(args.device, args.image, pil=args.pil)
     machine = qemu.IMAGES[args.device][2]
     qemu.qemu_binary()
-    if args.pty:
-        endpoint = _endpoint(args, None)
-    else:
-        args.tcp = args.tcp or "127.0.0.1:0"
-        endpoint = _endpoint(args, None)
+    if not args.pty:
+        args.tcp = args.tcp or "127.0.0.1:0"  # the issue's `port: socket://…` by default
+    endpoint = _endpoint(args, None)
     stop = []
     old = {sig: signal.signal(sig, lambda *_: stop.append(1)) for sig in (signal.SIGINT, signal.SIGTERM)}
     board = None
     try:
         board = qemu.QemuBoard(image, plant_link=args.pil, machine=machine)
         if args.pil:
-            return _serve_pil(args, board, endpoint, lambda: bool(stop), image)
+            return _serve_pil(args, board, endpoint, lambda: bool(stop), f"{machine} ({image.name}")
         print(f"port: {endpoint.announce}", flush=True)
         counts = qemu.relay(board, endpoint, lambda: bool(stop), args.duration,
                             b"\n" if args.device == "twmr" else b"\x00")  # its dialect's frame end
@@ -186,22 +184,15 @@ def _cmd_qemu(args) -> int:
     return 0
 
 
-def _serve_pil(args, board, endpoint, stopped, image) -> int:
+def _serve_pil(args, board, endpoint, stopped, where: str) -> int:
     from twr.sim_devices.pil import PilTwip
 
     pil = PilTwip(board, seed=args.seed, keep_record=False)
     print(f"port: {endpoint.announce}", flush=True)
     lost = pil.serve(endpoint, stopped, args.duration)
-    print(f"twr sim: twip on QEMU {qemu_machine(args)} ({image.name}, processor in the loop) stopped at "
-          f"tick {pil.tick}: pitch {pil.plant.x[2]:+.4f} rad, {lost} bytes lost on the wire (no client)",
-          file=sys.stderr)
+    print(f"twr sim: twip on QEMU {where}, processor in the loop) stopped at tick {pil.tick}: pitch "
+          f"{pil.plant.x[2]:+.4f} rad, {lost} bytes lost on the wire (no client)", file=sys.stderr)
     return 0
-
-
-def qemu_machine(args) -> str:
-    from twr.sim_devices.qemu import IMAGES
-
-    return IMAGES[args.device][2]
 
 
 def cmd_sim(args) -> int:
