@@ -56,8 +56,12 @@ def test_an_interrupted_identify_run_keeps_a_finished_partial_log_that_identify_
     assert "/motor-rig/motor_sample" in _topics(out / "run.mcap")  # finished: read without tolerance
     r = run_twr("identify", "motor", out / "run.mcap", "--out", tmp_path / "fit")
     assert r.returncode in (0, 2), r.stderr
-    if r.returncode == 2:  # too little of the protocol: one line saying what is missing
-        assert r.stderr.count("\n") == 1 and "Traceback" not in r.stderr
+    if r.returncode == 2:  # too little of the protocol: one line saying what is missing, last,
+        # after any progress lines of the stages that did fit (a run cut later gets further)
+        lines = r.stderr.splitlines()
+        errors = [line for line in lines if "error:" in line]
+        assert errors == lines[-1:] and "Traceback" not in r.stderr, r.stderr
+        assert all(line.startswith("twr identify: ") for line in lines), r.stderr
     else:
         assert (tmp_path / "fit" / "params.json").exists()
 
