@@ -19,7 +19,7 @@ from twr.common.files import read_json
 from twr.common.reporting import json_default
 
 DESIGN_VERSION = 1
-KINDS = ("twip", "wheel-pid")
+KINDS = ("twip", "wheel-pid", "sofc")
 
 
 @dataclass(frozen=True)
@@ -58,7 +58,7 @@ class Design(Mapping):
     @staticmethod
     def load(path: Path) -> "Design":
         """Read ``design.json``; a UserError names the file and the first bad field."""
-        from twr.link.catalog import law_of_gains
+        from twr.link.laws import law_of_gains
 
         doc = read_json(path, "the design.json of `twr design`", "a design.json of `twr design`")
         if not isinstance(doc, dict):

@@ -28,6 +28,7 @@ from .motor import FEEDFORWARD_TOLERANCE, DriveMotor, motor_limit_torque, plant_
 TwipRobot = TwipParams
 ROBOT_FILE_FIELDS = ("body_mass_kg", "wheel_mass_kg", "wheel_radius_m", "cog_height_m",
                      "wheel_inertia_kgm2", "body_pitch_inertia_kgm2", "gravity_mps2")
+FRICTION_FIELDS = ("body_friction_nms", "rolling_friction_nms")  # Chapter 6's c_b, c_r
 X0_PITCH = THESIS_X0_PITCH
 # the thesis's design (Section 5.5): δ of (5.36) and ρ, and the numbers it prints
 THESIS_DELTA = SECTION_5_5_DELTA
@@ -46,10 +47,14 @@ def load_robot(path: Path | None) -> TwipRobot:
     return load_robot_fields(path)[0]
 
 
-def load_robot_fields(path: Path | None) -> tuple[TwipRobot, frozenset]:
-    """:func:`load_robot` and the names of the fields the file gave."""
+def load_robot_fields(path: Path | None, default: TwipRobot | None = None,
+                      friction: bool = False) -> tuple[TwipRobot, frozenset]:
+    """:func:`load_robot` and the names of the fields the file gave; ``default``: the robot
+    the file's fields change (Table 5.1); ``friction``: the file may give Chapter 6's c_b and
+    c_r too (``body_friction_nms``, ``rolling_friction_nms``, zero or more)."""
+    base = default if default is not None else TwipRobot()
     if path is None:
-        return TwipRobot(), frozenset()
+        return base, frozenset()
     if not path.exists():
         raise UserError(f"{path}: no such robot file")
     try:
@@ -66,15 +71,16 @@ def load_robot_fields(path: Path | None) -> tuple[TwipRobot, frozenset]:
     doc = doc.get("robot", doc) if isinstance(doc, dict) else doc
     if not isinstance(doc, dict):
         raise UserError(f"{path}: a robot file is a table of fields such as body_mass_kg = 1.008")
-    known = set(ROBOT_FILE_FIELDS)
+    known = set(ROBOT_FILE_FIELDS) | (set(FRICTION_FIELDS) if friction else set())
     unknown = set(doc) - known
     if unknown:
         raise UserError(f"{path}: unknown field(s) {', '.join(sorted(unknown))}; "
                         f"known: {', '.join(sorted(known))}")
     for k, v in doc.items():
-        if not isinstance(v, (int, float)) or isinstance(v, bool) or not math.isfinite(v) or v <= 0:
+        bad = not isinstance(v, (int, float)) or isinstance(v, bool) or not math.isfinite(v)
+        if bad or v < 0 or (v == 0 and k not in FRICTION_FIELDS):
             raise UserError(f"{path}: {k} = {v!r}: give a positive number in the unit its name says")
-    return TwipRobot(**{k: float(v) for k, v in doc.items()}), frozenset(doc)
+    return replace(base, **{k: float(v) for k, v in doc.items()}), frozenset(doc)
 
 
 # ---------------------------------------------------------------- the pendulum

@@ -16,7 +16,7 @@ from pathlib import Path
 
 from twr.common.errors import UserError
 from twr.common.files import read_json
-from twr.link.catalog import law_of_gains
+from twr.link.laws import law_of_gains
 from twr.link.logger import SafeInterrupt, poll_logged
 from twr.link.mcaplog import McapLog
 from twr.link.session import Session
@@ -31,13 +31,16 @@ TRACK_FROM_S = 8.0
 class UploadResult:
     robot: str
     ack: dict
-    verdict: str      # balanced / did not balance / tracks / does not track
+    verdict: str      # balanced / did not balance / holds the slope pitch / does not / tracks / does not track
     ok: bool
     figure: float     # max |pitch| [rad] or max tracking error [m] over the judged span
     seconds: float    # device time run
     log: str
 
     def line(self) -> str:
+        if self.verdict in ("holds the slope pitch", "does not"):
+            return (f"{self.verdict}: max |pitch − x2_d| {self.figure:.4f} rad from {BALANCE_FROM_S:g} s "
+                    f"(bound {BALANCE_RAD:g}) over {self.seconds:.1f} s; log {self.log}")
         if self.robot == "twip":
             return (f"{self.verdict}: max |pitch| {self.figure:.4f} rad from {BALANCE_FROM_S:g} s "
                     f"(bound {BALANCE_RAD:g}) over {self.seconds:.1f} s; log {self.log}")
@@ -49,11 +52,14 @@ def load_gains(path: Path) -> dict:
     """A ``gains.json`` of ``twr design``: the ``set_gains`` fields, checked against the catalog."""
     from twr.link.catalog import CATALOG
 
-    doc = read_json(path, "the gains.json of `twr design twip|wheel-pid`", "a gains.json of `twr design`")
-    names = CATALOG["set_gains"].field_names
-    if not isinstance(doc, dict) or set(doc) != set(names):
-        raise UserError(f"{path}: not a gains.json of `twr design` (it needs exactly the set_gains fields "
+    doc = read_json(path, "the gains.json of `twr design twip|sofc|wheel-pid`", "a gains.json of `twr design`")
+    msg = CATALOG["set_gains"]
+    names = msg.field_names
+    needed = {f.name for f in msg.fields if f.default is None}  # a gains.json older than a field lacks it
+    if not isinstance(doc, dict) or not needed <= set(doc) <= set(names):
+        raise UserError(f"{path}: not a gains.json of `twr design` (it needs the set_gains fields "
                         f"{', '.join(names)})")
+    doc = {f.name: doc.get(f.name, f.default) for f in msg.fields}
     controllers = CATALOG["set_gains"].fields[0].labels
     if doc["controller"] not in controllers:
         raise UserError(f"{path}: controller {doc['controller']!r} is none of {', '.join(controllers)}")
@@ -65,10 +71,11 @@ def load_gains(path: Path) -> dict:
 
 
 def upload_and_run(port: str, gains: dict, log_path: Path, seconds: float | None = None,
-                   baud: int = 115200) -> UploadResult:
+                   baud: int = 115200, slope_pitch_rad: float = 0.0) -> UploadResult:
     """Send ``gains`` (the ``set_gains`` fields), let the robot run ``seconds`` of device
     time (default: 5 s for the pendulum, 12 s for the tracking robot) logged to
-    ``log_path``, and judge the run."""
+    ``log_path``, and judge the run.  The pendulum runs the law of its gains (``set_mode``'s
+    controller) and is judged about ``slope_pitch_rad``, the x2_d of (6.9) of its slope."""
     law = law_of_gains(gains.get("controller"))
     want = law.robot if law is not None else None
     if want is None:
@@ -84,10 +91,14 @@ def upload_and_run(port: str, gains: dict, log_path: Path, seconds: float | None
         if hello["robot"] != want:
             raise UserError(f"{port} is a {hello['robot']}; these gains are for a {want}")
         with McapLog(log_path, hello["robot"], {"port": port, "gains": gains}) as log:
-            ack, worst, last_s = _run(session, log, port, gains, want, seconds, judged_from, interrupt)
+            ack, worst, last_s = _run(session, log, port, gains, want, seconds, judged_from, interrupt,
+                                      slope_pitch_rad)
     if want == "twip":
         ok = worst <= BALANCE_RAD
-        verdict = "balanced" if ok else "did not balance"
+        if law.law == "sofc":
+            verdict = "holds the slope pitch" if ok else "does not"
+        else:
+            verdict = "balanced" if ok else "did not balance"
     else:
         ok = worst <= TRACK_M
         verdict = "tracks" if ok else "does not track"
@@ -95,12 +106,15 @@ def upload_and_run(port: str, gains: dict, log_path: Path, seconds: float | None
 
 
 def _run(session: Session, log: McapLog, port: str, gains: dict, want: str, seconds: float,
-         judged_from: float, interrupt: SafeInterrupt | None = None) -> tuple[dict, float, float]:
+         judged_from: float, interrupt: SafeInterrupt | None = None,
+         slope_pitch_rad: float = 0.0) -> tuple[dict, float, float]:
     """Send the gains, run, and follow the judged message: (ack, worst error, device s run)."""
     ack = session.command("set_gains", gains)
     if ack["status"] != "ok":
         raise UserError(f"{port}: the device refused the gains ({ack['status']})")
-    session.command("set_mode", {"mode": "run"})
+    # the pendulum runs the law its gains are for; the wheel PID serves either tracking law
+    run = {"mode": "run", "controller": law_of_gains(gains["controller"]).law} if want == "twip" else {"mode": "run"}
+    session.command("set_mode", run)
     t0_us = None
     worst, last_s = 0.0, 0.0
     deadline = time.monotonic() + 3 * seconds + 10
@@ -116,7 +130,7 @@ def _run(session: Session, log: McapLog, port: str, gains: dict, want: str, seco
             last_s = (dev - t0_us) / 1e6
             f = m.fields
             if last_s >= judged_from:
-                err = abs(f["x3"]) if want == "twip" else math.hypot(f["x"] - f["x_d"], f["y"] - f["y_d"])
+                err = abs(f["x3"] - slope_pitch_rad) if want == "twip" else math.hypot(f["x"] - f["x_d"], f["y"] - f["y_d"])
                 worst = max(worst, err)
         if last_s >= seconds:
             break

@@ -1445,14 +1445,15 @@ static inline int twr_text_set_calibration(char *out, size_t cap, uint16_t seq, 
     return twr_text_finish(out, cap, (int)w.n);
 }
 
-/* ---- set_gains (0x45, pc->device): Controller gains (thesis Table 4.1, Section 5.5). */
+/* ---- set_gains (0x45, pc->device): Controller gains (thesis Table 4.1, Sections 5.5 and 6.3). */
 #define TWR_ID_SET_GAINS 0x45
-#define TWR_SIZE_SET_GAINS 51  /* unstuffed frame bytes */
-#define TWR_SCHEMA_SET_GAINS 0x67
+#define TWR_SIZE_SET_GAINS 67  /* unstuffed frame bytes */
+#define TWR_SCHEMA_SET_GAINS 0x02
 #define TWR_SET_GAINS_CONTROLLER_TWMR_SMC 0
 #define TWR_SET_GAINS_CONTROLLER_TWIP_SMC 1
 #define TWR_SET_GAINS_CONTROLLER_PID 2
-static const char *const TWR_SET_GAINS_CONTROLLER_LABELS[] = {"twmr_smc", "twip_smc", "pid"};
+#define TWR_SET_GAINS_CONTROLLER_TWIP_SOFC 3
+static const char *const TWR_SET_GAINS_CONTROLLER_LABELS[] = {"twmr_smc", "twip_smc", "pid", "twip_sofc"};
 typedef struct {
     uint8_t controller;  /* which controller the gains are for: TWR_*_CONTROLLER_* */
     float k1;  /* TWMR sliding surface gain K1 [-] */
@@ -1465,6 +1466,10 @@ typedef struct {
     float kp;  /* PID proportional gain [-] */
     float ki;  /* PID integral gain [-] */
     float kd;  /* PID derivative gain [-] */
+    float sofc_k1;  /* SOFC output sliding surface gain K1 (Assumption 6.2, Section 6.3) [-] */
+    float sofc_k2;  /* SOFC output sliding surface gain K2 [-] */
+    float sofc_switching_gain;  /* SOFC constant switching gain of (6.49), 2972.7 in (6.59) [rad/s^2] */
+    float sofc_boundary_layer;  /* SOFC boundary layer eps replacing sigma/|sigma| by sigma/(|sigma| + eps) [rad/s] */
 } twr_set_gains_t;
 /* Write one stuffed frame with its delimiter to out (TWR_MAX_ENCODED bytes); returns its length. */
 static inline size_t twr_pack_set_gains(uint8_t *out, uint16_t seq, uint32_t t_us, const twr_set_gains_t *m)
@@ -1484,6 +1489,10 @@ static inline size_t twr_pack_set_gains(uint8_t *out, uint16_t seq, uint32_t t_u
     twr_put_f32(raw + i, m->kp); i += 4;
     twr_put_f32(raw + i, m->ki); i += 4;
     twr_put_f32(raw + i, m->kd); i += 4;
+    twr_put_f32(raw + i, m->sofc_k1); i += 4;
+    twr_put_f32(raw + i, m->sofc_k2); i += 4;
+    twr_put_f32(raw + i, m->sofc_switching_gain); i += 4;
+    twr_put_f32(raw + i, m->sofc_boundary_layer); i += 4;
     uint8_t extra = TWR_SCHEMA_SET_GAINS;
     twr_put_u16(raw + i, twr_crc16(twr_crc16(0xFFFF, raw, i), &extra, 1));
     return twr_cobs_encode(raw, i + 2, out);
@@ -1503,6 +1512,10 @@ static inline void twr_unpack_set_gains(const uint8_t *raw, twr_set_gains_t *m)
     m->kp = (float)twr_get_f32(raw + i); i += 4;
     m->ki = (float)twr_get_f32(raw + i); i += 4;
     m->kd = (float)twr_get_f32(raw + i); i += 4;
+    m->sofc_k1 = (float)twr_get_f32(raw + i); i += 4;
+    m->sofc_k2 = (float)twr_get_f32(raw + i); i += 4;
+    m->sofc_switching_gain = (float)twr_get_f32(raw + i); i += 4;
+    m->sofc_boundary_layer = (float)twr_get_f32(raw + i); i += 4;
     (void)i;
 }
 /* Write one NUL-terminated text line with CRLF to out; returns its length or -1. */
@@ -1510,7 +1523,7 @@ static inline int twr_text_set_gains(char *out, size_t cap, uint16_t seq, uint32
 {
     twr_writer_t w = {out, cap, 0, 1};
     twr_w_str(&w, "$set_gains,", 64); twr_w_u64(&w, seq); twr_w_char(&w, ','); twr_w_u64(&w, t_us);
-    twr_w_char(&w, ','); twr_w_enum(&w, TWR_SET_GAINS_CONTROLLER_LABELS, 3u, m->controller);
+    twr_w_char(&w, ','); twr_w_enum(&w, TWR_SET_GAINS_CONTROLLER_LABELS, 4u, m->controller);
     twr_w_char(&w, ','); twr_w_f32(&w, m->k1);
     twr_w_char(&w, ','); twr_w_f32(&w, m->k2);
     twr_w_char(&w, ','); twr_w_f32(&w, m->rho);
@@ -1521,6 +1534,10 @@ static inline int twr_text_set_gains(char *out, size_t cap, uint16_t seq, uint32
     twr_w_char(&w, ','); twr_w_f32(&w, m->kp);
     twr_w_char(&w, ','); twr_w_f32(&w, m->ki);
     twr_w_char(&w, ','); twr_w_f32(&w, m->kd);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->sofc_k1);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->sofc_k2);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->sofc_switching_gain);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->sofc_boundary_layer);
     if (!w.ok) return -1;
     (void)m;
     return twr_text_finish(out, cap, (int)w.n);
@@ -1639,15 +1656,15 @@ static inline int twr_check_frame(const uint8_t *raw, size_t n)
 
 /* ---- the stuffed sizes (delimiter excluded) of every catalog frame, ascending */
 #define TWR_STUFFED_SIZE_COUNT 16
-static const uint16_t TWR_STUFFED_SIZES[TWR_STUFFED_SIZE_COUNT] = {13, 15, 16, 18, 19, 23, 26, 27, 30, 31, 35, 39, 43, 52, 67, 115};
+static const uint16_t TWR_STUFFED_SIZES[TWR_STUFFED_SIZE_COUNT] = {13, 15, 16, 18, 19, 23, 26, 27, 30, 31, 35, 39, 43, 67, 68, 115};
 
 /* ---- which robot runs which law (set_mode's controller) with which gains
- * (set_gains' controller, 255: none settable): catalog.LAWS */
+ * (set_gains' controller, 255: none settable): twr.link.laws.LAWS */
 #define TWR_LAW_COUNT 4
 static const uint8_t TWR_LAWS[TWR_LAW_COUNT][3] = {
     {0, 0, 0},
     {0, 1, 1},
-    {1, 1, 255},
+    {1, 1, 3},
     {2, 0, 2}
 };
 
@@ -1656,7 +1673,7 @@ static const uint8_t TWR_LAWS[TWR_LAW_COUNT][3] = {
 #define TWR_MAX_FIELDS 26
 static const char *const TWR_MESSAGE_NAMES[TWR_MESSAGE_COUNT] = {"hello", "heartbeat", "imu_raw", "encoders", "motor", "motor_sample", "attitude", "twmr_pose", "twip_state", "system", "device_stats", "pong", "ack", "pil_actuators", "ping", "set_mode", "set_duty", "set_stream_rate", "set_calibration", "set_gains", "pil_sensors"};
 static const uint8_t TWR_MESSAGE_IDS[TWR_MESSAGE_COUNT] = {TWR_ID_HELLO, TWR_ID_HEARTBEAT, TWR_ID_IMU_RAW, TWR_ID_ENCODERS, TWR_ID_MOTOR, TWR_ID_MOTOR_SAMPLE, TWR_ID_ATTITUDE, TWR_ID_TWMR_POSE, TWR_ID_TWIP_STATE, TWR_ID_SYSTEM, TWR_ID_DEVICE_STATS, TWR_ID_PONG, TWR_ID_ACK, TWR_ID_PIL_ACTUATORS, TWR_ID_PING, TWR_ID_SET_MODE, TWR_ID_SET_DUTY, TWR_ID_SET_STREAM_RATE, TWR_ID_SET_CALIBRATION, TWR_ID_SET_GAINS, TWR_ID_PIL_SENSORS};
-static const uint8_t TWR_MESSAGE_FIELDS[TWR_MESSAGE_COUNT] = {5, 3, 8, 2, 4, 4, 7, 14, 6, 8, 4, 2, 3, 5, 2, 2, 2, 2, 26, 11, 11};
+static const uint8_t TWR_MESSAGE_FIELDS[TWR_MESSAGE_COUNT] = {5, 3, 8, 2, 4, 4, 7, 14, 6, 8, 4, 2, 3, 5, 2, 2, 2, 2, 26, 15, 11};
 /* 0 .. TWR_MESSAGE_COUNT - 1 for a catalog id, -1 otherwise */
 static inline int twr_message_index(unsigned id)
 {
@@ -1809,7 +1826,7 @@ static inline int twr_parse_line(const char *line, size_t n, twr_command_t *c, i
             twr_token_f32(line + at[28], len[28], &c->u.set_calibration.bq_a2);
         break;
     case TWR_ID_SET_GAINS:
-        ok = twr_token_enum(line + at[3], len[3], TWR_SET_GAINS_CONTROLLER_LABELS, 3u, &c->u.set_gains.controller) &&
+        ok = twr_token_enum(line + at[3], len[3], TWR_SET_GAINS_CONTROLLER_LABELS, 4u, &c->u.set_gains.controller) &&
             twr_token_f32(line + at[4], len[4], &c->u.set_gains.k1) &&
             twr_token_f32(line + at[5], len[5], &c->u.set_gains.k2) &&
             twr_token_f32(line + at[6], len[6], &c->u.set_gains.rho) &&
@@ -1819,7 +1836,11 @@ static inline int twr_parse_line(const char *line, size_t n, twr_command_t *c, i
             twr_token_f32(line + at[10], len[10], &c->u.set_gains.delta3) &&
             twr_token_f32(line + at[11], len[11], &c->u.set_gains.kp) &&
             twr_token_f32(line + at[12], len[12], &c->u.set_gains.ki) &&
-            twr_token_f32(line + at[13], len[13], &c->u.set_gains.kd);
+            twr_token_f32(line + at[13], len[13], &c->u.set_gains.kd) &&
+            twr_token_f32(line + at[14], len[14], &c->u.set_gains.sofc_k1) &&
+            twr_token_f32(line + at[15], len[15], &c->u.set_gains.sofc_k2) &&
+            twr_token_f32(line + at[16], len[16], &c->u.set_gains.sofc_switching_gain) &&
+            twr_token_f32(line + at[17], len[17], &c->u.set_gains.sofc_boundary_layer);
         break;
     case TWR_ID_PIL_SENSORS:
         ok = (twr_token_int(line + at[3], len[3], 0, 4294967295ULL, &x) && ((c->u.pil_sensors.tick = (uint32_t)x), 1)) &&

@@ -16,6 +16,8 @@ import struct
 from dataclasses import dataclass, field
 from typing import Mapping
 
+from .laws import CONTROL_LAWS, CONTROLLERS
+
 PROTOCOL_VERSION = 1
 GEAR_RATIO = 30.0      # the motors' gearbox (Appendix B)
 COUNTS_PER_REV = 1920  # encoder counts per output-shaft revolution: 64 CPR × GEAR_RATIO
@@ -53,7 +55,8 @@ class Field:
     unit: str
     meaning: str
     labels: tuple[str, ...] = ()
-    default: str | None = None  # an enum label a sender may leave out
+    default: str | float | None = None  # what a sender may leave out: an enum label, or a number
+    # for a field appended later (a sender written before it still encodes)
 
     @property
     def struct_code(self) -> str:
@@ -151,40 +154,6 @@ BOARDS = ("arduino-due", "stm32f407", "pc", "stm32f205")
 STATES = ("idle", "running", "calibrating", "fault", "watchdog", "fallen")
 MODES = ("idle", "run", "calibrate", "motor_test")
 
-
-@dataclass(frozen=True)
-class Law:
-    """One control law a robot runs: what ``set_mode``'s ``controller`` calls it (``law``),
-    what ``set_gains``' ``controller`` calls its gains (``gains``; None: not settable yet)
-    and the ``set_gains`` fields it reads."""
-
-    law: str
-    robot: str
-    gains: str | None
-    fields: tuple[str, ...]
-    thesis: str
-
-
-# The one table of which robot runs which law with which gains.  Its order fixes the two
-# enums below (their labels' order is their wire encoding): never reorder, only append.
-LAWS = (
-    Law("smc", "twmr", "twmr_smc", ("k1", "k2", "rho", "delta"), "tracking SMC (4.41), Table 4.1"),
-    Law("smc", "twip", "twip_smc", ("delta1", "delta2", "delta3", "rho"), "balancing SMC (5.41), Section 5.5"),
-    Law("sofc", "twip", None, (), "static output feedback SMC (6.49), Section 6.3"),
-    Law("pid", "twmr", "pid", ("kp", "ki", "kd"), "the PID baseline of Section 4.5"),
-)
-CONTROLLERS = tuple(dict.fromkeys(w.gains for w in LAWS if w.gains))  # set_gains' controller
-CONTROL_LAWS = tuple(dict.fromkeys(w.law for w in LAWS))  # what set_mode's controller selects
-
-
-def laws_of(robot: str) -> tuple[str, ...]:
-    """The ``set_mode`` controller values ``robot`` runs (the first is its default)."""
-    return tuple(w.law for w in LAWS if w.robot == robot)
-
-
-def law_of_gains(gains: str) -> Law | None:
-    """The law whose ``set_gains`` controller value is ``gains``."""
-    return next((w for w in LAWS if w.gains == gains), None)
 
 _T = (
     MessageDef(0x01, "hello", DEVICE_TO_PC, "Sent at boot and on request: who is talking.", (
@@ -341,7 +310,7 @@ _T = (
         F("bq_a1", "f32", "-", "biquad denominator a1 (a0 = 1)"),
         F("bq_a2", "f32", "-", "biquad denominator a2"),
     )),
-    MessageDef(0x45, "set_gains", PC_TO_DEVICE, "Controller gains (thesis Table 4.1, Section 5.5).", (
+    MessageDef(0x45, "set_gains", PC_TO_DEVICE, "Controller gains (thesis Table 4.1, Sections 5.5 and 6.3).", (
         F("controller", "enum", "-", "which controller the gains are for", CONTROLLERS),
         F("k1", "f32", "-", "TWMR sliding surface gain K1"),
         F("k2", "f32", "-", "TWMR sliding surface gain K2"),
@@ -353,6 +322,13 @@ _T = (
         F("kp", "f32", "-", "PID proportional gain"),
         F("ki", "f32", "-", "PID integral gain"),
         F("kd", "f32", "-", "PID derivative gain"),
+        Field("sofc_k1", "f32", "-", "SOFC output sliding surface gain K1 (Assumption 6.2, Section 6.3)",
+              default=0.0),
+        Field("sofc_k2", "f32", "-", "SOFC output sliding surface gain K2", default=0.0),
+        Field("sofc_switching_gain", "f32", "rad/s^2", "SOFC constant switching gain of (6.49), 2972.7 in "
+              "(6.59)", default=0.0),
+        Field("sofc_boundary_layer", "f32", "rad/s", "SOFC boundary layer eps replacing sigma/|sigma| by "
+              "sigma/(|sigma| + eps)", default=0.0),
     )),
     MessageDef(0x46, "pil_sensors", PC_TO_DEVICE,
                "Processor in the loop: one 1 ms tick's raw sensor counts from the PC's plant for a "

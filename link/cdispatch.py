@@ -5,7 +5,8 @@ id, from its struct or from its values."""
 
 from __future__ import annotations
 
-from .catalog import CATALOG, CONTROL_LAWS, CONTROLLERS, LAWS, ROBOTS, Field, MessageDef
+from .catalog import CATALOG, ROBOTS, Field, MessageDef
+from .laws import CONTROL_LAWS, CONTROLLERS, LAWS
 
 C_STORE = {"u8": "uint8_t", "i8": "int8_t", "u16": "uint16_t", "i16": "int16_t",
             "u32": "uint32_t", "i32": "int32_t", "u64": "uint64_t", "f32": "float", "f64": "double"}
@@ -58,7 +59,7 @@ def tables() -> str:
 static const uint16_t TWR_STUFFED_SIZES[TWR_STUFFED_SIZE_COUNT] = {{{", ".join(map(str, sizes))}}};
 
 /* ---- which robot runs which law (set_mode's controller) with which gains
- * (set_gains' controller, 255: none settable): catalog.LAWS */
+ * (set_gains' controller, 255: none settable): twr.link.laws.LAWS */
 #define TWR_LAW_COUNT {len(LAWS)}
 static const uint8_t TWR_LAWS[TWR_LAW_COUNT][3] = {{
 {laws}

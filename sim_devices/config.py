@@ -10,7 +10,7 @@ import math
 from dataclasses import dataclass
 
 from twr.common.errors import UserError
-from twr.link.catalog import laws_of
+from twr.link.laws import laws_of
 
 from .device import KINDS, Device
 from .wire import Faults, Link

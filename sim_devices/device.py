@@ -20,7 +20,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from twr.link.catalog import laws_of
+from twr.link.laws import laws_of
 from twr.link.frame import Message, decode_frame
 from twr.link.prints import PRINT_DIALECTS
 from twr.models.constants import COUNTS_PER_REV

@@ -271,6 +271,13 @@ class TwipProgram:
         g = self._p.smc
         return {"delta1": g.delta1, "delta2": g.delta2, "delta3": g.delta3, "rho": g.rho}
 
+    @property
+    def sofc_gains(self) -> dict[str, float]:
+        """The static output feedback law's design gains the program runs (Γ = [K1, K2, 1])."""
+        g = self._p.sofc
+        return {"sofc_k1": g.gamma[0], "sofc_k2": g.gamma[1], "sofc_switching_gain": g.constant_gain,
+                "sofc_boundary_layer": g.eps}
+
     def control(self, fw: Firmware, left: int, right: int, in_hands: bool) -> None:
         """The 10 ms attitude and control tasks: the estimate, fall detection, the duty."""
         self._attitude(self._p, fw._d)

@@ -240,14 +240,16 @@ def test_no_damaged_text_line_is_ever_decoded():
 
 
 def test_one_table_says_which_robot_runs_which_law_with_which_gains():
-    from twr.link.catalog import CATALOG, CONTROL_LAWS, CONTROLLERS, LAWS, law_of_gains, laws_of
+    from twr.link.catalog import CATALOG
+    from twr.link.laws import CONTROL_LAWS, CONTROLLERS, LAWS, law_of_gains, laws_of
 
     # the enums come from the table, in their wire order (an index on the wire)
-    assert CONTROLLERS == ("twmr_smc", "twip_smc", "pid") and CONTROL_LAWS == ("smc", "sofc", "pid")
+    assert CONTROLLERS == ("twmr_smc", "twip_smc", "pid", "twip_sofc") and CONTROL_LAWS == ("smc", "sofc", "pid")
     assert CATALOG["set_gains"].fields[0].labels == CONTROLLERS
     assert CATALOG["set_mode"].fields[1].labels == CONTROL_LAWS
     assert laws_of("twip") == ("smc", "sofc") and laws_of("twmr") == ("smc", "pid") and laws_of("motor-rig") == ()
     assert law_of_gains("pid").robot == "twmr" and law_of_gains("twip_smc").robot == "twip"
+    assert law_of_gains("twip_sofc").law == "sofc"
     gains_fields = set(CATALOG["set_gains"].field_names)
     for w in LAWS:
         assert set(w.fields) <= gains_fields, w

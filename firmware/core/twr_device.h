@@ -18,7 +18,7 @@
 #define TWR_TX_CAP 4096         /* bytes queued for the UART */
 #define TWR_TX_FRAMES 96        /* frames queued for the UART */
 #define TWR_EVENTS_MAX 8        /* commands the board's program has yet to see */
-#define TWR_GAINS_VALUES 10     /* set_gains' numbers, catalog order */
+#define TWR_GAINS_VALUES 14     /* set_gains' numbers, catalog order */
 #define TWR_CALIBRATION_VALUES 26  /* set_calibration's numbers, catalog order */
 
 /* One command the device acted on, for the board's program. */

@@ -3,6 +3,7 @@
 
 #include <math.h>
 #include <stddef.h>
+#include <string.h>
 
 #define FRICTION_SPEED_RAD_S 0.1f   /* below: the firmware deems a motor at rest */
 #define FRICTION_TORQUE_MIN 0.005f  /* [N m] per motor: smaller requests at rest get no push */
@@ -132,6 +133,26 @@ int twr_twip_sofc_init(twr_twip_sofc_t *g, const float A[16], const float B[4], 
     g->constant_gain = (fabsf(g->gcb) * L_zeta + fabsf(g->gce) * L_xi + sqrtf(norm2)) * delta + rho;
     g->x2d = x2d;
     g->eps = eps;
+    memcpy(g->A, A, sizeof g->A);
+    memcpy(g->B, B, sizeof g->B);
+    memcpy(g->E, E, sizeof g->E);
+    g->L_zeta = L_zeta;
+    g->L_xi = L_xi;
+    return 0;
+}
+
+static int positive(float v) { return v > 0.0f && v < 3.4e38f; }
+
+int twr_twip_sofc_set(twr_twip_sofc_t *g, float K1, float K2, float switching_gain, float eps)
+{
+    twr_twip_sofc_t next;
+    if (!positive(K1) || !positive(K2) || !positive(switching_gain) || !positive(eps))
+        return -1;
+    /* delta 0, rho the gain: (6.49)'s constant term is the design's, computed on the PC */
+    if (twr_twip_sofc_init(&next, g->A, g->B, g->E, K1, K2, g->L_zeta, g->L_xi, 0.0f, switching_gain,
+                           eps, g->x2d))
+        return -1;
+    *g = next;
     return 0;
 }
 

@@ -41,6 +41,8 @@ float twr_twip_smc(const twr_twip_smc_t *g, const float x[4], float *sigma);
 
 /* Static output feedback SMC (6.49) of Chapter 6 on y = [Psi_W, theta_p, dtheta_p] */
 typedef struct {
+    float A[16], B[4], E[4]; /* the linear model (6.53) the constants below come from */
+    float L_zeta, L_xi;      /* the bounds' Lipschitz constants (6.49) */
     float x2d, eps;
     float reconstruct[4][3]; /* Theta2 C2^-1 of (6.48) */
     float gamma[3];          /* [K1, K2, 1] */
@@ -55,6 +57,9 @@ typedef struct {
 int twr_twip_sofc_init(twr_twip_sofc_t *g, const float A[16], const float B[4], const float E[4],
                        float K1, float K2, float L_zeta, float L_xi, float delta, float rho,
                        float eps, float x2d);
+/* A design's K1, K2, constant switching gain and boundary layer (set_gains' twip_sofc) on
+ * the law's own model: 0, or -1 (the law unchanged) when they are not finite and positive. */
+int twr_twip_sofc_set(twr_twip_sofc_t *g, float K1, float K2, float switching_gain, float eps);
 float twr_twip_sofc(const twr_twip_sofc_t *g, const float y[3], float *sigma);
 
 /* zeta1 + zeta2 of (6.54) and xi1 + xi2 of (6.55) at the outputs y */

@@ -52,10 +52,14 @@ void twr_twip_event(twr_twip_t *p, const twr_device_t *d, const twr_event_t *ev)
             twr_twip_relevel(p);  /* let go to balance from rest: its tilt afresh, as at boot */
     } else if (ev->id == TWR_ID_SET_GAINS && ev->status == TWR_ACK_STATUS_OK &&
                d->gains_controller == TWR_SET_GAINS_CONTROLLER_TWIP_SMC) {
-        p->smc.delta1 = d->gains[4];  /* k1, k2, rho, delta, delta1, delta2, delta3, kp, ki, kd */
+        p->smc.delta1 = d->gains[4];  /* k1, k2, rho, delta, delta1, delta2, delta3, kp, ki, kd, sofc_… */
         p->smc.delta2 = d->gains[5];
         p->smc.delta3 = d->gains[6];
         p->smc.rho = d->gains[2];
+    } else if (ev->id == TWR_ID_SET_GAINS && ev->status == TWR_ACK_STATUS_OK &&
+               d->gains_controller == TWR_SET_GAINS_CONTROLLER_TWIP_SOFC) {
+        /* sofc_k1, sofc_k2, sofc_switching_gain, sofc_boundary_layer; kept when not positive */
+        (void)twr_twip_sofc_set(&p->sofc, d->gains[10], d->gains[11], d->gains[12], d->gains[13]);
     } else if (ev->id == TWR_ID_SET_CALIBRATION) {
         twr_sensing_calibrate(&p->imu, d->calibration);
         twr_mahony_reset_bias(&p->fusion);  /* the old bias estimate belongs to the old model */

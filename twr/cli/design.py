@@ -1,4 +1,4 @@
-"""``twr design wheel-pid`` and ``twr design twip``."""
+"""``twr design wheel-pid``, ``twr design twip``, ``twr design sofc`` and ``twr design upload``."""
 
 from __future__ import annotations
 
@@ -18,7 +18,7 @@ from twr.design import report
 def register(sub) -> None:
     p = sub.add_parser("design", description="Turn identified parameters into controller gains "
                                              "(set_gains fields) with a report; optionally upload them.")
-    dsub = p.add_subparsers(dest="what", required=True, metavar="wheel-pid|twip|upload")
+    dsub = p.add_subparsers(dest="what", required=True, metavar="wheel-pid|twip|sofc|upload")
 
     def common(q):
         q.add_argument("--motor", type=Path, required=True, metavar="params.json",
@@ -35,7 +35,7 @@ def register(sub) -> None:
         q.add_argument("--baud", type=int, default=115200, help="serial baud rate for --upload")
 
     q = dsub.add_parser("upload", help="upload a gains.json written earlier, run the robot and judge it",
-                        description="Send GAINS.json (of `twr design twip|wheel-pid`) to the robot on "
+                        description="Send GAINS.json (of `twr design twip|sofc|wheel-pid`) to the robot on "
                                     "PORT with set_gains, run it, log the run to MCAP and say whether "
                                     "it balanced / tracks, without designing again.")
     q.add_argument("gains", type=Path, metavar="GAINS.json", help="gains.json of an earlier design")
@@ -77,6 +77,28 @@ def register(sub) -> None:
     q.add_argument("--rho", type=float, default=design.THESIS_RHO, help="reaching gain ρ (default 5)")
     q.set_defaults(func=cmd_twip)
 
+    from twr.design import sofc
+
+    q = dsub.add_parser("sofc", help="the pendulum's static output feedback SMC on a slope (Chapter 6)",
+                        description="The pendulum's linear model (6.7) on a slope beside (6.53), T (6.56), "
+                                    "the regular form (6.57), the admissible region of K1, K2 (Fig. 6.2), "
+                                    "P_z1 (6.58), Theorem 6.1's condition and the law (6.59); simulated "
+                                    "on the slope through the identified motor.")
+    common(q)
+    q.add_argument("--robot", type=Path, metavar="robot.toml",
+                   help="robot parameters (the twip fields and body_friction_nms, rolling_friction_nms; "
+                        "default Table 6.1)")
+    q.add_argument("--slope", type=float, default=sofc.THESIS_SLOPE_DEG, metavar="DEG",
+                   help="slope inclination, uphill ahead (default 5°, Section 6.3)")
+    q.add_argument("--k1", type=float, default=sofc.THESIS.K1, help="K1 of Assumption 6.2 (default 9.9)")
+    q.add_argument("--k2", type=float, default=sofc.THESIS.K2, help="K2 of Assumption 6.2 (default 7.6)")
+    q.add_argument("--delta", type=float, default=sofc.THESIS.delta,
+                   help="the bound δ on ‖Θ1(Te_x)1‖ of (6.49) (default 7.7626)")
+    q.add_argument("--rho", type=float, default=sofc.THESIS.rho, help="reaching gain ρ (default 10)")
+    q.add_argument("--boundary-layer", type=float, default=sofc.THESIS.eps, metavar="EPS",
+                   help="σ/(|σ| + EPS) in place of σ/‖σ‖ (default 7)")
+    q.set_defaults(func=cmd_sofc)
+
 
 def _poles(text: str | None):
     if text is None:
@@ -96,10 +118,10 @@ def _publish(out: Path, files: dict[str, bytes]) -> None:
     publish_dir(tmp, out)
 
 
-def _upload(args, out: Path, gains: dict) -> int:
+def _upload(args, out: Path, gains: dict, slope_pitch_rad: float = 0.0) -> int:
     from twr.design.upload import upload_and_run
 
-    res = upload_and_run(args.upload, gains, out / "upload.mcap", args.seconds, args.baud)
+    res = upload_and_run(args.upload, gains, out / "upload.mcap", args.seconds, args.baud, slope_pitch_rad)
     atomic_write(out / "upload.json", json.dumps({"ack": res.ack, "verdict": res.verdict, "ok": res.ok,
                                                   "figure": res.figure, "seconds": res.seconds},
                                                  indent=1).encode())
@@ -117,7 +139,16 @@ def cmd_upload(args) -> int:
     gains = load_gains(args.gains)
     log = args.log or args.gains.parent / "upload.mcap"
     check_output_file(log, "--log", overwrite=args.force)
-    res = upload_and_run(args.port, gains, log, args.seconds, args.baud)
+    slope_pitch = 0.0
+    if gains["controller"] == "twip_sofc":  # judged about the slope's x2_d, which its design.json holds
+        from twr.design.result import Design
+
+        beside = args.gains.parent / "design.json"
+        if not beside.exists():
+            raise UserError(f"{args.gains}: SOFC gains are judged about the slope's pitch x2_d, which the "
+                            f"design.json beside them holds; {beside} is missing (run `twr design sofc` again)")
+        slope_pitch = float(Design.load(beside)["x2d_rad"])
+    res = upload_and_run(args.port, gains, log, args.seconds, args.baud, slope_pitch)
     print(res.line())
     return 0 if res.ok else 1
 
@@ -187,3 +218,33 @@ def cmd_twip(args) -> int:
 
 
 
+
+
+# ---------------------------------------------------------------- sofc
+
+def cmd_sofc(args) -> int:
+    from twr.design import sofc
+    from twr.design.sofc_report import sofc_report
+    from twr.models.pendulum import TABLE_6_1
+
+    check_output_dir(args.out, overwrite=args.force)
+    robot, given = design.load_robot_fields(args.robot, TABLE_6_1, friction=True)
+    motor = design.load_motor(args.motor)
+    robot, warnings = design.robot_with_motor(robot, motor, "wheel_inertia_kgm2" in given)
+    d = sofc.design_sofc(robot, motor, args.slope, args.k1, args.k2, args.delta, args.rho,
+                         args.boundary_layer, warnings)
+    md, figures = sofc_report(d, args.robot, args.motor)
+    _warn(warnings)
+    files = {"design.json": d.to_json().encode(), "report.md": md.encode(), **figures,
+             "report.html": report.html(md, figures).encode()}
+    if not d.failure:
+        files["gains.json"] = json.dumps(d["gains"], indent=1).encode()
+    _publish(args.out, files)
+    if d.failure:
+        raise UserError(f"{d.failure}; no gains.json written (the report is in {args.out})")
+    g, sim = d["gains"], d["simulation"]
+    print(f"twip SOFC on {args.slope:g}°: K1 = {g['sofc_k1']:g}, K2 = {g['sofc_k2']:g}, switching gain "
+          f"{g['sofc_switching_gain']:.1f} (2972.7 on (6.53)), x2_d = {d['x2d_rad']:.4f} rad; simulated: "
+          f"{d['verdict']} (max |pitch − x2_d| from 3 s {sim['max_pitch_error_after_3s']:.4f} rad); "
+          f"{args.out / 'gains.json'}")
+    return _upload(args, args.out, g, d["x2d_rad"]) if args.upload else 0

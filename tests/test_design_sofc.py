@@ -1,0 +1,71 @@
+"""Issue #24 part 1: `twr design sofc`, Chapter 6's design from the robot and the slope to
+uploaded gains, every number beside the one Section 6.3 prints."""
+
+import json
+
+import numpy as np
+import pytest
+from conftest import run_twr
+from twr import link
+
+pytestmark = pytest.mark.xdist_group("rig")  # the identification is cached on that worker
+
+
+def test_design_sofc_reproduces_section_6_3_and_the_uploaded_gains_hold_the_slope_pitch(tmp_path, params):
+    out = tmp_path / "sofc"
+    r = run_twr("design", "sofc", "--motor", params, "--out", out,
+                "--upload", "sim:twip?controller=sofc&slope=5&hold=1")
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert r.stdout.strip().splitlines()[-1].startswith("holds the slope pitch: max |pitch − x2_d| ")
+    d = json.loads((out / "design.json").read_text())
+    assert d["kind"] == "sofc" and d["x2d_rad"] == pytest.approx(0.1368, abs=5e-5)  # (6.9)
+    on = d["on_6_53"]
+    assert np.allclose(on["T"][0], [0, 0, -1, -0.75252], atol=1e-5)  # (6.56)
+    assert np.allclose(on["P"], [[0.0378, -0.1237, -0.0689], [-0.1237, 6.4488, 3.3671],
+                                 [-0.0689, 3.3671, 2.0205]], atol=5e-4)  # (6.58)
+    assert on["switching_gain"] == pytest.approx(2972.7, abs=0.1) and on["scale"] == pytest.approx(0.00298, abs=2e-5)
+    # (6.59)'s printed 206.83 / −124.43 do not follow from (6.53): 190.91 / −114.04 do
+    assert on["eq"][1:] == pytest.approx([190.91, -114.04], abs=0.01)
+    assert on["bound_terms"]["zeta_sin_y2"] == pytest.approx(83.855, abs=1e-3)
+    # (6.7) on Table 6.1 lands within 2 % of the printed (6.53)
+    mine, printed = np.array(d["model_6_7"]["A"]), np.array(d["model_6_53"]["A"])
+    assert np.allclose(mine[2:, 1:], printed[2:, 1:], rtol=0.02)
+    assert d["theorem_6_1"]["left"] == pytest.approx(569.33, abs=0.01)
+    g = json.loads((out / "gains.json").read_text())
+    assert g["controller"] == "twip_sofc" and (g["sofc_k1"], g["sofc_k2"]) == (9.9, 7.6)
+    assert g["sofc_switching_gain"] == pytest.approx(d["on_6_7"]["switching_gain"])
+    md = (out / "report.md").read_text()
+    for eq in ("(6.7)", "(6.53)", "(6.56)", "(6.57)", "(6.58)", "(6.59)", "(6.41)", "2972.7", "0.1368",
+               "190.91", "206.83", "![region](region.png)"):
+        assert eq in md, eq
+    assert (out / "region.png").stat().st_size > 10000 and "data:image/png" in (out / "report.html").read_text()
+    up = json.loads((out / "upload.json").read_text())
+    assert up["ack"]["status"] == "ok" and up["ok"] and up["figure"] < 0.05 and up["seconds"] >= 5.0
+    # judged about the design's own slope: the robot on 10° holds its x2_d, not this design's
+    r = run_twr("design", "upload", out / "gains.json", "sim:twip?controller=sofc&slope=10&hold=1&fast=1",
+                "--log", tmp_path / "ten.mcap")
+    assert r.returncode == 1 and r.stdout.startswith("does not: max |pitch − x2_d| "), r.stdout + r.stderr
+
+
+def test_gains_outside_the_admissible_region_are_refused_with_the_condition_they_break(tmp_path, params):
+    for k1, k2, words in (("30", "2", "Hurwitz"), ("-1", "7.6", "must be positive")):
+        r = run_twr("design", "sofc", "--motor", params, "--out", tmp_path / "o", "--k1", k1, "--k2", k2)
+        assert r.returncode == 2 and "Assumption 6.2" in r.stderr and words in r.stderr, r.stderr
+        assert r.stderr.count("\n") == 1 and not (tmp_path / "o").exists()
+
+
+def test_the_firmware_takes_the_sofc_gains_of_set_gains_and_keeps_its_law_on_bad_ones():
+    from twr.sim_devices.device import Device
+
+    dev = Device("twip", seed=0, rates={}, controller="sofc", slope_deg=5.0)
+    before = dev.program.sofc_gains
+    assert before["sofc_switching_gain"] == pytest.approx(2972.7, abs=0.1)
+    fields = {"controller": "twip_sofc", **{k: 0.0 for k in ("k1", "k2", "rho", "delta", "delta1", "delta2",
+                                                             "delta3", "kp", "ki", "kd")}}
+    dev.receive(link.encode("set_gains", {**fields, "sofc_k1": 5.0, "sofc_k2": 9.0,
+                                          "sofc_switching_gain": 1500.0, "sofc_boundary_layer": 3.0}))
+    now = dev.program.sofc_gains
+    assert now == pytest.approx({"sofc_k1": 5.0, "sofc_k2": 9.0, "sofc_switching_gain": 1500.0,
+                                 "sofc_boundary_layer": 3.0})
+    dev.receive(link.encode("set_gains", {**fields, "sofc_k1": 0.0}, seq=1))  # not positive: kept
+    assert dev.program.sofc_gains == now
