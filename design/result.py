@@ -19,7 +19,7 @@ from twr.common.files import read_json
 from twr.common.reporting import json_default
 
 DESIGN_VERSION = 1
-KINDS = ("twip", "wheel-pid", "sofc")
+KINDS = ("twip", "wheel-pid", "sofc", "twmr")
 
 
 @dataclass(frozen=True)

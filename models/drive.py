@@ -78,6 +78,39 @@ def tracking_error(q: np.ndarray, q_d: np.ndarray) -> np.ndarray:
     return np.frombuffer(ffi.buffer(qe), np.float32).astype(float)
 
 
+def unicycle_step(q: np.ndarray, v: float, w: float, dt: float) -> np.ndarray:
+    """(4.4) / (4.19) over ``dt`` at constant v, ω, integrated exactly (an arc)."""
+    x, y, th = q
+    if abs(w * dt) < 1e-9:
+        return np.array([x + v * dt * math.cos(th), y + v * dt * math.sin(th), th])
+    th1 = th + w * dt
+    return np.array([x + v / w * (math.sin(th1) - math.sin(th)), y - v / w * (math.cos(th1) - math.cos(th)), th1])
+
+
+def simulate_kinematic(trajectory: str, law, seconds: float, period_s: float = 0.01, q_d0=None, q0=None) -> dict:
+    """The thesis's idealised simulation of Section 4.5.1: the unicycle (4.4) with perfect
+    actuators (u = [v, ω] applied as commanded) chasing the reference (4.19) driven by
+    (4.53)–(4.58), under ``law`` (q, q_d, v_d, ω_d) -> (u, q_e, σ) every ``period_s``, from
+    the postures of Section 4.5.1 (or ``q_d0``, ``q0``).  Arrays over the samples."""
+    qd_init, q_init = TRAJECTORIES[trajectory]
+    q_d = np.array(q_d0 if q_d0 is not None else qd_init, float)
+    q = np.array(q0 if q0 is not None else q_init, float)
+    n = int(round(seconds / period_s)) + 1
+    out = {k: np.zeros((n, 3)) for k in ("q", "q_d", "q_e")}
+    out.update({k: np.zeros(n) for k in ("t", "v_d", "w_d", "v", "w", "sigma1", "sigma2")})
+    for k in range(n):
+        t = k * period_s
+        v_d, w_d = reference(trajectory, t)
+        u, qe, sigma = law(q, q_d, v_d, w_d)
+        for key, val in (("t", t), ("q", q), ("q_d", q_d), ("q_e", qe), ("v_d", v_d), ("w_d", w_d),
+                         ("v", u[0]), ("w", u[1]), ("sigma1", sigma[0]), ("sigma2", sigma[1])):
+            out[key][k] = val
+        q = unicycle_step(q, float(u[0]), float(u[1]), period_s)
+        v_mid, w_mid = reference(trajectory, t + period_s / 2)
+        q_d = unicycle_step(q_d, v_mid, w_mid, period_s)
+    out["error_m"] = np.hypot(out["q"][:, 0] - out["q_d"][:, 0], out["q"][:, 1] - out["q_d"][:, 1])
+    return out
+
 
 class Twmr:
     """Unicycle (4.4) on two motors; the robot's mass loads each wheel."""

@@ -18,11 +18,12 @@ from twr.design import report
 def register(sub) -> None:
     p = sub.add_parser("design", description="Turn identified parameters into controller gains "
                                              "(set_gains fields) with a report; optionally upload them.")
-    dsub = p.add_subparsers(dest="what", required=True, metavar="wheel-pid|twip|sofc|upload")
+    dsub = p.add_subparsers(dest="what", required=True, metavar="wheel-pid|twip|sofc|twmr|upload")
 
-    def common(q):
-        q.add_argument("--motor", type=Path, required=True, metavar="params.json",
-                       help="the identified motor: params.json of `twr identify motor` (output shaft)")
+    def common(q, motor: bool = True):
+        if motor:
+            q.add_argument("--motor", type=Path, required=True, metavar="params.json",
+                           help="the identified motor: params.json of `twr identify motor` (output shaft)")
         q.add_argument("--out", type=Path, required=True, metavar="DIR",
                        help="folder for gains.json, design.json and the report (a new folder, or "
                             "an old one replaced as a whole with --force)")
@@ -98,6 +99,27 @@ def register(sub) -> None:
     q.add_argument("--boundary-layer", type=float, default=sofc.THESIS.eps, metavar="EPS",
                    help="σ/(|σ| + EPS) in place of σ/‖σ‖ (default 7)")
     q.set_defaults(func=cmd_sofc)
+
+    from twr.design import twmr
+
+    q = dsub.add_parser("twmr", help="the differential-drive robot's tracking SMC (Chapter 4)",
+                        description="The tracking SMC's K1, K2 (4.31), ρ and δ (4.41) with the thesis's "
+                                    "conditions checked along the reference: Assumption 4.2, Remark 4.4, "
+                                    "(4.37), the domain Π (4.45), the tuning factors of Remark 4.9 and the "
+                                    "sliding dynamics' time constant; simulated on the kinematic model.")
+    common(q, motor=False)
+    q.add_argument("--trajectory", choices=("line", "circle", "lemniscate"), default="circle",
+                   help="the reference of Section 4.5.1 (default circle)")
+    q.add_argument("--k1", type=float, default=twmr.THESIS.K1, help="K1 of (4.31) (default 7)")
+    q.add_argument("--k2", type=float, default=twmr.THESIS.K2, help="K2 of (4.31) (default 10)")
+    q.add_argument("--rho", type=float, default=twmr.THESIS.rho, help="reaching gain ρ (default 4)")
+    q.add_argument("--delta", type=float, default=twmr.THESIS.delta,
+                   help="boundary layer δ: σ/(‖σ‖ + δ) in place of sgn σ (default 0.6)")
+    q.add_argument("--v-max", type=float, default=twmr.V_MAX, metavar="M/S",
+                   help="v_dmax of Assumption 4.2 (default 0.5, Table 4.1)")
+    q.add_argument("--w-max", type=float, default=twmr.W_MAX, metavar="RAD/S",
+                   help="ω_dmax of Assumption 4.2 (default 1, Table 4.1)")
+    q.set_defaults(func=cmd_twmr)
 
 
 def _poles(text: str | None):
@@ -248,3 +270,27 @@ def cmd_sofc(args) -> int:
           f"{d['verdict']} (max |pitch − x2_d| from 3 s {sim['max_pitch_error_after_3s']:.4f} rad); "
           f"{args.out / 'gains.json'}")
     return _upload(args, args.out, g, d["x2d_rad"]) if args.upload else 0
+
+
+# ---------------------------------------------------------------- twmr
+
+def cmd_twmr(args) -> int:
+    from twr.design import twmr
+    from twr.design.twmr_report import line, twmr_report
+
+    check_output_dir(args.out, overwrite=args.force)
+    for flag, v in (("--v-max", args.v_max), ("--w-max", args.w_max)):
+        if not (v > 0 and math.isfinite(v)):
+            raise UserError(f"{flag} {v}: give a positive number")
+    d = twmr.design_twmr(args.trajectory, args.k1, args.k2, args.rho, args.delta, args.v_max, args.w_max)
+    md, figures = twmr_report(d)
+    _warn(d.warnings)
+    files = {"design.json": d.to_json().encode(), "report.md": md.encode(), **figures,
+             "report.html": report.html(md, figures).encode()}
+    if not d.failure:
+        files["gains.json"] = json.dumps(d["gains"], indent=1).encode()
+    _publish(args.out, files)
+    if d.failure:
+        raise UserError(f"{d.failure}; no gains.json written (the report is in {args.out})")
+    print(f"{line(d)}; {args.out / 'gains.json'}")
+    return _upload(args, args.out, d["gains"]) if args.upload else 0
