@@ -18,7 +18,8 @@ from pathlib import Path
 import numpy as np
 
 from twr.common.errors import UserError
-from twr.models.laws import SECTION_5_5_DELTA, SECTION_5_5_RHO, TwipSmc, on_true_state
+from twr.models.laws import (PRINTED_5_34, PRINTED_5_41, SECTION_5_5_DELTA, SECTION_5_5_RHO, TwipSmc, law_5_41,
+                             on_true_state)
 from twr.models.pendulum import GROUND_RAD, THESIS_X0_PITCH, Twip, TwipParams, twip_model
 
 from .result import Design
@@ -33,12 +34,11 @@ X0_PITCH = THESIS_X0_PITCH
 # the thesis's design (Section 5.5): δ of (5.36) and ρ, and the numbers it prints
 THESIS_DELTA = SECTION_5_5_DELTA
 THESIS_RHO = SECTION_5_5_RHO
-THESIS_A = {"A12": 1.0, "A23": -137.0893, "A34": 1.0, "A43": 219.2744}
-THESIS_B = {"B2": 307.7729, "B4": -400.4251}
+THESIS_A = {"A12": 1.0, "A23": PRINTED_5_34["A23"], "A34": 1.0, "A43": PRINTED_5_34["A43"]}
+THESIS_B = {"B2": PRINTED_5_34["B2"], "B4": PRINTED_5_34["B4"]}
 THESIS_FU2 = {"f2": -153.7336, "f4": 154.0393}
 THESIS_REGULAR = {"c": 5.3034 / 6.9, "n3_over_n24": 31.4484, "A43": 219.2744, "B2": -400.4251}
-THESIS_LAW = {"scale": 0.0025, "omega2": 6.9, "omega3": 288.4607, "omega4": 8.3966,
-              "beta_gain": 400.4251, "gamma_gain": 3.2, "rho": 5.0}
+THESIS_LAW = PRINTED_5_41
 
 
 def load_robot(path: Path | None) -> TwipRobot:
@@ -121,16 +121,6 @@ def _fmt_pole(p: complex) -> str:
     return f"{p.real:.4g}" if abs(p.imag) < 1e-12 else f"{p.real:.4g}{p.imag:+.4g}j"
 
 
-def law_coefficients(model: dict, delta, rho: float) -> dict:
-    """(5.29) in the form (5.41): u = scale·{ω2·δ1 + ω3·(…) + ω4·(…) + [beta_gain·β +
-    gamma_gain·γ + ρ]·σ/|σ|}."""
-    n1, n2, n3, n4 = model["n"]
-    d1, d2, d3 = delta
-    det, c, B2 = model["det"], model["c"], model["B2"]
-    return {"scale": -1.0 / B2, "omega2": d1, "omega3": n3 * n4 / det + n3 / (n2 + n4) * d2,
-            "omega4": d3 - c * d1, "beta_gain": abs(B2), "gamma_gain": abs(d2) + 1.0, "rho": rho}
-
-
 def lqr(model: dict, m: DriveMotor, period_s: float = 0.01) -> dict:
     """Discrete LQR on (5.7) held over the control period (zero-order hold), with Bryson's
     weights: 1 rad of wheel angle, 5 rad/s of wheel speed, 0.05 rad of pitch, 1 rad/s of
@@ -205,7 +195,7 @@ def design_twip(robot: TwipRobot, motor: DriveMotor, poles="default", rho: float
         poles = thesis_poles() if poles == "thesis" else np.array(DEFAULT_POLES, complex)
     poles = np.asarray(poles, complex)
     delta = surface_from_poles(model, poles)
-    law = law_coefficients(model, delta, rho)
+    law = law_5_41(model, delta, rho)
     lq = lqr(model, motor)
     sim_smc = simulate_twip(robot, motor, smc_law(robot, delta, rho))
     K = np.array(lq["K"])

@@ -26,6 +26,20 @@ from .pendulum import TwipParams
 
 SECTION_5_5_DELTA = (6.9, 2.2, 13.7)  # the sliding surface (5.36)
 SECTION_5_5_RHO = 5.0                 # the reaching gain
+# the numbers Section 5.5 prints: the linear model (5.34) and the law's form (5.41)
+PRINTED_5_34 = {"A23": -137.0893, "A43": 219.2744, "B2": 307.7729, "B4": -400.4251}
+PRINTED_5_41 = {"scale": 0.0025, "omega2": 6.9, "omega3": 288.4607, "omega4": 8.3966,
+                "beta_gain": 400.4251, "gamma_gain": 3.2, "rho": 5.0}
+
+
+def law_5_41(model: dict, delta, rho: float) -> dict:
+    """(5.29) in the form (5.41) on ``model`` (:func:`twr.models.pendulum.twip_model`):
+    u = scale·{omega2·ω2 + omega3·ω3 + omega4·ω4 + [beta_gain·β + gamma_gain·γ + ρ]·σ/|σ|}."""
+    n1, n2, n3, n4 = model["n"]
+    d1, d2, d3 = delta
+    det, c, B2 = model["det"], model["c"], model["B2"]
+    return {"scale": -1.0 / B2, "omega2": d1, "omega3": n3 * n4 / det + n3 / (n2 + n4) * d2,
+            "omega4": d3 - c * d1, "beta_gain": abs(B2), "gamma_gain": abs(d2) + 1.0, "rho": rho}
 
 
 def _floats(values) -> object:

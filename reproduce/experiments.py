@@ -17,10 +17,13 @@ from .metrics import (
     SLOPE_BAND_RAD,
     X2D_RAD,
     balance_metrics,
+    pitch_metrics,
     slope_metrics,
     settling_time,
+    tracking_metrics,
     twmr_metrics,
 )
+from .idealised import balance_ideal, slope_ideal, twmr_ideal
 from .run import run_logged, thesis_simulation
 
 LAW_STYLE = {"smc": "C0-", "pid": "C3-"}  # line styles of the twmr's two laws
@@ -52,6 +55,10 @@ def _fmt(v) -> str:
     return "never" if v is None else f"{v:.3g}"
 
 
+def _secs(v) -> str:
+    return "never" if v is None else f"{v:.3g} s"
+
+
 def twmr_experiment(traj: str, seconds: float, seed: int, work: Path, say) -> Experiment:
     from twr.models.drive import LEMNISCATE_HEADING_RAD, LEMNISCATE_PERIOD_S, TRAJECTORIES
 
@@ -62,14 +69,23 @@ def twmr_experiment(traj: str, seconds: float, seed: int, work: Path, say) -> Ex
         runs[law] = run_logged("twmr", seconds, work / f"twmr-{traj}-{law}.mcap", seed,
                                trajectory=traj, controller=law)
     m = {law: twmr_metrics(s) for law, s in runs.items()}
+    ideal = twmr_ideal(traj, seconds)  # the thesis's own simulation: the kinematic model
+    mi = {law: tracking_metrics(sim["t"], sim["error_m"], sim["v"], sim["v_d"]) for law, sim in ideal.items()}
     qd0, q0 = TRAJECTORIES[traj]
     table = [(f"tracking error at {w:g} s [m]", f"SMC {_fmt(m['smc'][f'error_{w:g}s_m'])}, "
-              f"PID {_fmt(m['pid'][f'error_{w:g}s_m'])}", "—", "") for w in ERROR_AT_S]
+              f"PID {_fmt(m['pid'][f'error_{w:g}s_m'])} (equations: SMC {_fmt(mi['smc'][f'error_{w:g}s_m'])}, "
+              f"PID {_fmt(mi['pid'][f'error_{w:g}s_m'])})", "—", "") for w in ERROR_AT_S]
     s_smc, s_pid = m["smc"]["settling_s"], m["pid"]["settling_s"]
     faster = s_smc is not None and (s_pid is None or s_smc < s_pid)
-    table.append((f"settling time to {SETTLE_M * 100:g} cm [s]", f"SMC {_fmt(s_smc)}, PID {_fmt(s_pid)}",
+    table.append((f"settling time to {SETTLE_M * 100:g} cm [s], firmware", f"SMC {_fmt(s_smc)}, PID {_fmt(s_pid)}",
                   f"SMC ≈{smc_thesis:g}, PID ≈{pid_thesis:g}; SMC faster",
                   "SMC faster: agrees" if faster else "SMC not faster: **disagrees**"))
+    i_smc, i_pid = mi["smc"]["settling_s"], mi["pid"]["settling_s"]
+    i_faster = i_smc is not None and (i_pid is None or i_smc < i_pid)
+    table.append((f"settling time to {SETTLE_M * 100:g} cm [s], the thesis's equations (kinematic model "
+                  "(4.4), perfect actuators)", f"SMC {_fmt(i_smc)}, PID {_fmt(i_pid)}",
+                  f"SMC ≈{smc_thesis:g}, PID ≈{pid_thesis:g}; SMC faster",
+                  "SMC faster: agrees" if i_faster else "SMC not faster: **disagrees**"))
     over = {law: m[law]["v_overshoot"] for law in m}
     smaller = over["smc"] < over["pid"]
     table.append(("linear-velocity overshoot over v_d",
@@ -90,6 +106,13 @@ def twmr_experiment(traj: str, seconds: float, seed: int, work: Path, say) -> Ex
     if s_smc is not None and not 0.5 * smc_thesis <= s_smc <= 2 * smc_thesis:
         dis.append(f"{traj}: the SMC's settling time {s_smc:.3g} s is not within a factor 2 of the thesis's "
                    f"≈{smc_thesis:g} s.")
+    fw_off = not faster or s_smc is None or not 0.5 * smc_thesis <= s_smc <= 2 * smc_thesis
+    if not i_faster or i_smc is None or not 0.5 * smc_thesis <= i_smc <= 2 * smc_thesis:
+        dis.append(f"{traj}: the thesis's own equations (the kinematic model with perfect actuators) settle "
+                   f"the SMC in {_secs(i_smc)} and the PID baseline in {_secs(i_pid)}, against the thesis's "
+                   f"≈{smc_thesis:g} s and ≈{pid_thesis:g} s: "
+                   + ("the firmware is not what differs." if fw_off else
+                      f"the firmware on the virtual robot ({_secs(s_smc)}) is the closer to the thesis."))
     if traj == "circle" and not smaller:
         dis.append(f"circle: the SMC's linear velocity overshoots v_d by {over['smc'] * 100:.0f} %, "
                    f"the PID's by {over['pid'] * 100:.0f} %; the thesis has PID ≈60 % and the SMC "
@@ -101,7 +124,9 @@ def twmr_experiment(traj: str, seconds: float, seed: int, work: Path, say) -> Ex
     pngs = {
         f"twmr-{traj}-path.png": figures.figure([("y [m]", "x [m]", [
             ("reference", ref["x_d"], ref["y_d"], "k--"),
-            *[(law.upper(), p["x"], p["y"], LAW_STYLE[law]) for law, p in pose.items()]])],
+            *[(law.upper(), p["x"], p["y"], LAW_STYLE[law]) for law, p in pose.items()],
+            *[(f"{law.upper()}, the equations", sim["q"][:, 0], sim["q"][:, 1], LAW_STYLE[law][:2] + ":")
+              for law, sim in ideal.items()]])],
             f"{case}: motion in the plane (thesis Fig {figs.split('-')[0]})", equal=True),
         f"twmr-{traj}-errors.png": figures.figure([
             ("|position error| [m]", "t [s]", [(law.upper(), p["t"], err[law], LAW_STYLE[law])
@@ -124,8 +149,10 @@ def twmr_experiment(traj: str, seconds: float, seed: int, work: Path, say) -> Ex
              f"{seconds:g} s; the PID baseline is `--controller pid` (Kanayama-structured PI on each "
              "posture error, critically damped at 1 rad/s for v_d = 0.2 m/s); errors as the firmware "
              "streams them (`twmr_pose`, encoder odometry and gyrodometry heading)")
+    setup += ("; beside it, the thesis's own simulation: the same laws on the kinematic model (4.4), "
+              "commanded velocities applied exactly, the true posture fed back every 10 ms")
     return Experiment(f"twmr-{traj}", f"Chapter 4, {case}", figs, setup, table, dis, pngs, csvs,
-                      {"smc": m["smc"], "pid": m["pid"]})
+                      {"smc": m["smc"], "pid": m["pid"], "simulation": mi})
 
 
 def balance_experiment(seconds: float, seed: int, work: Path, say) -> Experiment:
@@ -154,16 +181,30 @@ def balance_experiment(seconds: float, seed: int, work: Path, say) -> Experiment
         ("peak PWM [duty, V of 12 V]", f"{m['peak_duty']:.2f}, {m['peak_pwm_v']:.1f} V "
          f"(simulation {sm['peak_duty']:.2f})", "Fig 5.8, 5.11", ""),
     ]
+    ideal = balance_ideal(seconds)  # the linear (5.34) under (5.41): printed, and from Table 5.1
+    m["equations_5_34"] = {k: pitch_metrics(v["t"], v["pitch"], v["u"]) for k, v in ideal.items()}
+    for name, e in m["equations_5_34"].items():
+        held = e["peak_error_after_3s_rad"] is not None and e["peak_error_after_3s_rad"] < BALANCE_RAD
+        table.append((f"the thesis's equations, {name}: settling [s], peak |pitch| from 3 s [rad], peak "
+                      "torque [N·m]", f"{_fmt(e['settling_s'])}, {_fmt(e['peak_error_after_3s_rad'])}, "
+                      f"{e['peak_torque_nm']:.3g}", "converges (Fig 5.6)",
+                      "agrees" if held else "**disagrees**"))
+        if not held:
+            m.setdefault("equations_disagree", []).append(name)
     dis = [] if ok else [f"balance: the pitch leaves ±{BALANCE_RAD:g} rad after 3 s "
                          f"(peak {_fmt(m['peak_pitch_after_3s_rad'])} rad), where the simulation "
                          f"stays within {_fmt(sm['peak_pitch_after_3s_rad'])} rad."]
+    dis += [f"balance: the thesis's own equations ({name}) do not settle within ±{BALANCE_RAD:g} rad from 3 s."
+            for name in m.get("equations_disagree", [])]
     st, mo = s["twip_state"], s["motor"]
     pngs = {
         "twip-balance-states.png": figures.figure([
             ("x1 = Ψ_W [rad]", "t [s]", [("wheel angle", st["t"], st["x1"], "C0-")]),
             ("x2 = Ψ̇_W [rad/s]", "t [s]", [("wheel rate", st["t"], st["x2"], "C1-")]),
             ("x3 = θ_p [rad]", "t [s]", [("pitch, firmware (Fig 5.9)", st["t"], st["x3"], "C2-"),
-                                         ("pitch, simulation (Fig 5.6)", sim_t, sim_pitch, "k:")]),
+                                         ("pitch, simulation (Fig 5.6)", sim_t, sim_pitch, "k:"),
+                                         *[(f"pitch, {k}", v["t"], v["pitch"], st_) for (k, v), st_
+                                           in zip(ideal.items(), ("C1--", "C4-."))]]),
             ("x4 = θ̇_p [rad/s]", "t [s]", [("pitch rate", st["t"], st["x4"], "C3-")])],
             "Section 5.5: states under the firmware's SMC (thesis Figs 5.6, 5.9)"),
         "twip-balance-sigma.png": figures.figure([("σ", "t [s]", [("σ (5.18)", st["t"], st["sigma"], "C4-")])],
@@ -175,7 +216,9 @@ def balance_experiment(seconds: float, seed: int, work: Path, say) -> Experiment
     setup = ("x0 = [0.02, 0, 0.4363, 0] (Section 5.5), Table 5.1, δ = 6.9, 2.2, 13.7, ρ = 5; the "
              "firmware's Mahony attitude from the uncalibrated virtual MPU9250, wheels from the "
              "encoders, against the thesis's simulation (the same SMC fed the true state of (5.1), "
-             f"motors without Coulomb friction); {seconds:g} s")
+             f"motors without Coulomb friction), and the thesis's equations alone: the linear model "
+             f"(5.34) under the law in the form (5.41) with the torque applied exactly, once with the printed "
+             f"numbers and once with both recomputed from Table 5.1; {seconds:g} s")
     return Experiment("twip-balance", "Section 5.5: balancing the pendulum", "5.6-5.11", setup, table, dis,
                       pngs, csvs, m)
 
@@ -194,12 +237,29 @@ def slope_experiment(seconds: float, seed: int, work: Path, say) -> Experiment:
         ("peak PWM duty", f"{m['peak_duty']:.2f}", "Fig 6.5", ""),
     ]
     dis = [] if ok else [f"slope: x2 ends at {m['final_x2_rad']:.4f} rad, not 0.1368 ± {SLOPE_BAND_RAD:g}."]
+    ideal = slope_ideal(seconds)  # (6.1) with the torque applied exactly: nominal, the thesis's τ_M, τ_W
+    m["equations_6_1"] = {k: pitch_metrics(v["t"], v["pitch"], v["u"], X2D_RAD, SLOPE_BAND_RAD)
+                          for k, v in ideal.items()}
+    for name, e in m["equations_6_1"].items():
+        held = abs(e["final_pitch_rad"] - X2D_RAD) < SLOPE_BAND_RAD
+        table.append((f"the thesis's equations, {name}: final x2 [rad], settling to ±{SLOPE_BAND_RAD:g} rad "
+                      "[s], peak torque [N·m]", f"{e['final_pitch_rad']:.4f}, {_fmt(e['settling_s'])}, "
+                      f"{e['peak_torque_nm']:.3g}", "0.1368 (6.9), Fig 6.3", "agrees" if held else "**disagrees**"))
+        if not held:
+            dis.append(f"slope: the thesis's own equations with its τ_M = 0.6·x2 + 0.3·sgn(y1) and τ_W = "
+                       f"0.1·x2 + 0.2·sgn(y2) ({name}) end at x2 = {e['final_pitch_rad']:.4f} rad, not 0.1368: "
+                       "τ_W is a torque on the ground the law cannot reject (unmatched), so the pendulum "
+                       "comes to rest where n3·sin x2 = c5 + τ_W; within the bounds (6.54)-(6.55) it holds "
+                       "0.1368." if name != "nominal" else
+                       f"slope: the thesis's own equations (nominal) end at x2 = {e['final_pitch_rad']:.4f} rad.")
     st, mo = s["twip_state"], s["motor"]
     pngs = {
         "twip-slope-outputs.png": figures.figure([
             ("y1 = Ω_W [rad]", "t [s]", [("y1", st["t"], st["x1"], "C0-")]),
             ("y2 = θ_p [rad]", "t [s]", [("y2", st["t"], st["x3"], "C2-"),
-                                         ("x2_d = 0.1368", st["t"], np.full(len(st["t"]), X2D_RAD), "k--")]),
+                                         ("x2_d = 0.1368", st["t"], np.full(len(st["t"]), X2D_RAD), "k--"),
+                                         *[(f"y2, equations: {k}", v["t"], v["pitch"], st_) for (k, v), st_
+                                           in zip(ideal.items(), ("C1:", "C4-."))]]),
             ("y3 = θ̇_p [rad/s]", "t [s]", [("y3", st["t"], st["x4"], "C3-")])],
             "Section 6.3: outputs on the 5° slope (thesis Fig 6.3)"),
         "twip-slope-errors.png": figures.figure([("e_y", "t [s]", [
@@ -220,6 +280,7 @@ def slope_experiment(seconds: float, seed: int, work: Path, say) -> Experiment:
              f"{TABLE_6_1.c_r:g}); K1 = {c.K1:g}, K2 = {c.K2:g}, T (6.56), L_ζ1 {c.L_zeta:g}, L_ξ1 "
              f"{c.L_xi:g}, δ {c.delta:g}, ρ {c.rho:g}, boundary layer {c.eps:g}; matched and unmatched "
              f"disturbances at {SLOPE_DISTURBANCE:g} of their bounds (6.54)-(6.55) (the thesis's own "
-             f"τ_M, τ_W exceed them); {seconds:g} s")
+             f"τ_M, τ_W exceed them); {seconds:g} s; beside it the thesis's equations alone: (6.1) under the "
+             "SOFC with the torque applied exactly, without disturbances and with the thesis's own τ_M, τ_W")
     return Experiment("twip-slope", "Section 6.3: the static output feedback SMC on a slope", "6.3-6.5",
                       setup, table, dis, pngs, csvs, m)

@@ -31,11 +31,25 @@ def at(t: np.ndarray, y: np.ndarray, when: float) -> float | None:
 
 def twmr_metrics(s: Series) -> dict:
     p = s["twmr_pose"]
-    err = np.hypot(p["x"] - p["x_d"], p["y"] - p["y_d"])
-    v_over = float(np.max(p["v"] - p["v_d"]) / np.max(p["v_d"]))
-    return {**{f"error_{w:g}s_m": at(p["t"], err, w) for w in ERROR_AT_S},
-            "settling_s": settling_time(p["t"], err, SETTLE_M), "v_overshoot": v_over,
+    return tracking_metrics(p["t"], np.hypot(p["x"] - p["x_d"], p["y"] - p["y_d"]), p["v"], p["v_d"])
+
+
+def tracking_metrics(t: np.ndarray, err: np.ndarray, v: np.ndarray, v_d: np.ndarray) -> dict:
+    """The twmr's figures from its distance to the reference ``err`` and its linear velocity."""
+    v_over = float(np.max(v - v_d) / np.max(v_d))
+    return {**{f"error_{w:g}s_m": at(t, err, w) for w in ERROR_AT_S},
+            "settling_s": settling_time(t, err, SETTLE_M), "v_overshoot": v_over,
             "final_error_m": float(err[-1])}
+
+
+def pitch_metrics(t: np.ndarray, pitch: np.ndarray, u: np.ndarray, target: float = 0.0,
+                  band: float = BALANCE_RAD) -> dict:
+    """An idealised pendulum's figures: settling into ``band`` of ``target``, the peak from 3 s,
+    the pitch over its last second, the peak torque [N·m]."""
+    after = np.abs(pitch[t >= 3.0] - target)
+    return {"settling_s": settling_time(t, pitch - target, band),
+            "peak_error_after_3s_rad": float(after.max()) if len(after) else None,
+            "final_pitch_rad": float(pitch[t >= t[-1] - 1.0].mean()), "peak_torque_nm": float(np.abs(u).max())}
 
 
 def balance_metrics(s: Series) -> dict:

@@ -45,7 +45,8 @@ def report_markdown(exps: list[Experiment], quick: bool, seed: int, seconds_wall
     lines.append("")
     for e in exps:
         lines += [f"## {e.title} (thesis Figs {e.figures})", "", f"Setup: {_text(e.setup)}.", "",
-                  "| measured | virtual robot | thesis | verdict |", "|---|---|---|---|",
+                  "| measured | virtual robot's firmware, or the thesis's equations where the row says so | thesis "
+                  "| verdict |", "|---|---|---|---|",
                   *["| " + " | ".join(_cell(c) for c in row) + " |" for row in e.table], ""]
         lines += [f"![{name}]({name})" for name in e.pngs] + [""]
     lines += ["## Files", "", ("* `<experiment>.mcap`: everything each virtual device streamed "

@@ -3,11 +3,13 @@
 import csv
 import html as html_lib
 import json
+import math
 import re
 import signal
 import subprocess
 import sys
 
+import pytest
 from conftest import run_twr
 from twr.link.mcaplog import read_records
 
@@ -28,6 +30,23 @@ def test_reproduce_thesis_quick_writes_every_experiment_beside_the_thesis(tmp_pa
         e = exps[f"twmr-{traj}"]
         assert e["smc"]["settling_s"] is not None, (traj, e)
         assert e["pid"]["settling_s"] is None or e["smc"]["settling_s"] < e["pid"]["settling_s"], (traj, e)
+    # beside each firmware run, the thesis's own simulation (Figs 4.6, 4.12, 4.18, 5.6, 6.3)
+    for traj in ("line", "circle", "lemniscate"):
+        sim = exps[f"twmr-{traj}"]["simulation"]
+        assert sim["smc"]["settling_s"] is not None and sim["smc"]["final_error_m"] < 0.02, (traj, sim)
+    for name, e in exps["twip-balance"]["equations_5_34"].items():
+        assert e["peak_error_after_3s_rad"] < 0.005, (name, e)               # the linear model settles
+    eq6 = exps["twip-slope"]["equations_6_1"]
+    assert abs(eq6["nominal"]["final_pitch_rad"] - 0.1368) < 1e-3
+    # with the thesis's own τ_W = 0.1·x2 + 0.2·sgn(y2) it rests where n3·sin x2 = c5 + τ_W, x2 < 0
+    from twr.models.pendulum import TABLE_6_1
+    from scipy.optimize import brentq
+
+    n3, alpha = TABLE_6_1.n[2], math.radians(5)
+    c5 = 2 * TABLE_6_1.gravity_mps2 * TABLE_6_1.R * (TABLE_6_1.M_B + TABLE_6_1.M_W) * math.sin(alpha)
+    rest = brentq(lambda x: n3 * math.sin(x) - c5 - 0.1 * x + 0.2, -0.5, 0.0)
+    assert eq6["thesis's τ_M, τ_W"]["final_pitch_rad"] == pytest.approx(rest, abs=1e-3)
+    assert any("thesis's own equations with its τ_M" in d for d in numbers["disagreements"])
     html = (out / "report.html").read_text()
     for figs in ("4.6-4.11", "4.12-4.17", "4.18-4.23", "5.6-5.11", "6.3-6.5"):
         assert f"Figs {figs}" in html
