@@ -85,7 +85,16 @@ def write(folder: Path, rec: Recording, cal: ImuCalibration, intervals=None) -> 
             a.legend()
         files.append(_save(fig, folder / "allan.png"))
 
-    atomic_write(folder / "summary.md", summary_markdown(cal, [f.name for f in files]).encode())
+    from . import appendix_c
+
+    ch = appendix_c.chain(rec.t, rec.acc, rec.gyr, fs, cal)
+    for name, png in appendix_c.figures(ch).items():
+        atomic_write(folder / name, png)
+        files.append(folder / name)
+    names = [f.name for f in files]
+    md = (summary_markdown(cal, [n for n in names if n not in appendix_c.FIGURES]) + "\n"
+          + "\n".join(appendix_c.markdown(ch, [n for n in names if n in appendix_c.FIGURES])))
+    atomic_write(folder / "summary.md", md.encode())
     files.append(folder / "summary.md")
     return files
 

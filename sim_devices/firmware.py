@@ -272,6 +272,12 @@ class TwipProgram:
         return {"delta1": g.delta1, "delta2": g.delta2, "delta3": g.delta3, "rho": g.rho}
 
     @property
+    def state(self) -> tuple[float, float, float, float]:
+        """The law's state as the program estimates it (twip_state's x1…x4)."""
+        x = self._p.x
+        return x[0], x[1], x[2], x[3]
+
+    @property
     def sofc_gains(self) -> dict[str, float]:
         """The static output feedback law's design gains the program runs (Γ = [K1, K2, 1])."""
         g = self._p.sofc

@@ -76,7 +76,10 @@ def test_twr_calibrate_imu_on_a_csv_in_counts_writes_the_model_and_the_report(tm
     counts = cal.accel.for_counts(accel_si_per_count(4))
     assert np.allclose(counts.scale, true.accel.scale, rtol=5e-4)
     assert np.allclose(counts.bias, true.accel.bias, atol=2.0)  # counts
-    assert {p.name for p in rep.iterdir()} >= {"signals.png", "residuals.png", "allan.png", "summary.md"}
+    assert {p.name for p in rep.iterdir()} >= {"signals.png", "residuals.png", "allan.png", "summary.md",
+                                              "c3_accelerometer.png", "c4_gyroscope_calibration.png",
+                                              "c5_gyroscope_filtered.png", "c6_gyroscope_drift_free.png",
+                                              "c7_euler.png"}  # Appendix C's Figs C.3-C.7
     # the modes of an ordinary write (0644 and 0755 under the usual umask), not mkstemp's 0600
     from twr.common.files import DIR_MODE, FILE_MODE
 
@@ -84,6 +87,7 @@ def test_twr_calibrate_imu_on_a_csv_in_counts_writes_the_model_and_the_report(tm
     assert {stat.S_IMODE(p.stat().st_mode) for p in rep.iterdir()} == {FILE_MODE}
     md = (rep / "summary.md").read_text()
     assert "\\|g\\| error RMS" in md and "angle random walk" in md
+    assert "![Fig C.3: accelerometer, raw, calibrated and filtered](c3_accelerometer.png)" in md
     # the 30 s initial still period gave the noise. The simulator samples white noise of
     # σ = density·√(92 Hz)/√8 (8 gyro samples averaged) plus quantisation (1 LSB/√12), and
     # imu_raw takes one sample in ten: at 100 Hz the random walk is σ/√(100 Hz)
@@ -214,3 +218,44 @@ def test_export_c_header_computes_what_python_computes(tmp_path):
     a = cal.accel.apply(raw * accel_si_per_count(4))
     g = cal.gyro.apply(raw * gyro_si_per_count(500))
     assert np.allclose(got[:3], a, rtol=1e-5) and np.allclose(got[3:], g, rtol=1e-5)
+
+
+def test_the_appendix_c_chain_filters_and_learns_the_bias_of_a_still_sensor():
+    """Figs C.3-C.7's numbers on a level sensor at rest with white noise and a gyro bias:
+    the biquad divides the noise by √(Σh²) of its own impulse response, the Mahony filter
+    learns the bias, the drift-free rate is zero on average and the attitude level."""
+    from scipy import signal
+
+    from twr.calibrate import appendix_c
+
+    rng = np.random.default_rng(5)
+    fs, n = 100.0, 6000
+    t = np.arange(n) / fs
+    bias = np.array([0.01, -0.02, 0.005])
+    acc = np.array([0, 0, G]) + rng.normal(0, 0.05, (n, 3))
+    gyr = bias + rng.normal(0, 0.002, (n, 3))  # about the MPU9250's 0.01 °/s/√Hz over 50 Hz
+    ch = appendix_c.chain(t, acc, gyr, fs, None)
+    b, a = signal.butter(2, 20.0, fs=fs)
+    gain = math.sqrt(np.sum(signal.lfilter(b, a, np.r_[1.0, np.zeros(999)]) ** 2))
+    ratio = np.std(ch["acc"][2][1000:], axis=0) / np.std(acc[1000:], axis=0)
+    assert np.allclose(ratio, gain, rtol=0.08), (ratio, gain)
+    assert np.allclose(ch["bias"][-1], bias, atol=5e-4)
+    assert np.abs(ch["gyr_free"][-1000:].mean(axis=0)).max() < 5e-4
+    assert np.abs(ch["euler"][-1000:, :2]).max() < 0.01
+    assert set(appendix_c.figures(ch)) == set(appendix_c.FIGURES) - {"c4_gyroscope_calibration.png"}
+
+
+def test_twr_fuse_report_draws_figs_c3_to_c7(tmp_path):
+    t, ac, gc, true = session(0)
+    csv = tmp_path / "session.csv"
+    np.savetxt(csv, np.column_stack([t, ac, gc]), delimiter=",", header="t,ax,ay,az,gx,gy,gz",
+               comments="", fmt="%.6f")
+    units = ("--accel-unit", "counts", "--accel-fs", "4", "--gyro-unit", "counts", "--gyro-fs", str(true.gyro_fs_dps))
+    rep = tmp_path / "rep"
+    r = run_twr("fuse", csv, "--out", tmp_path / "att.csv", "--report", rep, *units)
+    assert r.returncode == 0, r.stderr
+    assert "Figs C.3-C.7" in r.stdout and (rep / "report.html").exists()
+    html = (rep / "report.html").read_text()
+    assert html.count("data:image/png;base64,") == 4  # no calibration given: no Fig C.4
+    r = run_twr("fuse", csv, "--out", tmp_path / "att2.csv", "--report", rep, *units)
+    assert r.returncode == 2 and "--force" in r.stderr and r.stderr.count("\n") == 1

@@ -315,3 +315,40 @@ def test_twr_sim_runs_the_sofc_on_a_slope_through_the_cli(tmp_path):
     r = run_twr("sim", "twip", "--controller", "pid", "--no-port", "--duration", "1")
     assert r.returncode == 2 and "--controller pid: the twip runs smc or sofc" in r.stderr
     assert r.stderr.count("\n") == 1
+
+
+def _held_twip_state_noise(seed: int, filter_hz: float | None) -> tuple[float, float]:
+    """std of the firmware's pitch and pitch rate (twip_state x3, x4) over 4 s of a held
+    twip after a perfect calibration upload with (or without: None) a biquad."""
+    from twr.calibrate.biquad import design
+
+    dev = Device("twip", seed=seed, rates={}, watchdog_s=1e9, hold=True)
+    m = dev.imu_model
+    fields = {}
+    for k, axis in enumerate("xyz"):
+        fields.update({f"acc_scale_{axis}": m.accel.scale[k], f"acc_bias_{axis}": m.accel.bias[k],
+                       f"gyro_scale_{axis}": m.gyro.scale[k], f"gyro_bias_{axis}": m.gyro.bias[k]})
+    fields.update({f"acc_mis_{n}": v for n, v in zip(("yz", "zy", "zx"), m.accel.misalignment)})
+    fields.update({f"gyro_mis_{n}": v for n, v in zip(("yz", "zy", "xz", "zx", "xy", "yx"), m.gyro.misalignment)})
+    bq = ({"b0": 1.0, "b1": 0.0, "b2": 0.0, "a1": 0.0, "a2": 0.0} if filter_hz is None
+          else design(filter_hz, 1000.0).coefficients)
+    fields.update({f"bq_{k}": v for k, v in bq.items()})
+    dev.receive(link.encode("set_calibration", fields, seq=0, t_us=0))
+    dev.advance(2.0)  # the filter settles on the new model
+    x3, x4 = [], []
+    for _ in range(400):
+        dev.advance(0.01)
+        x3.append(dev.program.state[2])
+        x4.append(dev.program.state[3])
+    return float(np.std(x3)), float(np.std(x4))
+
+
+def test_the_uploaded_biquad_lowers_the_held_pendulums_rate_noise_and_not_its_angle_noise():
+    """#24 part 5: after an upload with the 20 Hz biquad the firmware's pitch rate (what the
+    law reads) is quieter by the filter's noise bandwidth (about 0.65 of the 10 ms mean's);
+    its pitch angle is not: the Mahony filter (kp 2 /s) already averages far below 20 Hz."""
+    for seed in (1, 2):
+        angle_raw, rate_raw = _held_twip_state_noise(seed, None)
+        angle_bq, rate_bq = _held_twip_state_noise(seed, 20.0)
+        assert rate_bq < 0.75 * rate_raw, (seed, rate_raw, rate_bq)
+        assert abs(angle_bq / angle_raw - 1) < 0.1, (seed, angle_raw, angle_bq)

@@ -106,6 +106,9 @@ def _register_fuse(sub) -> None:
     f.add_argument("--ki", type=float, default=0.001, help="integral gain [1/s²] (default 0.001)")
     f.add_argument("--sample-rate", type=float, metavar="HZ", help="override the rate found in the data")
     f.add_argument("--plain", action="store_true", help="the paper's filter: no rest detection, no start-up schedule")
+    f.add_argument("--report", type=Path, metavar="DIR",
+                   help="also draw Appendix C's chain, Figs C.3-C.7 (raw, calibrated and 20 Hz biquad-filtered "
+                        "per axis, the gyroscope less the bias the filter learns, the Euler angles), in DIR")
     _unit_options(f)
     _force(f, "ATTITUDE.csv")
     f.set_defaults(func=cmd_fuse)
@@ -231,6 +234,8 @@ def cmd_fuse(args) -> int:
     _positive_finite(args.ki, "--ki", zero_ok=True)
     _positive_finite(args.sample_rate, "--sample-rate")
     check_output_file(args.out, overwrite=args.force)
+    if args.report:
+        check_output_dir(args.report, "--report", overwrite=args.force, inputs=(args.input,))
     if args.input.suffix.lower() == ".mat":
         from twr.calibrate import broad
 
@@ -242,6 +247,7 @@ def cmd_fuse(args) -> int:
     else:
         rec = inputs.read(args.input, _units(args))
         t, acc, gyr, fs = rec.t, rec.acc, rec.gyr, rec.sample_rate
+    raw_acc, raw_gyr, cal = acc, gyr, None
     if args.calib:
         cal = ImuCalibration.load(args.calib)
         if args.input.suffix.lower() != ".mat":
@@ -262,7 +268,31 @@ def cmd_fuse(args) -> int:
     inputs.write_csv(args.out, ("t", "qw", "qx", "qy", "qz", "roll", "pitch", "yaw"),
                      np.column_stack([t, q, euler(q)]))
     print(f"twr fuse: {len(t)} attitudes written to {args.out}")
+    if args.report:
+        _fuse_report(args, t, raw_acc, raw_gyr, fs, cal)
     return 0
+
+
+def _fuse_report(args, t, acc, gyr, fs: float, cal) -> None:
+    """Figs C.3-C.7 of the recording with the same filter settings, as one folder."""
+    from twr.calibrate import appendix_c
+    from twr.common.reporting import html_from_markdown
+
+    f = Mahony.plain(args.kp, args.ki, fs) if args.plain else Mahony(args.kp, args.ki, fs)
+    ch = appendix_c.chain(t, acc, gyr, fs, cal, f)
+    figs = appendix_c.figures(ch)
+    note = f" {args.out.name} holds the same filter's attitude from the data unfiltered."
+    md = "\n".join([f"# twr fuse: {args.input.name}", "", *appendix_c.markdown(ch, list(figs), note)])
+    tmp = new_dir(args.report)
+    try:
+        for name, data in {**figs, "report.md": md.encode(),
+                           "report.html": html_from_markdown(md, figs, "twr fuse").encode()}.items():
+            atomic_write(tmp / name, data)
+        publish_dir(tmp, args.report)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    print(f"report: Figs C.3-C.7 in {args.report} ({args.report / 'report.html'})")
 
 
 # ---------------------------------------------------------------- export
