@@ -85,18 +85,24 @@ def write(folder: Path, rec: Recording, cal: ImuCalibration, intervals=None) -> 
             a.legend()
         files.append(_save(fig, folder / "allan.png"))
 
-    from . import appendix_c
-
-    ch = appendix_c.chain(rec.t, rec.acc, rec.gyr, fs, cal)
-    for name, png in appendix_c.figures(ch).items():
-        atomic_write(folder / name, png)
-        files.append(folder / name)
-    names = [f.name for f in files]
-    md = (summary_markdown(cal, [n for n in names if n not in appendix_c.FIGURES]) + "\n"
-          + "\n".join(appendix_c.markdown(ch, [n for n in names if n in appendix_c.FIGURES])))
+    chain_md = _appendix_c(folder, rec, cal, files)
+    md = summary_markdown(cal, [f.name for f in files if f.name not in chain_md[1]]) + "\n" + chain_md[0]
     atomic_write(folder / "summary.md", md.encode())
     files.append(folder / "summary.md")
     return files
+
+
+def _appendix_c(folder: Path, rec: Recording, cal: ImuCalibration, files: list[Path]) -> tuple[str, list[str]]:
+    """Figs C.3-C.7 of the recording written beside the others: (their section, their names)."""
+    from . import appendix_c
+
+    ch = appendix_c.chain(rec.t, rec.acc, rec.gyr, rec.sample_rate, cal)
+    names = []
+    for name, png in appendix_c.figures(ch).items():
+        atomic_write(folder / name, png)
+        files.append(folder / name)
+        names.append(name)
+    return "\n".join(appendix_c.markdown(ch, names)), names
 
 
 def _save(fig, path: Path) -> Path:

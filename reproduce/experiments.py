@@ -60,9 +60,9 @@ def _secs(v) -> str:
 
 
 def twmr_experiment(traj: str, seconds: float, seed: int, work: Path, say) -> Experiment:
-    from twr.models.drive import LEMNISCATE_HEADING_RAD, LEMNISCATE_PERIOD_S, TRAJECTORIES
+    from twr.models.drive import TRAJECTORIES
 
-    case, figs, smc_thesis, pid_thesis = TWMR_CASES[traj]
+    case, figs, _, _ = TWMR_CASES[traj]
     runs = {}
     for law in ("smc", "pid"):
         say(f"twmr {traj}, {law.upper()}: {seconds:g} s")
@@ -72,6 +72,50 @@ def twmr_experiment(traj: str, seconds: float, seed: int, work: Path, say) -> Ex
     ideal = twmr_ideal(traj, seconds)  # the thesis's own simulation: the kinematic model
     mi = {law: tracking_metrics(sim["t"], sim["error_m"], sim["v"], sim["v_d"]) for law, sim in ideal.items()}
     qd0, q0 = TRAJECTORIES[traj]
+    table, dis = _twmr_verdicts(traj, m, mi)
+    pose = {law: runs[law]["twmr_pose"] for law in runs}
+    ref = pose["smc"]
+    err = {law: np.hypot(p["x"] - p["x_d"], p["y"] - p["y_d"]) for law, p in pose.items()}
+    pngs = {
+        f"twmr-{traj}-path.png": figures.figure([("y [m]", "x [m]", [
+            ("reference", ref["x_d"], ref["y_d"], "k--"),
+            *[(law.upper(), p["x"], p["y"], LAW_STYLE[law]) for law, p in pose.items()],
+            *[(f"{law.upper()}, the equations", sim["q"][:, 0], sim["q"][:, 1], LAW_STYLE[law][:2] + ":")
+              for law, sim in ideal.items()]])],
+            f"{case}: motion in the plane (thesis Fig {figs.split('-')[0]})", equal=True),
+        f"twmr-{traj}-errors.png": figures.figure([
+            ("|position error| [m]", "t [s]", [(law.upper(), p["t"], err[law], LAW_STYLE[law])
+                                              for law, p in pose.items()]),
+            ("θ_d − θ [rad]", "t [s]", [
+                (law.upper(), p["t"], np.angle(np.exp(1j * (p["theta_d"] - p["theta"]))), LAW_STYLE[law])
+                for law, p in pose.items()])],
+            f"{case}: tracking errors"),
+        f"twmr-{traj}-control.png": figures.figure([
+            ("v [m/s]", "t [s]", [("v_d", ref["t"], ref["v_d"], "k--")] + [
+                (law.upper(), p["t"], p["v"], LAW_STYLE[law]) for law, p in pose.items()]),
+            ("ω [rad/s]", "t [s]", [("ω_d", ref["t"], ref["omega_d"], "k--")] + [
+                (law.upper(), p["t"], p["omega"], LAW_STYLE[law]) for law, p in pose.items()])],
+            f"{case}: control signals (linear and angular velocity)"),
+    }
+    csvs = {f"twmr-{traj}-{law}.csv": figures.csv({k: p[k] for k in ("t", "x", "y", "theta", "x_d", "y_d", "theta_d",
+                                                                "v", "omega", "v_d", "omega_d")})
+            for law, p in pose.items()}
+    setup = (f"q_d(0) = {list(qd0)}, q(0) = {list(q0)} (Section 4.5.1); Table 4.1 gains; "
+             f"{seconds:g} s; the PID baseline is `--controller pid` (Kanayama-structured PI on each "
+             "posture error, critically damped at 1 rad/s for v_d = 0.2 m/s); errors as the firmware "
+             "streams them (`twmr_pose`, encoder odometry and gyrodometry heading)")
+    setup += ("; beside it, the thesis's own simulation: the same laws on the kinematic model (4.4), "
+              "commanded velocities applied exactly, the true posture fed back every 10 ms")
+    return Experiment(f"twmr-{traj}", f"Chapter 4, {case}", figs, setup, table, dis, pngs, csvs,
+                      {"smc": m["smc"], "pid": m["pid"], "simulation": mi})
+
+
+def _twmr_verdicts(traj: str, m: dict, mi: dict) -> tuple[list[tuple], list[str]]:
+    """The table and the disagreements of one tracking case: the firmware's figures ``m`` and
+    the thesis's equations' ``mi`` (per law) against the thesis's statements."""
+    from twr.models.drive import LEMNISCATE_HEADING_RAD, LEMNISCATE_PERIOD_S
+
+    _, _, smc_thesis, pid_thesis = TWMR_CASES[traj]
     table = [(f"tracking error at {w:g} s [m]", f"SMC {_fmt(m['smc'][f'error_{w:g}s_m'])}, "
               f"PID {_fmt(m['pid'][f'error_{w:g}s_m'])} (equations: SMC {_fmt(mi['smc'][f'error_{w:g}s_m'])}, "
               f"PID {_fmt(mi['pid'][f'error_{w:g}s_m'])})", "—", "") for w in ERROR_AT_S]
@@ -118,41 +162,7 @@ def twmr_experiment(traj: str, seconds: float, seed: int, work: Path, say) -> Ex
                    f"the PID's by {over['pid'] * 100:.0f} %; the thesis has PID ≈60 % and the SMC "
                    "smaller (its reaching phase, gain ρ = 4 in a boundary layer δ = 0.6, drives the wheels "
                    "hard until σ is small).")
-    pose = {law: runs[law]["twmr_pose"] for law in runs}
-    ref = pose["smc"]
-    err = {law: np.hypot(p["x"] - p["x_d"], p["y"] - p["y_d"]) for law, p in pose.items()}
-    pngs = {
-        f"twmr-{traj}-path.png": figures.figure([("y [m]", "x [m]", [
-            ("reference", ref["x_d"], ref["y_d"], "k--"),
-            *[(law.upper(), p["x"], p["y"], LAW_STYLE[law]) for law, p in pose.items()],
-            *[(f"{law.upper()}, the equations", sim["q"][:, 0], sim["q"][:, 1], LAW_STYLE[law][:2] + ":")
-              for law, sim in ideal.items()]])],
-            f"{case}: motion in the plane (thesis Fig {figs.split('-')[0]})", equal=True),
-        f"twmr-{traj}-errors.png": figures.figure([
-            ("|position error| [m]", "t [s]", [(law.upper(), p["t"], err[law], LAW_STYLE[law])
-                                              for law, p in pose.items()]),
-            ("θ_d − θ [rad]", "t [s]", [
-                (law.upper(), p["t"], np.angle(np.exp(1j * (p["theta_d"] - p["theta"]))), LAW_STYLE[law])
-                for law, p in pose.items()])],
-            f"{case}: tracking errors"),
-        f"twmr-{traj}-control.png": figures.figure([
-            ("v [m/s]", "t [s]", [("v_d", ref["t"], ref["v_d"], "k--")] + [
-                (law.upper(), p["t"], p["v"], LAW_STYLE[law]) for law, p in pose.items()]),
-            ("ω [rad/s]", "t [s]", [("ω_d", ref["t"], ref["omega_d"], "k--")] + [
-                (law.upper(), p["t"], p["omega"], LAW_STYLE[law]) for law, p in pose.items()])],
-            f"{case}: control signals (linear and angular velocity)"),
-    }
-    csvs = {f"twmr-{traj}-{law}.csv": figures.csv({k: p[k] for k in ("t", "x", "y", "theta", "x_d", "y_d", "theta_d",
-                                                                "v", "omega", "v_d", "omega_d")})
-            for law, p in pose.items()}
-    setup = (f"q_d(0) = {list(qd0)}, q(0) = {list(q0)} (Section 4.5.1); Table 4.1 gains; "
-             f"{seconds:g} s; the PID baseline is `--controller pid` (Kanayama-structured PI on each "
-             "posture error, critically damped at 1 rad/s for v_d = 0.2 m/s); errors as the firmware "
-             "streams them (`twmr_pose`, encoder odometry and gyrodometry heading)")
-    setup += ("; beside it, the thesis's own simulation: the same laws on the kinematic model (4.4), "
-              "commanded velocities applied exactly, the true posture fed back every 10 ms")
-    return Experiment(f"twmr-{traj}", f"Chapter 4, {case}", figs, setup, table, dis, pngs, csvs,
-                      {"smc": m["smc"], "pid": m["pid"], "simulation": mi})
+    return table, dis
 
 
 def balance_experiment(seconds: float, seed: int, work: Path, say) -> Experiment:
