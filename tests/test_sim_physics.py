@@ -49,22 +49,28 @@ def test_pendulum_balances_from_thesis_initial_tilt():
     assert np.abs(pitch[3000:]).max() < 0.05  # Figure 5.9: balanced within 3 s
 
 
+IDENTITY_BIQUAD = {"b0": 1.0, "b1": 0.0, "b2": 0.0, "a1": 0.0, "a2": 0.0}
+
+
+def _perfect_calibration(dev: Device, biquad: dict = IDENTITY_BIQUAD) -> dict:
+    """set_calibration's fields of the virtual IMU's true error model, with ``biquad``."""
+    m = dev.imu_model
+    fields = {}
+    for k, axis in enumerate("xyz"):
+        fields.update({f"acc_scale_{axis}": m.accel.scale[k], f"acc_bias_{axis}": m.accel.bias[k],
+                       f"gyro_scale_{axis}": m.gyro.scale[k], f"gyro_bias_{axis}": m.gyro.bias[k]})
+    fields.update({f"acc_mis_{n}": v for n, v in zip(("yz", "zy", "zx"), m.accel.misalignment)})
+    fields.update({f"gyro_mis_{n}": v for n, v in zip(("yz", "zy", "xz", "zx", "xy", "yx"), m.gyro.misalignment)})
+    return {**fields, **{f"bq_{k}": v for k, v in biquad.items()}}
+
+
 def _balance_under_firmware(seed: int, calibrated: bool = False) -> np.ndarray:
     """True pitch every 10 ms over 10 s of the twip under its own firmware (attitude from
     the simulated MPU9250, wheels from the encoders), from x0 = [0.02, 0, 0.4363, 0]."""
     dev = Device("twip", seed=seed, rates={}, watchdog_s=1e9)  # no PC keeps it alive here
     assert list(dev.plant.x) == [0.02, 0.0, 0.4363, 0.0]
     if calibrated:  # what a perfect `twr calibrate live --upload` sends
-        m = dev.imu_model
-        fields = {}
-        for k, axis in enumerate("xyz"):
-            fields.update({f"acc_scale_{axis}": m.accel.scale[k], f"acc_bias_{axis}": m.accel.bias[k],
-                           f"gyro_scale_{axis}": m.gyro.scale[k], f"gyro_bias_{axis}": m.gyro.bias[k]})
-        fields.update({f"acc_mis_{n}": v for n, v in zip(("yz", "zy", "zx"), m.accel.misalignment)})
-        fields.update({f"gyro_mis_{n}": v for n, v in
-                       zip(("yz", "zy", "xz", "zx", "xy", "yx"), m.gyro.misalignment)})
-        fields.update({"bq_b0": 1.0, "bq_b1": 0.0, "bq_b2": 0.0, "bq_a1": 0.0, "bq_a2": 0.0})
-        dev.receive(link.encode("set_calibration", fields, seq=0, t_us=0))
+        dev.receive(link.encode("set_calibration", _perfect_calibration(dev), seq=0, t_us=0))
         assert dev.calibration is not None
     pitch = []
     for _ in range(1000):
@@ -323,17 +329,8 @@ def _held_twip_state_noise(seed: int, filter_hz: float | None) -> tuple[float, f
     from twr.calibrate.biquad import design
 
     dev = Device("twip", seed=seed, rates={}, watchdog_s=1e9, hold=True)
-    m = dev.imu_model
-    fields = {}
-    for k, axis in enumerate("xyz"):
-        fields.update({f"acc_scale_{axis}": m.accel.scale[k], f"acc_bias_{axis}": m.accel.bias[k],
-                       f"gyro_scale_{axis}": m.gyro.scale[k], f"gyro_bias_{axis}": m.gyro.bias[k]})
-    fields.update({f"acc_mis_{n}": v for n, v in zip(("yz", "zy", "zx"), m.accel.misalignment)})
-    fields.update({f"gyro_mis_{n}": v for n, v in zip(("yz", "zy", "xz", "zx", "xy", "yx"), m.gyro.misalignment)})
-    bq = ({"b0": 1.0, "b1": 0.0, "b2": 0.0, "a1": 0.0, "a2": 0.0} if filter_hz is None
-          else design(filter_hz, 1000.0).coefficients)
-    fields.update({f"bq_{k}": v for k, v in bq.items()})
-    dev.receive(link.encode("set_calibration", fields, seq=0, t_us=0))
+    bq = IDENTITY_BIQUAD if filter_hz is None else design(filter_hz, 1000.0).coefficients
+    dev.receive(link.encode("set_calibration", _perfect_calibration(dev, bq), seq=0, t_us=0))
     dev.advance(2.0)  # the filter settles on the new model
     x3, x4 = [], []
     for _ in range(400):

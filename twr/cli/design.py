@@ -140,6 +140,18 @@ def _publish(out: Path, files: dict[str, bytes]) -> None:
     publish_dir(tmp, out)
 
 
+def _publish_design(out: Path, d, md: str, figures: dict[str, bytes]) -> None:
+    """design.json, the report and its figures, and gains.json unless the design's own
+    simulation failed (then a UserError says why, after the report is written)."""
+    files = {"design.json": d.to_json().encode(), "report.md": md.encode(), **figures,
+             "report.html": report.html(md, figures).encode()}
+    if not d.failure:
+        files["gains.json"] = json.dumps(d["gains"], indent=1).encode()
+    _publish(out, files)
+    if d.failure:
+        raise UserError(f"{d.failure}; no gains.json written (the report is in {out})")
+
+
 def _upload(args, out: Path, gains: dict, slope_pitch_rad: float = 0.0) -> int:
     from twr.design.upload import upload_and_run
 
@@ -216,19 +228,11 @@ def cmd_twip(args) -> int:
     motor = design.load_motor(args.motor)
     robot, warnings = design.robot_with_motor(robot, motor, "wheel_inertia_kgm2" in given)
     d = design.design_twip(robot, motor, _poles(args.poles), args.rho, warnings)
-    failure = d.failure
     g = d["gains"]
     sims = d["simulation"]
     md, png = report.twip_report(d, robot, args.robot, args.motor, "wheel_inertia_kgm2" in given)
     _warn(warnings)
-    files = {"design.json": d.to_json().encode(),
-             "report.md": md.encode(), "pitch.png": png,
-             "report.html": report.html(md, {"pitch.png": png}).encode()}
-    if not failure:
-        files["gains.json"] = json.dumps(g, indent=1).encode()
-    _publish(args.out, files)
-    if failure:
-        raise UserError(f"{failure}; no gains.json written (the report is in {args.out})")
+    _publish_design(args.out, d, md, {"pitch.png": png})
     smc = sims["smc"]
     peak = smc["max_pitch_after_3s"]
     after = f" (max pitch from 3 s {peak:.4f} rad)" if peak is not None else " before 3 s"
@@ -257,13 +261,7 @@ def cmd_sofc(args) -> int:
                          args.boundary_layer, warnings)
     md, figures = sofc_report(d, args.robot, args.motor)
     _warn(warnings)
-    files = {"design.json": d.to_json().encode(), "report.md": md.encode(), **figures,
-             "report.html": report.html(md, figures).encode()}
-    if not d.failure:
-        files["gains.json"] = json.dumps(d["gains"], indent=1).encode()
-    _publish(args.out, files)
-    if d.failure:
-        raise UserError(f"{d.failure}; no gains.json written (the report is in {args.out})")
+    _publish_design(args.out, d, md, figures)
     g, sim = d["gains"], d["simulation"]
     print(f"twip SOFC on {args.slope:g}°: K1 = {g['sofc_k1']:g}, K2 = {g['sofc_k2']:g}, switching gain "
           f"{g['sofc_switching_gain']:.1f} (2972.7 on (6.53)), x2_d = {d['x2d_rad']:.4f} rad; simulated: "
@@ -285,12 +283,6 @@ def cmd_twmr(args) -> int:
     d = twmr.design_twmr(args.trajectory, args.k1, args.k2, args.rho, args.delta, args.v_max, args.w_max)
     md, figures = twmr_report(d)
     _warn(d.warnings)
-    files = {"design.json": d.to_json().encode(), "report.md": md.encode(), **figures,
-             "report.html": report.html(md, figures).encode()}
-    if not d.failure:
-        files["gains.json"] = json.dumps(d["gains"], indent=1).encode()
-    _publish(args.out, files)
-    if d.failure:
-        raise UserError(f"{d.failure}; no gains.json written (the report is in {args.out})")
+    _publish_design(args.out, d, md, figures)
     print(f"{line(d)}; {args.out / 'gains.json'}")
     return _upload(args, args.out, d["gains"]) if args.upload else 0
