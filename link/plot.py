@@ -6,9 +6,11 @@
 
 A field is ``TOPIC.FIELD`` (``/twip/twip_state.x3``) or ``MESSAGE.FIELD`` (``twip_state.x3``).
 Time is seconds since the log began on one axis for every channel: each sample at its
-device time mapped to host time (the log's ``publish_time``), so sessions cut by a device
-reset or a reconnect follow one another instead of restarting at 0 (a dotted line marks
-each reset); a channel without a device clock (a firmware that prints no time stamp) is
+device time, each device session (cut by a reset) starting where its first sample was
+mapped to host time (the log's ``publish_time``) and never before the last one ended, so
+sessions follow one another instead of restarting at 0 (a dotted line marks each reset),
+and a device that runs faster than real time (``sim:…?fast=1``) is drawn in its own
+seconds; a channel without a device clock (a firmware that prints no time stamp) is
 drawn at its receive time, and its panel says so.  ``--from``/``--to`` count from the
 log's start too.
 """
@@ -57,6 +59,7 @@ def _load(path: Path) -> tuple[dict, dict, str | None]:
     units: dict[str, dict] = {}
     robot = None
     first_ns = None
+    sessions = _Sessions()
     for item in read_records(path):
         if not isinstance(item, tuple):
             if item.name == "twr":
@@ -84,8 +87,10 @@ def _load(path: Path) -> tuple[dict, dict, str | None]:
         else:
             c["host"] = True
         c["dev_s"].append(math.nan if t_us is None else t_us / 1e6)
-        stamp = msg.publish_time if t_us is not None else msg.log_time
-        s["t"].append((stamp - first_ns) / 1e9)
+        if t_us is None:  # no device clock: when it arrived
+            s["t"].append((msg.log_time - first_ns) / 1e9)
+        else:
+            s["t"].append(sessions.place(t_us, (msg.publish_time - first_ns) / 1e9))
         n = len(s["t"])
         for k, v in doc.items():
             col = s.setdefault(k, [math.nan] * (n - 1))
@@ -96,6 +101,29 @@ def _load(path: Path) -> tuple[dict, dict, str | None]:
     for topic, c in clocks.items():
         series[topic]["~clock"] = c
     return series, units, robot
+
+
+class _Sessions:
+    """Each sample at its device time, a device session (between resets) placed where its
+    first sample was mapped to host time, and never before the previous session's end: the
+    axis follows the device clock, so a fast virtual device or a clock fit still settling
+    draws no zig-zag, and rates read off it are device rates."""
+
+    RESET_US = 1_000_000  # a step back in device time by more than this starts a new session
+
+    def __init__(self) -> None:
+        self.last_us: int | None = None
+        self.offset_s = 0.0
+        self.end_s = -math.inf
+
+    def place(self, t_us: int, host_s: float) -> float:
+        if self.last_us is None or t_us + self.RESET_US < self.last_us:  # a new session
+            self.offset_s = max(host_s, self.end_s) - t_us / 1e6
+            self.last_us = t_us
+        self.last_us = max(self.last_us, t_us)
+        t = self.offset_s + t_us / 1e6
+        self.end_s = max(self.end_s, t)
+        return t
 
 
 def _units(topic: str, schema) -> dict:
@@ -242,7 +270,7 @@ def _draw(path: Path, panels, series, units, t_from, t_to) -> bytes:
         ax.legend(loc="upper right", fontsize=8, ncol=min(len(fs), 4))
         if not keep.any():
             ax.text(0.5, 0.5, "no samples in this time range", transform=ax.transAxes, ha="center")
-    axes[-1, 0].set_xlabel("time since the log began [s] (device clock, mapped to host time)")
+    axes[-1, 0].set_xlabel("time since the log began [s] (device clock; each device session from where it began)")
     fig.suptitle(str(path.name), fontsize=10)
     fig.tight_layout()
     return png_bytes(fig)

@@ -9,6 +9,7 @@ import subprocess
 import sys
 import time
 
+import numpy as np
 import pytest
 from conftest import RUN_DIR, mcap_messages, run_twr
 
@@ -303,6 +304,13 @@ def test_plot_draws_the_key_signals_of_each_robot_and_named_fields(tmp_path):
     for b in poses:
         x_e = math.cos(b["theta"]) * (b["x_d"] - b["x"]) + math.sin(b["theta"]) * (b["y_d"] - b["y"])
         assert b["sigma1"] == pytest.approx(x_e, abs=0.01 * abs(b["v_d"]) + 1e-5), b
+    # a fast device runs ahead of the host: drawn in its own seconds, in order (no zig-zag)
+    from twr.link.plot import _load
+
+    series = _load(tmp_path / "twmr.mcap")[0]
+    for topic, s in series.items():
+        t, dev = np.array(s["t"]), np.array(s["~clock"]["dev_s"])
+        assert np.all(np.diff(t) >= 0) and np.allclose(t - t[0], dev - dev[0], atol=1e-6), topic
     r = run_twr("plot", tmp_path / "twip.mcap", "twip_state.x3", "/twip/attitude.pitch",
                 "--out", tmp_path / "p.html", "--from", "0.5", "--to", "1.0")
     assert r.returncode == 0 and "2 panels" in r.stdout, r.stderr
