@@ -264,7 +264,7 @@ def cmd_sofc(args) -> int:
     _publish_design(args.out, d, md, figures)
     g, sim = d["gains"], d["simulation"]
     print(f"twip SOFC on {args.slope:g}°: K1 = {g['sofc_k1']:g}, K2 = {g['sofc_k2']:g}, switching gain "
-          f"{g['sofc_switching_gain']:.1f} (2972.7 on (6.53)), x2_d = {d['x2d_rad']:.4f} rad; simulated: "
+          f"{g['sofc_switching_gain']:.1f} ({d['on_6_53']['switching_gain']:.1f} on (6.53)), x2_d = {d['x2d_rad']:.4f} rad; simulated: "
           f"{d['verdict']} (max |pitch − x2_d| from 3 s {sim['max_pitch_error_after_3s']:.4f} rad); "
           f"{args.out / 'gains.json'}")
     return _upload(args, args.out, g, d["x2d_rad"]) if args.upload else 0
