@@ -40,13 +40,17 @@ def chain(t: np.ndarray, acc: np.ndarray, gyr: np.ndarray, fs: float, cal: ImuCa
             "gyr_free": gyr_f - bias, "euler": euler(q), "cutoff_hz": bq.cutoff_hz, "calibrated": cal is not None}
 
 
+MAX_POINTS = 2000  # per trace (about 2.5 a pixel): a longer recording is drawn every n-th sample (its noise still shows)
+
+
 def _axes(title: str, ylabel: str, t, traces, names=("x", "y", "z")) -> bytes:
     """Three panels (``names``) of ``traces``: (label, (N, 3) values, style)."""
     plt = pyplot()
     fig, ax = plt.subplots(3, 1, figsize=(9, 6.6), sharex=True)
+    step = max(1, -(-len(t) // MAX_POINTS))
     for k, name in enumerate(names):
         for label, values, style in traces:
-            ax[k].plot(t, values[:, k], style, lw=0.7, label=label)
+            ax[k].plot(t[::step], values[::step, k], style, lw=0.7, label=label)
         ax[k].set_ylabel(f"{name}: {ylabel}")
         ax[k].grid(True, alpha=0.3)
     ax[0].legend(loc="upper right", fontsize=8)

@@ -242,20 +242,26 @@ def test_the_appendix_c_chain_filters_and_learns_the_bias_of_a_still_sensor():
     assert np.allclose(ch["bias"][-1], bias, atol=5e-4)
     assert np.abs(ch["gyr_free"][-1000:].mean(axis=0)).max() < 5e-4
     assert np.abs(ch["euler"][-1000:, :2]).max() < 0.01
-    assert set(appendix_c.figures(ch)) == set(appendix_c.FIGURES) - {"c4_gyroscope_calibration.png"}
 
 
 def test_twr_fuse_report_draws_figs_c3_to_c7(tmp_path):
-    t, ac, gc, true = session(0)
-    csv = tmp_path / "session.csv"
-    np.savetxt(csv, np.column_stack([t, ac, gc]), delimiter=",", header="t,ax,ay,az,gx,gy,gz",
+    # 20 s at 100 Hz: still, a quarter turn about x in 2 s, still
+    rng = np.random.default_rng(3)
+    t = np.arange(2000) / 100.0
+    rate = np.where((t >= 8) & (t < 10), math.pi / 4, 0.0)
+    roll = np.cumsum(rate) / 100.0
+    acc = np.column_stack([np.zeros_like(t), G * np.sin(roll), G * np.cos(roll)]) + rng.normal(0, 0.05, (2000, 3))
+    gyr = np.column_stack([rate, np.zeros_like(t), np.zeros_like(t)]) + rng.normal(0, 0.002, (2000, 3))
+    csv = tmp_path / "turn.csv"
+    np.savetxt(csv, np.column_stack([t, acc, gyr]), delimiter=",", header="t,ax,ay,az,gx,gy,gz",
                comments="", fmt="%.6f")
-    units = ("--accel-unit", "counts", "--accel-fs", "4", "--gyro-unit", "counts", "--gyro-fs", str(true.gyro_fs_dps))
     rep = tmp_path / "rep"
-    r = run_twr("fuse", csv, "--out", tmp_path / "att.csv", "--report", rep, *units)
+    r = run_twr("fuse", csv, "--out", tmp_path / "att.csv", "--report", rep)
     assert r.returncode == 0, r.stderr
     assert "Figs C.3-C.7" in r.stdout and (rep / "report.html").exists()
     html = (rep / "report.html").read_text()
     assert html.count("data:image/png;base64,") == 4  # no calibration given: no Fig C.4
-    r = run_twr("fuse", csv, "--out", tmp_path / "att2.csv", "--report", rep, *units)
+    att = np.loadtxt(tmp_path / "att.csv", delimiter=",", skiprows=1)
+    assert abs(abs(att[-1, 5]) - math.pi / 2) < 0.05  # the quarter turn, in roll
+    r = run_twr("fuse", csv, "--out", tmp_path / "att2.csv", "--report", rep)
     assert r.returncode == 2 and "--force" in r.stderr and r.stderr.count("\n") == 1
