@@ -19,6 +19,17 @@ from twr.common.files import read_json
 from twr.common.reporting import json_default
 
 DESIGN_VERSION = 1
+
+
+def gains_fields(controller: str, **values: float) -> dict:
+    """``set_gains``' fields (``gains.json``) for ``controller``: ``values``, every other field 0."""
+    from twr.link.catalog import CATALOG
+
+    names = CATALOG["set_gains"].field_names[1:]
+    unknown = set(values) - set(names)
+    if unknown:
+        raise ValueError(f"set_gains has no field {', '.join(sorted(unknown))}")
+    return {"controller": controller, **{k: float(values.get(k, 0.0)) for k in names}}
 KINDS = ("twip", "wheel-pid", "sofc", "twmr")
 
 

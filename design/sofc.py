@@ -24,11 +24,11 @@ from dataclasses import asdict, replace
 import numpy as np
 
 from twr.common.errors import UserError
-from twr.models.laws import TwipSofc, on_true_state
+from twr.models.laws import TwipSofc, on_true_state, sofc_transform
 from twr.models.pendulum import GROUND_RAD, Twip, TwipParams, desired_pitch
 
 from .motor import DriveMotor, motor_limit_torque, plant_motor
-from .result import Design
+from .result import Design, gains_fields
 
 THESIS = TwipSofc()  # the constants Section 6.3 states, on the printed model (6.53)
 THESIS_SLOPE_DEG = 5.0
@@ -71,14 +71,9 @@ def linear_model(p: TwipParams) -> tuple[np.ndarray, np.ndarray, np.ndarray, flo
     return A, B, E, x2d
 
 
-def transform(B, K1: float, K2: float) -> np.ndarray:
-    """T of (6.12): its first row annihilates B, its last is [K1, K2, 0, 1] (6.56)."""
-    return np.array([[0, 0, -1, B[2] / B[3]], [1, 0, 0, 0], [0, 1, 0, 0], [K1, K2, 0, 1]], float)
-
-
 def a11(A, B, K1: float, K2: float) -> np.ndarray:
     """Â11 of (6.15): the reduced-order sliding dynamics' matrix."""
-    t = transform(B, K1, K2)
+    t = sofc_transform(B, K1, K2)
     return (t @ A @ np.linalg.inv(t))[:3, :3]
 
 
@@ -105,9 +100,8 @@ def law_numbers(A, B, E, K1: float, K2: float, x2d: float, delta: float, rho: fl
 
     law = TwipSofc(A=A, B=B, E=E, x2d=x2d, K1=K1, K2=K2, delta=delta, rho=rho)
     g = law.c_gains
-    t = transform(B, K1, K2)
-    t_inv = np.linalg.inv(t)
-    ra, rb, re = t @ A @ t_inv, t @ B, t @ E
+    t = law.T
+    ra, rb, re = law.regular_form()
     P = scipy.linalg.solve_continuous_lyapunov(ra[:3, :3].T, -np.eye(3))  # (6.40), Q_z1 = I
     recon = np.array([[g.reconstruct[i][j] for j in range(3)] for i in range(4)])
     gca = np.array([g.gca[i] for i in range(4)])
@@ -195,22 +189,13 @@ def design_sofc(robot: TwipParams, motor: DriveMotor, slope_deg: float = THESIS_
             "ultimate_bound_ez1": ultimate_bound(mine, sim["max_wheel_rad"]),
             "y1_from_simulation": sim["max_wheel_rad"]},
         "simulation": {k: v for k, v in sim.items() if k not in ("t", "pitch", "wheel", "torque")},
-        "gains": sofc_gains(K1, K2, mine["switching_gain"], eps),
+        "gains": gains_fields("twip_sofc", sofc_k1=K1, sofc_k2=K2, sofc_switching_gain=mine["switching_gain"],
+                              sofc_boundary_layer=eps),
         "verdict": "holds the slope pitch" if holds else "does not",
         "warnings": list(warnings),
         "failure": None if holds else _failure(sim),
     }
     return Design("sofc", doc, {"sofc": sim})
-
-
-def sofc_gains(K1: float, K2: float, switching_gain: float, eps: float) -> dict:
-    """``set_gains``' fields for ``twip_sofc`` (every other field zero)."""
-    from twr.link.catalog import CATALOG
-
-    g = {f.name: 0.0 for f in CATALOG["set_gains"].fields[1:]}
-    g.update(controller="twip_sofc", sofc_k1=K1, sofc_k2=K2, sofc_switching_gain=switching_gain,
-             sofc_boundary_layer=eps)
-    return g
 
 
 def _public(num: dict) -> dict:

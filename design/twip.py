@@ -22,7 +22,7 @@ from twr.models.laws import (PRINTED_5_34, PRINTED_5_41, SECTION_5_5_DELTA, SECT
                              on_true_state)
 from twr.models.pendulum import GROUND_RAD, THESIS_X0_PITCH, Twip, TwipParams, twip_model
 
-from .result import Design
+from .result import Design, gains_fields
 from .motor import FEEDFORWARD_TOLERANCE, DriveMotor, motor_limit_torque, plant_motor
 
 # the robot file's fields (``--robot``): the pendulum's parameters of Table 5.1
@@ -217,8 +217,7 @@ def design_twip(robot: TwipRobot, motor: DriveMotor, poles="default", rho: float
         "law_5_41": {k: {"here": float(v), "thesis": THESIS_LAW[k]} for k, v in law.items()},
         "lqr": lq,
         "simulation": {"smc": _sim_summary(sim_smc), "lqr": _sim_summary(sim_lqr)},
-        "gains": {"controller": "twip_smc", "delta1": delta[0], "delta2": delta[1], "delta3": delta[2],
-                  "rho": rho, "k1": 0.0, "k2": 0.0, "delta": 0.0, "kp": 0.0, "ki": 0.0, "kd": 0.0},
+        "gains": gains_fields("twip_smc", delta1=delta[0], delta2=delta[1], delta3=delta[2], rho=rho),
         "warnings": list(warnings), "failure": twip_failure(sim_smc),
         "reconcile_5_34": reconcile_5_34(),
     }

@@ -24,10 +24,10 @@ from functools import partial
 import numpy as np
 
 from twr.common.errors import UserError
-from twr.models.drive import TRAJECTORIES, TwmrParams, reference, simulate_kinematic
+from twr.models.drive import TRAJECTORIES, TwmrParams, simulate_kinematic
 from twr.models.laws import twmr_smc
 
-from .result import Design
+from .result import Design, gains_fields
 
 THESIS = TwmrParams()
 V_MAX, W_MAX = 0.5, 1.0            # Table 4.1's v_dmax [m/s], ω_dmax [rad/s]
@@ -48,13 +48,8 @@ def check_gains(K1: float, K2: float, rho: float, delta: float) -> None:
                         f"choose K1 ≥ 0.5·K2 = {0.5 * K2:g}")
 
 
-def reference_samples(trajectory: str, seconds: float, period_s: float = 0.01) -> dict:
-    t = np.arange(0.0, seconds + period_s / 2, period_s)
-    vw = np.array([reference(trajectory, float(x)) for x in t])
-    return {"t": t, "v_d": vw[:, 0], "w_d": vw[:, 1]}
-
-
 def assumption_4_2(ref: dict, v_max: float, w_max: float) -> dict:
+    """``ref``: the reference along the simulation (``simulate_kinematic``'s t, v_d, w_d)."""
     v, w = ref["v_d"], ref["w_d"]
     broken = []
     if v.min() <= 0:
@@ -83,9 +78,9 @@ def theta_bound(v_d: np.ndarray) -> np.ndarray:
     return np.where(v_d >= GAMMA_MAX, math.pi, np.arcsin(np.sqrt(ratio)))
 
 
-def condition_4_37(trajectory: str, ref: dict) -> dict:
+def condition_4_37(ref: dict) -> dict:
     """Where along the reference (4.37) can fail: the windows where v_d < γ's bound 0.1 m/s,
-    each with its tightest |θ_e| and where the reference then is."""
+    each with its tightest |θ_e| and where the reference (``ref``'s q_d) then is."""
     bound = theta_bound(ref["v_d"])
     low = bound < math.pi
     windows = []
@@ -99,7 +94,8 @@ def condition_4_37(trajectory: str, ref: dict) -> dict:
             j += 1
         i = k + int(np.argmin(bound[k:j + 1]))
         windows.append({"from_s": float(ref["t"][k]), "to_s": float(ref["t"][j]), "at_s": float(ref["t"][i]),
-                        "theta_e_max_deg": float(np.degrees(bound[i])), "v_d": float(ref["v_d"][i])})
+                        "theta_e_max_deg": float(np.degrees(bound[i])), "v_d": float(ref["v_d"][i]),
+                        "x_d": float(ref["q_d"][i, 0]), "y_d": float(ref["q_d"][i, 1])})
         k = j + 1
     return {"bound_rad": bound, "windows": windows,
             "fraction": float(low.mean()), "theta_e_max_deg": float(np.degrees(bound.min()))}
@@ -112,22 +108,16 @@ def design_twmr(trajectory: str = "circle", K1: float = THESIS.K1, K2: float = T
         raise UserError(f"--trajectory {trajectory}: use {', '.join(TRAJECTORIES)}")
     check_gains(K1, K2, rho, delta)
     seconds = seconds if seconds is not None else SECONDS[trajectory]
-    ref = reference_samples(trajectory, seconds)
-    a42 = assumption_4_2(ref, v_max, w_max)
-    c437 = condition_4_37(trajectory, ref)
     p = TwmrParams(K1=K1, K2=K2, rho=rho, delta=delta)
-    sim = simulate_kinematic(trajectory, partial(twmr_smc, p=p), seconds)
+    sim = ref = simulate_kinematic(trajectory, partial(twmr_smc, p=p), seconds)  # the reference along it
+    a42 = assumption_4_2(ref, v_max, w_max)
+    c437 = condition_4_37(ref)
     qe = sim["q_e"]
-    sim_bound = theta_bound(sim["v_d"])
-    broken = np.abs(qe[:, 2]) >= sim_bound
+    broken = np.abs(qe[:, 2]) >= c437["bound_rad"]
     margin = qe[:, 0] + K1 / K2 * (1 + qe[:, 1] ** 2)  # Π: x_e ≠ −(K1/K2)(1 + y_e²)
     after = sim["error_m"][sim["t"] >= TRACK_FROM_S - 1e-9]
     worst = float(after.max()) if len(after) else math.inf
     tracks = worst <= TRACK_M
-    # for each 4.37 window, where the reference is then
-    for w in c437["windows"]:
-        i = int(round(w["at_s"] / 0.01))
-        w["x_d"], w["y_d"] = (float(v) for v in sim["q_d"][min(i, len(sim["t"]) - 1), :2])
     tau = K1 / (K2 * ref["v_d"])
     doc = {
         "trajectory": trajectory, "seconds": seconds, "K1": K1, "K2": K2, "rho": rho, "delta": delta,
@@ -144,13 +134,13 @@ def design_twmr(trajectory: str = "circle", K1: float = THESIS.K1, K2: float = T
         "time_constant_s": {"min": float(tau.min()), "max": float(tau.max()), "at_mean_v_d": float(K1 / (K2 * ref["v_d"].mean()))},
         "simulation": {"max_error_after_8s_m": worst, "settled_s": _settled(sim),
                        "peak_v": float(np.abs(sim["v"]).max()), "peak_w": float(np.abs(sim["w"]).max())},
-        "gains": twmr_gains(K1, K2, rho, delta),
+        "gains": gains_fields("twmr_smc", k1=K1, k2=K2, rho=rho, delta=delta),
         "verdict": "tracks" if tracks else "does not track",
         "warnings": a42["broken"], "failure": None if tracks else (
             f"the simulated robot does not track (max error from {TRACK_FROM_S:g} s {100 * worst:.2f} cm, "
             f"bound {100 * TRACK_M:g} cm): a larger K2/K1 shortens the sliding dynamics' K1/(K2·v_d)"),
     }
-    return Design("twmr", doc, {"sim": sim, "bound": c437["bound_rad"], "ref": ref})
+    return Design("twmr", doc, {"sim": sim, "bound": c437["bound_rad"]})
 
 
 def _settled(sim: dict) -> float | None:
@@ -159,12 +149,3 @@ def _settled(sim: dict) -> float | None:
     if not len(above):
         return 0.0
     return None if above[-1] + 1 >= len(sim["t"]) else float(sim["t"][above[-1] + 1])
-
-
-def twmr_gains(K1: float, K2: float, rho: float, delta: float) -> dict:
-    """``set_gains``' fields for ``twmr_smc`` (every other field zero)."""
-    from twr.link.catalog import CATALOG
-
-    g = {f.name: 0.0 for f in CATALOG["set_gains"].fields[1:]}
-    g.update(controller="twmr_smc", k1=K1, k2=K2, rho=rho, delta=delta)
-    return g

@@ -14,7 +14,7 @@ from .result import Design
 
 def figures(d: Design) -> dict[str, bytes]:
     plt = pyplot()
-    sim, bound, ref = d.traces["sim"], d.traces["bound"], d.traces["ref"]
+    sim, bound = d.traces["sim"], d.traces["bound"]
     fig, ax = plt.subplots(1, 2, figsize=(11, 4.2))
     ax[0].plot(sim["q_d"][:, 0], sim["q_d"][:, 1], "r--", lw=1, label="reference (4.19)")
     ax[0].plot(sim["q"][:, 0], sim["q"][:, 1], "b-", lw=1.2, label="SMC (4.41), perfect actuators")
@@ -29,7 +29,7 @@ def figures(d: Design) -> dict[str, bytes]:
     ax[0].legend(fontsize=8)
     ax[0].grid(True, alpha=0.3)
     ax[1].plot(sim["t"], np.degrees(np.abs(sim["q_e"][:, 2])), "b-", lw=1, label="|θ_e| simulated")
-    ax[1].plot(ref["t"], np.degrees(bound), "k-", lw=1, label="bound of (4.37): v_d > 0.1·sin²θ_e")
+    ax[1].plot(sim["t"], np.degrees(bound), "k-", lw=1, label="bound of (4.37): v_d > 0.1·sin²θ_e")
     ax[1].set_ylim(0, 100)
     ax[1].set_xlabel("time [s]")
     ax[1].set_ylabel("degrees")

@@ -12,7 +12,7 @@ import numpy as np
 from twr.common.errors import UserError
 from twr.models.constants import PWM_FULL
 
-from .result import Design
+from .result import Design, gains_fields
 from .motor import DriveMotor, feedforward_disagreements, motor_feedforward
 
 INTEGRAL_POLE_FRACTION = 0.1
@@ -49,8 +49,7 @@ def design_wheel_pid(m: DriveMotor, bandwidth_hz: float = 4.0, period_s: float =
     kp_v = k_a * (wn + slow) - k_v
     ki_v = k_a * wn * slow
     per_volt = PWM_FULL / m.supply_v  # PWM counts per volt
-    gains = {"controller": "pid", "kp": kp_v * per_volt, "ki": ki_v * per_volt, "kd": 0.0,
-             "k1": 0.0, "k2": 0.0, "rho": 0.0, "delta": 0.0, "delta1": 0.0, "delta2": 0.0, "delta3": 0.0}
+    gains = gains_fields("pid", kp=kp_v * per_volt, ki=ki_v * per_volt)
     step = simulate_wheel_step(m, k_s, k_v, k_a, kp_v, ki_v, period_s)
     warnings = feedforward_disagreements(m)
     if step["settling_s_2pct"] is None:

@@ -25,7 +25,7 @@ all: host stm32f407 due cortex-m3
 
 host: $(BUILD)/host/libtwrcore.a
 # the motor rig's image: the board (startup, clock, UART, timers, SPI, ADC) under the core
-STM32_BOARD := stm32f407/startup.c stm32f407/board.c stm32f407/main.c
+STM32_BOARD := stm32f407/startup.c stm32f407/board.c stm32f407/uart_link.c stm32f407/main.c
 STM32_LINK := -nostartfiles --specs=nano.specs -Wl,--gc-sections -T stm32f407/link.ld -lm
 stm32f407: $(BUILD)/stm32f407/twr-rig.bin $(BUILD)/stm32f407/twr-twip.bin $(BUILD)/stm32f407/twr-twip-pil.bin
 	$(ARM)size -t $(BUILD)/stm32f407/libtwrcore.a
@@ -46,7 +46,7 @@ $(BUILD)/stm32f407/%.bin: $(BUILD)/stm32f407/%.elf
 	$(ARM)objcopy -O binary $< $@
 # the Due's core on a Cortex-M3: the twmr program on the STM32 board layer, soft float, for
 # QEMU's Netduino 2 (an STM32F205; there is no SAM3X in QEMU)
-M3_BOARD := stm32f407/startup.c stm32f407/board.c stm32f407/main_twmr.c
+M3_BOARD := stm32f407/startup.c stm32f407/board.c stm32f407/uart_link.c stm32f407/main_twmr.c
 cortex-m3: $(BUILD)/cortex-m3/twr-twmr.elf
 	@$(ARM)size $< | awk 'NR == 2 { printf "twr-twmr.elf (Cortex-M3): flash %d B, RAM %d B\n", $$1 + $$2, $$2 + $$3 }'
 $(BUILD)/cortex-m3/twr-twmr.elf: $(M3_BOARD) stm32f407/*.h stm32f407/link.ld twr_defaults.h $(BUILD)/due/libtwrcore.a

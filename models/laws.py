@@ -101,6 +101,12 @@ class TwipSmc:
         return u, sigma[0]
 
 
+def sofc_transform(B, K1: float, K2: float) -> np.ndarray:
+    """T of (6.12), (6.56) for the input matrix B: its first row annihilates B, its last is
+    [K1, K2, 0, 1]."""
+    return np.array([[0, 0, -1, B[2] / B[3]], [1, 0, 0, 0], [0, 1, 0, 0], [K1, K2, 0, 1]], float)
+
+
 @dataclass
 class TwipSofc:
     """Static output feedback SMC of Chapter 6: the control law (6.49) on the outputs
@@ -139,9 +145,8 @@ class TwipSofc:
 
     @property
     def T(self) -> np.ndarray:
-        """T of (6.12), (6.56): its first row annihilates B, its last is [K1, K2, 0, 1]."""
-        b3, b4 = self.B[2], self.B[3]
-        return np.array([[0, 0, -1, b3 / b4], [1, 0, 0, 0], [0, 1, 0, 0], [self.K1, self.K2, 0, 1]])
+        """T of (6.12), (6.56) (:func:`sofc_transform`)."""
+        return sofc_transform(self.B, self.K1, self.K2)
 
     def regular_form(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(T A T⁻¹, T B, T E) of (6.15)-(6.16), printed in (6.57)."""

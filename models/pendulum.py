@@ -146,15 +146,19 @@ class Twip:
             m.theta = self.x[0] - self.x[2]
 
     def step(self, duties: tuple[float, float], dt: float) -> None:
-        x1, x2, x3, x4 = self.x
-        rel = x2 - x4  # motor shaft speed relative to the body
+        rel = self.x[1] - self.x[3]  # motor shaft speed relative to the body
         u = 0.0
         for m, d in zip(self.motors, duties):
             m.omega = rel
             p = m.params
             m.electrical_step(max(-1.0, min(1.0, d)) * p.supply_v, dt)
             u += p.K_T * m.current - p.friction_torque(rel)
-        u += self.tau_m
+        self.step_torque(u + self.tau_m, dt)
+
+    def step_torque(self, u: float, dt: float) -> None:
+        """Integrate (6.1) over ``dt`` under the wheels' total torque ``u`` [N·m] as given
+        (the thesis's simulations: perfect actuators), with the ground's ``tau_w``."""
+        x1, x2, x3, x4 = self.x
         self.torque = u
         th_dd, ps_dd = accelerations(self.p, self.x, u, self.tau_w)
         if abs(x3) >= self.GROUND_RAD and x3 * th_dd >= 0:  # lying on the floor

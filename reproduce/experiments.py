@@ -193,6 +193,9 @@ def balance_experiment(seconds: float, seed: int, work: Path, say) -> Experiment
     ]
     ideal = balance_ideal(seconds)  # the linear (5.34) under (5.41): printed, and from Table 5.1
     m["equations_5_34"] = {k: pitch_metrics(v["t"], v["pitch"], v["u"]) for k, v in ideal.items()}
+    dis = [] if ok else [f"balance: the pitch leaves ±{BALANCE_RAD:g} rad after 3 s "
+                         f"(peak {_fmt(m['peak_pitch_after_3s_rad'])} rad), where the simulation "
+                         f"stays within {_fmt(sm['peak_pitch_after_3s_rad'])} rad."]
     for name, e in m["equations_5_34"].items():
         held = e["peak_error_after_3s_rad"] is not None and e["peak_error_after_3s_rad"] < BALANCE_RAD
         table.append((f"the thesis's equations, {name}: settling [s], peak |pitch| from 3 s [rad], peak "
@@ -200,12 +203,8 @@ def balance_experiment(seconds: float, seed: int, work: Path, say) -> Experiment
                       f"{e['peak_torque_nm']:.3g}", "converges (Fig 5.6)",
                       "agrees" if held else "**disagrees**"))
         if not held:
-            m.setdefault("equations_disagree", []).append(name)
-    dis = [] if ok else [f"balance: the pitch leaves ±{BALANCE_RAD:g} rad after 3 s "
-                         f"(peak {_fmt(m['peak_pitch_after_3s_rad'])} rad), where the simulation "
-                         f"stays within {_fmt(sm['peak_pitch_after_3s_rad'])} rad."]
-    dis += [f"balance: the thesis's own equations ({name}) do not settle within ±{BALANCE_RAD:g} rad from 3 s."
-            for name in m.get("equations_disagree", [])]
+            dis.append(f"balance: the thesis's own equations ({name}) do not settle within "
+                       f"±{BALANCE_RAD:g} rad from 3 s.")
     st, mo = s["twip_state"], s["motor"]
     pngs = {
         "twip-balance-states.png": figures.figure([

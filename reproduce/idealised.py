@@ -84,7 +84,7 @@ def slope_ideal(seconds: float) -> dict:
     from dataclasses import replace
 
     from twr.models.laws import TwipSofc
-    from twr.models.pendulum import TABLE_6_1, accelerations
+    from twr.models.pendulum import TABLE_6_1, Twip
 
     p = replace(TABLE_6_1, slope_rad=math.radians(5.0))
     law = TwipSofc()
@@ -94,17 +94,14 @@ def slope_ideal(seconds: float) -> dict:
 
     out = {}
     for name, tau in (("nominal", lambda x: (0.0, 0.0)), ("thesis's τ_M, τ_W", thesis_tau)):
-        x = np.array([0.2, 0.0, 0.3142, 0.0])
+        plant = Twip(p, x0=(0.2, 0.0, 0.3142, 0.0))
         n = int(round(seconds / H)) + 1
         t, pitch, torque = np.arange(n) * H, np.zeros(n), np.zeros(n)
         for k in range(n):
+            x = plant.x
             u = law(np.array([x[0], x[2], x[3]]))[0]
-            tau_m, tau_w = tau(x)
+            tau_m, plant.tau_w = tau(x)
             pitch[k], torque[k] = x[2], u
-            th_dd, ps_dd = accelerations(p, x, u + tau_m, tau_w)
-            x[3] += th_dd * H
-            x[1] += ps_dd * H
-            x[2] += x[3] * H
-            x[0] += x[1] * H
+            plant.step_torque(u + tau_m, H)
         out[name] = {"t": t, "pitch": pitch, "u": torque}
     return out

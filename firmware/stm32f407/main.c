@@ -13,6 +13,7 @@
  * tick the attitude and control tasks, the link's tick and telemetry), and is answered by
  * pil_actuators with the PWM the tick left. */
 #include "board.h"
+#include "uart_link.h"
 #include "twr_defaults.h"
 #include "twr_device.h"
 #include "twr_link.h"
@@ -33,20 +34,11 @@ static twr_tasks_t tasks;
 static twr_readings_t readings;
 static int32_t gyro_sum[3];
 static uint32_t gyro_reads, boot_ms;
-/* the UART interrupt's source: the firmware's queue (TXEIE is off while main touches it) */
-static int next_byte(uint8_t *byte)
-{
-    return twr_device_tx_byte(&dev, byte);
-}
-
 /* the UART's bytes to the link, and the commands it acted on to the program */
 static void link_rx(const uint8_t *rx, size_t n, uint32_t now_us)
 {
     twr_event_t ev[TWR_EVENTS_MAX];
-    board_uart_hold();
-    twr_device_rx(&dev, rx, n, now_us);
-    board_uart_kick(next_byte);
-    int m = twr_device_events(&dev, ev, TWR_EVENTS_MAX);
+    int m = uart_link_rx(rx, n, now_us, ev, TWR_EVENTS_MAX);
     for (int k = 0; k < m; k++)
         if (TWR_ROBOT == TWR_HELLO_ROBOT_TWIP) twr_twip_event(&twip, &dev, &ev[k]);
 }
@@ -100,7 +92,7 @@ static void accel_task(uint32_t now_us)
         if (due[k] == TWR_ID_SYSTEM) twr_twip_system(&tasks, &dev, board_clock_hz, now_us);
         else twr_twip_send(&twip, &dev, due[k], &readings, now_us);
     }
-    board_uart_kick(next_byte);
+    uart_link_kick();
 }
 
 #if TWR_PIL
@@ -134,7 +126,7 @@ static void pil_loop(void)
             uint32_t start = board_cycles();
             twr_twip_tick(&twip, &dev, &tasks, &readings, s->tick, TWR_BOOT_STILL_MS, board_clock_hz, top, pwm);
             uint32_t cycles = board_cycles() - start;  /* the tick, less the emulator's synchronous sends */
-            board_uart_kick(next_byte);
+            uart_link_kick();
             twr_tasks_spent(&tasks, TWR_TASK_ACCEL, cycles);
             now = (s->tick + 1u) * 1000u;
             twr_pil_actuators_t out = {s->tick, pwm[0], pwm[1], top, cycles};
@@ -149,6 +141,7 @@ int main(void)
 {
     uint8_t rx[64];
     board_init(BOARD_BAUD, TWR_ROBOT == TWR_HELLO_ROBOT_TWIP ? TWR_GYRO_FS_DPS : 500u);
+    uart_link_init(&dev);
 #if TWR_PIL
     board_pil_init(BOARD_BAUD);  /* before hello: the PC starts the ticks when it sees hello */
 #endif
@@ -160,7 +153,7 @@ int main(void)
     twr_device_set_rate(&dev, TWR_ID_DEVICE_STATS, 1.0f, 0);
     twr_device_boot(&dev);
     twr_tasks_init(&tasks, board_micros());
-    board_uart_kick(next_byte);
+    uart_link_kick();
 #if TWR_PIL
     pil_loop();
 #endif

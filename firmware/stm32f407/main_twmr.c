@@ -5,6 +5,7 @@
  * program's reading, every tenth tick after the still period the attitude and control
  * tasks, the PWM, the link's tick and the program's telemetry, in the text dialect. */
 #include "board.h"
+#include "uart_link.h"
 #include "twr_defaults.h"
 #include "twr_device.h"
 #include "twr_link.h"
@@ -14,18 +15,10 @@ static twr_device_t dev;
 static twr_twmr_t prog;
 static twr_readings_t readings;
 
-static int next_byte(uint8_t *byte)
-{
-    return twr_device_tx_byte(&dev, byte);
-}
-
 static void link_rx(const uint8_t *rx, size_t n, uint32_t now_us)
 {
     twr_event_t ev[TWR_EVENTS_MAX];
-    board_uart_hold();
-    twr_device_rx(&dev, rx, n, now_us);
-    board_uart_kick(next_byte);
-    int m = twr_device_events(&dev, ev, TWR_EVENTS_MAX);
+    int m = uart_link_rx(rx, n, now_us, ev, TWR_EVENTS_MAX);
     for (int k = 0; k < m; k++) twr_twmr_event(&prog, &dev, &ev[k]);
 }
 
@@ -44,7 +37,7 @@ static void task_1ms(uint32_t now_us, uint32_t *boot_ms, uint32_t *ticks)
     for (int k = 0; k < 2; k++) board_pwm(k, (int32_t)(dev.duty[k] * (float)top));
     int n = twr_device_tick(&dev, now_us, due, TWR_STREAMS_MAX);
     for (int k = 0; k < n; k++) twr_twmr_send(&prog, &dev, due[k], &readings, now_us);
-    board_uart_kick(next_byte);
+    uart_link_kick();
 }
 
 int main(void)
@@ -52,10 +45,11 @@ int main(void)
     uint8_t rx[64];
     uint32_t boot_ms = 0, ticks = 0;
     board_init(BOARD_BAUD, TWR_TWMR_GYRO_FS_DPS);
+    uart_link_init(&dev);
     readings.gyro_fs_dps = TWR_TWMR_GYRO_FS_DPS;
     readings.accel_fs_g = TWR_ACCEL_FS_G;
     twr_twmr_setup(&prog, &dev, TWR_HELLO_BOARD_STM32F205, board_serial());
-    board_uart_kick(next_byte);
+    uart_link_kick();
     uint32_t next_ms = board_micros();
     for (;;) {
         size_t n = board_uart_read(rx, sizeof rx);
