@@ -84,12 +84,24 @@ def _check_folder_writable(folder: Path, flag: str, path: Path) -> None:
                         "choose a writable location") from None
 
 
+def _same_file(a: Path, b: Path) -> bool:
+    try:
+        return Path(a).resolve() == Path(b).resolve() or os.path.samefile(a, b)
+    except OSError:
+        return False
+
+
 def check_output_file(path: Path, flag: str = "--out", *, overwrite: bool = False,
-                      force_flag: str = "--force") -> None:
-    """Raise a one-line UserError unless ``path`` can be written as a file.  An existing
-    file is refused unless ``overwrite`` (the command's ``force_flag``): one rule for every
-    command that writes."""
+                      force_flag: str = "--force", inputs: tuple = ()) -> None:
+    """Raise a one-line UserError unless ``path`` can be written as a file.  An output that
+    is one of ``inputs`` (the same file, by any name) is refused whatever ``overwrite``
+    says; an existing file is refused unless ``overwrite`` (the command's ``force_flag``):
+    one rule for every command that writes."""
     path = Path(path)
+    for src in inputs:
+        if src is not None and _same_file(path, src):
+            raise UserError(f"{flag} {path} is the input {src}; writing it would destroy the input, "
+                            "so choose another name")
     if path.is_dir():
         raise UserError(f"{flag} {path} is a directory; give a file name")
     _check_folder_writable(_parent(path), flag, path)
@@ -114,11 +126,15 @@ def check_output_dir(path: Path, flag: str = "--out", *, overwrite: bool = False
                      force_flag: str = "--force", inputs: tuple = ()) -> None:
     """Raise a one-line UserError unless ``path`` can be created (or replaced) as a folder.
     A folder that holds one of ``inputs`` is refused whatever ``overwrite`` says (replacing
-    it would delete the input); an existing folder with files in it is refused unless
-    ``overwrite``."""
+    it would delete the input), and so is the working directory or a folder holding it (it
+    cannot be swapped out from under the process); an existing folder with files in it is
+    refused unless ``overwrite``."""
     path = Path(path)
     if path.exists() and not path.is_dir():
         raise UserError(f"{flag} {path} exists and is not a folder; choose a folder name")
+    if _inside(Path.cwd(), path):
+        raise UserError(f"{flag} {path} is the working directory or holds it; the folder is replaced as "
+                        f"a whole, so give a new folder's name (e.g. {flag} results)")
     for src in inputs:
         if src is not None and _inside(src, path):
             raise UserError(f"{flag} {path} holds the input {src}; the folder is replaced as a whole, "

@@ -1,5 +1,5 @@
-"""MCAP logs: the writer ``twr log`` uses, and the tolerant reader behind ``twr recover``
-and ``twr export``.
+"""MCAP logs: the writer ``twr log`` uses, and the reader behind ``twr export`` and
+``twr plot`` (``twr recover`` is :mod:`link.mcaprescue`).
 
 Layout of a log (Foxglove plots every field):
 
@@ -310,12 +310,10 @@ def read_message(path: Path, message: str, how_to_log: str) -> tuple[list[dict],
     return docs, meta
 
 
-def read_records(path: Path, tolerant: bool = False) -> Iterator[tuple[Schema | None, Channel, Message | None] | Metadata]:
-    """Metadata records, and (schema, channel, message) for every message, in file order.
-
-    ``tolerant``: stop quietly at the first unreadable record (a log cut by SIGKILL);
-    otherwise an unreadable record is a UserError that points at ``twr recover``.
-    """
+def read_records(path: Path) -> Iterator[tuple[Schema | None, Channel, Message | None] | Metadata]:
+    """Metadata records, and (schema, channel, message) for every message, in file order;
+    an unreadable record is a UserError that points at ``twr recover``
+    (:mod:`link.mcaprescue`)."""
     check_mcap(path)
     schemas: dict[int, Schema] = {}
     channels: dict[int, Channel] = {}
@@ -327,8 +325,6 @@ def read_records(path: Path, tolerant: bool = False) -> Iterator[tuple[Schema | 
             except StopIteration:
                 return
             except Exception as e:  # noqa: BLE001 — any parser error on untrusted bytes is damage
-                if tolerant:
-                    return
                 raise UserError(f"{path} is cut short or damaged ({type(e).__name__}); "
                                 f"rescue it with `twr recover {path} --out FIXED.mcap`") from None
             if isinstance(rec, Schema):
@@ -341,42 +337,3 @@ def read_records(path: Path, tolerant: bool = False) -> Iterator[tuple[Schema | 
                     yield schemas.get(ch.schema_id), ch, rec
             elif isinstance(rec, Metadata):
                 yield rec
-
-
-def recover(src: Path, dst: Path) -> dict:
-    """Rewrite every readable record of ``src`` into a finished MCAP at ``dst`` (atomic)."""
-    tmp = dst.with_name(f".{dst.name}.partial")
-    counts: dict[str, int] = {}
-    last_ns = None
-    try:
-        with open(tmp, "wb") as f:
-            w = Writer(f, compression=CompressionType.ZSTD)
-            w.start(profile="", library=f"twr-toolkit {toolkit_version()} (recovered)")
-            sids: dict[int, int] = {}
-            cids: dict[int, int] = {}
-            for item in read_records(src, tolerant=True):
-                if isinstance(item, Metadata):
-                    w.add_metadata(item.name, item.metadata)
-                    continue
-                schema, ch, msg = item
-                if ch.id not in cids:
-                    sid = 0
-                    if schema is not None:
-                        if schema.id not in sids:
-                            sids[schema.id] = w.register_schema(schema.name, schema.encoding,
-                                                                schema.data)
-                        sid = sids[schema.id]
-                    cids[ch.id] = w.register_channel(ch.topic, ch.message_encoding, sid,
-                                                     ch.metadata)
-                w.add_message(cids[ch.id], log_time=msg.log_time, data=msg.data,
-                              publish_time=msg.publish_time, sequence=msg.sequence)
-                counts[ch.topic] = counts.get(ch.topic, 0) + 1
-                last_ns = msg.log_time if last_ns is None else max(last_ns, msg.log_time)
-            w.finish()
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, dst)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-    return {"messages": counts, "last_log_time_ns": last_ns}

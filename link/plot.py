@@ -45,10 +45,10 @@ DERIVED_HELP = {"~e_x": "x_d − x", "~e_y": "y_d − y", "~e_theta": "θ_d − 
                 "~speed": "output shaft speed from count"}
 
 
-def check_plot_path(out: Path, flag: str = "--out", *, overwrite: bool = False) -> None:
+def check_plot_path(out: Path, flag: str = "--out", *, overwrite: bool = False, inputs: tuple = ()) -> None:
     if out.suffix.lower() not in (".png", ".html"):
         raise UserError(f"{flag} {out}: a plot is written as .png or .html; name it FILE.png or FILE.html")
-    check_output_file(out, flag, overwrite=overwrite)
+    check_output_file(out, flag, overwrite=overwrite, inputs=inputs)
 
 
 def _load(path: Path) -> tuple[dict, dict, str | None]:
@@ -176,7 +176,7 @@ def plot_log(path: Path, out: Path, fields: list[str] | None = None, *, t_from: 
     .html); returns the number of panels.  An existing ``out`` is replaced only with
     ``overwrite``."""
     check_mcap(path)
-    check_plot_path(out, overwrite=overwrite)
+    check_plot_path(out, overwrite=overwrite, inputs=(path,))
     series, units, robot = _load(path)
     if not series:
         raise UserError(f"{path}: no JSON channel to plot")

@@ -151,7 +151,7 @@ def _progress(msg: str) -> None:
 
 
 def cmd_imu(args) -> int:
-    check_output_file(args.out, overwrite=args.force)
+    check_output_file(args.out, overwrite=args.force, inputs=(args.input, args.noise))
     if args.report:
         check_output_dir(args.report, "--report", overwrite=args.force, inputs=(args.input, args.noise))
     rec = inputs.read(args.input, _units(args))
@@ -196,7 +196,7 @@ def cmd_imu(args) -> int:
 # ---------------------------------------------------------------- apply, fuse
 
 def cmd_apply(args) -> int:
-    check_output_file(args.out, overwrite=args.force)
+    check_output_file(args.out, overwrite=args.force, inputs=(args.calib, args.input))
     cal = ImuCalibration.load(args.calib)
     rec = inputs.read(args.input, _units(args))
     _warn_other_device(cal, rec.source.get("device"), "twr calibrate apply")
@@ -233,7 +233,7 @@ def cmd_fuse(args) -> int:
     _positive_finite(args.kp, "--kp", zero_ok=True)
     _positive_finite(args.ki, "--ki", zero_ok=True)
     _positive_finite(args.sample_rate, "--sample-rate")
-    check_output_file(args.out, overwrite=args.force)
+    check_output_file(args.out, overwrite=args.force, inputs=(args.input, args.calib))
     if args.report:
         check_output_dir(args.report, "--report", overwrite=args.force, inputs=(args.input,))
     if args.input.suffix.lower() == ".mat":
@@ -300,7 +300,7 @@ def _fuse_report(args, t, acc, gyr, fs: float, cal) -> None:
 def cmd_export(args) -> int:
     from twr.calibrate.firmware import c_header
 
-    check_output_file(args.c_header, "--c-header", overwrite=args.force)
+    check_output_file(args.c_header, "--c-header", overwrite=args.force, inputs=(args.calib,))
     cal = ImuCalibration.load(args.calib)
     text = c_header(cal, args.calib.name, args.accel_fs, args.gyro_fs, args.filter_hz, args.sample_rate)
     atomic_write(args.c_header, text.encode())

@@ -170,9 +170,10 @@ def cmd_upload(args) -> int:
 
     from twr.design.upload import load_gains, upload_and_run
 
-    gains = load_gains(args.gains)
     log = args.log or args.gains.parent / "upload.mcap"
-    check_output_file(log, "--log", overwrite=args.force)
+    check_output_file(log, "--log", overwrite=args.force,
+                      inputs=(args.gains, args.gains.parent / "design.json"))
+    gains = load_gains(args.gains)
     slope_pitch = 0.0
     if gains["controller"] == "twip_sofc":  # judged about the slope's x2_d, which its design.json holds
         from twr.design.result import Design
@@ -195,7 +196,7 @@ def _warn(warnings: list[str]) -> None:
 
 
 def cmd_wheel_pid(args) -> int:
-    check_output_dir(args.out, overwrite=args.force)
+    check_output_dir(args.out, overwrite=args.force, inputs=(args.motor,))
     for flag, v in (("--robot-mass", args.robot_mass), ("--wheel-diameter", args.wheel_diameter)):
         if not (v > 0 and math.isfinite(v)):
             raise UserError(f"{flag} {v}: give a positive number")
@@ -221,7 +222,7 @@ def cmd_wheel_pid(args) -> int:
 # ---------------------------------------------------------------- twip
 
 def cmd_twip(args) -> int:
-    check_output_dir(args.out, overwrite=args.force)
+    check_output_dir(args.out, overwrite=args.force, inputs=(args.motor, args.robot))
     if not (args.rho > 0 and math.isfinite(args.rho)):
         raise UserError(f"--rho {args.rho}: the reaching gain must be positive")
     robot, given = design.load_robot_fields(args.robot)
@@ -253,7 +254,7 @@ def cmd_sofc(args) -> int:
     from twr.design.sofc_report import sofc_report
     from twr.models.pendulum import TABLE_6_1
 
-    check_output_dir(args.out, overwrite=args.force)
+    check_output_dir(args.out, overwrite=args.force, inputs=(args.motor, args.robot))
     robot, given = design.load_robot_fields(args.robot, TABLE_6_1, friction=True)
     motor = design.load_motor(args.motor)
     robot, warnings = design.robot_with_motor(robot, motor, "wheel_inertia_kgm2" in given)

@@ -16,7 +16,8 @@ from twr.common.files import check_output_dir, check_output_file
 from .tables import message_table
 from twr.link.csvexport import export_csv
 from twr.link.logger import log_session
-from twr.link.mcaplog import check_mcap, recover
+from twr.link.mcaplog import check_mcap
+from twr.link.mcaprescue import recover
 from twr.link.prints import PRINT_DIALECTS
 from twr.link.streams import FOXGLOVE_DEFAULT, INSTALL_LIVE, PLOTJUGGLER_DEFAULT
 from twr.link.session import Session
@@ -84,7 +85,7 @@ def cmd_log(args) -> int:
     if args.plot is not None:
         from twr.link.plot import check_plot_path
 
-        check_plot_path(args.plot, "--plot", overwrite=args.force)
+        check_plot_path(args.plot, "--plot", overwrite=args.force, inputs=(args.out,))
     if args.duration is not None and not (args.duration > 0 and math.isfinite(args.duration)):
         raise UserError(f"--duration {args.duration:g}: give a positive number of seconds")
     console = Console(stderr=True)
@@ -168,15 +169,28 @@ def _summary_table(s: dict) -> Table:
 
 def cmd_recover(args) -> int:
     check_mcap(args.broken)
-    if args.out.resolve() == args.broken.resolve():
-        raise UserError("--out must differ from the damaged file; it is kept as it is")
-    check_output_file(args.out, overwrite=args.force)
+    check_output_file(args.out, overwrite=args.force, inputs=(args.broken,))
     result = recover(args.broken, args.out)
     n = sum(result["messages"].values())
     if n == 0:
         args.out.unlink(missing_ok=True)
         raise UserError(f"{args.broken}: no readable message; nothing to recover")
-    print(f"twr recover: {n} messages on {len(result['messages'])} channels written to {args.out}")
+    t0 = result["first_log_time_ns"]
+
+    def at(ns):
+        return "the end" if ns is None else f"{(ns - t0) / 1e9:.2f} s"
+
+    for skip in result["skipped"]:
+        span = (f"the log's end after {at(skip.before_ns)}" if skip.after_ns is None else
+                f"messages between {at(skip.before_ns) if skip.before_ns is not None else 'the start'} "
+                f"and {at(skip.after_ns)}")
+        print(f"twr recover: warning: skipped {skip.length:,} damaged bytes at offset {skip.offset:,}: "
+              f"{span} are lost", file=sys.stderr)
+    if result["orphans"]:
+        print(f"twr recover: warning: {result['orphans']} messages dropped: their channel record was "
+              "in a damaged part", file=sys.stderr)
+    print(f"twr recover: {n} messages on {len(result['messages'])} channels written to {args.out}"
+          + (f" ({len(result['skipped'])} damaged stretches skipped)" if result["skipped"] else ""))
     return 0
 
 
