@@ -46,7 +46,6 @@ def rts_speed(angle: np.ndarray, dt: float, cpr: int, accel_std: float = 200.0) 
     g = np.array([[dt ** 3 / 6], [dt * dt / 2], [dt]])
     kf.Q = g @ g.T * accel_std ** 2 / dt
     kf.x = np.array([[angle[0]], [0.0], [0.0]])
-    kf.P *= 1.0
     mu, cov, _, _ = kf.batch_filter(angle.reshape(-1, 1))
     xs, _, _, _ = kf.rts_smoother(mu, cov)
     return xs[:, 1, 0]

@@ -18,6 +18,11 @@ import numpy as np
 
 WRAP_US = 1 << 32
 RESET_JUMP_US = 1_000_000  # time going back by more than this (and not a wrap) is a reset
+# a wrap is a step from near 2^32 to near 0 that moves forward by at most this much: the
+# slowest stream's period with room for lost frames (the heartbeat is 1 Hz).  A longer
+# forward step cannot be told from a reset, and a reset it most likely is: a robot that
+# reboots after 35.8 min of uptime jumps from 2.1e9 back to 0.
+WRAP_GAP_US = 5_000_000
 SYNC_BUCKET_US = 1_000_000  # of the pongs in each second of device time keep the fastest
 SYNC_WINDOW = 300           # seconds (buckets) kept for the offset and drift fit
 MIN_DRIFT_SPAN_US = 2_000_000  # device time the pairs must span before drift is fitted
@@ -38,7 +43,7 @@ class DeviceClock:
         """Device time [us] since the last reset, unwrapped from the u32 stamp."""
         last = self._last_raw
         if last is not None and t_us < last:
-            if last - t_us > WRAP_US // 2:
+            if t_us + WRAP_US - last <= WRAP_GAP_US:
                 self._base += WRAP_US
             elif last - t_us > RESET_JUMP_US:
                 self.reset()
@@ -51,6 +56,11 @@ class DeviceClock:
             self.resets += 1
         self._last_raw = None
         self._base = 0
+        self.forget_fit()
+
+    def forget_fit(self) -> None:
+        """The link reconnected: the device may have reset or drifted unseen, so the offset
+        and drift are fitted anew (the unwrapping goes on: a reset still shows as one)."""
         self._pairs.clear()
         self._arrival_offset = None
 

@@ -282,6 +282,8 @@ class Session(_Reconnecting):
         self.decoder.feed(b"\x00" if self.decoder.dialect != "text" else b"\n")
 
     def _reconnected(self) -> None:
+        # the device may have restarted or drifted while the link was down: fit anew
+        self.clock.forget_fit()
         self._cmd_dialect = None
         self._next_ping = 0.0
 

@@ -124,11 +124,18 @@ class Device:
         self.trajectory = trajectory
         self.disturbance_level, self.slope_deg = disturbance, slope_deg
         self.calibration_poses = calibration_poses  # poses a person turns it through (0: none)
+        self._setup_robot(controller, pwm_hz, decay)
+        self.fw.boot()
+        self._drain()
+
+    def _setup_robot(self, controller: str, pwm_hz: float, decay: str) -> None:
+        """The plant, the disturbance and the firmware's program of ``self.kind``."""
+        kind, trajectory, disturbance = self.kind, self.trajectory, self.disturbance_level
         if kind == "twip":
             # the robot of the controller's chapter: Table 5.1 and (5.1) for the SMC, Table 6.1
             # and (6.1) with the body's and wheels' friction for the SOFC, which counts on them
             robot, x0 = (TwipParams(), TWIP_X0) if controller == "smc" else (TABLE_6_1, SOFC_X0)
-            self.plant = Twip(replace(robot, slope_rad=math.radians(slope_deg)), motor=self.motor_params,
+            self.plant = Twip(replace(robot, slope_rad=math.radians(self.slope_deg)), motor=self.motor_params,
                               x0=x0)
             smc, sofc = TwipSmc(self.plant.p), TwipSofc(x2d=desired_pitch(self.plant.p))
             self.disturb = TwipDisturbance(self.rng, disturbance) if disturbance else None
@@ -156,8 +163,6 @@ class Device:
             self.decay = decay
             self._charge = 0.0  # the motor's charge at the last tick [C]
             self.fw.supply_v = self.motor_params.supply_v  # what the board's supply divider reads
-        self.fw.boot()
-        self._drain()
 
     # ----------------------------------------------------------- the firmware's state
     board = property(lambda self: "arduino-due" if self.kind == "twmr" else "stm32f407")
@@ -475,8 +480,4 @@ def _triads_from(cal: dict) -> tuple[Triad, Triad]:
                            tuple(cal[f"gyro_mis_{k}"] for k in ("yz", "zy", "xz", "zx", "xy", "yx")),
                            tuple(cal[f"gyro_bias_{a}"] for a in "xyz"), "rad/s")
     return Triad(gyr), Triad(acc)
-
-
-def _q_yaw(th: float) -> np.ndarray:
-    return np.array([math.cos(th / 2), 0.0, 0.0, math.sin(th / 2)])
 

@@ -8,6 +8,26 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
+
+
+def _unshadow() -> None:
+    """`python -m pytest` (what IDEs run) puts the checkout first on sys.path, where the
+    source folder twr/ (the command alone: the packages' folders sit beside it and only the
+    install maps them under twr) shadows the installed package; test the installed one."""
+    def is_root(entry: str) -> bool:
+        try:
+            return Path(entry or ".").resolve() == ROOT
+        except OSError:
+            return False
+
+    sys.path[:] = [p for p in sys.path if not is_root(p)]
+    for name in [m for m in sys.modules if m == "twr" or m.startswith("twr.")]:
+        mod = sys.modules[name]
+        if ROOT / "twr" in Path(getattr(mod, "__file__", None) or "/").parents:
+            del sys.modules[name]
+
+
+_unshadow()
 SHARED_DATA = ROOT.parent / "shared" / "data"
 RUN_DIR = ROOT / "tests"  # where subprocesses run: no file of theirs lands in the checkout
 

@@ -260,6 +260,11 @@ def test_the_stream_scheduler_and_the_watchdog_keep_time_across_the_counters_wra
     for msg_id, hz in ((3, 100.0), (2, 1.0), (4, 20.0)):
         assert lib.twr_streams_set_rate(s, msg_id, hz, start) == 0
     assert lib.twr_streams_set_rate(s, 9, 1500.0, start) == -1 and lib.twr_streams_rate(s, 9) == 0.0
+    # below 0.01 Hz the period no longer fits the u32 microseconds: refused, not wrapped
+    for hz in (1e-4, 2.3e-4, 0.005, -1.0, float("nan")):
+        assert lib.twr_streams_set_rate(s, 9, hz, start) == -1, hz
+    assert lib.twr_streams_set_rate(s, 9, 0.01, start) == 0 and lib.twr_streams_rate(s, 9) == pytest.approx(0.01)
+    assert lib.twr_streams_set_rate(s, 9, 0.0, start) == 0 and lib.twr_streams_rate(s, 9) == 0.0
     ids = ffi.new("uint8_t[16]")
     counts, first = {}, []
     for k in range(0, 10_000_001, 1000):  # 10 s in 1 ms ticks

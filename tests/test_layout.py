@@ -35,13 +35,13 @@ def test_no_argparse_or_namespace_outside_the_cli():
     assert not found, "\n".join(found)
 
 
-def test_no_library_function_over_80_lines_and_no_module_over_400():
+def test_no_function_over_80_lines_and_no_library_module_over_400():
+    """The libraries and the command alike (the command's parsers included)."""
     long = []
-    for rel, src in _library_sources():
-        if rel in REPLACED_BY_THE_FIRMWARE_ISSUE:
-            continue
+    command = [(p.relative_to(ROOT).as_posix(), p.read_text()) for p in sorted((ROOT / "twr").rglob("*.py"))]
+    for rel, src in [*_library_sources(), *command]:
         lines = len(src.splitlines())
-        if lines > LONG_MODULE:
+        if lines > LONG_MODULE and rel not in REPLACED_BY_THE_FIRMWARE_ISSUE and not rel.startswith("twr/"):
             long.append(f"{rel}: {lines} lines")
         for node in ast.walk(ast.parse(src)):
             if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):

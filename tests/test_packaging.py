@@ -176,3 +176,13 @@ def test_the_root_package_is_the_composition_root_only():
     r = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=60, cwd=RUN_DIR)
     assert r.returncode == 0, r.stderr
     assert set(json.loads(r.stdout).values()) == {"refused"}, r.stdout
+
+
+def test_python_m_pytest_from_the_checkout_tests_the_installed_package():
+    """`python -m pytest` (an IDE's run) puts the checkout on sys.path, where the source
+    folder twr/ would shadow the installed package (`No module named 'twr.common'`)."""
+    res = subprocess.run([sys.executable, "-m", "pytest", "-n", "0", "-p", "no:cacheprovider", "-q",
+                          "tests/test_session.py", "-k", "clock"],
+                         cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-2000:]
+    assert "No module named" not in res.stdout + res.stderr

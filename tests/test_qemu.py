@@ -135,6 +135,10 @@ def test_commands_are_acknowledged_and_take_effect_on_the_emulated_board(twip_im
                 s.write(link.encode("ping", {"nonce": 0, "pc_t_us": 0}))
                 if collect(0.25, lambda m: m.name == "hello"):
                     break
+            # a rate whose period overflows a u32 of µs is refused on the board as on the host
+            s.write(link.encode("set_stream_rate", {"msg_id": CATALOG["imu_raw"].msg_id, "rate_hz": 1e-4}))
+            acks = collect(2, lambda m: m.name == "ack" and m.fields["cmd_id"] == CATALOG["set_stream_rate"].msg_id)
+            assert acks and acks[0].fields["status"] == "bad_value", acks
             command("set_stream_rate", {"msg_id": CATALOG["imu_raw"].msg_id, "rate_hz": 50.0})
             imu = collect(2.5, lambda m: m.name == "imu_raw")[5:]  # those queued before the ack out
             rate = (len(imu) - 1) / ((imu[-1].t_us - imu[0].t_us) / 1e6)

@@ -79,6 +79,33 @@ def test_clock_unwraps_the_u32_microseconds_and_detects_a_reset():
     assert c.unwrap(5_000) == 5_000 and c.resets == 1  # back in time, not a wrap: a reboot
 
 
+def test_clock_takes_a_late_reset_for_a_reset_not_a_wrap():
+    c = DeviceClock()
+    # a robot that reboots after 40 min (its boot hello missed) restarts at 0: not +71.6 min
+    assert c.unwrap(2_400_000_000) == 2_400_000_000
+    assert c.unwrap(0) == 0 and c.resets == 1
+    # a real wrap: from within a second of 2^32 to just past 0
+    c = DeviceClock()
+    c.unwrap(2**32 - 400_000)
+    assert c.unwrap(600_000) == 2**32 + 600_000 and c.resets == 0
+    # the same jump back with a silence longer than any stream's period is a reset
+    c = DeviceClock()
+    c.unwrap(2**32 - 400_000)
+    assert c.unwrap(9_000_000) == 9_000_000 and c.resets == 1
+
+
+def test_a_reconnect_starts_the_clock_fit_anew():
+    from twr.link.session import Session
+
+    s = Session.__new__(Session)
+    s.clock = DeviceClock()
+    s.clock.unwrap(3_000_000_000)
+    s.clock.pong(3_000_000_000, 10, 20)
+    s._reconnected()
+    assert not s.clock.synced
+    assert s.clock.unwrap(1_000) == 1_000 and s.clock.resets == 1  # it had rebooted meanwhile
+
+
 def test_clock_fit_recovers_offset_and_drift_from_ping_pong():
     rng = np.random.default_rng(1)
     c = DeviceClock()

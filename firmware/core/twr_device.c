@@ -186,7 +186,7 @@ static void command(twr_device_t *d, const twr_command_t *c, uint32_t now_us)
     }
     case TWR_ID_SET_STREAM_RATE: {
         float hz = c->u.set_stream_rate.rate_hz;
-        if (twr_message_index(c->u.set_stream_rate.msg_id) < 0 || !(hz >= 0.0f && hz <= 1000.0f) ||
+        if (twr_message_index(c->u.set_stream_rate.msg_id) < 0 ||
             twr_streams_set_rate(&d->streams, c->u.set_stream_rate.msg_id, hz, now_us) != 0)
             status = TWR_ACK_STATUS_BAD_VALUE;
         break;

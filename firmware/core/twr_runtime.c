@@ -16,7 +16,7 @@ static int slot_of(const twr_streams_t *s, uint8_t id)
 
 int twr_streams_set_rate(twr_streams_t *s, uint8_t id, float rate_hz, uint32_t now_us)
 {
-    if (!(rate_hz >= 0.0f && rate_hz <= 1000.0f))
+    if (!(rate_hz == 0.0f || (rate_hz >= TWR_STREAM_RATE_MIN_HZ && rate_hz <= TWR_STREAM_RATE_MAX_HZ)))
         return -1;
     int i = slot_of(s, id);
     if (i < 0) {

@@ -8,6 +8,11 @@
 #include <stdint.h>
 
 #define TWR_STREAMS_MAX 16
+/* the rates a stream may have, besides 0 (stopped): the fastest the link's 1 ms tick can
+ * send, and the slowest whose period (100 s) is far inside a uint32_t of microseconds (a
+ * smaller rate made 1e6 / rate overflow, which the M4 saturates and the host wraps) */
+#define TWR_STREAM_RATE_MAX_HZ 1000.0f
+#define TWR_STREAM_RATE_MIN_HZ 0.01f
 
 typedef struct {
     uint8_t id[TWR_STREAMS_MAX];          /* message ids, in the order they were first set */
@@ -17,8 +22,8 @@ typedef struct {
 } twr_streams_t;
 
 void twr_streams_init(twr_streams_t *s);
-/* stream message id at rate_hz (0 stops it) from now on; -1 when rate_hz is out of
- * 0..1000 or the table is full */
+/* stream message id at rate_hz (0 stops it) from now on; -1 when rate_hz is neither 0
+ * nor within TWR_STREAM_RATE_MIN_HZ..TWR_STREAM_RATE_MAX_HZ, or the table is full */
 int twr_streams_set_rate(twr_streams_t *s, uint8_t id, float rate_hz, uint32_t now_us);
 /* the rate of id [Hz], 0 when it is not streamed */
 float twr_streams_rate(const twr_streams_t *s, uint8_t id);

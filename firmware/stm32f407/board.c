@@ -14,7 +14,10 @@
 
 #include "regs.h"
 
-#define HSE_HZ 8000000u
+#ifndef HSE_HZ
+#define HSE_HZ 8000000u  /* the board's crystal; build with -DHSE_HZ=25000000u for a 25 MHz one */
+#endif
+#define PLLM (HSE_HZ / 1000000u)  /* the PLL's input at 1 MHz, what N 336 / P 2 take to 168 MHz */
 #define SPIN 100000u  /* bound of every busy wait on a flag [iterations] */
 
 #define EMULATOR_HZ 168000000u     /* QEMU's netduinoplus2 (Cortex-M4F): the core's clock, fixed */
@@ -44,8 +47,8 @@ static void clock_init(void)
     RCC_CR |= 1u << 16;  /* HSE on */
     if (!wait_set(&RCC_CR, 1u << 17)) return;  /* no crystal: stay on the 16 MHz HSI */
     FLASH_ACR = (1u << 8) | (1u << 9) | (1u << 10) | 5u;  /* prefetch, caches, 5 wait states */
-    /* PLL: 8 MHz / M 8 * N 336 / P 2 = 168 MHz, / Q 7 = 48 MHz */
-    RCC_PLLCFGR = 8u | (336u << 6) | (0u << 16) | (1u << 22) | (7u << 24);
+    /* PLL: HSE / M (1 MHz) * N 336 / P 2 = 168 MHz, / Q 7 = 48 MHz */
+    RCC_PLLCFGR = PLLM | (336u << 6) | (0u << 16) | (1u << 22) | (7u << 24);
     RCC_CFGR = (0x5u << 10) | (0x4u << 13);  /* APB1 = HCLK / 4 (42 MHz), APB2 = HCLK / 2 (84 MHz) */
     RCC_CR |= 1u << 24;  /* PLL on */
     if (!wait_set(&RCC_CR, 1u << 25)) return;

@@ -26,7 +26,6 @@
 #define PE 4
 #define GPIO_MODER(p) REG(GPIO(p), 0x00)
 #define GPIO_OSPEEDR(p) REG(GPIO(p), 0x08)
-#define GPIO_PUPDR(p) REG(GPIO(p), 0x0C)
 #define GPIO_BSRR(p) REG(GPIO(p), 0x18)
 #define GPIO_AFR(p, pin) REG(GPIO(p), (pin) < 8 ? 0x20 : 0x24)
 
@@ -69,7 +68,6 @@
 #define SPI_DR(s) REG(s, 0x0C)
 #define SPI_SR_RXNE (1u << 0)
 #define SPI_SR_TXE (1u << 1)
-#define SPI_SR_BSY (1u << 7)
 
 /* ADC1 (APB2): the current sensors */
 #define ADC1 0x40012000u

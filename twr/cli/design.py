@@ -35,6 +35,14 @@ def register(sub) -> None:
                        help="device time to run after the upload (default 5 s twip, 12 s twmr)")
         q.add_argument("--baud", type=int, default=115200, help="serial baud rate for --upload")
 
+    _register_upload(dsub)
+    _register_wheel_pid(dsub, common)
+    _register_twip(dsub, common)
+    _register_sofc(dsub, common)
+    _register_twmr(dsub, common)
+
+
+def _register_upload(dsub) -> None:
     q = dsub.add_parser("upload", help="upload a gains.json written earlier, run the robot and judge it",
                         description="Send GAINS.json (of `twr design twip|sofc|wheel-pid`) to the robot on "
                                     "PORT with set_gains, run it, log the run to MCAP and say whether "
@@ -49,6 +57,9 @@ def register(sub) -> None:
     q.add_argument("--force", action="store_true", help="replace the log if it exists")
     q.set_defaults(func=cmd_upload)
 
+
+
+def _register_wheel_pid(dsub, common) -> None:
     q = dsub.add_parser("wheel-pid", help="the differential-drive robot's wheel-speed PID",
                         description="Wheel-velocity PID of the Due robot (12-bit PWM counts per rad/s) "
                                     "by pole placement on the identified motor, with the feedforward.")
@@ -63,6 +74,9 @@ def register(sub) -> None:
                    help="wheel diameter (default 0.12 m, Table 4.1)")
     q.set_defaults(func=cmd_wheel_pid)
 
+
+
+def _register_twip(dsub, common) -> None:
     q = dsub.add_parser("twip", help="the pendulum's sliding surface and law, LQR beside it",
                         description="The pendulum's linearised model (5.34) from the robot file and "
                                     "the motor, the regular form (5.37), the sliding surface (5.36) "
@@ -78,6 +92,9 @@ def register(sub) -> None:
     q.add_argument("--rho", type=float, default=design.THESIS_RHO, help="reaching gain ρ (default 5)")
     q.set_defaults(func=cmd_twip)
 
+
+
+def _register_sofc(dsub, common) -> None:
     from twr.design import sofc
 
     q = dsub.add_parser("sofc", help="the pendulum's static output feedback SMC on a slope (Chapter 6)",
@@ -100,6 +117,9 @@ def register(sub) -> None:
                    help="σ/(|σ| + EPS) in place of σ/‖σ‖ (default 7)")
     q.set_defaults(func=cmd_sofc)
 
+
+
+def _register_twmr(dsub, common) -> None:
     from twr.design import twmr
 
     q = dsub.add_parser("twmr", help="the differential-drive robot's tracking SMC (Chapter 4)",

@@ -39,6 +39,14 @@ def register(sub) -> None:
     p.add_argument("--firmware-version", action=_FirmwareVersion,
                    help="print the firmware build the virtual devices run (firmware/core, compiled "
                         "at install) and exit")
+    _where(p)
+    _robot_options(p)
+    _fault_options(p)
+    p.set_defaults(func=cmd_sim)
+
+
+def _where(p) -> None:
+    """Where the device is served, and QEMU."""
     where = p.add_mutually_exclusive_group()
     where.add_argument("--pty", action="store_true", help="serve on a pseudo-terminal (default)")
     where.add_argument("--tcp", metavar="HOST:PORT",
@@ -64,6 +72,10 @@ def register(sub) -> None:
                         "firmware/build/stm32f407/twr-<device>.elf, cortex-m3/twr-twmr.elf)")
     p.add_argument("--baud", type=int, default=115200,
                    help="UART rate [bit/s], 8N1; output is paced to baud/10 bytes per second")
+
+
+def _robot_options(p) -> None:
+    """What the virtual robot is and does."""
     p.add_argument("--dialect", choices=("binary", "text", *PRINT_DIALECTS),
                    help="wire dialect: twr binary or text (default: text for twmr, binary "
                         "otherwise), or a firmware that prints: plotter (Arduino Serial "
@@ -95,6 +107,10 @@ def register(sub) -> None:
     p.add_argument("--capture", type=Path, metavar="FILE",
                    help="write the exact bytes sent to FILE and the ground truth to FILE.json")
     p.add_argument("--force", action="store_true", help="replace the --capture files if they exist")
+
+
+def _fault_options(p) -> None:
+    """The link's and the device's faults, injected."""
     p.add_argument("--drop-bytes", type=float, default=0.0, metavar="P",
                    help="drop each byte with probability P")
     p.add_argument("--flip-bits", type=float, default=0.0, metavar="P",
@@ -122,7 +138,6 @@ def register(sub) -> None:
                         "AT+RESET enters data mode")
     p.add_argument("--dropouts", type=float, default=0.0, metavar="R",
                    help="with --hc05: 'out of range' drop-outs per second of link time (0.5-2 s each)")
-    p.set_defaults(func=cmd_sim)
 
 
 def _times(text: str) -> list[float]:
