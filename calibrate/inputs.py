@@ -136,9 +136,12 @@ def _parse_csv(path: Path, units: CsvUnits) -> Recording:
             raise UserError(f"{path} is empty") from None
         except UnicodeDecodeError:
             raise UserError(f"{path} is neither an MCAP log nor a text CSV") from None
+        if set(EXPORT_IMU_COLUMNS) <= set(header):  # `twr export`'s imu_raw.csv
+            return _parse_export(path, header, reader)
         if header[:7] != list(CSV_COLUMNS):
-            raise UserError(f"{path}: the header is {','.join(header[:7]) or 'empty'}; a CSV needs the "
-                            f"columns {','.join(CSV_COLUMNS)} (t in s)")
+            raise UserError(f"{path}: the header is {','.join(header) or 'empty'}; a CSV needs the "
+                            f"columns {','.join(CSV_COLUMNS)} (t in s), or the imu_raw.csv of "
+                            "`twr export`")
         rows = []
         for line, row in enumerate(reader, start=2):
             if not row:
@@ -160,6 +163,36 @@ def _parse_csv(path: Path, units: CsvUnits) -> Recording:
         src["accel_fs_g"] = accel_fs
     if gyro_fs:
         src["gyro_fs_dps"] = gyro_fs
+    return Recording(a[:, 0] - a[0, 0], a[:, 1:4] * ka, a[:, 4:7] * kg, src)
+
+
+# the imu_raw CSV `twr export` writes: device time, counts, each row's full-scale ranges
+EXPORT_IMU_COLUMNS = ("device_time_s", "ax", "ay", "az", "gx", "gy", "gz", "accel_fs_g", "gyro_fs_dps")
+
+
+def _parse_export(path: Path, header: list[str], reader) -> Recording:
+    """An imu_raw CSV of `twr export`: t from device_time_s, counts in each row's ranges."""
+    col = [header.index(c) for c in EXPORT_IMU_COLUMNS]
+    rows = []
+    for line, row in enumerate(reader, start=2):
+        if not row:
+            continue
+        try:
+            rows.append([float(row[i]) for i in col])
+        except (ValueError, IndexError):
+            raise UserError(f"{path}: line {line} lacks a number in one of the columns "
+                            f"{','.join(EXPORT_IMU_COLUMNS)}; the file is truncated or damaged there") from None
+    if not rows:
+        raise UserError(f"{path}: a header but no samples")
+    a = np.array(rows)
+    try:
+        ka = np.array([accel_si_per_count(int(v)) for v in a[:, 7]])[:, None]
+        kg = np.array([gyro_si_per_count(int(v)) for v in a[:, 8]])[:, None]
+    except (KeyError, TypeError):
+        raise UserError(f"{path}: a row has a full-scale range the MPU9250 has not (accel_fs_g "
+                        "2|4|8|16, gyro_fs_dps 250|500|1000|2000)") from None
+    src = {"file": str(path), "format": "twr export csv", "accel_fs_g": int(a[-1, 7]),
+           "gyro_fs_dps": int(a[-1, 8])}
     return Recording(a[:, 0] - a[0, 0], a[:, 1:4] * ka, a[:, 4:7] * kg, src)
 
 

@@ -97,9 +97,12 @@ def _parse_csv(path: Path, cpr: int) -> Recording:
         except (StopIteration, UnicodeDecodeError):
             raise UserError(f"{path} is neither an MCAP log nor a CSV with a header") from None
         need = ["t", "duty", "current", "count"]
+        if set(EXPORT_COLUMNS) <= set(header):  # `twr export`'s motor_sample.csv
+            return _parse_export(path, header, reader, cpr)
         if header[:4] != need:
             raise UserError(f"{path}: the header is {','.join(header) or 'empty'}; a CSV needs "
-                            "t,duty,current,count (s, -1..1, A, counts) and optionally voltage")
+                            "t,duty,current,count (s, -1..1, A, counts) and optionally voltage, or "
+                            "the motor_sample.csv of `twr export`")
         has_v = len(header) > 4 and header[4] == "voltage"
         width = 5 if has_v else 4
         rows = []
@@ -118,6 +121,30 @@ def _parse_csv(path: Path, cpr: int) -> Recording:
     a = np.array(rows)
     return Recording(a[:, 0] - a[0, 0], a[:, 1], a[:, 2], a[:, 3], a[:, 4] if has_v else None, cpr,
                      {"file": str(path), "format": "csv"})
+
+
+# the motor_sample CSV `twr export` writes
+EXPORT_COLUMNS = ("device_time_s", "duty", "current", "count", "supply_v")
+
+
+def _parse_export(path: Path, header: list[str], reader, cpr: int) -> Recording:
+    """A motor_sample CSV of `twr export`: t from device_time_s, the applied voltage as the
+    duty times the supply, as from the log itself."""
+    col = [header.index(c) for c in EXPORT_COLUMNS]
+    rows = []
+    for line, row in enumerate(reader, start=2):
+        if not row:
+            continue
+        try:
+            rows.append([float(row[i]) for i in col])
+        except (ValueError, IndexError):
+            raise UserError(f"{path}: line {line} lacks a number in one of the columns "
+                            f"{','.join(EXPORT_COLUMNS)}; the file is truncated or damaged there") from None
+    if len(rows) < 50:
+        raise UserError(f"{path}: only {len(rows)} samples; record the whole protocol")
+    a = np.array(rows)
+    return Recording(a[:, 0] - a[0, 0], a[:, 1], a[:, 2], a[:, 3], a[:, 1] * a[:, 4], cpr,
+                     {"file": str(path), "format": "twr export csv"})
 
 
 def check(rec: Recording, path) -> None:
