@@ -205,6 +205,8 @@ def plot_log(path: Path, out: Path, fields: list[str] | None = None, *, t_from: 
         if not panels:
             raise UserError(f"{path}: none of the robot's key signals are in the log; name the "
                             "fields to draw, e.g. `twr plot LOG.mcap twip_state.x3`")
+    panels = _numeric_only(path, panels, series, named=bool(fields))
+    _check_range(path, panels, series, t_from, t_to)
     panels = _one_unit_each(panels, units)
     png = _draw(path, panels, series, units, t_from, t_to)
     if out.suffix.lower() == ".html":
@@ -228,6 +230,50 @@ def _one_unit_each(panels, units):
             by_unit.setdefault(_unit(topic, f, units), []).append(f)
         out += [(topic, group) for group in by_unit.values()]
     return out
+
+
+def _has_numbers(s: dict, field: str) -> bool:
+    import numpy as np
+
+    y = np.asarray(_derived(s, field) if field.startswith("~") else s[field], float)
+    return bool(np.isfinite(y).any())
+
+
+def _numeric_only(path: Path, panels, series, named: bool):
+    """The panels less the fields that hold no number (a text field, or all missing): a
+    named one is refused with the fields that can be drawn, a default one left out."""
+    kept = []
+    for topic, fs in panels:
+        good = [f for f in fs if _has_numbers(series[topic], f)]
+        if named and len(good) < len(fs):
+            bad = next(f for f in fs if f not in good)
+            numeric = [k for k in series[topic] if k not in ("t", "~clock") and not k.startswith("~")
+                       and _has_numbers(series[topic], k)]
+            raise UserError(f"{topic}.{bad} holds no number to draw (text, or every value missing); "
+                            f"{topic}'s numeric fields are {', '.join(numeric) or 'none'}")
+        if good:
+            kept.append((topic, good))
+    if not kept:
+        raise UserError(f"{path}: none of the robot's key signals holds a number; name the fields to draw")
+    return kept
+
+
+def _check_range(path: Path, panels, series, t_from, t_to) -> None:
+    """Refuse a --from/--to window with no sample of any panel in it, saying what the log holds."""
+    import numpy as np
+
+    if t_from is None and t_to is None:
+        return
+    ts = [np.asarray(series[topic]["t"], float) for topic, _ in panels]
+    lo = -math.inf if t_from is None else t_from
+    hi = math.inf if t_to is None else t_to
+    if any(((t >= lo) & (t <= hi)).any() for t in ts):
+        return
+    first = min(float(np.nanmin(t)) for t in ts if len(t))
+    last = max(float(np.nanmax(t)) for t in ts if len(t))
+    window = f"{'the start' if t_from is None else f'{t_from:g} s'} to {'the end' if t_to is None else f'{t_to:g} s'}"
+    raise UserError(f"{path}: no sample from {window}; the log holds {max(first, 0.0):.1f} s to {last:.1f} s "
+                    "(time since the log began): choose --from/--to inside it")
 
 
 def _draw(path: Path, panels, series, units, t_from, t_to) -> bytes:
