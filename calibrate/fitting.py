@@ -6,6 +6,8 @@ from __future__ import annotations
 
 from dataclasses import replace
 
+import numpy as np
+
 from twr.models.constants import G
 
 from . import allan, ferraris, multipos
@@ -55,3 +57,34 @@ def with_noise(cal: ImuCalibration, rec: Recording, noise_rec: Recording | None)
              "units": {"gyro_random_walk": "rad/s/sqrt(Hz) (= rad/sqrt(s))",
                        "accel_random_walk": "m/s^2/sqrt(Hz)", "bias_instability": "rad/s, m/s^2"}}
     return replace(cal, noise=noise)
+
+
+# a fitted scale this close to a ratio of two full-scale settings is a range mix-up, not
+# a sensor error (the MPU9250's scale errors are ±3 %, its datasheet's sensitivity tolerance)
+FS_RATIOS = (2.0, 4.0, 8.0, 0.5, 0.25, 0.125)
+FS_RATIO_TOLERANCE = 0.1
+FULL_SCALES = {"gyro": ("gyro_fs_dps", "--gyro-fs", "°/s", (250, 500, 1000, 2000)),
+               "accel": ("accel_fs_g", "--accel-fs", "g", (2, 4, 8, 16))}
+
+
+def full_scale_warnings(cal: ImuCalibration, source: dict) -> list[str]:
+    """A warning per triad whose three fitted scales all sit near 2, 4 or 8 (or their
+    inverses) times the nominal: the counts were converted with the wrong full-scale
+    range, and the line names the likely one (the calibration still holds, but every
+    other tool that converts those counts will be that far off)."""
+    out = []
+    for name, triad in (("gyro", cal.gyro), ("accel", cal.accel)):
+        key, flag, unit, ranges = FULL_SCALES[name]
+        scale = np.asarray(triad.scale, float)
+        for r in FS_RATIOS:
+            if np.all(np.abs(scale / r - 1.0) < FS_RATIO_TOLERANCE):
+                given = source.get(key)
+                what = "gyroscope" if name == "gyro" else "accelerometer"
+                fitted = "/".join(f"{v:.2f}" for v in scale)
+                if given and int(round(given * r)) in ranges:
+                    fix = f"the sensor likely ran at ±{int(round(given * r))} {unit}, not ±{given}: rerun with {flag} {int(round(given * r))}"
+                else:
+                    fix = f"a range or unit mix-up of {r:g}×: check the conversion ({flag}, the unit)"
+                out.append(f"the {what}'s fitted scales {fitted} are about {r:g}× the nominal; {fix}")
+                break
+    return out

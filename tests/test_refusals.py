@@ -1,5 +1,5 @@
 """Commands that would present nothing, or something wrong, as a result refuse in one
-line instead (#29): empty plots (item 16)."""
+line instead, or warn where the result stands but an input looks wrong (#29): empty plots (item 16), a full-scale mix-up (item 9)."""
 
 import pytest
 
@@ -34,3 +34,21 @@ def test_a_text_field_is_refused_naming_the_fields_that_can_be_drawn(log, tmp_pa
     _one_line(run_twr("plot", log, "hello.firmware", "--out", out),
               "hello.firmware holds no number", "numeric fields are", "serial")
     assert not out.exists()
+
+
+def test_a_gyro_full_scale_mix_up_is_named_with_the_likely_setting(tmp_path):
+    from imu_sessions import session
+
+    t, acc, gyr, model = session(3)
+    assert model.gyro_fs_dps == 2000 and model.accel_fs_g == 4
+    csv = tmp_path / "counts.csv"
+    csv.write_text("t,ax,ay,az,gx,gy,gz\n" + "".join(
+        f"{ti:.6f},{a[0]:.0f},{a[1]:.0f},{a[2]:.0f},{g[0]:.0f},{g[1]:.0f},{g[2]:.0f}\n"
+        for ti, a, g in zip(t, acc, gyr)))
+    units = ["--accel-unit", "counts", "--accel-fs", "4", "--gyro-unit", "counts"]
+    res = run_twr("calibrate", "imu", csv, "--out", tmp_path / "wrong.json", *units, "--gyro-fs", "500")
+    assert res.returncode == 0, res.stderr
+    warn = [w for w in res.stderr.splitlines() if "about 4× the nominal" in w]
+    assert len(warn) == 1 and "gyroscope" in warn[0] and "rerun with --gyro-fs 2000" in warn[0], res.stderr
+    res = run_twr("calibrate", "imu", csv, "--out", tmp_path / "right.json", *units, "--gyro-fs", "2000")
+    assert res.returncode == 0 and "× the nominal" not in res.stderr, res.stderr
