@@ -42,6 +42,12 @@ class Identification:
     evidence: dict = field(default_factory=dict)
     feedforward: dict | None = None  # k_s, k_v, k_a (feedforward.py)
 
+    @property
+    def disagreements(self) -> list[str]:
+        """The identification's own checks that disagree beyond their stated uncertainty
+        (empty when all agree): a command exits 1 on any."""
+        return list(self.methods.get("disagreements") or [])
+
     def value(self, name: str) -> float:
         """The chosen value of parameter ``name`` (output shaft)."""
         return float(self.params[name]["value"])

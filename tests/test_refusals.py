@@ -52,3 +52,19 @@ def test_a_gyro_full_scale_mix_up_is_named_with_the_likely_setting(tmp_path):
     assert len(warn) == 1 and "gyroscope" in warn[0] and "rerun with --gyro-fs 2000" in warn[0], res.stderr
     res = run_twr("calibrate", "imu", csv, "--out", tmp_path / "right.json", *units, "--gyro-fs", "2000")
     assert res.returncode == 0 and "× the nominal" not in res.stderr, res.stderr
+
+
+def test_a_wrong_encoder_resolution_fails_the_identification_and_names_the_likely_cpr(tmp_path):
+    from motor_sessions import record, write_csv
+
+    rec, truth = record(1, "quick")
+    csv = tmp_path / "rig.csv"
+    write_csv(csv, rec)
+    res = run_twr("identify", "motor", csv, "--out", tmp_path / "wrong", "--cpr", "480")
+    assert res.returncode == 1, res.stderr
+    warn = [w for w in res.stderr.splitlines() if w.startswith("warning: K_E")]
+    assert len(warn) == 1 and "--cpr 1920 would match" in warn[0] and "0.25×" in warn[0], res.stderr
+    assert res.stderr.strip().splitlines()[-1].startswith("twr identify: error: 1 of its own cross-checks")
+    assert (tmp_path / "wrong" / "params.json").exists()  # written, and flagged
+    res = run_twr("identify", "motor", csv, "--out", tmp_path / "right")
+    assert res.returncode == 0 and "cross-checks" not in res.stderr, res.stderr

@@ -93,7 +93,19 @@ def cmd_motor(args) -> int:
     for w in res.warnings:
         print(f"warning: {w}", file=sys.stderr)
     print(f"report: {args.out / 'report.html'}")
-    return 0
+    return _verdict(res)
+
+
+def _verdict(res) -> int:
+    """1 when the identification's own checks disagree beyond their uncertainty: the
+    parameters are written, with the report saying why they are not to be trusted."""
+    if not res.disagreements:
+        return 0
+    n = len(res.disagreements)
+    print(f"twr identify: error: {n} of its own cross-checks {'disagrees' if n == 1 else 'disagree'} beyond "
+          "the stated uncertainty (the warnings above say which and why); the parameters are written but "
+          "not to be trusted", file=sys.stderr)
+    return 1
 
 
 def cmd_run(args) -> int:
@@ -108,4 +120,4 @@ def cmd_run(args) -> int:
                          reverse_encoder=args.reverse_encoder, timeout_s=args.timeout, force=args.force)
     print_table(res)
     print(f"log: {args.out / 'run.mcap'}; report: {args.out / 'report.html'}")
-    return 0
+    return _verdict(res)
