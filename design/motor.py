@@ -51,6 +51,44 @@ def load_motor(path: Path) -> DriveMotor:
     return m
 
 
+# What a small robot's gearmotor can be, to catch a unit read as SI (J_M in g·cm², K_T in
+# mN·m/A): the two motors' stall force at the wheel against the robot's weight (the
+# thesis's pendulum: 1.45; a robot that cannot move itself, or one a thousand times
+# over-powered, is a typing error), and the mechanical time constant J_M·R/(K_T·K_E)
+# (the thesis's motor: 71 ms; small gearmotors span milliseconds to a second or two).
+STALL_FORCE_PER_WEIGHT = (0.05, 100.0)
+MECHANICAL_TAU_S = (1e-3, 5.0)
+
+
+def implausible(m: DriveMotor, mass_kg: float, wheel_radius_m: float) -> str | None:
+    """One line naming the parameter that cannot be this robot's, or None.  K_T is judged
+    first, by the stall force against the robot's weight (the robot file's mass and wheel
+    radius), then J_M by the time constant, in which K_E (fitted from speeds) and R are
+    the trusted factors."""
+    force = 2 * m.K_T * m.supply_v / m.R / wheel_radius_m
+    ratio = force / (mass_kg * 9.81)
+    lo, hi = STALL_FORCE_PER_WEIGHT
+    if not lo <= ratio <= hi:
+        return (f"K_T = {m.K_T:.4g} N·m/A gives two motors a stall force of {force:.4g} N at the "
+                f"{wheel_radius_m:g} m wheels, {ratio:.3g}× the {mass_kg:g} kg robot's weight (a "
+                f"robot's is {lo:g}-{hi:g}×): check K_T's unit in params.json (N·m/A, output shaft) "
+                "and the robot's mass and wheel radius")
+    tau = m.J_M * m.R / (m.K_T * m.K_E)
+    lo, hi = MECHANICAL_TAU_S
+    if not lo <= tau <= hi:
+        return (f"J_M = {m.J_M:.4g} kg·m² gives the motor a mechanical time constant J_M·R/(K_T·K_E) "
+                f"of {tau:.3g} s, where a small gearmotor's is {lo * 1e3:g} ms to {hi:g} s: check J_M's "
+                "unit in params.json (kg·m², output shaft, wheel included)")
+    return None
+
+
+def check_plausible(m: DriveMotor, mass_kg: float, wheel_radius_m: float, path) -> None:
+    """A UserError naming the file and the implausible parameter (:func:`implausible`)."""
+    why = implausible(m, mass_kg, wheel_radius_m)
+    if why:
+        raise UserError(f"{path}: {why}")
+
+
 FEEDFORWARD_TOLERANCE = 0.10  # the feedforward fit and the motor's parameters agree this well
 
 

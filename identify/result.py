@@ -25,6 +25,18 @@ PARAMS_VERSION = 2
 PARAM_NAMES = ("K_T", "K_E", "B_M", "J_M", "T_i", "C_M")
 PARAM_UNITS = {"K_T": "N·m/A", "K_E": "V·s/rad", "B_M": "N·m·s/rad", "J_M": "kg·m²",
                "T_i": "N·m", "C_M": "N·m·s²/rad²"}
+# units a hand-edited or another tool's params.json may give, and their factor to the SI
+# unit above (ASCII spellings too); any other unit is refused rather than read as SI
+UNIT_FACTORS = {
+    "K_T": {"N·m/A": 1.0, "Nm/A": 1.0, "N*m/A": 1.0, "mN·m/A": 1e-3, "mNm/A": 1e-3, "mN*m/A": 1e-3},
+    "K_E": {"V·s/rad": 1.0, "Vs/rad": 1.0, "V*s/rad": 1.0, "mV·s/rad": 1e-3, "mV/(rad/s)": 1e-3,
+            "V/(rad/s)": 1.0, "V/krpm": 60.0 / (2 * math.pi * 1000)},
+    "B_M": {"N·m·s/rad": 1.0, "Nms/rad": 1.0, "N*m*s/rad": 1.0, "mN·m·s/rad": 1e-3, "mNms/rad": 1e-3},
+    "J_M": {"kg·m²": 1.0, "kg*m^2": 1.0, "kgm2": 1.0, "kg·m^2": 1.0, "g·cm²": 1e-7, "g*cm^2": 1e-7,
+            "gcm2": 1e-7, "kg·cm²": 1e-4, "kg*cm^2": 1e-4},
+    "T_i": {"N·m": 1.0, "Nm": 1.0, "N*m": 1.0, "mN·m": 1e-3, "mNm": 1e-3, "mN*m": 1e-3},
+    "C_M": {"N·m·s²/rad²": 1.0, "N*m*s^2/rad^2": 1.0},
+}
 SHAFTS = ("output", "motor")
 SHAFTS_NOTE = ("every value refers to the output shaft; motor_side = output / gear ratio "
                "(K_T, K_E, T_i), / N² (B_M, J_M), / N³ (C_M)")
@@ -110,7 +122,15 @@ class Identification:
                 raise ValueError(f"{name}.value must be a finite number (got {json.dumps(v)[:40]})")
             if p.get("shaft", "output") not in SHAFTS:
                 raise ValueError(f"{name}.shaft must be one of {', '.join(SHAFTS)} (got {p.get('shaft')!r})")
-            params[name] = {**p, "shaft": p.get("shaft", "output")}
+            unit = p.get("unit") or PARAM_UNITS[name]  # version 1 wrote none: SI
+            factor = UNIT_FACTORS[name].get(unit)
+            if factor is None:
+                raise ValueError(f"{name}.unit {unit!r} is not one twr converts; give the value in "
+                                 f"{PARAM_UNITS[name]} (or {', '.join(u for u in UNIT_FACTORS[name] if u != PARAM_UNITS[name])[:60]})")
+            std = p.get("std")
+            params[name] = {**p, "shaft": p.get("shaft", "output"), "unit": PARAM_UNITS[name],
+                            "value": float(v) * factor,
+                            "std": std * factor if isinstance(std, (int, float)) and not isinstance(std, bool) else std}
         methods = doc.get("methods", {})
         if not isinstance(methods, dict):
             raise ValueError("methods must be an object")

@@ -1,5 +1,5 @@
 """Commands that would present nothing, or something wrong, as a result refuse in one
-line instead, or warn where the result stands but an input looks wrong (#29): empty plots (item 16), a full-scale mix-up (item 9)."""
+line instead, or warn where the result stands but an input looks wrong (#29): empty plots (item 16), a full-scale mix-up (item 9), a wrong encoder resolution (item 7), params.json units (item 8)."""
 
 import pytest
 
@@ -68,3 +68,41 @@ def test_a_wrong_encoder_resolution_fails_the_identification_and_names_the_likel
     assert (tmp_path / "wrong" / "params.json").exists()  # written, and flagged
     res = run_twr("identify", "motor", csv, "--out", tmp_path / "right")
     assert res.returncode == 0 and "cross-checks" not in res.stderr, res.stderr
+
+
+@pytest.mark.xdist_group("rig")
+def test_params_json_units_are_read_and_implausible_values_named(params, tmp_path):
+    import json
+
+    doc = json.loads(params.read_text())
+
+    def design(name, change):
+        d = json.loads(json.dumps(doc))
+        change(d)
+        path = tmp_path / f"{name}.json"
+        path.write_text(json.dumps(d))
+        return run_twr("design", "wheel-pid", "--motor", path, "--out", tmp_path / name)
+
+    ok = design("si", lambda d: None)
+    assert ok.returncode == 0, ok.stderr
+    gains = json.loads((tmp_path / "si" / "gains.json").read_text())
+
+    def in_g_cm2(d):
+        d["J_M"].update(value=d["J_M"]["value"] * 1e7, unit="g·cm²")
+
+    def in_mnm(d):
+        d["K_T"].update(value=d["K_T"]["value"] * 1e3, unit="mN·m/A")
+
+    for name, change in (("gcm2", in_g_cm2), ("mnm", in_mnm)):
+        res = design(name, change)
+        assert res.returncode == 0, res.stderr
+        other = json.loads((tmp_path / name / "gains.json").read_text())
+        assert other.pop("controller") == gains["controller"]
+        assert other == pytest.approx({k: v for k, v in gains.items() if k != "controller"}, rel=1e-9), name
+    # a unit mislabelled as SI: the value cannot be this robot's motor's
+    res = design("j", lambda d: d["J_M"].update(value=d["J_M"]["value"] * 1e4))
+    _one_line(res, "J_M =", "mechanical time constant", "J_M's unit")
+    res = design("kt", lambda d: d["K_T"].update(value=d["K_T"]["value"] * 1e3))
+    _one_line(res, "K_T =", "stall force", "K_T's unit")
+    res = design("lb", lambda d: d["J_M"].update(unit="lb·in²"))
+    _one_line(res, "J_M.unit 'lb·in²' is not one twr converts", "kg·m²")

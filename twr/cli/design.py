@@ -13,6 +13,7 @@ from twr.common.files import atomic_write, check_output_dir, new_dir, publish_di
 
 from twr import design
 from twr.design import report
+from twr.design.motor import check_plausible
 
 
 def register(sub) -> None:
@@ -221,6 +222,7 @@ def cmd_wheel_pid(args) -> int:
         if not (v > 0 and math.isfinite(v)):
             raise UserError(f"{flag} {v}: give a positive number")
     motor = design.load_motor(args.motor)
+    check_plausible(motor, args.robot_mass, args.wheel_diameter / 2, args.motor)
     load = 0.5 * args.robot_mass * (args.wheel_diameter / 2) ** 2
     d = design.design_wheel_pid(motor, args.bandwidth, args.period, wheel_load_kgm2=load)
     g, s = d["gains"], d["step"]
@@ -247,6 +249,7 @@ def cmd_twip(args) -> int:
         raise UserError(f"--rho {args.rho}: the reaching gain must be positive")
     robot, given = design.load_robot_fields(args.robot)
     motor = design.load_motor(args.motor)
+    check_plausible(motor, robot.body_mass_kg + 2 * robot.wheel_mass_kg, robot.wheel_radius_m, args.motor)
     robot, warnings = design.robot_with_motor(robot, motor, "wheel_inertia_kgm2" in given)
     d = design.design_twip(robot, motor, _poles(args.poles), args.rho, warnings)
     g = d["gains"]
@@ -277,6 +280,7 @@ def cmd_sofc(args) -> int:
     check_output_dir(args.out, overwrite=args.force, inputs=(args.motor, args.robot))
     robot, given = design.load_robot_fields(args.robot, TABLE_6_1, friction=True)
     motor = design.load_motor(args.motor)
+    check_plausible(motor, robot.body_mass_kg + 2 * robot.wheel_mass_kg, robot.wheel_radius_m, args.motor)
     robot, warnings = design.robot_with_motor(robot, motor, "wheel_inertia_kgm2" in given)
     d = sofc.design_sofc(robot, motor, args.slope, args.k1, args.k2, args.delta, args.rho,
                          args.boundary_layer, warnings)
