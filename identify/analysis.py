@@ -30,9 +30,9 @@ MIN_STAGE_DUTY = 0.15  # below, a step barely breaks away: friction, not inertia
 def identify(rec: data.Recording, sheet: Datasheet, seed: int = 0, progress=lambda s: None) -> Identification:
     rng = np.random.default_rng(seed)
     warnings = list(sheet.warnings())
-    offset, floor, segs, pts, seg_duty = _steady(rec, warnings)
+    offset, floor, segs, pts, seg_duty, dropped = _steady(rec, warnings)
     progress(f"{len(pts.omega)} steady segments; friction fits")
-    methods: dict = {}
+    methods: dict = {"steady": steady_summary(rec, segs, dropped, warnings)}
     K_T, K_T_method, K_E, K_E_std, K_E_method, R, elec = _electrical(pts, sheet, warnings, methods)
     best_name, best, thesis_fr = _friction(pts, K_T, rng, methods)
     B, T_i = best["params"]["B_M"], best["params"]["T_i"]
@@ -62,9 +62,16 @@ def _steady(rec: data.Recording, warnings: list):
         warnings.append(f"current sensor offset {offset * 1000:.1f} mA (read at rest with the bridge "
                         "off) removed from every sample")
     floor = fit.quantisation_floor(rec.cpr, rec.dt)
-    segs = data.steady_segments(rec)
+    dropped: dict = {}
+    segs = data.steady_segments(rec, dropped)
+    if dropped["short"]:
+        warnings.append(f"{dropped['short']} constant-duty run(s) held less than {data.MIN_STEADY_S:g} s of "
+                        f"settled time after the first {data.STEADY_SKIP_S:g} s (or lost samples there): "
+                        "too short for their own steady-state fit, left out")
     if len(segs) < 4:
-        raise UserError(f"{len(segs)} steady segments found; the friction fit needs constant duties "
+        short = (f" ({dropped['short']} constant-duty runs too short: each needs "
+                 f"{data.STEADY_SKIP_S + data.MIN_STEADY_S:g} s)" if dropped["short"] else "")
+        raise UserError(f"{len(segs)} steady segments found{short}; the friction fit needs constant duties "
                         "held until the speed settles (at least 1.1 s each, four or more duties)")
     pts = fit.steady_points(rec, segs, offset)
     slow = np.abs(pts.omega) < 2 * floor
@@ -74,7 +81,38 @@ def _steady(rec: data.Recording, warnings: list):
     keep = ~slow
     pts = fit.SteadyPoints(pts.omega[keep], pts.current[keep], pts.voltage[keep], pts.n_samples[keep])
     seg_duty = np.array([d for _, _, d in segs])[keep]
-    return offset, floor, segs, pts, seg_duty
+    return offset, floor, segs, pts, seg_duty, dropped
+
+
+def planned_segments(rec: data.Recording) -> int | None:
+    """How many steady segments the recording's protocol (a log of `twr identify run`)
+    plans within the time the recording covers; None when it names no protocol."""
+    name = rec.source.get("protocol")
+    if name not in ("thesis", "quick"):
+        return None
+    from .protocol import schedule
+
+    n, t = 0, 0.0
+    for duty, hold in schedule(name):
+        if t + hold > rec.t[-1] + 0.5:
+            break
+        n += duty != 0 and hold >= data.STEADY_SKIP_S + data.MIN_STEADY_S
+        t += hold
+    return n
+
+
+def steady_summary(rec: data.Recording, segs, dropped: dict, warnings: list) -> dict:
+    """The steady segments found, left out and planned; a ``shortfall`` when fewer were
+    found (or explained by breakaway) than the protocol planned."""
+    planned = planned_segments(rec)
+    out = {"found": len(segs), "dropped": dict(dropped), "planned": planned, "shortfall": None}
+    if planned is not None and len(segs) + dropped["not_turning"] < planned:
+        out["shortfall"] = (f"{len(segs)} steady segments of the {planned} the {rec.source['protocol']} "
+                            f"protocol planned ({dropped['short']} too short, {dropped['unsettled']} unsettled): "
+                            "its holds were cut short in device time (frames lost, or a device that ran ahead "
+                            "of the link), so the friction fit rests on fewer points than it should")
+        warnings.append(out["shortfall"])
+    return out
 
 
 def _electrical(pts, sheet: Datasheet, warnings: list, methods: dict):
@@ -281,6 +319,8 @@ def _disagreements(rec, sheet: Datasheet, K_E: float, elec, methods: dict, warni
     fitted K_E against the datasheet's (C.9), and the inertia cross-checks beyond GROSS_Z.
     Each also stands in ``warnings``; a command that finds any exits 1."""
     out = []
+    if methods["steady"]["shortfall"]:
+        out.append(methods["steady"]["shortfall"])
     if elec is not None:
         ratio = K_E / sheet.K_E
         check = {"datasheet_K_E": sheet.K_E, "ratio": float(ratio),

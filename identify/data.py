@@ -67,12 +67,14 @@ def read(path: Path, cpr: int = COUNTS_PER_REV, reverse: bool = False) -> Record
 
     path = Path(path)
     if is_mcap(path):
-        docs, _ = read_message(path, "motor_sample", "log a motor rig "
-                                                     "(`twr identify run PORT --out DIR` does it for you)")
+        docs, meta = read_message(path, "motor_sample", "log a motor rig "
+                                                        "(`twr identify run PORT --out DIR` does it for you)")
         a = np.array([(d["t_us"] / 1e6, d["duty"], d["current"], d["count"], d["supply_v"])
                       for d in docs], float)
-        rec = Recording(a[:, 0] - a[0, 0], a[:, 1], a[:, 2], a[:, 3], a[:, 1] * a[:, 4], cpr,
-                        {"file": str(path), "format": "mcap"})
+        src = {"file": str(path), "format": "mcap"}
+        if meta.get("protocol"):  # a log of `twr identify run`: the schedule it drove
+            src["protocol"] = meta["protocol"]
+        rec = Recording(a[:, 0] - a[0, 0], a[:, 1], a[:, 2], a[:, 3], a[:, 1] * a[:, 4], cpr, src)
     else:
         rec = _read_csv(path, cpr)
     if reverse:
@@ -242,24 +244,39 @@ def runs(rec: Recording) -> list[Run]:
     return [Run(int(a), int(b), float(rec.duty[a])) for a, b in zip(bounds[:-1], bounds[1:])]
 
 
-def steady_segments(rec: Recording) -> list[tuple[int, int, float]]:
-    """(start, stop, duty) of the settled part of every nonzero-duty run."""
+def steady_segments(rec: Recording, dropped: dict | None = None) -> list[tuple[int, int, float]]:
+    """(start, stop, duty) of the settled part of every nonzero-duty run.  ``dropped``
+    counts the runs left out, by why: ``short`` (less than MIN_STEADY_S of settled time,
+    or samples missing inside it), ``unsettled`` (still accelerating), ``not_turning``."""
     out = []
+    dropped = {} if dropped is None else dropped
+    for key in ("short", "unsettled", "not_turning"):
+        dropped.setdefault(key, 0)
     for r in runs(rec):
         if r.duty == 0:
             continue
-        a = r.start + int(math.ceil(STEADY_SKIP_S / rec.dt))
-        if (r.stop - a) * rec.dt < MIN_STEADY_S:
+        a = r.start
+        while a < r.stop and rec.t[a] - rec.t[r.start] < STEADY_SKIP_S - 1e-9:
+            a += 1
+        if a >= r.stop - 1:
+            dropped["short"] += 1
+            continue
+        span = rec.t[r.stop - 1] - rec.t[a]
+        # in time, not samples: a run whose frames were lost on the wire is as short as it is
+        if span < MIN_STEADY_S or (r.stop - a - 1) < 0.9 * span / rec.dt:
+            dropped["short"] += 1
             continue
         th = rec.angle
         mid = (a + r.stop) // 2
         w1 = (th[mid] - th[a]) / (rec.t[mid] - rec.t[a])
         w2 = (th[r.stop - 1] - th[mid]) / (rec.t[r.stop - 1] - rec.t[mid])
         quant = 2 * math.pi / rec.cpr / ((r.stop - a) * rec.dt / 2)
-        if abs(w1 - w2) > max(0.02 * abs(w2), 4 * quant):
-            continue  # still accelerating
         if abs(w2) < 4 * quant:
-            continue  # not turning (below breakaway)
+            dropped["not_turning"] += 1  # below breakaway
+            continue
+        if abs(w1 - w2) > max(0.02 * abs(w2), 4 * quant):
+            dropped["unsettled"] += 1  # still accelerating
+            continue
         out.append((a, r.stop, r.duty))
     return out
 

@@ -141,14 +141,22 @@ def _keep_partial(work: Path, out: Path, run: dict, rows: list, progress: Progre
              f"`twr identify motor {out / 'run.mcap'} --out DIR` fits what it holds")
 
 
+DUTY_SEEN = 1e-4  # a sample's duty (f32) within this of the commanded one: the step is applied
+
+
 def _drive(s, log, plan, total: float, name: str, port: str, timeout_s: float,
            progress: Progress, rows: list, run: dict, interrupt=None) -> None:
     """Step through ``plan`` [(duty, hold s)] in device time, logging every chunk; appends
     the motor samples (t s, duty, current A, count, supply V) to ``rows`` and says in
-    ``run["reached"]`` how far it got."""
+    ``run["reached"]`` how far it got.  Each hold is timed from the first sample that
+    carries its duty, not from when the command was sent: a link's latency (large in
+    device time on a device that runs faster than real time) then shortens no hold."""
     from twr.link.logger import poll_logged
 
     step, t_next, t_dev = 0, None, None
+    pending = None  # (duty, hold) sent, not yet seen applied
+    applied = 0.0  # the duty the device last showed it applied as commanded
+    run["device_stops"] = 0  # the device set duty 0 on its own (its command watchdog)
     last_report = last_sample = time.monotonic()
     while step <= len(plan):
         if time.monotonic() - last_sample > timeout_s:
@@ -163,18 +171,26 @@ def _drive(s, log, plan, total: float, name: str, port: str, timeout_s: float,
                 t_dev = dev / 1e6
                 last_sample = time.monotonic()
                 rows.append((t_dev, f["duty"], f["current"], f["count"], f["supply_v"]))
-        if t_dev is None:
+                if pending is not None and abs(f["duty"] - pending[0]) < DUTY_SEEN:
+                    t_next, applied, pending = t_dev + pending[1], pending[0], None
+                elif pending is None and applied != 0.0 and f["duty"] == 0.0:
+                    run["device_stops"] += 1
+                    applied = 0.0
+        if t_dev is None or pending is not None:
             continue
         done = 100 * min(1.0, (t_dev - rows[0][0]) / total)
         run["reached"] = f"step {step}/{len(plan)}, {done:.0f} % of the {name} protocol"
         if t_next is None or t_dev >= t_next:
             if step == len(plan):
                 break
-            duty, hold = plan[step]
-            s.command("set_duty", {"duty_left": duty, "duty_right": 0.0})
-            t_next = (t_dev if t_next is None else t_next) + hold
+            pending = plan[step]
+            s.command("set_duty", {"duty_left": pending[0], "duty_right": 0.0})
             step += 1
         if time.monotonic() - last_report > 1.0:
             last_report = time.monotonic()
             progress(f"{name} protocol: step {step}/{len(plan)}, {done:.0f} %")
     s.command("set_duty", {"duty_left": 0.0, "duty_right": 0.0})
+    if run["device_stops"]:
+        progress(f"the rig stopped the motor on its own {run['device_stops']} times during the protocol "
+                 "(its command watchdog: the link fell behind the device's clock, e.g. a --fast device over "
+                 "a port); those holds are short")

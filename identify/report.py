@@ -200,11 +200,18 @@ def markdown(res: Identification, sheet: Datasheet, val, figures) -> str:
     if el:
         drows.append(f"| R [Ω] | {sheet.resistance_ohm:.4g} | {el['R']:.4g} ± {el['R_std']:.2g} |")
         drows.append(f"| L [H] | {sheet.inductance_h:.3g} | {el['L']} |")
+    st = res.methods.get("steady") or {}
+    seg_line = ""
+    if st:
+        d = st["dropped"]
+        seg_line = (f"{st['found']} steady segments" + (f" of the {st['planned']} the protocol planned" if st.get("planned")
+                    is not None else "") + f"; left out: {d['short']} too short, {d['unsettled']} still accelerating, "
+                    f"{d['not_turning']} below breakaway." + (f" **{st['shortfall']}.**" if st.get("shortfall") else ""))
     lines = ["# DC motor identification", "",
              f"Datasheet: {sheet.source}. Quantisation floor of a central difference: "
              f"{res.evidence['quantisation_floor_rad_s']:.3f} rad/s.", "",
              "## Parameters (params.json)", "", *rows, "",
-             "## Friction (steady segments)", "", *frows, "",
+             "## Friction (steady segments)", "", *([seg_line, ""] if seg_line else []), *frows, "",
              f"Chosen: {res.evidence['best_friction']} (lowest BIC among the laws fitted to the same points).", "",
              "## Inertia", "", *jrows, ""]
     if val is not None:

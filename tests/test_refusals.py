@@ -1,5 +1,5 @@
 """Commands that would present nothing, or something wrong, as a result refuse in one
-line instead, or warn where the result stands but an input looks wrong (#29): empty plots (item 16), a full-scale mix-up (item 9), a wrong encoder resolution (item 7), params.json units (item 8)."""
+line instead, or warn where the result stands but an input looks wrong (#29): empty plots (item 16), a full-scale mix-up (item 9), a wrong encoder resolution (item 7), params.json units (item 8), holds cut short (item 10)."""
 
 import pytest
 
@@ -106,3 +106,63 @@ def test_params_json_units_are_read_and_implausible_values_named(params, tmp_pat
     _one_line(res, "K_T =", "stall force", "K_T's unit")
     res = design("lb", lambda d: d["J_M"].update(unit="lb·in²"))
     _one_line(res, "J_M.unit 'lb·in²' is not one twr converts", "kg·m²")
+
+
+def _rig_recording(cut_every: int):
+    """The quick protocol on the virtual rig, with every ``cut_every``-th nonzero hold cut
+    to 0.8 s (the rest of it at duty 0, as the rig's watchdog leaves it); the number cut."""
+    import numpy as np
+
+    from twr import link
+    from twr.identify import data, protocol
+    from twr.sim_devices.device import Device
+
+    d = Device("motor-rig", seed=2)
+    dec, rows, k, cut = link.Decoder(), [], 0, 0
+    for duty, hold in protocol.schedule("quick"):
+        parts = [(duty, hold)]
+        if duty != 0:
+            k += 1
+            if k % cut_every == 0:
+                parts, cut = [(duty, 0.8), (0.0, hold - 0.8)], cut + 1
+        for u, h in parts:
+            d.receive(link.encode("set_duty", {"duty_left": u, "duty_right": 0.0}))
+            for _ in range(int(round(h / 0.05))):
+                d.receive(link.encode("ping", {"nonce": 1, "pc_t_us": 0}))
+                for _, frame in d.advance(0.05):
+                    rows += [(m.t_us / 1e6, m.fields["duty"], m.fields["current"], m.fields["count"],
+                              m.fields["supply_v"]) for m in dec.feed(frame) if m.name == "motor_sample"]
+    a = np.array(rows)
+    rec = data.Recording(a[:, 0] - a[0, 0], a[:, 1], a[:, 2], a[:, 3], a[:, 1] * a[:, 4], 1920,
+                         {"protocol": "quick"})
+    return rec, cut
+
+
+def test_holds_cut_short_are_counted_and_flag_the_identification():
+    from twr.identify import analysis
+    from twr.identify.datasheet import Datasheet
+
+    rec, cut = _rig_recording(cut_every=3)
+    res = analysis.identify(rec, Datasheet())
+    st = res.methods["steady"]
+    assert st["planned"] == 17 and st["dropped"]["short"] == cut == 5
+    assert st["found"] == st["planned"] - cut
+    assert res.disagreements and "12 steady segments of the 17 the quick protocol planned" in res.disagreements[0]
+
+
+def test_identify_run_over_a_fast_pty_says_the_rig_stopped_itself_instead_of_fitting(tmp_path):
+    from conftest import start_sim, stop_sim
+
+    proc, port = start_sim("motor-rig", "--pty", "--fast")
+    try:
+        res = run_twr("identify", "run", port, "--protocol", "quick", "--out", tmp_path / "r", timeout=120)
+    finally:
+        stop_sim(proc)
+    if res.returncode == 0:  # a host slow enough to keep up with the device: a whole protocol
+        import json
+
+        st = json.loads((tmp_path / "r" / "params.json").read_text())["methods"]["steady"]
+        assert st["found"] == st["planned"] and "stopped the motor" not in res.stderr, st
+        return
+    assert res.returncode in (1, 2), res.stderr
+    assert "stopped the motor on its own" in res.stderr and "too short" in res.stderr, res.stderr
