@@ -98,9 +98,10 @@ def motor_feedforward(m: DriveMotor) -> tuple[float, float, float]:
     return steady_feedforward(m.K_T, m.K_E, m.R, m.B_M, m.J_M, m.T_i)
 
 
-def feedforward_disagreements(m: DriveMotor) -> list[str]:
+def feedforward_disagreements(m: DriveMotor, follows: str = "the motor parameters") -> list[str]:
     """Where params.json's feedforward block contradicts the motor parameters beside it
-    (by more than :data:`FEEDFORWARD_TOLERANCE`): one line each."""
+    (by more than :data:`FEEDFORWARD_TOLERANCE`): one line each; ``follows`` says which of
+    the two the design uses."""
     out = []
     for name, fitted, derived, via in zip(("k_s", "k_v", "k_a"), (m.k_s, m.k_v, m.k_a),
                                           motor_feedforward(m),
@@ -108,7 +109,7 @@ def feedforward_disagreements(m: DriveMotor) -> list[str]:
         if fitted is not None and abs(fitted / derived - 1) > FEEDFORWARD_TOLERANCE:
             out.append(f"the feedforward block's {name} = {fitted:.4g} disagrees with the motor's "
                        f"{via} = {derived:.4g} ({100 * (fitted / derived - 1):+.0f} %); the design "
-                       "follows the motor parameters: identify the motor again or fix params.json")
+                       f"follows {follows}: identify the motor again or fix params.json")
     return out
 
 

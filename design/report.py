@@ -69,8 +69,8 @@ def wheel_pid_report(d: Design, motor_path: Path, bandwidth_hz: float, period_s:
     md = "\n".join(_warned([
         "# Wheel-speed PID design", "",
         f"Motor: {motor_path} (output shaft). Plant: ω' = (V − k_s·sgn ω − k_v·ω)/k_a with "
-        f"k_s {m['k_s']:.4g} V, k_v {m['k_v']:.4g} V·s/rad, k_a {m['k_a']:.4g} V·s²/rad (the motor's "
-        f"plus the wheel's share of the robot, {load:.4g} kg·m²); open-loop pole "
+        f"k_s {m['k_s']:.4g} V, k_v {m['k_v']:.4g} V·s/rad, k_a {m['k_a']:.4g} V·s²/rad, from "
+        f"{m['from']} (k_a with the wheel's share of the robot, {load:.4g} kg·m², added); open-loop pole "
         f"{m['open_loop_pole_hz']:.2f} Hz.", "",
         f"Pole placement: the error's poles at −2π·{bandwidth_hz:g} Hz and a tenth of it (the integral; "
         f"the feedforward carries the steady state), control period {period_s:g} s.", "",

@@ -13,7 +13,9 @@ reference of Section 4.5.1:
 * the domain Π of (4.45), x_e ≠ −(K1/K2)(1 + y_e²), along the simulated run;
 * the sliding dynamics' time constant K1 / (K2·v_d) of (4.35) linearised.
 
-Simulated on the kinematic model (4.4) with perfect actuators under the firmware's law.
+Simulated on the kinematic model (4.4) under the firmware's law, its command saturated at
+the robot's speeds as given (--v-max, --w-max): a design that tracks only by commanding more
+than the robot can does not track.
 """
 
 from __future__ import annotations
@@ -109,7 +111,14 @@ def design_twmr(trajectory: str = "circle", K1: float = THESIS.K1, K2: float = T
     check_gains(K1, K2, rho, delta)
     seconds = seconds if seconds is not None else SECONDS[trajectory]
     p = TwmrParams(K1=K1, K2=K2, rho=rho, delta=delta)
-    sim = ref = simulate_kinematic(trajectory, partial(twmr_smc, p=p), seconds)  # the reference along it
+    law = partial(twmr_smc, p=p)
+
+    def limited(q, q_d, v_d, w_d):  # the robot's speeds as given: the law's command saturates there
+        u, qe, sigma = law(q, q_d, v_d, w_d)
+        return np.array([np.clip(u[0], -v_max, v_max), np.clip(u[1], -w_max, w_max)]), qe, sigma
+
+    sim = ref = simulate_kinematic(trajectory, limited, seconds)  # the reference along it
+    unlimited = simulate_kinematic(trajectory, law, seconds)
     a42 = assumption_4_2(ref, v_max, w_max)
     c437 = condition_4_37(ref)
     qe = sim["q_e"]
@@ -133,12 +142,19 @@ def design_twmr(trajectory: str = "circle", K1: float = THESIS.K1, K2: float = T
                       "theta_e_within_pi": bool(np.abs(qe[:, 2]).max() <= math.pi), "holds": bool(np.abs(margin).min() > 0)},
         "time_constant_s": {"min": float(tau.min()), "max": float(tau.max()), "at_mean_v_d": float(K1 / (K2 * ref["v_d"].mean()))},
         "simulation": {"max_error_after_8s_m": worst, "settled_s": _settled(sim),
-                       "peak_v": float(np.abs(sim["v"]).max()), "peak_w": float(np.abs(sim["w"]).max())},
+                       "peak_v": float(np.abs(sim["v"]).max()), "peak_w": float(np.abs(sim["w"]).max()),
+                       "limits": {"v_max": v_max, "w_max": w_max},
+                       "saturated_fraction": float(np.mean((np.abs(sim["v"]) >= v_max - 1e-12)
+                                                           | (np.abs(sim["w"]) >= w_max - 1e-12))),
+                       "unlimited_peak_v": float(np.abs(unlimited["v"]).max()),
+                       "unlimited_peak_w": float(np.abs(unlimited["w"]).max())},
         "gains": gains_fields("twmr_smc", k1=K1, k2=K2, rho=rho, delta=delta),
         "verdict": "tracks" if tracks else "does not track",
         "warnings": a42["broken"], "failure": None if tracks else (
-            f"the simulated robot does not track (max error from {TRACK_FROM_S:g} s {100 * worst:.2f} cm, "
-            f"bound {100 * TRACK_M:g} cm): a larger K2/K1 shortens the sliding dynamics' K1/(K2·v_d)"),
+            f"the simulated robot, its speeds held to --v-max {v_max:g} m/s and --w-max {w_max:g} rad/s, does not "
+            f"track (max error from {TRACK_FROM_S:g} s {100 * worst:.2f} cm, bound {100 * TRACK_M:g} cm; the law "
+            f"commands up to {float(np.abs(unlimited['v']).max()):.3g} m/s, {float(np.abs(unlimited['w']).max()):.3g} "
+            "rad/s unlimited): a larger K2/K1 shortens the sliding dynamics' K1/(K2·v_d)"),
     }
     return Design("twmr", doc, {"sim": sim, "bound": c437["bound_rad"]})
 

@@ -79,9 +79,11 @@ def twmr_report(d: Design) -> tuple[str, dict[str, bytes]]:
         f"On the surface (4.35) linearises to ẏ_e = −v_d·(K2/K1)·y_e: time constant K1/(K2·v_d) from "
         f"{tau['min']:.2f} to {tau['max']:.2f} s ({tau['at_mean_v_d']:.2f} s at the mean v_d).", "",
         "## Simulated", "",
-        f"The kinematic model (4.4) with perfect actuators from Section 4.5.1's postures, the firmware's law "
-        f"every 10 ms: within 2 cm from {settled}; peak commands v {sim['peak_v']:.3g} m/s, ω "
-        f"{sim['peak_w']:.3g} rad/s (nothing saturates here; the robot's wheels do).", ""]
+        f"The kinematic model (4.4) from Section 4.5.1's postures, the firmware's law every 10 ms, its "
+        f"command held to the robot's speeds as given (|v| ≤ {sim['limits']['v_max']:g} m/s, |ω| ≤ "
+        f"{sim['limits']['w_max']:g} rad/s; saturated {100 * sim['saturated_fraction']:.0f} % of the time): within 2 cm "
+        f"from {settled}. Unlimited, the law would command up to v {sim['unlimited_peak_v']:.3g} m/s, ω "
+        f"{sim['unlimited_peak_w']:.3g} rad/s.", ""]
     return "\n".join(_warned(md, d["warnings"], d["failure"])), figures(d)
 
 

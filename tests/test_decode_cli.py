@@ -85,6 +85,9 @@ def test_demo_round_trips_and_logs_a_virtual_twip(twr, tmp_path):
     assert "every frame received is in it" in text and "demo.mcap" in text
     assert "IMU calibration of the virtual twip" in text
     assert "J_M" in text and "recovered" in text and (tmp_path / "demo-motor" / "report.html").exists()
+    # each parameter judged by its own reported uncertainty, its error printed (#29 item 11)
+    assert "recovered within their reported uncertainty" in text and "OUTSIDE" not in text
+    assert text.count("reported standard deviations") == 3
     assert out.stat().st_size > 10000
 
 

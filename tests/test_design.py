@@ -44,6 +44,9 @@ def test_designed_pendulum_gains_balance_the_virtual_twip_from_0_4363_rad(tmp_pa
     assert (out / "upload.mcap").stat().st_size > 10000 and (out / "pitch.png").exists()
     d = json.loads((out / "design.json").read_text())
     assert not d["simulation"]["smc"]["fell"] and not d["simulation"]["lqr"]["fell"]
+    # the design's report carries the upload's verdict too, as printed (#29 item 11)
+    verdict = r.stdout.strip().splitlines()[-1]
+    assert verdict in (out / "report.md").read_text() and verdict in (out / "report.html").read_text()
 
 
 def test_fast_poles_are_judged_on_the_device_not_only_in_simulation(tmp_path, params):
@@ -84,6 +87,11 @@ def test_wheel_pid_gains_track_the_circle_on_the_virtual_twmr(tmp_path, params):
     assert g["controller"] == "pid" and g["kp"] > 0 and g["ki"] > 0 and g["kd"] == 0
     d = json.loads((out / "design.json").read_text())
     assert d["step"]["overshoot"] < 0.2 and d["step"]["settling_s_2pct"] < 1.5
+    # the plant is params.json's feedforward fit, and the report shows those very numbers
+    ff = json.loads(params.read_text())["feedforward"]
+    assert d["model"]["k_s"] == ff["k_s"]["value"] and d["model"]["k_v"] == ff["k_v"]["value"]
+    md = (out / "report.md").read_text()
+    assert f"k_s {ff['k_s']['value']:.4g} V, k_v {ff['k_v']['value']:.4g} V·s/rad" in md
     r = run_twr("design", "wheel-pid", "--motor", params, "--out", tmp_path / "x", "--bandwidth", "40")
     assert r.returncode == 2 and "control rate" in r.stderr
 

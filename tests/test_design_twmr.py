@@ -11,9 +11,17 @@ from conftest import run_twr
 def test_the_lemniscate_design_names_where_condition_4_37_fails(tmp_path):
     out = tmp_path / "lem"
     r = run_twr("design", "twmr", "--trajectory", "lemniscate", "--out", out)
-    assert r.returncode == 0, r.stderr
-    assert "(4.37) fails for |θ_e| > 40.3° in 4 windows" in r.stdout and "simulated: tracks" in r.stdout
+    # with perfect actuators the law tracks by commanding 3.18 m/s; held to --v-max 0.5 it
+    # does not (2.7 cm from 8 s), and the verdict is the limited one
+    assert r.returncode == 2, r.stderr
+    err = r.stderr.strip().splitlines()
+    assert len(err) == 1 and "held to --v-max 0.5 m/s" in err[0] and "does not track" in err[0], err
+    assert "commands up to 3.18 m/s" in err[0] and not (out / "gains.json").exists()
     d = json.loads((out / "design.json").read_text())
+    sim = d["simulation"]
+    assert sim["peak_v"] <= 0.5 + 1e-12 and sim["peak_w"] <= 1.0 + 1e-12
+    assert sim["unlimited_peak_v"] == pytest.approx(3.178, abs=0.01) and sim["max_error_after_8s_m"] > 0.02
+    assert d["verdict"] == "does not track"
     windows = d["condition_4_37"]["windows"]
     # v_d of (4.57) is least at the figure of eight's four ends, where 0.1·sin²θ_e = v_d
     assert len(windows) == 4

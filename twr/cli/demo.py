@@ -83,11 +83,22 @@ def _demo_identification(console: Console, out: Path) -> bool:
     params = json.loads((out / "params.json").read_text())
     from twr.models.constants import APPENDIX_C
 
-    ok = abs(params["J_M"]["value"] / APPENDIX_C.J_M - 1) < 0.03 \
-        and abs(params["B_M"]["value"] / APPENDIX_C.B_M - 1) < 0.15
-    console.print(f"the rig's true J_M {APPENDIX_C.J_M:.4g} kg·m², B_M {APPENDIX_C.B_M:.3g} N·m·s/rad: "
-                  f"{'recovered' if ok else 'MISMATCH'}\n", highlight=False)
+    # each against the rig's truth, judged by the uncertainty the identification reports
+    ok = True
+    for name, unit in (("J_M", "kg·m²"), ("B_M", "N·m·s/rad"), ("K_E", "V·s/rad")):
+        p, truth = params[name], getattr(APPENDIX_C, name)
+        err, z = p["value"] / truth - 1, abs(p["value"] - truth) / p["std"]
+        within = z <= DEMO_SIGMAS
+        ok &= within
+        console.print(f"  {name} {p['value']:.4g} {unit} (std {p['std']:.2g}); the rig's true {truth:.4g}: "
+                      f"{100 * err:+.1f} %, {z:.1f} σ: {'within' if within else 'OUTSIDE'} {DEMO_SIGMAS:g} "
+                      "reported standard deviations", highlight=False)
+    console.print(f"the rig's parameters {'recovered within their reported uncertainty' if ok else 'MISMATCH'}\n",
+                  highlight=False)
     return ok
+
+
+DEMO_SIGMAS = 3.0  # an estimate this many of its reported standard deviations from the truth is wrong
 
 
 def _demo_calibration(console: Console) -> bool:

@@ -180,8 +180,21 @@ def _upload(args, out: Path, gains: dict, slope_pitch_rad: float = 0.0) -> int:
     atomic_write(out / "upload.json", json.dumps({"ack": res.ack, "verdict": res.verdict, "ok": res.ok,
                                                   "figure": res.figure, "seconds": res.seconds},
                                                  indent=1).encode())
+    _report_upload(out, args.upload, res)
     print(res.line())
     return 0 if res.ok else 1
+
+
+def _report_upload(out: Path, port: str, res) -> None:
+    """The upload's verdict in the design's own report (report.md and report.html), beside
+    what its simulation said: one report for the design and its trial on the robot."""
+    md = (out / "report.md").read_text().rstrip() + "\n\n" + "\n".join([
+        "## Uploaded", "",
+        f"Sent to `{port}` (its ack: {res.ack.get('status', 'none')}) and run for {res.seconds:g} s of device time, "
+        "logged to `upload.mcap`:", "", f"**{res.line()}**", ""])
+    figures = {p.name: p.read_bytes() for p in sorted(out.glob("*.png"))}
+    atomic_write(out / "report.md", md.encode())
+    atomic_write(out / "report.html", report.html(md, figures).encode())
 
 
 # ---------------------------------------------------------------- upload
