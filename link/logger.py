@@ -28,6 +28,9 @@ from .session import PrintsDetected, Session
 
 STATS_PERIOD_S = 1.0
 POLL_S = 0.05
+# a run whose device was gone for more than this share of it is not a log of the device:
+# `twr log` exits 1 (the log is finished and kept)
+MAX_ABSENT_SHARE = 0.2
 
 
 @dataclass(frozen=True)
@@ -177,8 +180,9 @@ def _log(o: _Options, taps: list, on_second, stop: StopFlag) -> LogSummary:
         raise
     with log:
         reason, rates = _record(session, log, o.duration_s, on_second, stop)
-    print(f"twr log: stopped: {reason}; {log.messages} messages in {o.out}", file=sys.stderr)
-    return _summary(session, o.out, log.started_ns, reason, log.messages, taps)
+    summary = _summary(session, o.out, log.started_ns, reason, log.messages, taps)
+    print(f"twr log: stopped: {summary.stopped}; {log.messages} messages in {o.out}", file=sys.stderr)
+    return summary
 
 
 def _metadata(session, port: str, baud: int, dialect: str) -> dict:
@@ -301,11 +305,21 @@ def _summary(session: Session, out: Path, start_ns: int, reason: str, logged: in
     s = session.stats()
     for tap in taps:
         s.update(tap.summary())
-    span = max((time.time_ns() - start_ns) / 1e9, 1e-9)
+    now = time.time_ns()
+    span = max((now - start_ns) / 1e9, 1e-9)
+    # the device's absences (disconnects not yet or later closed): rates are over the rest
+    absent = sum(max(0, (now if g.end_ns is None else g.end_ns) - max(g.start_ns, start_ns))
+                 for g in session.gaps) / 1e9
+    present = max(span - absent, 1e-9)
+    s["absent_s"], s["present_s"] = round(absent, 3), round(present, 3)
+    s["absent_share"] = round(absent / span, 4)
+    open_gap = next((g for g in session.gaps if g.end_ns is None), None)
+    if open_gap is not None:
+        reason += f"; the device had been gone for the last {(now - max(open_gap.start_ns, start_ns)) / 1e9:.1f} s"
     return LogSummary(
         out=str(out), port=session.port, robot=session.hello["robot"], stopped=reason,
         duration_s=round(span, 3), messages_logged=logged,
-        rates_hz={k: round(v / span, 3) for k, v in s["by_message"].items()},
+        rates_hz={k: round(v / present, 3) for k, v in s["by_message"].items()},
         gaps=[{"start_s": round((g.start_ns - start_ns) / 1e9, 3),
                "end_s": None if g.end_ns is None else round((g.end_ns - start_ns) / 1e9, 3),
                "reason": g.reason} for g in session.gaps],

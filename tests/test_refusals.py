@@ -1,5 +1,5 @@
 """Commands that would present nothing, or something wrong, as a result refuse in one
-line instead, or warn where the result stands but an input looks wrong (#29): empty plots (item 16), a full-scale mix-up (item 9), a wrong encoder resolution (item 7), params.json units (item 8), holds cut short (item 10)."""
+line instead, or warn where the result stands but an input looks wrong (#29): empty plots (item 16), a full-scale mix-up (item 9), a wrong encoder resolution (item 7), params.json units (item 8), holds cut short (item 10), a device gone mid-log (item 12)."""
 
 import pytest
 
@@ -166,3 +166,32 @@ def test_identify_run_over_a_fast_pty_says_the_rig_stopped_itself_instead_of_fit
         return
     assert res.returncode in (1, 2), res.stderr
     assert "stopped the motor on its own" in res.stderr and "too short" in res.stderr, res.stderr
+
+
+def test_a_device_that_vanished_mid_log_is_said_and_its_rates_are_over_the_time_it_was_there(tmp_path):
+    import json
+    import subprocess
+    import sys
+
+    from conftest import RUN_DIR, mcap_messages, start_sim, stop_sim, wait_for_flushes
+
+    proc, port = start_sim("twip", "--pty")
+    out = tmp_path / "gone.mcap"
+    log = subprocess.Popen([sys.executable, "-m", "twr", "log", port, "--out", str(out), "--duration", "8",
+                            "--json"], cwd=RUN_DIR, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        wait_for_flushes(out, 2, log)  # the device is logged: now it goes away
+    finally:
+        stop_sim(proc)
+    stdout, stderr = log.communicate(timeout=60)
+    assert log.returncode == 1, stderr
+    s = json.loads(stdout)
+    assert "the device had been gone for the last" in s["stopped"], s["stopped"]
+    assert s["absent_s"] > 0.2 * s["duration_s"] and abs(s["absent_s"] + s["present_s"] - s["duration_s"]) < 0.01
+    err = stderr.strip().splitlines()[-1]
+    assert err.startswith("twr log: error: the device was gone for") and "is finished" in err
+    # the rates are over the time it was there: the device's own clock agrees
+    states = [m for _, _, m in mcap_messages(out)["/twip/twip_state"]]
+    device_s = (states[-1]["t_us"] - states[0]["t_us"]) / 1e6
+    assert abs(s["rates_hz"]["twip_state"] * s["present_s"] - len(states)) <= 1
+    assert device_s <= s["present_s"] + 0.5

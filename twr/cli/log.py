@@ -15,7 +15,7 @@ from twr.common.files import check_output_dir, check_output_file
 
 from .tables import message_table
 from twr.link.csvexport import export_csv
-from twr.link.logger import log_session
+from twr.link.logger import MAX_ABSENT_SHARE, log_session
 from twr.link.mcaplog import check_mcap
 from twr.link.mcaprescue import recover
 from twr.link.prints import PRINT_DIALECTS
@@ -115,6 +115,13 @@ def cmd_log(args) -> int:
         print(summary.to_json())
     elif not args.quiet:
         Console().print(_summary_table(summary.to_dict()))
+    share = summary.stats["absent_share"]
+    if share > MAX_ABSENT_SHARE:
+        print(f"twr log: error: the device was gone for {summary.stats['absent_s']:.1f} s of the "
+              f"{summary.duration_s:.1f} s run ({100 * share:.0f} %, more than {100 * MAX_ABSENT_SHARE:.0f} %); "
+              f"the log {args.out} is finished and holds the {summary.stats['present_s']:.1f} s it was there",
+              file=sys.stderr)
+        return 1
     return 0
 
 
@@ -158,8 +165,10 @@ def latest_values(robot: str, name: str, fields: dict | None) -> str:
 
 
 def _summary_table(s: dict) -> Table:
-    t = message_table(f"{s['out']}: {s['messages_logged']} messages, {s['duration_s']:.1f} s ({s['stopped']})",
-                      s, {"mean rate [Hz]": lambda name: f"{s['rates_hz'][name]:.2f}"})
+    gone = f", the device gone for {s['absent_s']:.1f} s" if s.get("absent_s") else ""
+    t = message_table(f"{s['out']}: {s['messages_logged']} messages, {s['duration_s']:.1f} s{gone} ({s['stopped']})",
+                      s, {"mean rate [Hz]" + (" (while there)" if gone else ""):
+                          lambda name: f"{s['rates_hz'][name]:.2f}"})
     t.caption = (f"crc_errors {s['crc_errors']}  framing_errors {s['framing_errors']}  lost {s['lost']}  "
                  f"reconnects {s['reconnects']}  gaps {len(s['gaps'])}")
     return t
