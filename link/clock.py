@@ -102,6 +102,14 @@ class DeviceClock:
         """Host time [ns since the epoch] at device time ``device_us`` (unwrapped)."""
         return int(self.offset_ns + device_us * 1000.0 * (1.0 + self.drift))
 
+    def to_device_s(self, host_ns: int) -> float | None:
+        """Device time [s, unwrapped] at host time ``host_ns`` through the same fit, for a
+        record the host makes (the link's stats) on the device's time base; None before
+        any frame gave the fit a point."""
+        if not self._pairs and self._arrival_offset is None:
+            return None
+        return (host_ns - self.offset_ns) / (1.0 + self.drift) / 1e9
+
     @property
     def synced(self) -> bool:
         return bool(self._pairs)

@@ -217,7 +217,7 @@ def _record(session, log: McapLog, duration_s: float | None, on_second, stop: St
                 break
             chunk = session.poll(POLL_S)
             if isinstance(chunk, PrintChunk):
-                _log_prints(log, chunk, session.clock.to_host_ns)
+                _log_prints(log, chunk, session.clock)
             elif chunk is not None:
                 log.chunk(chunk, session.clock.to_host_ns)
             now = time.monotonic()
@@ -227,13 +227,13 @@ def _record(session, log: McapLog, duration_s: float | None, on_second, stop: St
                 rates = {k: (v - prev_counts.get(k, 0)) / span for k, v in counts.items()}
                 prev_counts = dict(counts)
                 next_stats = now + STATS_PERIOD_S
-                log.stats(stats_record(session, rates), time.time_ns())
+                _stats(log, session, rates)
                 if on_second is not None:
                     on_second(session, rates, now - t0)
             log.tick(time.time_ns())
     finally:
         try:
-            log.stats(stats_record(session, rates), time.time_ns())
+            _stats(log, session, rates)
         finally:
             session.close()
     return reason, rates
@@ -284,13 +284,19 @@ def poll_logged(session: Session, log: McapLog, doing: str, timeout: float = POL
     return list(zip(chunk.messages, chunk.device_us))
 
 
-def _log_prints(log: McapLog, chunk: PrintChunk, to_host_ns) -> None:
+def _log_prints(log: McapLog, chunk: PrintChunk, clock) -> None:
     log.raw(chunk.raw, chunk.host_ns)
     for item, dev in zip(chunk.items, chunk.device_us):
         if isinstance(item, Sample):
-            log.sample(item, dev, chunk.host_ns, chunk.host_ns if dev is None else to_host_ns(dev))
+            log.sample(item, dev, chunk.host_ns, chunk.host_ns if dev is None else clock.to_host_ns(dev))
         else:
-            log.console(item.text, item.malformed, chunk.host_ns)
+            log.console(item.text, item.malformed, chunk.host_ns, clock.to_device_s(chunk.host_ns))
+
+
+def _stats(log: McapLog, session: Session, rates: dict) -> None:
+    """The ``/link/stats`` record now, with the device time the clock fit maps it to."""
+    now = time.time_ns()
+    log.stats(stats_record(session, rates), now, session.clock.to_device_s(now))
 
 
 def stats_record(session: Session, rates: dict) -> dict:

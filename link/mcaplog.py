@@ -176,8 +176,10 @@ class McapLog:
                         (device_us if device_us is not None else log_ns / 1000) / 1e6,
                         self.robot, entry[1].rsplit("/", 1)[1], s.fields)
 
-    def console(self, text: str, malformed: bool, log_ns: int) -> None:
-        """A line of text the firmware printed (``/<robot>/console``)."""
+    def console(self, text: str, malformed: bool, log_ns: int, device_s: float | None = None) -> None:
+        """A line of text the firmware printed (``/<robot>/console``); the live streams get
+        it at ``device_s`` where the firmware stamps its samples (the host time mapped
+        through the clock fit), else at the host time its samples have too."""
         if self._console is None:
             schema = json.dumps(CONSOLE_SCHEMA).encode()
             sid = self._w.register_schema("twr.console", "jsonschema", schema)
@@ -186,8 +188,8 @@ class McapLog:
         data = json.dumps({"text": text, "malformed": malformed}, separators=(",", ":")).encode()
         self._w.add_message(self._console, log_time=log_ns, data=data, publish_time=log_ns)
         for tap in self.taps:
-            tap.message(f"/{self.robot}/console", data, log_ns, log_ns / 1e9, self.robot,
-                        "console", {"text": text})
+            tap.message(f"/{self.robot}/console", data, log_ns, log_ns / 1e9 if device_s is None else device_s,
+                        self.robot, "console", {"text": text})
 
     def chunk(self, chunk, to_host_ns) -> None:
         """A session's :class:`~link.session.Chunk`: its raw bytes and every message, with
@@ -201,11 +203,16 @@ class McapLog:
                             sequence=self._raw_seq)
         self._raw_seq = (self._raw_seq + 1) & 0xFFFFFFFF
 
-    def stats(self, stats: dict, log_ns: int) -> None:
+    def stats(self, stats: dict, log_ns: int, device_s: float | None = None) -> None:
+        """The link's counters at host time ``log_ns``; the live streams get them at
+        ``device_s`` (the host time mapped through the clock fit), the time base of every
+        other message, and not at all before the device gave the fit a frame."""
         data = json.dumps(stats, separators=(",", ":")).encode()
         self._w.add_message(self._stats, log_time=log_ns, publish_time=log_ns, data=data)
+        if device_s is None:
+            return
         for tap in self.taps:
-            tap.message("/link/stats", data, log_ns, log_ns / 1e9, "link", "stats", stats)
+            tap.message("/link/stats", data, log_ns, device_s, "link", "stats", stats)
 
     def tick(self, now_ns: int) -> None:
         if self._last_flush is None:

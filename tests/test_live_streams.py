@@ -157,6 +157,11 @@ def test_plotjuggler_datagrams_are_strict_json_of_every_message(tmp_path):
             assert t == pytest.approx(body["t_us"] / 1e6)
             assert fields == {k: v for k, v in body.items() if k not in ("seq", "t_us")}
     assert len(by_name["stats"]) >= 2  # /link/stats each second and at the end
+    # one time base: the link's stats on the device's clock (mapped through the fit), among
+    # the device's own messages, not at the host's epoch (#29 item 13)
+    dev = [t for t, _ in by_name["twip_state"]]
+    for t, _ in by_name["stats"]:
+        assert dev[0] - 1.5 <= t <= dev[-1] + 1.5, (t, dev[0], dev[-1])
 
 
 def test_plotjuggler_with_nobody_listening_costs_nothing(tmp_path):
