@@ -9,6 +9,8 @@ rates run in real time, as on the board.
 
 from __future__ import annotations
 
+import json
+import os
 import select
 import shutil
 import socket
@@ -32,10 +34,43 @@ INSTALL = "apt-get install qemu-system-arm (Debian's QEMU emulates the STM32F4 a
 NEEDS = "needs Debian's gcc-arm-none-eabi and libnewlib-arm-none-eabi"
 
 
+HELLO_TIMEOUT_S = 5.0  # host time for the booted image's first hello
+EM_ARM = 40  # an ELF's e_machine for 32-bit ARM
+
+
+def firmware_dirs() -> list[Path]:
+    """Where a built image may be, in order: ``$TWR_FIRMWARE_DIR`` (a checkout's firmware
+    folder, or a ``make BUILD=`` folder), the source tree this
+    package was installed from (pip's direct_url.json, for ``pip install .`` of a checkout),
+    the checkout this module sits in (an editable install), the working directory's."""
+    out = []
+    env = os.environ.get("TWR_FIRMWARE_DIR")
+    if env:
+        out.append(Path(env))
+    try:
+        from importlib.metadata import distribution
+
+        url = json.loads(distribution("twr-toolkit").read_text("direct_url.json") or "{}").get("url", "")
+        if url.startswith("file://"):
+            out.append(Path(url[len("file://"):]) / "firmware")
+    except Exception:  # noqa: BLE001 — no such metadata: not installed from a folder
+        pass
+    out += [Path(__file__).resolve().parents[1] / "firmware", Path.cwd() / "firmware"]
+    return list(dict.fromkeys(out))
+
+
+def check_elf(image: Path) -> None:
+    """One line unless ``image`` is a 32-bit little-endian ARM ELF (what QEMU boots)."""
+    with open(image, "rb") as f:
+        head = f.read(20)
+    if head[:4] != b"\x7fELF" or head[4] != 1 or head[5] != 1 or int.from_bytes(head[18:20], "little") != EM_ARM:
+        raise UserError(f"--image {image}: not an ARM ELF (the .elf that `make -C firmware` builds); "
+                        "pass firmware/build/<board>/twr-<robot>.elf")
+
+
 def find_image(kind: str, image: Path | None = None, pil: bool = False) -> Path:
     """The image for ``kind`` (``pil``: the pendulum's processor-in-the-loop one): ``image``
-    if given, else the checkout's build (the one this package was installed from, then the
-    working directory's)."""
+    if given, else the build under one of :func:`firmware_dirs`."""
     folder, name, _ = IMAGES[kind]
     if pil:
         if kind != "twip":
@@ -45,13 +80,43 @@ def find_image(kind: str, image: Path | None = None, pil: bool = False) -> Path:
     if image is not None:
         if not image.is_file():
             raise UserError(f"--image {image}: no such file; build it with {build}")
+        check_elf(image)
         return image
-    roots = [Path(__file__).resolve().parents[1], Path.cwd()]
-    for root in roots:
-        path = root / "firmware" / "build" / folder / name
-        if path.is_file():
-            return path
-    raise UserError(f"no {name} to boot: build it with {build}, or give --image PATH")
+    looked = []
+    for root in firmware_dirs():
+        for path in (root / "build" / folder / name, root / folder / name):  # a firmware folder, a BUILD=
+            if path.is_file():
+                return path
+        looked.append(str(root / "build" / folder))
+    raise UserError(f"no {name} to boot (looked in {', '.join(looked)}): build it with {build}, set "
+                    "TWR_FIRMWARE_DIR to that checkout's firmware folder, or give --image PATH")
+
+
+class BootCheck:
+    """Watches the board's first bytes for its boot ``hello``: an image of another robot
+    (``--image twr-rig.elf`` for the twip), or one that says nothing, is refused in one line."""
+
+    def __init__(self, expect: str, image: Path) -> None:
+        from twr.link import Decoder
+
+        self.expect, self.image, self.decoder = expect, image, Decoder()
+        self.deadline = time.monotonic() + HELLO_TIMEOUT_S
+        self.robot: str | None = None
+
+    def __call__(self, data: bytes) -> None:
+        if self.robot is not None:
+            return
+        for m in self.decoder.feed(data) if data else ():
+            if m.name == "hello":
+                self.robot = str(m.fields["robot"])
+                if self.robot != self.expect:
+                    raise UserError(f"--image {self.image} is the {self.robot}'s firmware (its hello says "
+                                    f"robot {self.robot}), not the {self.expect}'s: run `twr sim {self.robot} "
+                                    f"--qemu` or pass the {self.expect}'s image")
+                return
+        if time.monotonic() > self.deadline:
+            raise UserError(f"{self.image} sent no hello within {HELLO_TIMEOUT_S:g} s of booting: not a twr "
+                            f"firmware image for the {self.expect}")
 
 
 def qemu_binary() -> str:
@@ -85,8 +150,10 @@ class QemuBoard:
             self._dir = tempfile.TemporaryDirectory(prefix="twr-pil-")
             self.command += ["-serial", f"unix:{self._dir.name}/usart2,server=on,wait=on"]
         self.command += ["-kernel", str(image)]
+        # a session of its own: a Ctrl-C at the terminal is twr's to handle (it stops the
+        # relay and then QEMU), not QEMU's, which would die mid-relay
         self.proc = subprocess.Popen(self.command, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-                                     stderr=subprocess.PIPE)
+                                     stderr=subprocess.PIPE, start_new_session=True)
         self.socks: list[socket.socket] = [self._connect(("127.0.0.1", port))]
         if plant_link:
             self.socks.append(self._connect(f"{self._dir.name}/usart2"))
@@ -179,15 +246,19 @@ class FrameStart:
 
 
 def relay(board: QemuBoard, endpoint, stopped, duration_s: float | None = None,
-          delimiter: bytes = b"\x00") -> dict:
+          delimiter: bytes = b"\x00", check=None) -> dict:
     """Bytes both ways between the board's USART and the PC's ``endpoint`` until
     ``stopped()`` or ``duration_s`` of host time (each new client from a frame's start:
-    :class:`FrameStart`); the bytes counted each way."""
+    :class:`FrameStart`; ``check`` sees every byte from the board: :class:`BootCheck`);
+    the bytes counted each way."""
     sent = received = lost = 0
     start = FrameStart(endpoint, delimiter)
     end = None if duration_s is None else time.monotonic() + duration_s
     while not stopped() and (end is None or time.monotonic() < end):
-        data, dropped = start(board.read(0.002))
+        raw = board.read(0.002)
+        if check is not None:
+            check(raw)
+        data, dropped = start(raw)
         lost += dropped
         sent += dropped + len(data)
         if data:

@@ -240,21 +240,31 @@ def test_the_dues_core_runs_on_a_cortex_m3_and_streams_its_pose_as_text(m3_image
 
 def test_twr_sim_pil_balances_the_virtual_twip_on_the_emulated_board(pil_image):
     """`twr sim twip --qemu --pil`: the plant closed over the emulated board, its USART1's
-    telemetry on the port.  No PC talks to it, so its watchdog stays unarmed (a PC that
-    spoke and went quiet would trip it, and the robot would stop and fall, as on the bench)."""
+    telemetry on the port, from when a client connects (a log attached late misses nothing:
+    the board waits for it).  The client only reads, so the watchdog stays unarmed (a PC
+    that spoke and went quiet would trip it, and the robot would stop and fall, as on the
+    bench)."""
     import re
+    import socket
 
     proc, port = start_sim("twip", "--qemu", "--pil", "--image", pil_image, "--seed", "4",
                            "--duration", "3.5")
     assert port.startswith("socket://")
+    host, tcp = port[len("socket://"):].rsplit(":", 1)
+    dec, names = link.Decoder(), []
     try:
-        _, err = proc.communicate(timeout=120)
+        with socket.create_connection((host, int(tcp)), timeout=120) as c:
+            while chunk := c.recv(65536):  # until the sim ends and closes the port
+                names += [m.name for m in dec.feed(chunk)]
+        _, err = proc.communicate(timeout=60)
     finally:
         if proc.poll() is None:
             proc.kill()
     assert proc.returncode == 0, err
     m = re.search(r"processor in the loop\) stopped at tick 4000: pitch ([-+.\d]+) rad, (\d+) bytes", err)
-    assert m and abs(float(m.group(1))) < 0.05 and int(m.group(2)) > 10000, err  # upright, streaming
+    assert m and abs(float(m.group(1))) < 0.05 and int(m.group(2)) == 0, err  # upright, nothing lost
+    # every telemetry frame from the release on: 3.5 s at the twip_state's 20 Hz
+    assert names.count("twip_state") >= 69, names.count("twip_state")
 
 
 def test_a_client_that_connects_mid_frame_gets_the_stream_from_the_next_frame():
@@ -275,3 +285,36 @@ def test_a_client_that_connects_mid_frame_gets_the_stream_from_the_next_frame():
     assert [m.seq for m in dec.feed(data + frames[2])] == [1, 2] and dec.stats["framing_errors"] == 0
     endpoint.connections = 2  # one that comes between two frames loses none
     assert start(frames[2]) == (frames[2], 0)
+
+
+def test_qemu_rough_edges_are_one_line_each(twip_image, tmp_path):
+    """#29 item 15: another robot's image, a file that is no ARM ELF, the image found from
+    outside the checkout, and Ctrl-C ending like the plain sim's."""
+    import os
+    import signal
+    import sys
+
+    r = run_twr("sim", "motor-rig", "--qemu", "--image", twip_image, "--duration", "20", process=True, timeout=60)
+    err = r.stderr.strip().splitlines()
+    assert r.returncode == 2 and "is the twip's firmware" in err[-1] and "not the motor-rig's" in err[-1], r.stderr
+    text = tmp_path / "out.txt"
+    text.write_text("not firmware\n")
+    r = run_twr("sim", "twip", "--qemu", "--image", text, process=True)
+    assert r.returncode == 2 and "not an ARM ELF" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+    # from another folder, with no --image: found through TWR_FIRMWARE_DIR (a make BUILD= folder)
+    env = {**os.environ, "TWR_FIRMWARE_DIR": str(twip_image.parent.parent)}
+    proc = subprocess.Popen([sys.executable, "-m", "twr", "sim", "twip", "--qemu"], cwd=tmp_path, env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)  # a terminal's process group of its own
+    try:
+        line = proc.stdout.readline()
+        assert line.startswith("port: socket://"), (line, proc.stderr.read() if proc.poll() is not None else "")
+        r = run_twr("info", line.split(" ", 1)[1].strip(), timeout=60)
+        assert r.returncode == 0 and "twip" in r.stdout, r.stderr
+        os.killpg(proc.pid, signal.SIGINT)  # Ctrl-C at the terminal: the whole group gets it
+        _, err = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0, err
+    assert "error" not in err and "stopped:" in err and "bytes from the board" in err, err

@@ -65,8 +65,8 @@ def _where(p) -> None:
                         "read the emulator's idle peripherals")
     p.add_argument("--pil", action="store_true",
                    help="with --qemu, twip: processor in the loop: boot the PIL image and close the "
-                        "virtual twip's plant (--seed) over its USART2 tick by tick; --duration is "
-                        "then device time after the 0.5 s boot")
+                        "virtual twip's plant (--seed) over its USART2 tick by tick, from when a "
+                        "program opens the port; --duration is then device time after the 0.5 s boot")
     p.add_argument("--image", type=Path, metavar="ELF",
                    help="with --qemu: the image to boot (default: the checkout's "
                         "firmware/build/stm32f407/twr-<device>.elf, cortex-m3/twr-twmr.elf)")
@@ -129,8 +129,9 @@ def _fault_options(p) -> None:
     p.add_argument("--garbage", type=float, default=0.0, metavar="S",
                    help="send S seconds of noise before the first frame, as a booting module does")
     p.add_argument("--boot-on-open", action="store_true",
-                   help="with --pty: hold the device in reset until a program opens the port, "
-                        "then boot (an Arduino's DTR reset), so the PC sees every byte")
+                   help="with --pty (and with --qemu, on its TCP port too): hold the device in reset "
+                        "until a program opens the port, then boot (an Arduino's DTR reset), so the PC "
+                        "sees every byte")
     p.add_argument("--hc05", action="store_true",
                    help="put a virtual HC-05 Bluetooth module in front of the device")
     p.add_argument("--at", action="store_true",
@@ -154,7 +155,7 @@ def _times(text: str) -> list[float]:
 # what only the virtual device has: with --qemu the firmware runs on the emulated board
 _NOT_WITH_QEMU = ("can", "no_port", "hc05", "capture", "fast", "dialect", "hold", "disturb", "slope",
                   "drop_bytes", "flip_bits", "burst_loss", "garbage", "reset_at", "disconnect_at",
-                  "stream_rate", "boot_on_open", "at", "dropouts")
+                  "stream_rate", "at", "dropouts")
 
 
 def _cmd_qemu(args) -> int:
@@ -178,15 +179,23 @@ def _cmd_qemu(args) -> int:
     stop = []
     old = {sig: signal.signal(sig, lambda *_: stop.append(1)) for sig in (signal.SIGINT, signal.SIGTERM)}
     board = None
+    counts = {"bytes_from_board": 0, "bytes_to_board": 0, "bytes_lost_on_wire": 0}
     try:
+        if args.pil or args.boot_on_open:  # the board boots when the PC is there to see it
+            print(f"port: {endpoint.announce}", flush=True)
+            if not _wait_for_client(endpoint, lambda: bool(stop)):
+                return 0
         board = qemu.QemuBoard(image, plant_link=args.pil, machine=machine)
         if args.pil:
             return _serve_pil(args, board, endpoint, lambda: bool(stop), f"{machine} ({image.name}")
-        print(f"port: {endpoint.announce}", flush=True)
+        if not args.boot_on_open:
+            print(f"port: {endpoint.announce}", flush=True)
         counts = qemu.relay(board, endpoint, lambda: bool(stop), args.duration,
-                            b"\n" if args.device == "twmr" else b"\x00")  # its dialect's frame end
+                            b"\n" if args.device == "twmr" else b"\x00",  # its dialect's frame end
+                            check=qemu.BootCheck(args.device, image))
     except OSError as e:
-        raise UserError(f"the emulated board stopped: {e}") from None
+        if not stop:  # QEMU went away by itself; after a Ctrl-C or SIGTERM it is the stop
+            raise UserError(f"the emulated board stopped: {e}") from None
     finally:
         for sig, handler in old.items():
             signal.signal(sig, handler)
@@ -199,11 +208,20 @@ def _cmd_qemu(args) -> int:
     return 0
 
 
+def _wait_for_client(endpoint, stopped) -> bool:
+    """Until a program opens the port (a pty configured, a TCP client accepted): False when
+    stopped first.  Bytes the client sends meanwhile reach no board and are dropped."""
+    while not stopped():
+        endpoint.poll(0.05)
+        if endpoint.opened() and endpoint.connected:
+            return True
+    return False
+
+
 def _serve_pil(args, board, endpoint, stopped, where: str) -> int:
     from twr.sim_devices.pil import PilTwip
 
     pil = PilTwip(board, seed=args.seed, keep_record=False)
-    print(f"port: {endpoint.announce}", flush=True)
     lost = pil.serve(endpoint, stopped, args.duration)
     print(f"twr sim: twip on QEMU {where}, processor in the loop) stopped at tick {pil.tick}: pitch "
           f"{pil.plant.x[2]:+.4f} rad, {lost} bytes lost on the wire (no client)", file=sys.stderr)
