@@ -186,3 +186,14 @@ def test_python_m_pytest_from_the_checkout_tests_the_installed_package():
                          cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-2000:]
     assert "No module named" not in res.stdout + res.stderr
+
+
+def test_the_readme_leaves_the_images_sizes_to_the_build():
+    """Sizes copied into prose went stale (#29 item 17): the README gives the budget and the
+    command that prints the figures, never figures of its own."""
+    import re
+
+    text = (ROOT / "README.md").read_text()
+    stale = re.findall(r"[\d,]{4,} B (?:of (?:flash|RAM)|\|)|\| [\d,]{4,} B \|", text)
+    assert not stale, stale
+    assert "64 KB of flash" in text and "make -C firmware" in text
