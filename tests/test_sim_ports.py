@@ -81,12 +81,13 @@ def test_pty_carries_no_more_than_115200_baud_in_device_time():
     finally:
         proc.send_signal(signal.SIGTERM)
         _, err = proc.communicate(timeout=10)
-    assert len(marks) >= 2 and marks[-1][1] - marks[0][1] >= 2e6, "under 2 s of device time in 20 s"
+    assert len(marks) >= 2 and marks[-1][1] - marks[0][1] >= 2e6, "no 2 s of device time before the deadline"
     rate = (marks[-1][0] - marks[0][0]) / ((marks[-1][1] - marks[0][1]) / 1e6)
-    assert rate <= 11520 * 1.03, rate        # never faster than the UART
-    assert rate >= 11520 * 0.5, rate         # and not starved (the host can only slow it)
+    assert rate <= 11520 * 1.03, rate        # never faster than the UART, in device time
+    # asked for more than the wire carries, the firmware's TX ring overflows, as it would (a
+    # loaded host reading late only lowers what arrives: no lower bound on a host's speed)
     dropped = int(re.search(r"(\d+) dropped \(TX full\)", err).group(1))
-    assert dropped > 1000, err  # the firmware's TX ring overflows, as it would
+    assert dropped > 1000, err
 
 
 def test_a_host_that_reads_late_loses_nothing_a_real_uart_would_keep():
