@@ -108,7 +108,9 @@ def _capture(s: Session, log, port: str, hello: dict, poses: int, timeout_s: flo
     if ack["status"] != "ok":
         raise UserError(f"the device refused calibration mode ({ack['status']})")
     say(f"{hello['robot']} on {port}: calibration mode")
-    det = PoseDetector()
+    from twr.models.liveness import Liveness
+
+    det, watch = PoseDetector(), Liveness()
     rows: list[tuple] = []
     fs_range = None
     deadline = _Deadline(timeout_s, lambda: (
@@ -128,8 +130,12 @@ def _capture(s: Session, log, port: str, hello: dict, poses: int, timeout_s: flo
             fs_range = (f["accel_fs_g"], f["gyro_fs_dps"])
             t = dev / 1e6
             rows.append((t, f["ax"], f["ay"], f["az"], f["gx"], f["gy"], f["gz"]))
+            watch.feed(m.name, f)
             pose = det.feed(t, (f["ax"], f["ay"], f["az"]))
             if pose is not None:
+                dead = watch.dead()  # a dead IMU's zeros are as still as any pose
+                if dead:
+                    raise UserError(f"{port}: no pose taken, the IMU is not alive: {'; '.join(dead)}")
                 note = "" if pose.new else " (an orientation already captured)"
                 say(f"captured {pose.index}/{poses}{note}"
                     + (", now turn it to a new face" if pose.index < poses else ""))

@@ -58,6 +58,17 @@ def settling_text(step: dict) -> str:
             else f"did not settle within {step['seconds']:g} s")
 
 
+def _fitted_beside(m: dict) -> list[str]:
+    """params.json's own feedforward fit beside the numbers the design used, labelled."""
+    fit = m.get("params_json_feedforward") or {}
+    if not fit:
+        return []
+    used = {"k_s": m["k_s"], "k_v": m["k_v"], "k_a": m.get("motor_k_a", m["k_a"])}
+    parts = [f"{k} {v:.5g} ({100 * (v / used[k] - 1):+.1f} %)" for k, v in fit.items()]
+    return [f"params.json's feedforward fit, beside them (the motor's k_a without the wheel): "
+            f"{', '.join(parts)}; the design follows the motor's parameters.", ""]
+
+
 def wheel_pid_report(d: Design, motor_path: Path, bandwidth_hz: float, period_s: float) -> tuple[str, bytes]:
     """(report.md, step.png) of a :func:`~twr.design.design_wheel_pid` result."""
     g, m, s = d["gains"], d["model"], d["step"]
@@ -71,7 +82,7 @@ def wheel_pid_report(d: Design, motor_path: Path, bandwidth_hz: float, period_s:
         f"Motor: {motor_path} (output shaft). Plant: ω' = (V − k_s·sgn ω − k_v·ω)/k_a with "
         f"k_s {m['k_s']:.4g} V, k_v {m['k_v']:.4g} V·s/rad, k_a {m['k_a']:.4g} V·s²/rad, from "
         f"{m['from']} (k_a with the wheel's share of the robot, {load:.4g} kg·m², added); open-loop pole "
-        f"{m['open_loop_pole_hz']:.2f} Hz.", "",
+        f"{m['open_loop_pole_hz']:.2f} Hz.", "", *_fitted_beside(m),
         f"Pole placement: the error's poles at −2π·{bandwidth_hz:g} Hz and a tenth of it (the integral; "
         f"the feedforward carries the steady state), control period {period_s:g} s.", "",
         "| gain | value | unit |", "|---|---:|---|",

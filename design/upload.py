@@ -36,8 +36,19 @@ class UploadResult:
     figure: float     # max |pitch| [rad] or max tracking error [m] over the judged span
     seconds: float    # device time run
     log: str
+    alive: tuple = ()  # the signals checked and found working (models.liveness)
+
+    @property
+    def relied_on(self) -> str:
+        """What the verdict rests on: the robot's own estimate, and the sensors under it."""
+        judged = "twip_state.x3, the robot's own pitch estimate" if self.robot == "twip" else \
+            "twmr_pose, the robot's own odometry"
+        return f"judged on {judged}; alive: {', '.join(self.alive) or 'nothing checked'}"
 
     def line(self) -> str:
+        return f"{self._figure_line()}; {self.relied_on}"
+
+    def _figure_line(self) -> str:
         if self.verdict in ("holds the slope pitch", "does not"):
             return (f"{self.verdict}: max |pitch − x2_d| {self.figure:.4f} rad from {BALANCE_FROM_S:g} s "
                     f"(bound {BALANCE_RAD:g}) over {self.seconds:.1f} s; log {self.log}")
@@ -91,8 +102,8 @@ def upload_and_run(port: str, gains: dict, log_path: Path, seconds: float | None
         if hello["robot"] != want:
             raise UserError(f"{port} is a {hello['robot']}; these gains are for a {want}")
         with McapLog(log_path, hello["robot"], {"port": port, "gains": gains}) as log:
-            ack, worst, last_s = _run(session, log, port, gains, want, seconds, judged_from, interrupt,
-                                      slope_pitch_rad)
+            ack, worst, last_s, alive = _run(session, log, port, gains, want, seconds, judged_from,
+                                             interrupt, slope_pitch_rad)
     if want == "twip":
         ok = worst <= BALANCE_RAD
         if law.law == "sofc":
@@ -102,13 +113,18 @@ def upload_and_run(port: str, gains: dict, log_path: Path, seconds: float | None
     else:
         ok = worst <= TRACK_M
         verdict = "tracks" if ok else "does not track"
-    return UploadResult(want, ack, verdict, ok, worst, last_s, str(log_path))
+    return UploadResult(want, ack, verdict, ok, worst, last_s, str(log_path), tuple(alive))
 
 
 def _run(session: Session, log: McapLog, port: str, gains: dict, want: str, seconds: float,
          judged_from: float, interrupt: SafeInterrupt | None = None,
-         slope_pitch_rad: float = 0.0) -> tuple[dict, float, float]:
-    """Send the gains, run, and follow the judged message: (ack, worst error, device s run)."""
+         slope_pitch_rad: float = 0.0) -> tuple[dict, float, float, list[str]]:
+    """Send the gains, run, and follow the judged message: (ack, worst error, device s run,
+    the signals found alive).  A dead signal (models.liveness) is a UserError instead of a
+    verdict: a dead IMU reads zeros, which the robot's filter takes for level."""
+    from twr.models.liveness import Liveness
+
+    watch = Liveness()
     ack = session.command("set_gains", gains)
     if ack["status"] != "ok":
         raise UserError(f"{port}: the device refused the gains ({ack['status']})")
@@ -124,6 +140,7 @@ def _run(session: Session, log: McapLog, port: str, gains: dict, want: str, seco
         if pairs is None:
             continue
         for m, dev in pairs:
+            watch.feed(m.name, m.fields)
             if m.name != judged:
                 continue
             t0_us = dev if t0_us is None else t0_us
@@ -137,4 +154,7 @@ def _run(session: Session, log: McapLog, port: str, gains: dict, want: str, seco
     else:
         raise UserError(f"{port}: {last_s:.1f} of {seconds:g} s of device time in "
                         f"{3 * seconds + 10:g} s: the device streams too slowly")
-    return ack, worst, last_s
+    dead = watch.dead()
+    if dead:
+        raise UserError(f"{port}: no verdict, a signal under it is dead: {'; '.join(dead)}")
+    return ack, worst, last_s, watch.alive()

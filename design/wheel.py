@@ -1,9 +1,9 @@
 """The differential-drive robot's wheel-speed PID (``twr design wheel-pid``): pole
-placement on the first-order speed model V = k_s·sgn ω + k_v·ω + k_a·ω' that params.json's
-feedforward fit gives (the numbers the robot's feedforward then runs, one source for each;
-the motor's parameters give them too, (C.1)-(C.7), and cross-check them; a params.json
-without the fit falls back to those), in the Due's units (12-bit PWM counts per rad/s),
-and the closed-loop step simulated with the duty's saturation."""
+placement on the first-order speed model V = k_s·sgn ω + k_v·ω + k_a·ω' that the motor's
+parameters give ((C.1)-(C.7): the one source of the plant, so an edited J_M or B_M moves
+the design), in the Due's units (12-bit PWM counts per rad/s), and the closed-loop step
+simulated with the duty's saturation.  params.json's feedforward fit of the same three
+numbers is reported beside them, labelled, and flagged where it contradicts them."""
 
 from __future__ import annotations
 
@@ -31,12 +31,11 @@ def design_wheel_pid(m: DriveMotor, bandwidth_hz: float = 4.0, period_s: float =
         raise UserError(f"--bandwidth {bandwidth_hz}: give a positive frequency in Hz")
     if not (period_s > 0 and math.isfinite(period_s)):
         raise UserError(f"--period {period_s}: give a positive control period in seconds")
-    # the plant is params.json's feedforward fit, what the robot's feedforward runs; the
-    # motor's parameters give the same three numbers and cross-check them
-    fitted = None not in (m.k_s, m.k_v, m.k_a)
-    k_s, k_v, k_a_motor = (m.k_s, m.k_v, m.k_a) if fitted else motor_feedforward(m)
-    source = ("params.json's feedforward fit (k_s, k_v, k_a)" if fitted else
-              "K_T, K_E, R, B_M, J_M, T_i of the motor (C.1-C.7): params.json has no feedforward fit")
+    # the plant from the motor's parameters, one source of truth; the feedforward block's
+    # k_s, k_v, k_a (fitted to the same data) cross-check them and are reported beside them
+    k_s, k_v, k_a_motor = motor_feedforward(m)
+    source = "K_T, K_E, R, B_M, J_M, T_i of the motor (C.1-C.7)"
+    fitted = {k: v for k, v in (("k_s", m.k_s), ("k_v", m.k_v), ("k_a", m.k_a)) if v is not None}
     k_a = k_a_motor + m.R * wheel_load_kgm2 / m.K_T
     wn = 2 * math.pi * bandwidth_hz
     nyquist_hz = 0.5 / period_s
@@ -56,7 +55,7 @@ def design_wheel_pid(m: DriveMotor, bandwidth_hz: float = 4.0, period_s: float =
     per_volt = PWM_FULL / m.supply_v  # PWM counts per volt
     gains = gains_fields("pid", kp=kp_v * per_volt, ki=ki_v * per_volt)
     step = simulate_wheel_step(m, k_s, k_v, k_a, kp_v, ki_v, period_s)
-    warnings = feedforward_disagreements(m, "the feedforward fit" if fitted else "the motor parameters")
+    warnings = feedforward_disagreements(m)
     if step["settling_s_2pct"] is None:
         warnings.append(f"the simulated step did not settle within {step['seconds']:g} s "
                         f"(duty saturated in {step['saturated_updates']} of {step['updates']} updates): "
@@ -65,7 +64,8 @@ def design_wheel_pid(m: DriveMotor, bandwidth_hz: float = 4.0, period_s: float =
         warnings.append(f"the duty saturated in {step['saturated_updates']} of {step['updates']} updates: "
                         "the motor cannot follow this bandwidth; lower --bandwidth")
     return Design("wheel-pid", {"model": {"k_s": k_s, "k_v": k_v, "k_a": k_a, "open_loop_pole_hz": k_v / k_a / (2 * math.pi),
-                      "shaft": "output", "from": source},
+                      "shaft": "output", "from": source, "motor_k_a": k_a_motor,
+                      "params_json_feedforward": fitted},
             "warnings": warnings,
             "bandwidth_hz": bandwidth_hz, "period_s": period_s,
             "gains_volts": {"kp": kp_v, "ki": ki_v, "kd": 0.0, "units": "V per rad/s, V per rad"},

@@ -19,7 +19,7 @@ import numpy as np
 
 from twr.common.errors import UserError
 
-from . import data, feedforward, fit
+from . import checks, data, feedforward, fit
 from .datasheet import Datasheet
 from .result import PARAM_UNITS, Identification
 
@@ -32,7 +32,7 @@ def identify(rec: data.Recording, sheet: Datasheet, seed: int = 0, progress=lamb
     warnings = list(sheet.warnings())
     offset, floor, segs, pts, seg_duty, dropped = _steady(rec, warnings)
     progress(f"{len(pts.omega)} steady segments; friction fits")
-    methods: dict = {"steady": steady_summary(rec, segs, dropped, warnings)}
+    methods: dict = {"steady": checks.steady_summary(rec, segs, dropped, warnings)}
     K_T, K_T_method, K_E, K_E_std, K_E_method, R, elec = _electrical(pts, sheet, warnings, methods)
     best_name, best, thesis_fr = _friction(pts, K_T, rng, methods)
     B, T_i = best["params"]["B_M"], best["params"]["T_i"]
@@ -41,7 +41,7 @@ def identify(rec: data.Recording, sheet: Datasheet, seed: int = 0, progress=lamb
     stages, coast_idx, J, J_std, n_stages = _inertia(rec, m, best, elec, thesis_fr, offset, warnings, methods,
                                                       progress)
     params = _chosen(sheet, best_name, best, (K_T, K_T_method), (K_E, K_E_std, K_E_method), J, J_std, n_stages)
-    methods["disagreements"] = _disagreements(rec, sheet, K_E, elec, methods, warnings)
+    methods["disagreements"] = checks.disagreements(rec, sheet, K_E, elec, methods, warnings)
     supply, supply_from = feedforward.supply_voltage(rec, sheet.voltage_v)
     methods["drive"] = {"R_ohm": float(R), "R_from": "steady-state slope fit" if elec else "datasheet",
                         "supply_v": supply, "supply_from": supply_from, "gear_ratio": sheet.gear_ratio}
@@ -82,37 +82,6 @@ def _steady(rec: data.Recording, warnings: list):
     pts = fit.SteadyPoints(pts.omega[keep], pts.current[keep], pts.voltage[keep], pts.n_samples[keep])
     seg_duty = np.array([d for _, _, d in segs])[keep]
     return offset, floor, segs, pts, seg_duty, dropped
-
-
-def planned_segments(rec: data.Recording) -> int | None:
-    """How many steady segments the recording's protocol (a log of `twr identify run`)
-    plans within the time the recording covers; None when it names no protocol."""
-    name = rec.source.get("protocol")
-    if name not in ("thesis", "quick"):
-        return None
-    from .protocol import schedule
-
-    n, t = 0, 0.0
-    for duty, hold in schedule(name):
-        if t + hold > rec.t[-1] + 0.5:
-            break
-        n += duty != 0 and hold >= data.STEADY_SKIP_S + data.MIN_STEADY_S
-        t += hold
-    return n
-
-
-def steady_summary(rec: data.Recording, segs, dropped: dict, warnings: list) -> dict:
-    """The steady segments found, left out and planned; a ``shortfall`` when fewer were
-    found (or explained by breakaway) than the protocol planned."""
-    planned = planned_segments(rec)
-    out = {"found": len(segs), "dropped": dict(dropped), "planned": planned, "shortfall": None}
-    if planned is not None and len(segs) + dropped["not_turning"] < planned:
-        out["shortfall"] = (f"{len(segs)} steady segments of the {planned} the {rec.source['protocol']} "
-                            f"protocol planned ({dropped['short']} too short, {dropped['unsettled']} unsettled): "
-                            "its holds were cut short in device time (frames lost, or a device that ran ahead "
-                            "of the link), so the friction fit rests on fewer points than it should")
-        warnings.append(out["shortfall"])
-    return out
 
 
 def _electrical(pts, sheet: Datasheet, warnings: list, methods: dict):
@@ -304,52 +273,13 @@ def bridge_decay(rec: data.Recording, coast_idx: list[int], offset: float) -> di
                        "(open bridge) nor the braking current of a shorted winding"}
 
 
-# the datasheet's no-load speed, and so its K_E (C.9), holds to about this (a typical
-# ±10-15 % speed tolerance, and the thesis's Table B.1 itself agrees with its own motor's
-# fit within 1 %); beyond it the fitted speeds, not the motor, are off
-DATASHEET_KE_TOLERANCE = 0.25
-# a disagreement this many combined σ wide is no method's bias but a wrong input
-GROSS_Z = 30.0
-GROSS_CAUSE = ("a disagreement this large usually means a wrong encoder resolution (--cpr), a "
-               "wrong gear ratio (the datasheet's gear_ratio) or a unit (current in mA, time in ms)")
-
-
-def _disagreements(rec, sheet: Datasheet, K_E: float, elec, methods: dict, warnings: list) -> list[str]:
-    """The identification's own checks that disagree beyond their stated uncertainty: the
-    fitted K_E against the datasheet's (C.9), and the inertia cross-checks beyond GROSS_Z.
-    Each also stands in ``warnings``; a command that finds any exits 1."""
-    out = []
-    if methods["steady"]["shortfall"]:
-        out.append(methods["steady"]["shortfall"])
-    if elec is not None:
-        ratio = K_E / sheet.K_E
-        check = {"datasheet_K_E": sheet.K_E, "ratio": float(ratio),
-                 "tolerance": DATASHEET_KE_TOLERANCE, "agrees": bool(abs(ratio - 1) <= DATASHEET_KE_TOLERANCE)}
-        methods["electrical"]["datasheet_check"] = check
-        if not check["agrees"]:
-            cpr = 4 * int(round(rec.cpr / ratio / 4))  # a quadrature encoder's count is a multiple of 4
-            line = (f"K_E: the steady-state fit gives {K_E:.4g} V·s/rad, {ratio:.3g}× the datasheet's "
-                    f"{sheet.K_E:.4g} (C.9, from its no-load speed; they agree within "
-                    f"{DATASHEET_KE_TOLERANCE:.0%} for a motor of that datasheet): the measured speeds are "
-                    f"{1 / ratio:.3g}× off, which usually means a wrong encoder resolution (--cpr {rec.cpr} "
-                    f"given; --cpr {cpr} would match), a wrong gear ratio, or the wrong datasheet")
-            warnings.append(line)
-            out.append(line)
-    for name, summ in (methods.get("inertia") or {}).items():
-        # 3-30 σ is a method's own bias (CAUSES; the stated σ holds the scatter, not every
-        # bias: the Kalman check sits at 3.8 σ on a good run): a warning; beyond, a wrong input
-        if isinstance(summ, dict) and summ.get("agrees") is False and summ["z"] > GROSS_Z:
-            out.append(f"inertia: {name} is {summ['z']:.1f} combined σ from the chosen J_M")
-    return out
-
-
 def _agreement(name: str, summ: dict, J: float, J_std: float) -> None:
     """``agrees``: within three combined standard deviations of the chosen J_M."""
     se = summ.get("stderr") or 0.0
     z = abs(summ["mean"] - J) / max(math.hypot(se, J_std), 1e-12)
     summ["z"] = float(z)
     summ["agrees"] = bool(z <= 3.0)
-    summ["note"] = ("" if summ["agrees"] else GROSS_CAUSE if z > GROSS_Z
+    summ["note"] = ("" if summ["agrees"] else checks.GROSS_CAUSE if z > checks.GROSS_Z
                     else f"likely cause: {CAUSES.get(name, 'its assumptions')}")
 
 

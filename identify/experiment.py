@@ -153,6 +153,9 @@ def _drive(s, log, plan, total: float, name: str, port: str, timeout_s: float,
     device time on a device that runs faster than real time) then shortens no hold."""
     from twr.link.logger import poll_logged
 
+    from twr.models.liveness import Liveness
+
+    watch = Liveness()  # the encoder and the current sensor must answer the duty
     step, t_next, t_dev = 0, None, None
     pending = None  # (duty, hold) sent, not yet seen applied
     applied = 0.0  # the duty the device last showed it applied as commanded
@@ -171,6 +174,7 @@ def _drive(s, log, plan, total: float, name: str, port: str, timeout_s: float,
                 t_dev = dev / 1e6
                 last_sample = time.monotonic()
                 rows.append((t_dev, f["duty"], f["current"], f["count"], f["supply_v"]))
+                watch.feed(m.name, f)
                 if pending is not None and abs(f["duty"] - pending[0]) < DUTY_SEEN:
                     t_next, applied, pending = t_dev + pending[1], pending[0], None
                 elif pending is None and applied != 0.0 and f["duty"] == 0.0:
@@ -181,6 +185,11 @@ def _drive(s, log, plan, total: float, name: str, port: str, timeout_s: float,
         done = 100 * min(1.0, (t_dev - rows[0][0]) / total)
         run["reached"] = f"step {step}/{len(plan)}, {done:.0f} % of the {name} protocol"
         if t_next is None or t_dev >= t_next:
+            dead = watch.dead()
+            if dead:  # before fitting a motor to a dead sensor's readings
+                s.command("set_duty", {"duty_left": 0.0, "duty_right": 0.0})
+                raise UserError(f"{port}: the identification stopped at step {step}/{len(plan)}, a signal "
+                                f"it fits is dead: {'; '.join(dead)}")
             if step == len(plan):
                 break
             pending = plan[step]

@@ -9,9 +9,9 @@ import numpy as np
 
 CHUNK_S = 0.05  # device time per step of the run loop (as `twr sim --fast` hands out)
 RATES = {"twmr": {"twmr_pose": 50, "encoders": 20, "motor": 20, "attitude": 10, "heartbeat": 1,
-                  "device_stats": 1},
+                  "device_stats": 1, "imu_raw": 20},
          "twip": {"twip_state": 100, "attitude": 20, "encoders": 20, "motor": 50, "system": 10,
-                  "heartbeat": 1, "device_stats": 1}}
+                  "heartbeat": 1, "device_stats": 1, "imu_raw": 20}}  # imu_raw: the signals' liveness
 
 Series = dict[str, dict[str, np.ndarray]]  # message -> {"t": device s, field: values}
 
@@ -20,10 +20,13 @@ def run_logged(kind: str, seconds: float, log_path: Path, seed: int, **device) -
     """Run a virtual ``kind`` for ``seconds`` of device time, log its stream to
     ``log_path`` (MCAP, as ``twr log`` writes it) and return what it streamed: per
     message, device time [s] and each numeric field."""
+    from twr.common.errors import UserError
     from twr.link.decoder import Decoder
     from twr.link.mcaplog import McapLog
+    from twr.models.liveness import Liveness
     from twr.sim_devices.device import Device
 
+    watch = Liveness()
     dev = Device(kind, seed=seed, rates=dict(RATES[kind]), **device)
     dec = Decoder()
     rows: dict[str, list] = {}
@@ -35,12 +38,16 @@ def run_logged(kind: str, seconds: float, log_path: Path, seed: int, **device) -
             now_ns = t0_ns + int(dev.t * 1e9)
             log.raw(data, now_ns)
             for m in dec.feed(data):
+                watch.feed(m.name, m.fields)
                 log.add(m, m.t_us, now_ns, t0_ns + m.t_us * 1000)
                 rows.setdefault(m.name, []).append((m.t_us / 1e6, m.fields))
             log.tick(now_ns)
         log.stats(dec.stats, now_ns)
     finally:
         log.close()
+    dead = watch.dead()
+    if dead:  # the experiment's numbers would rest on a dead sensor's readings
+        raise UserError(f"the virtual {kind}'s signals are not alive: {'; '.join(dead)}")
     out: Series = {}
     for name, items in rows.items():
         keys = [k for k, v in items[0][1].items() if isinstance(v, (int, float)) and not isinstance(v, bool)]

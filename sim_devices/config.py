@@ -12,7 +12,7 @@ from dataclasses import dataclass
 from twr.common.errors import UserError
 from twr.link.laws import laws_of
 
-from .device import KINDS, Device
+from .device import FAULTS, KINDS, Device
 from .wire import Faults, Link
 
 # field -> the sim: query key (the twr sim option is the field with dashes: --drop-bytes)
@@ -20,7 +20,7 @@ QUERY_KEYS = {"seed": "seed", "dialect": "dialect", "trajectory": "trajectory", 
               "slope_deg": "slope", "poses": "poses", "decay": "decay", "hold": "hold",
               "controller": "controller", "drop_bytes": "drop", "flip_bits": "flip",
               "burst_loss": "burst", "garbage_s": "garbage", "baud": "baud", "speed": "speed",
-              "fast": "fast", "vanish_s": "vanish"}
+              "fast": "fast", "vanish_s": "vanish", "fault": "fault"}
 CLI_OPTIONS = {"slope_deg": "--slope", "garbage_s": "--garbage"}
 
 
@@ -30,7 +30,7 @@ def _flag(text: str) -> bool:
 
 # how a sim: query value is read, by field (the others are numbers)
 QUERY_PARSERS = {"seed": int, "poses": int, "baud": int, "hold": _flag, "fast": _flag, "dialect": str,
-                 "trajectory": str, "decay": str, "controller": str}
+                 "trajectory": str, "decay": str, "controller": str, "fault": str}
 
 
 @dataclass(frozen=True)
@@ -56,6 +56,7 @@ class SimConfig:
     speed: float = 1.0               # device time per host second
     fast: bool = False               # as fast as the reader takes the bytes
     vanish_s: float | None = None    # device time at which the port goes away (sim: only)
+    fault: str | None = None         # a dead sensor: imu, encoder or current (Device.FAULTS)
 
     def check(self, url: bool = False) -> "SimConfig":
         """Refuse a value out of range with one line naming it as ``twr sim`` spells it
@@ -90,6 +91,10 @@ class SimConfig:
         laws = laws_of(self.kind) or ("smc",)
         if self.controller not in laws:
             raise bad("controller", f"the {self.kind} runs {' or '.join(laws)}")
+        if self.fault not in FAULTS:
+            raise bad("fault", f"a dead sensor: {', '.join(f for f in FAULTS if f)}")
+        if self.fault == "imu" and self.kind == "motor-rig":
+            raise bad("fault", "the motor rig carries no IMU; use encoder or current")
         if self.vanish_s is not None and not (math.isfinite(self.vanish_s) and self.vanish_s >= 0):
             raise bad("vanish_s", "give a non-negative device time in seconds")
         return self
@@ -97,7 +102,7 @@ class SimConfig:
     def device(self, **rates) -> Device:
         return Device(self.kind, seed=self.seed, dialect=self.dialect, trajectory=self.trajectory,
                       disturbance=self.disturb, slope_deg=self.slope_deg, calibration_poses=self.poses,
-                      decay=self.decay, hold=self.hold, controller=self.controller, **rates)
+                      decay=self.decay, hold=self.hold, controller=self.controller, fault=self.fault, **rates)
 
     def link(self, device: Device | None = None) -> Link:
         """The device behind its wire: a :class:`~twr.sim_devices.wire.Link` with the faults."""

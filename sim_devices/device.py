@@ -74,19 +74,27 @@ TASK_PERIOD = {"gyro": 125e-6, "accel": 1e-3, "attitude": 10e-3, "control": 10e-
                "telemetry": 50e-3, "system": 100e-3}
 
 
+# a sensor that is dead: "imu" (every MPU9250 register reads 0: an unpowered or unwired
+# part on the SPI bus), "encoder" (the counts never move), "current" (the ADC at its zero)
+FAULTS = (None, "imu", "encoder", "current")
+
+
 class Device:
     def __init__(self, kind: str, seed: int = 0, dialect: str | None = None,
                  trajectory: str = "circle", motor: MotorParams | None = None,
                  rates: dict | None = None, watchdog_s: float = 0.5, pwm_hz: float = 490.0,
                  serial: int | None = None, disturbance: float = 0.0,
                  slope_deg: float = 0.0, calibration_poses: int = 18, decay: str = "slow",
-                 hold: bool = False, controller: str = "smc") -> None:
+                 hold: bool = False, controller: str = "smc", fault: str | None = None) -> None:
         if kind not in KINDS:
             raise ValueError(f"unknown device {kind!r}; use one of {', '.join(KINDS)}")
         if kind != "motor-rig" and controller not in laws_of(kind):
             raise ValueError(f"the {kind} has no controller {controller!r}; use one of "
                              f"{', '.join(laws_of(kind))}")
+        if fault not in FAULTS:
+            raise ValueError(f"unknown fault {fault!r}; use one of {', '.join(f for f in FAULTS if f)}")
         self.kind = kind
+        self.fault = fault  # a dead sensor: the firmware reads what a dead part gives it
         self.seed = seed
         self.rng = np.random.default_rng(seed)
         self.dialect = dialect or ("text" if kind == "twmr" else "binary")
@@ -331,6 +339,11 @@ class Device:
             self._rig_sensors()
         self._telemetry()
 
+    def _counts(self) -> tuple[int, ...]:
+        """The encoder counts the firmware reads (stuck at 0 with the ``encoder`` fault)."""
+        motors = [self.plant.motor] if self.kind == "motor-rig" else self.plant.motors
+        return tuple(0 if self.fault == "encoder" else m.count for m in motors)
+
     def _imu_si(self) -> tuple[np.ndarray, np.ndarray]:
         """Gyro [rad/s] and accel [m/s²] as the firmware sees them (calibrated if told so)."""
         g, a = self._imu_last
@@ -340,6 +353,8 @@ class Device:
     def _imu_read(self, omega: np.ndarray, force: np.ndarray) -> None:
         """One 1 ms reading (the mean of eight gyro reads), kept for the attitude task."""
         self._imu_last = g, a = self.imu.sample(omega, force, TICK, average_over=8)
+        if self.fault == "imu":
+            self._imu_last = g, a = np.zeros(3, np.int16), np.zeros(3, np.int16)
         if self.kind != "motor-rig":  # the rig's attitude task reads the last one
             self.program.read(g, a)
 
@@ -366,14 +381,14 @@ class Device:
         if self.kind == "twip":
             if self.disturb is not None:
                 self.plant.tau_m, self.plant.tau_w = self.disturb(self.t, self.plant.x)
-            self.program.control(self.fw, *(m.count for m in self.plant.motors), self.programme is not None)
+            self.program.control(self.fw, *self._counts(), self.programme is not None)
             self._trace(self.program.x, self.plant.x)
             return
         if self.kind == "twmr":
             if self.disturb is not None:  # the floor's and the load's share, from the true pose
                 v_d, w_d = reference(self.trajectory, self.t)
                 self._phi_psi = self.disturb(self.t, tracking_error(self.plant.q, self.q_d), v_d, w_d)
-            self.program.control(self.fw, *(m.count for m in self.plant.motors), self.programme is not None)
+            self.program.control(self.fw, *self._counts(), self.programme is not None)
             self._trace(self.program.q, self.plant.q)
             return
         if imu_on:
@@ -397,7 +412,8 @@ class Device:
         m = self.plant.motor
         mean_i = (m.charge - self._charge) / TICK
         self._charge = m.charge
-        self.fw.rig_sensors(m.count, self.current_sensor.adc(mean_i, self.rng))
+        adc = self.current_sensor.adc(mean_i, self.rng)
+        self.fw.rig_sensors(self._counts()[0], self.current_sensor.zero_count if self.fault == "current" else adc)
 
     def _telemetry(self) -> None:
         now = self._now()
@@ -422,11 +438,13 @@ class Device:
             return None
         motors = self.plant.motors
         if name == "encoders":
-            return {"left": motors[0].count, "right": motors[1].count}
+            left, right = self._counts()
+            return {"left": left, "right": right}
         if name == "motor":
+            dead = self.fault == "current"
             return {"duty_left": self.duty[0], "duty_right": self.duty[1],
-                    "current_left": self.current_sensor.read(motors[0].current, rng),
-                    "current_right": self.current_sensor.read(motors[1].current, rng)}
+                    "current_left": 0.0 if dead else self.current_sensor.read(motors[0].current, rng),
+                    "current_right": 0.0 if dead else self.current_sensor.read(motors[1].current, rng)}
         if name == "twip_state" and self.kind == "twip":
             x = self.plant.x
             return {"x1": x[0], "x2": x[1], "x3": x[2], "x4": x[3], "sigma": self.program.sigma,

@@ -87,11 +87,13 @@ def test_wheel_pid_gains_track_the_circle_on_the_virtual_twmr(tmp_path, params):
     assert g["controller"] == "pid" and g["kp"] > 0 and g["ki"] > 0 and g["kd"] == 0
     d = json.loads((out / "design.json").read_text())
     assert d["step"]["overshoot"] < 0.2 and d["step"]["settling_s_2pct"] < 1.5
-    # the plant is params.json's feedforward fit, and the report shows those very numbers
+    # one source for each number: the plant from the motor's parameters, and params.json's
+    # own feedforward fit shown beside it, labelled with the difference (#29 item 11)
     ff = json.loads(params.read_text())["feedforward"]
-    assert d["model"]["k_s"] == ff["k_s"]["value"] and d["model"]["k_v"] == ff["k_v"]["value"]
     md = (out / "report.md").read_text()
-    assert f"k_s {ff['k_s']['value']:.4g} V, k_v {ff['k_v']['value']:.4g} V·s/rad" in md
+    assert f"k_s {d['model']['k_s']:.4g} V, k_v {d['model']['k_v']:.4g} V·s/rad" in md
+    assert "from K_T, K_E, R, B_M, J_M, T_i of the motor" in md
+    assert f"params.json's feedforward fit, beside them" in md and f"k_s {ff['k_s']['value']:.5g} (" in md
     r = run_twr("design", "wheel-pid", "--motor", params, "--out", tmp_path / "x", "--bandwidth", "40")
     assert r.returncode == 2 and "control rate" in r.stderr
 

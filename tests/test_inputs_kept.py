@@ -2,6 +2,7 @@
 input, an output file that is an input, the working directory as a report folder; and
 `twr recover` keeps every readable chunk after a damaged one."""
 
+import json
 import os
 from io import BytesIO
 
@@ -53,8 +54,11 @@ def test_an_output_file_that_is_an_input_is_refused_even_with_force(tmp_path):
     csv.write_text(text)
     cal = tmp_path / "c.json"
     cal.write_text("{}")
+    from twr.design.result import gains_fields
+
     gains = tmp_path / "gains.json"
-    gains.write_text('{"controller": "pid"}')
+    gains_text = json.dumps(gains_fields("pid", kp=300.0, ki=900.0))
+    gains.write_text(gains_text)
     link = tmp_path / "alias.csv"
     os.symlink(csv, link)
     for argv in (["calibrate", "apply", cal, csv, "--out", csv, "--force"],
@@ -66,7 +70,7 @@ def test_an_output_file_that_is_an_input_is_refused_even_with_force(tmp_path):
                  ["design", "upload", gains, "sim:twip", "--log", gains, "--force"]):
         _refused(run_twr(*argv), "is the input", "choose another name")
     assert csv.read_text() == text and cal.read_text() == "{}"
-    assert gains.read_text() == '{"controller": "pid"}'
+    assert gains.read_text() == gains_text
 
 
 def test_the_working_directory_as_a_report_folder_is_refused_before_any_work(tmp_path):

@@ -204,10 +204,10 @@ def cmd_upload(args) -> int:
 
     from twr.design.upload import load_gains, upload_and_run
 
+    gains = load_gains(args.gains)
     log = args.log or args.gains.parent / "upload.mcap"
     check_output_file(log, "--log", overwrite=args.force,
                       inputs=(args.gains, args.gains.parent / "design.json"))
-    gains = load_gains(args.gains)
     slope_pitch = 0.0
     if gains["controller"] == "twip_sofc":  # judged about the slope's x2_d, which its design.json holds
         from twr.design.result import Design

@@ -119,5 +119,7 @@ def cmd_run(args) -> int:
                          sheet=load_datasheet(args.datasheet), cpr=args.cpr,
                          reverse_encoder=args.reverse_encoder, timeout_s=args.timeout, force=args.force)
     print_table(res)
+    for w in res.warnings:
+        print(f"warning: {w}", file=sys.stderr)
     print(f"log: {args.out / 'run.mcap'}; report: {args.out / 'report.html'}")
     return _verdict(res)

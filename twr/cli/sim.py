@@ -111,6 +111,9 @@ def _robot_options(p) -> None:
 
 def _fault_options(p) -> None:
     """The link's and the device's faults, injected."""
+    p.add_argument("--fault", choices=("imu", "encoder", "current"),
+                   help="a dead sensor: imu (every MPU9250 register reads 0), encoder (the counts never "
+                        "move), current (the ADC stuck at its zero); the firmware runs on what it reads")
     p.add_argument("--drop-bytes", type=float, default=0.0, metavar="P",
                    help="drop each byte with probability P")
     p.add_argument("--flip-bits", type=float, default=0.0, metavar="P",
@@ -155,7 +158,7 @@ def _times(text: str) -> list[float]:
 # what only the virtual device has: with --qemu the firmware runs on the emulated board
 _NOT_WITH_QEMU = ("can", "no_port", "hc05", "capture", "fast", "dialect", "hold", "disturb", "slope",
                   "drop_bytes", "flip_bits", "burst_loss", "garbage", "reset_at", "disconnect_at",
-                  "stream_rate", "at", "dropouts")
+                  "stream_rate", "at", "dropouts", "fault")
 
 
 def _cmd_qemu(args) -> int:
@@ -239,7 +242,7 @@ def cmd_sim(args) -> int:
                        disturb=args.disturb, slope_deg=args.slope, decay=args.decay, hold=args.hold,
                        controller=args.controller, drop_bytes=args.drop_bytes, flip_bits=args.flip_bits,
                        burst_loss=args.burst_loss, garbage_s=args.garbage, baud=args.baud,
-                       speed=args.speed, fast=args.fast).check()
+                       speed=args.speed, fast=args.fast, fault=args.fault).check()
     if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
         raise UserError(f"--duration {args.duration:g}: give a positive finite number")
     if args.no_port and not args.fast and args.duration is None:
