@@ -24,8 +24,9 @@ from dataclasses import asdict, replace
 import numpy as np
 
 from twr.common.errors import UserError
+from twr.models.constants import FALLEN_RAD
 from twr.models.laws import TwipSofc, on_true_state, sofc_transform
-from twr.models.pendulum import GROUND_RAD, Twip, TwipParams, desired_pitch
+from twr.models.pendulum import Twip, TwipParams, desired_pitch
 
 from .motor import DriveMotor, motor_limit_torque, plant_motor
 from .result import Design, gains_fields
@@ -43,7 +44,44 @@ THESIS_LAW = {"scale": 0.00298, "eq_y2": 206.83, "eq_y3": -124.43, "switching_ga
 THESIS_POINT = {"ez1": 33.744, "Pez1": 117.75, "y1": 16.324}  # where Section 6.3 checks (6.41)
 SOFC_X0 = (0.2, 0.0, 0.3142, 0.0)  # y0 = [0.2, 0.3142, 0] of Section 6.3, as [Ψ_W, Ψ̇_W, θ_p, θ̇_p]
 HOLD_RAD = 0.05       # |pitch − x2_d| from 3 s on: holds the slope pitch
+# what the firmware's limits leave of a slope's equilibrium: x2_d this far inside the fall
+# limit (the law's transient swings about it), and the torque that holds the robot still
+# there (c5 of (6.2)) at most this share of the two motors' stall torque (the rest is the
+# law's to catch the robot with)
+FALL_MARGIN_RAD = 0.1
+HOLD_TORQUE_SHARE = 0.8
+BOUNDARY_LAYERS = (10.0, 15.0, 20.0, 30.0, 40.0)  # tried when the law chatters in saturation
 BOUNDS = {"zeta1": 0.25, "zeta2": 0.4, "xi1": 0.005, "xi2": 0.001}  # (6.54)–(6.55)
+
+
+def holding_torque(p: TwipParams) -> float:
+    """c5 of (6.2) [N·m, both wheels]: what the motors give, at rest at x2_d, to keep the
+    robot from rolling down its slope (at rest (6.1) reads n3·sin x2_d = u = c5)."""
+    return abs(2 * p.gravity_mps2 * p.R * (p.M_B + p.M_W) * math.sin(p.alpha))
+
+
+def unholdable(p: TwipParams, motor: DriveMotor) -> str | None:
+    """Why the firmware cannot hold the robot still on its slope, or None: x2_d beyond the
+    fall limit less its margin, or the holding torque beyond the motors' share."""
+    x2d, stall = desired_pitch(p), motor_limit_torque(motor)
+    if abs(x2d) > FALLEN_RAD - FALL_MARGIN_RAD:
+        return (f"its equilibrium pitch x2_d = {x2d:.4f} rad (6.9) lies within {FALL_MARGIN_RAD:g} rad of the "
+                f"firmware's fall limit {FALLEN_RAD:g} rad, where it stops the motors")
+    if holding_torque(p) > HOLD_TORQUE_SHARE * stall:
+        return (f"holding the robot there takes {holding_torque(p):.3g} N·m (c5 of (6.2)), more than "
+                f"{HOLD_TORQUE_SHARE:.0%} of the motors' {stall:.3g} N·m stall torque")
+    return None
+
+
+def largest_slope_deg(robot: TwipParams, motor: DriveMotor) -> float:
+    """The steepest slope [°, to 0.1°] the firmware's limits leave holdable (:func:`unholdable`)."""
+    lo, hi = 0.0, 30.0
+    if unholdable(replace(robot, slope_rad=math.radians(hi)), motor) is None:
+        return hi
+    while hi - lo > 0.05:
+        mid = (lo + hi) / 2
+        lo, hi = (mid, hi) if unholdable(replace(robot, slope_rad=math.radians(mid)), motor) is None else (lo, mid)
+    return math.floor(lo * 10) / 10
 
 
 def sofc_robot(robot: TwipParams, slope_deg: float) -> TwipParams:
@@ -135,7 +173,9 @@ def ultimate_bound(num: dict, y1: float) -> float:
 def simulate_sofc(robot: TwipParams, m: DriveMotor, law: TwipSofc, seconds: float = 10.0,
                   x0=SOFC_X0, h: float = 1e-3) -> dict:
     """The plant (6.1) on the robot's slope with the identified motor under the firmware's
-    law (10 ms task, the motors' Coulomb torque fed forward), from y0 of Section 6.3."""
+    law (10 ms task, the motors' Coulomb torque fed forward, the duty saturated at ±1), from
+    y0 of Section 6.3, with the firmware's limits: past the fall limit it stops the motors
+    and the run ends as fallen.  (The watchdog does not trip: `design upload` pings.)"""
     plant = Twip(robot, plant_motor(m), x0=x0)
     steps = int(round(seconds / h)) + 1
     ts, pitch, wheel, torque = [], [], [], []
@@ -147,12 +187,12 @@ def simulate_sofc(robot: TwipParams, m: DriveMotor, law: TwipSofc, seconds: floa
         pitch.append(float(plant.x[2]))
         wheel.append(float(plant.x[0]))
         torque.append(u)
-        if abs(plant.x[2]) >= GROUND_RAD:
+        if abs(plant.x[2]) >= FALLEN_RAD:  # the firmware says fallen and stops the motors
             break
     err = np.abs(np.array(pitch) - law.x2d)
     after = err[np.array(ts) >= 3.0 - 1e-9]
     return {"t": ts, "pitch": pitch, "wheel": wheel, "torque": torque,
-            "fell": bool(np.abs(pitch).max() >= GROUND_RAD),
+            "fell": bool(np.abs(pitch).max() >= FALLEN_RAD), "fall_limit_rad": FALLEN_RAD,
             "max_pitch_error_after_3s": float(after.max()) if len(after) else None,
             "max_wheel_rad": float(np.abs(wheel).max()), "saturated_fraction": sat / steps,
             "stall_torque_nm": motor_limit_torque(m)}
@@ -169,13 +209,16 @@ def design_sofc(robot: TwipParams, motor: DriveMotor, slope_deg: float = THESIS_
     broken = broken_condition(THESIS.A, THESIS.B, K1, K2) or broken_condition(A, B, K1, K2)
     if broken:
         raise UserError(broken + "; no gains written")
+    why = unholdable(robot, motor)
+    if why:
+        raise UserError(f"--slope {slope_deg:g}: {why}; the largest slope this robot holds is "
+                        f"{math.copysign(largest_slope_deg(robot, motor), slope_deg):g}°; no gains written")
     mine = law_numbers(A, B, E, K1, K2, x2d, delta, rho)
     printed = law_numbers(THESIS.A, THESIS.B, THESIS.E, K1, K2, x2d, delta, rho)
     # what the firmware runs after the upload: (6.53), the design's K and switching gain
     fw = TwipSofc(x2d=x2d, K1=K1, K2=K2, delta=0.0, rho=mine["switching_gain"], eps=eps)
     sim = simulate_sofc(robot, motor, fw)
-    peak = sim["max_pitch_error_after_3s"]
-    holds = not sim["fell"] and peak is not None and peak <= HOLD_RAD
+    holds = _holds(sim)
     thesis_left, thesis_right = condition_6_41(printed, THESIS_POINT["ez1"], THESIS_POINT["Pez1"], THESIS_POINT["y1"])
     doc = {
         "robot": asdict(robot), "slope_deg": slope_deg, "x2d_rad": x2d,
@@ -193,9 +236,29 @@ def design_sofc(robot: TwipParams, motor: DriveMotor, slope_deg: float = THESIS_
                               sofc_boundary_layer=eps),
         "verdict": "holds the slope pitch" if holds else "does not",
         "warnings": list(warnings),
-        "failure": None if holds else _failure(sim),
+        "failure": None if holds else _failure(sim, _chatter(robot, motor, fw, mine, sim)),
     }
     return Design("sofc", doc, {"sofc": sim})
+
+
+def _holds(sim: dict) -> bool:
+    peak = sim["max_pitch_error_after_3s"]
+    return not sim["fell"] and peak is not None and peak <= HOLD_RAD
+
+
+def _chatter(robot: TwipParams, motor: DriveMotor, fw: TwipSofc, mine: dict, sim: dict) -> str | None:
+    """When the law's switching term alone asks more than the motors give, it chatters in
+    saturation (a limit cycle about x2_d, on flat ground too): what it asks, and the
+    smallest wider boundary layer that holds in the same simulation, if one does."""
+    ask, stall = abs(mine["scale"]) * mine["switching_gain"], sim["stall_torque_nm"]
+    if sim["saturated_fraction"] <= 0.05 or ask <= stall:
+        return None
+    fix = next((eps for eps in BOUNDARY_LAYERS if eps > fw.eps
+                and _holds(simulate_sofc(robot, motor, replace(fw, eps=eps)))), None)
+    return (f"the switching term asks up to {ask:.3g} N·m of the motors' {stall:.3g} N·m stall torque, so the law "
+            f"chatters in saturation ({100 * sim['saturated_fraction']:.0f} % of the time) into a limit cycle "
+            "about x2_d; " + (f"--boundary-layer {fix:g} holds in the same simulation" if fix is not None else
+                              "no boundary layer up to 40 holds it: lower --rho or --delta"))
 
 
 def _public(num: dict) -> dict:
@@ -204,12 +267,12 @@ def _public(num: dict) -> dict:
     return out
 
 
-def _failure(sim: dict) -> str:
+def _failure(sim: dict, chatter: str | None = None) -> str:
     peak = sim["max_pitch_error_after_3s"]
-    what = ("fell before 3 s" if peak is None else
+    what = (f"fell (past the firmware's fall limit {FALLEN_RAD:g} rad) before 3 s" if peak is None else
             f"{'fell' if sim['fell'] else 'did not hold the slope pitch'} (max |pitch − x2_d| from 3 s "
             f"{peak:.3f} rad, bound {HOLD_RAD:g})")
-    cause = (f"the motors saturated {100 * sim['saturated_fraction']:.0f} % of the time (stall torque "
-             f"{sim['stall_torque_nm']:.3g} N·m): a gentler slope or stronger motors"
-             if sim["saturated_fraction"] > 0.05 else "choose K1, K2 deeper in the admissible region")
+    cause = chatter or (f"the motors saturated {100 * sim['saturated_fraction']:.0f} % of the time (stall torque "
+                        f"{sim['stall_torque_nm']:.3g} N·m): a gentler slope or stronger motors"
+                        if sim["saturated_fraction"] > 0.05 else "choose K1, K2 deeper in the admissible region")
     return f"the simulated pendulum {what}: {cause}"

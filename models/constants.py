@@ -18,6 +18,10 @@ G = 9.80665
 ENCODER_CPR = COUNTS_PER_REV // int(GEAR_RATIO)  # 64, on the motor shaft
 PWM_FULL = 4095
 SUPPLY_V = 12.0  # the robots' H-bridge supply [V]
+# Past this estimated pitch the pendulum cannot be caught (the SMC's region of attraction
+# ends well before; Section 5.5 starts at 0.4363 rad): the firmware says "fallen" and stops
+# the motors instead of spinning the wheels against the floor (TWR_FALLEN_RAD).
+FALLEN_RAD = 0.9
 
 
 @dataclass(frozen=True)

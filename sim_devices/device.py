@@ -23,6 +23,7 @@ import numpy as np
 from twr.link.laws import laws_of
 from twr.link.frame import Message, decode_frame
 from twr.link.prints import PRINT_DIALECTS
+from twr.models import constants
 from twr.models.constants import COUNTS_PER_REV
 from twr.models.drive import TRAJECTORIES, Twmr, TwmrParams, reference, tracking_error
 from twr.models.laws import TwipSmc, TwipSofc
@@ -39,10 +40,7 @@ from .sensors import CurrentSensor
 
 KINDS = ("twmr", "twip", "motor-rig")
 TICK = 1e-3  # physics and accelerometer task period [s]
-# Past this estimated pitch the pendulum cannot be caught (the SMC's region of attraction
-# ends well before; Section 5.5 starts at 0.4363 rad): the firmware says "fallen" and stops
-# the motors instead of spinning the wheels against the floor.
-FALLEN_RAD = 0.9
+FALLEN_RAD = constants.FALLEN_RAD  # the firmware's fall limit (models.constants)
 TWIP_X0 = SECTION_5_5_X0
 # Mahony's proportional gain in the firmwares [1/s]; while the pendulum balances its
 # accelerometer reads the axle's acceleration too (up to 0.6 g as it catches itself), so at

@@ -69,3 +69,56 @@ def test_the_firmware_takes_the_sofc_gains_of_set_gains_and_keeps_its_law_on_bad
                                  "sofc_boundary_layer": 3.0})
     dev.receive(link.encode("set_gains", {**fields, "sofc_k1": 0.0}, seq=1))  # not positive: kept
     assert dev.program.sofc_gains == now
+
+
+def test_a_slope_beyond_the_firmwares_limits_is_refused_with_the_largest_one_held(tmp_path, params):
+    """#29 item 6: 30° once "held" (x2_d 0.8987 rad) where the device falls in a second
+    (its fall limit is 0.9 rad); the design applies the firmware's limits."""
+    import math
+    import re
+
+    from twr import design
+    from twr.design import sofc
+    from twr.models.constants import FALLEN_RAD
+    from twr.models.pendulum import TABLE_6_1, desired_pitch
+
+    r = run_twr("design", "sofc", "--motor", params, "--out", tmp_path / "steep", "--slope", "30")
+    err = r.stderr.strip().splitlines()
+    assert r.returncode == 2 and len(err) == 1 and "fall limit 0.9 rad" in err[0], r.stderr
+    assert not (tmp_path / "steep").exists()
+    largest = float(re.search(r"the largest slope this robot holds is ([\d.]+)°", err[0]).group(1))
+    robot, _ = design.robot_with_motor(TABLE_6_1, design.load_motor(params), False)
+
+    def x2d(deg):
+        from dataclasses import replace
+        return desired_pitch(replace(robot, slope_rad=math.radians(deg)))
+
+    # ground truth: the equilibrium pitch against the limit less its margin, to the 0.1° printed
+    limit = FALLEN_RAD - sofc.FALL_MARGIN_RAD
+    assert x2d(largest) <= limit < x2d(largest + 0.1)
+    r = run_twr("design", "sofc", "--motor", params, "--out", tmp_path / "held", "--slope", str(largest - 2))
+    assert r.returncode == 0 and "holds the slope pitch" in r.stdout, r.stderr
+
+
+def test_flat_ground_designs_or_says_what_fails_and_the_fix_it_names_designs(tmp_path, params):
+    """#29 item 6: --slope 0 said "a gentler slope".  On flat ground (Remark 6.2: x2_d = 0)
+    the identified motor designs; 5 % less torque constant and the thesis's switching gain
+    chatters the motors in saturation past the bound (the limit cycle's size is sensitive to
+    the motor: 0.047 rad here, 0.07 with K_T 5 % lower), and the refusal says that and names
+    a wider boundary layer, which designs."""
+    import re
+
+    r = run_twr("design", "sofc", "--motor", params, "--out", tmp_path / "flat", "--slope", "0")
+    assert r.returncode == 0 and "holds the slope pitch" in r.stdout and "x2_d = 0.0000 rad" in r.stdout, r.stderr
+    doc = json.loads(params.read_text())
+    doc["K_T"]["value"] *= 0.95
+    weaker = tmp_path / "weaker.json"
+    weaker.write_text(json.dumps(doc))
+    r = run_twr("design", "sofc", "--motor", weaker, "--out", tmp_path / "w", "--slope", "0")
+    err = r.stderr.strip().splitlines()
+    assert r.returncode == 2 and len(err) == 1, r.stdout + r.stderr
+    assert "gentler slope" not in err[0] and "chatters in saturation" in err[0], err[0]
+    layer = re.search(r"--boundary-layer ([\d.]+) holds in the same simulation", err[0]).group(1)
+    r = run_twr("design", "sofc", "--motor", weaker, "--out", tmp_path / "w2", "--slope", "0",
+                "--boundary-layer", layer)
+    assert r.returncode == 0 and "holds the slope pitch" in r.stdout and "x2_d = 0.0000 rad" in r.stdout, r.stderr
