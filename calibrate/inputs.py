@@ -172,19 +172,11 @@ EXPORT_IMU_COLUMNS = ("device_time_s", "ax", "ay", "az", "gx", "gy", "gz", "acce
 
 def _parse_export(path: Path, header: list[str], reader) -> Recording:
     """An imu_raw CSV of `twr export`: t from device_time_s, counts in each row's ranges."""
-    col = [header.index(c) for c in EXPORT_IMU_COLUMNS]
-    rows = []
-    for line, row in enumerate(reader, start=2):
-        if not row:
-            continue
-        try:
-            rows.append([float(row[i]) for i in col])
-        except (ValueError, IndexError):
-            raise UserError(f"{path}: line {line} lacks a number in one of the columns "
-                            f"{','.join(EXPORT_IMU_COLUMNS)}; the file is truncated or damaged there") from None
-    if not rows:
+    from twr.link.csvexport import read_columns
+
+    a = read_columns(path, header, reader, EXPORT_IMU_COLUMNS)
+    if not len(a):
         raise UserError(f"{path}: a header but no samples")
-    a = np.array(rows)
     try:
         ka = np.array([accel_si_per_count(int(v)) for v in a[:, 7]])[:, None]
         kg = np.array([gyro_si_per_count(int(v)) for v in a[:, 8]])[:, None]

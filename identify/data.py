@@ -132,19 +132,11 @@ EXPORT_COLUMNS = ("device_time_s", "duty", "current", "count", "supply_v")
 def _parse_export(path: Path, header: list[str], reader, cpr: int) -> Recording:
     """A motor_sample CSV of `twr export`: t from device_time_s, the applied voltage as the
     duty times the supply, as from the log itself."""
-    col = [header.index(c) for c in EXPORT_COLUMNS]
-    rows = []
-    for line, row in enumerate(reader, start=2):
-        if not row:
-            continue
-        try:
-            rows.append([float(row[i]) for i in col])
-        except (ValueError, IndexError):
-            raise UserError(f"{path}: line {line} lacks a number in one of the columns "
-                            f"{','.join(EXPORT_COLUMNS)}; the file is truncated or damaged there") from None
-    if len(rows) < 50:
-        raise UserError(f"{path}: only {len(rows)} samples; record the whole protocol")
-    a = np.array(rows)
+    from twr.link.csvexport import read_columns
+
+    a = read_columns(path, header, reader, EXPORT_COLUMNS)
+    if len(a) < 50:
+        raise UserError(f"{path}: only {len(a)} samples; record the whole protocol")
     return Recording(a[:, 0] - a[0, 0], a[:, 1], a[:, 2], a[:, 3], a[:, 1] * a[:, 4], cpr,
                      {"file": str(path), "format": "twr export csv"})
 

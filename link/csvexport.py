@@ -96,3 +96,22 @@ def write_csvs(directory: Path, rows: dict[str, list]) -> None:
         for m in msgs:
             w.writerow((m.seq, m.t_us, *(m.fields[f] for f in fields)))
         atomic_write(directory / f"{name}.csv", buf.getvalue().encode())
+
+
+def read_columns(path: Path, header: list[str], reader, columns: tuple[str, ...]):
+    """The named ``columns`` of a CSV this module wrote, as an (N, len(columns)) float array:
+    ``reader`` is a csv.reader past the ``header`` row.  One line naming the file and the
+    line where a number is missing."""
+    import numpy as np
+
+    col = [header.index(c) for c in columns]
+    rows = []
+    for line, row in enumerate(reader, start=2):
+        if not row:
+            continue
+        try:
+            rows.append([float(row[i]) for i in col])
+        except (ValueError, IndexError):
+            raise UserError(f"{path}: line {line} lacks a number in one of the columns "
+                            f"{','.join(columns)}; the file is truncated or damaged there") from None
+    return np.array(rows, float).reshape(-1, len(columns))

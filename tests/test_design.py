@@ -93,7 +93,7 @@ def test_wheel_pid_gains_track_the_circle_on_the_virtual_twmr(tmp_path, params):
     md = (out / "report.md").read_text()
     assert f"k_s {d['model']['k_s']:.4g} V, k_v {d['model']['k_v']:.4g} V·s/rad" in md
     assert "from K_T, K_E, R, B_M, J_M, T_i of the motor" in md
-    assert f"params.json's feedforward fit, beside them" in md and f"k_s {ff['k_s']['value']:.5g} (" in md
+    assert "params.json's feedforward fit, beside them" in md and f"k_s {ff['k_s']['value']:.5g} (" in md
     r = run_twr("design", "wheel-pid", "--motor", params, "--out", tmp_path / "x", "--bandwidth", "40")
     assert r.returncode == 2 and "control rate" in r.stderr
 

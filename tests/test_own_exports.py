@@ -41,7 +41,9 @@ def test_fuse_and_identify_read_the_csvs_twr_export_writes(tmp_path):
     _ok(run_twr("export", tmp_path / "twip.mcap", "--csv", tmp_path / "csv"))
     _ok(run_twr("fuse", tmp_path / "csv" / "twip_imu_raw.csv", "--out", tmp_path / "a.csv"))
     _ok(run_twr("fuse", tmp_path / "twip.mcap", "--out", tmp_path / "b.csv"))
-    assert (tmp_path / "a.csv").read_text() == (tmp_path / "b.csv").read_text()
+    a, b = (np.loadtxt(tmp_path / f"{n}.csv", delimiter=",", skiprows=1) for n in "ab")
+    # the same attitudes: the CSV's device time is the log's to the µs, as the export prints it
+    assert a.shape == b.shape and np.allclose(a, b, rtol=0, atol=1e-6), np.abs(a - b).max()
 
     _ok(run_twr("identify", "run", "sim:motor-rig?fast=1", "--protocol", "quick", "--out", tmp_path / "rig"))
     _ok(run_twr("export", tmp_path / "rig" / "run.mcap", "--csv", tmp_path / "rigcsv", "--topics", "motor_sample"))
