@@ -41,8 +41,8 @@ class UploadResult:
     @property
     def relied_on(self) -> str:
         """What the verdict rests on: the robot's own estimate, and the sensors under it."""
-        judged = "twip_state.x3, the robot's own pitch estimate" if self.robot == "twip" else \
-            "twmr_pose, the robot's own odometry"
+        judged = "twip_state.x3, the pitch the robot reports" if self.robot == "twip" else \
+            "twmr_pose, the pose the robot reports"
         return f"judged on {judged}; alive: {', '.join(self.alive) or 'nothing checked'}"
 
     def line(self) -> str:

@@ -27,8 +27,7 @@ from twr.common.files import MCAP_MAGIC as MAGIC
 
 from .mcaplog import check_mcap, toolkit_version
 
-OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_CHUNK, OP_DATA_END, OP_METADATA = 0x03, 0x04, 0x05, 0x06, 0x0F, 0x0C
-OP_FOOTER = 0x02
+OP_FOOTER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_CHUNK, OP_METADATA = 0x02, 0x03, 0x04, 0x05, 0x06, 0x0C
 KNOWN_OPCODES = frozenset(range(0x01, 0x10))
 # a chunk header's compression string: what the MCAP spec names (the writer uses zstd)
 COMPRESSIONS = (b"", b"zstd", b"lz4")
@@ -101,8 +100,9 @@ def _end_if_framed(data: bytes, pos: int) -> int | None:
     return None
 
 
-def _resync(data: bytes, pos: int) -> tuple[list, int] | None:
-    """The first whole chunk after ``pos`` that parses with a valid CRC, or the data end."""
+def _resync(data: bytes, pos: int) -> tuple[int, tuple[list, int]] | None:
+    """Where the first whole chunk after ``pos`` starts (one that parses with a valid CRC)
+    and what :func:`_parse` makes of it; None when none follows."""
     q = pos + 1
     while True:
         q = data.find(bytes([OP_CHUNK]), q)
