@@ -155,6 +155,7 @@ def _run(session: Session, log: McapLog, port: str, gains: dict, want: str, seco
         raise UserError(f"{port}: {last_s:.1f} of {seconds:g} s of device time in "
                         f"{3 * seconds + 10:g} s: the device streams too slowly")
     dead = watch.dead()
-    if dead:
-        raise UserError(f"{port}: no verdict, a signal under it is dead: {'; '.join(dead)}")
+    if dead:  # the run's log stays: it is the evidence (finished by the caller's context)
+        raise UserError(f"{port}: no verdict, a signal under it is dead: {'; '.join(dead)} "
+                        f"(the run is logged in {log.path})")
     return ack, worst, last_s, watch.alive()
