@@ -199,7 +199,8 @@ def cmd_recover(args) -> int:
         print(f"twr recover: warning: {result['orphans']} messages dropped: their channel record was "
               "in a damaged part", file=sys.stderr)
     print(f"twr recover: {n} messages on {len(result['messages'])} channels written to {args.out}"
-          + (f" ({len(result['skipped'])} damaged stretches skipped)" if result["skipped"] else ""))
+          + (f" ({len(result['skipped'])} damaged stretch{'es' if len(result['skipped']) > 1 else ''} skipped)"
+             if result["skipped"] else ""))
     return 0
 
 
