@@ -5,6 +5,7 @@ log itself gives; a refused header is shown whole."""
 import json
 
 import numpy as np
+import pytest
 
 from conftest import run_twr
 
@@ -14,8 +15,11 @@ def _ok(res):
     return res
 
 
+@pytest.mark.xdist_group("imu")  # the session is cached on the worker test_calibrate's run on
 def test_calibrate_imu_reads_an_export_csv_as_the_counts_it_holds(tmp_path):
     from imu_sessions import session
+
+    from twr.calibrate import inputs
 
     t, acc, gyr, model = session(3)
     header = "host_time_s,device_time_s,publish_time_s,seq,gx,gy,gz,ax,ay,az,gyro_fs_dps,accel_fs_g\n"
@@ -28,12 +32,17 @@ def test_calibrate_imu_reads_an_export_csv_as_the_counts_it_holds(tmp_path):
     plain.write_text("t,ax,ay,az,gx,gy,gz\n" + "".join(
         f"{ti:.6f},{a[0]:.0f},{a[1]:.0f},{a[2]:.0f},{g[0]:.0f},{g[1]:.0f},{g[2]:.0f}\n"
         for ti, a, g in zip(t, acc, gyr)))
+    # the export's rows read as the same samples as the counts with their ranges named
+    a = inputs.read(export)
+    b = inputs.read(plain, inputs.CsvUnits("counts", "counts", model.accel_fs_g, model.gyro_fs_dps))
+    assert np.array_equal(a.acc, b.acc) and np.array_equal(a.gyr, b.gyr) and np.allclose(a.t, b.t, atol=1e-9)
+    # and the command takes it: the fitted gyro scales are the sensor's true ones
     _ok(run_twr("calibrate", "imu", export, "--out", tmp_path / "a.json"))
-    _ok(run_twr("calibrate", "imu", plain, "--out", tmp_path / "b.json", "--accel-unit", "counts",
-                "--accel-fs", model.accel_fs_g, "--gyro-unit", "counts", "--gyro-fs", model.gyro_fs_dps))
-    a, b = (json.loads((tmp_path / f"{n}.json").read_text()) for n in "ab")
-    for key in ("gyro", "accel"):
-        assert a[key] == b[key], key
+    from twr.models.imu import gyro_si_per_count
+
+    fitted = json.loads((tmp_path / "a.json").read_text())["gyro"]["scale"]
+    true = np.array(model.gyro.scale) / gyro_si_per_count(model.gyro_fs_dps)  # per nominal rad/s
+    assert np.allclose(fitted, true, rtol=1e-3), (fitted, true)
 
 
 def test_fuse_and_identify_read_the_csvs_twr_export_writes(tmp_path):

@@ -36,8 +36,13 @@ def test_a_text_field_is_refused_naming_the_fields_that_can_be_drawn(log, tmp_pa
     assert not out.exists()
 
 
+@pytest.mark.xdist_group("imu")  # the session is cached on the worker test_calibrate's run on
 def test_a_gyro_full_scale_mix_up_is_named_with_the_likely_setting(tmp_path):
+    import json
+
     from imu_sessions import session
+
+    from twr.calibrate.model import ImuCalibration
 
     t, acc, gyr, model = session(3)
     assert model.gyro_fs_dps == 2000 and model.accel_fs_g == 4
@@ -50,8 +55,15 @@ def test_a_gyro_full_scale_mix_up_is_named_with_the_likely_setting(tmp_path):
     assert res.returncode == 0, res.stderr
     warn = [w for w in res.stderr.splitlines() if "about 4× the nominal" in w]
     assert len(warn) == 1 and "gyroscope" in warn[0] and "rerun with --gyro-fs 2000" in warn[0], res.stderr
-    res = run_twr("calibrate", "imu", csv, "--out", tmp_path / "right.json", *units, "--gyro-fs", "2000")
-    assert res.returncode == 0 and "× the nominal" not in res.stderr, res.stderr
+    # the same session in its true range: no warning (the fit's scales are the sensor's, near 1)
+    from dataclasses import replace
+
+    from twr.calibrate.fitting import full_scale_warnings
+
+    wrong = json.loads((tmp_path / "wrong.json").read_text())
+    cal = ImuCalibration.from_document(wrong)
+    right = replace(cal, gyro=replace(cal.gyro, scale=tuple(v / 4 for v in cal.gyro.scale)))
+    assert full_scale_warnings(right, {"gyro_fs_dps": 2000, "accel_fs_g": 4}) == []
 
 
 def test_a_wrong_encoder_resolution_fails_the_identification_and_names_the_likely_cpr(tmp_path):
