@@ -46,7 +46,7 @@ def test_calibrate_imu_reads_an_export_csv_as_the_counts_it_holds(tmp_path):
 
 
 def test_fuse_and_identify_read_the_csvs_twr_export_writes(tmp_path):
-    _ok(run_twr("log", "sim:twip?fast=1", "--out", tmp_path / "twip.mcap", "--duration", "3", "--quiet"))
+    _ok(run_twr("log", "sim:twip?fast=1", "--out", tmp_path / "twip.mcap", "--duration", "1", "--quiet"))
     _ok(run_twr("export", tmp_path / "twip.mcap", "--csv", tmp_path / "csv"))
     _ok(run_twr("fuse", tmp_path / "csv" / "twip_imu_raw.csv", "--out", tmp_path / "a.csv"))
     _ok(run_twr("fuse", tmp_path / "twip.mcap", "--out", tmp_path / "b.csv"))

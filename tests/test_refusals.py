@@ -189,7 +189,7 @@ def test_a_device_that_vanished_mid_log_is_said_and_its_rates_are_over_the_time_
 
     proc, port = start_sim("twip", "--pty")
     out = tmp_path / "gone.mcap"
-    log = subprocess.Popen([sys.executable, "-m", "twr", "log", port, "--out", str(out), "--duration", "8",
+    log = subprocess.Popen([sys.executable, "-m", "twr", "log", port, "--out", str(out), "--duration", "5",
                             "--json"], cwd=RUN_DIR, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         wait_for_flushes(out, 2, log)  # the device is logged: now it goes away
