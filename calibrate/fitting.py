@@ -27,16 +27,19 @@ def fit(rec: Recording, method: str = "auto", sections=None, gravity: float = G,
         progress=_quiet, note=_quiet) -> ImuCalibration:
     """``method``: "multipos", "ferraris" or "auto" (multipos, and Ferraris' when the
     session has too few poses; ``note`` says so).  ``sections``: Ferraris' hand-marked
-    sections.  ``progress``: one line per stage."""
+    sections.  ``progress``: one line per stage.  The result warns of a full-scale mix-up
+    in the recording's conversion (:func:`full_scale_warnings`)."""
     if method == "ferraris" or sections is not None:
-        return ferraris.calibrate(rec.t, rec.acc, rec.gyr, gravity, sections)
-    if method == "multipos":
-        return multipos.calibrate(rec.t, rec.acc, rec.gyr, gravity, progress)
-    try:
-        return multipos.calibrate(rec.t, rec.acc, rec.gyr, gravity, progress)
-    except TooFewPoses as e:
-        note(f"{e}; using six faces and three turns")
-        return ferraris.calibrate(rec.t, rec.acc, rec.gyr, gravity)
+        cal = ferraris.calibrate(rec.t, rec.acc, rec.gyr, gravity, sections)
+    elif method == "multipos":
+        cal = multipos.calibrate(rec.t, rec.acc, rec.gyr, gravity, progress)
+    else:
+        try:
+            cal = multipos.calibrate(rec.t, rec.acc, rec.gyr, gravity, progress)
+        except TooFewPoses as e:
+            note(f"{e}; using six faces and three turns")
+            cal = ferraris.calibrate(rec.t, rec.acc, rec.gyr, gravity)
+    return replace(cal, warnings=tuple(cal.warnings) + tuple(full_scale_warnings(cal, rec.source)))
 
 
 def with_noise(cal: ImuCalibration, rec: Recording, noise_rec: Recording | None) -> ImuCalibration:

@@ -9,7 +9,7 @@ from pathlib import Path
 
 from twr.common.errors import UserError
 from twr.identify.result import Identification
-from twr.models.constants import TABLE_B1
+from twr.models.constants import G, TABLE_B1
 from twr.models.motor import MotorParams, steady_feedforward
 
 
@@ -66,7 +66,7 @@ def implausible(m: DriveMotor, mass_kg: float, wheel_radius_m: float) -> str | N
     radius), then J_M by the time constant, in which K_E (fitted from speeds) and R are
     the trusted factors."""
     force = 2 * m.K_T * m.supply_v / m.R / wheel_radius_m
-    ratio = force / (mass_kg * 9.81)
+    ratio = force / (mass_kg * G)
     lo, hi = STALL_FORCE_PER_WEIGHT
     if not lo <= ratio <= hi:
         return (f"K_T = {m.K_T:.4g} N·m/A gives two motors a stall force of {force:.4g} N at the "
@@ -87,6 +87,11 @@ def check_plausible(m: DriveMotor, mass_kg: float, wheel_radius_m: float, path) 
     why = implausible(m, mass_kg, wheel_radius_m)
     if why:
         raise UserError(f"{path}: {why}")
+
+
+def check_plausible_on(robot, m: DriveMotor, path) -> None:
+    """:func:`check_plausible` for a pendulum's robot file (its body and both wheels)."""
+    check_plausible(m, robot.M_B + 2 * robot.M_W, robot.R, path)
 
 
 FEEDFORWARD_TOLERANCE = 0.10  # the feedforward fit and the motor's parameters agree this well

@@ -26,7 +26,7 @@ import numpy as np
 from twr.common.errors import UserError
 from twr.models.constants import FALLEN_RAD
 from twr.models.laws import TwipSofc, on_true_state, sofc_transform
-from twr.models.pendulum import Twip, TwipParams, desired_pitch
+from twr.models.pendulum import Twip, TwipParams, desired_pitch, slope_torque
 
 from .motor import DriveMotor, motor_limit_torque, plant_motor
 from .result import Design, gains_fields
@@ -54,12 +54,6 @@ BOUNDARY_LAYERS = (10.0, 15.0, 20.0, 30.0, 40.0)  # tried when the law chatters 
 BOUNDS = {"zeta1": 0.25, "zeta2": 0.4, "xi1": 0.005, "xi2": 0.001}  # (6.54)–(6.55)
 
 
-def holding_torque(p: TwipParams) -> float:
-    """c5 of (6.2) [N·m, both wheels]: what the motors give, at rest at x2_d, to keep the
-    robot from rolling down its slope (at rest (6.1) reads n3·sin x2_d = u = c5)."""
-    return abs(2 * p.gravity_mps2 * p.R * (p.M_B + p.M_W) * math.sin(p.alpha))
-
-
 def unholdable(p: TwipParams, motor: DriveMotor) -> str | None:
     """Why the firmware cannot hold the robot still on its slope, or None: x2_d beyond the
     fall limit less its margin, or the holding torque beyond the motors' share."""
@@ -67,8 +61,9 @@ def unholdable(p: TwipParams, motor: DriveMotor) -> str | None:
     if abs(x2d) > FALLEN_RAD - FALL_MARGIN_RAD:
         return (f"its equilibrium pitch x2_d = {x2d:.4f} rad (6.9) lies within {FALL_MARGIN_RAD:g} rad of the "
                 f"firmware's fall limit {FALLEN_RAD:g} rad, where it stops the motors")
-    if holding_torque(p) > HOLD_TORQUE_SHARE * stall:
-        return (f"holding the robot there takes {holding_torque(p):.3g} N·m (c5 of (6.2)), more than "
+    hold = abs(slope_torque(p))
+    if hold > HOLD_TORQUE_SHARE * stall:
+        return (f"holding the robot there takes {hold:.3g} N·m (c5 of (6.2)), more than "
                 f"{HOLD_TORQUE_SHARE:.0%} of the motors' {stall:.3g} N·m stall torque")
     return None
 
@@ -95,7 +90,7 @@ def linear_model(p: TwipParams) -> tuple[np.ndarray, np.ndarray, np.ndarray, flo
     x2d = desired_pitch(p)
     c1, c2, c3, c4 = p.n
     a = p.alpha
-    c5 = 2 * p.gravity_mps2 * p.R * (p.M_B + p.M_W) * math.sin(a)  # (6.2)
+    c5 = slope_torque(p)
     det = c1 * c4 - c2 ** 2 * math.cos(x2d + a) ** 2
     lin = math.cos(a) - x2d * math.sin(a)  # cos(x2_d + α) to first order, as (6.7) writes it
     cb, cr = p.c_b, p.c_r

@@ -118,7 +118,8 @@ def design_twmr(trajectory: str = "circle", K1: float = THESIS.K1, K2: float = T
         return np.array([np.clip(u[0], -v_max, v_max), np.clip(u[1], -w_max, w_max)]), qe, sigma
 
     sim = ref = simulate_kinematic(trajectory, limited, seconds)  # the reference along it
-    unlimited = simulate_kinematic(trajectory, law, seconds)
+    unlimited = simulate_kinematic(trajectory, law, seconds)  # what the law alone commands
+    ask_v, ask_w = float(np.abs(unlimited["v"]).max()), float(np.abs(unlimited["w"]).max())
     a42 = assumption_4_2(ref, v_max, w_max)
     c437 = condition_4_37(ref)
     qe = sim["q_e"]
@@ -146,15 +147,13 @@ def design_twmr(trajectory: str = "circle", K1: float = THESIS.K1, K2: float = T
                        "limits": {"v_max": v_max, "w_max": w_max},
                        "saturated_fraction": float(np.mean((np.abs(sim["v"]) >= v_max - 1e-12)
                                                            | (np.abs(sim["w"]) >= w_max - 1e-12))),
-                       "unlimited_peak_v": float(np.abs(unlimited["v"]).max()),
-                       "unlimited_peak_w": float(np.abs(unlimited["w"]).max())},
+                       "unlimited_peak_v": ask_v, "unlimited_peak_w": ask_w},
         "gains": gains_fields("twmr_smc", k1=K1, k2=K2, rho=rho, delta=delta),
         "verdict": "tracks" if tracks else "does not track",
         "warnings": a42["broken"], "failure": None if tracks else (
             f"the simulated robot, its speeds held to --v-max {v_max:g} m/s and --w-max {w_max:g} rad/s, does not "
             f"track (max error from {TRACK_FROM_S:g} s {100 * worst:.2f} cm, bound {100 * TRACK_M:g} cm; the law "
-            f"commands up to {float(np.abs(unlimited['v']).max()):.3g} m/s, {float(np.abs(unlimited['w']).max()):.3g} "
-            "rad/s unlimited): a larger K2/K1 shortens the sliding dynamics' K1/(K2·v_d)"),
+            f"commands up to {ask_v:.3g} m/s, {ask_w:.3g} rad/s unlimited): a larger K2/K1 shortens the sliding dynamics' K1/(K2·v_d)"),
     }
     return Design("twmr", doc, {"sim": sim, "bound": c437["bound_rad"]})
 

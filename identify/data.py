@@ -247,9 +247,7 @@ def steady_segments(rec: Recording, dropped: dict | None = None) -> list[tuple[i
     for r in runs(rec):
         if r.duty == 0:
             continue
-        a = r.start
-        while a < r.stop and rec.t[a] - rec.t[r.start] < STEADY_SKIP_S - 1e-9:
-            a += 1
+        a = int(np.searchsorted(rec.t, rec.t[r.start] + STEADY_SKIP_S - 1e-9))
         if a >= r.stop - 1:
             dropped["short"] += 1
             continue

@@ -87,17 +87,18 @@ def _is_chunk_start(data: bytes, pos: int) -> bool:
     return clen <= 4 and data[pos + 9 + 32:pos + 9 + 32 + clen] in COMPRESSIONS
 
 
-def _end_if_framed(data: bytes, pos: int) -> int | None:
+def _end_if_framed(data: bytes, pos: int) -> tuple[int, tuple[list, int] | None] | None:
     """Where the record at ``pos`` ends, when its header is plausible and another record
-    (or the closing magic) follows it."""
+    (or the closing magic) follows it, and that record's :func:`_parse` (None at the magic)."""
     if pos + 9 > len(data) or data[pos] not in KNOWN_OPCODES:
         return None
     end = pos + 9 + struct.unpack_from("<Q", data, pos + 1)[0]
     if end > len(data):
         return None
-    if data[end:] == MAGIC or _parse(data, end) is not None:
-        return end
-    return None
+    if data[end:] == MAGIC:
+        return end, None
+    following = _parse(data, end)
+    return (end, following) if following is not None else None
 
 
 def _resync(data: bytes, pos: int) -> tuple[int, tuple[list, int]] | None:
@@ -121,14 +122,16 @@ def scan(data: bytes) -> Scan:
     out = Scan()
     before: list[int] = []  # records read before each skip
     pos, n = len(MAGIC), len(data)
+    parsed = None  # the record at pos, when the damage check already parsed it
     while pos < n:
         if n - pos == len(MAGIC) and data[pos:] == MAGIC:
             break  # the closing magic of a finished file
-        got = _parse(data, pos)
+        got, parsed = parsed or _parse(data, pos), None
         if got is None:
             before.append(len(out.records))
-            end = _end_if_framed(data, pos)
-            if end is not None:  # the record's frame is whole, its content damaged: skip just it
+            framed = _end_if_framed(data, pos)
+            if framed is not None:  # the record's frame is whole, its content damaged: skip just it
+                end, parsed = framed
                 out.skips.append(Skip(pos, end - pos))
                 pos = end
                 continue

@@ -57,6 +57,7 @@ class Liveness:
         self.encoders = {"left": _Span(), "right": _Span()}  # while that motor was driven
         self.currents = {"left": _Span(), "right": _Span()}
         self._duty = {"left": 0.0, "right": 0.0}  # the last applied duty of each motor
+        self._sides = ("left", "right")  # the rig's motor_sample has one motor: ("",)
 
     def feed(self, name: str, f: dict) -> None:
         if name == "imu_raw":
@@ -73,9 +74,11 @@ class Liveness:
             for side in ("left", "right"):
                 if abs(self._duty[side]) >= DRIVEN_DUTY:
                     self.encoders[side].add((f[side],))
-        elif name == "motor_sample" and abs(f["duty"]) >= DRIVEN_DUTY:
-            self.encoders["left"].add((f["count"],))
-            self.currents["left"].add((abs(f["current"]),))
+        elif name == "motor_sample":
+            self._sides = ("",)
+            if abs(f["duty"]) >= DRIVEN_DUTY:
+                self.encoders.setdefault("", _Span()).add((f["count"],))
+                self.currents.setdefault("", _Span()).add((abs(f["current"]),))
 
     # ------------------------------------------------------------- verdicts
     def dead(self) -> list[str]:
@@ -99,17 +102,15 @@ class Liveness:
             out.append(f"the gyroscope's counts never changed over {self.gyro.n} imu_raw samples (gx, gy, gz "
                        f"stuck at {_stuck(self.gyro)}), where its noise alone moves them: the IMU is dead or "
                        "its reads fail")
-        for side in ("left", "right"):
-            enc, cur = self.encoders[side], self.currents[side]
-            which = "the encoder" if side == "left" and not self.encoders["right"].n and not self.currents["right"].n \
-                else f"the {side} encoder"
+        for side in self._sides:
+            enc, cur = self.encoders.get(side, _Span()), self.currents.get(side, _Span())
+            which = f"the {side} " if side else "the "
             if enc.n >= DRIVEN_SAMPLES and not enc.changes:
-                out.append(f"{which}'s count did not change in {enc.n} samples while its motor was driven "
+                out.append(f"{which}encoder's count did not change in {enc.n} samples while its motor was driven "
                            f"(|duty| ≥ {DRIVEN_DUTY:g}): the encoder is dead or unplugged, or the motor did not turn")
             if cur.n >= DRIVEN_SAMPLES and cur.hi[0] < MIN_CURRENT_A:
-                sensor = which.replace("encoder", "current sensor")
-                out.append(f"{sensor} read at most {cur.hi[0] * 1000:.1f} mA in {cur.n} samples while its "
-                           f"motor was driven (|duty| ≥ {DRIVEN_DUTY:g}): the sensor or the motor's wiring is dead")
+                out.append(f"{which}current sensor read at most {cur.hi[0] * 1000:.1f} mA in {cur.n} samples while "
+                           f"its motor was driven (|duty| ≥ {DRIVEN_DUTY:g}): the sensor or the motor's wiring is dead")
         return out
 
     def alive(self) -> list[str]:

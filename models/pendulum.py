@@ -97,12 +97,18 @@ def slope_bounds(y: np.ndarray) -> tuple[float, float]:
     return zeta[0], xi[0]
 
 
+def slope_torque(p: TwipParams) -> float:
+    """c5 of (6.2) [N·m, both wheels]: the slope's pull on the robot, which the motors hold at
+    rest at x2_d ((6.1) at rest reads n3·sin x2_d = u = c5)."""
+    return 2 * p.gravity_mps2 * p.R * (p.M_B + p.M_W) * math.sin(p.alpha)
+
+
 def _right_sides(p: TwipParams, x, u: float, tau_w: float) -> tuple[float, float, float]:
     """(r1, r2, n2·cos(θ + α)) of (6.1)'s two rows."""
     _, x2, x3, x4 = x
     n1, n2, n3, n4 = p.n
     s = math.sin(x3 + p.alpha)
-    c5 = 2 * p.gravity_mps2 * p.R * (p.M_B + p.M_W) * math.sin(p.alpha)  # (6.2)
+    c5 = slope_torque(p)
     r1 = n3 * math.sin(x3) - u - p.c_b * x4
     r2 = u + p.c_b * x4 - p.c_r * x2 - tau_w + n2 * s * x4 * x4 - c5
     return r1, r2, n2 * math.cos(x3 + p.alpha)

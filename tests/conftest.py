@@ -65,6 +65,26 @@ def twr():
     return run_twr
 
 
+def refused(res, *words):
+    """The refusal the toolkit promises: exit 2, one line on stderr holding ``words``, nothing
+    on stdout; the line."""
+    err = res.stderr.strip().splitlines()
+    assert res.returncode == 2, (res.args, res.stdout, res.stderr)
+    assert len(err) == 1 and all(w in err[0] for w in words), err
+    assert res.stdout == ""
+    return err[0]
+
+
+@pytest.fixture
+def thesis_gains(tmp_path):
+    """A gains.json with the thesis's pendulum SMC (δ of (5.36), ρ = 5)."""
+    from twr.design.result import gains_fields
+
+    gains = tmp_path / "gains.json"
+    gains.write_text(json.dumps(gains_fields("twip_smc", delta1=6.9, delta2=2.2, delta3=13.7, rho=5.0)))
+    return gains
+
+
 @pytest.fixture
 def params(tmp_path):
     """params.json of the virtual rig's seed-0 thesis run (identified once per worker: mark

@@ -4,7 +4,6 @@ moving, the encoders and currents answering the duty) and say which one is dead.
 virtual robots' `fault=` makes the sensor dead as a real one is: the firmware runs on what
 it reads (a dead MPU9250's zeros make its attitude perfectly level)."""
 
-import json
 
 import pytest
 
@@ -18,16 +17,8 @@ def _no_verdict(res, *words):
     assert "balanced" not in res.stdout and "tracks" not in res.stdout
 
 
-def _twip_gains(tmp_path):
-    from twr.design.result import gains_fields
-
-    path = tmp_path / "gains.json"
-    path.write_text(json.dumps(gains_fields("twip_smc", delta1=6.9, delta2=2.2, delta3=13.7, rho=5.0)))
-    return path
-
-
-def test_design_upload_names_a_dead_imu_instead_of_balanced(tmp_path):
-    gains = _twip_gains(tmp_path)
+def test_design_upload_names_a_dead_imu_instead_of_balanced(tmp_path, thesis_gains):
+    gains = thesis_gains
     res = run_twr("design", "upload", gains, "sim:twip?hold=1&fast=1&fault=imu", "--log", tmp_path / "u.mcap")
     _no_verdict(res, "no verdict", "the IMU's counts never changed", "stuck at 0, 0, 0")
     res = run_twr("design", "upload", gains, "sim:twip?hold=1&fast=1", "--log", tmp_path / "ok.mcap")

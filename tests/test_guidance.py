@@ -34,15 +34,6 @@ def test_a_real_pty_printing_plotter_lines_is_named_by_twr_info():
     assert r.returncode == 2 and "prints plotter lines (Arduino Serial Plotter)" in r.stderr, r.stderr
 
 
-@pytest.fixture
-def thesis_gains(tmp_path):
-    """A gains.json with the thesis's pendulum SMC (δ of (5.36), ρ = 5)."""
-    gains = tmp_path / "gains.json"
-    gains.write_text(json.dumps({"controller": "twip_smc", "k1": 0, "k2": 0, "rho": 5, "delta": 0,
-                                 "delta1": 6.9, "delta2": 2.2, "delta3": 13.7, "kp": 0, "ki": 0, "kd": 0}))
-    return gains
-
-
 def test_design_upload_to_a_printing_firmware_is_one_line(thesis_gains):
     r = run_twr("design", "upload", thesis_gains, "sim:twip?dialect=jsonl")
     assert r.returncode == 2 and "prints jsonl lines" in r.stderr and r.stderr.count("\n") == 1

@@ -8,15 +8,7 @@ from io import BytesIO
 
 import pytest
 
-from conftest import run_twr
-
-
-def _refused(res, *words):
-    err = res.stderr.strip().splitlines()
-    assert res.returncode == 2, (res.args, res.stdout, res.stderr)
-    assert len(err) == 1 and all(w in err[0] for w in words), err
-    assert res.stdout == ""
-    return err[0]
+from conftest import refused, run_twr
 
 
 @pytest.fixture
@@ -34,7 +26,7 @@ def motor_dir(tmp_path):
 def test_design_refuses_an_out_folder_that_holds_its_motor_file_even_with_force(motor_dir, what):
     before = sorted(p.name for p in motor_dir.iterdir())
     res = run_twr("design", what, "--motor", motor_dir / "params.json", "--out", motor_dir, "--force")
-    _refused(res, "--out", "holds the input", "params.json")
+    refused(res, "--out", "holds the input", "params.json")
     assert sorted(p.name for p in motor_dir.iterdir()) == before
 
 
@@ -44,7 +36,7 @@ def test_design_refuses_an_out_folder_that_holds_its_robot_file(motor_dir, tmp_p
     robot.write_text("body_mass_kg = 1.0\n")
     res = run_twr("design", "twip", "--motor", motor_dir / "params.json", "--robot", robot,
                   "--out", robot.parent, "--force")
-    _refused(res, "holds the input", "robot.toml")
+    refused(res, "holds the input", "robot.toml")
     assert robot.read_text() == "body_mass_kg = 1.0\n"
 
 
@@ -68,7 +60,7 @@ def test_an_output_file_that_is_an_input_is_refused_even_with_force(tmp_path):
                  ["calibrate", "imu", csv, "--out", csv, "--force"],
                  ["calibrate", "export", cal, "--c-header", cal, "--force"],
                  ["design", "upload", gains, "sim:twip", "--log", gains, "--force"]):
-        _refused(run_twr(*argv), "is the input", "choose another name")
+        refused(run_twr(*argv), "is the input", "choose another name")
     assert csv.read_text() == text and cal.read_text() == "{}"
     assert gains.read_text() == gains_text
 
@@ -81,7 +73,7 @@ def test_the_working_directory_as_a_report_folder_is_refused_before_any_work(tmp
                  ["reproduce", "thesis", "--quick", "--out", str(tmp_path), "--force"],  # holds the cwd
                  ["design", "twmr", "--out", ".", "--force"]):
         res = run_twr(*argv, cwd=work, process=True)
-        _refused(res, "--out", "working directory")
+        refused(res, "--out", "working directory")
     assert [p.name for p in work.iterdir()] == ["notes.txt"]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["work"]
 

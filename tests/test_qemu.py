@@ -320,15 +320,11 @@ def test_qemu_rough_edges_are_one_line_each(twip_image, tmp_path):
     assert "error" not in err and "stopped:" in err and "bytes from the board" in err, err
 
 
-def test_design_upload_refuses_to_judge_the_emulated_board_whose_imu_reads_zeros(twip_image, tmp_path):
+def test_design_upload_refuses_to_judge_the_emulated_board_whose_imu_reads_zeros(twip_image, tmp_path,
+                                                                                   thesis_gains):
     """QEMU models no MPU9250: every imu_raw axis reads 0 and the firmware's attitude is
     level; `twr design upload` once said "balanced: max |pitch| 0.0000 rad" (#29 item 5)."""
-    import json
-
-    from twr.design.result import gains_fields
-
-    gains = tmp_path / "gains.json"
-    gains.write_text(json.dumps(gains_fields("twip_smc", delta1=6.9, delta2=2.2, delta3=13.7, rho=5.0)))
+    gains = thesis_gains
     proc, port = start_sim("twip", "--qemu", "--image", twip_image)
     try:
         r = run_twr("design", "upload", gains, port, "--log", tmp_path / "u.mcap", timeout=90)

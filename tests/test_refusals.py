@@ -3,7 +3,7 @@ line instead, or warn where the result stands but an input looks wrong (#29): em
 
 import pytest
 
-from conftest import run_twr
+from conftest import refused, run_twr
 
 
 @pytest.fixture(scope="module")
@@ -14,16 +14,9 @@ def log(tmp_path_factory):
     return path
 
 
-def _one_line(res, *words):
-    err = res.stderr.strip().splitlines()
-    assert res.returncode == 2 and len(err) == 1, (res.returncode, err)
-    assert all(w in err[0] for w in words), err
-    return err[0]
-
-
 def test_a_plot_window_outside_the_log_is_refused_with_what_the_log_holds(log, tmp_path):
     out = tmp_path / "p.png"
-    line = _one_line(run_twr("plot", log, "--from", "5000", "--to", "6000", "--out", out),
+    line = refused(run_twr("plot", log, "--from", "5000", "--to", "6000", "--out", out),
                      "no sample from 5000 s to 6000 s", "the log holds 0.0 s to")
     assert not out.exists(), line
     assert run_twr("plot", log, "--from", "0.2", "--to", "0.6", "--out", out).returncode == 0
@@ -31,7 +24,7 @@ def test_a_plot_window_outside_the_log_is_refused_with_what_the_log_holds(log, t
 
 def test_a_text_field_is_refused_naming_the_fields_that_can_be_drawn(log, tmp_path):
     out = tmp_path / "p.png"
-    _one_line(run_twr("plot", log, "hello.firmware", "--out", out),
+    refused(run_twr("plot", log, "hello.firmware", "--out", out),
               "hello.firmware holds no number", "numeric fields are", "serial")
     assert not out.exists()
 
@@ -113,11 +106,11 @@ def test_params_json_units_are_read_and_implausible_values_named(params, tmp_pat
         assert other == pytest.approx({k: v for k, v in gains.items() if k != "controller"}, rel=1e-9), name
     # a unit mislabelled as SI: the value cannot be this robot's motor's
     res = design("j", lambda d: d["J_M"].update(value=d["J_M"]["value"] * 1e4))
-    _one_line(res, "J_M =", "mechanical time constant", "J_M's unit")
+    refused(res, "J_M =", "mechanical time constant", "J_M's unit")
     res = design("kt", lambda d: d["K_T"].update(value=d["K_T"]["value"] * 1e3))
-    _one_line(res, "K_T =", "stall force", "K_T's unit")
+    refused(res, "K_T =", "stall force", "K_T's unit")
     res = design("lb", lambda d: d["J_M"].update(unit="lb·in²"))
-    _one_line(res, "J_M.unit 'lb·in²' is not one twr converts", "kg·m²")
+    refused(res, "J_M.unit 'lb·in²' is not one twr converts", "kg·m²")
 
 
 def _rig_recording(cut_every: int):

@@ -169,9 +169,7 @@ def cmd_imu(args) -> int:
     cal = with_noise(cal, rec, noise_rec)
     from dataclasses import replace
 
-    from twr.calibrate.fitting import full_scale_warnings
-
-    cal = replace(cal, source=rec.source, warnings=cal.warnings + tuple(full_scale_warnings(cal, rec.source)))
+    cal = replace(cal, source=rec.source)
     atomic_write(args.out, cal.to_json().encode())
     q = cal.quality
     print(f"{cal.method}: |g| error RMS {q['g_error_rms_before_mps2']:.4f} -> "

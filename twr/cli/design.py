@@ -13,7 +13,7 @@ from twr.common.files import atomic_write, check_output_dir, new_dir, publish_di
 
 from twr import design
 from twr.design import report
-from twr.design.motor import check_plausible
+from twr.design.motor import check_plausible, check_plausible_on
 
 
 def register(sub) -> None:
@@ -173,26 +173,27 @@ def _publish_design(out: Path, d, md: str, figures: dict[str, bytes]) -> None:
         raise UserError(f"{d.failure}; no gains.json written (the report is in {out})")
 
 
-def _upload(args, out: Path, gains: dict, slope_pitch_rad: float = 0.0) -> int:
+def _upload(args, out: Path, gains: dict, md: str, figures: dict[str, bytes], slope_pitch_rad: float = 0.0) -> int:
+    """Upload and judge; the verdict goes into the design's report (``md`` and ``figures``,
+    as just published) too."""
     from twr.design.upload import upload_and_run
 
     res = upload_and_run(args.upload, gains, out / "upload.mcap", args.seconds, args.baud, slope_pitch_rad)
     atomic_write(out / "upload.json", json.dumps({"ack": res.ack, "verdict": res.verdict, "ok": res.ok,
                                                   "figure": res.figure, "seconds": res.seconds},
                                                  indent=1).encode())
-    _report_upload(out, args.upload, res)
+    _report_upload(out, args.upload, res, md, figures)
     print(res.line())
     return 0 if res.ok else 1
 
 
-def _report_upload(out: Path, port: str, res) -> None:
+def _report_upload(out: Path, port: str, res, md: str, figures: dict[str, bytes]) -> None:
     """The upload's verdict in the design's own report (report.md and report.html), beside
     what its simulation said: one report for the design and its trial on the robot."""
-    md = (out / "report.md").read_text().rstrip() + "\n\n" + "\n".join([
+    md = md.rstrip() + "\n\n" + "\n".join([
         "## Uploaded", "",
         f"Sent to `{port}` (its ack: {res.ack.get('status', 'none')}) and run for {res.seconds:g} s of device time, "
         "logged to `upload.mcap`:", "", f"**{res.line()}**", ""])
-    figures = {p.name: p.read_bytes() for p in sorted(out.glob("*.png"))}
     atomic_write(out / "report.md", md.encode())
     atomic_write(out / "report.html", report.html(md, figures).encode())
 
@@ -251,7 +252,7 @@ def cmd_wheel_pid(args) -> int:
           f"{s['saturated_updates']} of {s['updates']} updates; {args.out / 'gains.json'}")
     if s["settling_s_2pct"] is None:
         return 1  # the gains are written, the report says why they are not to be trusted
-    return _upload(args, args.out, g) if args.upload else 0
+    return _upload(args, args.out, g, md, {"step.png": png}) if args.upload else 0
 
 
 # ---------------------------------------------------------------- twip
@@ -262,7 +263,7 @@ def cmd_twip(args) -> int:
         raise UserError(f"--rho {args.rho}: the reaching gain must be positive")
     robot, given = design.load_robot_fields(args.robot)
     motor = design.load_motor(args.motor)
-    check_plausible(motor, robot.body_mass_kg + 2 * robot.wheel_mass_kg, robot.wheel_radius_m, args.motor)
+    check_plausible_on(robot, motor, args.motor)
     robot, warnings = design.robot_with_motor(robot, motor, "wheel_inertia_kgm2" in given)
     d = design.design_twip(robot, motor, _poles(args.poles), args.rho, warnings)
     g = d["gains"]
@@ -276,7 +277,7 @@ def cmd_twip(args) -> int:
     print(f"twip SMC: δ = {g['delta1']:.4g}, {g['delta2']:.4g}, {g['delta3']:.4g}, ρ = {g['rho']:g}; "
           f"simulated from 0.4363 rad: {'fell' if smc['fell'] else 'balanced'}{after}; "
           f"{args.out / 'gains.json'}")
-    return _upload(args, args.out, g) if args.upload else 0
+    return _upload(args, args.out, g, md, {"pitch.png": png}) if args.upload else 0
 
 
 
@@ -293,7 +294,7 @@ def cmd_sofc(args) -> int:
     check_output_dir(args.out, overwrite=args.force, inputs=(args.motor, args.robot))
     robot, given = design.load_robot_fields(args.robot, TABLE_6_1, friction=True)
     motor = design.load_motor(args.motor)
-    check_plausible(motor, robot.body_mass_kg + 2 * robot.wheel_mass_kg, robot.wheel_radius_m, args.motor)
+    check_plausible_on(robot, motor, args.motor)
     robot, warnings = design.robot_with_motor(robot, motor, "wheel_inertia_kgm2" in given)
     d = sofc.design_sofc(robot, motor, args.slope, args.k1, args.k2, args.delta, args.rho,
                          args.boundary_layer, warnings)
@@ -305,7 +306,7 @@ def cmd_sofc(args) -> int:
           f"{g['sofc_switching_gain']:.1f} ({d['on_6_53']['switching_gain']:.1f} on (6.53)), x2_d = {d['x2d_rad']:.4f} rad; simulated: "
           f"{d['verdict']} (max |pitch − x2_d| from 3 s {sim['max_pitch_error_after_3s']:.4f} rad); "
           f"{args.out / 'gains.json'}")
-    return _upload(args, args.out, g, d["x2d_rad"]) if args.upload else 0
+    return _upload(args, args.out, g, md, figures, d["x2d_rad"]) if args.upload else 0
 
 
 # ---------------------------------------------------------------- twmr
@@ -323,4 +324,4 @@ def cmd_twmr(args) -> int:
     _warn(d.warnings)
     _publish_design(args.out, d, md, figures)
     print(f"{line(d)}; {args.out / 'gains.json'}")
-    return _upload(args, args.out, d["gains"]) if args.upload else 0
+    return _upload(args, args.out, d["gains"], md, figures) if args.upload else 0
