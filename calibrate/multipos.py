@@ -146,7 +146,7 @@ def calibrate(t: np.ndarray, acc: np.ndarray, gyr: np.ndarray, gravity: float = 
     check_inputs(t, acc, gyr, gravity)
     progress("finding static intervals")
     best = None
-    for k, intervals in sweep_thresholds(t, acc):
+    for k, intervals in sweep_thresholds(t, acc, gyr=gyr):
         if len(intervals) < MIN_INTERVALS:
             continue
         means = np.array([acc[iv.start:iv.stop].mean(axis=0) for iv in intervals])

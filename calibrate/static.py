@@ -48,13 +48,20 @@ def moving_variance(acc: np.ndarray, window: int) -> np.ndarray:
 
 
 def detect(t: np.ndarray, acc: np.ndarray, multiple: float, window_s: float = WINDOW_S,
-           min_static_s: float = MIN_STATIC_S, variance: np.ndarray | None = None) -> list[Interval]:
-    """Static intervals of at least ``min_static_s``, each trimmed by a quarter window."""
+           min_static_s: float = MIN_STATIC_S, variance: np.ndarray | None = None,
+           gyro_variance: np.ndarray | None = None) -> list[Interval]:
+    """Static intervals of at least ``min_static_s``, each trimmed by a quarter window.
+    With ``gyro_variance`` (the gyro's moving variance) a window is still only where the gyro
+    is at its noise floor too: a small turn between two nearby poses barely moves the
+    accelerometer's variance above its noise, but the gyro's rises by orders of magnitude."""
     fs = (len(t) - 1) / (t[-1] - t[0])
     window = max(3, int(round(window_s * fs)))
     var = moving_variance(acc, window) if variance is None else variance
     floor = np.percentile(var, NOISE_FLOOR_PERCENTILE)
     still = var <= min(multiple * max(floor, 1e-12), STILL_VARIANCE_MAX)
+    if gyro_variance is not None:
+        g_floor = np.percentile(gyro_variance, NOISE_FLOOR_PERCENTILE)
+        still &= gyro_variance <= multiple * max(g_floor, 1e-12)
     edges = np.flatnonzero(np.diff(np.concatenate([[0], still.astype(np.int8), [0]])))
     out = []
     trim = window // 4  # the centred window already flags motion within half a window
@@ -66,10 +73,14 @@ def detect(t: np.ndarray, acc: np.ndarray, multiple: float, window_s: float = WI
 
 
 def sweep_thresholds(t: np.ndarray, acc: np.ndarray, window_s: float = WINDOW_S,
-                     min_static_s: float = MIN_STATIC_S) -> list[tuple[float, list[Interval]]]:
+                     min_static_s: float = MIN_STATIC_S,
+                     gyr: np.ndarray | None = None) -> list[tuple[float, list[Interval]]]:
+    """:func:`detect` at each of the multiples (the gyro's variance too, when ``gyr`` is given)."""
     fs = (len(t) - 1) / (t[-1] - t[0])
-    var = moving_variance(acc, max(3, int(round(window_s * fs))))
-    return [(k, detect(t, acc, k, window_s, min_static_s, var)) for k in THRESHOLD_MULTIPLES]
+    window = max(3, int(round(window_s * fs)))
+    var = moving_variance(acc, window)
+    g_var = None if gyr is None else moving_variance(gyr, window)
+    return [(k, detect(t, acc, k, window_s, min_static_s, var, g_var)) for k in THRESHOLD_MULTIPLES]
 
 
 def distinct_directions(means: np.ndarray, min_angle_deg: float = 10.0) -> int:

@@ -8,10 +8,13 @@ from pathlib import Path
 from cffi import FFI
 
 CORE = Path(__file__).resolve().parent / "core"
+SIM = CORE.parent / "sim"
 HEADERS = ("twr_laws.h", "twr_mahony.h", "twr_imu.h", "twr_estimators.h", "twr_runtime.h", "twr_version.h",
-           "twr_rx.h", "twr_device.h", "twr_readings.h", "twr_text.h", "twr_sensing.h", "twr_twip.h", "twr_twmr.h")
+           "twr_rx.h", "twr_device.h", "twr_readings.h", "twr_text.h", "twr_sensing.h", "twr_twip.h", "twr_twmr.h",
+           "twr_board.h", "twr_app.h", "../sim/twr_sim.h", "../sim/twr_sim_plant.h")
 SOURCES = ("twr_laws.c", "twr_mahony.c", "twr_imu.c", "twr_estimators.c", "twr_runtime.c", "twr_version.c",
-           "twr_rx.c", "twr_device.c", "twr_readings.c", "twr_text.c", "twr_sensing.c", "twr_twip.c", "twr_twmr.c")
+           "twr_rx.c", "twr_device.c", "twr_readings.c", "twr_text.c", "twr_sensing.c", "twr_twip.c", "twr_twmr.c",
+           "twr_app.c", "../sim/twr_sim.c", "../sim/twr_sim_plant.c", "../sim/twr_sim_mpu.c")
 
 
 def build_version() -> str:
@@ -49,10 +52,10 @@ ffibuilder = FFI()
 ffibuilder.cdef(_declarations())
 ffibuilder.set_source(
     "twr.models._core",
-    "".join(f'#include "{h}"\n' for h in HEADERS),
-    sources=[str((CORE / s).relative_to(Path.cwd())) if (CORE / s).is_relative_to(Path.cwd())
-             else str(CORE / s) for s in SOURCES],
-    include_dirs=[str(CORE), str(CORE.parent)],  # the core, and twr_link.h
+    "".join(f'#include "{Path(h).name}"\n' for h in HEADERS),
+    sources=[str((CORE / s).resolve().relative_to(Path.cwd())) if (CORE / s).resolve().is_relative_to(Path.cwd())
+             else str((CORE / s).resolve()) for s in SOURCES],
+    include_dirs=[str(CORE), str(CORE.parent), str(SIM)],  # the core, twr_link.h, the simulated board
     extra_compile_args=["-std=c99", "-O2"],
     define_macros=[("TWR_FIRMWARE_VERSION", f'"{build_version()}"')],
     libraries=["m"],

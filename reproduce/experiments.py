@@ -75,7 +75,8 @@ def twmr_experiment(traj: str, seconds: float, seed: int, work: Path, say) -> Ex
     table, dis = _twmr_verdicts(traj, m, mi)
     pose = {law: runs[law]["twmr_pose"] for law in runs}
     ref = pose["smc"]
-    err = {law: np.hypot(p["x"] - p["x_d"], p["y"] - p["y_d"]) for law, p in pose.items()}
+    true = {law: runs[law]["truth"] for law in runs}
+    err = {law: np.hypot(q["x"] - q["x_d"], q["y"] - q["y_d"]) for law, q in true.items()}
     pngs = {
         f"twmr-{traj}-path.png": figures.figure([("y [m]", "x [m]", [
             ("reference", ref["x_d"], ref["y_d"], "k--"),
@@ -84,8 +85,8 @@ def twmr_experiment(traj: str, seconds: float, seed: int, work: Path, say) -> Ex
               for law, sim in ideal.items()]])],
             f"{case}: motion in the plane (thesis Fig {figs.split('-')[0]})", equal=True),
         f"twmr-{traj}-errors.png": figures.figure([
-            ("|position error| [m]", "t [s]", [(law.upper(), p["t"], err[law], LAW_STYLE[law])
-                                              for law, p in pose.items()]),
+            ("|position error| [m], true", "t [s]", [(law.upper(), q["t"], err[law], LAW_STYLE[law])
+                                                    for law, q in true.items()]),
             ("θ_d − θ [rad]", "t [s]", [
                 (law.upper(), p["t"], np.angle(np.exp(1j * (p["theta_d"] - p["theta"]))), LAW_STYLE[law])
                 for law, p in pose.items()])],
@@ -102,8 +103,9 @@ def twmr_experiment(traj: str, seconds: float, seed: int, work: Path, say) -> Ex
             for law, p in pose.items()}
     setup = (f"q_d(0) = {list(qd0)}, q(0) = {list(q0)} (Section 4.5.1); Table 4.1 gains; "
              f"{seconds:g} s; the PID baseline is `--controller pid` (Kanayama-structured PI on each "
-             "posture error, critically damped at 1 rad/s for v_d = 0.2 m/s); errors as the firmware "
-             "streams them (`twmr_pose`, encoder odometry and gyrodometry heading)")
+             "posture error, critically damped at 1 rad/s for v_d = 0.2 m/s); the position error is the "
+             "true posture's (the simulated board's `truth`) from the firmware's reference; the paths and "
+             "headings as the firmware streams them (`twmr_pose`, encoder odometry and gyrodometry heading)")
     setup += ("; beside it, the thesis's own simulation: the same laws on the kinematic model (4.4), "
               "commanded velocities applied exactly, the true posture fed back every 10 ms")
     return Experiment(f"twmr-{traj}", f"Chapter 4, {case}", figs, setup, table, dis, pngs, csvs,
@@ -211,6 +213,7 @@ def balance_experiment(seconds: float, seed: int, work: Path, say) -> Experiment
             ("x1 = Ψ_W [rad]", "t [s]", [("wheel angle", st["t"], st["x1"], "C0-")]),
             ("x2 = Ψ̇_W [rad/s]", "t [s]", [("wheel rate", st["t"], st["x2"], "C1-")]),
             ("x3 = θ_p [rad]", "t [s]", [("pitch, firmware (Fig 5.9)", st["t"], st["x3"], "C2-"),
+                                         ("pitch, true", s["truth"]["t"], s["truth"]["x3"], "C0-"),
                                          ("pitch, simulation (Fig 5.6)", sim_t, sim_pitch, "k:"),
                                          *[(f"pitch, {k}", v["t"], v["pitch"], st_) for (k, v), st_
                                            in zip(ideal.items(), ("C1--", "C4-."))]]),
@@ -220,7 +223,10 @@ def balance_experiment(seconds: float, seed: int, work: Path, say) -> Experiment
                                           "sliding variable (thesis Figs 5.7, 5.10: errors)"),
         "twip-balance-control.png": figures.duty_figure(mo, "control signal (thesis Figs 5.8, 5.11)"),
     }
-    csvs = {"twip-balance.csv": figures.csv({k: st[k] for k in ("t", "x1", "x2", "x3", "x4", "sigma", "u")}),
+    tr = s["truth"]  # the true state, with the firmware's estimate of the pitch and its law beside it
+    csvs = {"twip-balance.csv": figures.csv({**{k: tr[k] for k in ("t", "x1", "x2", "x3", "x4")},
+                                             **{f"{k}_firmware" if k == "x3" else k: np.interp(tr["t"], st["t"], st[k])
+                                                for k in ("x3", "sigma", "u")}}),
             "twip-balance-duty.csv": figures.csv({"t": mo["t"], "duty": mo["duty_left"]})}
     setup = ("x0 = [0.02, 0, 0.4363, 0] (Section 5.5), Table 5.1, δ = 6.9, 2.2, 13.7, ρ = 5; the "
              "firmware's Mahony attitude from the uncalibrated virtual MPU9250, wheels from the "
@@ -265,7 +271,8 @@ def slope_experiment(seconds: float, seed: int, work: Path, say) -> Experiment:
     pngs = {
         "twip-slope-outputs.png": figures.figure([
             ("y1 = Ω_W [rad]", "t [s]", [("y1", st["t"], st["x1"], "C0-")]),
-            ("y2 = θ_p [rad]", "t [s]", [("y2", st["t"], st["x3"], "C2-"),
+            ("y2 = θ_p [rad]", "t [s]", [("y2, firmware", st["t"], st["x3"], "C2-"),
+                                         ("y2, true", s["truth"]["t"], s["truth"]["x3"], "C0-"),
                                          ("x2_d = 0.1368", st["t"], np.full(len(st["t"]), X2D_RAD), "k--"),
                                          *[(f"y2, equations: {k}", v["t"], v["pitch"], st_) for (k, v), st_
                                            in zip(ideal.items(), ("C1:", "C4-."))]]),
@@ -276,8 +283,11 @@ def slope_experiment(seconds: float, seed: int, work: Path, say) -> Experiment:
             ("e_y3", st["t"], st["x4"], "C3-")])], "error outputs (thesis Fig 6.4)"),
         "twip-slope-control.png": figures.duty_figure(mo, "control signal (thesis Fig 6.5)"),
     }
-    csvs = {"twip-slope-sofc.csv": figures.csv({"t": st["t"], "y1": st["x1"], "y2": st["x3"], "y3": st["x4"],
-                                         "wheel_rate": st["x2"], "sigma": st["sigma"], "u": st["u"]}),
+    tr = s["truth"]  # the true outputs, with the firmware's estimate of the pitch and its law beside them
+    csvs = {"twip-slope-sofc.csv": figures.csv({"t": tr["t"], "y1": tr["x1"], "y2": tr["x3"], "y3": tr["x4"],
+                                                "wheel_rate": tr["x2"],
+                                                **{k: np.interp(tr["t"], st["t"], st[v]) for k, v in
+                                                   (("y2_firmware", "x3"), ("sigma", "sigma"), ("u", "u"))}}),
             "twip-slope-duty.csv": figures.csv({"t": mo["t"], "duty": mo["duty_left"]})}
     from twr.models.laws import TwipSofc
     from twr.models.pendulum import TABLE_6_1

@@ -30,8 +30,10 @@ def at(t: np.ndarray, y: np.ndarray, when: float) -> float | None:
 
 
 def twmr_metrics(s: Series) -> dict:
-    p = s["twmr_pose"]
-    return tracking_metrics(p["t"], np.hypot(p["x"] - p["x_d"], p["y"] - p["y_d"]), p["v"], p["v_d"])
+    """The true posture's distance to the firmware's reference; the speeds it streams."""
+    p, q = s["twmr_pose"], s["truth"]
+    err = np.interp(p["t"], q["t"], np.hypot(q["x"] - q["x_d"], q["y"] - q["y_d"]))
+    return tracking_metrics(p["t"], err, p["v"], p["v_d"])
 
 
 def tracking_metrics(t: np.ndarray, err: np.ndarray, v: np.ndarray, v_d: np.ndarray) -> dict:
@@ -53,7 +55,9 @@ def pitch_metrics(t: np.ndarray, pitch: np.ndarray, u: np.ndarray, target: float
 
 
 def balance_metrics(s: Series) -> dict:
-    st = s["twip_state"]
+    """On the true pitch (the simulated board's): the firmware's own estimate is a signal of
+    the robot, not what the experiment judges."""
+    st = s["truth"]
     t, pitch = st["t"], st["x3"]
     after, window = pitch[t >= 3.0], pitch[(t >= 3.0) & (t <= 10.0)]
     duty = float(np.abs(s["motor"]["duty_left"]).max())
@@ -65,7 +69,7 @@ def balance_metrics(s: Series) -> dict:
 
 
 def slope_metrics(s: Series) -> dict:
-    st = s["twip_state"]
+    st = s["truth"]
     t, pitch = st["t"], st["x3"]
     last = pitch[t >= t[-1] - 1.0]
     return {"final_x2_rad": float(last.mean()), "final_x2_spread_rad": float(np.ptp(last)),

@@ -102,7 +102,8 @@ class SimConfig:
     def device(self, **rates) -> Device:
         return Device(self.kind, seed=self.seed, dialect=self.dialect, trajectory=self.trajectory,
                       disturbance=self.disturb, slope_deg=self.slope_deg, calibration_poses=self.poses,
-                      decay=self.decay, hold=self.hold, controller=self.controller, fault=self.fault, **rates)
+                      decay=self.decay, hold=self.hold, controller=self.controller, fault=self.fault,
+                      baud=self.baud, **rates)
 
     def link(self, device: Device | None = None) -> Link:
         """The device behind its wire: a :class:`~twr.sim_devices.wire.Link` with the faults."""

@@ -117,8 +117,8 @@ class Firmware:
     feeds its UART's bytes and its 1 ms tick.  Times are seconds since the board's boot."""
 
     def __init__(self, robot: str, board: str, text: bool, serial: int, watchdog_s: float,
-                 controller: str, held: bool) -> None:
-        self._d = d = ffi.new("twr_device_t *")
+                 controller: str, held: bool, inside=None) -> None:
+        self._d = d = ffi.new("twr_device_t *") if inside is None else inside
         lib.twr_device_init(d, ROBOTS.index(robot), BOARDS.index(board), int(text), serial,
                             min(int(round(watchdog_s * 1e6)), 0xFFFFFFFF),
                             CONTROL_LAWS.index(controller), int(held))
@@ -128,6 +128,8 @@ class Firmware:
         self._frame_id = ffi.new("uint8_t *")
         self._values = ffi.new("double[]", 32)
         self._tick, self._pop = lib.twr_device_tick, lib.twr_device_pop_frame
+
+    names = {m.msg_id: name for name, m in CATALOG.items()}
 
     # the state machine, as the firmware holds it
     mode = property(lambda self: MODES[self._d.mode],
@@ -234,6 +236,16 @@ class Firmware:
                 out[name] = n
         return out
 
+    @property
+    def dropped(self) -> dict[str, int]:
+        """Frames the full UART queue refused since power-up, by message."""
+        out = {}
+        for name, m in CATALOG.items():
+            n = lib.twr_device_dropped(self._d, m.msg_id)
+            if n:
+                out[name] = n
+        return out
+
     def rig_sensors(self, count: int, adc: int) -> None:
         """The motor rig's encoder [count] and current ADC [count] this tick."""
         lib.twr_device_rig_sensors(self._d, count, adc)
@@ -244,8 +256,9 @@ class TwipProgram:
     estimates, and the law's torque."""
 
     def __init__(self, smc: TwipSmc, sofc: TwipSofc, motor: MotorParams, gyro: Triad, accel: Triad,
-                 kp_still: float, kp_balance: float, ki: float, fallen_rad: float, counts_per_rev: int) -> None:
-        self._p = p = ffi.new("twr_twip_t *")
+                 kp_still: float, kp_balance: float, ki: float, fallen_rad: float, counts_per_rev: int,
+                 inside=None) -> None:
+        self._p = p = ffi.new("twr_twip_t *") if inside is None else inside
         lib.twr_twip_init(p, smc.c_gains, sofc.c_gains, c_motor(motor), gyro._t, accel._t, kp_still,
                           kp_balance, ki, fallen_rad, counts_per_rev)
         self.fusion = Mahony(inside=ffi.addressof(p, "fusion"))
@@ -304,8 +317,9 @@ class TwmrProgram:
     law and the wheels' PIs."""
 
     def __init__(self, trajectory: str, q_d0, q0, p: TwmrParams, motor: MotorParams, gyro: Triad,
-                 accel: Triad, kp: float, ki: float, slip_rad: float, counts_per_rev: int) -> None:
-        self._p = pr = ffi.new("twr_twmr_t *")
+                 accel: Triad, kp: float, ki: float, slip_rad: float, counts_per_rev: int,
+                 inside=None) -> None:
+        self._p = pr = ffi.new("twr_twmr_t *") if inside is None else inside
         g = TwmrPidGains()
         lib.twr_twmr_init(pr, list(TRAJECTORIES).index(trajectory), [float(v) for v in q_d0],
                           [float(v) for v in q0], _smc(p),

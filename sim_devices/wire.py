@@ -91,7 +91,7 @@ class Link:
         self.drain_rate = baud / 10  # bytes per second of device time (8N1)
         self.tx = bytearray(faults.garbage(baud))
         self.ring = 0.0
-        self.dropped_tx: Counter = Counter()
+        self._ring_dropped: Counter = Counter()
         # with faults on, a reference receiver decodes exactly the bytes put on the wire, so
         # the truth says what any correct receiver must count (a lost delimiter merges two
         # damaged frames into one error; frames lost after a message's last one are silent)
@@ -105,7 +105,7 @@ class Link:
         for name, frame in self.device.advance(dt):
             data = self.faults.apply(name, frame)
             if bounded and self.ring + len(data) > self.tx_buffer:
-                self.dropped_tx[name] += 1
+                self._ring_dropped[name] += 1
                 self.device.frames_dropped += 1
                 continue
             self.tx += data
@@ -114,6 +114,12 @@ class Link:
             if self.receiver is not None:
                 self.receiver.feed(data)
         self.ring = max(0.0, self.ring - self.drain_rate * (self.device.t - t0))
+
+    @property
+    def dropped_tx(self) -> Counter:
+        """Frames lost to a full TX queue, by message: the firmware's (its UART at the baud
+        could not keep up) and the ring's here (a reader slower than the wire)."""
+        return Counter(self.device.fw.dropped) + self._ring_dropped
 
     def catch_up(self, device_time: float) -> None:
         """Run the device (TX ring bounded) until ``device_time`` [s], in whole 1 ms ticks,

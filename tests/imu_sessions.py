@@ -16,7 +16,7 @@ def session(seed: int, kind: str = "twip", poses: int = 18):
     lk = make_link(kind, {"seed": str(seed), "poses": str(poses)})
     lk.device.receive(link.encode("set_mode", {"mode": "calibrate"}))
     dec, rows = link.Decoder(), []
-    while not lk.device.programme.done(lk.device.t) or not rows:
+    while not lk.device.calibration_over or not rows:
         lk.run(0.5, bounded=False)
         for m in dec.feed(lk.take()):
             if m.name == "imu_raw":

@@ -75,7 +75,9 @@ def test_twr_calibrate_imu_on_a_csv_in_counts_writes_the_model_and_the_report(tm
     assert len(doc["accel"]["std"]["scale"]) == 3 and doc["quality"]["motions"]
     counts = cal.accel.for_counts(accel_si_per_count(4))
     assert np.allclose(counts.scale, true.accel.scale, rtol=5e-4)
-    assert np.allclose(counts.bias, true.accel.bias, atol=2.0)  # counts
+    # counts: the MPU9250's 300 ug/sqrt(Hz) at the firmwares' 218 Hz filter is 4.4 mg (36
+    # counts) a sample; over ~19 poses of ~3.5 s at 100 Hz the bias is known to ~1.4 counts rms
+    assert np.allclose(counts.bias, true.accel.bias, atol=3.0)
     assert {p.name for p in rep.iterdir()} >= {"signals.png", "residuals.png", "allan.png", "summary.md",
                                               "c3_accelerometer.png", "c4_gyroscope_calibration.png",
                                               "c5_gyroscope_filtered.png", "c6_gyroscope_drift_free.png",
@@ -88,11 +90,12 @@ def test_twr_calibrate_imu_on_a_csv_in_counts_writes_the_model_and_the_report(tm
     md = (rep / "summary.md").read_text()
     assert "\\|g\\| error RMS" in md and "angle random walk" in md
     assert "![Fig C.3: accelerometer, raw, calibrated and filtered](c3_accelerometer.png)" in md
-    # the 30 s initial still period gave the noise. The simulator samples white noise of
-    # σ = density·√(92 Hz)/√8 (8 gyro samples averaged) plus quantisation (1 LSB/√12), and
-    # imu_raw takes one sample in ten: at 100 Hz the random walk is σ/√(100 Hz)
+    # the 30 s initial still period gave the noise. The simulated MPU9250 samples white noise
+    # of σ = density·√(184 Hz) (the firmware's gyro filter; its output registers change at
+    # 1 kHz, so the eight 125 µs reads of a millisecond return one sample) plus quantisation
+    # (1 LSB/√12), and imu_raw takes one sample in ten: at 100 Hz the random walk is σ/√(100 Hz)
     lsb_dps = 1 / GYRO_LSB_PER_DPS[true.gyro_fs_dps]  # the pendulum's gyro runs at ±2000 °/s
-    expected_dps = math.sqrt((0.01 * math.sqrt(92 / 8)) ** 2 + lsb_dps ** 2 / 12) / 10
+    expected_dps = math.sqrt((0.01 * math.sqrt(184)) ** 2 + lsb_dps ** 2 / 12) / 10
     arw = np.degrees(doc["noise"]["gyro"]["random_walk"])
     assert np.all(np.abs(arw / expected_dps - 1) < 0.15), arw
 

@@ -64,10 +64,12 @@ def test_the_firmware_takes_the_sofc_gains_of_set_gains_and_keeps_its_law_on_bad
                                                              "delta3", "kp", "ki", "kd")}}
     dev.receive(link.encode("set_gains", {**fields, "sofc_k1": 5.0, "sofc_k2": 9.0,
                                           "sofc_switching_gain": 1500.0, "sofc_boundary_layer": 3.0}))
+    dev.advance(0.05)  # the command crosses the UART; the loop acts on it
     now = dev.program.sofc_gains
     assert now == pytest.approx({"sofc_k1": 5.0, "sofc_k2": 9.0, "sofc_switching_gain": 1500.0,
                                  "sofc_boundary_layer": 3.0})
     dev.receive(link.encode("set_gains", {**fields, "sofc_k1": 0.0}, seq=1))  # not positive: kept
+    dev.advance(0.05)
     assert dev.program.sofc_gains == now
 
 
@@ -102,15 +104,22 @@ def test_a_slope_beyond_the_firmwares_limits_is_refused_with_the_largest_one_hel
 
 def test_flat_ground_designs_or_says_what_fails_and_the_fix_it_names_designs(tmp_path, params):
     """#29 item 6: --slope 0 said "a gentler slope".  On flat ground (Remark 6.2: x2_d = 0)
-    the identified motor designs; 5 % less torque constant and the thesis's switching gain
-    chatters the motors in saturation past the bound (the limit cycle's size is sensitive to
-    the motor: 0.047 rad here, 0.07 with K_T 5 % lower), and the refusal says that and names
-    a wider boundary layer, which designs."""
+    the rig's true motor (Appendix C, in the identification's file) designs; 5 % less torque
+    constant and the thesis's switching gain chatters the motors in saturation past the bound,
+    and the refusal says that and names a wider boundary layer, which designs.  The limit
+    cycle's size is sensitive to the motor near the bound (0.047 rad to 0.071 rad for
+    identifications of the same rig 3 % apart in B_M), so the file holds the true values."""
     import re
 
+    from twr.models.motor import MotorParams
+
+    doc, true = json.loads(params.read_text()), MotorParams()
+    for k, v in {"K_T": true.K_T, "K_E": true.K_E, "B_M": true.B_M, "J_M": true.J_M, "T_i": true.T_c,
+                 "C_M": true.C_M}.items():
+        doc[k]["value"] = v
+    params.write_text(json.dumps(doc))
     r = run_twr("design", "sofc", "--motor", params, "--out", tmp_path / "flat", "--slope", "0")
     assert r.returncode == 0 and "holds the slope pitch" in r.stdout and "x2_d = 0.0000 rad" in r.stdout, r.stderr
-    doc = json.loads(params.read_text())
     doc["K_T"]["value"] *= 0.95
     weaker = tmp_path / "weaker.json"
     weaker.write_text(json.dumps(doc))

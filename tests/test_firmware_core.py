@@ -3,6 +3,7 @@ twr.models._core, against the thesis's equations written out here in double prec
 against twr.calibrate.Mahony on a BROAD trial, and built for both boards."""
 
 import math
+import re
 import shutil
 import subprocess
 
@@ -158,11 +159,14 @@ def test_the_firmwares_mahony_follows_twr_calibrate_on_a_broad_trial():
     assert n > 5000 and worst < 1e-4, worst
 
 
-def test_the_virtual_robots_laws_scheduler_and_watchdog_run_in_the_compiled_core(monkeypatch):
-    """The twip's and the twmr's control tasks, the stream scheduler and the watchdog call the C core:
-    every call through the binding counted by name."""
-    from twr.sim_devices import firmware
-    from twr.sim_devices.device import Device
+def test_the_virtual_robots_are_the_firmwares_main_loop_on_the_simulated_board(monkeypatch):
+    """#30: Python runs the simulated board in slices, one C call each; the loop inside is the
+    firmware's own (twr_app_step, defined once in the core, called by the STM32's and the
+    Cortex-M3's mains and by the simulated board); the system messages carry what the board
+    measured: the gyro task's share is its SPI burst at the clock the board set plus its
+    instructions, over its 125 us period."""
+    from twr.sim_devices import device
+    from twr.sim_devices.device import BOARD_CLOCKS, CYCLES_PER_INSTRUCTION, Device
 
     calls: dict[str, int] = {}
     core = laws.lib
@@ -178,23 +182,28 @@ def test_the_virtual_robots_laws_scheduler_and_watchdog_run_in_the_compiled_core
                 return real(*a)
             return call
 
-    monkeypatch.setattr(laws, "lib", Counting())
-    monkeypatch.setattr(firmware, "lib", Counting())
-    dev = Device("twip", seed=0, rates={"twip_state": 20.0, "heartbeat": 10.0})
+    dev = Device("twip", seed=0, rates={"twip_state": 20.0, "heartbeat": 10.0, "system": 10.0})
+    monkeypatch.setattr(device, "lib", Counting())
     dev.receive(link.encode("set_stream_rate", {"msg_id": 0x02, "rate_hz": 5.0}, seq=1))
-    out = dev.advance(0.5)
-    # the attitude and control tasks every 10 ms, Mahony, the law and the duty inside them
-    assert calls["twr_twip_control"] == 50 and "twr_twip_smc" not in calls and "twr_mahony_update" not in calls
-    assert calls["twr_device_tick"] == 500  # every 1 ms
-    assert calls["twr_device_rx"] == 1  # the command, its ack, the watchdog: the firmware's
+    out = dev.advance(2.0)
+    assert calls["twr_sim_run"] == 2 and not {"twr_twip_control", "twr_device_tick", "twr_device_rx"} & set(calls)
     names = [n for n, _ in out]
-    assert names[:2] == ["hello", "ack"]
-    calls.clear()
-    Device("twmr", seed=0).advance(0.5)  # the Due's program: odometry, the law, the wheels' PIs
-    assert calls["twr_twmr_control"] == 50 and calls["twr_device_tick"] == 500
-    assert not {"twr_twmr_smc", "twr_wheel_pid", "twr_odometry_update", "twr_mahony_update"} & set(calls)
-    assert names.count("heartbeat") == 3 and dev.rates["heartbeat"] == 5.0  # at 0, 0.2, 0.4 s
-    assert "ffi" in laws.TwipSmc.__call__.__code__.co_names
+    assert names[0] == "hello" and "ack" in names and dev.rates["heartbeat"] == 5.0
+    beats = [m.t_us for m in link.Decoder().feed(b"".join(f for _, f in out)) if m.name == "heartbeat"]
+    assert beats[0] < 1_000 and np.allclose(np.diff(beats[2:]), 200_000, atol=1_000)  # 5 Hz from the command
+    # one definition of the main loop, and every board's main runs it
+    fw = ROOT / "firmware"
+    defs = [p for p in fw.rglob("*.c") if re.search(r"^void twr_app_step\(", p.read_text(), re.M)]
+    assert defs == [fw / "core" / "twr_app.c"]
+    for main in ("stm32f407/main.c", "stm32f407/main_twmr.c", "sim/twr_sim.c"):
+        assert "twr_app_step(&" in (fw / main).read_text(), main
+    # the measured utilisation: SPI1's 15 bytes at 10.5 MHz and 90 instructions at 168 MHz
+    system = [m.fields for m in link.Decoder().feed(b"".join(f for _, f in out)) if m.name == "system"]
+    assert len(system) >= 15 and all(s["overruns"] == 0 for s in system)
+    _, spi_hz, cpu_hz = BOARD_CLOCKS["stm32f407"]
+    gyro = (15 * 8 / spi_hz + 90 * CYCLES_PER_INSTRUCTION / cpu_hz) / 125e-6
+    assert all(abs(s["task_gyro"] / gyro - 1) < 0.05 for s in system[2:]), (gyro, system[-1])
+    assert all(0.05 < s["cpu_load"] < 0.5 for s in system[2:])
 
 
 def test_make_builds_the_core_for_both_boards_and_the_rigs_image_with_warnings_as_errors(tmp_path):
@@ -213,7 +222,7 @@ def test_make_builds_the_core_for_both_boards_and_the_rigs_image_with_warnings_a
         assert (tmp_path / board / "libtwrcore.a").stat().st_size > 1000
     # the Due's sketch, ready for the Arduino IDE: the .ino and the core in its src/
     sketch = tmp_path / "due" / "twr_due"
-    assert "twr_twmr_control(&prog, &dev" in (sketch / "twr_due.ino").read_text()
+    assert "twr_app_step(&app)" in (sketch / "twr_due.ino").read_text()  # the core's main loop
     core = {p.name for p in (ROOT / "firmware" / "core").iterdir()} | {"twr_link.h", "twr_defaults.h"}
     assert core <= {p.name for p in (sketch / "src").iterdir()}
     assert '"twr-' in (sketch / "src" / "twr_version.c").read_text()
@@ -463,6 +472,7 @@ def test_the_firmwares_low_pass_is_the_calibrations_biquad():
     fields.update({f"gyro_scale_{a}": s for a, s in zip("xyz", dev.imu_model.gyro.scale)})
     fields.update({f"bq_{k}": v for k, v in c.items()})
     dev.receive(link.encode("set_calibration", fields))
+    dev.advance(0.012)  # 116 bytes at 115200 baud: the loop has it, no reading since
     flt = dev.program._p.imu.filter
     assert (flt.b0, flt.a1) == pytest.approx((c["b0"], c["a1"]), rel=1e-6) and flt.primed == 0
     afl = dev.program._p.imu.accel_filter  # Appendix C: the accelerometer goes through it too

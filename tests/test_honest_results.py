@@ -86,6 +86,7 @@ def test_the_pendulum_design_reads_the_identified_wheel_inertia(tmp_path, params
 def test_the_lemniscate_reference_is_4_52_not_the_printed_start():
     from twr.sim_devices.device import Device
     from twr.models.drive import LEMNISCATE_PERIOD_S, lemniscate_4_52
+    from twr.sim_devices.device import BOOT_STILL_S
 
     d = Device("twmr", trajectory="lemniscate")
     worst, t = 0.0, 0.0
@@ -93,7 +94,7 @@ def test_the_lemniscate_reference_is_4_52_not_the_printed_start():
         d.receive(link.encode("ping", {"nonce": 1, "pc_t_us": 0}))
         d.advance(0.5)
         t = d.t - d.boot_t
-        x, y = lemniscate_4_52(d.t)
+        x, y = lemniscate_4_52(d.t - BOOT_STILL_S)  # the law starts after the still period
         worst = max(worst, math.hypot(d.q_d[0] - x, d.q_d[1] - y))
     assert worst < 0.003  # the reference the firmware integrates stays on (4.52) within 3 mm
     x8, y8 = lemniscate_4_52(8.0)

@@ -61,7 +61,15 @@ def test_design_models_the_simulators_plant():
     assert design.twip_model is pendulum.twip_model
     assert design.TwipRobot is pendulum.TwipParams
     dev = Device("twip", seed=0, rates={})
-    assert type(dev.plant) is pendulum.Twip and isinstance(dev.plant.p, design.TwipRobot)
+    assert isinstance(dev.plant.p, design.TwipRobot)
+    # the simulated board's plant (C) is (6.1): its Jacobian at the upright rest is (5.7)-(5.8)
+    from twr.models._core import ffi, lib
+    c = dev._s.twip
+    a, b = ffi.new("double[16]"), ffi.new("double[4]")
+    lib.twr_sim_twip_jacobian(ffi.addressof(c), [0.0] * 4, 0.0, a, b)
+    lin = pendulum.twip_model(dev.plant.p)
+    assert np.array(list(a)).reshape(4, 4) == pytest.approx(lin["A"], rel=1e-6, abs=1e-9)
+    assert list(b) == pytest.approx(lin["B"], rel=1e-6)
     # the linearisation is the nonlinear model's slope at the upright rest
     p, x, eps = pendulum.TABLE_5_1, np.zeros(4), 1e-6
     m = pendulum.twip_model(p)
@@ -73,30 +81,39 @@ def test_design_models_the_simulators_plant():
 
 
 def test_design_simulation_and_the_virtual_twip_trace_the_same_trajectory():
-    """``twr design twip``'s simulation against the simulator's twip plant stepped by hand
-    as its firmware steps it (the law every 10 ms on the true state, the duty of
+    """``twr design twip``'s simulation against the simulated board's twip plant (C) stepped
+    by hand as its firmware steps it (the law every 10 ms on the true state, the duty of
     models.laws), from the thesis's start, on a frictionless motor: the same numbers."""
     from twr import design
     from twr.models.laws import TwipSmc, torque_to_duty
     from twr.models.motor import MotorParams
     from twr.models.pendulum import SECTION_5_5_X0
-    from twr.sim_devices.device import Twip  # the class the virtual twip is built of
+    from twr.models._core import ffi, lib
 
     m = design.DriveMotor(K_T=0.1653, K_E=0.2996, R=3.4, B_M=0.0, J_M=1.032e-3, T_i=0.0, supply_v=12.0)
     robot = design.TwipRobot()
     delta = design.surface_from_poles(design.twip_model(robot), [-3, -4, -5])
     sim = design.simulate_twip(robot, m, design.smc_law(robot, delta, 5.0), seconds=2.0, x0=SECTION_5_5_X0)
 
-    plant = Twip(robot, MotorParams(K_T=0.1653, K_E=0.2996, R=3.4, B_M=0.0, J_M=1.032e-3, T_c=0.0,
-                                    C_M=0.0), x0=SECTION_5_5_X0)
+    motor = MotorParams(K_T=0.1653, K_E=0.2996, R=3.4, B_M=0.0, J_M=1.032e-3, T_c=0.0, C_M=0.0)
+    p = ffi.new("twr_sim_twip_t *", {"M_B": robot.M_B, "M_W": robot.M_W, "R": robot.R, "L": robot.L,
+                                     "J_W": robot.J_W, "J_P": robot.J_P, "g": robot.gravity_mps2,
+                                     "x": list(SECTION_5_5_X0)})
+    motors = ffi.new("twr_sim_motor_t[2]")
+    for m in motors:
+        for k in ("K_T", "K_E", "R", "L", "B_M", "J_M", "T_c", "C_M", "supply_v"):
+            setattr(m.p, k, getattr(motor, k))
+        m.theta = SECTION_5_5_X0[0] - SECTION_5_5_X0[2]
     law = TwipSmc(robot, *delta, rho=5.0)
     states, duty = [], 0.0
     for k in range(2001):
+        x = list(p.x)
         if k % 10 == 0:
-            duty = torque_to_duty(law(plant.x)[0], plant.x[1] - plant.x[3], plant.motor_params)
-        states.append(plant.x.tolist())
-        plant.step((duty, duty), 1e-3)
-    assert np.array_equal(np.array(sim["x"]), np.array(states))
+            duty = torque_to_duty(law(np.array(x))[0], x[1] - x[3], motor)
+        states.append(x)
+        lib.twr_sim_twip_step(p, motors, [duty, duty], 1e-3)
+    # the same equations, in C and in numpy: equal to the last bits of double precision
+    assert np.allclose(np.array(sim["x"]), np.array(states), rtol=1e-9, atol=1e-12)
     assert abs(states[-1][2]) < 0.05 < abs(states[0][2])  # and it balanced
 
 

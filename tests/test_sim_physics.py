@@ -71,6 +71,7 @@ def _balance_under_firmware(seed: int, calibrated: bool = False) -> np.ndarray:
     assert list(dev.plant.x) == [0.02, 0.0, 0.4363, 0.0]
     if calibrated:  # what a perfect `twr calibrate live --upload` sends
         dev.receive(link.encode("set_calibration", _perfect_calibration(dev), seq=0, t_us=0))
+        dev.advance(0.02)  # its 116 bytes cross the UART in 10 ms; then the loop acts on them
         assert dev.calibration is not None
     pitch = []
     for _ in range(1000):
@@ -193,8 +194,11 @@ def test_imu_error_model_is_within_datasheet_and_invertible():
     for got, nom in zip(model.accel.scale + model.gyro.scale, nominal.accel.scale + nominal.gyro.scale):
         assert abs(got / nom - 1) <= 0.03
     assert all(abs(m) <= 0.02 for m in model.accel.misalignment + model.gyro.misalignment)
-    raw = np.array([dev.imu.sample(np.zeros(3), np.array([0, 0, G]))[1] for _ in range(500)])
-    a = model.accel.apply(raw.mean(axis=0))
+    # the simulated MPU9250 on the board's SPI bus reads gravity through that model
+    raw = [[m.fields[k] for k in ("ax", "ay", "az")] for m in link.Decoder().feed(
+        b"".join(f for _, f in dev.advance(2.0))) if m.name == "imu_raw"]
+    assert len(raw) > 90
+    a = model.accel.apply(np.mean(raw, axis=0))
     assert np.allclose(a, [0, 0, G], atol=0.02)
 
 
@@ -206,7 +210,7 @@ def test_watchdog_stops_the_motor_and_reports_it():
     for _ in range(40):  # 2 s with no further command
         msgs += dec.feed(port.read(1 << 20))
     duty = [(m.t_us, m.fields["duty"]) for m in msgs if m.name == "motor_sample"]
-    assert all(d == 0.5 for t, d in duty if t < 450_000)
+    assert all(d == 0.5 for t, d in duty if 10_000 < t < 450_000)  # its bytes take 2 ms on the wire
     assert all(d == 0.0 for t, d in duty if t > 600_000)
     beats = [m.fields["state"] for m in msgs if m.name == "heartbeat" and m.t_us > 600_000]
     assert beats and all(s == "watchdog" for s in beats)
@@ -279,8 +283,10 @@ def test_set_mode_selects_the_pendulums_controller_and_defaults_to_smc():
     dev = Device("twip", seed=0, rates={})
     assert dev.controller == "smc"
     dev.receive(link.encode("set_mode", {"mode": "run", "controller": "sofc"}))
+    dev.advance(0.01)
     assert dev.controller == "sofc"
     dev.receive(link.encode("set_mode", {"mode": "run"}, seq=1, dialect="text"))
+    dev.advance(0.01)
     assert dev.controller == "smc"
 
 
@@ -306,16 +312,17 @@ def test_twr_sim_runs_the_sofc_on_a_slope_through_the_cli(tmp_path):
     assert r.returncode == 0, r.stderr
     msgs = list(link.Decoder("binary").feed(cap.read_bytes()))
     pitch = [(m.t_us, m.fields["x3"]) for m in msgs if m.name == "twip_state"]
-    assert len(pitch) >= 190
-    late = [p for t, p in pitch if t >= 5_000_000]
-    assert all(abs(p - 0.1368) < 0.01 for p in late), max(abs(p - 0.1368) for p in late)
+    assert len(pitch) >= 190  # the firmware's estimate, as the robot sends it
     truth = json.loads((tmp_path / "s.bin.json").read_text())
     assert truth["controller"] == "sofc" and truth["slope_deg"] == 5.0
-    # the firmware's estimate beside the truth, every 50 ms: the pitch through the
-    # uncalibrated accelerometer is off by its offset, not more
+    # the firmware's estimate beside the truth, every 50 ms from its first (the 0.5 s still
+    # period at power-up measures the gyro's zero): the true pitch holds (6.9)'s; the pitch
+    # through the uncalibrated accelerometer is off by its offset, not more
     trace = truth["estimate_trace"]
-    assert trace["columns"][0] == "t_s" and len(trace["rows"]) == 200
+    assert trace["columns"][0] == "t_s" and len(trace["rows"]) == 190 and trace["rows"][0][0] == 0.5
     col = {c: i for i, c in enumerate(trace["columns"])}
+    late = [r[col["x3_true"]] for r in trace["rows"] if r[0] >= 5.0]
+    assert all(abs(p - 0.1368) < 0.01 for p in late), max(abs(p - 0.1368) for p in late)
     gap = [r[col["x3_firmware"]] - r[col["x3_true"]] for r in trace["rows"]]
     assert 0.0 < max(abs(g) for g in gap) < 0.12 and np.std(gap[60:]) < 0.01
     r = run_twr("sim", "twip", "--controller", "pid", "--no-port", "--duration", "1")

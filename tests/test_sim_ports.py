@@ -103,6 +103,9 @@ def test_a_host_that_reads_late_loses_nothing_a_real_uart_would_keep():
     assert len(msgs) > 300 and dec.stats["lost"] == 0 and not lk.dropped_tx, lk.dropped_tx
     lk.device.receive(link.encode("set_stream_rate", {"msg_id": 0x03, "rate_hz": 1000.0}))
     lk.catch_up(4.0)
+    # back to its rate, and the firmware's queue sent out: every drop is behind a later frame
+    lk.device.receive(link.encode("set_stream_rate", {"msg_id": 0x03, "rate_hz": 100.0}, seq=1))
+    lk.catch_up(5.0)
     dec.feed(lk.take())
     dropped = sum(lk.dropped_tx.values())  # a frame lost after its message's last is silent
     assert dropped > 500 and 0.8 * dropped < dec.stats["lost"] <= dropped

@@ -35,10 +35,30 @@ void twr_device_init(twr_device_t *d, uint8_t robot, uint8_t board, int text, ui
 
 /* ------------------------------------------------------------------ TX */
 
+/* the queue's room a stream may not take: what the UART cannot send of the telemetry is
+ * dropped before a reply to the PC (ack, pong, hello) would be */
+#define TX_RESERVE_BYTES 512u
+#define TX_RESERVE_FRAMES 8u
+
+static int reply(uint8_t id)
+{
+    return id == TWR_ID_ACK || id == TWR_ID_PONG || id == TWR_ID_HELLO;
+}
+
 static void queue(twr_device_t *d, uint8_t id, const uint8_t *p, size_t n)
 {
-    if (n == 0 || n > (size_t)(TWR_TX_CAP - d->tx_len) || d->tx_frames == TWR_TX_FRAMES) {
+    size_t room = (size_t)(TWR_TX_CAP - d->tx_len), frames = TWR_TX_FRAMES - d->tx_frames;
+    if (!reply(id)) {
+        room = room > TX_RESERVE_BYTES ? room - TX_RESERVE_BYTES : 0;
+        frames = frames > TX_RESERVE_FRAMES ? frames - TX_RESERVE_FRAMES : 0;
+    }
+    if (n == 0 || n > room || frames == 0) {
+        int j = twr_message_index(id);
         d->frames_dropped++;  /* the UART has not kept up */
+        if (j >= 0) {
+            d->dropped[j]++;
+            d->seq[j] = (uint16_t)(d->seq[j] + 1u);  /* the PC sees the gap */
+        }
         return;
     }
     for (size_t k = 0; k < n; k++) d->tx[(d->tx_head + d->tx_len + k) % TWR_TX_CAP] = p[k];
@@ -232,6 +252,12 @@ int twr_device_events(twr_device_t *d, twr_event_t *out, int max)
 uint32_t twr_device_rx_errors(const twr_device_t *d)
 {
     return d->rx.crc_errors + d->rx.unknown_ids;
+}
+
+uint32_t twr_device_dropped(const twr_device_t *d, uint8_t id)
+{
+    int i = twr_message_index(id);
+    return i < 0 ? 0 : d->dropped[i];
 }
 
 uint32_t twr_device_sent(const twr_device_t *d, int id)

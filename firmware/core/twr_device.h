@@ -40,6 +40,7 @@ typedef struct {
     uint16_t watchdog_ms;
     uint16_t seq[TWR_DEVICE_MESSAGES];
     uint32_t sent[TWR_DEVICE_MESSAGES];
+    uint32_t dropped[TWR_DEVICE_MESSAGES];  /* frames the full queue refused, by message */
     uint32_t frames_dropped, watchdog_trips;
     /* the state machine */
     uint8_t mode, state, controller, held;
@@ -92,6 +93,8 @@ size_t twr_device_pop_frame(twr_device_t *d, uint8_t *out, size_t cap, uint8_t *
 int twr_device_tx_byte(twr_device_t *d, uint8_t *byte);
 /* received commands rejected (CRC, unknown id) */
 uint32_t twr_device_rx_errors(const twr_device_t *d);
+/* the frames of message id the full queue refused since power-up */
+uint32_t twr_device_dropped(const twr_device_t *d, uint8_t id);
 /* the frames sent since power-up, of message id (-1: all) */
 uint32_t twr_device_sent(const twr_device_t *d, int id);
 /* the rig's sensors this tick: the encoder [count] and the current ADC [count] */

@@ -74,7 +74,7 @@ void twr_watchdog_disarm(twr_watchdog_t *w)
     w->armed = 0;
 }
 
-const uint32_t TWR_TASK_PERIOD_US[TWR_TASKS] = {125u, 1000u, 10000u, 10000u, 50000u, 100000u};
+const uint32_t TWR_TASK_PERIOD_US[TWR_TASKS] = {125u, 1000u, 10000u, 10000u, 1000u, 100000u};
 
 void twr_tasks_init(twr_tasks_t *t, uint32_t now_us)
 {
@@ -84,6 +84,7 @@ void twr_tasks_init(twr_tasks_t *t, uint32_t now_us)
     }
     t->overruns = 0;
     t->window_us = now_us;
+    t->enabled = (1u << TWR_TASKS) - 1u;
 }
 
 unsigned twr_tasks_due(twr_tasks_t *t, uint32_t now_us)
@@ -91,7 +92,7 @@ unsigned twr_tasks_due(twr_tasks_t *t, uint32_t now_us)
     unsigned due = 0;
     for (int k = 0; k < TWR_TASKS; k++) {
         int32_t late = (int32_t)(now_us - t->next_us[k]);
-        if (late < 0) continue;
+        if (late < 0 || !(t->enabled & (1u << k))) continue;
         due |= 1u << k;
         if ((uint32_t)late >= TWR_TASK_PERIOD_US[k]) {  /* a period missed: start afresh */
             t->overruns++;

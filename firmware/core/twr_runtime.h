@@ -46,7 +46,7 @@ int twr_watchdog_expired(const twr_watchdog_t *w, uint32_t now_us);
 void twr_watchdog_disarm(twr_watchdog_t *w);
 
 /* The pendulum's cooperative scheduler (Section 5.4): the gyro task every 125 us, the
- * accelerometer every 1 ms, attitude and control every 10 ms, telemetry every 50 ms,
+ * accelerometer every 1 ms, attitude and control every 10 ms, telemetry (the link) every 1 ms,
  * system every 100 ms; what each one spends (the board's cycle counter) makes the
  * system message's utilisation. */
 #define TWR_TASK_GYRO 0
@@ -62,6 +62,7 @@ typedef struct {
     uint32_t cycles[TWR_TASKS];  /* spent since the last system message */
     uint32_t overruns;           /* a task found a whole period late */
     uint32_t window_us;          /* when the utilisation's window began */
+    uint8_t enabled;             /* the robot's tasks, a bit each (all after init) */
 } twr_tasks_t;
 
 extern const uint32_t TWR_TASK_PERIOD_US[TWR_TASKS];

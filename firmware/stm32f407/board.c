@@ -342,6 +342,11 @@ static void imu_init(unsigned gyro_fs_dps)
     mpu_write(0x1B, (uint8_t)(fs << 3));  /* GYRO_CONFIG */
     mpu_write(0x1C, 0x08);  /* ACCEL_CONFIG: ±4 g */
     mpu_write(0x1D, 0x01);  /* ACCEL_CONFIG2: DLPF 184 Hz */
+    /* the sensor registers take up to 20 MHz: 84 MHz / 8 = 10.5 MHz for the reads, so the
+     * 125 us gyro task's 15 bytes take 11 us instead of 183 us (BR changes with SPE off) */
+    SPI_CR1(SPI1) &= ~(1u << 6);
+    SPI_CR1(SPI1) = (SPI_CR1(SPI1) & ~(7u << 3)) | (2u << 3);
+    SPI_CR1(SPI1) |= 1u << 6;
 }
 
 /* ---------------------------------------------------------------- ADC: current sensors */

@@ -112,7 +112,7 @@ def _demo_calibration(console: Console) -> bool:
     lk = make_link("twip", {"seed": "7"})
     lk.device.receive(encode("set_mode", {"mode": "calibrate"}))
     dec, rows = Decoder(), []
-    while not lk.device.programme.done(lk.device.t):
+    while not lk.device.calibration_over:
         lk.run(0.5, bounded=False)
         rows += [(m.t_us / 1e6, *(m.fields[k] for k in ("ax", "ay", "az", "gx", "gy", "gz")))
                  for m in dec.feed(lk.take()) if m.name == "imu_raw"]

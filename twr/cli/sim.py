@@ -296,7 +296,7 @@ def _endpoint(args, device):
             raise UserError(f"--tcp {args.tcp}: give HOST:PORT, e.g. 127.0.0.1:5760 or :0")
         try:
             return TcpEndpoint(host or "127.0.0.1", int(port), args.baud,
-                               on_connect=None if device is None else lambda: device.emit("hello", {}))
+                               on_connect=None if device is None else device.hello)
         except OSError as e:
             raise UserError(f"cannot listen on {args.tcp}: {e.strerror}; choose another port") from None
     try:

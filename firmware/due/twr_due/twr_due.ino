@@ -8,28 +8,24 @@
 //   SPI (the SPI header), pin 10 chip select: the MPU9250 (±500 °/s, ±4 g)
 // It starts with the virtual twmr's numbers (twr_defaults.h: Table 4.1, the circle).
 //   A0, A1: the motors' current sensors (12-bit, analogReadResolution(12))
-// micros() is the firmware's clock; loop() runs the 1 ms and 10 ms tasks when they fall due.
+// setup() is the board's set-up; loop() is one pass of the core's main loop (twr_app_step),
+// the one every board runs: the 1 ms reading, the 10 ms attitude and control, the link.
 #include <Arduino.h>
 #include <SPI.h>
 
 extern "C" {
-#include "src/twr_defaults.h"
-#include "src/twr_device.h"
+#include "src/twr_app.h"
 #include "src/twr_link.h"
-#include "src/twr_twmr.h"
 }
 
 static const int PWM_PIN[2] = {6, 7}, DIR_PIN[2] = {8, 9};
 static const int ENC_A[2] = {22, 24}, ENC_B[2] = {23, 25};
 static const int CS_PIN = 10, CURRENT_PIN[2] = {A0, A1};
 static const uint32_t BAUD = 115200;
-static const float PWM_TOP = 4095.0f;  // analogWriteResolution(12)
+static const int32_t PWM_TOP = 4095;  // analogWriteResolution(12)
 
-static twr_device_t dev;
-static twr_twmr_t prog;
+static twr_app_t app;
 static volatile int32_t enc[2];
-static uint32_t next_ms, boot_ms;
-static unsigned ticks;
 
 // quadrature decoding: each edge of A or B moves the count by one, its sign from the phase
 static void edge(int k)
@@ -54,7 +50,22 @@ static void mpu_write(uint8_t reg, uint8_t value)
     SPI.endTransaction();
 }
 
-static void mpu_read(int16_t gyro[3], int16_t accel[3])
+// the board interface (twr_board.h) over the Arduino core
+static uint32_t b_micros(void *) { return micros(); }
+static uint32_t b_cycles(void *) { return micros() * (F_CPU / 1000000u); }  // no DWT on the M3's core here
+static size_t b_uart_read(void *, uint8_t *out, size_t cap)
+{
+    size_t n = 0;
+    while (n < cap && Serial1.available() > 0) out[n++] = (uint8_t)Serial1.read();
+    return n;
+}
+static void b_uart_hold(void *) {}
+static void b_uart_kick(void *)
+{
+    uint8_t byte;
+    while (Serial1.availableForWrite() > 0 && twr_device_tx_byte(&app.dev, &byte)) Serial1.write(byte);
+}
+static int b_imu(void *, int16_t gyro[3], int16_t accel[3])
 {
     uint8_t b[14];
     SPI.beginTransaction(SPISettings(1000000, MSBFIRST, SPI_MODE3));
@@ -67,31 +78,29 @@ static void mpu_read(int16_t gyro[3], int16_t accel[3])
         accel[k] = (int16_t)((b[2 * k] << 8) | b[2 * k + 1]);
         gyro[k] = (int16_t)((b[8 + 2 * k] << 8) | b[9 + 2 * k]);
     }
+    return 1;
 }
-
-static void send_pending()
+static void b_encoders(void *, int32_t counts[2])
 {
-    uint8_t byte;
-    while (Serial1.availableForWrite() > 0 && twr_device_tx_byte(&dev, &byte)) Serial1.write(byte);
-}
-
-// the program's messages when their streams fall due
-static void telemetry(uint8_t id, uint32_t now, const int16_t gyro[3], const int16_t accel[3])
-{
-    twr_readings_t r;
-    for (int k = 0; k < 3; k++) {
-        r.gyro[k] = gyro[k];
-        r.accel[k] = accel[k];
-    }
     noInterrupts();
-    r.encoder[0] = enc[0];
-    r.encoder[1] = enc[1];
+    counts[0] = enc[0];
+    counts[1] = enc[1];
     interrupts();
-    for (int k = 0; k < 2; k++) r.current_adc[k] = (uint16_t)analogRead(CURRENT_PIN[k]);
-    r.gyro_fs_dps = TWR_TWMR_GYRO_FS_DPS;
-    r.accel_fs_g = TWR_ACCEL_FS_G;
-    twr_twmr_send(&prog, &dev, id, &r, now);  // the core's: imu_raw, encoders, motor, attitude, twmr_pose
 }
+static void b_currents(void *, uint16_t adc[2])
+{
+    for (int k = 0; k < 2; k++) adc[k] = (uint16_t)analogRead(CURRENT_PIN[k]);
+}
+static int32_t b_pwm_top(void *) { return PWM_TOP; }
+static void b_pwm(void *, int motor, int32_t counts)
+{
+    digitalWrite(DIR_PIN[motor], counts < 0 ? HIGH : LOW);
+    analogWrite(PWM_PIN[motor], (int)(counts < 0 ? -counts : counts));
+}
+static void b_idle(void *) { b_uart_kick(0); }  // the UART has no TX interrupt here: keep it fed
+
+static twr_board_t board = {0, F_CPU, b_micros, b_cycles, b_uart_read, b_uart_hold, b_uart_kick, b_imu,
+                            b_encoders, b_currents, b_pwm_top, b_pwm, b_idle, 0};
 
 void setup()
 {
@@ -115,41 +124,11 @@ void setup()
     mpu_write(0x1A, 0x01);  // CONFIG: gyro DLPF 184 Hz
     mpu_write(0x1B, 0x08);  // GYRO_CONFIG: ±500 °/s
     mpu_write(0x1C, 0x08);  // ACCEL_CONFIG: ±4 g
-    twr_twmr_setup(&prog, &dev, TWR_HELLO_BOARD_ARDUINO_DUE, 0);  // the core's defaults, hello
-    next_ms = micros();
+    mpu_write(0x1D, 0x01);  // ACCEL_CONFIG2: DLPF 218 Hz (the simulated board's too)
+    twr_app_init(&app, &board, TWR_HELLO_ROBOT_TWMR, TWR_HELLO_BOARD_ARDUINO_DUE, 0);  // the core's defaults, hello
 }
 
 void loop()
 {
-    uint8_t rx[64], due[TWR_STREAMS_MAX];
-    int16_t gyro[3], accel[3];
-    size_t n = 0;
-    while (n < sizeof rx && Serial1.available() > 0) rx[n++] = (uint8_t)Serial1.read();
-    uint32_t now = micros();
-    if (n) {
-        twr_event_t ev[TWR_EVENTS_MAX];
-        twr_device_rx(&dev, rx, n, now);
-        int m = twr_device_events(&dev, ev, TWR_EVENTS_MAX);  // gains, the IMU's model: the program's
-        for (int k = 0; k < m; k++) twr_twmr_event(&prog, &dev, &ev[k]);
-    }
-    if ((int32_t)(now - next_ms) >= 0) {  // the 1 ms task
-        next_ms += 1000u;
-        mpu_read(gyro, accel);
-        twr_twmr_read(&prog, gyro, accel);
-        if (boot_ms < TWR_BOOT_STILL_MS && ++boot_ms == TWR_BOOT_STILL_MS) twr_twmr_boot(&prog, TWR_CIRCLE_Q0[2]);
-        if (boot_ms >= TWR_BOOT_STILL_MS && ++ticks % 10 == 0) {  // attitude and control, 10 ms
-            noInterrupts();
-            int32_t left = enc[0], right = enc[1];
-            interrupts();
-            twr_twmr_control(&prog, &dev, left, right, 0);
-        }
-        for (int k = 0; k < 2; k++) {
-            float duty = dev.duty[k];
-            digitalWrite(DIR_PIN[k], duty < 0 ? HIGH : LOW);
-            analogWrite(PWM_PIN[k], (int)((duty < 0 ? -duty : duty) * PWM_TOP));
-        }
-        int due_n = twr_device_tick(&dev, now, due, TWR_STREAMS_MAX);
-        for (int k = 0; k < due_n; k++) telemetry(due[k], now, gyro, accel);
-    }
-    send_pending();
+    twr_app_step(&app);
 }

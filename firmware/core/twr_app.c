@@ -1,0 +1,255 @@
+#include "twr_app.h"
+
+#include <string.h>
+
+#include "twr_defaults.h"
+#include "twr_link.h"
+
+#define B(a) ((a)->board)
+
+static int is_twip(const twr_app_t *a) { return a->robot == TWR_HELLO_ROBOT_TWIP; }
+static int is_twmr(const twr_app_t *a) { return a->robot == TWR_HELLO_ROBOT_TWMR; }
+static int is_rig(const twr_app_t *a) { return a->robot == TWR_HELLO_ROBOT_MOTOR_RIG; }
+
+static void nominal(twr_triad_t *gyro, twr_triad_t *accel, float gyro_scale)
+{
+    static const float none[6] = {0, 0, 0, 0, 0, 0}, zero[3] = {0, 0, 0};
+    const float gs[3] = {gyro_scale, gyro_scale, gyro_scale};
+    const float as[3] = {TWR_ACCEL_SCALE, TWR_ACCEL_SCALE, TWR_ACCEL_SCALE};
+    twr_triad_set(gyro, gs, none, 6, zero);
+    twr_triad_set(accel, as, none, 3, zero);
+}
+
+static void twip_init(twr_app_t *a)
+{
+    twr_twip_sofc_t sofc;
+    twr_triad_t gyro, accel;
+    twr_device_t *d = &a->dev;
+    twr_twip_sofc_init(&sofc, TWR_SOFC_A, TWR_SOFC_B, TWR_SOFC_E, TWR_SOFC_K1, TWR_SOFC_K2, TWR_SOFC_L_ZETA,
+                       TWR_SOFC_L_XI, TWR_SOFC_DELTA, TWR_SOFC_RHO, TWR_SOFC_EPS, 0.0f);
+    nominal(&gyro, &accel, TWR_GYRO_SCALE);
+    twr_twip_init(&a->prog.twip, &TWR_TWIP_SMC, &sofc, &TWR_MOTOR, &gyro, &accel, TWR_MAHONY_KP,
+                  TWR_MAHONY_KP_BALANCE, TWR_MAHONY_KI, TWR_FALLEN_RAD, TWR_COUNTS_PER_REV);
+    a->readings.gyro_fs_dps = TWR_GYRO_FS_DPS;
+    a->readings.accel_fs_g = TWR_ACCEL_FS_G;
+    twr_device_set_rate(d, TWR_ID_IMU_RAW, 100.0f, 0);
+    twr_device_set_rate(d, TWR_ID_ATTITUDE, 20.0f, 0);
+    twr_device_set_rate(d, TWR_ID_TWIP_STATE, 20.0f, 0);
+    twr_device_set_rate(d, TWR_ID_ENCODERS, 20.0f, 0);
+    twr_device_set_rate(d, TWR_ID_MOTOR, 20.0f, 0);
+    twr_device_set_rate(d, TWR_ID_SYSTEM, 10.0f, 0);
+}
+
+void twr_app_init(twr_app_t *a, const twr_board_t *board, uint8_t robot, uint8_t board_id, uint32_t serial)
+{
+    memset(a, 0, sizeof *a);
+    a->board = board;
+    a->robot = robot;
+    if (robot == TWR_HELLO_ROBOT_TWMR) {  /* the Due's: the circle of Section 4.5.1, the text dialect */
+        twr_twmr_setup(&a->prog.twmr, &a->dev, board_id, serial);
+        a->heading0 = TWR_CIRCLE_Q0[2];
+        a->readings.gyro_fs_dps = TWR_TWMR_GYRO_FS_DPS;
+        a->readings.accel_fs_g = TWR_ACCEL_FS_G;
+    } else {
+        twr_device_init(&a->dev, robot, board_id, 0, serial, TWR_WATCHDOG_MS * 1000u, TWR_SET_MODE_CONTROLLER_SMC, 0);
+        if (robot == TWR_HELLO_ROBOT_TWIP) {
+            twip_init(a);
+        } else {
+            twr_triad_t gyro, accel;
+            nominal(&gyro, &accel, TWR_TWMR_GYRO_SCALE);
+            a->prog.rig.gyro = gyro;
+            a->prog.rig.accel = accel;
+            twr_mahony_init(&a->prog.rig.fusion, TWR_MAHONY_KP, TWR_MAHONY_KI);
+            a->readings.gyro_fs_dps = TWR_TWMR_GYRO_FS_DPS;
+            a->readings.accel_fs_g = TWR_ACCEL_FS_G;
+            twr_device_set_rate(&a->dev, TWR_ID_MOTOR_SAMPLE, 100.0f, 0);
+        }
+        twr_device_set_rate(&a->dev, TWR_ID_HEARTBEAT, 1.0f, 0);
+        twr_device_set_rate(&a->dev, TWR_ID_DEVICE_STATS, 1.0f, 0);
+    }
+    twr_app_boot(a);
+}
+
+void twr_app_boot(twr_app_t *a)
+{
+    twr_device_boot(&a->dev);
+    twr_tasks_init(&a->tasks, 0);
+    /* the pendulum's gyro task only: the others read their IMU in the 1 ms task */
+    if (!is_twip(a)) a->tasks.enabled &= (uint8_t)~(1u << TWR_TASK_GYRO);
+    if (is_twmr(a)) a->tasks.enabled &= (uint8_t)~(1u << TWR_TASK_ATTITUDE);  /* inside its control */
+    memset(a->gyro_sum, 0, sizeof a->gyro_sum);
+    a->gyro_reads = 0;
+    a->load = 0.0f;
+    memset(a->share, 0, sizeof a->share);
+    B(a)->uart_kick(B(a)->ctx);
+}
+
+int twr_app_booted(const twr_app_t *a)
+{
+    return is_rig(a) || a->boot_ms >= TWR_BOOT_STILL_MS;
+}
+
+/* the commands in the UART's bytes: the device acts and acks, then the program */
+static void rx(twr_app_t *a, const uint8_t *bytes, size_t n, uint32_t now_us)
+{
+    twr_event_t ev[TWR_EVENTS_MAX];
+    B(a)->uart_hold(B(a)->ctx);
+    twr_device_rx(&a->dev, bytes, n, now_us);
+    B(a)->uart_kick(B(a)->ctx);
+    int m = twr_device_events(&a->dev, ev, TWR_EVENTS_MAX);
+    for (int k = 0; k < m; k++) {
+        if (is_twip(a)) twr_twip_event(&a->prog.twip, &a->dev, &ev[k]);
+        else if (is_twmr(a)) twr_twmr_event(&a->prog.twmr, &a->dev, &ev[k]);
+        else if (ev[k].id == TWR_ID_SET_CALIBRATION) {  /* the rig's attitude through the new model */
+            const float *cal = a->dev.calibration;
+            twr_triad_set(&a->prog.rig.accel, cal + 0, cal + 3, 3, cal + 6);
+            twr_triad_set(&a->prog.rig.gyro, cal + 9, cal + 12, 6, cal + 18);
+            twr_mahony_reset_bias(&a->prog.rig.fusion);
+        }
+        if (a->n_recent < TWR_APP_RECENT) a->recent[a->n_recent++] = ev[k];
+    }
+}
+
+static void pwm(twr_app_t *a)
+{
+    int32_t top = B(a)->pwm_top(B(a)->ctx);
+    for (int k = 0; k < 2; k++) B(a)->pwm(B(a)->ctx, k, (int32_t)(a->dev.duty[k] * (float)top));
+}
+
+static int rig_imu_wanted(const twr_app_t *a)
+{
+    return twr_streams_rate(&a->dev.streams, TWR_ID_IMU_RAW) > 0.0f ||
+           twr_streams_rate(&a->dev.streams, TWR_ID_ATTITUDE) > 0.0f;
+}
+
+/* sum / n to the nearest count: C's division truncates toward zero, which would shrink
+ * every turn's rate by up to a count (a gyro scale error of several 1e-4) */
+static int16_t mean_count(int32_t sum, uint32_t n)
+{
+    int32_t half = (int32_t)(n / 2u);
+    return (int16_t)((sum >= 0 ? sum + half : sum - half) / (int32_t)n);
+}
+
+/* the 1 ms task: the reading to the program, the still period, the PWM */
+static void accel_task(twr_app_t *a)
+{
+    twr_readings_t *r = &a->readings;
+    int16_t g[3], acc[3];
+    int read = !is_rig(a) || rig_imu_wanted(a);  /* the rig's IMU serves whoever streams it */
+    if (read && B(a)->imu(B(a)->ctx, g, acc)) {
+        for (int k = 0; k < 3; k++) {
+            r->gyro[k] = a->gyro_reads ? mean_count(a->gyro_sum[k], a->gyro_reads) : g[k];
+            r->accel[k] = acc[k];
+            a->gyro_sum[k] = 0;
+        }
+        a->gyro_reads = 0;
+        if (is_twip(a)) twr_twip_read(&a->prog.twip, r->gyro, r->accel);
+        if (is_twmr(a)) twr_twmr_read(&a->prog.twmr, r->gyro, r->accel);
+        if (!is_rig(a) && a->boot_ms < TWR_BOOT_STILL_MS && ++a->boot_ms == TWR_BOOT_STILL_MS) {
+            if (is_twip(a)) twr_twip_boot(&a->prog.twip);
+            else twr_twmr_boot(&a->prog.twmr, a->heading0);
+        }
+    }
+    B(a)->encoders(B(a)->ctx, r->encoder);
+    B(a)->currents(B(a)->ctx, r->current_adc);
+    if (is_rig(a)) twr_device_rig_sensors(&a->dev, r->encoder[0], r->current_adc[0]);
+    pwm(a);
+}
+
+static void attitude_task(twr_app_t *a)
+{
+    if (is_twip(a)) {
+        twr_twip_attitude(&a->prog.twip, &a->dev);
+    } else if (rig_imu_wanted(a)) {
+        float gyro[3], accel[3], raw_g[3], raw_a[3];
+        for (int k = 0; k < 3; k++) {
+            raw_g[k] = (float)a->readings.gyro[k];
+            raw_a[k] = (float)a->readings.accel[k];
+        }
+        twr_triad_apply(&a->prog.rig.gyro, raw_g, gyro);
+        twr_triad_apply(&a->prog.rig.accel, raw_a, accel);
+        twr_mahony_update(&a->prog.rig.fusion, gyro, accel, 0.01f);
+    }
+}
+
+static void control_task(twr_app_t *a)
+{
+    const int32_t *e = a->readings.encoder;
+    if (is_twip(a)) twr_twip_control(&a->prog.twip, &a->dev, e[0], e[1], 0);
+    else if (is_twmr(a)) twr_twmr_control(&a->prog.twmr, &a->dev, e[0], e[1], 0);
+    pwm(a);
+}
+
+/* the link's tick: the watchdog, heartbeat, device_stats, the rig's motor_sample, then the
+ * program's messages due */
+static void telemetry_task(twr_app_t *a, uint32_t now_us)
+{
+    uint8_t due[TWR_STREAMS_MAX];
+    B(a)->uart_hold(B(a)->ctx);
+    int n = twr_device_tick(&a->dev, now_us, due, TWR_STREAMS_MAX);
+    for (int k = 0; k < n; k++) {
+        if (due[k] == TWR_ID_SYSTEM) {
+            twr_system_t m = {a->load, a->share[TWR_TASK_GYRO], a->share[TWR_TASK_ACCEL],
+                              a->share[TWR_TASK_ATTITUDE], a->share[TWR_TASK_CONTROL],
+                              a->share[TWR_TASK_TELEMETRY], a->share[TWR_TASK_SYSTEM], a->tasks.overruns};
+            twr_device_send(&a->dev, TWR_ID_SYSTEM, &m, now_us);
+        } else if (is_twip(a)) {
+            twr_twip_send(&a->prog.twip, &a->dev, due[k], &a->readings, now_us);
+        } else if (is_twmr(a)) {
+            twr_twmr_send(&a->prog.twmr, &a->dev, due[k], &a->readings, now_us);
+        } else {
+            twr_readings_send(&a->dev, &a->prog.rig.fusion, due[k], &a->readings, now_us);
+        }
+    }
+    if (is_twip(a) && a->dev.state == TWR_HEARTBEAT_STATE_WATCHDOG) pwm(a);  /* stopped by the watchdog */
+    B(a)->uart_kick(B(a)->ctx);
+}
+
+static void run(twr_app_t *a, int task, uint32_t now_us)
+{
+    switch (task) {
+    case TWR_TASK_GYRO: {
+        int16_t g[3], acc[3];
+        if (B(a)->imu(B(a)->ctx, g, acc)) {
+            for (int k = 0; k < 3; k++) a->gyro_sum[k] += g[k];
+            a->gyro_reads++;
+        }
+        break;
+    }
+    case TWR_TASK_ACCEL:
+        accel_task(a);
+        break;
+    case TWR_TASK_ATTITUDE:
+        if (twr_app_booted(a)) attitude_task(a);
+        break;
+    case TWR_TASK_CONTROL:
+        if (twr_app_booted(a)) control_task(a);
+        break;
+    case TWR_TASK_TELEMETRY:
+        telemetry_task(a, now_us);
+        break;
+    default:
+        a->load = twr_tasks_load(&a->tasks, B(a)->cpu_hz, now_us, a->share);
+        break;
+    }
+}
+
+void twr_app_step(twr_app_t *a)
+{
+    const twr_board_t *b = B(a);
+    uint8_t bytes[64];
+    size_t n = b->uart_read(b->ctx, bytes, sizeof bytes);
+    if (n) rx(a, bytes, n, b->micros(b->ctx));
+    unsigned due = twr_tasks_due(&a->tasks, b->micros(b->ctx));
+    if (!due) {
+        if (!n) b->idle(b->ctx);  /* until SysTick or the UART */
+        return;
+    }
+    for (int task = 0; task < TWR_TASKS; task++) {
+        if (!(due & (1u << task))) continue;
+        uint32_t start = b->cycles(b->ctx);
+        run(a, task, b->micros(b->ctx));
+        if (b->spent) b->spent(b->ctx, task);
+        twr_tasks_spent(&a->tasks, task, b->cycles(b->ctx) - start);
+    }
+}

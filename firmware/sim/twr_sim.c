@@ -1,0 +1,417 @@
+#include "twr_sim.h"
+
+#include <math.h>
+#include <string.h>
+
+#include "twr_defaults.h"
+#include "twr_link.h"
+#include "twr_sim_mpu.h"
+#include "twr_sim_plant.h"
+
+#define TICK_NS 125000u      /* SysTick: what wakes an idle loop */
+#define STEP_NS 1000000u     /* the physics' fixed step */
+#define TRACE_NS 50000000u
+#define G_MPS2 9.80665
+
+/* each task's instructions on the STM32 image (benchmarks/bench_pil_tick.py, QEMU icount):
+ * the control tick's 1,379 less the plain tick's shares, the plain tick's 1,007 for the
+ * reading and the link, and 2,800 a frame packed (the worst tick, eight frames: 23,228) */
+static const uint32_t TASK_INSTRUCTIONS[TWR_TASKS] = {90, 520, 230, 140, 400, 180};
+#define FRAME_INSTRUCTIONS 2800u
+
+static twr_sim_t *S(void *ctx) { return (twr_sim_t *)ctx; }
+
+static double now_s(const twr_sim_t *s) { return (double)s->t_ns * 1e-9; }
+
+/* ------------------------------------------------------------------ the person */
+
+static void qmul(const double a[4], const double b[4], double out[4])
+{
+    double r[4] = {a[0] * b[0] - a[1] * b[1] - a[2] * b[2] - a[3] * b[3],
+                   a[0] * b[1] + a[1] * b[0] + a[2] * b[3] - a[3] * b[2],
+                   a[0] * b[2] - a[1] * b[3] + a[2] * b[0] + a[3] * b[1],
+                   a[0] * b[3] + a[1] * b[2] - a[2] * b[1] + a[3] * b[0]};
+    memcpy(out, r, sizeof r);
+}
+
+/* gravity's specific force in the sensor frame of q (sensor -> earth): R(q)^T [0 0 g] */
+static void gravity_in(const double q[4], double f[3])
+{
+    double w = q[0], x = q[1], y = q[2], z = q[3];
+    f[0] = G_MPS2 * 2.0 * (x * z - w * y);
+    f[1] = G_MPS2 * 2.0 * (y * z + w * x);
+    f[2] = G_MPS2 * (1.0 - 2.0 * (x * x + y * y));
+}
+
+/* where the person's hands have the sensor at t [s from the programme's start]: the body
+ * rate and the specific force; a turn follows a minimum-jerk angle about a fixed axis */
+static void programme_truth(const twr_sim_t *s, double t, double omega[3], double force[3])
+{
+    uint16_t i = 0;
+    while (i + 1u < s->n_active && t >= s->active[i].t1) i++;
+    const twr_sim_segment_t *g = &s->active[i];
+    memset(omega, 0, 3 * sizeof *omega);
+    if (g->still || t >= g->t1) {
+        gravity_in(g->qb, force);
+        return;
+    }
+    double conj[4] = {g->qa[0], -g->qa[1], -g->qa[2], -g->qa[3]}, rel[4];
+    qmul(conj, g->qb, rel);
+    if (rel[0] < 0) for (int k = 0; k < 4; k++) rel[k] = -rel[k];
+    double angle = 2.0 * acos(fmin(1.0, rel[0])), norm = sqrt(rel[1] * rel[1] + rel[2] * rel[2] + rel[3] * rel[3]);
+    double axis[3] = {0, 0, 0};
+    if (norm > 0) for (int k = 0; k < 3; k++) axis[k] = rel[k + 1] / norm;
+    double dur = g->t1 - g->t0, u = (t - g->t0) / dur;
+    double shape = u * u * u * (10 - 15 * u + 6 * u * u), rate = 30 * u * u * (1 - u) * (1 - u) / dur;
+    double half = angle * shape / 2.0, turn[4] = {cos(half), sin(half) * axis[0], sin(half) * axis[1], sin(half) * axis[2]};
+    double q[4];
+    qmul(g->qa, turn, q);
+    for (int k = 0; k < 3; k++) omega[k] = axis[k] * angle * rate;
+    gravity_in(q, force);
+}
+
+static int in_hands(const twr_sim_t *s)
+{
+    return s->calibrating || s->app.dev.held || !twr_app_booted(&s->app);
+}
+
+/* the truth at the IMU now */
+static void imu_truth(const twr_sim_t *s, double omega[3], double force[3])
+{
+    memset(omega, 0, 3 * sizeof *omega);
+    force[0] = force[1] = 0.0;
+    force[2] = s->robot == TWR_HELLO_ROBOT_TWIP ? 0.0 : G_MPS2;
+    if (s->calibrating) {
+        programme_truth(s, now_s(s) - s->programme_start_s, omega, force);
+    } else if (s->robot == TWR_HELLO_ROBOT_TWIP) {
+        twr_sim_twip_imu(&s->twip, omega, force);
+    } else if (s->robot == TWR_HELLO_ROBOT_TWMR) {
+        omega[2] = s->twmr.w;
+    }
+}
+
+/* what the person does on a command the robot acted on */
+static void watch(twr_sim_t *s)
+{
+    twr_device_t *d = &s->app.dev;
+    for (uint8_t k = 0; k < s->app.n_recent; k++) {
+        const twr_event_t *ev = &s->app.recent[k];
+        if (ev->id == TWR_ID_SET_MODE) {
+            if (ev->state == TWR_HEARTBEAT_STATE_FALLEN && d->mode == TWR_SET_MODE_MODE_RUN) twr_sim_stand_up(s);
+            s->calibrating = 0;
+            if (d->mode == TWR_SET_MODE_MODE_CALIBRATE && s->n_programme) {  /* picks it up to turn it */
+                memcpy(s->active, s->programme, s->n_programme * sizeof *s->programme);
+                s->n_active = s->n_programme;
+                s->programme_start_s = now_s(s);
+                s->programme_end_s = s->active[s->n_active - 1].t1;
+                s->calibrating = 1;
+                s->programmes_used++;
+            }
+        } else if (ev->id == TWR_ID_SET_CALIBRATION && s->calibrating) {
+            /* "hold it still": the turn under way is finished and that pose kept */
+            double t = now_s(s) - s->programme_start_s;
+            uint16_t i = 0;
+            while (i + 1u < s->n_active && t >= s->active[i].t1) i++;
+            s->n_active = (uint16_t)(i + 1u);
+            if (s->active[i].t1 < s->programme_end_s) s->programme_end_s = s->active[i].t1;
+        }
+    }
+    s->app.n_recent = 0;
+    if (s->calibrating && now_s(s) - s->programme_start_s >= s->programme_end_s &&
+        d->state == TWR_HEARTBEAT_STATE_CALIBRATING) {
+        d->mode = TWR_SET_MODE_MODE_IDLE;  /* done: put down in its last pose, still in hand */
+        d->state = TWR_HEARTBEAT_STATE_IDLE;
+    }
+}
+
+void twr_sim_stand_up(twr_sim_t *s)
+{
+    twr_sim_twip_t *p = &s->twip;
+    p->x[1] = p->x[2] = p->x[3] = 0.0;
+    for (int k = 0; k < 2; k++) {
+        s->motor[k].omega = s->motor[k].current = 0.0;
+        s->motor[k].theta = p->x[0] - p->x[2];
+    }
+}
+
+/* ------------------------------------------------------------------ the physics */
+
+static void disturb(twr_sim_t *s)
+{
+    double t = now_s(s), a[3];
+    for (int k = 0; k < 3; k++) a[k] = s->dist_rate[k] * t + s->dist_phase[k];
+    if (s->robot == TWR_HELLO_ROBOT_TWIP) {
+        float y[3] = {(float)s->twip.x[0], (float)s->twip.x[2], (float)s->twip.x[3]}, zeta, xi;
+        twr_slope_bounds(y, &zeta, &xi);
+        s->twip.tau_m = s->disturbance * (double)zeta * cos(a[0]);
+        s->twip.tau_w = s->disturbance * (double)xi * cos(a[1]);
+    } else if (s->robot == TWR_HELLO_ROBOT_TWMR) {  /* the floor's and the load's share, from the true pose */
+        float v_d, w_d, q[3], qe[3], varpi, gamma;
+        twr_trajectory(s->trajectory, (float)s->app.prog.twmr.steps * 0.01f, &v_d, &w_d);  /* the law's clock */
+        for (int k = 0; k < 3; k++) q[k] = (float)s->twmr.q[k];
+        twr_tracking_error(q, s->app.prog.twmr.q_d, qe);
+        twr_uncertainty_bounds(qe, v_d, w_d, &varpi, &gamma);
+        s->twmr.phi[0] = s->disturbance * (double)varpi * cos(a[0]);
+        s->twmr.phi[1] = s->disturbance * (double)varpi * sin(a[0]);
+        s->twmr.psi[0] = s->disturbance * (double)gamma * cos(a[1]) * cos(a[2]);
+        s->twmr.psi[1] = s->disturbance * (double)gamma * sin(a[1]) * cos(a[2]);
+        s->twmr.psi[2] = s->disturbance * (double)gamma * sin(a[2]);
+    }
+}
+
+static void trace(twr_sim_t *s)
+{
+    double *row = s->trace[s->trace_next];
+    row[0] = round((double)s->phys_ns * 1e-6) / 1000.0;
+    if (s->robot == TWR_HELLO_ROBOT_TWIP) {
+        for (int k = 0; k < 4; k++) {
+            row[1 + k] = s->app.prog.twip.x[k];
+            row[5 + k] = s->twip.x[k];
+        }
+    } else {
+        for (int k = 0; k < 3; k++) {
+            row[1 + k] = s->app.prog.twmr.odometry.q[k];
+            row[4 + k] = s->twmr.q[k];
+        }
+    }
+    s->trace_next = (s->trace_next + 1u) % TWR_SIM_TRACE;
+    if (s->trace_n < TWR_SIM_TRACE) s->trace_n++;
+}
+
+static void step(twr_sim_t *s)
+{
+    double dt = STEP_NS * 1e-9, duty[2];
+    int32_t top = s->pwm_top;
+    for (int k = 0; k < 2; k++) duty[k] = (double)s->pwm_counts[k] / (double)top;
+    int tenth = (s->phys_ns / STEP_NS) % 10u == 0;
+    if (s->disturbance > 0.0 && tenth) disturb(s);
+    if (s->robot != TWR_HELLO_ROBOT_MOTOR_RIG && s->phys_ns >= s->next_trace_ns) {
+        if (twr_app_booted(&s->app)) trace(s);  /* the estimate (once there is one), the truth */
+        s->next_trace_ns += TRACE_NS;
+    }
+    if (!in_hands(s)) {
+        if (s->robot == TWR_HELLO_ROBOT_TWIP) twr_sim_twip_step(&s->twip, s->motor, duty, dt);
+        else if (s->robot == TWR_HELLO_ROBOT_TWMR) twr_sim_twmr_step(&s->twmr, s->motor, duty, dt, s->disturbance > 0.0);
+        else twr_sim_motor_step(&s->motor[0], duty[0], dt, 0.0);
+    }
+    s->phys_ns += STEP_NS;
+}
+
+/* ------------------------------------------------------------------ the UART */
+
+/* frames leave one after another at the baud; each is taken from the device's queue when
+ * the line is free for it */
+static void uart_service(twr_sim_t *s)
+{
+    if (s->tx_free_ns < s->t_ns) s->tx_free_ns = s->t_ns;
+    while (s->tx_free_ns <= s->t_ns && s->out_frames < TWR_SIM_OUT_FRAMES &&
+           s->out_len + TWR_MAX_ENCODED <= TWR_SIM_OUT_BYTES) {
+        uint8_t id;
+        size_t n = twr_device_pop_frame(&s->app.dev, s->out + s->out_len, TWR_SIM_OUT_BYTES - s->out_len, &id);
+        if (!n) break;
+        s->out_size[s->out_frames] = (uint16_t)n;
+        s->out_id[s->out_frames++] = id;
+        s->out_len += (uint32_t)n;
+        s->tx_free_ns += (uint64_t)n * 10u * 1000000000ull / s->baud;
+    }
+}
+
+/* time passes: the physics to it, the UART's frames */
+static void pass(twr_sim_t *s, uint64_t ns)
+{
+    s->t_ns += ns;
+    while (s->phys_ns + STEP_NS <= s->t_ns) step(s);
+    if (s->tx_free_ns <= s->t_ns) uart_service(s);
+}
+
+/* ------------------------------------------------------------------ the board interface */
+
+static uint32_t b_micros(void *ctx) { return (uint32_t)((S(ctx)->t_ns - S(ctx)->boot_ns) / 1000u); }
+
+static uint32_t b_cycles(void *ctx)
+{
+    twr_sim_t *s = S(ctx);
+    return (uint32_t)(s->t_ns * (s->cpu_hz / 1000000u) / 1000u);
+}
+
+static size_t b_uart_read(void *ctx, uint8_t *out, size_t cap)
+{
+    twr_sim_t *s = S(ctx);
+    size_t n = 0;
+    while (n < cap && s->rx_len && s->rx_at_ns[s->rx_head] <= s->t_ns) {
+        out[n++] = s->rx[s->rx_head];
+        s->rx_head = (s->rx_head + 1u) % TWR_SIM_RX;
+        s->rx_len--;
+    }
+    return n;
+}
+
+static void b_uart_hold(void *ctx) { (void)ctx; }
+
+static void b_uart_kick(void *ctx) { uart_service(S(ctx)); }
+
+/* the MPU9250's burst read, ACCEL_XOUT_H .. GYRO_ZOUT_L, at the SPI clock */
+static int b_imu(void *ctx, int16_t gyro[3], int16_t accel[3])
+{
+    twr_sim_t *s = S(ctx);
+    uint8_t b[14];
+    double omega[3], force[3];
+    imu_truth(s, omega, force);
+    pass(s, 15u * 8u * 1000000000ull / s->spi_hz);
+    twr_sim_mpu_transfer(&s->mpu, &s->rng, s->t_ns, 0x3B | 0x80, b, sizeof b, omega, force, s->fault == 1);
+    for (int k = 0; k < 3; k++) {
+        accel[k] = (int16_t)((b[2 * k] << 8) | b[2 * k + 1]);
+        gyro[k] = (int16_t)((b[8 + 2 * k] << 8) | b[9 + 2 * k]);
+    }
+    return 1;
+}
+
+static void b_encoders(void *ctx, int32_t counts[2])
+{
+    twr_sim_t *s = S(ctx);
+    int motors = s->robot == TWR_HELLO_ROBOT_MOTOR_RIG ? 1 : 2;
+    for (int k = 0; k < 2; k++)
+        counts[k] = (s->fault == 2 || k >= motors) ? 0 : twr_sim_motor_count(&s->motor[k], TWR_COUNTS_PER_REV);
+}
+
+/* the ACS712s on the ADC: the mean current since the last conversion (the board's
+ * filter), its offset and noise; 96 ADC clocks (84 sampling, 12 converting) at 21 MHz each */
+static void b_currents(void *ctx, uint16_t adc[2])
+{
+    twr_sim_t *s = S(ctx);
+    pass(s, 2u * 96u * 1000000000ull / 21000000u);
+    int motors = s->robot == TWR_HELLO_ROBOT_MOTOR_RIG ? 1 : 2;
+    double window = (double)(s->phys_ns - s->adc_read_ns) * 1e-9;  /* the charge moves at the steps */
+    s->adc_read_ns = s->phys_ns;
+    for (int k = 0; k < 2; k++) {
+        twr_sim_motor_t *m = &s->motor[k];
+        double i = 0.0;
+        if (k < motors && s->robot == TWR_HELLO_ROBOT_MOTOR_RIG) {  /* the bench's filter: the mean */
+            i = window > 0.0 ? (m->charge - s->charge_read[k]) / window : m->current;
+            s->charge_read[k] = m->charge;
+        } else if (k < motors) {
+            i = m->current;  /* the robots': the current now */
+        }
+        double v = i + s->current_offset_a + s->current_noise_a * twr_sim_gauss(&s->rng);
+        long c = lrint(v / s->current_lsb_a) + s->adc_zero;
+        c = c < 0 ? 0 : c > 4095 ? 4095 : c;
+        adc[k] = s->fault == 3 ? s->adc_zero : (uint16_t)c;
+    }
+}
+
+static int32_t b_pwm_top(void *ctx) { return S(ctx)->pwm_top; }
+
+static void b_pwm(void *ctx, int motor, int32_t counts) { S(ctx)->pwm_counts[motor] = counts; }
+
+static void b_idle(void *ctx)
+{
+    twr_sim_t *s = S(ctx);
+    uint64_t wake = (s->t_ns / TICK_NS + 1u) * TICK_NS;
+    if (s->rx_len && s->rx_at_ns[s->rx_head] < wake && s->rx_at_ns[s->rx_head] > s->t_ns)
+        wake = s->rx_at_ns[s->rx_head];  /* the UART's interrupt */
+    pass(s, wake - s->t_ns);
+}
+
+static void b_spent(void *ctx, int task)
+{
+    twr_sim_t *s = S(ctx);
+    uint32_t frames = twr_device_sent(&s->app.dev, -1), packed = frames - s->frames_counted;
+    s->frames_counted = frames;
+    double instr = TASK_INSTRUCTIONS[task] + (task == TWR_TASK_TELEMETRY ? packed * FRAME_INSTRUCTIONS : 0u);
+    pass(s, (uint64_t)(instr * s->cycles_per_instruction * 1e9 / s->cpu_hz));
+}
+
+/* ------------------------------------------------------------------ the board's life */
+
+static void board_init(twr_sim_t *s)
+{
+    /* the MPU9250 as the board layer sets it up (stm32f407/board.c, the Due's sketch) */
+    twr_sim_mpu_reset(&s->mpu);
+    int twip = s->robot == TWR_HELLO_ROBOT_TWIP;
+    unsigned dps = twip ? TWR_GYRO_FS_DPS : TWR_TWMR_GYRO_FS_DPS;
+    uint8_t fs = dps >= 2000 ? 3 : dps >= 1000 ? 2 : dps >= 500 ? 1 : 0;
+    const uint8_t writes[][2] = {{0x6B, 0x01}, {0x6A, 0x10}, {0x1A, 0x01}, {0x1B, (uint8_t)(fs << 3)},
+                                 {0x1C, 0x08}, {0x1D, 0x01}};
+    double zero[3] = {0, 0, 0};
+    for (unsigned k = 0; k < sizeof writes / sizeof writes[0]; k++) {
+        uint8_t v = writes[k][1];
+        pass(s, 2u * 8u * 1000000000ull / s->spi_reg_hz);
+        twr_sim_mpu_transfer(&s->mpu, &s->rng, s->t_ns, writes[k][0], &v, 1, zero, zero, 0);
+    }
+    s->t_ns = s->phys_ns = 0;  /* the board's set-up is before its clock starts */
+}
+
+void twr_sim_start(twr_sim_t *s, uint64_t seed, uint32_t serial)
+{
+    twr_board_t *b = &s->board;
+    twr_sim_seed(&s->rng, seed);
+    b->ctx = s;
+    b->cpu_hz = s->cpu_hz;
+    b->micros = b_micros;
+    b->cycles = b_cycles;
+    b->uart_read = b_uart_read;
+    b->uart_hold = b_uart_hold;
+    b->uart_kick = b_uart_kick;
+    b->imu = b_imu;
+    b->encoders = b_encoders;
+    b->currents = b_currents;
+    b->pwm_top = b_pwm_top;
+    b->pwm = b_pwm;
+    b->idle = b_idle;
+    b->spent = b_spent;
+    s->pwm_top = s->robot == TWR_HELLO_ROBOT_TWMR ? 4095 : 8400;  /* the Due's 12 bits; TIM1 at 20 kHz */
+    board_init(s);
+    uint8_t board_id = s->robot == TWR_HELLO_ROBOT_TWMR ? TWR_HELLO_BOARD_ARDUINO_DUE : TWR_HELLO_BOARD_STM32F407;
+    twr_app_init(&s->app, b, s->robot, board_id, serial);
+    for (int k = 0; k < 2; k++) s->charge_read[k] = s->motor[k].charge;
+    s->frames_counted = twr_device_sent(&s->app.dev, -1);
+    s->next_trace_ns = 0;
+}
+
+uint32_t twr_sim_run(twr_sim_t *s, uint32_t us)
+{
+    uint64_t start = s->t_ns, end = s->t_ns + (uint64_t)us * 1000u;
+    while (s->t_ns < end) {
+        if (s->out_len + 4096u > TWR_SIM_OUT_BYTES || s->out_frames + 64u > TWR_SIM_OUT_FRAMES) break;
+        twr_app_step(&s->app);
+        if (s->app.n_recent || s->calibrating) watch(s);
+    }
+    return (uint32_t)((s->t_ns - start) / 1000u);
+}
+
+uint32_t twr_sim_receive(twr_sim_t *s, const uint8_t *data, uint32_t n)
+{
+    uint64_t byte_ns = 10u * 1000000000ull / s->baud;
+    if (s->rx_free_ns < s->t_ns) s->rx_free_ns = s->t_ns;
+    uint32_t k = 0;
+    for (; k < n; k++) {
+        if (s->rx_len == TWR_SIM_RX) {
+            s->rx_lost += n - k;
+            break;
+        }
+        uint32_t at = (s->rx_head + s->rx_len) % TWR_SIM_RX;
+        s->rx_free_ns += byte_ns;
+        s->rx[at] = data[k];
+        s->rx_at_ns[at] = s->rx_free_ns;
+        s->rx_len++;
+    }
+    return k;
+}
+
+void twr_sim_take(twr_sim_t *s)
+{
+    s->out_len = 0;
+    s->out_frames = 0;
+    uart_service(s);
+}
+
+void twr_sim_reset(twr_sim_t *s)
+{
+    s->boot_ns = s->t_ns;
+    twr_app_boot(&s->app);
+    s->frames_counted = twr_device_sent(&s->app.dev, -1);
+}
+
+double twr_sim_time(const twr_sim_t *s) { return (double)s->t_ns * 1e-9; }
+
+double twr_sim_board_time(const twr_sim_t *s) { return (double)(s->t_ns - s->boot_ns) * 1e-9; }

@@ -1,0 +1,153 @@
+/* The simulated board: the board interface (twr_board.h) over the robots' physics, so the
+ * firmware's own main loop (twr_app.c) runs here as it runs on the chip, as ArduPilot's
+ * SITL and PX4's SIH run theirs.  Host only (double precision, no hardware).
+ *
+ * Its clock is the board's: each peripheral takes the time it takes on the chip at the
+ * rate its board layer configures it (the MPU9250's burst read at the SPI clock, the
+ * ADC's conversions, the UART's frames at the baud), each task the instructions it was
+ * measured to take on the STM32 image in QEMU, and an idle loop sleeps to the next
+ * SysTick (125 us) or received byte.  The physics is integrated at a fixed 1 ms step
+ * (the motor rig's bridge resolved at its PWM frequency): the pendulum (6.1) under two
+ * motors, the differential-drive robot (4.4) on its motors, or one motor on the bench; the
+ * MPU9250 answers register reads with its error model (scale, misalignment, bias, noise,
+ * drift) at its output data rate; the quadrature encoders count 1920 a revolution; the
+ * ACS712s read the mean current since the last conversion.  The person who holds the
+ * robot (in its stand until the firmware has measured its gyro's zero, through a
+ * calibration's poses, up again when it fell) and the disturbances are here too.  Every
+ * random draw is the board's own seeded generator. */
+#ifndef TWR_SIM_H
+#define TWR_SIM_H
+
+#include <stdint.h>
+
+#include "twr_app.h"
+#include "twr_board.h"
+
+#define TWR_SIM_SEGMENTS 256     /* a calibration's still and moving segments */
+#define TWR_SIM_TRACE 12000      /* 10 minutes of the estimate beside the truth at 20 Hz */
+#define TWR_SIM_OUT_BYTES 65536  /* UART bytes sent and not yet taken */
+#define TWR_SIM_OUT_FRAMES 2048
+#define TWR_SIM_RX 4096          /* bytes on their way to the board's UART */
+
+typedef struct {
+    double K_T, K_E, R, L, B_M, J_M, T_c, C_M, supply_v;  /* output shaft, SI */
+} twr_sim_motor_params_t;
+
+typedef struct {
+    twr_sim_motor_params_t p;
+    double pwm_hz;             /* 0: the bridge's mean voltage */
+    int coast;                 /* duty 0 opens every switch (else the winding is shorted) */
+    double theta, omega, current, charge, pwm_phase;
+} twr_sim_motor_t;
+
+typedef struct {
+    /* Table 5.1 / 6.1 and the slope: masses [kg], R, L [m], inertias [kg m^2], g, alpha [rad],
+     * c_b, c_r [N m s/rad] */
+    double M_B, M_W, R, L, J_W, J_P, g, alpha, c_b, c_r;
+    double x[4];               /* [Psi_W, dPsi_W, theta_p, dtheta_p] */
+    double tau_w, tau_m;       /* the ground's and the motors' unmodelled torques [N m] */
+    double psi_ddot, theta_ddot;
+} twr_sim_twip_t;
+
+typedef struct {
+    double d, W, mass;         /* wheel diameter, separation [m], mass [kg] */
+    double q[3], v, w;         /* the true posture, speed [m/s], turn rate [rad/s] */
+    double phi[2], psi[3];     /* the disturbances of (4.5) now */
+} twr_sim_twmr_t;
+
+typedef struct {
+    uint8_t reg[128];          /* the register file: reset values, what the board wrote */
+    double inv_g[9], inv_a[9]; /* (T K)^-1 at the model's full scales [count per SI] */
+    double bias_g[3], bias_a[3];  /* [count] at the model's full scales */
+    double walk_g;             /* the gyro bias's random walk [count/sqrt(s)] */
+    double drift_g[3];
+    double model_gyro_fs_dps, model_accel_fs_g;
+    double noise_density_g, noise_density_a;  /* [count/sqrt(Hz)] at the model's full scales */
+    uint64_t next_sample_ns, next_accel_ns;  /* when the output registers take a new sample */
+    uint64_t last_gyro_ns;
+    uint32_t reads;
+} twr_sim_mpu_t;
+
+typedef struct {
+    uint8_t still;
+    double t0, t1, qa[4], qb[4];  /* [s] from the programme's start; sensor -> earth */
+} twr_sim_segment_t;
+
+typedef struct {
+    uint64_t s[4];
+    double spare;
+    int has_spare;
+} twr_sim_rng_t;
+
+typedef struct {
+    /* what Python configures before twr_sim_start */
+    uint8_t robot;             /* TWR_HELLO_ROBOT_* */
+    uint8_t fault;             /* 0, 1 imu (reads zeros), 2 encoder (never moves), 3 current (ADC at zero) */
+    uint32_t baud, spi_reg_hz, spi_hz, cpu_hz;  /* the SPI clock for register access, for sensor reads */
+    double cycles_per_instruction;
+    twr_sim_motor_t motor[2];
+    twr_sim_twip_t twip;
+    twr_sim_twmr_t twmr;
+    uint8_t trajectory;        /* the twmr's, for its disturbance */
+    twr_sim_mpu_t mpu;
+    double current_offset_a, current_noise_a, current_lsb_a;
+    uint16_t adc_zero;
+    double disturbance;        /* 0..1 of the thesis's bounds */
+    double dist_rate[3], dist_phase[3];
+    twr_sim_segment_t programme[TWR_SIM_SEGMENTS];
+    uint16_t n_programme;      /* a programme ready for the next set_mode calibrate (0: none) */
+    /* the board */
+    twr_board_t board;
+    twr_app_t app;
+    twr_sim_rng_t rng;
+    uint64_t t_ns, boot_ns, phys_ns, next_trace_ns;
+    int32_t pwm_counts[2], pwm_top;
+    uint64_t adc_read_ns;
+    double charge_read[2];     /* each motor's charge at the last conversion */
+    /* the person */
+    uint8_t calibrating;       /* turning it through the programme */
+    uint16_t n_active;
+    twr_sim_segment_t active[TWR_SIM_SEGMENTS];
+    double programme_start_s, programme_end_s;
+    uint32_t programmes_used;
+    /* the UART */
+    uint64_t tx_free_ns;
+    uint8_t out[TWR_SIM_OUT_BYTES];
+    uint32_t out_len;
+    uint16_t out_size[TWR_SIM_OUT_FRAMES];
+    uint8_t out_id[TWR_SIM_OUT_FRAMES];
+    uint32_t out_frames;
+    uint8_t rx[TWR_SIM_RX];
+    uint64_t rx_at_ns[TWR_SIM_RX];
+    uint32_t rx_head, rx_len;
+    uint64_t rx_free_ns;
+    uint32_t rx_lost;          /* bytes that found the board's receive buffer full */
+    /* the estimate beside the truth, every 50 ms */
+    double trace[TWR_SIM_TRACE][9];
+    uint32_t trace_n, trace_next;
+    uint32_t frames_counted;
+} twr_sim_t;
+
+/* after the configuration: the board, the firmware's image (twr_app_init), power-up */
+void twr_sim_start(twr_sim_t *s, uint64_t seed, uint32_t serial);
+/* run the board for us microseconds of device time, or until its UART's output is near
+ * full; returns the microseconds it ran */
+uint32_t twr_sim_run(twr_sim_t *s, uint32_t us);
+/* bytes from the PC: they reach the UART from now on, one each 10 bits at the baud */
+uint32_t twr_sim_receive(twr_sim_t *s, const uint8_t *data, uint32_t n);
+/* the output taken: forget it */
+void twr_sim_take(twr_sim_t *s);
+/* a reset of the microcontroller (its clock restarts); the physics go on */
+void twr_sim_reset(twr_sim_t *s);
+/* the seconds since power-up; since the last boot */
+double twr_sim_time(const twr_sim_t *s);
+double twr_sim_board_time(const twr_sim_t *s);
+/* the plant's linearisation: d(dx)/dx [4x4] and d(dx)/du [4] of the pendulum at state x
+ * under the wheels' torque u (central differences), for the check against (5.34) */
+void twr_sim_twip_jacobian(const twr_sim_twip_t *p, const double x[4], double u, double a[16], double b[4]);
+/* the pendulum's accelerations (theta_ddot, psi_ddot) of (6.1) */
+void twr_sim_twip_accel(const twr_sim_twip_t *p, const double x[4], double u, double out[2]);
+/* put the fallen pendulum upright where it lies */
+void twr_sim_stand_up(twr_sim_t *s);
+
+#endif

@@ -1,0 +1,153 @@
+#include "twr_sim_mpu.h"
+
+#include <math.h>
+#include <string.h>
+
+/* ------------------------------------------------------------------ the generator:
+ * xoshiro256+ seeded by splitmix64, normal deviates by Marsaglia's polar method */
+static uint64_t splitmix(uint64_t *x)
+{
+    uint64_t z = (*x += 0x9E3779B97F4A7C15ull);
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+    return z ^ (z >> 31);
+}
+
+void twr_sim_seed(twr_sim_rng_t *r, uint64_t seed)
+{
+    for (int k = 0; k < 4; k++) r->s[k] = splitmix(&seed);
+    r->has_spare = 0;
+}
+
+static uint64_t rotl(uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }
+
+double twr_sim_uniform(twr_sim_rng_t *r)
+{
+    uint64_t *s = r->s, out = s[0] + s[3], t = s[1] << 17;
+    s[2] ^= s[0];
+    s[3] ^= s[1];
+    s[1] ^= s[2];
+    s[0] ^= s[3];
+    s[2] ^= t;
+    s[3] = rotl(s[3], 45);
+    return (double)(out >> 11) * 0x1.0p-53;
+}
+
+double twr_sim_gauss(twr_sim_rng_t *r)
+{
+    if (r->has_spare) {
+        r->has_spare = 0;
+        return r->spare;
+    }
+    double u, v, q;
+    do {
+        u = 2.0 * twr_sim_uniform(r) - 1.0;
+        v = 2.0 * twr_sim_uniform(r) - 1.0;
+        q = u * u + v * v;
+    } while (q >= 1.0 || q == 0.0);
+    double k = sqrt(-2.0 * log(q) / q);
+    r->spare = v * k;
+    r->has_spare = 1;
+    return u * k;
+}
+
+/* ------------------------------------------------------------------ the part */
+#define R_SMPLRT_DIV 0x19
+#define R_CONFIG 0x1A
+#define R_GYRO_CONFIG 0x1B
+#define R_ACCEL_CONFIG 0x1C
+#define R_ACCEL_CONFIG2 0x1D
+#define R_ACCEL_XOUT_H 0x3B
+#define R_PWR_MGMT_1 0x6B
+#define R_WHO_AM_I 0x75
+
+/* the gyro's noise bandwidth [Hz] by DLPF_CFG (the register map's table), the accelerometer's */
+static const double GYRO_BW[8] = {250, 184, 92, 41, 20, 10, 5, 3600};
+static const double ACCEL_BW[8] = {218.1, 218.1, 99, 44.8, 21.2, 10.2, 5.05, 420};
+
+void twr_sim_mpu_reset(twr_sim_mpu_t *m)
+{
+    memset(m->reg, 0, sizeof m->reg);
+    m->reg[R_PWR_MGMT_1] = 0x01;
+    m->reg[R_WHO_AM_I] = TWR_MPU_WHO_AM_I_VALUE;
+    m->next_sample_ns = 0;
+    m->next_accel_ns = 0;
+}
+
+static void put(uint8_t *r, double counts)
+{
+    double c = counts > 32767.0 ? 32767.0 : counts < -32768.0 ? -32768.0 : counts;
+    int16_t v = (int16_t)lrint(c);
+    r[0] = (uint8_t)((uint16_t)v >> 8);
+    r[1] = (uint8_t)v;
+}
+
+/* the gyro's output period [ns]: 1 kHz through the DLPF (over 1 + SMPLRT_DIV), 8 kHz
+ * without it, 32 kHz with FCHOICE_B */
+static uint64_t gyro_period_ns(const twr_sim_mpu_t *m)
+{
+    unsigned dlpf = m->reg[R_CONFIG] & 7u;
+    if (m->reg[R_GYRO_CONFIG] & 3u) return 31250u;
+    if (dlpf == 0 || dlpf == 7) return 125000u;
+    return 1000000ull * (1u + m->reg[R_SMPLRT_DIV]);
+}
+
+static uint64_t accel_period_ns(const twr_sim_mpu_t *m)
+{
+    return (m->reg[R_ACCEL_CONFIG2] & 8u) ? 250000u : 1000000u;  /* 4 kHz with ACCEL_FCHOICE_B */
+}
+
+static uint64_t next_after(uint64_t t_ns, uint64_t period)
+{
+    return (t_ns / period + 1u) * period;
+}
+
+static void sample(twr_sim_mpu_t *m, twr_sim_rng_t *rng, uint64_t t_ns, const double omega[3],
+                   const double force[3])
+{
+    if (t_ns >= m->next_sample_ns) {
+        uint64_t period = gyro_period_ns(m);
+        double fs = 250.0 * (double)(1u << ((m->reg[R_GYRO_CONFIG] >> 3) & 3u));
+        double k = m->model_gyro_fs_dps / fs, bw = (m->reg[R_GYRO_CONFIG] & 3u) ? 8800.0 : GYRO_BW[m->reg[R_CONFIG] & 7u];
+        double dt = m->reads ? (double)(t_ns - m->last_gyro_ns) * 1e-9 : 0.0;
+        for (int i = 0; i < 3; i++) {
+            m->drift_g[i] += m->walk_g * sqrt(dt) * twr_sim_gauss(rng);
+            double y = m->inv_g[3 * i] * omega[0] + m->inv_g[3 * i + 1] * omega[1] + m->inv_g[3 * i + 2] * omega[2];
+            y += m->bias_g[i] + m->drift_g[i] + m->noise_density_g * sqrt(bw) * twr_sim_gauss(rng);
+            put(&m->reg[0x43 + 2 * i], y * k);
+        }
+        m->last_gyro_ns = t_ns;
+        m->next_sample_ns = next_after(t_ns, period);
+    }
+    if (t_ns >= m->next_accel_ns) {
+        double fs = 2.0 * (double)(1u << ((m->reg[R_ACCEL_CONFIG] >> 3) & 3u));
+        double k = m->model_accel_fs_g / fs, bw = (m->reg[R_ACCEL_CONFIG2] & 8u) ? 1130.0 : ACCEL_BW[m->reg[R_ACCEL_CONFIG2] & 7u];
+        for (int i = 0; i < 3; i++) {
+            double y = m->inv_a[3 * i] * force[0] + m->inv_a[3 * i + 1] * force[1] + m->inv_a[3 * i + 2] * force[2];
+            y += m->bias_a[i] + m->noise_density_a * sqrt(bw) * twr_sim_gauss(rng);
+            put(&m->reg[R_ACCEL_XOUT_H + 2 * i], y * k);
+        }
+        m->next_accel_ns = next_after(t_ns, accel_period_ns(m));
+    }
+    m->reads++;
+}
+
+void twr_sim_mpu_transfer(twr_sim_mpu_t *m, twr_sim_rng_t *rng, uint64_t t_ns, uint8_t reg, uint8_t *data,
+                          uint32_t n, const double omega[3], const double force[3], int dead)
+{
+    uint8_t addr = reg & 0x7Fu;
+    if (!(reg & 0x80u)) {  /* a write: auto-incrementing */
+        for (uint32_t k = 0; k < n && addr + k < sizeof m->reg; k++) {
+            uint8_t a = (uint8_t)(addr + k);
+            if (a == R_PWR_MGMT_1 && (data[k] & 0x80u)) {  /* H_RESET */
+                twr_sim_mpu_reset(m);
+                continue;
+            }
+            if (a != R_WHO_AM_I) m->reg[a] = data[k];
+        }
+        return;
+    }
+    if (addr <= 0x48 && addr + n > R_ACCEL_XOUT_H) sample(m, rng, t_ns, omega, force);
+    for (uint32_t k = 0; k < n; k++)
+        data[k] = dead ? 0 : (addr + k < sizeof m->reg ? m->reg[addr + k] : 0);
+}
