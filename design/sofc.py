@@ -26,7 +26,7 @@ import numpy as np
 from twr.common.errors import UserError
 from twr.models.constants import FALLEN_RAD
 from twr.models.laws import TwipSofc, on_true_state, sofc_transform
-from twr.models.pendulum import Twip, TwipParams, desired_pitch, slope_torque
+from twr.models.pendulum import SECTION_6_3_X0, Twip, TwipParams, desired_pitch, slope_torque
 
 from .motor import DriveMotor, motor_limit_torque, plant_motor
 from .result import Design, gains_fields
@@ -42,7 +42,7 @@ THESIS_P = np.array([[0.0378, -0.1237, -0.0689], [-0.1237, 6.4488, 3.3671], [-0.
 THESIS_LAW = {"scale": 0.00298, "eq_y2": 206.83, "eq_y3": -124.43, "switching_gain": 2972.7,
               "zeta_sin_y2": 83.855, "zeta_norm_y": 134.17, "xi_sin2_y3": 0.62595, "xi_y1": 0.1252}  # (6.59)
 THESIS_POINT = {"ez1": 33.744, "Pez1": 117.75, "y1": 16.324}  # where Section 6.3 checks (6.41)
-SOFC_X0 = (0.2, 0.0, 0.3142, 0.0)  # y0 = [0.2, 0.3142, 0] of Section 6.3, as [Ψ_W, Ψ̇_W, θ_p, θ̇_p]
+SOFC_X0 = SECTION_6_3_X0
 HOLD_RAD = 0.05       # |pitch − x2_d| from 3 s on: holds the slope pitch
 # what the firmware's limits leave of a slope's equilibrium: x2_d this far inside the fall
 # limit (the law's transient swings about it), and the torque that holds the robot still

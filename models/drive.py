@@ -11,7 +11,6 @@ import numpy as np
 
 from ._core import ffi, lib
 from .constants import PWM_FULL
-from .motor import Motor, MotorParams
 
 
 @dataclass(frozen=True)
@@ -110,43 +109,3 @@ def simulate_kinematic(trajectory: str, law, seconds: float, period_s: float = 0
         q_d = unicycle_step(q_d, v_mid, w_mid, period_s)
     out["error_m"] = np.hypot(out["q"][:, 0] - out["q_d"][:, 0], out["q"][:, 1] - out["q_d"][:, 1])
     return out
-
-
-class Twmr:
-    """Unicycle (4.4) on two motors; the robot's mass loads each wheel."""
-
-    def __init__(self, p: TwmrParams | None = None, motor: MotorParams | None = None,
-                 q0=(0.0, 0.0, 0.0)) -> None:
-        self.p = p or TwmrParams()
-        base = motor or MotorParams()
-        r = self.p.d / 2
-        loaded = base.with_(J_M=base.J_M + 0.5 * self.p.mass * r * r)
-        self.motors = [Motor(loaded), Motor(loaded)]  # left, right
-        self.q = np.array(q0, dtype=float)
-        self.v = self.w = 0.0  # linear [m/s] and angular [rad/s] velocity
-
-    def step(self, duties: tuple[float, float], dt: float, matched: np.ndarray | None = None,
-             slip: np.ndarray | None = None) -> None:
-        """``matched``: Φ of (4.5) [m/s, rad/s], entering where u does — through the wheels,
-        as the load torque that would shift each wheel's steady speed by (4.17)·Φ;
-        ``slip``: Ψ of (4.5) [m/s, m/s, rad/s], straight on the posture, unseen by the encoders."""
-        loads = (0.0, 0.0)
-        if matched is not None:
-            m = self.motors[0].params
-            stiffness = m.B_M + m.K_T * m.K_E / m.R  # steady-state dT/dω at fixed voltage
-            loads = tuple(-stiffness * dw for dw in self.wheel_refs(matched))
-        for m, d, load in zip(self.motors, duties, loads):
-            m.step(d, dt, load)
-        wl, wr = self.motors[0].omega, self.motors[1].omega
-        v = self.p.d * (wr + wl) / 4                      # (4.13)
-        w = self.p.d * (wr - wl) / (2 * self.p.W)         # (4.14)
-        th = self.q[2]
-        self.q += dt * np.array([v * math.cos(th), v * math.sin(th), w])
-        if slip is not None:
-            self.q += dt * slip                           # unmatched Ψ of (4.5)
-        self.v, self.w = v, w
-
-    def wheel_refs(self, u: np.ndarray) -> tuple[float, float]:
-        """Actuator map (4.17): wheel rates [rad/s] for u = [v, ω]."""
-        d, W = self.p.d, self.p.W
-        return (2 * u[0] - W * u[1]) / d, (2 * u[0] + W * u[1]) / d

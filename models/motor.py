@@ -59,106 +59,21 @@ class MotorParams:
 
 @dataclass
 class Motor:
-    """Motor state integrated with the exact exponential of the electrical pole (L/R ≈ 0.5 ms).
-
-    ``pwm_hz`` > 0 resolves the bridge's on/off phases (current ripple is real at 490 Hz);
-    ``pwm_hz`` = 0 applies the average voltage (fast path for whole robots).
-    ``decay``: what the H-bridge does at duty 0 (the PWM off phase is always slow decay) —
-    ``slow``: both low sides on, the winding shorted (the motor brakes through R);
-    ``coast``: the driver disabled, every switch open (an L298 with EN low): the current
-    dies through the body diodes against the supply and the shaft coasts on friction alone.
-    """
+    """Motor state on the pendulum's axle (:class:`~twr.models.pendulum.Twip`): its shaft
+    turns with the wheel against the body, its current follows the exact exponential of the
+    electrical pole (L/R ≈ 0.5 ms) at the bridge's mean voltage.  The virtual robots' motors,
+    PWM-resolved with the bridge's decay, are the simulated board's (``firmware/sim``)."""
 
     params: MotorParams = field(default_factory=MotorParams)
-    pwm_hz: float = 0.0
-    decay: str = "slow"
     theta: float = 0.0   # output shaft angle [rad]
     omega: float = 0.0   # output shaft speed [rad/s]
     current: float = 0.0  # armature current [A]
-    charge: float = 0.0   # ∫ current dt [C]: the firmware averages the current over a sample
-    _pwm_phase: float = 0.0
-
-    def step(self, duty: float, dt: float, load_torque: float = 0.0) -> None:
-        """Advance by ``dt`` seconds at PWM ``duty`` (−1…1) against ``load_torque`` [N·m]."""
-        duty = max(-1.0, min(1.0, duty))
-        if duty == 0.0 and self.decay == "coast":
-            self._coast(dt, load_torque)
-            return
-        if self.pwm_hz <= 0:
-            self._advance(duty * self.params.supply_v, dt, load_torque)
-            return
-        period = 1.0 / self.pwm_hz
-        v_on = math.copysign(self.params.supply_v, duty)
-        on = abs(duty) * period
-        remaining = dt
-        while remaining > 1e-12:
-            phase = self._pwm_phase
-            if phase < on:  # high side conducting
-                seg, v = min(on - phase, remaining), v_on
-            else:  # both low sides on: the winding is shorted (slow decay)
-                seg, v = min(period - phase, remaining), 0.0
-            seg = min(seg, 2e-4)  # keep the mechanical Euler step small
-            self._advance(v, seg, load_torque)
-            remaining -= seg
-            self._pwm_phase = (phase + seg) % period
-
-    def _coast(self, dt: float, load: float) -> None:
-        """Every switch open: a current still flowing returns through the body diodes
-        against the supply until it reaches zero; then none flows and the shaft coasts."""
-        if self.current != 0.0:
-            p = self.params
-            v = -math.copysign(p.supply_v, self.current)
-            i_ss = (v - p.K_E * self.omega) / p.R
-            k = p.R / p.L
-            # time for the current to reach zero under the diode voltage
-            ratio = (0.0 - i_ss) / (self.current - i_ss)
-            t_zero = -math.log(ratio) / k if 0.0 < ratio < 1.0 else dt
-            if t_zero < dt:
-                self._advance(v, t_zero, load)
-                self.current = 0.0
-                dt -= t_zero
-            else:
-                self._advance(v, dt, load)
-                return
-        self._advance_open(dt, load)
-
-    def _advance_open(self, dt: float, load: float) -> None:
-        """No current: friction (and the load) alone."""
-        p = self.params
-        w = self.omega
-        if w == 0.0:
-            return
-        w_new = w + dt * (-load - p.friction_torque(w)) / p.J_M
-        if (w_new > 0) != (w > 0):
-            w_new = 0.0
-        self.theta += 0.5 * (w + w_new) * dt
-        self.omega = w_new
 
     def electrical_step(self, v: float, dt: float) -> None:
         """Armature current after ``dt`` at voltage ``v``: exact solution of C.5 with ω frozen."""
         p = self.params
         i_ss = (v - p.K_E * self.omega) / p.R
         self.current = i_ss + (self.current - i_ss) * math.exp(-dt * p.R / p.L)
-
-    def _advance(self, v: float, dt: float, load: float) -> None:
-        p = self.params
-        i_before = self.current
-        self.electrical_step(v, dt)
-        i_mean = 0.5 * (i_before + self.current)  # the same current for torque and for charge
-        self.charge += i_mean * dt
-        applied = p.K_T * i_mean - load
-        w = self.omega
-        if w == 0.0:
-            if abs(applied) <= p.T_c:  # stiction: stays put
-                return
-            net = applied - math.copysign(p.T_c, applied)
-        else:
-            net = applied - p.friction_torque(w)
-        w_new = w + dt * net / p.J_M
-        if w != 0.0 and (w_new > 0) != (w > 0) and abs(applied - p.B_M * w) <= p.T_c:
-            w_new = 0.0  # friction cannot reverse the motion
-        self.theta += 0.5 * (w + w_new) * dt
-        self.omega = w_new
 
     @property
     def count(self) -> int:

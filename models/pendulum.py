@@ -21,6 +21,7 @@ from .motor import Motor, MotorParams
 
 THESIS_X0_PITCH = 0.4363  # rad: the thesis's initial tilt (25°), Figure 5.9
 SECTION_5_5_X0 = (0.02, 0.0, THESIS_X0_PITCH, 0.0)  # Section 5.5: x1 0.02, tilted, at rest
+SECTION_6_3_X0 = (0.2, 0.0, 0.3142, 0.0)  # Section 6.3: y0 = [0.2, 0.3142, 0] as [Ψ_W, Ψ̇_W, θ_p, θ̇_p]
 GROUND_RAD = 1.35  # the body's edge touches the floor (about 77°)
 
 

@@ -291,7 +291,7 @@ def slope_experiment(seconds: float, seed: int, work: Path, say) -> Experiment:
             "twip-slope-duty.csv": figures.csv({"t": mo["t"], "duty": mo["duty_left"]})}
     from twr.models.laws import TwipSofc
     from twr.models.pendulum import TABLE_6_1
-    from twr.sim_devices.robots import SOFC_X0
+    from twr.models.pendulum import SECTION_6_3_X0 as SOFC_X0
 
     c = TwipSofc()
     setup = (f"α = {SLOPE_DEG:g}°, y0 = [{SOFC_X0[0]:g}, {SOFC_X0[2]:g}, {SOFC_X0[3]:g}], x_d = [0, "

@@ -32,11 +32,10 @@ from twr.models.imu import (ACCEL_LSB_PER_G, ACCEL_NOISE_UG_RTHZ, GYRO_LSB_PER_D
                             ImuErrorModel)
 from twr.models.laws import TwipSmc, TwipSofc
 from twr.models.motor import MotorParams
-from twr.models.pendulum import SECTION_5_5_X0, TABLE_6_1, TwipParams, desired_pitch
+from twr.models.pendulum import SECTION_5_5_X0, SECTION_6_3_X0, TABLE_6_1, TwipParams, desired_pitch
 
 from .firmware import Firmware, Triad, TwipProgram, TwmrProgram
 from .programme import CalibrationProgramme
-from .robots import SOFC_X0
 from .sensors import CurrentSensor
 
 KINDS = ("twmr", "twip", "motor-rig")
@@ -170,7 +169,7 @@ class Device:
         if kind == "twip":
             # the robot of the controller's chapter: Table 5.1 and (5.1) for the SMC, Table 6.1
             # and (6.1) with the body's and wheels' friction for the SOFC, which counts on them
-            robot, x0 = (TwipParams(), TWIP_X0) if controller == "smc" else (TABLE_6_1, SOFC_X0)
+            robot, x0 = (TwipParams(), TWIP_X0) if controller == "smc" else (TABLE_6_1, SECTION_6_3_X0)
             p = replace(robot, slope_rad=math.radians(self.slope_deg))
             _set(s.twip, M_B=p.M_B, M_W=p.M_W, R=p.R, L=p.L, J_W=p.J_W, J_P=p.J_P, g=p.gravity_mps2,
                  alpha=p.alpha, c_b=p.c_b, c_r=p.c_r, x=x0)

@@ -1,5 +1,7 @@
-"""The simulated MPU9250: its gyro and accelerometer through the sensor error model of
-:mod:`twr.models.imu` (thesis Table B.2, Appendix C.2.1).
+"""The processor-in-the-loop's MPU9250 (:mod:`.pil`: the PC's plant for the STM32 image that
+takes its sensors from the PC): its gyro and accelerometer through the sensor error model
+of :mod:`twr.models.imu` (thesis Table B.2, Appendix C.2.1).  The virtual robots' MPU9250
+is the simulated board's (``firmware/sim/twr_sim_mpu.c``), on its SPI bus.
 
 A calibrated vector is ``x = T K (raw − b)`` with ``K`` the
 diagonal scale [SI/count], ``T`` the misalignment (accelerometer: 3 angles, upper

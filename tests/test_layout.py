@@ -14,7 +14,6 @@ ROOT = Path(__file__).resolve().parents[1]
 LIBRARIES = ("common", "link", "models", "calibrate", "identify", "design", "reproduce", "sim_devices")
 LONG_FUNCTION = 80
 LONG_MODULE = 400
-REPLACED_BY_THE_FIRMWARE_ISSUE = {"sim_devices/device.py"}
 
 
 def _library_sources():
@@ -41,7 +40,7 @@ def test_no_function_over_80_lines_and_no_library_module_over_400():
     command = [(p.relative_to(ROOT).as_posix(), p.read_text()) for p in sorted((ROOT / "twr").rglob("*.py"))]
     for rel, src in [*_library_sources(), *command]:
         lines = len(src.splitlines())
-        if lines > LONG_MODULE and rel not in REPLACED_BY_THE_FIRMWARE_ISSUE and not rel.startswith("twr/"):
+        if lines > LONG_MODULE and not rel.startswith("twr/"):
             long.append(f"{rel}: {lines} lines")
         for node in ast.walk(ast.parse(src)):
             if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):

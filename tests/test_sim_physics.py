@@ -11,11 +11,11 @@ from twr.models.imu import G, ImuErrorModel
 from twr.models.constants import COUNTS_PER_REV
 from twr.models.motor import MotorParams
 from twr.sim_devices.ports import SimPort
-from twr.models.drive import TRAJECTORIES, Twmr, reference
+from twr.models.drive import TRAJECTORIES, TwmrParams, reference
 from twr.models import laws
 from twr.models.laws import TwipSmc, TwipSofc, torque_to_duty, twmr_smc, uncertainty_bounds
 from twr.models.pendulum import TABLE_6_1, Twip, desired_pitch
-from twr.sim_devices.robots import TwmrDisturbance
+from twr.models._core import ffi, lib
 
 from twr import link
 
@@ -32,6 +32,33 @@ class WheelPid:
         duty, self.integral = laws.wheel_pid(ref, omega, self.prev, self.integral, dt, self.p, self.m)
         self.prev = omega
         return duty
+
+
+class CTwmr:
+    """The simulated board's differential-drive robot (firmware/sim, C) stepped by hand: the
+    unicycle (4.4) on two motors loaded by the robot's mass."""
+
+    def __init__(self, q0) -> None:
+        self.p, base = TwmrParams(), MotorParams()
+        r = self.p.d / 2
+        self.motor = base.with_(J_M=base.J_M + 0.5 * self.p.mass * r * r)
+        self._c = ffi.new("twr_sim_twmr_t *", {"d": self.p.d, "W": self.p.W, "mass": self.p.mass, "q": list(q0)})
+        self.motors = ffi.new("twr_sim_motor_t[2]")
+        for m in self.motors:
+            for k in ("K_T", "K_E", "R", "L", "B_M", "J_M", "T_c", "C_M", "supply_v"):
+                setattr(m.p, k, getattr(self.motor, k))
+
+    q = property(lambda self: np.array(list(self._c.q)))
+
+    def wheel_refs(self, u) -> tuple[float, float]:
+        """Actuator map (4.17): wheel rates [rad/s] for u = [v, ω]."""
+        d, W = self.p.d, self.p.W
+        return (2 * u[0] - W * u[1]) / d, (2 * u[0] + W * u[1]) / d
+
+    def step(self, duties, dt: float, matched=None, slip=None) -> None:
+        if matched is not None:
+            self._c.phi, self._c.psi = list(map(float, matched)), list(map(float, slip))
+        lib.twr_sim_twmr_step(self._c, self.motors, list(map(float, duties)), dt, int(matched is not None))
 
 
 def test_pendulum_balances_from_thesis_initial_tilt():
@@ -108,8 +135,8 @@ def test_the_robot_tracks_the_circle_under_its_own_firmware_on_ten_seeds():
 
 def test_robot_tracks_the_circle_within_2cm_from_8s():
     qd0, q0 = TRAJECTORIES["circle"]
-    robot = Twmr(q0=q0)
-    pids = [WheelPid(robot.p, robot.motors[0].params) for _ in range(2)]
+    robot = CTwmr(q0)
+    pids = [WheelPid(robot.p, robot.motor) for _ in range(2)]
     q_d = np.array(qd0)
     err = []
     for k in range(15000):
@@ -129,9 +156,17 @@ def test_robot_tracks_the_circle_within_2cm_from_8s():
 
 def test_circle_tracking_survives_disturbances_at_their_bounds():
     qd0, q0 = TRAJECTORIES["circle"]
-    robot = Twmr(q0=q0)
-    pids = [WheelPid(robot.p, robot.motors[0].params) for _ in range(2)]
-    disturb = TwmrDisturbance(np.random.default_rng(1), level=1.0)
+    robot = CTwmr(q0)
+    pids = [WheelPid(robot.p, robot.motor) for _ in range(2)]
+    rng = np.random.default_rng(1)  # Φ and Ψ of (4.5) at their bounds, in slowly turning directions
+    rate, phase = rng.uniform(0.2, 1.0, 3), rng.uniform(0, 2 * math.pi, 3)
+
+    def disturb(t, qe, v_d, w_d):
+        a = rate * t + phase
+        varpi, gamma = uncertainty_bounds(qe, v_d, w_d)
+        return (varpi * np.array([math.cos(a[0]), math.sin(a[0])]),
+                gamma * np.array([math.cos(a[1]) * math.cos(a[2]), math.sin(a[1]) * math.cos(a[2]), math.sin(a[2])]))
+
     q_d = np.array(qd0)
     err, use = [], []
     for k in range(15000):

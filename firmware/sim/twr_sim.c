@@ -255,9 +255,9 @@ static int b_imu(void *ctx, int16_t gyro[3], int16_t accel[3])
 {
     twr_sim_t *s = S(ctx);
     uint8_t b[14];
-    double omega[3], force[3];
-    imu_truth(s, omega, force);
+    double omega[3] = {0, 0, 0}, force[3] = {0, 0, 0};
     pass(s, 15u * 8u * 1000000000ull / s->spi_hz);
+    if (twr_sim_mpu_sampling(&s->mpu, s->t_ns)) imu_truth(s, omega, force);  /* only a new sample needs it */
     twr_sim_mpu_transfer(&s->mpu, &s->rng, s->t_ns, 0x3B | 0x80, b, sizeof b, omega, force, s->fault == 1);
     for (int k = 0; k < 3; k++) {
         accel[k] = (int16_t)((b[2 * k] << 8) | b[2 * k + 1]);
@@ -315,9 +315,13 @@ static void b_idle(void *ctx)
 static void b_spent(void *ctx, int task)
 {
     twr_sim_t *s = S(ctx);
-    uint32_t frames = twr_device_sent(&s->app.dev, -1), packed = frames - s->frames_counted;
-    s->frames_counted = frames;
-    double instr = TASK_INSTRUCTIONS[task] + (task == TWR_TASK_TELEMETRY ? packed * FRAME_INSTRUCTIONS : 0u);
+    uint32_t packed = 0;
+    if (task == TWR_TASK_TELEMETRY) {  /* the frames it packed */
+        uint32_t frames = twr_device_sent(&s->app.dev, -1);
+        packed = frames - s->frames_counted;
+        s->frames_counted = frames;
+    }
+    double instr = TASK_INSTRUCTIONS[task] + packed * FRAME_INSTRUCTIONS;
     pass(s, (uint64_t)(instr * s->cycles_per_instruction * 1e9 / s->cpu_hz));
 }
 

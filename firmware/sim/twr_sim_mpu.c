@@ -132,6 +132,11 @@ static void sample(twr_sim_mpu_t *m, twr_sim_rng_t *rng, uint64_t t_ns, const do
     m->reads++;
 }
 
+int twr_sim_mpu_sampling(const twr_sim_mpu_t *m, uint64_t t_ns)
+{
+    return t_ns >= m->next_sample_ns || t_ns >= m->next_accel_ns;
+}
+
 void twr_sim_mpu_transfer(twr_sim_mpu_t *m, twr_sim_rng_t *rng, uint64_t t_ns, uint8_t reg, uint8_t *data,
                           uint32_t n, const double omega[3], const double force[3], int dead)
 {

@@ -18,6 +18,9 @@ void twr_sim_mpu_reset(twr_sim_mpu_t *m);
 void twr_sim_mpu_transfer(twr_sim_mpu_t *m, twr_sim_rng_t *rng, uint64_t t_ns, uint8_t reg, uint8_t *data,
                           uint32_t n, const double omega[3], const double force[3], int dead);
 
+/* whether a read of the output registers at t_ns takes a new sample (and needs the truth) */
+int twr_sim_mpu_sampling(const twr_sim_mpu_t *m, uint64_t t_ns);
+
 double twr_sim_gauss(twr_sim_rng_t *r);
 double twr_sim_uniform(twr_sim_rng_t *r);
 void twr_sim_seed(twr_sim_rng_t *r, uint64_t seed);
