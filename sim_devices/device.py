@@ -13,7 +13,6 @@ firmwares that print (plotter, Teleplot, JSON lines) render the frames the firmw
 
 from __future__ import annotations
 
-import json
 import math
 from collections import Counter
 from dataclasses import replace
@@ -34,6 +33,7 @@ from twr.models.laws import TwipSmc, TwipSofc
 from twr.models.motor import MotorParams
 from twr.models.pendulum import SECTION_5_5_X0, SECTION_6_3_X0, TABLE_6_1, TwipParams, desired_pitch
 
+from .board import SimPlant, print_line, set_fields as _set
 from .firmware import Firmware, Triad, TwipProgram, TwmrProgram
 from .programme import CalibrationProgramme
 from .sensors import CurrentSensor
@@ -57,7 +57,6 @@ SLIP_RAD = 0.004
 GYRO_WALK_DPS_RTHS = 0.002  # the gyro bias's random walk [°/s/√s]
 SLICE_US = 1_000_000        # the longest C call: the board's UART output holds more
 
-PLOTTER_MESSAGE = {"twip": "twip_state", "twmr": "twmr_pose", "motor-rig": "motor_sample"}
 DEFAULT_RATES = {  # Hz
     "twip": {"imu_raw": 100, "attitude": 20, "twip_state": 20, "encoders": 20, "motor": 20,
              "system": 10, "heartbeat": 1, "device_stats": 1},
@@ -78,34 +77,6 @@ FAULTS = (None, "imu", "encoder", "current")
 _FAULT_ID = {None: 0, "imu": 1, "encoder": 2, "current": 3}
 
 
-def _set(c, **fields) -> None:
-    """Fill a C struct's fields (arrays from sequences)."""
-    for k, v in fields.items():
-        if isinstance(v, (tuple, list, np.ndarray)):
-            getattr(c, k)[0:len(v)] = [float(x) for x in v]
-        else:
-            setattr(c, k, v)
-
-
-class SimPlant:
-    """The simulated board's robot, as views on its C state: ``x`` (the pendulum's [Ψ_W,
-    Ψ̇_W, θ_p, θ̇_p], writable: a test may knock it over), ``q``, ``v``, ``w`` (the twmr's
-    posture and speeds), ``p`` (the parameters it was built from), ``motors``."""
-
-    def __init__(self, s, p) -> None:
-        self._s, self.p = s, p
-        self.x = np.frombuffer(ffi.buffer(s.twip.x), float)
-        self.q = np.frombuffer(ffi.buffer(s.twmr.q), float)
-        self.motors = [s.motor[0], s.motor[1]]
-
-    v = property(lambda self: self._s.twmr.v)
-    w = property(lambda self: self._s.twmr.w)
-    motor = property(lambda self: self._s.motor[0])
-
-    def stand_up(self) -> None:
-        lib.twr_sim_stand_up(self._s)
-
-
 class Device:
     def __init__(self, kind: str, seed: int = 0, dialect: str | None = None,
                  trajectory: str = "circle", motor: MotorParams | None = None,
@@ -113,7 +84,10 @@ class Device:
                  serial: int | None = None, disturbance: float = 0.0,
                  slope_deg: float = 0.0, calibration_poses: int = 18, decay: str = "slow",
                  hold: bool = False, controller: str = "smc", fault: str | None = None,
-                 baud: int = 115200) -> None:
+                 baud: int = 115200, robot=None, true_robot=None, true_motor: MotorParams | None = None) -> None:
+        """``motor`` and ``robot`` (default the chapter's) are what the firmware is built for; ``true_robot``
+        (a TwipParams, or a TwmrParams) and ``true_motor`` the robot it runs on, where they
+        differ (a Monte Carlo draw)."""
         if kind not in KINDS:
             raise ValueError(f"unknown device {kind!r}; use one of {', '.join(KINDS)}")
         if kind != "motor-rig" and controller not in laws_of(kind):
@@ -125,6 +99,7 @@ class Device:
         self.rng = np.random.default_rng(seed)  # the configuration's draws; the board has its own
         self.dialect = dialect or ("text" if kind == "twmr" else "binary")
         self.motor_params = motor or MotorParams()
+        self.true_motor, self._robot, self._true_robot = true_motor or self.motor_params, robot, true_robot
         self.watchdog_s = watchdog_s
         self.serial = serial if serial is not None else 1000 + seed
         self.resets = 0
@@ -162,7 +137,7 @@ class Device:
 
     def _configure_robot(self, controller: str, pwm_hz: float, decay: str) -> None:
         """The plant, its motors and the disturbance of ``self.kind``."""
-        s, kind, mp = self._s, self.kind, self.motor_params
+        s, kind, mp = self._s, self.kind, self.true_motor
         motor = {k: getattr(mp, k) for k in ("K_T", "K_E", "R", "L", "B_M", "J_M", "T_c", "C_M", "supply_v")}
         for m in s.motor:
             _set(m.p, **motor)
@@ -170,7 +145,9 @@ class Device:
             # the robot of the controller's chapter: Table 5.1 and (5.1) for the SMC, Table 6.1
             # and (6.1) with the body's and wheels' friction for the SOFC, which counts on them
             robot, x0 = (TwipParams(), TWIP_X0) if controller == "smc" else (TABLE_6_1, SECTION_6_3_X0)
-            p = replace(robot, slope_rad=math.radians(self.slope_deg))
+            robot = self._robot or robot
+            self.robot = replace(robot, slope_rad=math.radians(self.slope_deg))  # the firmware's
+            p = replace(self._true_robot or robot, slope_rad=self.robot.slope_rad)
             _set(s.twip, M_B=p.M_B, M_W=p.M_W, R=p.R, L=p.L, J_W=p.J_W, J_P=p.J_P, g=p.gravity_mps2,
                  alpha=p.alpha, c_b=p.c_b, c_r=p.c_r, x=x0)
             for m in s.motor:  # the encoders count the wheels against the body from x1 = 0
@@ -178,7 +155,8 @@ class Device:
             self.plant = SimPlant(s, p)
             n = 2
         elif kind == "twmr":
-            tw = TwmrParams()
+            self.robot = self._robot or TwmrParams()
+            tw = self._true_robot or self.robot
             _, q0 = TRAJECTORIES[self.trajectory]
             _set(s.twmr, d=tw.d, W=tw.W, mass=tw.mass, q=q0)
             s.trajectory = list(TRAJECTORIES).index(self.trajectory)
@@ -188,6 +166,7 @@ class Device:
             self.plant = SimPlant(s, tw)
             n = 3
         else:
+            self.robot = None
             s.motor[0].pwm_hz, s.motor[0].coast = pwm_hz, decay == "coast"
             self.plant = SimPlant(s, mp)
             n = 0
@@ -208,14 +187,14 @@ class Device:
         nominal = ImuErrorModel.nominal(self.imu_model.gyro_fs_dps, self.imu_model.accel_fs_g)
         gyro, accel = Triad(nominal.gyro), Triad(nominal.accel)
         if kind == "twip":
-            p = self.plant.p
+            p = self.robot
             self.program = TwipProgram(TwipSmc(p), TwipSofc(x2d=desired_pitch(p)), self.motor_params, gyro, accel,
                                        kp_still=KP, kp_balance=TWIP_KP, ki=KI, fallen_rad=FALLEN_RAD,
                                        counts_per_rev=COUNTS_PER_REV, inside=ffi.addressof(app.prog, "twip"))
             self.fusion = self.program.fusion
         elif kind == "twmr":
             qd0, q0 = TRAJECTORIES[self.trajectory]
-            self.program = TwmrProgram(self.trajectory, qd0, q0, TwmrParams(), self.motor_params, gyro, accel,
+            self.program = TwmrProgram(self.trajectory, qd0, q0, self.robot, self.motor_params, gyro, accel,
                                        kp=KP, ki=KI, slip_rad=SLIP_RAD, counts_per_rev=COUNTS_PER_REV,
                                        inside=ffi.addressof(app.prog, "twmr"))
             app.heading0 = q0[2]
@@ -231,6 +210,7 @@ class Device:
         for name, hz in (DEFAULT_RATES[kind] if rates is None else rates).items():
             self.fw.set_rate(name, hz, 0.0)
         self.fw.boot()
+        s.frames_counted = lib.twr_device_sent(d, -1)  # the telemetry task's frames are counted from here
 
     def _load_programme(self) -> None:
         """The poses the person will turn it through at the next ``set_mode calibrate``."""
@@ -247,7 +227,7 @@ class Device:
     t = property(lambda self: lib.twr_sim_time(self._s), doc="Device time since power-up [s].")
     boot_t = property(lambda self: self.t - lib.twr_sim_board_time(self._s),
                       doc="Device time of the last boot: the wire's clock starts there.")
-    smc = property(lambda self: replace(TwipSmc(self.plant.p), **self.program.smc_gains),
+    smc = property(lambda self: replace(TwipSmc(self.robot), **self.program.smc_gains),
                    doc="The pendulum's SMC as its firmware runs it (Section 5.5's, or uploaded).")
     q_d = property(lambda self: np.array(self.program.q_d), doc="The twmr's reference posture.")
     mode = property(lambda self: self.fw.mode, lambda self, v: setattr(self.fw, "mode", v))
@@ -336,38 +316,18 @@ class Device:
             if self.dialect in PRINT_DIALECTS:
                 msg = decode_frame(frame[:-1])
                 if isinstance(msg, Message):
-                    self._print(names[i], msg.fields, msg.t_us)
+                    line = print_line(self.dialect, self.kind, names[i], msg.fields, msg.t_us)
+                    if line is not None:
+                        self._printed[names[i]] += names[i] != "hello"
+                        self._out.append((names[i], line))
             else:
                 self._out.append((names[i], frame))
-
-    def _print(self, name: str, fields: dict, t_us: int) -> None:
-        """A firmware that prints instead of speaking twr (``--dialect plotter|teleplot|jsonl``):
-        it answers no command, and prints its key message (plotter), every number as a
-        Teleplot variable, or each message as a JSON line."""
-        if name in ("ack", "pong", "device_stats"):
-            return
-        t_ms = int(round(t_us / 1000))
-        if name == "hello":
-            if self.dialect == "teleplot":  # a boot banner: console text to Teleplot
-                self._out.append((name, f"{self.kind} firmware {fields['firmware']} booted\r\n".encode()))
-            return
-        nums = {k: v for k, v in fields.items() if isinstance(v, (int, float)) and not isinstance(v, bool)}
-        if self.dialect == "plotter":
-            if name != PLOTTER_MESSAGE[self.kind]:
-                return
-            line = " ".join([f"t_ms:{t_ms}"] + [f"{k}:{v:.6g}" for k, v in nums.items()])
-        elif self.dialect == "teleplot":
-            line = "\r\n".join(f">{name}.{k}:{t_ms}:{v:.6g}" for k, v in nums.items())
-        else:
-            line = json.dumps({"msg": name, "t_ms": t_ms, **fields}, separators=(",", ":"))
-        self._printed[name] += 1
-        self._out.append((name, (line + "\r\n").encode()))
 
     # ----------------------------------------------------------- ground truth
     def truth(self) -> dict:
         out = {"device": self.kind, "seed": self.seed, "dialect": self.dialect, "t_s": self.t,
                "frames_sent": self.sent, "imu": self.imu_model.as_dict(),
-               "motor": {**self.motor_params.as_dict(), "shaft": "output"},
+               "motor": {**self.true_motor.as_dict(), "shaft": "output"},
                "watchdog_trips": self.watchdog_trips, "resets": self.resets,
                "disturbance_level": self.disturbance_level, "slope_deg": self.slope_deg}
         if self.kind == "motor-rig":

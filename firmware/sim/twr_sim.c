@@ -318,7 +318,7 @@ static void b_spent(void *ctx, int task)
     uint32_t packed = 0;
     if (task == TWR_TASK_TELEMETRY) {  /* the frames it packed */
         uint32_t frames = twr_device_sent(&s->app.dev, -1);
-        packed = frames - s->frames_counted;
+        packed = frames >= s->frames_counted ? frames - s->frames_counted : frames;  /* counters restarted */
         s->frames_counted = frames;
     }
     double instr = TASK_INSTRUCTIONS[task] + packed * FRAME_INSTRUCTIONS;

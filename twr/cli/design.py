@@ -35,6 +35,13 @@ def register(sub) -> None:
         q.add_argument("--seconds", type=float, metavar="S",
                        help="device time to run after the upload (default 5 s twip, 12 s twmr)")
         q.add_argument("--baud", type=int, default=115200, help="serial baud rate for --upload")
+        if q.prog.split()[-1] in ("twip", "sofc", "twmr"):
+            q.add_argument("--monte-carlo", type=int, metavar="N", default=0,
+                           help="run the gains on N robots drawn within --tolerance on the simulated board "
+                                "and report the success rate, the worst robot and what the failures "
+                                "correlate with (monte_carlo.json, the report's last section)")
+            q.add_argument("--tolerance", type=float, default=10.0, metavar="PCT",
+                           help="the Monte Carlo draws' spread on masses, inertias, B_M, J_M, K_T (default ±10 %%)")
 
     _register_upload(dsub)
     _register_wheel_pid(dsub, common)
@@ -161,16 +168,36 @@ def _publish(out: Path, files: dict[str, bytes]) -> None:
     publish_dir(tmp, out)
 
 
-def _publish_design(out: Path, d, md: str, figures: dict[str, bytes]) -> None:
+def _publish_design(out: Path, d, md: str, figures: dict[str, bytes], extra: dict | None = None) -> None:
     """design.json, the report and its figures, and gains.json unless the design's own
     simulation failed (then a UserError says why, after the report is written)."""
     files = {"design.json": d.to_json().encode(), "report.md": md.encode(), **figures,
-             "report.html": report.html(md, figures).encode()}
+             "report.html": report.html(md, figures).encode(), **(extra or {})}
     if not d.failure:
         files["gains.json"] = json.dumps(d["gains"], indent=1).encode()
     _publish(out, files)
     if d.failure:
         raise UserError(f"{d.failure}; no gains.json written (the report is in {out})")
+
+
+def _monte_carlo(args, kind: str, d, md: str, thesis: str, robot, motor=None, **run) -> tuple[str, dict]:
+    """With --monte-carlo N: the gains on N drawn robots; the report's section and its file."""
+    if not args.monte_carlo or d.failure:
+        return md, {}
+    from twr.design import montecarlo
+    from twr.models.motor import MotorParams
+
+    if args.monte_carlo < 0 or not 0 < args.tolerance < 100:
+        raise UserError(f"--monte-carlo {args.monte_carlo} --tolerance {args.tolerance:g}: give a run count "
+                        "of 0 or more and a tolerance in 0..100 %")
+    m = MotorParams() if motor is None else MotorParams(K_T=motor.K_T, K_E=motor.K_E, R=motor.R, B_M=motor.B_M,
+                                                        J_M=motor.J_M, T_c=motor.T_i, C_M=0.0,
+                                                        supply_v=motor.supply_v)
+    mc = montecarlo.monte_carlo(kind, d["gains"], args.monte_carlo, robot, m, tolerance=args.tolerance / 100,
+                                **run)
+    print(montecarlo.line(mc))
+    return md.rstrip() + "\n\n" + montecarlo.markdown(mc, thesis), \
+        {"monte_carlo.json": json.dumps(mc, indent=1, default=float).encode()}
 
 
 def _upload(args, out: Path, gains: dict, md: str, figures: dict[str, bytes], slope_pitch_rad: float = 0.0) -> int:
@@ -270,7 +297,10 @@ def cmd_twip(args) -> int:
     sims = d["simulation"]
     md, png = report.twip_report(d, robot, args.robot, args.motor, "wheel_inertia_kgm2" in given)
     _warn(warnings)
-    _publish_design(args.out, d, md, {"pitch.png": png})
+    g = d["gains"]
+    md, extra = _monte_carlo(args, "twip", d, md, f"The surface: δ = {g['delta1']:.4g}, {g['delta2']:.4g}, "
+                             f"{g['delta3']:.4g} beside (5.36)'s 6.9, 2.2, 13.7; ρ = {g['rho']:g}.", robot, motor)
+    _publish_design(args.out, d, md, {"pitch.png": png}, extra)
     smc = sims["smc"]
     peak = smc["max_pitch_after_3s"]
     after = f" (max pitch from 3 s {peak:.4f} rad)" if peak is not None else " before 3 s"
@@ -300,7 +330,10 @@ def cmd_sofc(args) -> int:
                          args.boundary_layer, warnings)
     md, figures = sofc_report(d, args.robot, args.motor)
     _warn(warnings)
-    _publish_design(args.out, d, md, figures)
+    md, extra = _monte_carlo(args, "twip", d, md, "The matched and unmatched disturbances τ_M, τ_W at half their "
+                             "bounds (6.54)-(6.55), as Section 6.3 runs them.", robot, motor, controller="sofc",
+                             slope_deg=args.slope, target_rad=d["x2d_rad"], disturbance=0.5)
+    _publish_design(args.out, d, md, figures, extra)
     g, sim = d["gains"], d["simulation"]
     print(f"twip SOFC on {args.slope:g}°: K1 = {g['sofc_k1']:g}, K2 = {g['sofc_k2']:g}, switching gain "
           f"{g['sofc_switching_gain']:.1f} ({d['on_6_53']['switching_gain']:.1f} on (6.53)), x2_d = {d['x2d_rad']:.4f} rad; simulated: "
@@ -322,6 +355,10 @@ def cmd_twmr(args) -> int:
     d = twmr.design_twmr(args.trajectory, args.k1, args.k2, args.rho, args.delta, args.v_max, args.w_max)
     md, figures = twmr_report(d)
     _warn(d.warnings)
-    _publish_design(args.out, d, md, figures)
+    from twr.models.drive import TwmrParams
+
+    md, extra = _monte_carlo(args, "twmr", d, md, f"The gains K1 = {args.k1:g}, K2 = {args.k2:g}, ρ = {args.rho:g}, "
+                             f"δ = {args.delta:g} of (4.31), (4.41).", TwmrParams(), trajectory=args.trajectory)
+    _publish_design(args.out, d, md, figures, extra)
     print(f"{line(d)}; {args.out / 'gains.json'}")
     return _upload(args, args.out, d["gains"], md, figures) if args.upload else 0
