@@ -1,4 +1,5 @@
-"""The firmware's core for the host, as the Python module ``twr.models._core`` (cffi, API
+"""The firmware's core and the simulated board for the host, as the Python module
+``twr.firmware._host`` (cffi, API
 mode): ``pip install .`` compiles it with the platform's C compiler (setup.py's
 ``cffi_modules``).  The declarations are the core's own headers."""
 
@@ -51,7 +52,7 @@ def _declarations() -> str:
 ffibuilder = FFI()
 ffibuilder.cdef(_declarations())
 ffibuilder.set_source(
-    "twr.models._core",
+    "twr.firmware._host",
     "".join(f'#include "{Path(h).name}"\n' for h in HEADERS),
     sources=[str((CORE / s).resolve().relative_to(Path.cwd())) if (CORE / s).resolve().is_relative_to(Path.cwd())
              else str((CORE / s).resolve()) for s in SOURCES],

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._core import ffi, lib
+from twr.firmware._host import ffi, lib
 from .constants import PWM_FULL
 
 

@@ -3,7 +3,7 @@
 robot's tracking SMC (4.41) and PID baseline, the wheel-speed PID of Table 4.1 on its
 feed-forward, and the firmware's torque-to-duty inversion of (C.1), (C.5).
 
-Each is the C of ``firmware/core/twr_laws.c``, compiled for the host (``twr.models._core``)
+Each is the C of ``firmware/core/twr_laws.c``, compiled for the host (``twr.firmware._host``)
 and called with the gains and state; single precision, as on the boards.  A law keeps no
 state of its own: what a controller integrates (the PIDs' integrals, the last
 measurement) is passed in and handed back, so the simulator's firmware and ``twr design``
@@ -17,7 +17,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from ._core import ffi, lib
+from twr.firmware._host import ffi, lib
 from .drive import TwmrParams
 from .motor import MotorParams
 from .pendulum import TwipParams

@@ -15,7 +15,7 @@ from functools import cached_property
 
 import numpy as np
 
-from ._core import ffi, lib
+from twr.firmware._host import ffi, lib
 from .constants import APPENDIX_C, G
 from .motor import Motor, MotorParams
 

@@ -8,7 +8,7 @@ import json
 
 import numpy as np
 
-from twr.models._core import ffi, lib
+from twr.firmware._host import ffi, lib
 
 PLOTTER_MESSAGE = {"twip": "twip_state", "twmr": "twmr_pose", "motor-rig": "motor_sample"}
 

@@ -24,7 +24,7 @@ from twr.link.frame import Message, decode_frame
 from twr.link.laws import laws_of
 from twr.link.prints import PRINT_DIALECTS
 from twr.models import constants
-from twr.models._core import ffi, lib
+from twr.firmware._host import ffi, lib
 from twr.models.constants import COUNTS_PER_REV
 from twr.models.drive import TRAJECTORIES, TwmrParams
 from twr.models.imu import (ACCEL_LSB_PER_G, ACCEL_NOISE_UG_RTHZ, GYRO_LSB_PER_DPS, GYRO_NOISE_DPS_RTHZ,

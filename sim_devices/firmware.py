@@ -1,5 +1,5 @@
 """The parts of the robots' C firmware (``firmware/core``) that the virtual devices run
-today, through the host build ``twr.models._core``: the link runtime with the device's
+today, through the host build ``twr.firmware._host``: the link runtime with the device's
 state machine (:class:`Firmware`: commands in either dialect and their acks, ping, hello,
 the watchdog, the streams, heartbeat, device_stats, the motor rig's program), the
 attitude filter and the IMU error model the firmware applies to raw counts (the rig's
@@ -14,7 +14,7 @@ import numpy as np
 from typing import NamedTuple
 
 from twr.link.catalog import BOARDS, BY_ID, CATALOG, CONTROL_LAWS, CONTROLLERS, MODES, ROBOTS, STATES
-from twr.models._core import ffi, lib
+from twr.firmware._host import ffi, lib
 from twr.models.imu import TriadCalibration
 from twr.models.drive import TRAJECTORIES, TwmrParams
 from twr.models.laws import TwipSmc, TwipSofc, TwmrPidGains, c_motor

@@ -151,7 +151,7 @@ def replay_on_host(record: PilRecord) -> tuple[list[tuple[int, int]], bytes]:
     """The host build of the firmware (the SITL's compiled core) fed ``record``'s readings
     tick by tick through the same ``twr_twip_tick`` the PIL board runs, set up as the
     board's main.c sets it up: its PWM per tick and its telemetry bytes."""
-    from twr.models._core import ffi, lib
+    from twr.firmware._host import ffi, lib
     from twr.models.constants import COUNTS_PER_REV
     from twr.models.laws import TwipSmc, TwipSofc
     from twr.models.pendulum import desired_pitch

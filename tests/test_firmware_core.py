@@ -1,5 +1,5 @@
 """Issue #22, first part: the firmware's C core (firmware/core), through its host binding
-twr.models._core, against the thesis's equations written out here in double precision,
+twr.firmware._host, against the thesis's equations written out here in double precision,
 against twr.calibrate.Mahony on a BROAD trial, and built for both boards."""
 
 import math
@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from twr import link
-from twr.models._core import ffi, lib
+from twr.firmware._host import ffi, lib
 from conftest import SHARED_DATA
 
 from twr.models import laws
@@ -137,7 +137,7 @@ def test_the_firmwares_mahony_follows_twr_calibrate_on_a_broad_trial():
     """The C filter in single precision against the Python one in double, sample by sample,
     on a whole BROAD trial (the paper's filter, the firmware's gains)."""
     from twr.calibrate import Mahony, broad
-    from twr.models._core import ffi, lib
+    from twr.firmware._host import ffi, lib
 
     t = broad.load(broad.trials(BROAD)[0])
     n = min(len(t.gyr), 12000)
@@ -261,7 +261,7 @@ def test_the_stream_scheduler_and_the_watchdog_keep_time_across_the_counters_wra
     """twr_runtime.c: each message at its rate, in the order the rates were set, a
     stream that falls behind restarts from now, and both survive the uint32 wrap of the
     board's microsecond counter (71.6 minutes)."""
-    from twr.models._core import ffi, lib
+    from twr.firmware._host import ffi, lib
 
     s = ffi.new("twr_streams_t *")
     lib.twr_streams_init(s)
@@ -426,7 +426,7 @@ def test_the_boards_start_with_the_virtual_robots_numbers():
 def test_the_pendulums_program_sends_what_it_estimates():
     """twr_twip_send (the boards' telemetry): the firmware's estimate, attitude and readings,
     as Python's decoder reads them."""
-    from twr.models._core import ffi, lib
+    from twr.firmware._host import ffi, lib
     from twr.sim_devices.device import Device
 
     dev = Device("twip", seed=3)
@@ -450,7 +450,7 @@ def test_the_firmwares_low_pass_is_the_calibrations_biquad():
     """twr_biquad3 (the low-pass set_calibration uploads) against twr.calibrate.Biquad
     (scipy's sosfilt, started settled) on a noisy gyro, and a twip that is sent one runs it."""
     from twr.calibrate.biquad import Biquad, design
-    from twr.models._core import ffi, lib
+    from twr.firmware._host import ffi, lib
     from twr.sim_devices.device import Device
 
     d = design(20.0, 1000.0)

@@ -188,7 +188,7 @@ def _floats(n, seed=0):
 
 
 def test_the_firmware_writes_every_float_as_python_does():
-    from twr.models._core import ffi, lib
+    from twr.firmware._host import ffi, lib
 
     buf = ffi.new("char[32]")
     for v in _floats(4000):
@@ -199,7 +199,7 @@ def test_the_firmware_writes_every_float_as_python_does():
 
 
 def test_the_firmware_reads_every_float_as_python_does():
-    from twr.models._core import ffi, lib
+    from twr.firmware._host import ffi, lib
 
     out = ffi.new("float *")
     for v in _floats(4000, seed=1):

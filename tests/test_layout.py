@@ -62,7 +62,7 @@ def test_design_models_the_simulators_plant():
     dev = Device("twip", seed=0, rates={})
     assert isinstance(dev.plant.p, design.TwipRobot)
     # the simulated board's plant (C) is (6.1): its Jacobian at the upright rest is (5.7)-(5.8)
-    from twr.models._core import ffi, lib
+    from twr.firmware._host import ffi, lib
     c = dev._s.twip
     a, b = ffi.new("double[16]"), ffi.new("double[4]")
     lib.twr_sim_twip_jacobian(ffi.addressof(c), [0.0] * 4, 0.0, a, b)
@@ -87,7 +87,7 @@ def test_design_simulation_and_the_virtual_twip_trace_the_same_trajectory():
     from twr.models.laws import TwipSmc, torque_to_duty
     from twr.models.motor import MotorParams
     from twr.models.pendulum import SECTION_5_5_X0
-    from twr.models._core import ffi, lib
+    from twr.firmware._host import ffi, lib
 
     m = design.DriveMotor(K_T=0.1653, K_E=0.2996, R=3.4, B_M=0.0, J_M=1.032e-3, T_i=0.0, supply_v=12.0)
     robot = design.TwipRobot()

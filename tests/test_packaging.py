@@ -168,8 +168,9 @@ def test_the_thesis_constants_are_defined_once():
 
 def test_the_root_package_is_the_composition_root_only():
     """The checkout's folders are twr's packages only through the install: the root's twr/
-    no longer extends its own path, so the checkout's tests/ or benchmarks/ are not twr's."""
-    probe = ("import importlib, json\nout = {}\nfor name in ('twr.tests', 'twr.benchmarks', 'twr.firmware'):\n"
+    no longer extends its own path, so the checkout's tests/ or benchmarks/ are not twr's
+    (firmware/ is: ``twr.firmware._host``, the C compiled for the host, #30)."""
+    probe = ("import importlib, json\nout = {}\nfor name in ('twr.tests', 'twr.benchmarks'):\n"
              "    try:\n        importlib.import_module(name)\n        out[name] = 'imported'\n"
              "    except ImportError:\n        out[name] = 'refused'\nimport twr.link, twr.models\n"
              "print(json.dumps(out))\n")

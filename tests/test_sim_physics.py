@@ -15,7 +15,7 @@ from twr.models.drive import TRAJECTORIES, TwmrParams, reference
 from twr.models import laws
 from twr.models.laws import TwipSmc, TwipSofc, torque_to_duty, twmr_smc, uncertainty_bounds
 from twr.models.pendulum import TABLE_6_1, Twip, desired_pitch
-from twr.models._core import ffi, lib
+from twr.firmware._host import ffi, lib
 
 from twr import link
 
