@@ -27,9 +27,10 @@ host: $(BUILD)/host/libtwrcore.a
 # the motor rig's image: the board (startup, clock, UART, timers, SPI, ADC) under the core
 STM32_BOARD := stm32f407/startup.c stm32f407/board.c stm32f407/uart_link.c stm32f407/main.c
 STM32_LINK := -nostartfiles --specs=nano.specs -Wl,--gc-sections -T stm32f407/link.ld -lm
-stm32f407: $(BUILD)/stm32f407/twr-rig.bin $(BUILD)/stm32f407/twr-twip.bin $(BUILD)/stm32f407/twr-twip-pil.bin
+stm32f407: $(BUILD)/stm32f407/twr-rig.bin $(BUILD)/stm32f407/twr-twip.bin $(BUILD)/stm32f407/twr-twip-pil.bin \
+           $(BUILD)/stm32f407/twr-twip-sih.bin
 	$(ARM)size -t $(BUILD)/stm32f407/libtwrcore.a
-	@for image in twr-rig twr-twip twr-twip-pil; do $(ARM)size $(BUILD)/stm32f407/$$image.elf | awk -v name=$$image.elf 'NR == 2 { \
+	@for image in twr-rig twr-twip twr-twip-pil twr-twip-sih; do $(ARM)size $(BUILD)/stm32f407/$$image.elf | awk -v name=$$image.elf 'NR == 2 { \
 	    printf "%s: flash %d B (of 65536), RAM %d B (of 16384)\n", name, $$1 + $$2, $$2 + $$3; \
 	    if ($$1 + $$2 > 65536 || $$2 + $$3 > 16384) { print name ": over budget"; exit 1 } }' || exit 1; done
 # one image per robot: TWR_ROBOT is hello's robot (1 the pendulum, 2 the motor rig); the
@@ -42,6 +43,14 @@ $(BUILD)/stm32f407/twr-twip-pil.elf: PIL := 1
 $(BUILD)/stm32f407/%.elf: $(STM32_BOARD) stm32f407/*.h stm32f407/link.ld twr_defaults.h $(BUILD)/stm32f407/libtwrcore.a
 	$(ARM)gcc $(WARN) $(OPT) $(STM32_FLAGS) -DTWR_ROBOT=$(ROBOT) -DTWR_PIL=$(PIL) -Icore -Istm32f407 $(STM32_BOARD) \
 	    $(BUILD)/stm32f407/libtwrcore.a $(STM32_LINK) -Wl,-Map=$(BUILD)/stm32f407/$*.map -o $@
+# the pendulum's simulation-in-hardware image (as PX4's SIH): the board's clock and UART, the
+# simulated board's sensors, actuators and plant (firmware/sim, its buffers cut to what it uses)
+SIH_BOARD := stm32f407/startup.c stm32f407/board.c stm32f407/uart_link.c stm32f407/main_sih.c \
+             sim/twr_sim.c sim/twr_sim_plant.c sim/twr_sim_mpu.c
+SIH_SIZES := -DTWR_SIM_SEGMENTS=2 -DTWR_SIM_TRACE=1 -DTWR_SIM_OUT_BYTES=1 -DTWR_SIM_OUT_FRAMES=1 -DTWR_SIM_RX=1
+$(BUILD)/stm32f407/twr-twip-sih.elf: $(SIH_BOARD) sim/*.h stm32f407/*.h stm32f407/link.ld twr_defaults.h $(BUILD)/stm32f407/libtwrcore.a
+	$(ARM)gcc $(WARN) $(OPT) $(STM32_FLAGS) $(SIH_SIZES) -Icore -Istm32f407 -Isim $(SIH_BOARD) \
+	    $(BUILD)/stm32f407/libtwrcore.a $(STM32_LINK) -Wl,-Map=$(BUILD)/stm32f407/twr-twip-sih.map -o $@
 $(BUILD)/stm32f407/%.bin: $(BUILD)/stm32f407/%.elf
 	$(ARM)objcopy -O binary $< $@
 # the Due's core on a Cortex-M3: the twmr program on the STM32 board layer, soft float, for

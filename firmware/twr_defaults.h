@@ -50,4 +50,18 @@ static const float TWR_CIRCLE_Q0[3] = {0.28f, -0.25f, 2.18f};
 /* Appendix C's motor, output shaft */
 static const twr_motor_params_t TWR_MOTOR = {0.1653f, 0.2996f, 3.4f, 0.000585f, 0.028f, -8.295e-06f, 12.0f};
 
+/* what the SIH image (stm32f407/main_sih.c) simulates: the motor's inductance [H] and
+ * inertia [kg m^2, output shaft, wheel included], Table 5.1's pendulum [kg, m, kg m^2],
+ * Section 5.5's start, the MPU9250's noise densities [deg/s/sqrt(Hz)], [ug/sqrt(Hz)] and
+ * gyro bias walk [deg/s/sqrt(s)], the current sensor's offset and noise [A] */
+#define TWR_SIH_MOTOR_L_H 0.00178
+#define TWR_SIH_MOTOR_J_M 0.001032
+#define TWR_SIH_TWIP {1.008, 0.179, 0.06, 0.09, 0.001032, 0.0027, 9.80665}
+#define TWR_SIH_X0 {0.02, 0.0, 0.4363, 0.0}
+#define TWR_SIH_GYRO_NOISE 0.01
+#define TWR_SIH_ACCEL_NOISE 300.0
+#define TWR_SIH_GYRO_WALK 0.002
+#define TWR_SIH_CURRENT_OFFSET_A 0.02
+#define TWR_SIH_CURRENT_NOISE_A 0.03
+
 #endif

@@ -17,9 +17,11 @@ from twr.models.imu import ImuErrorModel
 from twr.models.drive import TRAJECTORIES, TwmrParams
 from twr.models.laws import TwipSmc, TwipSofc, TwmrPidGains
 from twr.models.motor import MotorParams
-from twr.models.pendulum import TwipParams
+from twr.models.imu import ACCEL_NOISE_UG_RTHZ, GYRO_NOISE_DPS_RTHZ
+from twr.models.pendulum import SECTION_5_5_X0, TwipParams
 
 from . import device
+from .sensors import CurrentSensor
 
 DEFAULT_PATH = Path("firmware") / "twr_defaults.h"
 GYRO_FS_DPS, ACCEL_FS_G = 2000, 4  # the pendulum's ranges (device.Device: ±2000 °/s, ±4 g)
@@ -40,6 +42,7 @@ def render() -> str:
     twmr_imu = ImuErrorModel.nominal(TWMR_GYRO_FS_DPS, ACCEL_FS_G)
     tw, pid = TwmrParams(), TwmrPidGains()
     q_d0, q0 = TRAJECTORIES["circle"]
+    tp, cs = TwipParams(), CurrentSensor()
     m = {"K_T": motor.K_T, "K_E": motor.K_E, "R": motor.R, "B_M": motor.B_M, "T_c": motor.T_c,
          "C_M": motor.C_M, "supply_v": motor.supply_v}
     return f"""/*
@@ -94,6 +97,20 @@ static const float TWR_CIRCLE_Q_D0[3] = {_floats(q_d0)};
 static const float TWR_CIRCLE_Q0[3] = {_floats(q0)};
 /* Appendix C's motor, output shaft */
 static const twr_motor_params_t TWR_MOTOR = {{{", ".join(_f(v) for v in m.values())}}};
+
+/* what the SIH image (stm32f407/main_sih.c) simulates: the motor's inductance [H] and
+ * inertia [kg m^2, output shaft, wheel included], Table 5.1's pendulum [kg, m, kg m^2],
+ * Section 5.5's start, the MPU9250's noise densities [deg/s/sqrt(Hz)], [ug/sqrt(Hz)] and
+ * gyro bias walk [deg/s/sqrt(s)], the current sensor's offset and noise [A] */
+#define TWR_SIH_MOTOR_L_H {motor.L!r}
+#define TWR_SIH_MOTOR_J_M {motor.J_M!r}
+#define TWR_SIH_TWIP {{{", ".join(repr(float(v)) for v in (tp.M_B, tp.M_W, tp.R, tp.L, tp.J_W, tp.J_P, tp.gravity_mps2))}}}
+#define TWR_SIH_X0 {{{", ".join(repr(float(v)) for v in SECTION_5_5_X0)}}}
+#define TWR_SIH_GYRO_NOISE {GYRO_NOISE_DPS_RTHZ!r}
+#define TWR_SIH_ACCEL_NOISE {ACCEL_NOISE_UG_RTHZ!r}
+#define TWR_SIH_GYRO_WALK {device.GYRO_WALK_DPS_RTHS!r}
+#define TWR_SIH_CURRENT_OFFSET_A {cs.offset_a!r}
+#define TWR_SIH_CURRENT_NOISE_A {cs.noise_a!r}
 
 #endif
 """

@@ -20,7 +20,7 @@ from urllib.parse import parse_qsl
 from .endpoints import Endpoint
 from .wire import Link
 
-BOOT_DELAY_S = 0.3  # --boot-on-open: bootloader time after the DTR reset
+BOOT_DELAY_S = 0.5  # --boot-on-open: bootloader time after the DTR reset (an Arduino's waits about that)
 MAX_STEP_S = 0.25  # device seconds one look at the clock may run (half the watchdog's)
 
 

@@ -230,7 +230,10 @@ def test_make_builds_the_core_for_both_boards_and_the_rigs_image_with_warnings_a
     assert len(sizes) == 2 and all(int(line.split()[0]) < 64 * 1024 for line in sizes)
     # the STM32F407 images, the motor rig's and the pendulum's: their vectors at the start
     # of flash, within budget, and nothing of the C library that allocates
-    for image, program in (("twr-rig", "twr_device_rig_sensors"), ("twr-twip", "twr_twip_control")):
+    # the motor rig's, the pendulum's and its simulation-in-hardware one (#30): each runs the
+    # core's main loop, the one the simulated board runs on the host (one definition)
+    for image, program in (("twr-rig", "twr_device_rig_sensors"), ("twr-twip", "twr_twip_control"),
+                           ("twr-twip-sih", "twr_sim_follow")):
         (report,) = [line for line in r.stdout.splitlines() if line.startswith(f"{image}.elf: flash")]
         flash, ram = (int(w) for w in report.replace(",", "").split() if w.isdigit())
         assert 8000 < flash <= 64 * 1024 and 1000 < ram <= 16 * 1024, report
@@ -239,7 +242,7 @@ def test_make_builds_the_core_for_both_boards_and_the_rigs_image_with_warnings_a
         assert stack == 0x20020000 and reset & 1 and 0x08000000 < reset < 0x08000000 + len(binary)
         symbols = subprocess.run(["arm-none-eabi-nm", str(tmp_path / "stm32f407" / f"{image}.elf")],
                                  capture_output=True, text=True, check=True).stdout.split()
-        assert {"twr_device_tick", "usart1_handler", "systick_handler", program} <= set(symbols)
+        assert {"twr_device_tick", "twr_app_step", "usart1_handler", "systick_handler", program} <= set(symbols)
         assert not {"malloc", "_malloc_r", "_sbrk", "printf", "snprintf", "strtod"} & set(symbols)
 
 

@@ -1,10 +1,12 @@
 """The STM32F407 image booted in QEMU's emulated STM32F4 (`twr sim twip --qemu`), driven
 through its USART1 by the toolkit's own commands, as a lab drives the board."""
 
+import json
 import shutil
 import subprocess
 import time
 
+import numpy as np
 import pytest
 import serial
 from conftest import ROOT, mcap_messages, run_twr, start_sim, stop_sim
@@ -34,6 +36,11 @@ def _image(tmp_path_factory, name, folder="stm32f407"):
 @pytest.fixture(scope="module")
 def twip_image(tmp_path_factory):
     return _image(tmp_path_factory, "twr-twip.elf")
+
+
+@pytest.fixture(scope="module")
+def sih_image(tmp_path_factory):
+    return _image(tmp_path_factory, "twr-twip-sih.elf")
 
 
 @pytest.fixture(scope="module")
@@ -287,7 +294,7 @@ def test_a_client_that_connects_mid_frame_gets_the_stream_from_the_next_frame():
     assert start(frames[2]) == (frames[2], 0)
 
 
-def test_qemu_rough_edges_are_one_line_each(twip_image, tmp_path):
+def test_qemu_rough_edges_are_one_line_each(twip_image, sih_image, tmp_path):
     """#29 item 15: another robot's image, a file that is no ARM ELF, the image found from
     outside the checkout, and Ctrl-C ending like the plain sim's."""
     import os
@@ -301,8 +308,9 @@ def test_qemu_rough_edges_are_one_line_each(twip_image, tmp_path):
     text.write_text("not firmware\n")
     r = run_twr("sim", "twip", "--qemu", "--image", text, process=True)
     assert r.returncode == 2 and "not an ARM ELF" in r.stderr and len(r.stderr.strip().splitlines()) == 1
-    # from another folder, with no --image: found through TWR_FIRMWARE_DIR (a make BUILD= folder)
-    env = {**os.environ, "TWR_FIRMWARE_DIR": str(twip_image.parent.parent)}
+    # from another folder, with no --image: the pendulum's SIH image, found through
+    # TWR_FIRMWARE_DIR (a make BUILD= folder)
+    env = {**os.environ, "TWR_FIRMWARE_DIR": str(sih_image.parent.parent)}
     proc = subprocess.Popen([sys.executable, "-m", "twr", "sim", "twip", "--qemu"], cwd=tmp_path, env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True)  # a terminal's process group of its own
@@ -333,3 +341,29 @@ def test_design_upload_refuses_to_judge_the_emulated_board_whose_imu_reads_zeros
     assert r.returncode == 2, r.stdout + r.stderr
     assert "no verdict" in r.stderr and "the IMU's counts never changed" in r.stderr, r.stderr
     assert "balanced" not in r.stdout
+
+
+def test_the_sih_image_balances_the_simulated_pendulum_on_the_emulated_board(sih_image, tmp_path):
+    """#30 item 4: `twr sim twip --qemu` boots the simulation-in-hardware image (the STM32's
+    clock, cycle counter and USART1 under the core's loop, the simulated board's MPU9250,
+    encoders, current sensors and pendulum in C), which balances from 0.4363 rad at real
+    time: a 10 s `twr log` of the board from its boot, |pitch| < 0.05 rad from 3 s, no CRC
+    error."""
+    proc, port = start_sim("twip", "--qemu", "--image", sih_image, "--boot-on-open")
+    out = tmp_path / "sih.mcap"
+    try:
+        r = run_twr("log", port, "--out", out, "--duration", "10", "--json", timeout=90)
+    finally:
+        stop_sim(proc)
+    assert r.returncode == 0, r.stderr
+    s = json.loads(r.stdout)
+    assert s["crc_errors"] == 0 and s["lost"] == 0, s
+    states = [m for _, _, m in mcap_messages(out)["/twip/twip_state"]]
+    t = np.array([m["t_us"] for m in states]) / 1e6
+    pitch = np.array([m["x3"] for m in states])
+    assert t[0] < 1.0 and t[-1] > 9.0  # logged from its boot: the release at 0.5 s is in it
+    # its first estimates, from the still period's end (0.5 s): near the 0.4363 rad it was held at
+    assert np.abs(pitch[(t >= 0.5) & (t < 0.7)]).max() > 0.38, pitch[:15]
+    assert np.abs(pitch[t >= 3.0]).max() < 0.05, np.abs(pitch[t >= 3.0]).max()
+    hello = [m for _, _, m in mcap_messages(out)["/twip/hello"]]
+    assert hello and hello[0]["robot"] == "twip" and hello[0]["board"] == "stm32f407"

@@ -180,15 +180,23 @@ def test_a_device_that_vanished_mid_log_is_said_and_its_rates_are_over_the_time_
 
     from conftest import RUN_DIR, mcap_messages, start_sim, stop_sim, wait_for_flushes
 
+    import os
+
     proc, port = start_sim("twip", "--pty")
     out = tmp_path / "gone.mcap"
     log = subprocess.Popen([sys.executable, "-m", "twr", "log", port, "--out", str(out), "--duration", "8",
                             "--json"], cwd=RUN_DIR, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    # held open, the pty's number is not given to another test's device while this logger
+    # waits for its own to come back (Linux hands out the lowest free /dev/pts/N)
+    hold = os.open(port, os.O_RDONLY | os.O_NOCTTY | os.O_NONBLOCK)
     try:
         wait_for_flushes(out, 2, log)  # the device is logged: now it goes away
     finally:
         stop_sim(proc)
-    stdout, stderr = log.communicate(timeout=60)
+    try:
+        stdout, stderr = log.communicate(timeout=60)
+    finally:
+        os.close(hold)
     s = json.loads(stdout)
     assert "the device had been gone for the last" in s["stopped"], s["stopped"]
     assert s["absent_s"] > 0 and abs(s["absent_s"] + s["present_s"] - s["duration_s"]) < 0.01

@@ -91,7 +91,7 @@ static void imu_truth(const twr_sim_t *s, double omega[3], double force[3])
 }
 
 /* what the person does on a command the robot acted on */
-static void watch(twr_sim_t *s)
+void twr_sim_watch(twr_sim_t *s)
 {
     twr_device_t *d = &s->app.dev;
     for (uint8_t k = 0; k < s->app.n_recent; k++) {
@@ -250,13 +250,24 @@ static void b_uart_hold(void *ctx) { (void)ctx; }
 
 static void b_uart_kick(void *ctx) { uart_service(S(ctx)); }
 
+void twr_sim_follow(twr_sim_t *s, uint64_t now_ns)
+{
+    if (now_ns > s->t_ns) s->t_ns = now_ns;
+    while (s->phys_ns + STEP_NS <= s->t_ns) step(s);
+}
+
 /* the MPU9250's burst read, ACCEL_XOUT_H .. GYRO_ZOUT_L, at the SPI clock */
 static int b_imu(void *ctx, int16_t gyro[3], int16_t accel[3])
 {
     twr_sim_t *s = S(ctx);
+    pass(s, 15u * 8u * 1000000000ull / s->spi_hz);
+    return twr_sim_read_imu(s, gyro, accel);
+}
+
+int twr_sim_read_imu(twr_sim_t *s, int16_t gyro[3], int16_t accel[3])
+{
     uint8_t b[14];
     double omega[3] = {0, 0, 0}, force[3] = {0, 0, 0};
-    pass(s, 15u * 8u * 1000000000ull / s->spi_hz);
     if (twr_sim_mpu_sampling(&s->mpu, s->t_ns)) imu_truth(s, omega, force);  /* only a new sample needs it */
     twr_sim_mpu_transfer(&s->mpu, &s->rng, s->t_ns, 0x3B | 0x80, b, sizeof b, omega, force, s->fault == 1);
     for (int k = 0; k < 3; k++) {
@@ -266,9 +277,10 @@ static int b_imu(void *ctx, int16_t gyro[3], int16_t accel[3])
     return 1;
 }
 
-static void b_encoders(void *ctx, int32_t counts[2])
+static void b_encoders(void *ctx, int32_t counts[2]) { twr_sim_read_encoders(S(ctx), counts); }
+
+void twr_sim_read_encoders(twr_sim_t *s, int32_t counts[2])
 {
-    twr_sim_t *s = S(ctx);
     int motors = s->robot == TWR_HELLO_ROBOT_MOTOR_RIG ? 1 : 2;
     for (int k = 0; k < 2; k++)
         counts[k] = (s->fault == 2 || k >= motors) ? 0 : twr_sim_motor_count(&s->motor[k], TWR_COUNTS_PER_REV);
@@ -278,8 +290,12 @@ static void b_encoders(void *ctx, int32_t counts[2])
  * filter), its offset and noise; 96 ADC clocks (84 sampling, 12 converting) at 21 MHz each */
 static void b_currents(void *ctx, uint16_t adc[2])
 {
-    twr_sim_t *s = S(ctx);
-    pass(s, 2u * 96u * 1000000000ull / 21000000u);
+    pass(S(ctx), 2u * 96u * 1000000000ull / 21000000u);
+    twr_sim_read_currents(S(ctx), adc);
+}
+
+void twr_sim_read_currents(twr_sim_t *s, uint16_t adc[2])
+{
     int motors = s->robot == TWR_HELLO_ROBOT_MOTOR_RIG ? 1 : 2;
     double window = (double)(s->phys_ns - s->adc_read_ns) * 1e-9;  /* the charge moves at the steps */
     s->adc_read_ns = s->phys_ns;
@@ -378,7 +394,7 @@ uint32_t twr_sim_run(twr_sim_t *s, uint32_t us)
     while (s->t_ns < end) {
         if (s->out_len + 4096u > TWR_SIM_OUT_BYTES || s->out_frames + 64u > TWR_SIM_OUT_FRAMES) break;
         twr_app_step(&s->app);
-        if (s->app.n_recent || s->calibrating) watch(s);
+        if (s->app.n_recent || s->calibrating) twr_sim_watch(s);
     }
     return (uint32_t)((s->t_ns - start) / 1000u);
 }

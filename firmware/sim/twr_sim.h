@@ -23,11 +23,23 @@
 #include "twr_app.h"
 #include "twr_board.h"
 
+/* the buffers' sizes; the SIH image on the STM32 (stm32f407/main_sih.c) shrinks them to what
+ * it uses, its UART and its clock being the chip's */
+#ifndef TWR_SIM_SEGMENTS
 #define TWR_SIM_SEGMENTS 256     /* a calibration's still and moving segments */
+#endif
+#ifndef TWR_SIM_TRACE
 #define TWR_SIM_TRACE 12000      /* 10 minutes of the estimate beside the truth at 20 Hz */
+#endif
+#ifndef TWR_SIM_OUT_BYTES
 #define TWR_SIM_OUT_BYTES 65536  /* UART bytes sent and not yet taken */
+#endif
+#ifndef TWR_SIM_OUT_FRAMES
 #define TWR_SIM_OUT_FRAMES 2048
+#endif
+#ifndef TWR_SIM_RX
 #define TWR_SIM_RX 4096          /* bytes on their way to the board's UART */
+#endif
 
 typedef struct {
     double K_T, K_E, R, L, B_M, J_M, T_c, C_M, supply_v;  /* output shaft, SI */
@@ -149,5 +161,14 @@ void twr_sim_twip_jacobian(const twr_sim_twip_t *p, const double x[4], double u,
 void twr_sim_twip_accel(const twr_sim_twip_t *p, const double x[4], double u, double out[2]);
 /* put the fallen pendulum upright where it lies */
 void twr_sim_stand_up(twr_sim_t *s);
+
+/* The simulated board under another board's clock and UART (PX4's SIH: the STM32's SysTick
+ * and USART1, the sensors, actuators and plant simulated): the physics up to now_ns, then
+ * the sensors read now; what the person does on the commands the robot acted on. */
+void twr_sim_follow(twr_sim_t *s, uint64_t now_ns);
+int twr_sim_read_imu(twr_sim_t *s, int16_t gyro[3], int16_t accel[3]);
+void twr_sim_read_encoders(twr_sim_t *s, int32_t counts[2]);
+void twr_sim_read_currents(twr_sim_t *s, uint16_t adc[2]);
+void twr_sim_watch(twr_sim_t *s);
 
 #endif
