@@ -4,6 +4,7 @@ figure style (headless matplotlib, PNG at a fixed resolution) every report share
 from __future__ import annotations
 
 import base64
+import html
 import io
 import re
 from pathlib import Path
@@ -52,13 +53,14 @@ def html_from_markdown(md: str, figures: dict, title: str) -> str:
     from markdown_it import MarkdownIt
 
     def embed(m: re.Match) -> str:
-        data = figures.get(m.group(2))
+        data = figures.get(html.unescape(m.group(1)))
         if data is None:
             return m.group(0)
-        return f"![{m.group(1)}](data:image/png;base64,{base64.b64encode(data).decode()})"
+        return f'src="data:image/png;base64,{base64.b64encode(data).decode()}"'
 
-    body = MarkdownIt("commonmark", {"html": False}).enable("table").render(
-        re.sub(r"!\[([^\]]*)\]\(([^)\s]+)\)", embed, md))
+    # the figures go into the rendered page: through the Markdown parser, a megabyte of
+    # base64 in the text took it seconds (the inline rules scan every character)
+    body = re.sub(r'src="([^"]+)"', embed, MarkdownIt("commonmark", {"html": False}).enable("table").render(md))
     style = ("body{font-family:sans-serif;max-width:1100px;margin:2em auto}table{border-collapse:collapse}"
              "td,th{border:1px solid #bbb;padding:3px 8px;font-size:90%}img{max-width:100%}")
     return f"<!doctype html><html><head><meta charset='utf-8'><title>{title}</title>" \

@@ -131,3 +131,19 @@ def markdown(mc: dict, thesis: str) -> str:
            f"| parameter | correlation with {mc['correlation_with']} | the worst robot's |", "|---|---:|---:|"]
     out += [f"| {f} | {r:+.2f} | {_pct(w[f], f)} |" for f, r in mc["correlations"].items()]
     return "\n".join(out + ["", f"The worst robot: board seed {w['seed']}; `monte_carlo.json` holds every draw.", ""])
+
+
+def on_board(kind: str, gains: dict, robot, motor: MotorParams, seed: int = 0, **run) -> dict:
+    """The design's gains uploaded to the firmware's own loop on the simulated board (the
+    nominal robot and motor, the board's seed-``seed`` MPU9250): its true error by the bar."""
+    err, imu = run_one(kind, gains, robot, motor, robot, motor, seed, **run)
+    bound, since = BAR[kind]
+    return {"seed": seed, "error": err, "bound": bound, "from_s": since, "holds": bool(err < bound),
+            "imu_pitch_error_rad": imu}
+
+
+def board_line(b: dict, kind: str) -> str:
+    unit = "rad" if kind == "twip" else "m"
+    err = "fell" if math.isinf(b["error"]) else f"max error from {b['from_s']:g} s {b['error']:.4f} {unit}"
+    return (f"on the simulated board (the firmware's loop, seed {b['seed']}): "
+            f"{'holds' if b['holds'] else 'does not hold'} ({err}, bound {b['bound']:g} {unit})")

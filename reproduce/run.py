@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-CHUNK_S = 0.01  # device time per step of the run loop: the truth is read at each one (100 Hz)
+CHUNK_S = 0.02  # device time per step of the run loop: the truth is read at each one (50 Hz)
 RATES = {"twmr": {"twmr_pose": 50, "encoders": 20, "motor": 20, "attitude": 10, "heartbeat": 1,
                   "device_stats": 1, "imu_raw": 20},
          "twip": {"twip_state": 100, "attitude": 20, "encoders": 20, "motor": 50, "system": 10,

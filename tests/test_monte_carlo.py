@@ -21,6 +21,10 @@ def test_monte_carlo_runs_the_gains_on_drawn_robots_and_says_what_the_failures_f
     r = run_twr("design", "twip", "--motor", params, "--out", out, "--monte-carlo", "24")
     assert r.returncode == 0, r.stderr
     (line,) = [x for x in r.stdout.splitlines() if x.startswith("Monte Carlo: ")]
+    # every design is checked on the firmware's own loop on the simulated board too (#30 item 3)
+    board = json.loads((out / "design.json").read_text())["on_the_board"]
+    assert board["holds"] and board["error"] < 0.05 and board["seed"] == 0, board
+    assert "On the simulated board (the firmware's loop, seed 0): holds" in r.stdout
     mc = json.loads((out / "monte_carlo.json").read_text())
     draws = mc["draws"]
     assert mc["runs"] == len(draws) == 24 and line.startswith(f"Monte Carlo: {mc['held']}/24 robots within ±10 %")

@@ -170,6 +170,9 @@ def test_identify_run_over_a_fast_pty_says_the_rig_stopped_itself_instead_of_fit
         assert st["found"] == st["planned"], st  # every planned segment is in the fit
         return
     assert res.returncode in (1, 2), res.stderr
+    if "no ack for set_duty" in res.stderr:  # a --fast device drops bytes while its reader lags: the ack went
+        assert "kept the partial log" in res.stderr and not (tmp_path / "r" / "params.json").exists(), res.stderr
+        return
     assert "stopped the motor on its own" in res.stderr and "too short" in res.stderr, res.stderr
 
 

@@ -180,9 +180,16 @@ def _publish_design(out: Path, d, md: str, figures: dict[str, bytes], extra: dic
         raise UserError(f"{d.failure}; no gains.json written (the report is in {out})")
 
 
+def _say(args) -> None:
+    for text in getattr(args, "said", ()):
+        print(text)
+
+
 def _monte_carlo(args, kind: str, d, md: str, thesis: str, robot, motor=None, **run) -> tuple[str, dict]:
-    """With --monte-carlo N: the gains on N drawn robots; the report's section and its file."""
-    if not args.monte_carlo or d.failure:
+    """The gains on the firmware's own loop on the simulated board (the nominal robot, in
+    design.json and the report); with --monte-carlo N, on N drawn robots too (the report's
+    section and monte_carlo.json)."""
+    if d.failure:
         return md, {}
     from twr.design import montecarlo
     from twr.models.motor import MotorParams
@@ -193,9 +200,18 @@ def _monte_carlo(args, kind: str, d, md: str, thesis: str, robot, motor=None, **
     m = MotorParams() if motor is None else MotorParams(K_T=motor.K_T, K_E=motor.K_E, R=motor.R, B_M=motor.B_M,
                                                         J_M=motor.J_M, T_c=motor.T_i, C_M=0.0,
                                                         supply_v=motor.supply_v)
+    board = montecarlo.on_board(kind, d["gains"], robot, m, **run)
+    d.document["on_the_board"] = board
+    md = md.rstrip() + "\n\n" + "\n".join([
+        "## On the simulated board", "", f"The gains uploaded with `set_gains` to the firmware's own main loop on "
+        "the simulated board (`firmware/sim`: the robot as designed, its MPU9250 uncalibrated), judged on "
+        f"its true state: **{montecarlo.board_line(board, kind)}**.", ""])
+    args.said = [montecarlo.board_line(board, kind).capitalize()]  # printed after the design's own line
+    if not args.monte_carlo:
+        return md, {}
     mc = montecarlo.monte_carlo(kind, d["gains"], args.monte_carlo, robot, m, tolerance=args.tolerance / 100,
                                 **run)
-    print(montecarlo.line(mc))
+    args.said.append(montecarlo.line(mc))
     return md.rstrip() + "\n\n" + montecarlo.markdown(mc, thesis), \
         {"monte_carlo.json": json.dumps(mc, indent=1, default=float).encode()}
 
@@ -307,6 +323,7 @@ def cmd_twip(args) -> int:
     print(f"twip SMC: δ = {g['delta1']:.4g}, {g['delta2']:.4g}, {g['delta3']:.4g}, ρ = {g['rho']:g}; "
           f"simulated from 0.4363 rad: {'fell' if smc['fell'] else 'balanced'}{after}; "
           f"{args.out / 'gains.json'}")
+    _say(args)
     return _upload(args, args.out, g, md, {"pitch.png": png}) if args.upload else 0
 
 
@@ -339,6 +356,7 @@ def cmd_sofc(args) -> int:
           f"{g['sofc_switching_gain']:.1f} ({d['on_6_53']['switching_gain']:.1f} on (6.53)), x2_d = {d['x2d_rad']:.4f} rad; simulated: "
           f"{d['verdict']} (max |pitch − x2_d| from 3 s {sim['max_pitch_error_after_3s']:.4f} rad); "
           f"{args.out / 'gains.json'}")
+    _say(args)
     return _upload(args, args.out, g, md, figures, d["x2d_rad"]) if args.upload else 0
 
 
@@ -361,4 +379,5 @@ def cmd_twmr(args) -> int:
                              f"δ = {args.delta:g} of (4.31), (4.41).", TwmrParams(), trajectory=args.trajectory)
     _publish_design(args.out, d, md, figures, extra)
     print(f"{line(d)}; {args.out / 'gains.json'}")
+    _say(args)
     return _upload(args, args.out, d["gains"], md, figures) if args.upload else 0
