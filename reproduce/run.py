@@ -31,17 +31,20 @@ def truth_of(dev) -> dict:
 def run_logged(kind: str, seconds: float, log_path: Path, seed: int, **device) -> Series:
     """Run a virtual ``kind`` for ``seconds`` of device time, log its stream to
     ``log_path`` (MCAP, as ``twr log`` writes it) and return what it streamed: per
-    message, device time [s] and each numeric field; ``truth`` the simulated board's true state
+    message, time [s] from the experiment's start (the device's clock less the 0.5 s it stands
+    still at power-up while its firmware measures the gyro's zero) and each numeric field;
+    ``truth`` the simulated board's true state
     (:func:`truth_of`), also logged on ``/<robot>/truth``."""
     from twr.common.errors import UserError
     from twr.link.decoder import Decoder
     from twr.link.mcaplog import McapLog
     from twr.link.prints import Sample
     from twr.models.liveness import Liveness
-    from twr.sim_devices.device import Device
+    from twr.sim_devices.device import BOOT_STILL_S, Device
 
     watch = Liveness()
     dev = Device(kind, seed=seed, rates=dict(RATES[kind]), **device)
+    seconds += BOOT_STILL_S  # the still period, then the experiment's seconds
     dec = Decoder()
     rows: dict[str, list] = {}
     t0_ns = time.time_ns()
@@ -67,9 +70,9 @@ def run_logged(kind: str, seconds: float, log_path: Path, seed: int, **device) -
     if dead:  # the experiment's numbers would rest on a dead sensor's readings
         raise UserError(f"the virtual {kind}'s signals are not alive: {'; '.join(dead)}")
     out: Series = {}
-    for name, items in rows.items():
+    for name, items in rows.items():  # t = 0 where the experiment starts: the robot let go after its still period
         keys = [k for k, v in items[0][1].items() if isinstance(v, (int, float)) and not isinstance(v, bool)]
-        out[name] = {"t": np.array([t for t, _ in items]),
+        out[name] = {"t": np.array([t for t, _ in items]) - BOOT_STILL_S,
                      **{k: np.array([f[k] for _, f in items], float) for k in keys}}
     return out
 
