@@ -25,7 +25,7 @@ all: host stm32f407 due cortex-m3
 
 host: $(BUILD)/host/libtwrcore.a
 # the motor rig's image: the board (startup, clock, UART, timers, SPI, ADC) under the core
-STM32_BOARD := stm32f407/startup.c stm32f407/board.c stm32f407/uart_link.c stm32f407/main.c
+STM32_BOARD := stm32f407/startup.c stm32f407/board.c stm32f407/board_app.c stm32f407/uart_link.c stm32f407/main.c
 STM32_LINK := -nostartfiles --specs=nano.specs -Wl,--gc-sections -T stm32f407/link.ld -lm
 stm32f407: $(BUILD)/stm32f407/twr-rig.bin $(BUILD)/stm32f407/twr-twip.bin $(BUILD)/stm32f407/twr-twip-pil.bin \
            $(BUILD)/stm32f407/twr-twip-sih.bin
@@ -45,7 +45,7 @@ $(BUILD)/stm32f407/%.elf: $(STM32_BOARD) stm32f407/*.h stm32f407/link.ld twr_def
 	    $(BUILD)/stm32f407/libtwrcore.a $(STM32_LINK) -Wl,-Map=$(BUILD)/stm32f407/$*.map -o $@
 # the pendulum's simulation-in-hardware image (as PX4's SIH): the board's clock and UART, the
 # simulated board's sensors, actuators and plant (firmware/sim, its buffers cut to what it uses)
-SIH_BOARD := stm32f407/startup.c stm32f407/board.c stm32f407/uart_link.c stm32f407/main_sih.c \
+SIH_BOARD := stm32f407/startup.c stm32f407/board.c stm32f407/board_app.c stm32f407/uart_link.c stm32f407/main_sih.c \
              sim/twr_sim.c sim/twr_sim_plant.c sim/twr_sim_mpu.c
 SIH_SIZES := -DTWR_SIM_SEGMENTS=2 -DTWR_SIM_TRACE=1 -DTWR_SIM_OUT_BYTES=1 -DTWR_SIM_OUT_FRAMES=1 -DTWR_SIM_RX=1
 $(BUILD)/stm32f407/twr-twip-sih.elf: $(SIH_BOARD) sim/*.h stm32f407/*.h stm32f407/link.ld twr_defaults.h $(BUILD)/stm32f407/libtwrcore.a
@@ -55,7 +55,7 @@ $(BUILD)/stm32f407/%.bin: $(BUILD)/stm32f407/%.elf
 	$(ARM)objcopy -O binary $< $@
 # the Due's core on a Cortex-M3: the twmr program on the STM32 board layer, soft float, for
 # QEMU's Netduino 2 (an STM32F205; there is no SAM3X in QEMU)
-M3_BOARD := stm32f407/startup.c stm32f407/board.c stm32f407/uart_link.c stm32f407/main_twmr.c
+M3_BOARD := stm32f407/startup.c stm32f407/board.c stm32f407/board_app.c stm32f407/uart_link.c stm32f407/main_twmr.c
 cortex-m3: $(BUILD)/cortex-m3/twr-twmr.elf
 	@$(ARM)size $< | awk 'NR == 2 { printf "twr-twmr.elf (Cortex-M3): flash %d B, RAM %d B\n", $$1 + $$2, $$2 + $$3 }'
 $(BUILD)/cortex-m3/twr-twmr.elf: $(M3_BOARD) stm32f407/*.h stm32f407/link.ld twr_defaults.h $(BUILD)/due/libtwrcore.a

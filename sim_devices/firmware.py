@@ -226,25 +226,12 @@ class Firmware:
     def rx_errors(self) -> int:
         return lib.twr_device_rx_errors(self._d)
 
-    @property
-    def sent(self) -> dict[str, int]:
-        """Frames sent since power-up, by message."""
-        out = {}
-        for name, m in CATALOG.items():
-            n = lib.twr_device_sent(self._d, m.msg_id)
-            if n:
-                out[name] = n
-        return out
+    def _by_message(self, count) -> dict[str, int]:
+        return {name: n for name, m in CATALOG.items() if (n := count(self._d, m.msg_id))}
 
-    @property
-    def dropped(self) -> dict[str, int]:
-        """Frames the full UART queue refused since power-up, by message."""
-        out = {}
-        for name, m in CATALOG.items():
-            n = lib.twr_device_dropped(self._d, m.msg_id)
-            if n:
-                out[name] = n
-        return out
+    sent = property(lambda self: self._by_message(lib.twr_device_sent), doc="Frames sent since power-up, by message.")
+    dropped = property(lambda self: self._by_message(lib.twr_device_dropped),
+                       doc="Frames the full UART queue refused since power-up, by message.")
 
     def rig_sensors(self, count: int, adc: int) -> None:
         """The motor rig's encoder [count] and current ADC [count] this tick."""

@@ -363,26 +363,16 @@ static void board_init(twr_sim_t *s)
 
 void twr_sim_start(twr_sim_t *s, uint64_t seed, uint32_t serial)
 {
-    twr_board_t *b = &s->board;
+    static const twr_board_t sitl = {0, 0, b_micros, b_cycles, b_uart_read, b_uart_hold, b_uart_kick, b_imu,
+                                     b_encoders, b_currents, b_pwm_top, b_pwm, b_idle, b_spent};
     twr_sim_seed(&s->rng, seed);
-    b->ctx = s;
-    b->cpu_hz = s->cpu_hz;
-    b->micros = b_micros;
-    b->cycles = b_cycles;
-    b->uart_read = b_uart_read;
-    b->uart_hold = b_uart_hold;
-    b->uart_kick = b_uart_kick;
-    b->imu = b_imu;
-    b->encoders = b_encoders;
-    b->currents = b_currents;
-    b->pwm_top = b_pwm_top;
-    b->pwm = b_pwm;
-    b->idle = b_idle;
-    b->spent = b_spent;
+    s->board = sitl;
+    s->board.ctx = s;
+    s->board.cpu_hz = s->cpu_hz;
     s->pwm_top = s->robot == TWR_HELLO_ROBOT_TWMR ? 4095 : 8400;  /* the Due's 12 bits; TIM1 at 20 kHz */
     board_init(s);
     uint8_t board_id = s->robot == TWR_HELLO_ROBOT_TWMR ? TWR_HELLO_BOARD_ARDUINO_DUE : TWR_HELLO_BOARD_STM32F407;
-    twr_app_init(&s->app, b, s->robot, board_id, serial);
+    twr_app_init(&s->app, &s->board, s->robot, board_id, serial);
     for (int k = 0; k < 2; k++) s->charge_read[k] = s->motor[k].charge;
     s->frames_counted = twr_device_sent(&s->app.dev, -1);
     s->next_trace_ns = 0;

@@ -12,6 +12,7 @@
  * the attitude and control tasks, the link's tick and telemetry), and is answered by
  * pil_actuators with the PWM the tick left. */
 #include "board.h"
+#include "board_app.h"
 #include "uart_link.h"
 #include "twr_app.h"
 #include "twr_defaults.h"
@@ -31,20 +32,6 @@
 static twr_app_t app;
 
 /* the board interface over this board layer (board.h) */
-static uint32_t b_micros(void *ctx) { (void)ctx; return board_micros(); }
-static uint32_t b_cycles(void *ctx) { (void)ctx; return board_cycles(); }
-static size_t b_uart_read(void *ctx, uint8_t *out, size_t cap) { (void)ctx; return board_uart_read(out, cap); }
-static void b_uart_hold(void *ctx) { (void)ctx; board_uart_hold(); }
-static void b_uart_kick(void *ctx) { (void)ctx; uart_link_kick(); }
-static int b_imu(void *ctx, int16_t g[3], int16_t a[3]) { (void)ctx; return board_imu(g, a); }
-static void b_encoders(void *ctx, int32_t c[2]) { (void)ctx; board_encoders(c); }
-static void b_currents(void *ctx, uint16_t adc[2]) { (void)ctx; board_currents(adc); }
-static int32_t b_pwm_top(void *ctx) { (void)ctx; return board_pwm_top(); }
-static void b_pwm(void *ctx, int motor, int32_t counts) { (void)ctx; board_pwm(motor, counts); }
-static void b_idle(void *ctx) { (void)ctx; __asm__ volatile("wfi"); }  /* until SysTick or the UART */
-
-static twr_board_t board = {0, 0, b_micros, b_cycles, b_uart_read, b_uart_hold, b_uart_kick, b_imu,
-                            b_encoders, b_currents, b_pwm_top, b_pwm, b_idle, 0};
 
 #if TWR_PIL
 /* the UART's bytes to the link, and the commands it acted on to the program */
@@ -101,12 +88,12 @@ static void pil_loop(void)
 int main(void)
 {
     board_init(BOARD_BAUD, TWR_ROBOT == TWR_HELLO_ROBOT_TWIP ? TWR_GYRO_FS_DPS : 500u);
-    board.cpu_hz = board_clock_hz;
+    board_app.cpu_hz = board_clock_hz;
     uart_link_init(&app.dev);
 #if TWR_PIL
     board_pil_init(BOARD_BAUD);  /* before hello: the PC starts the ticks when it sees hello */
 #endif
-    twr_app_init(&app, &board, TWR_ROBOT, TWR_HELLO_BOARD_STM32F407, board_serial());
+    twr_app_init(&app, &board_app, TWR_ROBOT, TWR_HELLO_BOARD_STM32F407, board_serial());
 #if TWR_PIL
     pil_loop();
 #endif

@@ -8,6 +8,7 @@
  * soldered; its MPU9250 is a nominal part (the datasheet's noise and gyro drift, no bias,
  * scale or misalignment errors). */
 #include "board.h"
+#include "board_app.h"
 #include "uart_link.h"
 #include "twr_app.h"
 #include "twr_defaults.h"
@@ -32,11 +33,6 @@ static uint64_t now_ns(void)
     return total_us * 1000u;
 }
 
-static uint32_t b_micros(void *ctx) { (void)ctx; return board_micros(); }
-static uint32_t b_cycles(void *ctx) { (void)ctx; return board_cycles(); }
-static size_t b_uart_read(void *ctx, uint8_t *out, size_t cap) { (void)ctx; return board_uart_read(out, cap); }
-static void b_uart_hold(void *ctx) { (void)ctx; board_uart_hold(); }
-static void b_uart_kick(void *ctx) { (void)ctx; uart_link_kick(); }
 static int b_imu(void *ctx, int16_t g[3], int16_t a[3])
 {
     (void)ctx;
@@ -55,7 +51,6 @@ static void b_currents(void *ctx, uint16_t adc[2])
     twr_sim_follow(&sim, now_ns());
     twr_sim_read_currents(&sim, adc);
 }
-static int32_t b_pwm_top(void *ctx) { (void)ctx; return board_pwm_top(); }
 static void b_pwm(void *ctx, int motor, int32_t counts)
 {
     (void)ctx;
@@ -63,10 +58,6 @@ static void b_pwm(void *ctx, int motor, int32_t counts)
     sim.pwm_counts[motor] = counts;
     board_pwm(motor, counts);
 }
-static void b_idle(void *ctx) { (void)ctx; __asm__ volatile("wfi"); }  /* until SysTick or the UART */
-
-static twr_board_t board = {0, 0, b_micros, b_cycles, b_uart_read, b_uart_hold, b_uart_kick, b_imu,
-                            b_encoders, b_currents, b_pwm_top, b_pwm, b_idle, 0};
 
 /* the robot the image simulates: Table 5.1, Appendix C's motor, a nominal MPU9250 */
 static void configure(void)
@@ -123,7 +114,13 @@ static void configure(void)
 int main(void)
 {
     board_init(BOARD_BAUD, TWR_GYRO_FS_DPS);
+    static twr_board_t board;
+    board = board_app;  /* the board's clock, cycles, UART; the simulated board's sensors and motors */
     board.cpu_hz = board_clock_hz;
+    board.imu = b_imu;
+    board.encoders = b_encoders;
+    board.currents = b_currents;
+    board.pwm = b_pwm;
     uart_link_init(&sim.app.dev);
     configure();
     twr_app_init(&sim.app, &board, TWR_HELLO_ROBOT_TWIP, TWR_HELLO_BOARD_STM32F407, board_serial());
