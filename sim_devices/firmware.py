@@ -1,11 +1,11 @@
-"""The parts of the robots' C firmware (``firmware/core``) that the virtual devices run
-today, through the host build ``twr.firmware._host``: the link runtime with the device's
-state machine (:class:`Firmware`: commands in either dialect and their acks, ping, hello,
-the watchdog, the streams, heartbeat, device_stats, the motor rig's program), the
-attitude filter and the IMU error model the firmware applies to raw counts (the rig's
-attitude), and the robots' programs (:class:`TwipProgram`, :class:`TwmrProgram`).  The
-plants, the sensors, the person holding the robot and the ports are Python
-(:class:`~twr.sim_devices.device.Device`)."""
+"""Views on the robots' C firmware (``firmware/core``, the host build ``twr.firmware._host``):
+the link runtime with the device's state machine (:class:`Firmware`: commands in either
+dialect and their acks, ping, hello, the watchdog, the streams, heartbeat, device_stats,
+the motor rig's program), the attitude filter and the IMU error model the firmware applies
+to raw counts, and the robots' programs (:class:`TwipProgram`, :class:`TwmrProgram`).  On a
+virtual device they are the firmware inside the simulated board's main loop (``inside=``:
+:class:`~twr.sim_devices.device.Device` configures them there); the processor-in-the-loop
+(:mod:`.pil`) and the tests drive their own."""
 
 from __future__ import annotations
 
