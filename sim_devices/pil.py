@@ -1,5 +1,6 @@
-"""Processor in the loop: the virtual twip's plant and sensors (Python, as under SITL)
-closed over the pendulum's PIL image running on QEMU's emulated Cortex-M4F.
+"""Processor in the loop: the simulated board's pendulum and sensors (C, the SITL's, of a
+:class:`~twr.sim_devices.device.Device`) closed over the pendulum's PIL image running on
+QEMU's emulated Cortex-M4F.
 
 Each 1 ms tick the PC turns the plant's state into raw counts (the MPU9250's mean of eight
 gyro reads and its accelerometer, the encoders, the current ADCs), sends them to the board
@@ -15,17 +16,16 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, field
 
-import numpy as np
 
 from twr.common.errors import UserError
+from twr.firmware._host import ffi, lib
 from twr.link import Decoder, encode
 from twr.models.imu import ImuErrorModel
 from twr.models.motor import MotorParams
-from twr.models.pendulum import SECTION_5_5_X0, Twip, TwipParams
+from twr.models.pendulum import TwipParams
 
-from .imu import Imu
+from .device import Device
 from .qemu import FrameStart, QemuBoard
-from .sensors import CurrentSensor
 
 TICK_S = 1e-3
 BOOT_TICKS = 500       # the firmware's still period at power-up (TWR_BOOT_STILL_MS)
@@ -50,11 +50,15 @@ class PilTwip:
 
     def __init__(self, board: QemuBoard, seed: int = 0, motor: MotorParams | None = None,
                  keep_record: bool = True) -> None:
-        self.board, self.rng = board, np.random.default_rng(seed)
+        self.board = board
         self.motor = motor or MotorParams()
-        self.plant = Twip(TwipParams(), motor=self.motor, x0=SECTION_5_5_X0)
-        self.imu = Imu(ImuErrorModel.draw(self.rng, gyro_fs_dps=2000), self.rng)
-        self.current = CurrentSensor()
+        # the SITL's twip of this seed, whose firmware stays idle: its plant, MPU9250,
+        # encoders and current sensors are read at each tick's time and driven by the PWM
+        # the PIL board answers
+        self.device = Device("twip", seed=seed, rates={}, motor=self.motor)
+        self._s, self.plant = self.device._s, self.device.plant
+        self._g, self._a = ffi.new("int16_t[3]"), ffi.new("int16_t[3]")
+        self._enc, self._adc = ffi.new("int32_t[2]"), ffi.new("uint16_t[2]")
         self.decoder = Decoder("binary")
         self.tick = 0
         self.record = PilRecord()
@@ -73,14 +77,14 @@ class PilTwip:
         raise UserError(f"the PIL board sent no hello within {ANSWER_TIMEOUT_S:g} s of its boot")
 
     def readings(self) -> tuple:
-        """The tick's raw counts from the plant (held still in its stand while booting)."""
-        omega, force = self.plant.imu_truth()
-        if self.tick < BOOT_TICKS:
-            omega = np.zeros(3)
-        g, a = self.imu.sample(omega, force, TICK_S, average_over=8)
-        motors = self.plant.motors
-        adc = [self.current.adc(m.current, self.rng) for m in motors]
-        return (*(int(v) for v in g), *(int(v) for v in a), motors[0].count, motors[1].count, *adc)
+        """The tick's raw counts from the simulated board at the tick's time (the pendulum
+        held still in its stand while booting)."""
+        s = self._s
+        lib.twr_sim_follow(s, self.tick * 1_000_000)
+        lib.twr_sim_read_imu(s, self._g, self._a)
+        lib.twr_sim_read_encoders(s, self._enc)
+        lib.twr_sim_read_currents(s, self._adc)
+        return (*self._g, *self._a, *self._enc, *self._adc)
 
     def step(self) -> tuple[int, int]:
         """One tick in lock step with the board; returns its PWM [count]."""
@@ -91,8 +95,9 @@ class PilTwip:
         answer = self._answer()
         pwm = (answer["pwm_left"], answer["pwm_right"])
         top = answer["pwm_top"]
-        if self.tick >= BOOT_TICKS:
-            self.plant.step((pwm[0] / top, pwm[1] / top), TICK_S)
+        s = self._s
+        s.pwm_counts[0:2], s.pwm_top = list(pwm), top  # the bridges from now on
+        s.let_go = self.tick + 1 >= BOOT_TICKS  # the board has its gyro's zero: the stand lets go
         self.record.pwm_top = top
         if self.keep_record:
             self.record.sensors.append(r)

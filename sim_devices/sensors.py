@@ -1,14 +1,9 @@
-"""The current sensor of the motor rig and the robots: a Hall-effect ACS712 behind the
-board's 12-bit ADC."""
+"""The current sensor of the motor rig and the robots, a Hall-effect ACS712 behind the
+board's 12-bit ADC: the numbers the simulated board's (``firmware/sim``) is configured with."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-
-import numpy as np
-
-
-ADC_MAX = 2**12 - 1  # the 12-bit ADC's full scale [count]
 
 
 @dataclass
@@ -23,12 +18,3 @@ class CurrentSensor:
     lsb_a: float = 3.3 / 4096 / 0.185  # 185 mV/A behind a 3.3 V 12-bit ADC
 
     zero_count: int = 2048  # the ADC at 0 A (the sensor's output sits at mid-supply)
-
-    def read(self, current_a: float, rng: np.random.Generator) -> float:
-        """One reading as the firmware converts it [A]."""
-        return (self.adc(current_a, rng) - self.zero_count) * self.lsb_a
-
-    def adc(self, current_a: float, rng: np.random.Generator) -> int:
-        """One reading in ADC counts (0 .. 4095)."""
-        value = current_a + self.offset_a + self.noise_a * rng.standard_normal()
-        return min(ADC_MAX, max(0, round(value / self.lsb_a) + self.zero_count))

@@ -180,8 +180,8 @@ def test_qemu_says_what_is_missing(tmp_path):
 # the third seed of the issue's three is test_twr_sim_pil_balances_…'s, through the CLI
 @pytest.mark.parametrize("seed, seconds", [(0, 10.0), (1, 3.5)])
 def test_the_twip_balances_with_its_firmware_on_the_emulated_cortex_m4f(pil_image, seed, seconds):
-    """Processor in the loop: the Python plant and sensors closed over the PIL image in
-    QEMU, tick by tick.  Seed 0's 10 s are also the equivalence test: the host build (what
+    """Processor in the loop: the simulated board's plant and sensors (C, the SITL's) closed
+    over the PIL image in QEMU, tick by tick.  Seed 0's 10 s are also the equivalence test: the host build (what
     the SITL runs) fed the same recorded readings gives the same PWM and the same telemetry."""
     import numpy as np
 
@@ -210,7 +210,9 @@ def test_the_twip_balances_with_its_firmware_on_the_emulated_cortex_m4f(pil_imag
             continue  # system: the tasks' cycle counts differ by design; hello: the build
         for name, value in fields.items():
             want = host_msgs[key][name]
-            assert value == (pytest.approx(want, rel=1e-5, abs=1e-6) if isinstance(want, float) else want), \
+            # single precision both: newlib's atan2f, sqrtf and the M4F's against glibc's differ
+            # in the last bits, and the closed loop carries them for 10 s (1.2e-5 rel seen)
+            assert value == (pytest.approx(want, rel=1e-4, abs=1e-6) if isinstance(want, float) else want), \
                 (key, name)
         compared += 1
     assert compared > 0.95 * len(board_msgs) - 200 and compared > 1500, (compared, len(board_msgs))

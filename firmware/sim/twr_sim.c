@@ -72,7 +72,7 @@ static void programme_truth(const twr_sim_t *s, double t, double omega[3], doubl
 
 static int in_hands(const twr_sim_t *s)
 {
-    return s->calibrating || s->app.dev.held || !twr_app_booted(&s->app);
+    return s->calibrating || s->app.dev.held || !(s->let_go || twr_app_booted(&s->app));
 }
 
 /* the truth at the IMU now */

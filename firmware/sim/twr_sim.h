@@ -108,6 +108,8 @@ typedef struct {
     double dist_rate[3], dist_phase[3];
     twr_sim_segment_t programme[TWR_SIM_SEGMENTS];
     uint16_t n_programme;      /* a programme ready for the next set_mode calibrate (0: none) */
+    uint8_t let_go;            /* the stand lets go now, whatever this board's firmware says (a PIL
+                                * board's firmware runs elsewhere) */
     /* the board */
     twr_board_t board;
     twr_app_t app;
