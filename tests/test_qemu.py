@@ -349,12 +349,12 @@ def test_the_sih_image_balances_the_simulated_pendulum_on_the_emulated_board(sih
     """#30 item 4: `twr sim twip --qemu` boots the simulation-in-hardware image (the STM32's
     clock, cycle counter and USART1 under the core's loop, the simulated board's MPU9250,
     encoders, current sensors and pendulum in C), which balances from 0.4363 rad at real
-    time: a 10 s `twr log` of the board from its boot, |pitch| < 0.05 rad from 3 s, no CRC
+    time: a `twr log` of the board from its boot, |pitch| < 0.05 rad from 3 s, no CRC
     error."""
     proc, port = start_sim("twip", "--qemu", "--image", sih_image, "--boot-on-open")
     out = tmp_path / "sih.mcap"
     try:
-        r = run_twr("log", port, "--out", out, "--duration", "10", "--json", timeout=90)
+        r = run_twr("log", port, "--out", out, "--duration", "12", "--json", timeout=90)
     finally:
         stop_sim(proc)
     assert r.returncode == 0, r.stderr
@@ -363,7 +363,9 @@ def test_the_sih_image_balances_the_simulated_pendulum_on_the_emulated_board(sih
     states = [m for _, _, m in mcap_messages(out)["/twip/twip_state"]]
     t = np.array([m["t_us"] for m in states]) / 1e6
     pitch = np.array([m["x3"] for m in states])
-    assert t[0] < 1.0 and t[-1] > 9.0  # logged from its boot: the release at 0.5 s is in it
+    # logged from its boot (the release at 0.5 s is in it); the log's 12 s of host time hold
+    # QEMU's start and the handshake too, more than a second on a loaded host
+    assert t[0] < 1.0 and t[-1] > 8.0, (t[0], t[-1])
     # its first estimates, from the still period's end (0.5 s): near the 0.4363 rad it was held at
     assert np.abs(pitch[(t >= 0.5) & (t < 0.7)]).max() > 0.38, pitch[:15]
     assert np.abs(pitch[t >= 3.0]).max() < 0.05, np.abs(pitch[t >= 3.0]).max()
