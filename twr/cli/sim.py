@@ -61,15 +61,18 @@ def _where(p) -> None:
                    help="boot the firmware's image in QEMU and relay its USART1 to the port (default "
                         "--tcp 127.0.0.1:0): twip, motor-rig the STM32F407's (make -C firmware "
                         "stm32f407) on an emulated STM32F4 (-M netduinoplus2), twmr the Due's core "
-                        "on the Cortex-M3 of -M netduino2 (make -C firmware cortex-m3); its sensors "
-                        "read the emulator's idle peripherals")
+                        "on the Cortex-M3 of -M netduino2 (make -C firmware cortex-m3); the twip's is "
+                        "its simulation-in-hardware image (the simulated board's sensors and pendulum "
+                        "under the STM32's clock and UART: it balances), the others' sensors read the "
+                        "emulator's idle peripherals")
     p.add_argument("--pil", action="store_true",
                    help="with --qemu, twip: processor in the loop: boot the PIL image and close the "
                         "virtual twip's plant (--seed) over its USART2 tick by tick, from when a "
                         "program opens the port; --duration is then device time after the 0.5 s boot")
     p.add_argument("--image", type=Path, metavar="ELF",
                    help="with --qemu: the image to boot (default: the checkout's "
-                        "firmware/build/stm32f407/twr-<device>.elf, cortex-m3/twr-twmr.elf)")
+                        "firmware/build/stm32f407/twr-twip-sih.elf, twr-rig.elf, cortex-m3/twr-twmr.elf; "
+                        "twr-twip.elf is the pendulum's own image)")
     p.add_argument("--baud", type=int, default=115200,
                    help="UART rate [bit/s], 8N1; output is paced to baud/10 bytes per second")
 
