@@ -63,7 +63,7 @@ def run_one(kind: str, gains: dict, robot, motor: MotorParams, true_robot, true_
     bound, since = BAR[kind]
     if kind == "twip":
         dev.advance(SECONDS[kind])
-        rows = np.array(dev.truth()["estimate_trace"]["rows"])
+        rows = dev.trace_rows()
         late = rows[rows[:, 0] >= since, 7] - target_rad  # x3_true
         return math.inf if dev.state == "fallen" else float(np.abs(late).max()), imu_pitch_error(dev.imu_model)
     worst, t = 0.0, 0.0

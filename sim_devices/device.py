@@ -19,7 +19,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from twr.link.catalog import ROBOTS
+from twr.link.catalog import BY_ID, ROBOTS
 from twr.link.frame import Message, decode_frame
 from twr.link.laws import laws_of
 from twr.link.prints import PRINT_DIALECTS
@@ -249,7 +249,7 @@ class Device:
     def calibration_over(self) -> bool:
         """The person has turned it through every pose (and holds it in the last)."""
         s = self._s
-        return bool(s.calibrating) and self.t - s.programme_start_s >= s.programme_end_s
+        return bool(s.calibrating) and self.t - s.programme_start_s >= s.active[s.n_active - 1].t1
 
     @property
     def sent(self) -> dict[str, int]:
@@ -309,19 +309,19 @@ class Device:
         sizes, ids = list(s.out_size[0:n]), list(s.out_id[0:n])
         lib.twr_sim_take(s)
         at = 0
-        names = self.fw.names
         for size, i in zip(sizes, ids):
+            name = BY_ID[i].name
             frame = data[at:at + size]
             at += size
             if self.dialect in PRINT_DIALECTS:
                 msg = decode_frame(frame[:-1])
                 if isinstance(msg, Message):
-                    line = print_line(self.dialect, self.kind, names[i], msg.fields, msg.t_us)
+                    line = print_line(self.dialect, self.kind, name, msg.fields, msg.t_us)
                     if line is not None:
-                        self._printed[names[i]] += names[i] != "hello"
-                        self._out.append((names[i], line))
+                        self._printed[name] += name != "hello"
+                        self._out.append((name, line))
             else:
-                self._out.append((names[i], frame))
+                self._out.append((name, frame))
 
     # ----------------------------------------------------------- ground truth
     def truth(self) -> dict:
@@ -343,16 +343,21 @@ class Device:
             out["estimate_trace"] = self._trace()
         return out
 
-    def _trace(self) -> dict:
-        """Every 50 ms, the state the firmware estimated beside the true one (the board's)."""
+    def trace_rows(self) -> np.ndarray:
+        """(N, 1 + 2·states) every 50 ms, oldest first: t [s], the state the firmware
+        estimated, the true one (``truth()["estimate_trace"]``'s rows)."""
         s = self._s
-        names = ("x1", "x2", "x3", "x4") if self.kind == "twip" else ("x", "y", "theta")
-        width = 1 + 2 * len(names)
+        width = 9 if self.kind == "twip" else 7
         n, cap = s.trace_n, lib.TWR_SIM_TRACE
         rows = np.frombuffer(ffi.buffer(s.trace), float).reshape(cap, 9)[:, :width]
         if n == cap:
             rows = np.roll(rows, -s.trace_next, axis=0)
+        return rows[:n]
+
+    def _trace(self) -> dict:
+        """Every 50 ms, the state the firmware estimated beside the true one (the board's)."""
+        names = ("x1", "x2", "x3", "x4") if self.kind == "twip" else ("x", "y", "theta")
         return {"columns": ["t_s", *(f"{v}_firmware" for v in names), *(f"{v}_true" for v in names)],
-                "rows": rows[:n].tolist(),
+                "rows": self.trace_rows().tolist(),
                 "about": "every 50 ms, the state the firmware estimated (attitude filter, encoders) "
-                         f"beside the true one; the last {cap} rows"}
+                         f"beside the true one; the last {lib.TWR_SIM_TRACE} rows"}

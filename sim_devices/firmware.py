@@ -129,8 +129,6 @@ class Firmware:
         self._values = ffi.new("double[]", 32)
         self._tick, self._pop = lib.twr_device_tick, lib.twr_device_pop_frame
 
-    names = {m.msg_id: name for name, m in CATALOG.items()}
-
     # the state machine, as the firmware holds it
     mode = property(lambda self: MODES[self._d.mode],
                     lambda self, v: setattr(self._d, "mode", MODES.index(v)))

@@ -193,7 +193,8 @@ def test_the_virtual_robots_are_the_firmwares_main_loop_on_the_simulated_board(m
     assert beats[0] < 1_000 and np.allclose(np.diff(beats[2:]), 200_000, atol=1_000)  # 5 Hz from the command
     # one definition of the main loop, and every board's main runs it
     fw = ROOT / "firmware"
-    defs = [p for p in fw.rglob("*.c") if re.search(r"^void twr_app_step\(", p.read_text(), re.M)]
+    sources = [p for p in fw.rglob("*.c") if "build" not in p.relative_to(fw).parts]  # not make's copies
+    defs = [p for p in sources if re.search(r"^void twr_app_step\(", p.read_text(), re.M)]
     assert defs == [fw / "core" / "twr_app.c"]
     for main in ("stm32f407/main.c", "stm32f407/main_twmr.c", "sim/twr_sim.c"):
         assert "twr_app_step(&" in (fw / main).read_text(), main

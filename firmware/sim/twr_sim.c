@@ -43,13 +43,19 @@ static void gravity_in(const double q[4], double f[3])
     f[2] = G_MPS2 * (1.0 - 2.0 * (x * x + y * y));
 }
 
+/* the segment under way at t [s from the programme's start] (the last one past its end) */
+static uint16_t segment_at(const twr_sim_t *s, double t)
+{
+    uint16_t i = 0;
+    while (i + 1u < s->n_active && t >= s->active[i].t1) i++;
+    return i;
+}
+
 /* where the person's hands have the sensor at t [s from the programme's start]: the body
  * rate and the specific force; a turn follows a minimum-jerk angle about a fixed axis */
 static void programme_truth(const twr_sim_t *s, double t, double omega[3], double force[3])
 {
-    uint16_t i = 0;
-    while (i + 1u < s->n_active && t >= s->active[i].t1) i++;
-    const twr_sim_segment_t *g = &s->active[i];
+    const twr_sim_segment_t *g = &s->active[segment_at(s, t)];
     memset(omega, 0, 3 * sizeof *omega);
     if (g->still || t >= g->t1) {
         gravity_in(g->qb, force);
@@ -80,7 +86,7 @@ static void imu_truth(const twr_sim_t *s, double omega[3], double force[3])
 {
     memset(omega, 0, 3 * sizeof *omega);
     force[0] = force[1] = 0.0;
-    force[2] = s->robot == TWR_HELLO_ROBOT_TWIP ? 0.0 : G_MPS2;
+    force[2] = G_MPS2;  /* level and still */
     if (s->calibrating) {
         programme_truth(s, now_s(s) - s->programme_start_s, omega, force);
     } else if (s->robot == TWR_HELLO_ROBOT_TWIP) {
@@ -103,21 +109,16 @@ void twr_sim_watch(twr_sim_t *s)
                 memcpy(s->active, s->programme, s->n_programme * sizeof *s->programme);
                 s->n_active = s->n_programme;
                 s->programme_start_s = now_s(s);
-                s->programme_end_s = s->active[s->n_active - 1].t1;
                 s->calibrating = 1;
                 s->programmes_used++;
             }
         } else if (ev->id == TWR_ID_SET_CALIBRATION && s->calibrating) {
             /* "hold it still": the turn under way is finished and that pose kept */
-            double t = now_s(s) - s->programme_start_s;
-            uint16_t i = 0;
-            while (i + 1u < s->n_active && t >= s->active[i].t1) i++;
-            s->n_active = (uint16_t)(i + 1u);
-            if (s->active[i].t1 < s->programme_end_s) s->programme_end_s = s->active[i].t1;
+            s->n_active = (uint16_t)(segment_at(s, now_s(s) - s->programme_start_s) + 1u);
         }
     }
     s->app.n_recent = 0;
-    if (s->calibrating && now_s(s) - s->programme_start_s >= s->programme_end_s &&
+    if (s->calibrating && now_s(s) - s->programme_start_s >= s->active[s->n_active - 1].t1 &&
         d->state == TWR_HEARTBEAT_STATE_CALIBRATING) {
         d->mode = TWR_SET_MODE_MODE_IDLE;  /* done: put down in its last pose, still in hand */
         d->state = TWR_HEARTBEAT_STATE_IDLE;
@@ -334,7 +335,7 @@ static void b_spent(void *ctx, int task)
     uint32_t packed = 0;
     if (task == TWR_TASK_TELEMETRY) {  /* the frames it packed */
         uint32_t frames = twr_device_sent(&s->app.dev, -1);
-        packed = frames >= s->frames_counted ? frames - s->frames_counted : frames;  /* counters restarted */
+        packed = frames - s->frames_counted;
         s->frames_counted = frames;
     }
     double instr = TASK_INSTRUCTIONS[task] + packed * FRAME_INSTRUCTIONS;

@@ -122,7 +122,7 @@ typedef struct {
     uint8_t calibrating;       /* turning it through the programme */
     uint16_t n_active;
     twr_sim_segment_t active[TWR_SIM_SEGMENTS];
-    double programme_start_s, programme_end_s;
+    double programme_start_s;  /* it ends at active[n_active - 1].t1 */
     uint32_t programmes_used;
     /* the UART */
     uint64_t tx_free_ns;
@@ -139,7 +139,8 @@ typedef struct {
     /* the estimate beside the truth, every 50 ms */
     double trace[TWR_SIM_TRACE][9];
     uint32_t trace_n, trace_next;
-    uint32_t frames_counted;
+    uint32_t frames_counted;   /* the device's frames when the last telemetry task ended (set again
+                                * by whoever restarts the device's counters) */
 } twr_sim_t;
 
 /* after the configuration: the board, the firmware's image (twr_app_init), power-up */

@@ -180,40 +180,39 @@ def _publish_design(out: Path, d, md: str, figures: dict[str, bytes], extra: dic
         raise UserError(f"{d.failure}; no gains.json written (the report is in {out})")
 
 
-def _say(args) -> None:
-    for text in getattr(args, "said", ()):
-        print(text)
-
-
-def _monte_carlo(args, kind: str, d, md: str, thesis: str, robot, motor=None, **run) -> tuple[str, dict]:
+def _board_runs(args, kind: str, d, md: str, thesis: str, robot, motor=None,
+                **run) -> tuple[str, dict, list[str]]:
     """The gains on the firmware's own loop on the simulated board (the nominal robot, in
     design.json and the report); with --monte-carlo N, on N drawn robots too (the report's
-    section and monte_carlo.json)."""
+    section and monte_carlo.json).  Returns the report, the extra files and the lines to
+    print after the design's own."""
     if d.failure:
-        return md, {}
+        return md, {}, []
+    from dataclasses import replace
+
     from twr.design import montecarlo
+    from twr.design.motor import plant_motor
     from twr.models.motor import MotorParams
 
     if args.monte_carlo < 0 or not 0 < args.tolerance < 100:
         raise UserError(f"--monte-carlo {args.monte_carlo} --tolerance {args.tolerance:g}: give a run count "
                         "of 0 or more and a tolerance in 0..100 %")
-    m = MotorParams() if motor is None else MotorParams(K_T=motor.K_T, K_E=motor.K_E, R=motor.R, B_M=motor.B_M,
-                                                        J_M=motor.J_M, T_c=motor.T_i, C_M=0.0,
-                                                        supply_v=motor.supply_v)
+    # the identified motor with its Coulomb friction, which the firmware feeds forward
+    m = MotorParams() if motor is None else replace(plant_motor(motor), T_c=motor.T_i)
     board = montecarlo.on_board(kind, d["gains"], robot, m, **run)
     d.document["on_the_board"] = board
     md = md.rstrip() + "\n\n" + "\n".join([
         "## On the simulated board", "", f"The gains uploaded with `set_gains` to the firmware's own main loop on "
         "the simulated board (`firmware/sim`: the robot as designed, its MPU9250 uncalibrated), judged on "
         f"its true state: **{montecarlo.board_line(board, kind)}**.", ""])
-    args.said = [montecarlo.board_line(board, kind).capitalize()]  # printed after the design's own line
+    lines = [montecarlo.board_line(board, kind).capitalize()]
     if not args.monte_carlo:
-        return md, {}
+        return md, {}, lines
     mc = montecarlo.monte_carlo(kind, d["gains"], args.monte_carlo, robot, m, tolerance=args.tolerance / 100,
                                 **run)
-    args.said.append(montecarlo.line(mc))
+    lines.append(montecarlo.line(mc))
     return md.rstrip() + "\n\n" + montecarlo.markdown(mc, thesis), \
-        {"monte_carlo.json": json.dumps(mc, indent=1, default=float).encode()}
+        {"monte_carlo.json": json.dumps(mc, indent=1, default=float).encode()}, lines
 
 
 def _upload(args, out: Path, gains: dict, md: str, figures: dict[str, bytes], slope_pitch_rad: float = 0.0) -> int:
@@ -314,7 +313,7 @@ def cmd_twip(args) -> int:
     md, png = report.twip_report(d, robot, args.robot, args.motor, "wheel_inertia_kgm2" in given)
     _warn(warnings)
     g = d["gains"]
-    md, extra = _monte_carlo(args, "twip", d, md, f"The surface: δ = {g['delta1']:.4g}, {g['delta2']:.4g}, "
+    md, extra, lines = _board_runs(args, "twip", d, md, f"The surface: δ = {g['delta1']:.4g}, {g['delta2']:.4g}, "
                              f"{g['delta3']:.4g} beside (5.36)'s 6.9, 2.2, 13.7; ρ = {g['rho']:g}.", robot, motor)
     _publish_design(args.out, d, md, {"pitch.png": png}, extra)
     smc = sims["smc"]
@@ -323,7 +322,8 @@ def cmd_twip(args) -> int:
     print(f"twip SMC: δ = {g['delta1']:.4g}, {g['delta2']:.4g}, {g['delta3']:.4g}, ρ = {g['rho']:g}; "
           f"simulated from 0.4363 rad: {'fell' if smc['fell'] else 'balanced'}{after}; "
           f"{args.out / 'gains.json'}")
-    _say(args)
+    for text in lines:  # the board's verdicts after the design's own line
+        print(text)
     return _upload(args, args.out, g, md, {"pitch.png": png}) if args.upload else 0
 
 
@@ -347,7 +347,7 @@ def cmd_sofc(args) -> int:
                          args.boundary_layer, warnings)
     md, figures = sofc_report(d, args.robot, args.motor)
     _warn(warnings)
-    md, extra = _monte_carlo(args, "twip", d, md, "The matched and unmatched disturbances τ_M, τ_W at half their "
+    md, extra, lines = _board_runs(args, "twip", d, md, "The matched and unmatched disturbances τ_M, τ_W at half their "
                              "bounds (6.54)-(6.55), as Section 6.3 runs them.", robot, motor, controller="sofc",
                              slope_deg=args.slope, target_rad=d["x2d_rad"], disturbance=0.5)
     _publish_design(args.out, d, md, figures, extra)
@@ -356,7 +356,8 @@ def cmd_sofc(args) -> int:
           f"{g['sofc_switching_gain']:.1f} ({d['on_6_53']['switching_gain']:.1f} on (6.53)), x2_d = {d['x2d_rad']:.4f} rad; simulated: "
           f"{d['verdict']} (max |pitch − x2_d| from 3 s {sim['max_pitch_error_after_3s']:.4f} rad); "
           f"{args.out / 'gains.json'}")
-    _say(args)
+    for text in lines:  # the board's verdicts after the design's own line
+        print(text)
     return _upload(args, args.out, g, md, figures, d["x2d_rad"]) if args.upload else 0
 
 
@@ -375,9 +376,10 @@ def cmd_twmr(args) -> int:
     _warn(d.warnings)
     from twr.models.drive import TwmrParams
 
-    md, extra = _monte_carlo(args, "twmr", d, md, f"The gains K1 = {args.k1:g}, K2 = {args.k2:g}, ρ = {args.rho:g}, "
+    md, extra, lines = _board_runs(args, "twmr", d, md, f"The gains K1 = {args.k1:g}, K2 = {args.k2:g}, ρ = {args.rho:g}, "
                              f"δ = {args.delta:g} of (4.31), (4.41).", TwmrParams(), trajectory=args.trajectory)
     _publish_design(args.out, d, md, figures, extra)
     print(f"{line(d)}; {args.out / 'gains.json'}")
-    _say(args)
+    for text in lines:  # the board's verdicts after the design's own line
+        print(text)
     return _upload(args, args.out, d["gains"], md, figures) if args.upload else 0
