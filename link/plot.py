@@ -93,7 +93,9 @@ def _load(path: Path) -> tuple[dict, dict, str | None]:
             s["t"].append(sessions.place(t_us, (msg.publish_time - first_ns) / 1e9))
         n = len(s["t"])
         for k, v in doc.items():
-            col = s.setdefault(k, [math.nan] * (n - 1))
+            col = s.get(k)
+            if col is None:  # a field first seen now (not setdefault: its default would be built each time)
+                col = s[k] = [math.nan] * (n - 1)
             col.append(float(v) if isinstance(v, (int, float)) and not isinstance(v, bool) else math.nan)
         for k, col in s.items():
             if len(col) < n:
