@@ -12,9 +12,9 @@ Model (thesis eq. C.4, C.5 with the load torque of C.12)::
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 
-from .constants import APPENDIX_C, COUNTS_PER_REV, SUPPLY_V, TABLE_B1
+from .constants import APPENDIX_C, SUPPLY_V, TABLE_B1
 
 
 @dataclass(frozen=True)
@@ -55,30 +55,6 @@ class MotorParams:
 
     def with_(self, **changes) -> "MotorParams":
         return replace(self, **changes)
-
-
-@dataclass
-class Motor:
-    """Motor state on the pendulum's axle (:class:`~twr.models.pendulum.Twip`): its shaft
-    turns with the wheel against the body, its current follows the exact exponential of the
-    electrical pole (L/R ≈ 0.5 ms) at the bridge's mean voltage.  The virtual robots' motors,
-    PWM-resolved with the bridge's decay, are the simulated board's (``firmware/sim``)."""
-
-    params: MotorParams = field(default_factory=MotorParams)
-    theta: float = 0.0   # output shaft angle [rad]
-    omega: float = 0.0   # output shaft speed [rad/s]
-    current: float = 0.0  # armature current [A]
-
-    def electrical_step(self, v: float, dt: float) -> None:
-        """Armature current after ``dt`` at voltage ``v``: exact solution of C.5 with ω frozen."""
-        p = self.params
-        i_ss = (v - p.K_E * self.omega) / p.R
-        self.current = i_ss + (self.current - i_ss) * math.exp(-dt * p.R / p.L)
-
-    @property
-    def count(self) -> int:
-        """Quadrature encoder count (quantised angle, 1920 per output revolution)."""
-        return math.floor(self.theta / (2 * math.pi) * COUNTS_PER_REV)
 
 
 def steady_feedforward(K_T: float, K_E: float, R: float, B_M: float, J_M: float,

@@ -17,7 +17,7 @@ import numpy as np
 
 from twr.firmware._host import ffi, lib
 from .constants import APPENDIX_C, G
-from .motor import Motor, MotorParams
+from .motor import MotorParams
 
 THESIS_X0_PITCH = 0.4363  # rad: the thesis's initial tilt (25°), Figure 5.9
 SECTION_5_5_X0 = (0.02, 0.0, THESIS_X0_PITCH, 0.0)  # Section 5.5: x1 0.02, tilted, at rest
@@ -104,97 +104,44 @@ def slope_torque(p: TwipParams) -> float:
     return 2 * p.gravity_mps2 * p.R * (p.M_B + p.M_W) * math.sin(p.alpha)
 
 
-def _right_sides(p: TwipParams, x, u: float, tau_w: float) -> tuple[float, float, float]:
-    """(r1, r2, n2·cos(θ + α)) of (6.1)'s two rows."""
-    _, x2, x3, x4 = x
-    n1, n2, n3, n4 = p.n
-    s = math.sin(x3 + p.alpha)
-    c5 = slope_torque(p)
-    r1 = n3 * math.sin(x3) - u - p.c_b * x4
-    r2 = u + p.c_b * x4 - p.c_r * x2 - tau_w + n2 * s * x4 * x4 - c5
-    return r1, r2, n2 * math.cos(x3 + p.alpha)
-
-
-def accelerations(p: TwipParams, x, u: float, tau_w: float = 0.0) -> tuple[float, float]:
-    """(θ̈_p, Ψ̈_W) of (6.1) at state x under the wheels' torque u [N·m] (the motors' τ_M
-    inside it) and the ground's τ_W:
-
-        [n1, n2 c; n2 c, n4] [θ̈; Ψ̈] = [n3 sin θ − u − c_b θ̇;
-                                       u + c_b θ̇ − c_r Ψ̇ − τ_W + n2 s θ̇² − c5]
-
-    with c = cos(θ + α), s = sin(θ + α) and c5 of (6.2)."""
-    n1, _, _, n4 = p.n
-    r1, r2, n2c = _right_sides(p, x, u, tau_w)
-    det = n1 * n4 - n2c ** 2
-    return (n4 * r1 - n2c * r2) / det, (n1 * r2 - n2c * r1) / det
-
-
 class Twip:
     """Plant (6.1) driven by two motors — (5.1) on flat ground without body and rolling
-    friction; ``step(duties, dt)`` integrates it (semi-implicit Euler).  Past
+    friction — as the simulated board integrates it (``firmware/sim/twr_sim_plant.c``,
+    semi-implicit Euler; the motors at the bridge's mean voltage): one plant for the virtual
+    robots and ``twr design``'s simulations.  ``x`` is a view on its state (writable);
+    ``step(duties, dt)`` and ``step_torque(u, dt)`` (perfect actuators) integrate it.  Past
     :data:`GROUND_RAD` the body lies on the floor (an inelastic stop); the wheels still turn
-    under their motors.  The simulator's robot and ``twr design twip``'s simulation are
-    this plant."""
+    under their motors."""
 
     GROUND_RAD = GROUND_RAD
 
     def __init__(self, params: TwipParams | None = None, motor: MotorParams | None = None,
                  x0=(0.0, 0.0, THESIS_X0_PITCH, 0.0), tau_w: float = 0.0) -> None:
-        self.p = params or TwipParams()
-        self.motor_params = motor or MotorParams()
-        self.x = np.array(x0, dtype=float)
-        self.motors = [Motor(self.motor_params), Motor(self.motor_params)]
+        self.p = p = params or TwipParams()
+        self.motor_params = mp = motor or MotorParams()
+        self._c, self._m = ffi.new("twr_sim_twip_t *"), ffi.new("twr_sim_motor_t[2]")
+        c = self._c
+        c.M_B, c.M_W, c.R, c.L, c.J_W, c.J_P = p.M_B, p.M_W, p.R, p.L, p.J_W, p.J_P
+        c.g, c.alpha, c.c_b, c.c_r = p.gravity_mps2, p.alpha, p.c_b, p.c_r
+        c.x[0:4] = [float(v) for v in x0]
+        for m in self._m:
+            for k in ("K_T", "K_E", "R", "L", "B_M", "J_M", "T_c", "C_M", "supply_v"):
+                setattr(m.p, k, getattr(mp, k))
+            m.theta = c.x[0] - c.x[2]  # the encoders count the wheels against the body from x1 = 0
+        self.x = np.frombuffer(ffi.buffer(c.x), float)
         self.tau_w = tau_w  # ground friction torque (unmatched uncertainty of (5.4), (6.1))
-        self.tau_m = 0.0    # motors' internal friction beyond their model (matched, (6.1))
-        self.theta_ddot = 0.0
-        self.psi_ddot = 0.0
-        self.torque = 0.0   # the wheels' total torque of the last step [N·m]
-        for m in self.motors:  # the encoders count the wheels against the body from x1 = 0
-            m.theta = self.x[0] - self.x[2]
+
+    # the ground's torque, the motors' internal friction beyond their model (matched, (6.1))
+    tau_w = property(lambda self: self._c.tau_w, lambda self, v: setattr(self._c, "tau_w", float(v)))
+    tau_m = property(lambda self: self._c.tau_m, lambda self, v: setattr(self._c, "tau_m", float(v)))
+    theta_ddot = property(lambda self: self._c.theta_ddot)
+    psi_ddot = property(lambda self: self._c.psi_ddot)
+    torque = property(lambda self: self._c.torque)  # the wheels' total torque of the last step [N·m]
 
     def step(self, duties: tuple[float, float], dt: float) -> None:
-        rel = self.x[1] - self.x[3]  # motor shaft speed relative to the body
-        u = 0.0
-        for m, d in zip(self.motors, duties):
-            m.omega = rel
-            p = m.params
-            m.electrical_step(max(-1.0, min(1.0, d)) * p.supply_v, dt)
-            u += p.K_T * m.current - p.friction_torque(rel)
-        self.step_torque(u + self.tau_m, dt)
+        lib.twr_sim_twip_step(self._c, self._m, [float(d) for d in duties], dt)
 
     def step_torque(self, u: float, dt: float) -> None:
         """Integrate (6.1) over ``dt`` under the wheels' total torque ``u`` [N·m] as given
         (the thesis's simulations: perfect actuators), with the ground's ``tau_w``."""
-        x1, x2, x3, x4 = self.x
-        self.torque = u
-        th_dd, ps_dd = accelerations(self.p, self.x, u, self.tau_w)
-        if abs(x3) >= self.GROUND_RAD and x3 * th_dd >= 0:  # lying on the floor
-            r2 = _right_sides(self.p, self.x, u, self.tau_w)[1]
-            x3, x4, th_dd = math.copysign(self.GROUND_RAD, x3), 0.0, 0.0
-            ps_dd = r2 / self.p.n[3]
-        x4 += th_dd * dt
-        x2 += ps_dd * dt
-        x3 += x4 * dt
-        x1 += x2 * dt
-        self.x[:] = (x1, x2, x3, x4)
-        self.theta_ddot, self.psi_ddot = th_dd, ps_dd
-        for m in self.motors:
-            m.theta = x1 - x3
-
-    def stand_up(self) -> None:
-        """Put upright and at rest where it lies (someone picked it up)."""
-        self.x[1:] = 0.0
-        for m in self.motors:
-            m.omega, m.current = 0.0, 0.0
-            m.theta = self.x[0] - self.x[2]
-
-    def imu_truth(self) -> tuple[np.ndarray, np.ndarray]:
-        """Body rate [rad/s] and specific force [m/s²] at the IMU (on the axis, pitch about y)."""
-        th, w = self.x[2], self.x[3]
-        a_fwd = self.p.R * self.psi_ddot  # axle acceleration, along the slope
-        # specific force = a − g, in the body frame pitched by θ about y
-        al = self.p.alpha
-        f_earth = np.array([a_fwd * math.cos(al), 0.0, self.p.gravity_mps2 + a_fwd * math.sin(al)])
-        c, s = math.cos(th), math.sin(th)
-        f_body = np.array([c * f_earth[0] - s * f_earth[2], 0.0, s * f_earth[0] + c * f_earth[2]])
-        return np.array([0.0, w, 0.0]), f_body
+        lib.twr_sim_twip_step_torque(self._c, self._m, float(u), dt)

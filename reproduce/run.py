@@ -14,18 +14,6 @@ RATES = {"twmr": {"twmr_pose": 50, "encoders": 20, "motor": 20, "attitude": 10, 
                   "heartbeat": 1, "device_stats": 1, "imu_raw": 20}}  # imu_raw: the signals' liveness
 
 Series = dict[str, dict[str, np.ndarray]]  # message -> {"t": device s, field: values}
-TRUTH_UNITS = {"twip": {"x1": "rad", "x2": "rad/s", "x3": "rad", "x4": "rad/s"},
-               "twmr": {"x": "m", "y": "m", "theta": "rad", "x_d": "m", "y_d": "m", "theta_d": "rad"}}
-
-
-def truth_of(dev) -> dict:
-    """The simulated board's true state now (the firmware's reference beside the twmr's
-    posture): what the ``truth`` series and the log's ``/<robot>/truth`` topic hold."""
-    if dev.kind == "twip":
-        return dict(zip(("x1", "x2", "x3", "x4"), map(float, dev.plant.x)))
-    q, q_d = dev.plant.q, dev.q_d
-    return {"x": float(q[0]), "y": float(q[1]), "theta": float(q[2]), "x_d": float(q_d[0]),
-            "y_d": float(q_d[1]), "theta_d": float(q_d[2])}
 
 
 def run_logged(kind: str, seconds: float, log_path: Path, seed: int, **device) -> Series:
@@ -34,13 +22,13 @@ def run_logged(kind: str, seconds: float, log_path: Path, seed: int, **device) -
     message, time [s] from the experiment's start (the device's clock less the 0.5 s it stands
     still at power-up while its firmware measures the gyro's zero) and each numeric field;
     ``truth`` the simulated board's true state
-    (:func:`truth_of`), also logged on ``/<robot>/truth``."""
+    (:meth:`~twr.sim_devices.device.Device.true_state`), also logged on ``/<robot>/truth``."""
     from twr.common.errors import UserError
     from twr.link.decoder import Decoder
     from twr.link.mcaplog import McapLog
     from twr.link.prints import Sample
     from twr.models.liveness import Liveness
-    from twr.sim_devices.device import BOOT_STILL_S, Device
+    from twr.sim_devices.device import BOOT_STILL_S, TRUTH_UNITS, Device
 
     watch = Liveness()
     dev = Device(kind, seed=seed, rates=dict(RATES[kind]), **device)
@@ -58,7 +46,7 @@ def run_logged(kind: str, seconds: float, log_path: Path, seed: int, **device) -
                 watch.feed(m.name, m.fields)
                 log.add(m, m.t_us, now_ns, t0_ns + m.t_us * 1000)
                 rows.setdefault(m.name, []).append((m.t_us / 1e6, m.fields))
-            true = truth_of(dev)
+            true = dev.true_state()
             t_us = round((dev.t - dev.boot_t) * 1e6)
             log.sample(Sample("truth", true, t_us, TRUTH_UNITS[kind]), t_us, now_ns, t0_ns + t_us * 1000)
             rows.setdefault("truth", []).append((t_us / 1e6, true))

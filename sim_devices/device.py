@@ -39,6 +39,10 @@ from .programme import CalibrationProgramme
 from .sensors import CurrentSensor
 
 KINDS = ("twmr", "twip", "motor-rig")
+# the units of :meth:`Device.true_state`'s fields (the rig's: its output shaft)
+TRUTH_UNITS = {"twip": {"x1": "rad", "x2": "rad/s", "x3": "rad", "x4": "rad/s"},
+               "twmr": {"x": "m", "y": "m", "theta": "rad", "x_d": "m", "y_d": "m", "theta_d": "rad"},
+               "motor-rig": {"theta_rad": "rad", "omega_radps": "rad/s", "current_a": "A"}}
 ROBOT_ID = {kind: ROBOTS.index(kind) for kind in KINDS}  # hello's robot field
 FALLEN_RAD = constants.FALLEN_RAD  # the firmware's fall limit (models.constants)
 TWIP_X0 = SECTION_5_5_X0
@@ -324,6 +328,19 @@ class Device:
                 self._out.append((name, frame))
 
     # ----------------------------------------------------------- ground truth
+    def true_state(self) -> dict:
+        """The simulated board's true state now, in :data:`TRUTH_UNITS` (what the robot's
+        ``/<robot>/truth`` topic holds): the pendulum's (6.1) state; the twmr's posture with
+        the firmware's reference beside it; the rig's output shaft and winding current."""
+        if self.kind == "twip":
+            return dict(zip(("x1", "x2", "x3", "x4"), map(float, self.plant.x)))
+        if self.kind == "twmr":
+            q, q_d = self.plant.q, self.q_d
+            return {"x": float(q[0]), "y": float(q[1]), "theta": float(q[2]), "x_d": float(q_d[0]),
+                    "y_d": float(q_d[1]), "theta_d": float(q_d[2])}
+        m = self.plant.motor
+        return {"theta_rad": float(m.theta), "omega_radps": float(m.omega), "current_a": float(m.current)}
+
     def truth(self) -> dict:
         out = {"device": self.kind, "seed": self.seed, "dialect": self.dialect, "t_s": self.t,
                "frames_sent": self.sent, "imu": self.imu_model.as_dict(),

@@ -22,6 +22,7 @@ from .wire import Link
 
 BOOT_DELAY_S = 0.5  # --boot-on-open: bootloader time after the DTR reset (an Arduino's waits about that)
 MAX_STEP_S = 0.25  # device seconds one look at the clock may run (half the watchdog's)
+TRUTH_EVERY_S = 0.02  # --truth: device time between two samples of the true state (50 Hz)
 
 
 class DeviceClock:
@@ -142,7 +143,9 @@ class Serving:
     ``fast`` (as fast as a reader takes the bytes); until ``duration`` device seconds (None:
     until signalled); every byte sent also into ``capture``; ``disconnect_at`` and
     ``reset_at`` device times [s] at which the client is dropped and the firmware resets;
-    ``boot_on_open``: the device boots when a program opens the port (DTR reset)."""
+    ``boot_on_open``: the device boots when a program opens the port (DTR reset);
+    ``truth``: an MCAP log of the simulated board's true state (``/<robot>/truth``, every
+    ``TRUTH_EVERY_S`` of device time, stamped as ``twr log`` stamps what it receives)."""
 
     speed: float = 1.0
     fast: bool = False
@@ -151,6 +154,7 @@ class Serving:
     disconnect_at: tuple[float, ...] = ()
     reset_at: tuple[float, ...] = ()
     boot_on_open: bool = False
+    truth: Path | None = None
 
 
 def serve(link: Link, endpoint: Endpoint | None = None, run: Serving = Serving(), *, hc05=None,
@@ -165,6 +169,8 @@ def serve(link: Link, endpoint: Endpoint | None = None, run: Serving = Serving()
     old: dict = {}
     try:
         server.cap = open(run.capture, "wb") if run.capture else None  # a failed open leaves no handler
+        if run.truth is not None:
+            server.open_truth(run.truth)
         old = {s: signal.signal(s, server.on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
         print(f"port: {endpoint.announce if endpoint is not None else 'none'}", file=out or sys.stdout,
               flush=True)
@@ -186,12 +192,37 @@ class _Server:
         self.resets = sorted(run.reset_at)
         self.delivered: list[list[int]] = []
         self.stopped = False
-        self.cap = None
+        self.cap = self.truth_log = None
+        self.truth_next = 0.0
         self.written = self.lost_on_wire = 0
         self.reader = True  # --fast: someone takes the bytes (the last send lost none)
 
     def on_signal(self, signum, frame) -> None:
         self.stopped = True
+
+    def open_truth(self, path: Path) -> None:
+        from twr.link.mcaplog import McapLog
+
+        dev = self.link.device
+        self.truth_log = McapLog(path, dev.kind, {"source": f"twr sim: the virtual {dev.kind}'s true state",
+                                                  "seed": dev.seed})
+        self.truth_next = dev.t
+
+    def _log_truth(self) -> None:
+        """The true state once the device time passed the next sample's (device clock
+        since the firmware's boot, as its messages' ``t_us``)."""
+        from twr.link.prints import Sample
+        from .device import TRUTH_UNITS
+
+        dev = self.link.device
+        if dev.t < self.truth_next - 1e-9:
+            return
+        self.truth_next = max(self.truth_next + TRUTH_EVERY_S, dev.t - TRUTH_EVERY_S)  # 50 Hz on average
+        now_ns = time.time_ns()
+        t_us = round((dev.t - dev.boot_t) * 1e6)
+        self.truth_log.sample(Sample("truth", dev.true_state(), t_us, TRUTH_UNITS[dev.kind]), t_us,
+                              now_ns, now_ns)
+        self.truth_log.tick(now_ns)
 
     def loop(self) -> None:
         run, link, endpoint = self.run, self.link, self.endpoint
@@ -213,6 +244,8 @@ class _Server:
                 link.device.reset()
                 self.resets.pop(0)
             data = self._produce(dev_t)
+            if self.truth_log is not None:
+                self._log_truth()
             if self.hc05 is not None:
                 data = self.hc05.to_pc(data, link.device.t)
                 if endpoint is not None:
@@ -228,7 +261,8 @@ class _Server:
         time: at ``--speed X`` a device second carries 1/X of it)."""
         run, link = self.run, self.link
         if run.fast:
-            link.run(0.05 if run.duration is None else min(0.05, run.duration - dev_t), bounded=False)
+            step = TRUTH_EVERY_S if self.truth_log is not None else 0.05
+            link.run(step if run.duration is None else min(step, run.duration - dev_t), bounded=False)
             return link.take()
         rate = self.hc05.baud / 10 if self.hc05 is not None else (
             self.endpoint.payload_rate if self.endpoint is not None else link.baud / 10)
@@ -269,6 +303,8 @@ class _Server:
         # bytes the wire lost because nobody read them in time (no client, full buffers)
         truth["bytes_lost_on_wire"] = self.lost_on_wire
         truth["delivered"] = self.delivered
+        if self.truth_log is not None:
+            self.truth_log.close()
         if self.cap:
             self.cap.close()
             write_sidecar(self.run.capture, truth)

@@ -69,14 +69,17 @@ def test_design_models_the_simulators_plant():
     lin = pendulum.twip_model(dev.plant.p)
     assert np.array(list(a)).reshape(4, 4) == pytest.approx(lin["A"], rel=1e-6, abs=1e-9)
     assert list(b) == pytest.approx(lin["B"], rel=1e-6)
-    # the linearisation is the nonlinear model's slope at the upright rest
-    p, x, eps = pendulum.TABLE_5_1, np.zeros(4), 1e-6
+    # the linearisation is the nonlinear plant's slope at the upright rest (the accelerations
+    # of one step, not the Jacobian function)
+    p, eps = pendulum.TABLE_5_1, 1e-6
     m = pendulum.twip_model(p)
-    th_dd, ps_dd = pendulum.accelerations(p, [0, 0, eps, 0], 0.0)
-    assert th_dd / eps == pytest.approx(m["A"][3, 2], rel=1e-5)
-    assert ps_dd / eps == pytest.approx(m["A"][1, 2], rel=1e-5)
-    th_dd, ps_dd = pendulum.accelerations(p, x, 1e-3)
-    assert (th_dd / 1e-3, ps_dd / 1e-3) == pytest.approx((m["B"][3], m["B"][1]), rel=1e-6)
+    tilted = pendulum.Twip(p, x0=(0, 0, eps, 0))
+    tilted.step_torque(0.0, 1e-9)
+    assert tilted.theta_ddot / eps == pytest.approx(m["A"][3, 2], rel=1e-5)
+    assert tilted.psi_ddot / eps == pytest.approx(m["A"][1, 2], rel=1e-5)
+    pushed = pendulum.Twip(p, x0=(0, 0, 0, 0))
+    pushed.step_torque(1e-3, 1e-9)
+    assert (pushed.theta_ddot / 1e-3, pushed.psi_ddot / 1e-3) == pytest.approx((m["B"][3], m["B"][1]), rel=1e-6)
 
 
 def test_design_simulation_and_the_virtual_twip_trace_the_same_trajectory():

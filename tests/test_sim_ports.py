@@ -200,3 +200,38 @@ def test_python_can_slcan_interface_talks_to_can_slcan():
     assert any(abs(m.fields["duty"] - 0.3) < 1e-6 for m in got if m.name == "motor_sample")
     # the adapter goes on the bus mid-stream: at most the tail of one frame is cut
     assert dec.stats["crc_errors"] == 0 and dec.stats["framing_errors"] <= 1
+
+
+def test_truth_beside_the_firmwares_estimate_over_a_pty(tmp_path):
+    # --truth logs the board's true state while the firmware's own estimate goes down the
+    # pty: the two meet in device time, through the release's fall and the recovery
+    from conftest import mcap_messages
+
+    truth = tmp_path / "truth.mcap"
+    # in real time: --fast would lose what a loaded host does not read in time
+    proc, path = _start("twip", "--seed", "2", "--duration", "2.5", "--boot-on-open", "--truth", str(truth))
+    dec, got = link.Decoder(), []
+    with serial.Serial(path, 115200, timeout=0.05) as port:
+        end = time.monotonic() + 30
+        while time.monotonic() < end:
+            try:
+                got += dec.feed(port.read(4096))
+            except serial.SerialException:  # the device's run ended: the pty closed
+                break
+    _, err = proc.communicate(timeout=10)
+    assert proc.returncode == 0, err
+    est = {m.t_us: m.fields["x3"] for m in got if m.name == "twip_state"}
+    rows = [body for _, _, body in mcap_messages(truth)["/twip/truth"]]
+    assert len(rows) >= 2.5 / 0.02 - 5 and rows[-1]["t_us"] >= 2.45e6
+    t_true = [r["t_us"] for r in rows]
+    assert t_true == sorted(t_true) and min(t_true) >= 0
+    import numpy as np
+
+    t = np.array(sorted(est))
+    true_pitch = np.interp(t, t_true, [r["x3"] for r in rows])
+    err_rad = np.abs(np.array([est[k] for k in t]) - true_pitch)
+    # let go at 0.5 s (the firmware sends 0 while it measures the gyro's zero): the pitch swings
+    # at up to 6 rad/s, so a stamp 10 ms off would cost 0.06 rad; the rest is the IMU's error
+    moving = t > 0.55e6
+    assert moving.sum() >= 35 and err_rad[moving].max() < 0.05, err_rad[moving].max()
+    assert max(r["x3"] for r in rows) > 0.4 and min(r["x3"] for r in rows) < -0.3

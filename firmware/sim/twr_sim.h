@@ -59,6 +59,7 @@ typedef struct {
     double x[4];               /* [Psi_W, dPsi_W, theta_p, dtheta_p] */
     double tau_w, tau_m;       /* the ground's and the motors' unmodelled torques [N m] */
     double psi_ddot, theta_ddot;
+    double torque;             /* the wheels' total torque over the last step [N m] */
 } twr_sim_twip_t;
 
 typedef struct {

@@ -172,8 +172,13 @@ void twr_sim_twip_step(twr_sim_twip_t *p, twr_sim_motor_t m[2], const double dut
         electrical(&m[k], d * m[k].p.supply_v, dt);
         u += m[k].p.K_T * m[k].current - twr_sim_friction(&m[k].p, rel);
     }
-    u += p->tau_m;
+    twr_sim_twip_step_torque(p, m, u + p->tau_m, dt);
+}
+
+void twr_sim_twip_step_torque(twr_sim_twip_t *p, twr_sim_motor_t m[2], double u, double dt)
+{
     double acc[2], *x = p->x;
+    p->torque = u;
     accelerations(p, x, u, p->tau_w, acc);
     double th_dd = acc[0], ps_dd = acc[1];
     if (fabs(x[2]) >= TWR_SIM_GROUND_RAD && x[2] * th_dd >= 0.0) {  /* lying on the floor */

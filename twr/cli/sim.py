@@ -109,7 +109,11 @@ def _robot_options(p) -> None:
     p.add_argument("--duration", type=float, help="stop after this much device time [s]")
     p.add_argument("--capture", type=Path, metavar="FILE",
                    help="write the exact bytes sent to FILE and the ground truth to FILE.json")
-    p.add_argument("--force", action="store_true", help="replace the --capture files if they exist")
+    p.add_argument("--truth", type=Path, metavar="FILE.mcap",
+                   help="log the simulated board's true state to FILE.mcap (/<device>/truth at 50 Hz of "
+                        "device time: the twip's x1..x4, the twmr's posture and reference, the rig's "
+                        "output shaft and current), to set beside what `twr log` records of its estimates")
+    p.add_argument("--force", action="store_true", help="replace the --capture and --truth files if they exist")
 
 
 def _fault_options(p) -> None:
@@ -161,7 +165,7 @@ def _times(text: str) -> list[float]:
 # what only the virtual device has: with --qemu the firmware runs on the emulated board
 _NOT_WITH_QEMU = ("can", "no_port", "hc05", "capture", "fast", "dialect", "hold", "disturb", "slope",
                   "drop_bytes", "flip_bits", "burst_loss", "garbage", "reset_at", "disconnect_at",
-                  "stream_rate", "at", "dropouts", "fault")
+                  "stream_rate", "at", "dropouts", "fault", "truth")
 
 
 def _cmd_qemu(args) -> int:
@@ -253,6 +257,8 @@ def cmd_sim(args) -> int:
     if args.capture is not None:
         check_output_file(args.capture, "--capture", overwrite=args.force)
         check_output_file(Path(f"{args.capture}.json"), "--capture", overwrite=args.force)
+    if args.truth is not None:
+        check_output_file(args.truth, "--truth", overwrite=args.force)
     device = config.device()
     for item in args.stream_rate:
         name, _, hz = item.partition("=")
@@ -278,7 +284,7 @@ def cmd_sim(args) -> int:
     endpoint = _endpoint(args, device)
     run = Serving(speed=args.speed, fast=args.fast, duration=args.duration, capture=args.capture,
                   disconnect_at=tuple(args.disconnect_at or ()), reset_at=tuple(args.reset_at or ()),
-                  boot_on_open=args.boot_on_open)
+                  boot_on_open=args.boot_on_open, truth=args.truth)
     truth = serve(link, endpoint, run, hc05=hc05)
     sent = sum(truth["frames_sent"].values())
     intact = sum(truth["frames_intact"].values())
