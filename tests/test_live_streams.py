@@ -290,15 +290,22 @@ def test_a_virtual_twip_that_prints_is_logged_and_streamed(tmp_path, dialect):
     assert all(publish <= log + 5e8 for log, publish, _ in held[topic])
 
 
-def test_plot_draws_the_key_signals_of_each_robot_and_named_fields(tmp_path):
+@pytest.mark.parametrize("robot", ["twip", "twmr", "motor-rig"])
+def test_plot_draws_the_key_signals_of_each_robot_and_named_fields(tmp_path, robot):
     pytest.importorskip("matplotlib")
-    for robot in ("twip", "twmr", "motor-rig"):
-        log = tmp_path / f"{robot}.mcap"
-        r = run_twr("log", f"sim:{robot}?fast=1", "--out", log, "--duration", "1.5", "--quiet",
-                    "--plot", tmp_path / f"{robot}.png")
-        assert r.returncode == 0, r.stderr
-        png = (tmp_path / f"{robot}.png").read_bytes()
-        assert png.startswith(b"\x89PNG") and len(png) > 20000
+    log = tmp_path / f"{robot}.mcap"
+    r = run_twr("log", f"sim:{robot}?fast=1", "--out", log, "--duration", "1.5", "--quiet",
+                "--plot", tmp_path / f"{robot}.png")
+    assert r.returncode == 0, r.stderr
+    png = (tmp_path / f"{robot}.png").read_bytes()
+    assert png.startswith(b"\x89PNG") and len(png) > 20000
+    if robot == "twmr":
+        _twmr_plot(tmp_path)
+    elif robot == "twip":
+        _twip_plot(tmp_path)
+
+
+def _twmr_plot(tmp_path):
     # the twmr's sliding surfaces are on the wire (Fig. C.2) and in its key signals:
     # sigma1 is x_e (4.31) of the pose the message carries and of the reference one control
     # step (10 ms at v_d) before the one it carries, which the task moved on after the law
@@ -316,6 +323,9 @@ def test_plot_draws_the_key_signals_of_each_robot_and_named_fields(tmp_path):
     for topic, s in series.items():
         t, dev = np.array(s["t"]), np.array(s["~clock"]["dev_s"])
         assert np.all(np.diff(t) >= 0) and np.allclose(t - t[0], dev - dev[0], atol=1e-6), topic
+
+
+def _twip_plot(tmp_path):
     r = run_twr("plot", tmp_path / "twip.mcap", "twip_state.x3", "/twip/attitude.pitch",
                 "--out", tmp_path / "p.html", "--from", "0.5", "--to", "1.0")
     assert r.returncode == 0 and "2 panels" in r.stdout, r.stderr
