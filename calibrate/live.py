@@ -79,10 +79,12 @@ def calibrate_live(port: str, out: Path, *, poses: int = 18, baud: int = 115200,
         if hello["robot"] not in IMU_ROBOTS:
             raise UserError(f"{port} is a {hello['robot']} ({hello['board']}), which has no robot IMU "
                             f"to calibrate; connect the {' or the '.join(IMU_ROBOTS)}")
+        s.refuse_fault()
         meta = {"port": port, "purpose": "twr calibrate live", **{k: str(v) for k, v in hello.items()}}
         with McapLog(session_log, hello["robot"], meta) as log:
             try:
                 rec = _capture(s, log, port, hello, poses, timeout_s, say, interrupt)
+                s.refuse_fault()  # one that struck during the poses
                 say(f"fitting {len(rec.t)} samples…")
                 cal = multipos.calibrate(rec.t, rec.acc, rec.gyr, progress=say)
                 cal = replace(cal, source=rec.source)
@@ -120,6 +122,7 @@ def _capture(s: Session, log, port: str, hello: dict, poses: int, timeout_s: flo
     say("hold it still on a flat surface…")
     while det.poses < poses:
         deadline.check()
+        s.refuse_fault()  # a part that stops sampling mid-session
         if not rows and time.monotonic() > first_by:
             raise UserError(f"{port} sent no imu_raw in {FIRST_IMU_S:g} s of calibration mode; the "
                             "firmware must stream imu_raw to be calibrated")

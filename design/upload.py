@@ -101,9 +101,11 @@ def upload_and_run(port: str, gains: dict, log_path: Path, seconds: float | None
         hello = session.open()
         if hello["robot"] != want:
             raise UserError(f"{port} is a {hello['robot']}; these gains are for a {want}")
+        session.refuse_fault()
         with McapLog(log_path, hello["robot"], {"port": port, "gains": gains}) as log:
             ack, worst, last_s, alive = _run(session, log, port, gains, want, seconds, judged_from,
                                              interrupt, slope_pitch_rad)
+        session.refuse_fault()  # one that struck during the run
     if want == "twip":
         ok = worst <= BALANCE_RAD
         if law.law == "sofc":
@@ -136,6 +138,7 @@ def _run(session: Session, log: McapLog, port: str, gains: dict, want: str, seco
     deadline = time.monotonic() + 3 * seconds + 10
     judged = "twip_state" if want == "twip" else "twmr_pose"
     while time.monotonic() < deadline:
+        session.refuse_fault()  # one that strikes during the run: its outputs went off
         pairs = poll_logged(session, log, "the run was not finished", interrupt=interrupt)
         if pairs is None:
             continue

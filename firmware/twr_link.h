@@ -354,8 +354,8 @@ static inline int twr_token_str(const char *p, size_t n, char *out, size_t cap)
 
 /* ---- hello (0x01, device->pc): Sent at boot and on request: who is talking. */
 #define TWR_ID_HELLO 0x01
-#define TWR_SIZE_HELLO 29  /* unstuffed frame bytes */
-#define TWR_SCHEMA_HELLO 0xed
+#define TWR_SIZE_HELLO 52  /* unstuffed frame bytes */
+#define TWR_SCHEMA_HELLO 0x1c
 #define TWR_HELLO_ROBOT_TWMR 0
 #define TWR_HELLO_ROBOT_TWIP 1
 #define TWR_HELLO_ROBOT_MOTOR_RIG 2
@@ -365,12 +365,45 @@ static const char *const TWR_HELLO_ROBOT_LABELS[] = {"twmr", "twip", "motor-rig"
 #define TWR_HELLO_BOARD_PC 2
 #define TWR_HELLO_BOARD_STM32F205 3
 static const char *const TWR_HELLO_BOARD_LABELS[] = {"arduino-due", "stm32f407", "pc", "stm32f205"};
+#define TWR_HELLO_FAULT_NONE 0
+#define TWR_HELLO_FAULT_IMU_NOT_FOUND 1
+#define TWR_HELLO_FAULT_IMU_NO_ANSWER 2
+#define TWR_HELLO_FAULT_IMU_CONFIG 3
+#define TWR_HELLO_FAULT_IMU_STUCK 4
+#define TWR_HELLO_FAULT_IMU_ZEROS 5
+#define TWR_HELLO_FAULT_HARD_FAULT 6
+#define TWR_HELLO_FAULT_WATCHDOG_RESET 7
+static const char *const TWR_HELLO_FAULT_LABELS[] = {"none", "imu_not_found", "imu_no_answer", "imu_config", "imu_stuck", "imu_zeros", "hard_fault", "watchdog_reset"};
+#define TWR_HELLO_RESET_CAUSE_POWER_ON 0
+#define TWR_HELLO_RESET_CAUSE_PIN 1
+#define TWR_HELLO_RESET_CAUSE_SOFTWARE 2
+#define TWR_HELLO_RESET_CAUSE_WATCHDOG 3
+#define TWR_HELLO_RESET_CAUSE_HARD_FAULT 4
+#define TWR_HELLO_RESET_CAUSE_BROWN_OUT 5
+#define TWR_HELLO_RESET_CAUSE_LOW_POWER 6
+#define TWR_HELLO_RESET_CAUSE_UNKNOWN 7
+static const char *const TWR_HELLO_RESET_CAUSE_LABELS[] = {"power_on", "pin", "software", "watchdog", "hard_fault", "brown_out", "low_power", "unknown"};
+#define TWR_HELLO_CLOCK_CRYSTAL_PLL 0
+#define TWR_HELLO_CLOCK_CRYSTAL 1
+#define TWR_HELLO_CLOCK_INTERNAL_RC 2
+#define TWR_HELLO_CLOCK_INTERNAL_PLL 3
+#define TWR_HELLO_CLOCK_EMULATOR 4
+#define TWR_HELLO_CLOCK_SIMULATED 5
+static const char *const TWR_HELLO_CLOCK_LABELS[] = {"crystal_pll", "crystal", "internal_rc", "internal_pll", "emulator", "simulated"};
 typedef struct {
     uint8_t robot;  /* robot kind: TWR_*_ROBOT_* */
     uint8_t board;  /* controller board: TWR_*_BOARD_* */
     char firmware[12];  /* firmware version string, NUL-padded */
     uint8_t protocol;  /* protocol version the firmware was built against [-] */
     uint32_t serial;  /* device serial number [-] */
+    uint8_t fault;  /* why the device is in its fault state (none: it runs): TWR_*_FAULT_* */
+    uint32_t fault_detail;  /* the failed check's numbers (twr.link.faults) [-] */
+    uint8_t reset_cause;  /* what reset the microcontroller last: TWR_*_RESET_CAUSE_* */
+    uint32_t fault_pc;  /* after a hard fault: the faulting instruction's address [-] */
+    uint32_t fault_lr;  /* after a hard fault: the link register at the fault [-] */
+    uint32_t fault_cfsr;  /* after a hard fault: the Configurable Fault Status Register [-] */
+    uint8_t clock;  /* the core clock's source: TWR_*_CLOCK_* */
+    uint32_t clock_hz;  /* the core clock, from the clock tree in force [Hz] */
 } twr_hello_t;
 /* Write one stuffed frame with its delimiter to out (TWR_MAX_ENCODED bytes); returns its length. */
 static inline size_t twr_pack_hello(uint8_t *out, uint16_t seq, uint32_t t_us, const twr_hello_t *m)
@@ -384,6 +417,14 @@ static inline size_t twr_pack_hello(uint8_t *out, uint16_t seq, uint32_t t_us, c
     memcpy(raw + i, m->firmware, 12); i += 12;
     raw[i] = (uint8_t)m->protocol; i += 1;
     twr_put_u32(raw + i, m->serial); i += 4;
+    raw[i] = (uint8_t)m->fault; i += 1;
+    twr_put_u32(raw + i, m->fault_detail); i += 4;
+    raw[i] = (uint8_t)m->reset_cause; i += 1;
+    twr_put_u32(raw + i, m->fault_pc); i += 4;
+    twr_put_u32(raw + i, m->fault_lr); i += 4;
+    twr_put_u32(raw + i, m->fault_cfsr); i += 4;
+    raw[i] = (uint8_t)m->clock; i += 1;
+    twr_put_u32(raw + i, m->clock_hz); i += 4;
     uint8_t extra = TWR_SCHEMA_HELLO;
     twr_put_u16(raw + i, twr_crc16(twr_crc16(0xFFFF, raw, i), &extra, 1));
     return twr_cobs_encode(raw, i + 2, out);
@@ -397,6 +438,14 @@ static inline void twr_unpack_hello(const uint8_t *raw, twr_hello_t *m)
     memcpy(m->firmware, raw + i, 12); i += 12;
     m->protocol = raw[i]; i += 1;
     m->serial = (uint32_t)twr_get_u32(raw + i); i += 4;
+    m->fault = raw[i]; i += 1;
+    m->fault_detail = (uint32_t)twr_get_u32(raw + i); i += 4;
+    m->reset_cause = raw[i]; i += 1;
+    m->fault_pc = (uint32_t)twr_get_u32(raw + i); i += 4;
+    m->fault_lr = (uint32_t)twr_get_u32(raw + i); i += 4;
+    m->fault_cfsr = (uint32_t)twr_get_u32(raw + i); i += 4;
+    m->clock = raw[i]; i += 1;
+    m->clock_hz = (uint32_t)twr_get_u32(raw + i); i += 4;
     (void)i;
 }
 /* Write one NUL-terminated text line with CRLF to out; returns its length or -1. */
@@ -409,6 +458,14 @@ static inline int twr_text_hello(char *out, size_t cap, uint16_t seq, uint32_t t
     twr_w_char(&w, ','); twr_w_str(&w, m->firmware, 12);
     twr_w_char(&w, ','); twr_w_u64(&w, (uint64_t)m->protocol);
     twr_w_char(&w, ','); twr_w_u64(&w, (uint64_t)m->serial);
+    twr_w_char(&w, ','); twr_w_enum(&w, TWR_HELLO_FAULT_LABELS, 8u, m->fault);
+    twr_w_char(&w, ','); twr_w_u64(&w, (uint64_t)m->fault_detail);
+    twr_w_char(&w, ','); twr_w_enum(&w, TWR_HELLO_RESET_CAUSE_LABELS, 8u, m->reset_cause);
+    twr_w_char(&w, ','); twr_w_u64(&w, (uint64_t)m->fault_pc);
+    twr_w_char(&w, ','); twr_w_u64(&w, (uint64_t)m->fault_lr);
+    twr_w_char(&w, ','); twr_w_u64(&w, (uint64_t)m->fault_cfsr);
+    twr_w_char(&w, ','); twr_w_enum(&w, TWR_HELLO_CLOCK_LABELS, 6u, m->clock);
+    twr_w_char(&w, ','); twr_w_u64(&w, (uint64_t)m->clock_hz);
     if (!w.ok) return -1;
     (void)m;
     return twr_text_finish(out, cap, (int)w.n);
@@ -944,13 +1001,28 @@ static inline int twr_text_system(char *out, size_t cap, uint16_t seq, uint32_t 
 
 /* ---- device_stats (0x0b, device->pc): Link health as seen by the device. */
 #define TWR_ID_DEVICE_STATS 0x0b
-#define TWR_SIZE_DEVICE_STATS 26  /* unstuffed frame bytes */
-#define TWR_SCHEMA_DEVICE_STATS 0x04
+#define TWR_SIZE_DEVICE_STATS 43  /* unstuffed frame bytes */
+#define TWR_SCHEMA_DEVICE_STATS 0x44
+#define TWR_DEVICE_STATS_FAULT_NONE 0
+#define TWR_DEVICE_STATS_FAULT_IMU_NOT_FOUND 1
+#define TWR_DEVICE_STATS_FAULT_IMU_NO_ANSWER 2
+#define TWR_DEVICE_STATS_FAULT_IMU_CONFIG 3
+#define TWR_DEVICE_STATS_FAULT_IMU_STUCK 4
+#define TWR_DEVICE_STATS_FAULT_IMU_ZEROS 5
+#define TWR_DEVICE_STATS_FAULT_HARD_FAULT 6
+#define TWR_DEVICE_STATS_FAULT_WATCHDOG_RESET 7
+static const char *const TWR_DEVICE_STATS_FAULT_LABELS[] = {"none", "imu_not_found", "imu_no_answer", "imu_config", "imu_stuck", "imu_zeros", "hard_fault", "watchdog_reset"};
 typedef struct {
     uint32_t frames_sent;  /* frames sent since boot [count] */
     uint32_t frames_dropped;  /* frames dropped because the TX buffer was full [count] */
     uint32_t watchdog_trips;  /* command watchdog expiries since boot [count] */
     uint32_t rx_errors;  /* received commands rejected (CRC, unknown id) [count] */
+    uint32_t rx_overruns;  /* received bytes lost: the firmware's ring was full [count] */
+    uint32_t uart_overruns;  /* received bytes the UART lost (overrun) [count] */
+    uint8_t fault;  /* why the device is in its fault state (none: it runs): TWR_*_FAULT_* */
+    uint32_t fault_detail;  /* the failed check's numbers (as hello's) [-] */
+    uint16_t current_zero_left;  /* left current sensor's ADC counts at 0 A in use (measured at boot with the bridges off; the nominal 2048 when implausible; or set_current_zero's) [count] */
+    uint16_t current_zero_right;  /* right current sensor's ADC counts at 0 A in use [count] */
 } twr_device_stats_t;
 /* Write one stuffed frame with its delimiter to out (TWR_MAX_ENCODED bytes); returns its length. */
 static inline size_t twr_pack_device_stats(uint8_t *out, uint16_t seq, uint32_t t_us, const twr_device_stats_t *m)
@@ -963,6 +1035,12 @@ static inline size_t twr_pack_device_stats(uint8_t *out, uint16_t seq, uint32_t 
     twr_put_u32(raw + i, m->frames_dropped); i += 4;
     twr_put_u32(raw + i, m->watchdog_trips); i += 4;
     twr_put_u32(raw + i, m->rx_errors); i += 4;
+    twr_put_u32(raw + i, m->rx_overruns); i += 4;
+    twr_put_u32(raw + i, m->uart_overruns); i += 4;
+    raw[i] = (uint8_t)m->fault; i += 1;
+    twr_put_u32(raw + i, m->fault_detail); i += 4;
+    twr_put_u16(raw + i, m->current_zero_left); i += 2;
+    twr_put_u16(raw + i, m->current_zero_right); i += 2;
     uint8_t extra = TWR_SCHEMA_DEVICE_STATS;
     twr_put_u16(raw + i, twr_crc16(twr_crc16(0xFFFF, raw, i), &extra, 1));
     return twr_cobs_encode(raw, i + 2, out);
@@ -975,6 +1053,12 @@ static inline void twr_unpack_device_stats(const uint8_t *raw, twr_device_stats_
     m->frames_dropped = (uint32_t)twr_get_u32(raw + i); i += 4;
     m->watchdog_trips = (uint32_t)twr_get_u32(raw + i); i += 4;
     m->rx_errors = (uint32_t)twr_get_u32(raw + i); i += 4;
+    m->rx_overruns = (uint32_t)twr_get_u32(raw + i); i += 4;
+    m->uart_overruns = (uint32_t)twr_get_u32(raw + i); i += 4;
+    m->fault = raw[i]; i += 1;
+    m->fault_detail = (uint32_t)twr_get_u32(raw + i); i += 4;
+    m->current_zero_left = (uint16_t)twr_get_u16(raw + i); i += 2;
+    m->current_zero_right = (uint16_t)twr_get_u16(raw + i); i += 2;
     (void)i;
 }
 /* Write one NUL-terminated text line with CRLF to out; returns its length or -1. */
@@ -986,6 +1070,12 @@ static inline int twr_text_device_stats(char *out, size_t cap, uint16_t seq, uin
     twr_w_char(&w, ','); twr_w_u64(&w, (uint64_t)m->frames_dropped);
     twr_w_char(&w, ','); twr_w_u64(&w, (uint64_t)m->watchdog_trips);
     twr_w_char(&w, ','); twr_w_u64(&w, (uint64_t)m->rx_errors);
+    twr_w_char(&w, ','); twr_w_u64(&w, (uint64_t)m->rx_overruns);
+    twr_w_char(&w, ','); twr_w_u64(&w, (uint64_t)m->uart_overruns);
+    twr_w_char(&w, ','); twr_w_enum(&w, TWR_DEVICE_STATS_FAULT_LABELS, 8u, m->fault);
+    twr_w_char(&w, ','); twr_w_u64(&w, (uint64_t)m->fault_detail);
+    twr_w_char(&w, ','); twr_w_u64(&w, (uint64_t)m->current_zero_left);
+    twr_w_char(&w, ','); twr_w_u64(&w, (uint64_t)m->current_zero_right);
     if (!w.ok) return -1;
     (void)m;
     return twr_text_finish(out, cap, (int)w.n);
@@ -1035,16 +1125,17 @@ static inline int twr_text_pong(char *out, size_t cap, uint16_t seq, uint32_t t_
 /* ---- ack (0x0d, device->pc): Reply to a PC->device command. */
 #define TWR_ID_ACK 0x0d
 #define TWR_SIZE_ACK 14  /* unstuffed frame bytes */
-#define TWR_SCHEMA_ACK 0x20
+#define TWR_SCHEMA_ACK 0xee
 #define TWR_ACK_STATUS_OK 0
 #define TWR_ACK_STATUS_REJECTED 1
 #define TWR_ACK_STATUS_BAD_VALUE 2
 #define TWR_ACK_STATUS_UNSUPPORTED 3
-static const char *const TWR_ACK_STATUS_LABELS[] = {"ok", "rejected", "bad_value", "unsupported"};
+#define TWR_ACK_STATUS_FAULT 4
+static const char *const TWR_ACK_STATUS_LABELS[] = {"ok", "rejected", "bad_value", "unsupported", "fault"};
 typedef struct {
     uint8_t cmd_id;  /* id of the command acknowledged [-] */
     uint16_t cmd_seq;  /* seq of the command acknowledged [-] */
-    uint8_t status;  /* outcome: TWR_*_STATUS_* */
+    uint8_t status;  /* outcome (fault: the device is in its fault state and takes only ping and set_stream_rate): TWR_*_STATUS_* */
 } twr_ack_t;
 /* Write one stuffed frame with its delimiter to out (TWR_MAX_ENCODED bytes); returns its length. */
 static inline size_t twr_pack_ack(uint8_t *out, uint16_t seq, uint32_t t_us, const twr_ack_t *m)
@@ -1076,7 +1167,7 @@ static inline int twr_text_ack(char *out, size_t cap, uint16_t seq, uint32_t t_u
     twr_w_str(&w, "$ack,", 64); twr_w_u64(&w, seq); twr_w_char(&w, ','); twr_w_u64(&w, t_us);
     twr_w_char(&w, ','); twr_w_u64(&w, (uint64_t)m->cmd_id);
     twr_w_char(&w, ','); twr_w_u64(&w, (uint64_t)m->cmd_seq);
-    twr_w_char(&w, ','); twr_w_enum(&w, TWR_ACK_STATUS_LABELS, 4u, m->status);
+    twr_w_char(&w, ','); twr_w_enum(&w, TWR_ACK_STATUS_LABELS, 5u, m->status);
     if (!w.ok) return -1;
     (void)m;
     return twr_text_finish(out, cap, (int)w.n);
@@ -1620,6 +1711,47 @@ static inline int twr_text_pil_sensors(char *out, size_t cap, uint16_t seq, uint
     return twr_text_finish(out, cap, (int)w.n);
 }
 
+/* ---- set_current_zero (0x47, pc->device): The current sensors' ADC readings at 0 A (0: measure again, with the bridges off). */
+#define TWR_ID_SET_CURRENT_ZERO 0x47
+#define TWR_SIZE_SET_CURRENT_ZERO 14  /* unstuffed frame bytes */
+#define TWR_SCHEMA_SET_CURRENT_ZERO 0x70
+typedef struct {
+    uint16_t zero_left;  /* left current sensor's reading at 0 A, 0 to measure it [count] */
+    uint16_t zero_right;  /* right current sensor's reading at 0 A, 0 to measure it [count] */
+} twr_set_current_zero_t;
+/* Write one stuffed frame with its delimiter to out (TWR_MAX_ENCODED bytes); returns its length. */
+static inline size_t twr_pack_set_current_zero(uint8_t *out, uint16_t seq, uint32_t t_us, const twr_set_current_zero_t *m)
+{
+    uint8_t raw[TWR_SIZE_SET_CURRENT_ZERO];
+    size_t i = 8;
+    raw[0] = TWR_PROTOCOL_VERSION; raw[1] = TWR_ID_SET_CURRENT_ZERO;
+    twr_put_u16(raw + 2, seq); twr_put_u32(raw + 4, t_us);
+    twr_put_u16(raw + i, m->zero_left); i += 2;
+    twr_put_u16(raw + i, m->zero_right); i += 2;
+    uint8_t extra = TWR_SCHEMA_SET_CURRENT_ZERO;
+    twr_put_u16(raw + i, twr_crc16(twr_crc16(0xFFFF, raw, i), &extra, 1));
+    return twr_cobs_encode(raw, i + 2, out);
+}
+/* Read the fields of an unstuffed frame that twr_check_frame() accepted. */
+static inline void twr_unpack_set_current_zero(const uint8_t *raw, twr_set_current_zero_t *m)
+{
+    size_t i = 8;
+    m->zero_left = (uint16_t)twr_get_u16(raw + i); i += 2;
+    m->zero_right = (uint16_t)twr_get_u16(raw + i); i += 2;
+    (void)i;
+}
+/* Write one NUL-terminated text line with CRLF to out; returns its length or -1. */
+static inline int twr_text_set_current_zero(char *out, size_t cap, uint16_t seq, uint32_t t_us, const twr_set_current_zero_t *m)
+{
+    twr_writer_t w = {out, cap, 0, 1};
+    twr_w_str(&w, "$set_current_zero,", 64); twr_w_u64(&w, seq); twr_w_char(&w, ','); twr_w_u64(&w, t_us);
+    twr_w_char(&w, ','); twr_w_u64(&w, (uint64_t)m->zero_left);
+    twr_w_char(&w, ','); twr_w_u64(&w, (uint64_t)m->zero_right);
+    if (!w.ok) return -1;
+    (void)m;
+    return twr_text_finish(out, cap, (int)w.n);
+}
+
 static inline int twr_check_frame(const uint8_t *raw, size_t n)
 {
     size_t size;
@@ -1647,6 +1779,7 @@ static inline int twr_check_frame(const uint8_t *raw, size_t n)
     case TWR_ID_SET_CALIBRATION: size = TWR_SIZE_SET_CALIBRATION; extra = TWR_SCHEMA_SET_CALIBRATION; break;
     case TWR_ID_SET_GAINS: size = TWR_SIZE_SET_GAINS; extra = TWR_SCHEMA_SET_GAINS; break;
     case TWR_ID_PIL_SENSORS: size = TWR_SIZE_PIL_SENSORS; extra = TWR_SCHEMA_PIL_SENSORS; break;
+    case TWR_ID_SET_CURRENT_ZERO: size = TWR_SIZE_SET_CURRENT_ZERO; extra = TWR_SCHEMA_SET_CURRENT_ZERO; break;
     default: return TWR_RX_UNKNOWN;
     }
     if (n != size) return TWR_RX_FRAMING;
@@ -1655,8 +1788,8 @@ static inline int twr_check_frame(const uint8_t *raw, size_t n)
 }
 
 /* ---- the stuffed sizes (delimiter excluded) of every catalog frame, ascending */
-#define TWR_STUFFED_SIZE_COUNT 16
-static const uint16_t TWR_STUFFED_SIZES[TWR_STUFFED_SIZE_COUNT] = {13, 15, 16, 18, 19, 23, 26, 27, 30, 31, 35, 39, 43, 67, 68, 115};
+#define TWR_STUFFED_SIZE_COUNT 17
+static const uint16_t TWR_STUFFED_SIZES[TWR_STUFFED_SIZE_COUNT] = {13, 15, 16, 18, 19, 23, 26, 27, 31, 35, 39, 43, 44, 53, 67, 68, 115};
 
 /* ---- which robot runs which law (set_mode's controller) with which gains
  * (set_gains' controller, 255: none settable): twr.link.laws.LAWS */
@@ -1669,11 +1802,11 @@ static const uint8_t TWR_LAWS[TWR_LAW_COUNT][3] = {
 };
 
 /* ---- every message: a dense index, names, field counts */
-#define TWR_MESSAGE_COUNT 21
+#define TWR_MESSAGE_COUNT 22
 #define TWR_MAX_FIELDS 26
-static const char *const TWR_MESSAGE_NAMES[TWR_MESSAGE_COUNT] = {"hello", "heartbeat", "imu_raw", "encoders", "motor", "motor_sample", "attitude", "twmr_pose", "twip_state", "system", "device_stats", "pong", "ack", "pil_actuators", "ping", "set_mode", "set_duty", "set_stream_rate", "set_calibration", "set_gains", "pil_sensors"};
-static const uint8_t TWR_MESSAGE_IDS[TWR_MESSAGE_COUNT] = {TWR_ID_HELLO, TWR_ID_HEARTBEAT, TWR_ID_IMU_RAW, TWR_ID_ENCODERS, TWR_ID_MOTOR, TWR_ID_MOTOR_SAMPLE, TWR_ID_ATTITUDE, TWR_ID_TWMR_POSE, TWR_ID_TWIP_STATE, TWR_ID_SYSTEM, TWR_ID_DEVICE_STATS, TWR_ID_PONG, TWR_ID_ACK, TWR_ID_PIL_ACTUATORS, TWR_ID_PING, TWR_ID_SET_MODE, TWR_ID_SET_DUTY, TWR_ID_SET_STREAM_RATE, TWR_ID_SET_CALIBRATION, TWR_ID_SET_GAINS, TWR_ID_PIL_SENSORS};
-static const uint8_t TWR_MESSAGE_FIELDS[TWR_MESSAGE_COUNT] = {5, 3, 8, 2, 4, 4, 7, 14, 6, 8, 4, 2, 3, 5, 2, 2, 2, 2, 26, 15, 11};
+static const char *const TWR_MESSAGE_NAMES[TWR_MESSAGE_COUNT] = {"hello", "heartbeat", "imu_raw", "encoders", "motor", "motor_sample", "attitude", "twmr_pose", "twip_state", "system", "device_stats", "pong", "ack", "pil_actuators", "ping", "set_mode", "set_duty", "set_stream_rate", "set_calibration", "set_gains", "pil_sensors", "set_current_zero"};
+static const uint8_t TWR_MESSAGE_IDS[TWR_MESSAGE_COUNT] = {TWR_ID_HELLO, TWR_ID_HEARTBEAT, TWR_ID_IMU_RAW, TWR_ID_ENCODERS, TWR_ID_MOTOR, TWR_ID_MOTOR_SAMPLE, TWR_ID_ATTITUDE, TWR_ID_TWMR_POSE, TWR_ID_TWIP_STATE, TWR_ID_SYSTEM, TWR_ID_DEVICE_STATS, TWR_ID_PONG, TWR_ID_ACK, TWR_ID_PIL_ACTUATORS, TWR_ID_PING, TWR_ID_SET_MODE, TWR_ID_SET_DUTY, TWR_ID_SET_STREAM_RATE, TWR_ID_SET_CALIBRATION, TWR_ID_SET_GAINS, TWR_ID_PIL_SENSORS, TWR_ID_SET_CURRENT_ZERO};
+static const uint8_t TWR_MESSAGE_FIELDS[TWR_MESSAGE_COUNT] = {13, 3, 8, 2, 4, 4, 7, 14, 6, 8, 10, 2, 3, 5, 2, 2, 2, 2, 26, 15, 11, 2};
 /* 0 .. TWR_MESSAGE_COUNT - 1 for a catalog id, -1 otherwise */
 static inline int twr_message_index(unsigned id)
 {
@@ -1699,6 +1832,7 @@ static inline int twr_message_index(unsigned id)
     case TWR_ID_SET_CALIBRATION: return 18;
     case TWR_ID_SET_GAINS: return 19;
     case TWR_ID_PIL_SENSORS: return 20;
+    case TWR_ID_SET_CURRENT_ZERO: return 21;
     default: return -1;
     }
 }
@@ -1716,6 +1850,7 @@ typedef struct twr_command {
         twr_set_calibration_t set_calibration;
         twr_set_gains_t set_gains;
         twr_pil_sensors_t pil_sensors;
+        twr_set_current_zero_t set_current_zero;
     } u;
 } twr_command_t;
 
@@ -1731,6 +1866,7 @@ static inline int twr_unpack_command(const uint8_t *raw, int id, twr_command_t *
     case TWR_ID_SET_CALIBRATION: twr_unpack_set_calibration(raw, &c->u.set_calibration); break;
     case TWR_ID_SET_GAINS: twr_unpack_set_gains(raw, &c->u.set_gains); break;
     case TWR_ID_PIL_SENSORS: twr_unpack_pil_sensors(raw, &c->u.pil_sensors); break;
+    case TWR_ID_SET_CURRENT_ZERO: twr_unpack_set_current_zero(raw, &c->u.set_current_zero); break;
     default: return 0;
     }
     c->id = (uint8_t)id; c->seq = twr_get_u16(raw + 2); c->t_us = twr_get_u32(raw + 4);
@@ -1855,6 +1991,10 @@ static inline int twr_parse_line(const char *line, size_t n, twr_command_t *c, i
             (twr_token_int(line + at[12], len[12], 0, 65535ULL, &x) && ((c->u.pil_sensors.adc_left = (uint16_t)x), 1)) &&
             (twr_token_int(line + at[13], len[13], 0, 65535ULL, &x) && ((c->u.pil_sensors.adc_right = (uint16_t)x), 1));
         break;
+    case TWR_ID_SET_CURRENT_ZERO:
+        ok = (twr_token_int(line + at[3], len[3], 0, 65535ULL, &x) && ((c->u.set_current_zero.zero_left = (uint16_t)x), 1)) &&
+            (twr_token_int(line + at[4], len[4], 0, 65535ULL, &x) && ((c->u.set_current_zero.zero_right = (uint16_t)x), 1));
+        break;
     default:
         return TWR_RX_IGNORED;
     }
@@ -1918,7 +2058,7 @@ static inline size_t twr_encode_values(int text, unsigned id, uint16_t seq, uint
     case TWR_ID_SYSTEM: m.system.cpu_load = (float)v[0]; m.system.task_gyro = (float)v[1]; m.system.task_accel = (float)v[2]; m.system.task_attitude = (float)v[3]; m.system.task_control = (float)v[4]; m.system.task_telemetry = (float)v[5]; m.system.task_system = (float)v[6]; m.system.overruns = (uint32_t)v[7];
         return text ? twr_text_len(twr_text_system((char *)out, cap, seq, t_us, &m.system))
                     : twr_pack_system(out, seq, t_us, &m.system);
-    case TWR_ID_DEVICE_STATS: m.device_stats.frames_sent = (uint32_t)v[0]; m.device_stats.frames_dropped = (uint32_t)v[1]; m.device_stats.watchdog_trips = (uint32_t)v[2]; m.device_stats.rx_errors = (uint32_t)v[3];
+    case TWR_ID_DEVICE_STATS: m.device_stats.frames_sent = (uint32_t)v[0]; m.device_stats.frames_dropped = (uint32_t)v[1]; m.device_stats.watchdog_trips = (uint32_t)v[2]; m.device_stats.rx_errors = (uint32_t)v[3]; m.device_stats.rx_overruns = (uint32_t)v[4]; m.device_stats.uart_overruns = (uint32_t)v[5]; m.device_stats.fault = (uint8_t)v[6]; m.device_stats.fault_detail = (uint32_t)v[7]; m.device_stats.current_zero_left = (uint16_t)v[8]; m.device_stats.current_zero_right = (uint16_t)v[9];
         return text ? twr_text_len(twr_text_device_stats((char *)out, cap, seq, t_us, &m.device_stats))
                     : twr_pack_device_stats(out, seq, t_us, &m.device_stats);
     case TWR_ID_PONG: m.pong.nonce = (uint32_t)v[0]; m.pong.pc_t_us = (uint64_t)v[1];

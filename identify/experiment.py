@@ -97,10 +97,12 @@ def run_experiment(port: str, out: Path, *, protocol_name: str = "thesis", baud:
             if hello["robot"] != "motor-rig":
                 raise UserError(f"{port} is a {hello['robot']}, not a motor rig; identification "
                                 "drives the motor freely and must run on the bench (Figure C.8)")
+            s.refuse_fault()
             with McapLog(work / "run.mcap", hello["robot"],
                          {"port": port, "protocol": protocol_name,
                           **{k: str(v) for k, v in hello.items()}}) as log:
                 _drive(s, log, plan, total, protocol_name, port, timeout_s, progress, rows, run, interrupt)
+                s.refuse_fault()  # one that struck during the run
         run["complete"] = True
     except BaseException:
         _keep_partial(work, out, run, rows, progress)
@@ -162,6 +164,7 @@ def _drive(s, log, plan, total: float, name: str, port: str, timeout_s: float,
     run["device_stops"] = 0  # the device set duty 0 on its own (its command watchdog)
     last_report = last_sample = time.monotonic()
     while step <= len(plan):
+        s.refuse_fault()  # one that strikes during the run: its outputs went off
         if time.monotonic() - last_sample > timeout_s:
             raise UserError(f"no motor_sample from {port} for {timeout_s:g} s (--timeout) at step "
                             f"{step}/{len(plan)}; is the rig powered and streaming?")

@@ -153,6 +153,12 @@ BOARDS = ("arduino-due", "stm32f407", "pc", "stm32f205")
 # "fallen": a pendulum past FALLEN_RAD; its firmware stops driving until set_mode run
 STATES = ("idle", "running", "calibrating", "fault", "watchdog", "fallen")
 MODES = ("idle", "run", "calibrate", "motor_test")
+# why a device is in its fault state (heartbeat "fault"): the check that failed (fault_detail:
+# twr.link.faults); what reset the microcontroller last; where the core's clock comes from
+FAULTS = ("none", "imu_not_found", "imu_no_answer", "imu_config", "imu_stuck", "imu_zeros", "hard_fault",
+          "watchdog_reset")
+RESET_CAUSES = ("power_on", "pin", "software", "watchdog", "hard_fault", "brown_out", "low_power", "unknown")
+CLOCKS = ("crystal_pll", "crystal", "internal_rc", "internal_pll", "emulator", "simulated")
 
 
 _T = (
@@ -162,6 +168,14 @@ _T = (
         F("firmware", "str12", "-", "firmware version string"),
         F("protocol", "u8", "-", "protocol version the firmware was built against"),
         F("serial", "u32", "-", "device serial number"),
+        Field("fault", "enum", "-", "why the device is in its fault state (none: it runs)", FAULTS, "none"),
+        Field("fault_detail", "u32", "-", "the failed check's numbers (twr.link.faults)", default=0),
+        Field("reset_cause", "enum", "-", "what reset the microcontroller last", RESET_CAUSES, "unknown"),
+        Field("fault_pc", "u32", "-", "after a hard fault: the faulting instruction's address", default=0),
+        Field("fault_lr", "u32", "-", "after a hard fault: the link register at the fault", default=0),
+        Field("fault_cfsr", "u32", "-", "after a hard fault: the Configurable Fault Status Register", default=0),
+        Field("clock", "enum", "-", "the core clock's source", CLOCKS, "crystal_pll"),
+        Field("clock_hz", "u32", "Hz", "the core clock, from the clock tree in force", default=0),
     )),
     MessageDef(0x02, "heartbeat", DEVICE_TO_PC, "Liveness, once per system period (100 ms).", (
         F("uptime_s", "f32", "s", "time since boot"),
@@ -242,6 +256,13 @@ _T = (
         F("frames_dropped", "u32", "count", "frames dropped because the TX buffer was full"),
         F("watchdog_trips", "u32", "count", "command watchdog expiries since boot"),
         F("rx_errors", "u32", "count", "received commands rejected (CRC, unknown id)"),
+        Field("rx_overruns", "u32", "count", "received bytes lost: the firmware's ring was full", default=0),
+        Field("uart_overruns", "u32", "count", "received bytes the UART lost (overrun)", default=0),
+        Field("fault", "enum", "-", "why the device is in its fault state (none: it runs)", FAULTS, "none"),
+        Field("fault_detail", "u32", "-", "the failed check's numbers (as hello's)", default=0),
+        Field("current_zero_left", "u16", "count", "left current sensor's ADC counts at 0 A in use (measured "
+              "at boot with the bridges off; the nominal 2048 when implausible; or set_current_zero's)", default=0),
+        Field("current_zero_right", "u16", "count", "right current sensor's ADC counts at 0 A in use", default=0),
     )),
     MessageDef(0x0C, "pong", DEVICE_TO_PC, "Reply to ping; echoes its nonce and PC time.", (
         F("nonce", "u32", "-", "nonce of the ping"),
@@ -250,7 +271,8 @@ _T = (
     MessageDef(0x0D, "ack", DEVICE_TO_PC, "Reply to a PC->device command.", (
         F("cmd_id", "u8", "-", "id of the command acknowledged"),
         F("cmd_seq", "u16", "-", "seq of the command acknowledged"),
-        F("status", "enum", "-", "outcome", ("ok", "rejected", "bad_value", "unsupported")),
+        F("status", "enum", "-", "outcome (fault: the device is in its fault state and takes only ping "
+          "and set_stream_rate)", ("ok", "rejected", "bad_value", "unsupported", "fault")),
     )),
     MessageDef(0x0E, "pil_actuators", DEVICE_TO_PC,
                "Processor in the loop: the PWM a PIL board sets after one tick's sensors (never "
@@ -344,6 +366,11 @@ _T = (
         F("enc_right", "i32", "count", "right wheel encoder"),
         F("adc_left", "u16", "count", "left current sensor ADC"),
         F("adc_right", "u16", "count", "right current sensor ADC"),
+    )),
+    MessageDef(0x47, "set_current_zero", PC_TO_DEVICE,
+               "The current sensors' ADC readings at 0 A (0: measure again, with the bridges off).", (
+        F("zero_left", "u16", "count", "left current sensor's reading at 0 A, 0 to measure it"),
+        F("zero_right", "u16", "count", "right current sensor's reading at 0 A, 0 to measure it"),
     )),
 )
 

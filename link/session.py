@@ -23,6 +23,7 @@ from twr.common.errors import UserError
 from .catalog import CATALOG, PROTOCOL_VERSION
 from .clock import DeviceClock
 from .decoder import Decoder
+from .faults import fault_line
 from .frame import Message, encode
 from .prints import PRINT_NAMES, detect
 from .reconnect import Gap, _Reconnecting
@@ -196,6 +197,27 @@ class Session(_Reconnecting):
 
     def __exit__(self, *exc):
         self.close()
+
+    # ------------------------------------------------------------ the device's health
+    def fault(self) -> str | None:
+        """"the device reports a fault: …" when its ``hello`` or latest ``device_stats``
+        carries one, or its heartbeat is in the fault state; else None."""
+        for name in ("hello", "device_stats"):  # the hello since the last boot has the fault's registers
+            line = fault_line(self.latest.get(name) or {})
+            if line is not None:
+                return line
+        if self.device_state == "fault":
+            return "the device reports a fault (its heartbeat's state; the firmware says no more)"
+        return None
+
+    def refuse_fault(self) -> None:
+        """Raise UserError (and close) when the device reports a fault: a tool that judges
+        a robot gives no verdict on a faulted one."""
+        line = self.fault()
+        if line is not None:
+            self.close()
+            raise UserError(f"{self.port}: {line}; no verdict: its outputs are off until the fault is "
+                            "fixed and the robot power-cycled (`twr info` says the same)")
 
     # ------------------------------------------------------------ streaming
     def _read_live(self, timeout: float) -> Chunk | None:

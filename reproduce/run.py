@@ -54,6 +54,13 @@ def run_logged(kind: str, seconds: float, log_path: Path, seed: int, **device) -
         log.stats(dec.stats, now_ns)
     finally:
         log.close()
+    from twr.link.faults import fault_line
+
+    for name in ("hello", "device_stats"):
+        for _, fields in rows.get(name, []):
+            line = fault_line(fields)
+            if line is not None:
+                raise UserError(f"the virtual {kind}: {line}; no numbers from a faulted robot")
     dead = watch.dead()
     if dead:  # the experiment's numbers would rest on a dead sensor's readings
         raise UserError(f"the virtual {kind}'s signals are not alive: {'; '.join(dead)}")

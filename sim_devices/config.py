@@ -56,7 +56,7 @@ class SimConfig:
     speed: float = 1.0               # device time per host second
     fast: bool = False               # as fast as the reader takes the bytes
     vanish_s: float | None = None    # device time at which the port goes away (sim: only)
-    fault: str | None = None         # a dead sensor: imu, encoder or current (Device.FAULTS)
+    fault: str | None = None         # a dead sensor or a board's fault (device.FAULTS)
 
     def check(self, url: bool = False) -> "SimConfig":
         """Refuse a value out of range with one line naming it as ``twr sim`` spells it
@@ -92,9 +92,9 @@ class SimConfig:
         if self.controller not in laws:
             raise bad("controller", f"the {self.kind} runs {' or '.join(laws)}")
         if self.fault not in FAULTS:
-            raise bad("fault", f"a dead sensor: {', '.join(f for f in FAULTS if f)}")
-        if self.fault == "imu" and self.kind == "motor-rig":
-            raise bad("fault", "the motor rig carries no IMU; use encoder or current")
+            raise bad("fault", f"a dead sensor or a board's fault: {', '.join(f for f in FAULTS if f)}")
+        if self.fault is not None and self.fault.startswith("imu") and self.kind == "motor-rig":
+            raise bad("fault", "the motor rig runs without an IMU; use encoder, current, hard-fault or stall")
         if self.vanish_s is not None and not (math.isfinite(self.vanish_s) and self.vanish_s >= 0):
             raise bad("vanish_s", "give a non-negative device time in seconds")
         return self

@@ -61,24 +61,37 @@ SLIP_RAD = 0.004
 GYRO_WALK_DPS_RTHS = 0.002  # the gyro bias's random walk [°/s/√s]
 SLICE_US = 1_000_000        # the longest C call: the board's UART output holds more
 
-DEFAULT_RATES = {  # Hz
-    "twip": {"imu_raw": 100, "attitude": 20, "twip_state": 20, "encoders": 20, "motor": 20,
-             "system": 10, "heartbeat": 1, "device_stats": 1},
-    "twmr": {"imu_raw": 50, "twmr_pose": 20, "encoders": 20, "motor": 20, "attitude": 10,
-             "heartbeat": 1, "device_stats": 1},
-    "motor-rig": {"motor_sample": 100, "heartbeat": 1, "device_stats": 1},
-}
-# the simulated board's clocks [Hz]: the SPI for the MPU9250's registers and for its sensor
-# reads, as the board layer sets them (stm32f407/board.c: SPI1 at 84 MHz / 128, then / 8;
-# the Due's sketch: 1 MHz), and the core; the cycles a Cortex-M takes per instruction of
-# the QEMU counts, between 1 and 2 (flash wait states on taken branches)
-BOARD_CLOCKS = {"stm32f407": (84_000_000 // 128, 84_000_000 // 8, 168_000_000),
-                "arduino-due": (1_000_000, 1_000_000, 84_000_000)}
+# the simulated board's clocks: the SPI's peripheral clock [Hz] and how the board divides it
+# (the STM32's SPI1 on APB2 by a power of two, the SAM3X's by an integer), and the core [Hz];
+# the cycles a Cortex-M takes per instruction of the QEMU counts, between 1 and 2 (flash wait
+# states on taken branches)
+BOARD_CLOCKS = {"stm32f407": (84_000_000, 1, 168_000_000), "arduino-due": (84_000_000, 0, 84_000_000)}
 CYCLES_PER_INSTRUCTION = 1.5
-# a sensor that is dead: "imu" (every MPU9250 register reads 0: an unpowered or unwired
-# part on the SPI bus), "encoder" (the counts never move), "current" (the ADC at its zero)
-FAULTS = (None, "imu", "encoder", "current")
-_FAULT_ID = {None: 0, "imu": 1, "encoder": 2, "current": 3}
+MPU_START_S = 0.011  # the MPU9250's start-up time for register access (typical; 100 ms at most)
+IWDG_S = lib.TWR_IWDG_MS / 1000  # the firmware's hardware watchdog (twr_board.h)
+FAULT_AT_S = 1.0     # when the faults that strike later strike
+# what the board gets wrong: a sensor dead from power-up — "imu" (no MPU9250 answers:
+# every bit reads 0, an unpowered or unwired part), "encoder" (the counts never move),
+# "current" (the ADC at its zero); the MPU9250 answering with another part's WHO_AM_I
+# ("imu-id"), losing the configuration's writes ("imu-writes"), its reading stuck
+# ("imu-stuck") or all zeros ("imu-zeros") from FAULT_AT_S; at FAULT_AT_S a hard fault (the
+# test hook: the fault handler records it and resets the chip) or a main loop that stops
+# ("stall": the watchdog resets the chip)
+FAULTS = (None, "imu", "encoder", "current", "imu-id", "imu-writes", "imu-stuck", "imu-zeros", "hard-fault",
+          "stall")
+_FAULT_ID = {f: k for k, f in enumerate(FAULTS)}
+
+
+def boot_rates(kind: str) -> dict[str, float]:
+    """The streams [Hz] the ``kind``'s image boots with (what a virtual one streams unless
+    told otherwise)."""
+    return dict(Device(kind, rates={}).image_rates)
+
+
+def image_rates(s) -> dict[str, float]:
+    """The streams [Hz] the firmware's image set at its boot (twr_app_init), by message."""
+    st = s.app.dev.streams
+    return {BY_ID[st.id[k]].name: round(1e6 / st.period_us[k], 6) for k in range(st.count) if st.period_us[k]}
 
 
 class Device:
@@ -88,10 +101,12 @@ class Device:
                  serial: int | None = None, disturbance: float = 0.0,
                  slope_deg: float = 0.0, calibration_poses: int = 18, decay: str = "slow",
                  hold: bool = False, controller: str = "smc", fault: str | None = None,
-                 baud: int = 115200, robot=None, true_robot=None, true_motor: MotorParams | None = None) -> None:
+                 baud: int = 115200, robot=None, true_robot=None, true_motor: MotorParams | None = None,
+                 spi_max_hz: int = 0) -> None:
         """``motor`` and ``robot`` (default the chapter's) are what the firmware is built for; ``true_robot``
         (a TwipParams, or a TwmrParams) and ``true_motor`` the robot it runs on, where they
-        differ (a Monte Carlo draw)."""
+        differ (a Monte Carlo draw); ``spi_max_hz``: a board that clocks its SPI no faster
+        (the STM32 board before #31 read the sensors at 84 MHz / 128 = 656 kHz), 0: the board's."""
         if kind not in KINDS:
             raise ValueError(f"unknown device {kind!r}; use one of {', '.join(KINDS)}")
         if kind != "motor-rig" and controller not in laws_of(kind):
@@ -115,7 +130,9 @@ class Device:
         self._out: list[tuple[str, bytes]] = []
         self._s = s = ffi.new("twr_sim_t *")
         s.robot, s.fault, s.baud = ROBOT_ID[kind], _FAULT_ID[fault], baud
-        s.spi_reg_hz, s.spi_hz, s.cpu_hz = BOARD_CLOCKS[self.board]
+        s.spi_pclk_hz, s.spi_pow2, s.cpu_hz = BOARD_CLOCKS[self.board]
+        s.iwdg_us, s.fault_at_s, s.spi_max_hz = round(IWDG_S * 1e6), FAULT_AT_S, spi_max_hz
+        s.mpu.start_ns = round(MPU_START_S * 1e9)
         s.cycles_per_instruction = CYCLES_PER_INSTRUCTION
         # the pendulum's firmware sets the gyro to ±2000 °/s: catching itself from 0.4363 rad
         # the body turns at up to 15 rad/s (860 °/s), past the ±500 °/s the others use
@@ -125,6 +142,7 @@ class Device:
         self._programmes = 0
         self._load_programme()
         lib.twr_sim_start(s, seed, self.serial)
+        self.image_rates = image_rates(s)  # the streams the board's image boots with
         self._boot_firmware(controller, hold, rates)
 
     def _configure_imu(self) -> None:
@@ -211,10 +229,9 @@ class Device:
                 ffi.memmove(ffi.addressof(rig, name), triad._t, ffi.sizeof("twr_triad_t"))
             self.fusion = Mahony(inside=ffi.addressof(rig, "fusion"))
             self.fw.supply_v = self.motor_params.supply_v  # what the board's supply divider reads
-        for name, hz in (DEFAULT_RATES[kind] if rates is None else rates).items():
+        for name, hz in (self.image_rates if rates is None else rates).items():
             self.fw.set_rate(name, hz, 0.0)
-        self.fw.boot()
-        s.frames_counted = lib.twr_device_sent(d, -1)  # the telemetry task's frames are counted from here
+        lib.twr_sim_power_up(s)  # the boot's checks and hello, as the board boots this image
 
     def _load_programme(self) -> None:
         """The poses the person will turn it through at the next ``set_mode calibrate``."""

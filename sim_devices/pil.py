@@ -161,7 +161,7 @@ def replay_on_host(record: PilRecord) -> tuple[list[tuple[int, int]], bytes]:
     from twr.models.laws import TwipSmc, TwipSofc
     from twr.models.pendulum import desired_pitch
 
-    from .device import DEFAULT_RATES, FALLEN_RAD, KI, KP, TWIP_KP
+    from .device import FALLEN_RAD, KI, KP, TWIP_KP, boot_rates
     from .firmware import Firmware, Triad, TwipProgram
 
     robot = TwipParams()
@@ -170,7 +170,7 @@ def replay_on_host(record: PilRecord) -> tuple[list[tuple[int, int]], bytes]:
     program = TwipProgram(TwipSmc(robot), TwipSofc(x2d=desired_pitch(robot)), MotorParams(),
                           Triad(nominal.gyro), Triad(nominal.accel), kp_still=KP, kp_balance=TWIP_KP,
                           ki=KI, fallen_rad=FALLEN_RAD, counts_per_rev=COUNTS_PER_REV)
-    for name, hz in DEFAULT_RATES["twip"].items():
+    for name, hz in boot_rates("twip").items():
         fw.set_rate(name, hz, 0.0)
     fw.boot()
     tasks, r, pwm = ffi.new("twr_tasks_t *"), ffi.new("twr_readings_t *"), ffi.new("int32_t[2]")

@@ -1,8 +1,8 @@
-"""A dead sensor gets no verdict (#29 item 5): the tools that judge a robot check that the
-signals under the verdict are alive (the accelerometer near 1 g and moving, the gyroscope
-moving, the encoders and currents answering the duty) and say which one is dead.  The
-virtual robots' `fault=` makes the sensor dead as a real one is: the firmware runs on what
-it reads (a dead MPU9250's zeros make its attitude perfectly level)."""
+"""A dead sensor gets no verdict (#29 item 5, #31): the firmware checks its MPU9250 (at its
+start and as it reads) and reports its fault state, which the tools that judge a robot say
+instead of a verdict; they also check that the signals under the verdict are alive (the
+encoders and currents answering the duty, which the firmware cannot judge) and say which
+one is dead.  The virtual robots' `fault=` makes the part fail as a real one does."""
 
 
 import pytest
@@ -17,19 +17,23 @@ def _no_verdict(res, *words):
     assert "balanced" not in res.stdout and "tracks" not in res.stdout
 
 
-def test_design_upload_names_a_dead_imu_instead_of_balanced(tmp_path, thesis_gains):
+def test_design_upload_refuses_a_robot_whose_imu_is_not_found(tmp_path, thesis_gains):
+    # an MPU9250 that does not answer: the firmware's start finds no part and stays in its
+    # fault state, which the tool reports instead of judging the gains
     gains = thesis_gains
     res = run_twr("design", "upload", gains, "sim:twip?hold=1&fast=1&fault=imu", "--log", tmp_path / "u.mcap")
-    _no_verdict(res, "no verdict", "the IMU's counts never changed", "stuck at 0, 0, 0")
+    _no_verdict(res, "the device reports a fault: IMU not found (WHO_AM_I 0x00)", "no verdict")
     res = run_twr("design", "upload", gains, "sim:twip?hold=1&fast=1", "--log", tmp_path / "ok.mcap")
     assert res.returncode == 0, res.stderr
     line = res.stdout.strip().splitlines()[-1]
     assert line.startswith("balanced:") and "judged on twip_state.x3" in line and "accelerometer (mean |a|" in line
 
 
-def test_calibrate_live_takes_no_pose_from_a_dead_imu(tmp_path):
-    res = run_twr("calibrate", "live", "sim:twip?fast=1&fault=imu", "--out", tmp_path / "c.json", timeout=120)
-    _no_verdict(res, "no pose taken", "the IMU is not alive", "stuck at 0, 0, 0")
+def test_calibrate_live_takes_no_pose_from_a_stuck_imu(tmp_path):
+    # the reading freezes 1 s after power-up: the firmware sees it stand still for 50 ms
+    res = run_twr("calibrate", "live", "sim:twip?fast=1&fault=imu-stuck", "--out", tmp_path / "c.json",
+                  timeout=120)
+    _no_verdict(res, "the device reports a fault: IMU reading stuck (the same counts for 50 ms)")
     assert not (tmp_path / "c.json").exists()
 
 
@@ -42,17 +46,19 @@ def test_identify_run_stops_on_a_dead_rig_sensor(tmp_path, fault, words):
     assert not (tmp_path / "r" / "params.json").exists()
 
 
-def test_reproduce_refuses_numbers_from_a_dead_sensor(tmp_path):
+def test_reproduce_refuses_numbers_from_a_faulted_robot(tmp_path):
     from twr.common.errors import UserError
     from twr.reproduce.run import run_logged
 
-    with pytest.raises(UserError, match="the virtual twip's signals are not alive: the IMU's counts never changed"):
-        run_logged("twip", 1.0, tmp_path / "x.mcap", 1, fault="imu")
+    with pytest.raises(UserError, match=r"the virtual twip: the device reports a fault: IMU configuration lost "
+                                        r"\(register 0x6A reads 0x00, written 0x10\)"):
+        run_logged("twip", 1.0, tmp_path / "x.mcap", 1, fault="imu-writes")
     assert run_logged("twip", 1.0, tmp_path / "y.mcap", 1)["twip_state"]["t"].size > 50
 
 
 def test_a_fault_is_checked_as_the_other_options_are():
-    for url, words in (("sim:motor-rig?fault=imu", "fault=imu: the motor rig carries no IMU"),
-                       ("sim:twip?fault=wheel", "fault=wheel: a dead sensor: imu, encoder, current")):
+    for url, words in (("sim:motor-rig?fault=imu", "fault=imu: the motor rig runs without an IMU"),
+                       ("sim:twip?fault=wheel", "fault=wheel: a dead sensor or a board's fault: imu, encoder, "
+                                                "current, imu-id")):
         res = run_twr("info", url)
         assert res.returncode == 2 and words in res.stderr, res.stderr

@@ -198,11 +198,13 @@ def test_the_virtual_robots_are_the_firmwares_main_loop_on_the_simulated_board(m
     assert defs == [fw / "core" / "twr_app.c"]
     for main in ("stm32f407/main.c", "stm32f407/main_twmr.c", "sim/twr_sim.c"):
         assert "twr_app_step(&" in (fw / main).read_text(), main
-    # the measured utilisation: SPI1's 15 bytes at 10.5 MHz and 90 instructions at 168 MHz
+    # the measured utilisation: the gyro's 7 bytes (the register, six of data) at the 20 MHz
+    # the driver asks, which SPI1's prescaler makes 84 MHz / 8 = 10.5 MHz, a microsecond of
+    # chip select, and 90 instructions at 168 MHz
     system = [m.fields for m in link.Decoder().feed(b"".join(f for _, f in out)) if m.name == "system"]
     assert len(system) >= 15 and all(s["overruns"] == 0 for s in system)
-    _, spi_hz, cpu_hz = BOARD_CLOCKS["stm32f407"]
-    gyro = (15 * 8 / spi_hz + 90 * CYCLES_PER_INSTRUCTION / cpu_hz) / 125e-6
+    pclk_hz, _, cpu_hz = BOARD_CLOCKS["stm32f407"]
+    gyro = (7 * 8 / (pclk_hz / 8) + 1e-6 + 90 * CYCLES_PER_INSTRUCTION / cpu_hz) / 125e-6
     assert all(abs(s["task_gyro"] / gyro - 1) < 0.05 for s in system[2:]), (gyro, system[-1])
     assert all(0.05 < s["cpu_load"] < 0.5 for s in system[2:])
 
@@ -435,9 +437,12 @@ def test_the_pendulums_program_sends_what_it_estimates():
 
     dev = Device("twip", seed=3)
     dev.advance(0.2)
-    r = ffi.new("twr_readings_t *", {"gyro": [1, -2, 3], "accel": [4, 5, -4096], "encoder": [120, -7],
-                                           "current_adc": [2048 + 230, 2048], "gyro_fs_dps": 2000, "accel_fs_g": 4})
     p, d = dev.program._p, dev.fw._d
+    zero = list(d.current_zero)  # what the board measured at boot, its bridges off
+    assert all(abs(z - 2048) < 20 for z in zero)
+    r = ffi.new("twr_readings_t *", {"gyro": [1, -2, 3], "accel": [4, 5, -4096], "encoder": [120, -7],
+                                           "current_adc": [zero[0] + 230, zero[1]], "gyro_fs_dps": 2000,
+                                           "accel_fs_g": 4})
     for name in ("imu_raw", "attitude", "twip_state", "encoders", "motor"):
         assert lib.twr_twip_send(p, d, link.CATALOG[name].msg_id, r, 5000) == 1
     assert lib.twr_twip_send(p, d, link.CATALOG["heartbeat"].msg_id, r, 5000) == 0

@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 from conftest import ROOT, RUN_DIR, loopback, mcap_messages, run_twr, start_sim, stop_sim, wait_for_flushes
 from mcap.reader import make_reader
-from twr.sim_devices.device import DEFAULT_RATES
+from twr.sim_devices.device import boot_rates
 
 from twr import link
 
@@ -39,13 +39,14 @@ def test_log_over_a_pty_keeps_every_message_at_the_task_rates(tmp_path):
     start = cap.read_bytes().find(raw)
     assert start >= 0 and len(raw) > 30000
     sent = link.Decoder().feed(raw)
-    for name in DEFAULT_RATES["twip"]:
+    rates = boot_rates("twip")
+    for name in rates:
         logged = [body for _, _, body in ch[f"/twip/{name}"]]
         assert [m["seq"] for m in logged] == [m.seq for m in sent if m.name == name]
         if len(logged) >= 3:
             span_s = (logged[-1]["t_us"] - logged[0]["t_us"]) / 1e6
             rate = (len(logged) - 1) / span_s
-            assert abs(rate - DEFAULT_RATES["twip"][name]) / DEFAULT_RATES["twip"][name] < 0.02
+            assert abs(rate - rates[name]) / rates[name] < 0.02
     assert len(ch["/link/stats"]) >= 5
     # publish_time is device time mapped to host time: within a few ms of arrival
     lag = [(lt - pt) / 1e6 for lt, pt, _ in ch["/twip/imu_raw"][-50:]]

@@ -211,7 +211,10 @@ def test_text_xor_line_is_refused_once_the_stream_has_shown_crc16():
 
 def test_no_damaged_text_line_is_ever_decoded():
     """10⁵ damaged text lines (1-3 flipped bits or 1-2 dropped bytes each, as a noisy
-    Bluetooth link does) between intact ones: every decoded message is one that was sent."""
+    Bluetooth link does) between intact ones: a decoded message is one that was sent, but for
+    what a 16-bit check cannot see.  Flipped bits within 16 of each other it always sees; a
+    dropped byte shifts the rest of the line, and one such line in 2^16 keeps its CRC, so
+    10⁵ of them let about 1.5 through (Poisson: 6 or more has p < 0.5 %)."""
     import random
 
     rng = random.Random(5)
@@ -235,7 +238,8 @@ def test_no_damaged_text_line_is_ever_decoded():
     for k in range(0, len(stream), 4096):
         got += dec.feed(bytes(stream[k:k + 4096]))
     decoded = {(m.name, m.seq, m.t_us, json.dumps(m.fields, sort_keys=True)) for m in got}
-    assert decoded <= sent, f"{len(decoded - sent)} damaged lines decoded as other messages"
+    wrong = decoded - sent
+    assert len(wrong) < 6, f"{len(wrong)} damaged lines decoded as other messages: {sorted(wrong)[:3]}"
     assert len(decoded) >= 10_000 * 0.95  # the intact lines (and those hit only in CR/LF)
 
 

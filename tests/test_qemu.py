@@ -39,6 +39,11 @@ def twip_image(tmp_path_factory):
 
 
 @pytest.fixture(scope="module")
+def rig_image(tmp_path_factory):
+    return _image(tmp_path_factory, "twr-rig.elf")
+
+
+@pytest.fixture(scope="module")
 def sih_image(tmp_path_factory):
     return _image(tmp_path_factory, "twr-twip-sih.elf")
 
@@ -59,13 +64,18 @@ def _device_rate(records) -> float:
     return (len(t) - 1) / ((t[-1] - t[0]) / 1e6)
 
 
-def test_the_stm32_image_boots_in_qemu_and_the_toolkit_drives_it(twip_image, tmp_path):
+def test_the_stm32_image_boots_in_qemu_finds_no_imu_and_keeps_its_motors_off(twip_image, tmp_path):
+    """QEMU models no MPU9250: the pendulum's image finds none at its start (WHO_AM_I reads
+    0), stays in its fault state with its bridges off, says so, streams its diagnostics at
+    the rates it sets at boot and refuses every command but ping and set_stream_rate."""
     proc, port = start_sim("twip", "--qemu", "--image", twip_image)
     try:
         assert port.startswith("socket://127.0.0.1:")
         r = run_twr("info", port, timeout=60)
         assert r.returncode == 0, r.stderr
-        assert "board stm32f407" in r.stdout and "firmware twr-" in r.stdout, r.stdout
+        assert "board stm32f407" in r.stdout and "firmware twr-" in r.stdout and "state fault" in r.stdout, r.stdout
+        health = " ".join(r.stdout.split())  # rich wraps the line at the terminal's width
+        assert "fault: IMU not found (WHO_AM_I 0x00); last reset: power-on; clock: emulator, 168 MHz" in health
 
         out = tmp_path / "qemu.mcap"
         r = run_twr("log", port, "--out", out, "--duration", "10", timeout=60)
@@ -80,12 +90,40 @@ def test_the_stm32_image_boots_in_qemu_and_the_toolkit_drives_it(twip_image, tmp
             rate = _device_rate(ch[f"/twip/{name}"])
             assert abs(rate - hz) < 0.03 * hz, (name, rate)
         assert {b["board"] for _, _, b in ch["/twip/hello"]} == {"stm32f407"}
+        assert {b["state"] for _, _, b in ch["/twip/heartbeat"]} == {"fault"}
+        assert all(b["duty_left"] == b["duty_right"] == 0.0 for _, _, b in ch["/twip/motor"])
+        stats = [b for _, _, b in ch["/twip/device_stats"]]
+        assert stats and all(b["fault"] == "imu_not_found" for b in stats), stats[-1]
 
-        # the 500 ms watchdog: commands stop, the robot stops; set_mode run brings it back
         with serial.serial_for_url(port, timeout=0.05) as s:
             dec = link.Decoder()
 
-            def read_until(pred, seconds, ping=False):
+            def ack_of(name, fields, cmd_id):
+                s.write(link.encode(name, fields))
+                end = time.monotonic() + 3
+                while time.monotonic() < end:
+                    for m in dec.feed(s.read(4096)):
+                        if m.name == "ack" and m.fields["cmd_id"] == cmd_id:
+                            return m.fields["status"]
+                return None
+
+            assert ack_of("set_mode", {"mode": "run"}, 0x41) == "fault"
+            assert ack_of("set_duty", {"duty_left": 0.5, "duty_right": 0.5}, 0x42) == "fault"
+            assert ack_of("set_stream_rate", {"msg_id": 0x03, "rate_hz": 10.0}, 0x43) == "ok"  # diagnostics
+    finally:
+        err = stop_sim(proc)
+    assert "on QEMU netduinoplus2 (twr-twip.elf) stopped" in err, err
+
+
+def test_the_command_watchdog_stops_the_rig_on_the_emulated_board(rig_image):
+    """The 500 ms watchdog on the Cortex-M4F: the motor rig (which runs without an IMU)
+    driven by set_duty stops when the PC falls silent, and set_duty brings it back."""
+    proc, port = start_sim("motor-rig", "--qemu", "--image", rig_image)
+    try:
+        with serial.serial_for_url(port, timeout=0.05) as s:
+            dec = link.Decoder()
+
+            def until(pred, seconds, ping=False):
                 end, next_ping = time.monotonic() + seconds, 0.0
                 while time.monotonic() < end:
                     if ping and time.monotonic() >= next_ping:
@@ -96,29 +134,35 @@ def test_the_stm32_image_boots_in_qemu_and_the_toolkit_drives_it(twip_image, tmp
                             return m
                 return None
 
-            s.write(link.encode("set_mode", {"mode": "run"}))
-            ack = read_until(lambda m: m.name == "ack" and m.fields["cmd_id"] == 0x41, 3, ping=True)
-            assert ack is not None and ack.fields["status"] == "ok"
-            beat = read_until(lambda m: m.name == "heartbeat", 3, ping=True)
-            assert beat.fields["state"] == "running"
-            tripped = read_until(lambda m: m.name == "heartbeat" and m.fields["state"] == "watchdog", 4)
-            assert tripped is not None, "no watchdog state within 4 s of the last command"
-            s.write(link.encode("set_mode", {"mode": "run"}))
-            ack = read_until(lambda m: m.name == "ack" and m.fields["cmd_id"] == 0x41, 3, ping=True)
-            assert ack is not None and ack.fields["status"] == "ok"
-            beat = read_until(lambda m: m.name == "heartbeat", 3, ping=True)
-            assert beat.fields["state"] == "running"
+            hello = None
+            for _ in range(20):  # as a Session opens: bytes that reach a booting board are lost
+                s.write(link.encode("ping", {"nonce": 0, "pc_t_us": 0}))
+                hello = hello or until(lambda m: m.name == "hello", 0.25)
+                if hello:
+                    break
+            assert hello and hello.fields["fault"] == "none" and hello.fields["clock"] == "emulator", hello
+            for _ in range(2):  # driven, silent until the watchdog trips, driven again
+                s.write(link.encode("set_duty", {"duty_left": 0.4, "duty_right": 0.0}))
+                ack = until(lambda m: m.name == "ack" and m.fields["cmd_id"] == 0x42, 3, ping=True)
+                assert ack is not None and ack.fields["status"] == "ok"
+                driven = until(lambda m: m.name == "motor_sample" and m.fields["duty"] == pytest.approx(0.4), 2,
+                               ping=True)
+                assert driven is not None
+                tripped = until(lambda m: m.name == "heartbeat" and m.fields["state"] == "watchdog", 4)
+                assert tripped is not None, "no watchdog state within 4 s of the last command"
+                stopped = until(lambda m: m.name == "motor_sample", 1)
+                assert stopped is not None and stopped.fields["duty"] == 0.0
     finally:
-        err = stop_sim(proc)
-    assert "on QEMU netduinoplus2 (twr-twip.elf) stopped" in err, err
+        stop_sim(proc)
 
 
-def test_commands_are_acknowledged_and_take_effect_on_the_emulated_board(twip_image):
+def test_commands_are_acknowledged_and_take_effect_on_the_emulated_board(sih_image):
     """set_stream_rate, set_gains and set_calibration reach the firmware on the Cortex-M4F
-    and change what it does, seen in its own telemetry."""
+    (its simulation-in-hardware image, whose MPU9250 answers) and change what it does, seen
+    in its own telemetry."""
     from twr.link.catalog import CATALOG
 
-    proc, port = start_sim("twip", "--qemu", "--image", twip_image)
+    proc, port = start_sim("twip", "--qemu", "--image", sih_image)
     try:
         with serial.serial_for_url(port, timeout=0.05) as s:
             dec = link.Decoder()
@@ -134,8 +178,9 @@ def test_commands_are_acknowledged_and_take_effect_on_the_emulated_board(twip_im
 
             def command(name, fields):
                 s.write(link.encode(name, fields))
-                acks = collect(2, lambda m: m.name == "ack" and m.fields["cmd_id"] == CATALOG[name].msg_id)
-                assert acks and acks[0].fields["status"] == "ok", (name, acks)
+                got = collect(2, lambda m: m.name in ("ack", "device_stats", "hello"))
+                acks = [m for m in got if m.name == "ack" and m.fields["cmd_id"] == CATALOG[name].msg_id]
+                assert acks and acks[0].fields["status"] == "ok", (name, acks, [m for m in got if m.name != "ack"])
 
             # as a Session opens: ping until hello (bytes that reach a booting board are lost)
             for _ in range(20):
@@ -155,10 +200,10 @@ def test_commands_are_acknowledged_and_take_effect_on_the_emulated_board(twip_im
                                   "delta1": 0.0, "delta2": 0.0, "delta3": 0.0, "kp": 0.0, "ki": 0.0, "kd": 0.0})
             states = collect(1, lambda m: m.name == "twip_state")[3:]
             assert states and all(m.fields["sigma"] == pytest.approx(m.fields["x4"], abs=1e-6) for m in states)
-            # an error model whose bias puts gravity along the body's x axis: the attitude
-            # filter, fed the emulator's zero accelerometer, tips the robot over
+            # an error model whose bias adds three g along the body's x axis (its z reads the
+            # one g of the stand): the attitude filter takes the robot for tilted past 0.9 rad
             cal = {f: 0.0 for f in CATALOG["set_calibration"].field_names}
-            cal.update({f"acc_scale_{a}": 1e-3 for a in "xyz"}, acc_bias_x=-9806.65, bq_b0=1.0,
+            cal.update({f"acc_scale_{a}": 1e-3 for a in "xyz"}, acc_bias_x=-3 * 9806.65, bq_b0=1.0,
                        **{f"gyro_scale_{a}": 1e-3 for a in "xyz"})
             command("set_calibration", cal)
             tipped = collect(8, lambda m: m.name == "heartbeat" and m.fields["state"] == "fallen")
@@ -330,10 +375,9 @@ def test_qemu_rough_edges_are_one_line_each(twip_image, sih_image, tmp_path):
     assert "error" not in err and "stopped:" in err and "bytes from the board" in err, err
 
 
-def test_design_upload_refuses_to_judge_the_emulated_board_whose_imu_reads_zeros(twip_image, tmp_path,
-                                                                                   thesis_gains):
-    """QEMU models no MPU9250: every imu_raw axis reads 0 and the firmware's attitude is
-    level; `twr design upload` once said "balanced: max |pitch| 0.0000 rad" (#29 item 5)."""
+def test_design_upload_refuses_to_judge_the_emulated_board_without_an_imu(twip_image, tmp_path, thesis_gains):
+    """QEMU models no MPU9250: `twr design upload` once said "balanced: max |pitch| 0.0000
+    rad" of its zeros (#29 item 5); the firmware now finds no part and reports its fault."""
     gains = thesis_gains
     proc, port = start_sim("twip", "--qemu", "--image", twip_image)
     try:
@@ -341,7 +385,8 @@ def test_design_upload_refuses_to_judge_the_emulated_board_whose_imu_reads_zeros
     finally:
         stop_sim(proc)
     assert r.returncode == 2, r.stdout + r.stderr
-    assert "no verdict" in r.stderr and "the IMU's counts never changed" in r.stderr, r.stderr
+    assert "the device reports a fault: IMU not found (WHO_AM_I 0x00)" in r.stderr, r.stderr
+    assert r.stderr.count("\n") == 1 and "no verdict" in r.stderr, r.stderr
     assert "balanced" not in r.stdout
 
 
@@ -366,8 +411,13 @@ def test_the_sih_image_balances_the_simulated_pendulum_on_the_emulated_board(sih
     # logged from its boot (the release at 0.5 s is in it); the log's 12 s of host time hold
     # QEMU's start and the handshake too, more than a second on a loaded host
     assert t[0] < 1.0 and t[-1] > 8.0, (t[0], t[-1])
-    # its first estimates, from the still period's end (0.5 s): near the 0.4363 rad it was held at
-    assert np.abs(pitch[(t >= 0.5) & (t < 0.7)]).max() > 0.38, pitch[:15]
+    # its first estimates, from the still period's end (0.5 s of readings after its checks,
+    # later on a host that starves QEMU): near the 0.4363 rad it was held at
+    moved = np.flatnonzero(pitch != 0.0)
+    assert moved.size, (mcap_messages(out)["/twip/hello"], mcap_messages(out)["/twip/heartbeat"][-2:],
+                        mcap_messages(out)["/twip/device_stats"][-1], mcap_messages(out)["/twip/system"][-1])
+    first = moved[0]
+    assert t[first] < 1.5 and np.abs(pitch[first:first + 4]).max() > 0.38, (t[first], pitch[first:first + 4])
     assert np.abs(pitch[t >= 3.0]).max() < 0.05, np.abs(pitch[t >= 3.0]).max()
     hello = [m for _, _, m in mcap_messages(out)["/twip/hello"]]
     assert hello and hello[0]["robot"] == "twip" and hello[0]["board"] == "stm32f407"

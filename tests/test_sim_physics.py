@@ -216,7 +216,8 @@ def test_rig_full_duty_settles_at_no_load_speed():
     counts = np.array([m.fields["count"] for m in late])
     t = np.array([m.t_us for m in late]) * 1e-6
     speed = np.polyfit(t, counts * 2 * math.pi / COUNTS_PER_REV, 1)[0]
-    current = np.mean([m.fields["current"] for m in late]) - 0.02  # minus the sensor offset
+    # the sensor's 20 mA offset is in the zero the firmware measured at boot, bridges off
+    current = np.mean([m.fields["current"] for m in late])
     print(f"no-load: {speed:.2f} rad/s (model {w_nl:.2f}), {current:.3f} A (model {i_nl:.3f})")
     assert abs(speed - w_nl) / w_nl < 0.01
     assert abs(current - i_nl) < 0.01

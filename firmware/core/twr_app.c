@@ -4,6 +4,7 @@
 
 #include "twr_defaults.h"
 #include "twr_link.h"
+#include "twr_mpu9250.h"
 
 #define B(a) ((a)->board)
 
@@ -70,15 +71,66 @@ void twr_app_init(twr_app_t *a, const twr_board_t *board, uint8_t robot, uint8_t
     twr_app_boot(a);
 }
 
+/* each current sensor's reading at 0 A: the mean of TWR_ZERO_READS conversions with the
+ * bridges off, kept when it is within TWR_ZERO_TOLERANCE of mid-supply (else the nominal) */
+#define TWR_ZERO_READS 64
+#define TWR_ZERO_TOLERANCE 410u  /* ADC counts: a tenth of the range */
+static void current_zero(twr_app_t *a)
+{
+    uint32_t sum[2] = {0, 0};
+    for (int n = 0; n < TWR_ZERO_READS; n++) {
+        uint16_t adc[2];
+        B(a)->currents(B(a)->ctx, adc);
+        sum[0] += adc[0];
+        sum[1] += adc[1];
+        B(a)->delay_us(B(a)->ctx, 50u);  /* over a few of the sensor's noise periods */
+    }
+    for (int k = 0; k < 2; k++) {
+        uint32_t mean = (sum[k] + TWR_ZERO_READS / 2) / TWR_ZERO_READS;
+        uint32_t off = mean > TWR_ADC_ZERO_NOMINAL ? mean - TWR_ADC_ZERO_NOMINAL : TWR_ADC_ZERO_NOMINAL - mean;
+        a->dev.current_zero[k] = (uint16_t)(off <= TWR_ZERO_TOLERANCE ? mean : TWR_ADC_ZERO_NOMINAL);
+    }
+}
+
+/* the boot's checks, in order, the first that fails putting the device in its fault state:
+ * a reset by the watchdog or a fault handler, then the IMU's start */
+static void checks(twr_app_t *a)
+{
+    const twr_board_t *b = B(a);
+    twr_device_t *d = &a->dev;
+    twr_fault_record_t record = {0, 0, 0, 0};
+    uint32_t detail = 0;
+    twr_device_clear_fault(d);
+    d->clock = b->clock;
+    d->clock_hz = b->cpu_hz;
+    d->reset_cause = b->reset_cause ? b->reset_cause(b->ctx, &record) : TWR_HELLO_RESET_CAUSE_POWER_ON;
+    d->fault_record = record;
+    if (d->reset_cause == TWR_HELLO_RESET_CAUSE_HARD_FAULT) twr_device_fault(d, TWR_HELLO_FAULT_HARD_FAULT, 0);
+    else if (d->reset_cause == TWR_HELLO_RESET_CAUSE_WATCHDOG) twr_device_fault(d, TWR_HELLO_FAULT_WATCHDOG_RESET, 0);
+    a->imu_ok = 0;
+    if (b->spi) {  /* a processor-in-the-loop board's IMU is the PC's */
+        int fault = twr_mpu_start(b, a->readings.gyro_fs_dps, a->readings.accel_fs_g, &detail);
+        a->imu_ok = fault == TWR_HELLO_FAULT_NONE;
+        /* the robots balance and steer on it; the motor rig runs without one (its IMU only
+         * serves whoever streams it) */
+        if (fault && !is_rig(a) && d->fault == TWR_HELLO_FAULT_NONE) twr_device_fault(d, (uint8_t)fault, detail);
+    }
+    current_zero(a);
+}
+
 void twr_app_boot(twr_app_t *a)
 {
+    for (int k = 0; k < 2; k++) B(a)->pwm(B(a)->ctx, k, 0);  /* the bridges off while it checks */
+    checks(a);
     twr_device_boot(&a->dev);
-    twr_tasks_init(&a->tasks, 0);
+    twr_tasks_init(&a->tasks, B(a)->micros(B(a)->ctx));  /* after the checks: their time is no task's lateness */
     /* the pendulum's gyro task only: the others read their IMU in the 1 ms task */
     if (!is_twip(a)) a->tasks.enabled &= (uint8_t)~(1u << TWR_TASK_GYRO);
     if (is_twmr(a)) a->tasks.enabled &= (uint8_t)~(1u << TWR_TASK_ATTITUDE);  /* inside its control */
     memset(a->gyro_sum, 0, sizeof a->gyro_sum);
     a->gyro_reads = 0;
+    a->still_ms = 0;
+    a->ran = 0;
     a->load = 0.0f;
     memset(a->share, 0, sizeof a->share);
     B(a)->uart_kick(B(a)->ctx);
@@ -110,16 +162,19 @@ static void rx(twr_app_t *a, const uint8_t *bytes, size_t n, uint32_t now_us)
     }
 }
 
+static int faulted(const twr_app_t *a) { return a->dev.state == TWR_HEARTBEAT_STATE_FAULT; }
+
 static void pwm(twr_app_t *a)
 {
     int32_t top = B(a)->pwm_top(B(a)->ctx);
-    for (int k = 0; k < 2; k++) B(a)->pwm(B(a)->ctx, k, (int32_t)(a->dev.duty[k] * (float)top));
+    for (int k = 0; k < 2; k++)
+        B(a)->pwm(B(a)->ctx, k, faulted(a) ? 0 : (int32_t)(a->dev.duty[k] * (float)top));
 }
 
 static int rig_imu_wanted(const twr_app_t *a)
 {
-    return twr_streams_rate(&a->dev.streams, TWR_ID_IMU_RAW) > 0.0f ||
-           twr_streams_rate(&a->dev.streams, TWR_ID_ATTITUDE) > 0.0f;
+    return a->imu_ok && (twr_streams_rate(&a->dev.streams, TWR_ID_IMU_RAW) > 0.0f ||
+           twr_streams_rate(&a->dev.streams, TWR_ID_ATTITUDE) > 0.0f);
 }
 
 /* sum / n to the nearest count: C's division truncates toward zero, which would shrink
@@ -130,22 +185,51 @@ static int16_t mean_count(int32_t sum, uint32_t n)
     return (int16_t)((sum >= 0 ? sum + half : sum - half) / (int32_t)n);
 }
 
+/* a reading that stands still for TWR_IMU_STILL_MS is a part that stopped sampling (or a
+ * bus that reads zeros): a live MPU9250's noise moves its counts at every sample */
+#define TWR_IMU_STILL_MS 50u
+static void watch_imu(twr_app_t *a, const int16_t g[3], const int16_t acc[3])
+{
+    int same = 1, zero = 1;
+    for (int k = 0; k < 3; k++) {
+        same &= g[k] == a->last_imu[k] && acc[k] == a->last_imu[3 + k];
+        zero &= g[k] == 0 && acc[k] == 0;
+        a->last_imu[k] = g[k];
+        a->last_imu[3 + k] = acc[k];
+    }
+    a->still_ms = same ? a->still_ms + 1u : 0u;
+    if (a->still_ms >= TWR_IMU_STILL_MS && !faulted(a))
+        twr_device_fault(&a->dev, zero ? TWR_HELLO_FAULT_IMU_ZEROS : TWR_HELLO_FAULT_IMU_STUCK, a->still_ms);
+}
+
+/* the reading: the pendulum's accelerometer with the mean of its gyro task's reads, the
+ * others' whole burst */
+static int imu_read(twr_app_t *a, int16_t g[3], int16_t acc[3])
+{
+    const twr_board_t *b = B(a);
+    if (!is_twip(a) || !a->gyro_reads) return twr_mpu_read(b, g, acc);
+    if (!twr_mpu_accel(b, acc)) return 0;
+    for (int k = 0; k < 3; k++) g[k] = mean_count(a->gyro_sum[k], a->gyro_reads);
+    return 1;
+}
+
 /* the 1 ms task: the reading to the program, the still period, the PWM */
 static void accel_task(twr_app_t *a)
 {
     twr_readings_t *r = &a->readings;
     int16_t g[3], acc[3];
     int read = !is_rig(a) || rig_imu_wanted(a);  /* the rig's IMU serves whoever streams it */
-    if (read && B(a)->imu(B(a)->ctx, g, acc)) {
+    if (read && imu_read(a, g, acc)) {
+        watch_imu(a, a->gyro_reads ? a->last_gyro : g, acc);  /* the last raw read, not the mean */
         for (int k = 0; k < 3; k++) {
-            r->gyro[k] = a->gyro_reads ? mean_count(a->gyro_sum[k], a->gyro_reads) : g[k];
+            r->gyro[k] = g[k];
             r->accel[k] = acc[k];
             a->gyro_sum[k] = 0;
         }
         a->gyro_reads = 0;
         if (is_twip(a)) twr_twip_read(&a->prog.twip, r->gyro, r->accel);
         if (is_twmr(a)) twr_twmr_read(&a->prog.twmr, r->gyro, r->accel);
-        if (!is_rig(a) && a->boot_ms < TWR_BOOT_STILL_MS && ++a->boot_ms == TWR_BOOT_STILL_MS) {
+        if (!is_rig(a) && !faulted(a) && a->boot_ms < TWR_BOOT_STILL_MS && ++a->boot_ms == TWR_BOOT_STILL_MS) {
             if (is_twip(a)) twr_twip_boot(&a->prog.twip);
             else twr_twmr_boot(&a->prog.twmr, a->heading0);
         }
@@ -185,6 +269,10 @@ static void control_task(twr_app_t *a)
 static void telemetry_task(twr_app_t *a, uint32_t now_us)
 {
     uint8_t due[TWR_STREAMS_MAX];
+    uint32_t lost[2];
+    B(a)->uart_lost(B(a)->ctx, lost);
+    a->dev.rx_overruns = lost[0];
+    a->dev.uart_overruns = lost[1];
     B(a)->uart_hold(B(a)->ctx);
     int n = twr_device_tick(&a->dev, now_us, due, TWR_STREAMS_MAX);
     for (int k = 0; k < n; k++) {
@@ -208,28 +296,30 @@ static void telemetry_task(twr_app_t *a, uint32_t now_us)
 static void run(twr_app_t *a, int task, uint32_t now_us)
 {
     switch (task) {
-    case TWR_TASK_GYRO: {
-        int16_t g[3], acc[3];
-        if (B(a)->imu(B(a)->ctx, g, acc)) {
-            for (int k = 0; k < 3; k++) a->gyro_sum[k] += g[k];
+    case TWR_TASK_GYRO:
+        if (twr_mpu_gyro(B(a), a->last_gyro)) {
+            for (int k = 0; k < 3; k++) a->gyro_sum[k] += a->last_gyro[k];
             a->gyro_reads++;
         }
         break;
-    }
     case TWR_TASK_ACCEL:
         accel_task(a);
         break;
     case TWR_TASK_ATTITUDE:
-        if (twr_app_booted(a)) attitude_task(a);
+        if (twr_app_booted(a) && !faulted(a)) attitude_task(a);
         break;
     case TWR_TASK_CONTROL:
-        if (twr_app_booted(a)) control_task(a);
+        if (twr_app_booted(a) && !faulted(a)) control_task(a);
         break;
     case TWR_TASK_TELEMETRY:
         telemetry_task(a, now_us);
         break;
     default:
         a->load = twr_tasks_load(&a->tasks, B(a)->cpu_hz, now_us, a->share);
+        /* the hardware watchdog is fed only when every task ran since the last feed: a loop
+         * that stops, or starves a task, is reset */
+        if ((a->ran & a->tasks.enabled) == a->tasks.enabled) B(a)->feed(B(a)->ctx);
+        a->ran = 0;
         break;
     }
 }
@@ -249,6 +339,7 @@ void twr_app_step(twr_app_t *a)
         if (!(due & (1u << task))) continue;
         uint32_t start = b->cycles(b->ctx);
         run(a, task, b->micros(b->ctx));
+        a->ran = (uint8_t)(a->ran | (1u << task));
         if (b->spent) b->spent(b->ctx, task);
         twr_tasks_spent(&a->tasks, task, b->cycles(b->ctx) - start);
     }

@@ -47,7 +47,10 @@ typedef struct {
     } prog;
     float heading0;                     /* the twmr's heading where it was placed [rad] */
     int32_t gyro_sum[3];
-    uint32_t gyro_reads, boot_ms;
+    int16_t last_gyro[3], last_imu[6];  /* the gyro task's last read; the last reading, for watch_imu */
+    uint32_t gyro_reads, boot_ms, still_ms;
+    uint8_t ran;                        /* the tasks that ran since the watchdog's last feed */
+    uint8_t imu_ok;                     /* the MPU9250 started (twr_mpu_start) */
     float load, share[TWR_TASKS];       /* the system task's last figures: the CPU's load, each task's */
     twr_event_t recent[TWR_APP_RECENT];
     uint8_t n_recent;                   /* the watcher empties it */

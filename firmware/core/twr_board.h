@@ -8,20 +8,39 @@
 #include <stddef.h>
 #include <stdint.h>
 
+/* What a fault handler leaves for the next boot, in RAM that a reset keeps and startup does
+ * not clear (magic: it was written since power-up): the stacked PC and LR, the CFSR. */
+#define TWR_FAULT_MAGIC 0x7752F17Eu
+#define TWR_IWDG_MS 250  /* the hardware watchdog's timeout: the system task feeds it every 100 ms */
+typedef struct {
+    uint32_t magic, pc, lr, cfsr;
+} twr_fault_record_t;
+
 typedef struct {
     void *ctx;
     uint32_t cpu_hz;                                   /* what cycles() counts */
+    uint8_t clock;                                     /* its source: TWR_HELLO_CLOCK_* */
     uint32_t (*micros)(void *ctx);                     /* since boot, wrapping */
     uint32_t (*cycles)(void *ctx);                     /* the CPU's cycle counter, wrapping */
+    void (*delay_us)(void *ctx, uint32_t us);          /* wait (the IMU's start-up) */
     size_t (*uart_read)(void *ctx, uint8_t *out, size_t cap);  /* bytes received, at most cap */
     void (*uart_hold)(void *ctx);                      /* send nothing from the queue until kick */
     void (*uart_kick)(void *ctx);                      /* send what the device queued */
-    int (*imu)(void *ctx, int16_t gyro[3], int16_t accel[3]);  /* the MPU9250: 1 when read */
+    /* received bytes lost: [0] the receive ring was full, [1] the UART overran (ORE) */
+    void (*uart_lost)(void *ctx, uint32_t lost[2]);
+    /* one SPI transaction with the MPU9250, its chip select held over it: the n bytes of buf
+     * out, the n bytes read back into buf, at the fastest clock the board has that is not
+     * above hz; 0 when it did not complete (a flag that never rose) */
+    int (*spi)(void *ctx, uint32_t hz, uint8_t *buf, size_t n);
     void (*encoders)(void *ctx, int32_t counts[2]);
     void (*currents)(void *ctx, uint16_t adc[2]);
     int32_t (*pwm_top)(void *ctx);
     void (*pwm)(void *ctx, int motor, int32_t counts);  /* signed: the sign is the direction */
     void (*idle)(void *ctx);                           /* nothing due: wait for an interrupt */
+    void (*feed)(void *ctx);                           /* the hardware watchdog */
+    /* what reset the chip last (TWR_HELLO_RESET_CAUSE_*) and, after a hard fault, the
+     * record its handler left (twr_fault_record_t, in RAM a reset keeps); read once a boot */
+    uint8_t (*reset_cause)(void *ctx, twr_fault_record_t *record);
     /* NULL on a chip, whose cycle counter measures each task; the simulated board charges
      * a task's instructions (measured on the STM32 image) to its clock here */
     void (*spent)(void *ctx, int task);

@@ -21,15 +21,9 @@ void twr_device_init(twr_device_t *d, uint8_t robot, uint8_t board, int text, ui
     d->watchdog_ms = (uint16_t)(watchdog_us / 1000u);
     d->controller = controller;
     d->held = (uint8_t)(held != 0);
-    if (robot == TWR_HELLO_ROBOT_MOTOR_RIG || d->held) {
-        d->mode = TWR_SET_MODE_MODE_IDLE;
-        d->state = TWR_HEARTBEAT_STATE_IDLE;
-    } else {
-        d->mode = TWR_SET_MODE_MODE_RUN;
-        d->state = TWR_HEARTBEAT_STATE_RUNNING;
-    }
+    twr_device_clear_fault(d);
     d->current_lsb_a = 3.3f / 4096.0f / 0.185f;  /* ACS712-05B (185 mV/A) on a 3.3 V 12-bit ADC */
-    d->adc_zero = 2048;
+    d->current_zero[0] = d->current_zero[1] = TWR_ADC_ZERO_NOMINAL;
     d->supply_v = 12.0f;
 }
 
@@ -125,6 +119,16 @@ void twr_device_hello(twr_device_t *d, uint32_t now_us)
     memcpy(m.firmware, v, n < sizeof m.firmware ? n : sizeof m.firmware);
     m.protocol = TWR_PROTOCOL_VERSION;
     m.serial = d->serial;
+    m.fault = d->fault;
+    m.fault_detail = d->fault_detail;
+    m.reset_cause = d->reset_cause;
+    if (d->fault_record.magic == TWR_FAULT_MAGIC) {
+        m.fault_pc = d->fault_record.pc;
+        m.fault_lr = d->fault_record.lr;
+        m.fault_cfsr = d->fault_record.cfsr;
+    }
+    m.clock = d->clock;
+    m.clock_hz = d->clock_hz;
     SEND(d, hello, TWR_ID_HELLO, &m, now_us);
 }
 
@@ -143,6 +147,28 @@ void twr_device_boot(twr_device_t *d)
     for (int k = 0; k < d->streams.count; k++) d->streams.next_us[k] = 0;  /* the clock restarts */
     twr_watchdog_disarm(&d->watchdog);
     twr_device_hello(d, 0);
+}
+
+void twr_device_fault(twr_device_t *d, uint8_t fault, uint32_t detail)
+{
+    d->fault = fault;
+    d->fault_detail = detail;
+    d->state = TWR_HEARTBEAT_STATE_FAULT;
+    d->mode = TWR_SET_MODE_MODE_IDLE;
+    d->duty[0] = d->duty[1] = 0.0f;
+}
+
+void twr_device_clear_fault(twr_device_t *d)
+{
+    d->fault = TWR_HELLO_FAULT_NONE;
+    d->fault_detail = 0;
+    if (d->robot == TWR_HELLO_ROBOT_MOTOR_RIG || d->held) {
+        d->mode = TWR_SET_MODE_MODE_IDLE;
+        d->state = TWR_HEARTBEAT_STATE_IDLE;
+    } else {
+        d->mode = TWR_SET_MODE_MODE_RUN;
+        d->state = TWR_HEARTBEAT_STATE_RUNNING;
+    }
 }
 
 /* ------------------------------------------------------------------ RX */
@@ -171,6 +197,10 @@ static void command(twr_device_t *d, const twr_command_t *c, uint32_t now_us)
 {
     uint8_t status = TWR_ACK_STATUS_OK;
     twr_watchdog_feed(&d->watchdog, now_us);
+    if (d->state == TWR_HEARTBEAT_STATE_FAULT && c->id != TWR_ID_PING && c->id != TWR_ID_SET_STREAM_RATE) {
+        if (twr_message_index(c->id) >= 0) ack(d, c, TWR_ACK_STATUS_FAULT, now_us);  /* diagnostics only */
+        return;
+    }
     if (d->state == TWR_HEARTBEAT_STATE_WATCHDOG)  /* the PC is back */
         d->state = d->mode != TWR_SET_MODE_MODE_IDLE ? TWR_HEARTBEAT_STATE_RUNNING : TWR_HEARTBEAT_STATE_IDLE;
     twr_event_t ev = {c->id, d->mode, d->state, 0};
@@ -223,6 +253,14 @@ static void command(twr_device_t *d, const twr_command_t *c, uint32_t now_us)
         d->has_calibration = 1;
         memcpy(d->calibration, &c->u.set_calibration, sizeof d->calibration);
         break;
+    case TWR_ID_SET_CURRENT_ZERO: {  /* 0: the board measures it again */
+        const uint16_t z[2] = {c->u.set_current_zero.zero_left, c->u.set_current_zero.zero_right};
+        for (int k = 0; k < 2; k++)
+            if (z[k] > 4095u) status = TWR_ACK_STATUS_BAD_VALUE;
+        if (status == TWR_ACK_STATUS_OK)
+            for (int k = 0; k < 2; k++) d->current_zero[k] = z[k];
+        break;
+    }
     case TWR_ID_PIL_SENSORS:  /* a PIL board reads these on its plant's UART, never here */
         status = TWR_ACK_STATUS_UNSUPPORTED;
         break;
@@ -292,7 +330,7 @@ static void rig_sample(twr_device_t *d, uint32_t now_us)
     /* the ADC averaged over the sample period (oversampling behind an anti-alias filter):
      * the PWM's ripple does not alias into the reading */
     float mean = d->adc_n ? (float)d->adc_sum / (float)d->adc_n : (float)d->adc_last;
-    twr_motor_sample_t m = {d->duty[0], (mean - (float)d->adc_zero) * d->current_lsb_a, d->encoder[0],
+    twr_motor_sample_t m = {d->duty[0], (mean - (float)d->current_zero[0]) * d->current_lsb_a, d->encoder[0],
                             d->supply_v};
     d->adc_sum = 0;
     d->adc_n = 0;
@@ -304,6 +342,7 @@ int twr_device_tick(twr_device_t *d, uint32_t now_us, uint8_t *ids, int max)
     uint8_t due[TWR_STREAMS_MAX];
     int n = 0;
     if (d->state != TWR_HEARTBEAT_STATE_WATCHDOG && d->state != TWR_HEARTBEAT_STATE_FALLEN &&
+        d->state != TWR_HEARTBEAT_STATE_FAULT &&
         twr_watchdog_expired(&d->watchdog, now_us)) {
         d->state = TWR_HEARTBEAT_STATE_WATCHDOG;  /* the PC fell silent: stop the motors */
         d->watchdog_trips++;
@@ -316,7 +355,8 @@ int twr_device_tick(twr_device_t *d, uint32_t now_us, uint8_t *ids, int max)
             SEND(d, heartbeat, TWR_ID_HEARTBEAT, &m, now_us);
         } else if (due[i] == TWR_ID_DEVICE_STATS) {
             twr_device_stats_t m = {twr_device_sent(d, -1), d->frames_dropped, d->watchdog_trips,
-                                    twr_device_rx_errors(d)};
+                                    twr_device_rx_errors(d), d->rx_overruns, d->uart_overruns, d->fault,
+                                    d->fault_detail, d->current_zero[0], d->current_zero[1]};
             SEND(d, device_stats, TWR_ID_DEVICE_STATS, &m, now_us);
         } else if (due[i] == TWR_ID_MOTOR_SAMPLE && d->robot == TWR_HELLO_ROBOT_MOTOR_RIG) {
             rig_sample(d, now_us);

@@ -11,6 +11,7 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "twr_board.h"
 #include "twr_runtime.h"
 #include "twr_rx.h"
 
@@ -20,6 +21,7 @@
 #define TWR_EVENTS_MAX 8        /* commands the board's program has yet to see */
 #define TWR_GAINS_VALUES 14     /* set_gains' numbers, catalog order */
 #define TWR_CALIBRATION_VALUES 26  /* set_calibration's numbers, catalog order */
+#define TWR_ADC_ZERO_NOMINAL 2048u  /* a current sensor at mid-supply on a 12-bit ADC */
 
 /* One command the device acted on, for the board's program. */
 typedef struct {
@@ -44,6 +46,12 @@ typedef struct {
     uint32_t frames_dropped, watchdog_trips;
     /* the state machine */
     uint8_t mode, state, controller, held;
+    /* the fault state (TWR_HELLO_FAULT_*: none, or the check that failed), the last reset,
+     * the clock, what the UART lost (hello and device_stats report them) */
+    uint8_t fault, reset_cause, clock;
+    uint32_t fault_detail, clock_hz;
+    twr_fault_record_t fault_record;
+    uint32_t rx_overruns, uart_overruns;
     float duty[2];                        /* what the PWM drives, -1 .. 1 */
     uint8_t has_gains, gains_controller;  /* the last set_gains */
     float gains[TWR_GAINS_VALUES];
@@ -60,7 +68,7 @@ typedef struct {
     /* the motor rig: the current ADC's mean over each sample period */
     int32_t encoder[2];                   /* counts */
     float current_lsb_a, supply_v;        /* the current sensor's LSB [A], the bridge supply [V] */
-    uint16_t adc_zero;                    /* ADC counts at 0 A */
+    uint16_t current_zero[2];             /* each current sensor's ADC counts at 0 A */
     int32_t adc_sum;
     uint16_t adc_n, adc_last;
 } twr_device_t;
@@ -71,6 +79,11 @@ void twr_device_init(twr_device_t *d, uint8_t robot, uint8_t board, int text, ui
                      uint32_t watchdog_us, uint8_t controller, int held);
 /* the board's clock starts at 0 (power-up or reset): counters restart, hello is sent */
 void twr_device_boot(twr_device_t *d);
+/* the fault state: outputs off, every command but ping and set_stream_rate refused (ack
+ * fault) until the next boot; fault is TWR_HELLO_FAULT_*, detail its numbers */
+void twr_device_fault(twr_device_t *d, uint8_t fault, uint32_t detail);
+/* out of it (a boot checks again): the mode and state the device starts in */
+void twr_device_clear_fault(twr_device_t *d);
 /* bytes the UART received, at now_us */
 void twr_device_rx(twr_device_t *d, const uint8_t *data, size_t n, uint32_t now_us);
 /* the commands acted on since the last call (at most max); then none */

@@ -2,9 +2,9 @@
 
 #include "twr_link.h"
 
-static float amps(const twr_device_t *d, uint16_t adc)
+static float amps(const twr_device_t *d, int k, uint16_t adc)
 {
-    return ((float)adc - (float)d->adc_zero) * d->current_lsb_a;
+    return ((float)adc - (float)d->current_zero[k]) * d->current_lsb_a;
 }
 
 int twr_readings_send(twr_device_t *d, const twr_mahony_t *fusion, uint8_t id, const twr_readings_t *r,
@@ -30,7 +30,7 @@ int twr_readings_send(twr_device_t *d, const twr_mahony_t *fusion, uint8_t id, c
         return 1;
     }
     case TWR_ID_MOTOR: {
-        twr_motor_t m = {d->duty[0], d->duty[1], amps(d, r->current_adc[0]), amps(d, r->current_adc[1])};
+        twr_motor_t m = {d->duty[0], d->duty[1], amps(d, 0, r->current_adc[0]), amps(d, 1, r->current_adc[1])};
         twr_device_send(d, id, &m, now_us);
         return 1;
     }

@@ -150,8 +150,13 @@ void twr_twmr_setup(twr_twmr_t *p, twr_device_t *d, uint8_t board, uint32_t seri
     twr_twmr_init(p, TWR_TRAJECTORY_CIRCLE, TWR_CIRCLE_Q_D0, TWR_CIRCLE_Q0, &TWR_TWMR_SMC, &TWR_TWMR_PID,
                   &TWR_WHEEL_PID, &TWR_MOTOR, &gyro, &accel, TWR_MAHONY_KP, TWR_MAHONY_KI,
                   TWR_TWMR_WHEEL_DIAMETER_M, TWR_TWMR_WHEEL_SEPARATION_M, TWR_SLIP_RAD, TWR_COUNTS_PER_REV);
+    /* the streams every build of the twmr boots with (the Due, the Cortex-M3 image, the
+     * simulated board) */
+    twr_device_set_rate(d, TWR_ID_IMU_RAW, 50.0f, 0);
     twr_device_set_rate(d, TWR_ID_TWMR_POSE, 20.0f, 0);
     twr_device_set_rate(d, TWR_ID_ENCODERS, 20.0f, 0);
+    twr_device_set_rate(d, TWR_ID_MOTOR, 20.0f, 0);
+    twr_device_set_rate(d, TWR_ID_ATTITUDE, 10.0f, 0);
     twr_device_set_rate(d, TWR_ID_HEARTBEAT, 1.0f, 0);
     twr_device_set_rate(d, TWR_ID_DEVICE_STATS, 1.0f, 0);
     twr_device_boot(d);

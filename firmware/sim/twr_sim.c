@@ -257,23 +257,63 @@ void twr_sim_follow(twr_sim_t *s, uint64_t now_ns)
     while (s->phys_ns + STEP_NS <= s->t_ns) step(s);
 }
 
-/* the MPU9250's burst read, ACCEL_XOUT_H .. GYRO_ZOUT_L, at the SPI clock */
-static int b_imu(void *ctx, int16_t gyro[3], int16_t accel[3])
+/* time a peripheral takes: on the board's clock, or in the boot's checks ahead of it */
+static void spend(twr_sim_t *s, uint64_t ns)
 {
-    twr_sim_t *s = S(ctx);
-    pass(s, 15u * 8u * 1000000000ull / s->spi_hz);
-    return twr_sim_read_imu(s, gyro, accel);
+    if (s->follows) return;  /* the other board's clock has it */
+    if (s->setting_up) s->setup_ns += ns;
+    else pass(s, ns);
 }
+
+/* the SPI clock the board gives for a driver's hz: its peripheral clock over the smallest
+ * divider that is not faster */
+static uint32_t spi_clock(const twr_sim_t *s, uint32_t hz)
+{
+    uint32_t f;
+    if (s->spi_max_hz && hz > s->spi_max_hz) hz = s->spi_max_hz;
+    if (s->spi_pow2) {
+        uint32_t div = 2;
+        while (div < 256u && s->spi_pclk_hz / div > hz) div <<= 1;
+        f = s->spi_pclk_hz / div;
+    } else {
+        uint32_t div = (s->spi_pclk_hz + hz - 1u) / hz;
+        f = s->spi_pclk_hz / (div < 1u ? 1u : div > 255u ? 255u : div);
+    }
+    return f;
+}
+
+/* the fault the MPU9250 has now */
+static int mpu_fault(const twr_sim_t *s)
+{
+    int later = s->fault == TWR_SIM_FAULT_IMU_STUCK || s->fault == TWR_SIM_FAULT_IMU_ZEROS;
+    if (later && now_s(s) < s->fault_at_s) return 0;
+    return s->fault;
+}
+
+/* the MPU9250 on the bus: its transaction takes n bytes x 8 at the board's clock, and
+ * a microsecond of chip select around it */
+int twr_sim_spi(twr_sim_t *s, uint32_t hz, uint8_t *buf, size_t n)
+{
+    uint32_t f = spi_clock(s, hz);
+    double omega[3] = {0, 0, 0}, force[3] = {0, 0, 0};
+    spend(s, (uint64_t)n * 8u * 1000000000ull / f + 1000u);
+    uint64_t t = s->t_ns + s->setup_ns;
+    if (!s->setting_up && twr_sim_mpu_sampling(&s->mpu, t)) imu_truth(s, omega, force);  /* only a new sample needs it */
+    twr_sim_mpu_spi(&s->mpu, &s->rng, t, f, buf, (uint32_t)n, omega, force, mpu_fault(s));
+    return 1;
+}
+
+static int b_spi(void *ctx, uint32_t hz, uint8_t *buf, size_t n) { return twr_sim_spi(S(ctx), hz, buf, n); }
+
+static void b_delay_us(void *ctx, uint32_t us) { spend(S(ctx), (uint64_t)us * 1000u); }
 
 int twr_sim_read_imu(twr_sim_t *s, int16_t gyro[3], int16_t accel[3])
 {
-    uint8_t b[14];
-    double omega[3] = {0, 0, 0}, force[3] = {0, 0, 0};
-    if (twr_sim_mpu_sampling(&s->mpu, s->t_ns)) imu_truth(s, omega, force);  /* only a new sample needs it */
-    twr_sim_mpu_transfer(&s->mpu, &s->rng, s->t_ns, 0x3B | 0x80, b, sizeof b, omega, force, s->fault == 1);
+    uint8_t b[15] = {0x3B | 0x80};
+    twr_sim_spi(s, 20000000u, b, sizeof b);
     for (int k = 0; k < 3; k++) {
-        accel[k] = (int16_t)((b[2 * k] << 8) | b[2 * k + 1]);
-        gyro[k] = (int16_t)((b[8 + 2 * k] << 8) | b[9 + 2 * k]);
+        accel[k] = (int16_t)((b[1 + 2 * k] << 8) | b[2 + 2 * k]);
+        gyro[k] = (int16_t)((b[9 + 2 * k] << 8) | b[10 + 2 * k]);
     }
     return 1;
 }
@@ -284,14 +324,15 @@ void twr_sim_read_encoders(twr_sim_t *s, int32_t counts[2])
 {
     int motors = s->robot == TWR_HELLO_ROBOT_MOTOR_RIG ? 1 : 2;
     for (int k = 0; k < 2; k++)
-        counts[k] = (s->fault == 2 || k >= motors) ? 0 : twr_sim_motor_count(&s->motor[k], TWR_COUNTS_PER_REV);
+        counts[k] = (s->fault == TWR_SIM_FAULT_ENCODER || k >= motors) ? 0
+                                                                        : twr_sim_motor_count(&s->motor[k], TWR_COUNTS_PER_REV);
 }
 
 /* the ACS712s on the ADC: the mean current since the last conversion (the board's
  * filter), its offset and noise; 96 ADC clocks (84 sampling, 12 converting) at 21 MHz each */
 static void b_currents(void *ctx, uint16_t adc[2])
 {
-    pass(S(ctx), 2u * 96u * 1000000000ull / 21000000u);
+    spend(S(ctx), 2u * 96u * 1000000000ull / 21000000u);
     twr_sim_read_currents(S(ctx), adc);
 }
 
@@ -312,7 +353,7 @@ void twr_sim_read_currents(twr_sim_t *s, uint16_t adc[2])
         double v = i + s->current_offset_a + s->current_noise_a * twr_sim_gauss(&s->rng);
         long c = lrint(v / s->current_lsb_a) + s->adc_zero;
         c = c < 0 ? 0 : c > 4095 ? 4095 : c;
-        adc[k] = s->fault == 3 ? s->adc_zero : (uint16_t)c;
+        adc[k] = s->fault == TWR_SIM_FAULT_CURRENT ? s->adc_zero : (uint16_t)c;
     }
 }
 
@@ -342,41 +383,101 @@ static void b_spent(void *ctx, int task)
     pass(s, (uint64_t)(instr * s->cycles_per_instruction * 1e9 / s->cpu_hz));
 }
 
-/* ------------------------------------------------------------------ the board's life */
+static void b_feed(void *ctx) { S(ctx)->fed_ns = S(ctx)->t_ns; }
 
-static void board_init(twr_sim_t *s)
+static void b_uart_lost(void *ctx, uint32_t lost[2])
 {
-    /* the MPU9250 as the board layer sets it up (stm32f407/board.c, the Due's sketch) */
-    twr_sim_mpu_reset(&s->mpu);
-    int twip = s->robot == TWR_HELLO_ROBOT_TWIP;
-    unsigned dps = twip ? TWR_GYRO_FS_DPS : TWR_TWMR_GYRO_FS_DPS;
-    uint8_t fs = dps >= 2000 ? 3 : dps >= 1000 ? 2 : dps >= 500 ? 1 : 0;
-    const uint8_t writes[][2] = {{0x6B, 0x01}, {0x6A, 0x10}, {0x1A, 0x01}, {0x1B, (uint8_t)(fs << 3)},
-                                 {0x1C, 0x08}, {0x1D, 0x01}};
-    double zero[3] = {0, 0, 0};
-    for (unsigned k = 0; k < sizeof writes / sizeof writes[0]; k++) {
-        uint8_t v = writes[k][1];
-        pass(s, 2u * 8u * 1000000000ull / s->spi_reg_hz);
-        twr_sim_mpu_transfer(&s->mpu, &s->rng, s->t_ns, writes[k][0], &v, 1, zero, zero, 0);
+    lost[0] = S(ctx)->rx_lost;  /* bytes that found the receive buffer full */
+    lost[1] = 0;                /* the simulated UART hands every byte over */
+}
+
+/* the chip's reset cause (its flags read and cleared at boot), the fault handler's record */
+static uint8_t b_reset_cause(void *ctx, twr_fault_record_t *record)
+{
+    twr_sim_t *s = S(ctx);
+    uint8_t cause = s->next_cause;
+    if (s->noinit.magic == TWR_FAULT_MAGIC) {
+        *record = s->noinit;
+        cause = TWR_HELLO_RESET_CAUSE_HARD_FAULT;
     }
-    s->t_ns = s->phys_ns = 0;  /* the board's set-up is before its clock starts */
+    memset(&s->noinit, 0, sizeof s->noinit);
+    s->next_cause = TWR_HELLO_RESET_CAUSE_PIN;  /* a later reset without a cause is the button's */
+    return cause;
+}
+
+/* the boot: the board's set-up, the firmware's checks (the IMU's start-up), before the
+ * board's clock runs */
+static void boot(twr_sim_t *s, int first, uint32_t serial)
+{
+    s->setting_up = 1;
+    if (first) {
+        uint8_t board_id = s->robot == TWR_HELLO_ROBOT_TWMR ? TWR_HELLO_BOARD_ARDUINO_DUE : TWR_HELLO_BOARD_STM32F407;
+        twr_app_init(&s->app, &s->board, s->robot, board_id, serial);
+    } else {
+        twr_app_boot(&s->app);
+    }
+    s->setting_up = 0;
+    s->fed_ns = s->t_ns;
+    s->frames_counted = twr_device_sent(&s->app.dev, -1);
 }
 
 void twr_sim_start(twr_sim_t *s, uint64_t seed, uint32_t serial)
 {
-    static const twr_board_t sitl = {0, 0, b_micros, b_cycles, b_uart_read, b_uart_hold, b_uart_kick, b_imu,
-                                     b_encoders, b_currents, b_pwm_top, b_pwm, b_idle, b_spent};
+    static const twr_board_t sitl = {
+        .clock = TWR_HELLO_CLOCK_SIMULATED, .micros = b_micros, .cycles = b_cycles, .delay_us = b_delay_us,
+        .uart_read = b_uart_read, .uart_hold = b_uart_hold, .uart_kick = b_uart_kick, .uart_lost = b_uart_lost,
+        .spi = b_spi, .encoders = b_encoders, .currents = b_currents, .pwm_top = b_pwm_top, .pwm = b_pwm,
+        .idle = b_idle, .feed = b_feed, .reset_cause = b_reset_cause, .spent = b_spent};
     twr_sim_seed(&s->rng, seed);
     s->board = sitl;
     s->board.ctx = s;
     s->board.cpu_hz = s->cpu_hz;
-    s->pwm_top = s->robot == TWR_HELLO_ROBOT_TWMR ? 4095 : 8400;  /* the Due's 12 bits; TIM1 at 20 kHz */
-    board_init(s);
-    uint8_t board_id = s->robot == TWR_HELLO_ROBOT_TWMR ? TWR_HELLO_BOARD_ARDUINO_DUE : TWR_HELLO_BOARD_STM32F407;
-    twr_app_init(&s->app, &s->board, s->robot, board_id, serial);
+    s->pwm_top = s->robot == TWR_HELLO_ROBOT_TWMR ? 4200 : 8400;  /* the SAM3X's PWM, TIM1: 20 kHz */
+    s->next_cause = TWR_HELLO_RESET_CAUSE_POWER_ON;
+    twr_sim_mpu_reset(&s->mpu, 0);  /* powered up with the board */
+    boot(s, 1, serial);
     for (int k = 0; k < 2; k++) s->charge_read[k] = s->motor[k].charge;
-    s->frames_counted = twr_device_sent(&s->app.dev, -1);
     s->next_trace_ns = 0;
+}
+
+void twr_sim_power_up(twr_sim_t *s)
+{
+    s->out_len = s->out_frames = 0;  /* the first boot's bytes were never on the wire: it is configured before power-up */
+    s->next_cause = TWR_HELLO_RESET_CAUSE_POWER_ON;
+    memset(&s->noinit, 0, sizeof s->noinit);
+    boot(s, 0, 0);
+}
+
+/* the faults that strike at fault_at_s: the test hook's hard fault, whose handler turns
+ * the bridges off, keeps its record and resets the chip; the loop that stops, until the
+ * watchdog resets the chip */
+static int strike(twr_sim_t *s)
+{
+    if (s->struck || now_s(s) < s->fault_at_s) return 0;
+    if (s->fault == TWR_SIM_FAULT_HARD_FAULT) {
+        s->struck = 1;
+        s->pwm_counts[0] = s->pwm_counts[1] = 0;
+        twr_fault_record_t r = {TWR_FAULT_MAGIC, TWR_SIM_FAULT_PC, 0x08000B3Bu, 0x00010000u};  /* UNDEFINSTR */
+        s->noinit = r;
+        s->hard_faults++;
+        twr_sim_reset(s);
+        return 1;
+    }
+    if (s->fault == TWR_SIM_FAULT_STALL) {  /* time passes, the loop does not */
+        uint64_t bite = s->fed_ns + (uint64_t)s->iwdg_us * 1000u;
+        if (!s->iwdg_us) {
+            pass(s, TICK_NS);
+            return 1;
+        }
+        pass(s, bite > s->t_ns ? bite - s->t_ns : 0);
+        s->struck = 1;
+        s->pwm_counts[0] = s->pwm_counts[1] = 0;  /* a reset releases the bridges */
+        s->next_cause = TWR_HELLO_RESET_CAUSE_WATCHDOG;
+        s->watchdog_resets++;
+        twr_sim_reset(s);
+        return 1;
+    }
+    return 0;
 }
 
 uint32_t twr_sim_run(twr_sim_t *s, uint32_t us)
@@ -384,6 +485,14 @@ uint32_t twr_sim_run(twr_sim_t *s, uint32_t us)
     uint64_t start = s->t_ns, end = s->t_ns + (uint64_t)us * 1000u;
     while (s->t_ns < end) {
         if (s->out_len + 4096u > TWR_SIM_OUT_BYTES || s->out_frames + 64u > TWR_SIM_OUT_FRAMES) break;
+        if (s->fault >= TWR_SIM_FAULT_HARD_FAULT && strike(s)) continue;
+        if (s->iwdg_us && s->t_ns > s->fed_ns + (uint64_t)s->iwdg_us * 1000u) {  /* the watchdog bites */
+            s->pwm_counts[0] = s->pwm_counts[1] = 0;
+            s->next_cause = TWR_HELLO_RESET_CAUSE_WATCHDOG;
+            s->watchdog_resets++;
+            twr_sim_reset(s);
+            continue;
+        }
         twr_app_step(&s->app);
         if (s->app.n_recent || s->calibrating) twr_sim_watch(s);
     }
@@ -419,8 +528,7 @@ void twr_sim_take(twr_sim_t *s)
 void twr_sim_reset(twr_sim_t *s)
 {
     s->boot_ns = s->t_ns;
-    twr_app_boot(&s->app);
-    s->frames_counted = twr_device_sent(&s->app.dev, -1);
+    boot(s, 0, 0);
 }
 
 double twr_sim_time(const twr_sim_t *s) { return (double)s->t_ns * 1e-9; }

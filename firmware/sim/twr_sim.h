@@ -79,6 +79,7 @@ typedef struct {
     uint64_t next_sample_ns, next_accel_ns;  /* when the output registers take a new sample */
     uint64_t last_gyro_ns;
     uint32_t reads;
+    uint64_t start_ns, ready_ns;  /* its start-up time; when it answers after power-up or reset */
 } twr_sim_mpu_t;
 
 typedef struct {
@@ -92,11 +93,35 @@ typedef struct {
     int has_spare;
 } twr_sim_rng_t;
 
+/* the board's faults (twr_sim_t.fault): a sensor dead from power-up; the MPU9250 answering
+ * with another part's id, losing its configuration writes, its reading stuck or all zeros
+ * from fault_at_s; at fault_at_s a hard fault (the test hook: a UsageFault, undefined
+ * instruction, recorded by the fault handler, which resets the chip) or a main loop that
+ * stops (the hardware watchdog resets the chip) */
+#define TWR_SIM_FAULT_IMU 1        /* no MPU9250 answers: every bit reads 0 */
+#define TWR_SIM_FAULT_ENCODER 2    /* the counts never move */
+#define TWR_SIM_FAULT_CURRENT 3    /* the ADC stuck at its zero */
+#define TWR_SIM_FAULT_IMU_ID 4
+#define TWR_SIM_FAULT_IMU_WRITES 5
+#define TWR_SIM_FAULT_IMU_STUCK 6
+#define TWR_SIM_FAULT_IMU_ZEROS 7
+#define TWR_SIM_FAULT_HARD_FAULT 8
+#define TWR_SIM_FAULT_STALL 9
+#define TWR_SIM_WRONG_ID 0x12      /* an ICM-20602's WHO_AM_I */
+#define TWR_SIM_FAULT_PC 0x08000C48u  /* the test hook's instruction */
+
 typedef struct {
     /* what Python configures before twr_sim_start */
     uint8_t robot;             /* TWR_HELLO_ROBOT_* */
-    uint8_t fault;             /* 0, 1 imu (reads zeros), 2 encoder (never moves), 3 current (ADC at zero) */
-    uint32_t baud, spi_reg_hz, spi_hz, cpu_hz;  /* the SPI clock for register access, for sensor reads */
+    uint8_t fault;             /* TWR_SIM_FAULT_* */
+    double fault_at_s;         /* when the faults that strike later strike [s since power-up] */
+    uint32_t baud, cpu_hz;
+    /* the SPI: its peripheral clock, divided by a power of two (the STM32's BR: 2 .. 256) or
+     * by an integer (the SAM3X's SCBR: 1 .. 255); spi_max_hz: a board that clocks it no
+     * faster whatever the driver asks (0: none) */
+    uint32_t spi_pclk_hz, spi_max_hz;
+    uint8_t spi_pow2;
+    uint32_t iwdg_us;          /* the hardware watchdog's timeout (0: none) */
     double cycles_per_instruction;
     twr_sim_motor_t motor[2];
     twr_sim_twip_t twip;
@@ -109,10 +134,18 @@ typedef struct {
     double dist_rate[3], dist_phase[3];
     twr_sim_segment_t programme[TWR_SIM_SEGMENTS];
     uint16_t n_programme;      /* a programme ready for the next set_mode calibrate (0: none) */
+    uint8_t follows;           /* under another board's clock (SIH, PIL): its peripherals' time is that board's */
     uint8_t let_go;            /* the stand lets go now, whatever this board's firmware says (a PIL
                                 * board's firmware runs elsewhere) */
     /* the board */
     twr_board_t board;
+    uint8_t setting_up;        /* in the boot's checks: the board's clock has not started */
+    uint64_t setup_ns;         /* the time the checks took (the MPU9250's clock runs ahead by it) */
+    uint64_t fed_ns;           /* the hardware watchdog's last feed */
+    uint8_t next_cause;        /* what the next boot reads as its reset's cause */
+    twr_fault_record_t noinit; /* the fault handler's record, kept over a reset */
+    uint8_t struck;            /* the fault that strikes later struck */
+    uint32_t hard_faults, watchdog_resets;
     twr_app_t app;
     twr_sim_rng_t rng;
     uint64_t t_ns, boot_ns, phys_ns, next_trace_ns;
@@ -153,6 +186,9 @@ uint32_t twr_sim_run(twr_sim_t *s, uint32_t us);
 uint32_t twr_sim_receive(twr_sim_t *s, const uint8_t *data, uint32_t n);
 /* the output taken: forget it */
 void twr_sim_take(twr_sim_t *s);
+/* the image reconfigured (Python's robot file, motor, streams): power-up's boot again, its
+ * checks and hello */
+void twr_sim_power_up(twr_sim_t *s);
 /* a reset of the microcontroller (its clock restarts); the physics go on */
 void twr_sim_reset(twr_sim_t *s);
 /* the seconds since power-up; since the last boot */
@@ -170,7 +206,8 @@ void twr_sim_stand_up(twr_sim_t *s);
  * and USART1, the sensors, actuators and plant simulated): the physics up to now_ns, then
  * the sensors read now; what the person does on the commands the robot acted on. */
 void twr_sim_follow(twr_sim_t *s, uint64_t now_ns);
-int twr_sim_read_imu(twr_sim_t *s, int16_t gyro[3], int16_t accel[3]);
+int twr_sim_read_imu(twr_sim_t *s, int16_t gyro[3], int16_t accel[3]);  /* the 14-byte burst */
+int twr_sim_spi(twr_sim_t *s, uint32_t hz, uint8_t *buf, size_t n);     /* one transaction with the MPU9250 */
 void twr_sim_read_encoders(twr_sim_t *s, int32_t counts[2]);
 void twr_sim_read_currents(twr_sim_t *s, uint16_t adc[2]);
 void twr_sim_watch(twr_sim_t *s);

@@ -65,13 +65,14 @@ double twr_sim_gauss(twr_sim_rng_t *r)
 static const double GYRO_BW[8] = {250, 184, 92, 41, 20, 10, 5, 3600};
 static const double ACCEL_BW[8] = {218.1, 218.1, 99, 44.8, 21.2, 10.2, 5.05, 420};
 
-void twr_sim_mpu_reset(twr_sim_mpu_t *m)
+void twr_sim_mpu_reset(twr_sim_mpu_t *m, uint64_t t_ns)
 {
     memset(m->reg, 0, sizeof m->reg);
     m->reg[R_PWR_MGMT_1] = 0x01;
     m->reg[R_WHO_AM_I] = TWR_MPU_WHO_AM_I_VALUE;
     m->next_sample_ns = 0;
     m->next_accel_ns = 0;
+    m->ready_ns = t_ns + m->start_ns;
 }
 
 static void put(uint8_t *r, double counts)
@@ -137,22 +138,39 @@ int twr_sim_mpu_sampling(const twr_sim_mpu_t *m, uint64_t t_ns)
     return t_ns >= m->next_sample_ns || t_ns >= m->next_accel_ns;
 }
 
-void twr_sim_mpu_transfer(twr_sim_mpu_t *m, twr_sim_rng_t *rng, uint64_t t_ns, uint8_t reg, uint8_t *data,
-                          uint32_t n, const double omega[3], const double force[3], int dead)
+/* the registers the part reads out at up to 20 MHz (INT_STATUS, the sensors' outputs) */
+static int sensor_register(unsigned a) { return a >= 0x3Au && a <= 0x48u; }
+
+void twr_sim_mpu_spi(twr_sim_mpu_t *m, twr_sim_rng_t *rng, uint64_t t_ns, uint32_t hz, uint8_t *buf, uint32_t n,
+                     const double omega[3], const double force[3], int fault)
 {
-    uint8_t addr = reg & 0x7Fu;
-    if (!(reg & 0x80u)) {  /* a write: auto-incrementing */
-        for (uint32_t k = 0; k < n && addr + k < sizeof m->reg; k++) {
+    if (n < 1) return;
+    uint8_t addr = buf[0] & 0x7Fu, *data = buf + 1;
+    uint32_t len = n - 1u;
+    int read = (buf[0] & 0x80u) != 0, up = t_ns >= m->ready_ns;
+    int sensors_only = read && sensor_register(addr) && sensor_register(addr + (len ? len - 1u : 0u));
+    /* over its speed: 1 MHz for any register, 20 MHz for the sensors' (10 % of margin) */
+    int too_fast = hz > (sensors_only ? 22000000u : 1100000u);
+    buf[0] = 0;
+    if (!read) {
+        if (!up || too_fast || fault == TWR_SIM_FAULT_IMU) return;
+        for (uint32_t k = 0; k < len && addr + k < sizeof m->reg; k++) {
             uint8_t a = (uint8_t)(addr + k);
-            if (a == R_PWR_MGMT_1 && (data[k] & 0x80u)) {  /* H_RESET */
-                twr_sim_mpu_reset(m);
+            if (a == R_PWR_MGMT_1 && (data[k] & 0x80u)) {  /* H_RESET: the registers' reset values, the start-up */
+                twr_sim_mpu_reset(m, t_ns);
                 continue;
             }
+            if (fault == TWR_SIM_FAULT_IMU_WRITES && a != R_PWR_MGMT_1) continue;
             if (a != R_WHO_AM_I) m->reg[a] = data[k];
         }
         return;
     }
-    if (addr <= 0x48 && addr + n > R_ACCEL_XOUT_H) sample(m, rng, t_ns, omega, force);
-    for (uint32_t k = 0; k < n; k++)
-        data[k] = dead ? 0 : (addr + k < sizeof m->reg ? m->reg[addr + k] : 0);
+    int dead = !up || too_fast || fault == TWR_SIM_FAULT_IMU || fault == TWR_SIM_FAULT_IMU_ZEROS;
+    if (!dead && fault != TWR_SIM_FAULT_IMU_STUCK && addr <= 0x48 && addr + len > R_ACCEL_XOUT_H)
+        sample(m, rng, t_ns, omega, force);
+    for (uint32_t k = 0; k < len; k++) {
+        unsigned a = addr + k;
+        data[k] = dead ? 0 : (a == R_WHO_AM_I && fault == TWR_SIM_FAULT_IMU_ID) ? TWR_SIM_WRONG_ID
+                         : (a < sizeof m->reg ? m->reg[a] : 0);
+    }
 }

@@ -11,12 +11,16 @@
 
 #define TWR_MPU_WHO_AM_I_VALUE 0x71
 
-/* the part at power-up (the model's numbers stay) */
-void twr_sim_mpu_reset(twr_sim_mpu_t *m);
-/* one transaction at t_ns: the first byte the register (bit 7: read), then n data bytes;
- * omega [rad/s] and force [m/s^2] are the truth at the sensor now; dead: every bit reads 0 */
-void twr_sim_mpu_transfer(twr_sim_mpu_t *m, twr_sim_rng_t *rng, uint64_t t_ns, uint8_t reg, uint8_t *data,
-                          uint32_t n, const double omega[3], const double force[3], int dead);
+/* the part at power-up or reset at t_ns: its registers' reset values; it answers from its
+ * start-up time on (the model's numbers stay) */
+void twr_sim_mpu_reset(twr_sim_mpu_t *m, uint64_t t_ns);
+/* one SPI transaction at t_ns, its clock hz: buf[0] the register (bit 7: read), then n - 1
+ * data bytes, read into buf.  The part takes none before its start-up time nor over its
+ * speed (1 MHz for any register, 20 MHz for reading the sensors', each with 10 % of margin):
+ * a write is lost, a read gives zeros.  omega [rad/s] and force [m/s^2] are the truth at
+ * the sensor now; fault: the board's TWR_SIM_FAULT_* that touches the part now (or 0) */
+void twr_sim_mpu_spi(twr_sim_mpu_t *m, twr_sim_rng_t *rng, uint64_t t_ns, uint32_t hz, uint8_t *buf, uint32_t n,
+                     const double omega[3], const double force[3], int fault);
 
 /* whether a read of the output registers at t_ns takes a new sample (and needs the truth) */
 int twr_sim_mpu_sampling(const twr_sim_mpu_t *m, uint64_t t_ns);

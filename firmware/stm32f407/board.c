@@ -1,15 +1,21 @@
-/* The STM32F407 board: 168 MHz from the 8 MHz crystal, SysTick at the gyro task's 125 µs,
- * USART1 with interrupt ring buffers (the Bluetooth module), TIM1's PWM at 20 kHz, TIM2
- * and TIM4 as quadrature encoders, the MPU9250 on SPI1, the current sensors on ADC1.
- * Register level, RM0090; every wait on the hardware has a bound.
+/* The STM32F407 board: 168 MHz from the crystal (HSE_HZ, 8 MHz by default), SysTick at the
+ * gyro task's 125 us, USART1 with interrupt ring buffers (the Bluetooth module), TIM1's PWM
+ * at 20 kHz, TIM2 and TIM4 as quadrature encoders, the MPU9250 on SPI1, the current
+ * sensors on ADC1, the independent watchdog, fault handlers that switch the bridges off and
+ * leave a record for the next boot.  Register level, RM0090; every wait on the hardware has
+ * a bound.  The bus clocks are read back from the RCC configuration in force, so a board on
+ * its HSI fallback (no crystal, no PLL lock) runs its UART and PWM at their rates all the
+ * same and says so in hello.
  *
- * The same image boots in QEMU's STM32F4 (-M netduinoplus2), which models no RCC: its
- * registers read 0 where a real chip's HSI is on and ready from reset (HSIRDY).  The board
- * then takes the emulator's fixed core clock (168 MHz; 120 MHz on the Cortex-M3 of its
- * STM32F205 machine, -M netduino2, which runs the Due's core through this layer), reads no unique id (QEMU maps none),
- * counts cycles with SysTick (its DWT is not modelled), sends each queued byte at once
- * (its USART is synchronous: TXE is always set and raises no interrupt) and takes the ADC's
- * value without waiting for an EOC that QEMU never sets. */
+ * The same image boots in QEMU's STM32F4 (-M netduinoplus2), which models no RCC, no DWT,
+ * no MPU9250 and no flash system memory.  The board tells it by a probe a real chip cannot
+ * fail: the factory unique id (0x1FFF7A10, present and never all zeros on every STM32F4/F2)
+ * faults in QEMU's netduinoplus2, where nothing is mapped there (the fault handler marks the
+ * board emulated and steps over the load), and reads zeros in its older netduino2.  The emulator then gives its fixed core clock (168 MHz; 120 MHz on the
+ * Cortex-M3 of its STM32F205 machine, -M netduino2, which runs the Due's core through this
+ * layer), counts cycles with SysTick, sends each queued byte at once (its USART is
+ * synchronous: TXE is always set and raises no interrupt) and takes the ADC's value without
+ * waiting for an EOC that QEMU never sets. */
 #include "board.h"
 
 #include "regs.h"
@@ -17,16 +23,27 @@
 #ifndef HSE_HZ
 #define HSE_HZ 8000000u  /* the board's crystal; build with -DHSE_HZ=25000000u for a 25 MHz one */
 #endif
+#if HSE_HZ % 1000000u != 0 || HSE_HZ < 4000000u || HSE_HZ > 26000000u
+#error "HSE_HZ: a crystal of a whole number of MHz in 4..26 MHz (RM0090 6.2.1)"
+#endif
 #define PLLM (HSE_HZ / 1000000u)  /* the PLL's input at 1 MHz, what N 336 / P 2 take to 168 MHz */
+#define HSI_HZ 16000000u
 #define SPIN 100000u  /* bound of every busy wait on a flag [iterations] */
 
 #define EMULATOR_HZ 168000000u     /* QEMU's netduinoplus2 (Cortex-M4F): the core's clock, fixed */
 #define EMULATOR_M3_HZ 120000000u  /* its netduino2 (an STM32F205, Cortex-M3) */
 #define SCB_CPUID (*(volatile const uint32_t *)0xE000ED00u)
+#define UID ((volatile const uint32_t *)0x1FFF7A10u)  /* the 96-bit unique id */
 
-uint32_t board_clock_hz = 16000000u;  /* HSI until the PLL runs */
-int board_emulated;                   /* QEMU, told by its RCC (see above) */
-static volatile uint32_t ticks;       /* SysTick interrupts since boot, 125 µs each */
+uint32_t board_clock_hz = HSI_HZ;     /* HCLK: what the core runs at */
+uint8_t board_clock_source;           /* TWR_HELLO_CLOCK_* */
+int board_emulated;                   /* QEMU, told by the probe (see above) */
+static uint32_t apb1, apb2;           /* the buses' clocks [Hz], from the RCC in force */
+static volatile uint32_t ticks;       /* SysTick interrupts since boot, 125 us each */
+static volatile int probing;          /* the unique id's read is under way */
+
+/* what the fault handlers leave for the next boot: a reset does not clear this RAM */
+__attribute__((section(".noinit"))) static twr_fault_record_t fault_record;
 
 /* ---------------------------------------------------------------- clock */
 
@@ -37,34 +54,147 @@ static int wait_set(volatile uint32_t *reg, uint32_t mask)
     return 0;
 }
 
-static void clock_init(void)
+/* AHB and APB prescalers as RCC_CFGR encodes them (RM0090 7.3.3) */
+static uint32_t ahb_div(uint32_t hpre) { return hpre < 8u ? 1u : 1u << (hpre - 7u + (hpre >= 12u)); }
+static uint32_t apb_div(uint32_t ppre) { return ppre < 4u ? 1u : 1u << (ppre - 3u); }
+
+/* the clocks the RCC gives now: SYSCLK from SWS (HSI, HSE or the PLL on its source), HCLK,
+ * PCLK1, PCLK2, and where the core's comes from */
+static void clocks_in_force(void)
 {
-    if (!(RCC_CR & (1u << 1))) {  /* no HSIRDY: no RCC at all, the emulator */
-        board_emulated = 1;  /* the part number tells QEMU's two STM32 machines apart */
-        board_clock_hz = ((SCB_CPUID >> 4) & 0xFFFu) == 0xC23u ? EMULATOR_M3_HZ : EMULATOR_HZ;
-        return;
+    uint32_t cfgr = RCC_CFGR, sws = (cfgr >> 2) & 3u, sysclk = HSI_HZ;
+    board_clock_source = TWR_HELLO_CLOCK_INTERNAL_RC;
+    if (sws == 1u) {
+        sysclk = HSE_HZ;
+        board_clock_source = TWR_HELLO_CLOCK_CRYSTAL;
+    } else if (sws == 2u) {
+        uint32_t pll = RCC_PLLCFGR, m = pll & 0x3Fu, n = (pll >> 6) & 0x1FFu, p = 2u * (((pll >> 16) & 3u) + 1u);
+        int hse = (pll >> 22) & 1u;
+        sysclk = m ? (uint32_t)((uint64_t)(hse ? HSE_HZ : HSI_HZ) / m * n / p) : HSI_HZ;
+        board_clock_source = hse ? TWR_HELLO_CLOCK_CRYSTAL_PLL : TWR_HELLO_CLOCK_INTERNAL_PLL;
     }
+    board_clock_hz = sysclk / ahb_div((cfgr >> 4) & 0xFu);
+    apb1 = board_clock_hz / apb_div((cfgr >> 10) & 7u);
+    apb2 = board_clock_hz / apb_div((cfgr >> 13) & 7u);
+}
+
+/* HSE, then the PLL to 168 MHz; the buses' prescalers (APB1 / 4, APB2 / 2) only once the
+ * PLL drives SYSCLK, so every fallback leaves a consistent tree */
+static void clock_setup(void)
+{
     RCC_CR |= 1u << 16;  /* HSE on */
     if (!wait_set(&RCC_CR, 1u << 17)) return;  /* no crystal: stay on the 16 MHz HSI */
-    FLASH_ACR = (1u << 8) | (1u << 9) | (1u << 10) | 5u;  /* prefetch, caches, 5 wait states */
     /* PLL: HSE / M (1 MHz) * N 336 / P 2 = 168 MHz, / Q 7 = 48 MHz */
     RCC_PLLCFGR = PLLM | (336u << 6) | (0u << 16) | (1u << 22) | (7u << 24);
-    RCC_CFGR = (0x5u << 10) | (0x4u << 13);  /* APB1 = HCLK / 4 (42 MHz), APB2 = HCLK / 2 (84 MHz) */
     RCC_CR |= 1u << 24;  /* PLL on */
     if (!wait_set(&RCC_CR, 1u << 25)) return;
+    FLASH_ACR = (1u << 8) | (1u << 9) | (1u << 10) | 5u;  /* prefetch, caches, 5 wait states */
+    RCC_CFGR = (RCC_CFGR & ~((7u << 10) | (7u << 13))) | (0x5u << 10) | (0x4u << 13);
     RCC_CFGR = (RCC_CFGR & ~3u) | 2u;  /* SYSCLK = PLL */
     for (uint32_t n = 0; n < SPIN && ((RCC_CFGR >> 2) & 3u) != 2u; n++) {
     }
-    if (((RCC_CFGR >> 2) & 3u) == 2u) board_clock_hz = 168000000u;
 }
 
-static uint32_t apb1_hz(void) { return board_clock_hz == 168000000u ? 42000000u : board_clock_hz; }
-static uint32_t apb2_hz(void) { return board_clock_hz == 168000000u ? 84000000u : board_clock_hz; }
+/* the emulator, or a chip: the unique id's read faults only where nothing is mapped */
+static void probe(void)
+{
+    probing = 1;
+    __asm__ volatile("dsb" ::: "memory");
+    uint32_t id = UID[0] | UID[1] | UID[2];
+    __asm__ volatile("dsb\n isb" ::: "memory");
+    probing = 0;
+    if (id == 0u) board_emulated = 1;
+}
+
+static void clock_init(void)
+{
+    probe();
+    if (board_emulated) {  /* QEMU's clock is the emulator's, whatever its (absent) RCC says */
+        board_clock_hz = ((SCB_CPUID >> 4) & 0xFFFu) == 0xC23u ? EMULATOR_M3_HZ : EMULATOR_HZ;
+        board_clock_source = TWR_HELLO_CLOCK_EMULATOR;
+        apb1 = board_clock_hz / 4u;
+        apb2 = board_clock_hz / 2u;
+        return;
+    }
+    clock_setup();
+    clocks_in_force();
+}
+
+static uint32_t apb1_hz(void) { return apb1; }
+static uint32_t apb2_hz(void) { return apb2; }
+/* the timers on APB2 (TIM1) run at twice the bus when it is divided (RM0090 7.2) */
+static uint32_t tim_apb2_hz(void) { return board_clock_hz == apb2 ? apb2 : 2u * apb2; }
 
 uint32_t board_serial(void)
 {
-    volatile const uint32_t *uid = (volatile const uint32_t *)0x1FFF7A10u;  /* 96-bit unique id */
-    return board_emulated ? 0u : uid[0] ^ uid[1] ^ uid[2];
+    return board_emulated ? 0u : UID[0] ^ UID[1] ^ UID[2];
+}
+
+/* ---------------------------------------------------------------- faults, watchdog, resets */
+
+/* every fault vector: the probe's expected fault is stepped over; any other switches the
+ * bridges off (TIM1's main output, the PWM, the direction pins), records where it happened
+ * and resets the chip, whose next boot reports it and stays in the fault state */
+void board_fault(uint32_t *frame)
+{
+    if (probing) {
+        uint16_t op = *(const uint16_t *)frame[6];
+        frame[6] += (op & 0xF800u) >= 0xE800u ? 4u : 2u;  /* a 32-bit Thumb instruction, or 16 */
+        SCB_CFSR = SCB_CFSR;  /* write 1 to clear */
+        SCB_HFSR = SCB_HFSR;
+        board_emulated = 1;  /* the probe's reads go on (and fault) until it clears probing */
+        return;
+    }
+    TIM_BDTR(TIM1) &= ~(1u << 15);  /* MOE: both bridges' inputs to their idle state */
+    TIM_CCR1(TIM1) = 0;
+    TIM_CCR2(TIM1) = 0;
+    GPIO_BSRR(PE) = (1u << (7 + 16)) | (1u << (8 + 16));
+    fault_record.pc = frame[6];
+    fault_record.lr = frame[5];
+    fault_record.cfsr = SCB_CFSR;
+    fault_record.magic = TWR_FAULT_MAGIC;
+    __asm__ volatile("dsb" ::: "memory");
+    SCB_AIRCR = (0x5FAu << 16) | (1u << 2);  /* SYSRESETREQ */
+    for (;;) {
+    }
+}
+
+uint8_t board_reset_cause(twr_fault_record_t *record)
+{
+    uint32_t csr = RCC_CSR;
+    uint8_t cause = TWR_HELLO_RESET_CAUSE_UNKNOWN;
+    if (board_emulated) cause = TWR_HELLO_RESET_CAUSE_POWER_ON;  /* QEMU starts afresh and has no RCC */
+    else if (csr & (1u << 29)) cause = TWR_HELLO_RESET_CAUSE_WATCHDOG;   /* IWDGRSTF */
+    else if (csr & (1u << 30)) cause = TWR_HELLO_RESET_CAUSE_WATCHDOG;   /* WWDGRSTF */
+    else if (csr & (1u << 31)) cause = TWR_HELLO_RESET_CAUSE_LOW_POWER;  /* LPWRRSTF */
+    else if (csr & (1u << 27)) cause = TWR_HELLO_RESET_CAUSE_POWER_ON;   /* PORRSTF (with PIN, BOR) */
+    else if (csr & (1u << 25)) cause = TWR_HELLO_RESET_CAUSE_BROWN_OUT;  /* BORRSTF */
+    else if (csr & (1u << 28)) cause = TWR_HELLO_RESET_CAUSE_SOFTWARE;   /* SFTRSTF */
+    else if (csr & (1u << 26)) cause = TWR_HELLO_RESET_CAUSE_PIN;        /* PINRSTF */
+    RCC_CSR = csr | (1u << 24);  /* RMVF: the next reset's flags afresh */
+    if (fault_record.magic == TWR_FAULT_MAGIC && cause != TWR_HELLO_RESET_CAUSE_POWER_ON) {
+        *record = fault_record;
+        cause = TWR_HELLO_RESET_CAUSE_HARD_FAULT;
+    }
+    fault_record.magic = 0;
+    return cause;
+}
+
+/* IWDG: LSI (~32 kHz) / 32 = 1 kHz, reloaded with TWR_IWDG_MS; it stops while a debugger
+ * halts the core */
+static void watchdog_init(void)
+{
+    DBGMCU_APB1_FZ |= 1u << 12;  /* DBG_IWDG_STOP */
+    IWDG_KR = 0x5555u;           /* PR and RLR writable */
+    IWDG_PR = 3u;                /* / 32 */
+    IWDG_RLR = TWR_IWDG_MS;
+    IWDG_KR = 0xAAAAu;
+    IWDG_KR = 0xCCCCu;           /* start: from now on only a reset stops it */
+}
+
+void board_feed(void)
+{
+    IWDG_KR = 0xAAAAu;
 }
 
 static void pin_af(int port, int pin, uint32_t af)
@@ -132,18 +262,20 @@ typedef struct {  /* a receive ring: the interrupt puts, the main loop takes */
     volatile uint16_t head, tail;
 } ring_t;
 static ring_t rx, pil_rx;  /* USART1's; USART2's (the PIL image's plant link) */
-static volatile uint32_t rx_overruns;
+static volatile uint32_t rx_overruns, uart_overruns;  /* USART1's bytes lost: ring full; ORE */
 static board_tx_source_t tx_source;
 
 static void ring_received(ring_t *r, uint32_t usart)
 {
-    if (!(USART_SR(usart) & (USART_SR_RXNE | USART_SR_ORE))) return;
-    uint8_t b = (uint8_t)USART_DR(usart);
+    uint32_t sr = USART_SR(usart);
+    if (!(sr & (USART_SR_RXNE | USART_SR_ORE))) return;
+    if ((sr & USART_SR_ORE) && usart == USART1) uart_overruns++;  /* a byte came before the last was read */
+    uint8_t b = (uint8_t)USART_DR(usart);  /* reading SR then DR clears ORE */
     uint16_t next = (uint16_t)((r->head + 1u) % RX_RING);
     if (next != r->tail) {
         r->buf[r->head] = b;
         r->head = next;
-    } else {
+    } else if (usart == USART1) {
         rx_overruns++;
     }
 }
@@ -173,8 +305,18 @@ size_t board_uart_read(uint8_t *out, size_t cap)
     return ring_take(&rx, out, cap);
 }
 
+void board_uart_lost(uint32_t lost[2])
+{
+    lost[0] = rx_overruns;
+    lost[1] = uart_overruns;
+}
+
+/* The TX queue is the main loop's between hold and kick, the interrupt's after: the
+ * barriers keep the compiler (inlining, -flto) from moving the queue's accesses across
+ * either, and hold's DSB lets TXEIE's clearing take effect before the queue is touched. */
 void board_uart_kick(board_tx_source_t source)
 {
+    __asm__ volatile("" ::: "memory");
     tx_source = source;
     if (board_emulated) {  /* a synchronous USART: every byte goes out as it is written */
         uint8_t b;
@@ -187,6 +329,7 @@ void board_uart_kick(board_tx_source_t source)
 void board_uart_hold(void)
 {
     USART_CR1(USART1) &= ~USART_CR1_TXEIE;  /* the queue is the main loop's for a while */
+    __asm__ volatile("dsb\n isb" ::: "memory");
 }
 
 static void uart_init(uint32_t baud)
@@ -241,7 +384,7 @@ static void pwm_init(void)
     pin_out(PE, 7);          /* left direction */
     pin_out(PE, 8);          /* right direction */
     TIM_PSC(TIM1) = 0;
-    TIM_ARR(TIM1) = 2u * apb2_hz() / BOARD_PWM_HZ - 1u;
+    TIM_ARR(TIM1) = tim_apb2_hz() / BOARD_PWM_HZ - 1u;
     TIM_CCMR1(TIM1) = (6u << 4) | (1u << 3) | (6u << 12) | (1u << 11);  /* PWM mode 1, preload */
     TIM_CCER(TIM1) = (1u << 0) | (1u << 4);
     TIM_BDTR(TIM1) = 1u << 15;  /* main output enable */
@@ -251,7 +394,7 @@ static void pwm_init(void)
 
 int32_t board_pwm_top(void)
 {
-    return (int32_t)(2u * apb2_hz() / BOARD_PWM_HZ);  /* TIM1's ARR + 1, as pwm_init set it */
+    return (int32_t)(tim_apb2_hz() / BOARD_PWM_HZ);  /* TIM1's ARR + 1, as pwm_init set it */
 }
 
 void board_pwm(int motor, int32_t counts)
@@ -288,43 +431,35 @@ void board_encoders(int32_t counts[2])
 
 /* ---------------------------------------------------------------- SPI: the MPU9250 */
 
-static int spi_xfer(uint8_t out, uint8_t *in)
-{
-    if (!wait_set(&SPI_SR(SPI1), SPI_SR_TXE)) return 0;
-    SPI_DR(SPI1) = out;
-    if (!wait_set(&SPI_SR(SPI1), SPI_SR_RXNE)) return 0;
-    *in = (uint8_t)SPI_DR(SPI1);
-    return 1;
-}
+static uint32_t spi_br = 8u;  /* the prescaler SPI1 runs at (8: not yet set) */
 
-static int mpu_transfer(uint8_t reg, uint8_t *data, size_t n, int read)
+/* one transaction at the fastest APB2 / 2^(BR + 1) not above hz; BR changes with SPE off */
+int board_spi(uint32_t hz, uint8_t *buf, size_t n)
 {
-    uint8_t dummy;
+    uint32_t br = 0;
+    while (br < 7u && apb2_hz() / (2u << br) > hz) br++;
+    if (br != spi_br) {
+        SPI_CR1(SPI1) &= ~(1u << 6);
+        SPI_CR1(SPI1) = (SPI_CR1(SPI1) & ~(7u << 3)) | (br << 3);
+        SPI_CR1(SPI1) |= 1u << 6;
+        spi_br = br;
+    }
     int ok = 1;
     pin_write(PA, 4, 0);  /* chip select */
-    ok &= spi_xfer((uint8_t)(reg | (read ? 0x80u : 0u)), &dummy);
-    for (size_t k = 0; k < n && ok; k++) ok &= spi_xfer(read ? 0 : data[k], read ? &data[k] : &dummy);
+    for (size_t k = 0; k < n && ok; k++) {
+        ok = wait_set(&SPI_SR(SPI1), SPI_SR_TXE);
+        if (!ok) break;
+        SPI_DR(SPI1) = buf[k];
+        ok = wait_set(&SPI_SR(SPI1), SPI_SR_RXNE);
+        if (ok) buf[k] = (uint8_t)SPI_DR(SPI1);
+    }
+    for (uint32_t w = 0; w < SPIN && (SPI_SR(SPI1) & SPI_SR_BSY); w++) {
+    }
     pin_write(PA, 4, 1);
     return ok;
 }
 
-static int mpu_write(uint8_t reg, uint8_t value)
-{
-    return mpu_transfer(reg, &value, 1, 0);
-}
-
-int board_imu(int16_t gyro[3], int16_t accel[3])
-{
-    uint8_t b[14];  /* ACCEL_XOUT_H .. GYRO_ZOUT_L, big-endian */
-    if (!mpu_transfer(0x3B, b, sizeof b, 1)) return 0;
-    for (int k = 0; k < 3; k++) {
-        accel[k] = (int16_t)((b[2 * k] << 8) | b[2 * k + 1]);
-        gyro[k] = (int16_t)((b[8 + 2 * k] << 8) | b[9 + 2 * k]);
-    }
-    return 1;
-}
-
-static void imu_init(unsigned gyro_fs_dps)
+static void spi_init(void)
 {
     RCC_APB2ENR |= 1u << 12;  /* SPI1 */
     pin_af(PA, 5, 5);         /* SCK */
@@ -332,21 +467,18 @@ static void imu_init(unsigned gyro_fs_dps)
     pin_af(PA, 7, 5);         /* MOSI */
     pin_out(PA, 4);           /* CS */
     pin_write(PA, 4, 1);
-    /* master, 84 MHz / 128 = 656 kHz (the MPU9250's registers take up to 1 MHz), mode 3 */
-    SPI_CR1(SPI1) = (1u << 2) | (6u << 3) | (1u << 8) | (1u << 9) | (1u << 1) | (1u << 0);
+    /* master, software chip select, mode 3 (CPOL 1, CPHA 1), the slowest clock until the
+     * driver asks (twr_mpu9250.c: 1 MHz for the registers, 20 MHz for the sensors) */
+    SPI_CR1(SPI1) = (1u << 2) | (7u << 3) | (1u << 8) | (1u << 9) | (1u << 1) | (1u << 0);
     SPI_CR1(SPI1) |= 1u << 6;
-    mpu_write(0x6B, 0x01);  /* PWR_MGMT_1: the gyro's PLL */
-    mpu_write(0x6A, 0x10);  /* USER_CTRL: SPI only */
-    mpu_write(0x1A, 0x01);  /* CONFIG: gyro DLPF 184 Hz */
-    uint8_t fs = gyro_fs_dps >= 2000 ? 3 : gyro_fs_dps >= 1000 ? 2 : gyro_fs_dps >= 500 ? 1 : 0;
-    mpu_write(0x1B, (uint8_t)(fs << 3));  /* GYRO_CONFIG */
-    mpu_write(0x1C, 0x08);  /* ACCEL_CONFIG: ±4 g */
-    mpu_write(0x1D, 0x01);  /* ACCEL_CONFIG2: DLPF 184 Hz */
-    /* the sensor registers take up to 20 MHz: 84 MHz / 8 = 10.5 MHz for the reads, so the
-     * 125 us gyro task's 15 bytes take 11 us instead of 183 us (BR changes with SPE off) */
-    SPI_CR1(SPI1) &= ~(1u << 6);
-    SPI_CR1(SPI1) = (SPI_CR1(SPI1) & ~(7u << 3)) | (2u << 3);
-    SPI_CR1(SPI1) |= 1u << 6;
+    spi_br = 7u;
+}
+
+void board_delay_us(uint32_t us)
+{
+    uint32_t start = board_cycles(), span = us * (board_clock_hz / 1000000u);
+    for (uint32_t n = 0; n < 4u * span + SPIN && board_cycles() - start < span; n++) {
+    }
 }
 
 /* ---------------------------------------------------------------- ADC: current sensors */
@@ -379,9 +511,10 @@ static void adc_init(void)
 
 /* ---------------------------------------------------------------- all of it */
 
-void board_init(uint32_t baud, unsigned gyro_fs_dps)
+void board_init(uint32_t baud)
 {
     clock_init();
+    SCB_SHCSR |= 7u << 16;   /* MemManage, BusFault, UsageFault: their own vectors (board_fault) */
     RCC_AHB1ENR |= 0x1Fu;    /* GPIO A..E */
     RCC_APB1ENR |= (1u << 0) | (1u << 2);  /* TIM2, TIM4 */
     pin_af(PA, 15, 1);       /* TIM2_CH1: left encoder A */
@@ -392,11 +525,12 @@ void board_init(uint32_t baud, unsigned gyro_fs_dps)
     encoder_init(TIM4);
     pwm_init();
     adc_init();
-    imu_init(gyro_fs_dps);
+    spi_init();
     uart_init(baud);
     DEMCR |= 1u << 24;       /* the cycle counter, for the tasks' execution times */
     DWT_CTRL |= 1u;
     SYST_RVR = board_clock_hz / (1000000u / BOARD_TICK_US) - 1u;
     SYST_CVR = 0;
     SYST_CSR = 7u;           /* processor clock, interrupt, on */
+    if (!board_emulated) watchdog_init();
 }

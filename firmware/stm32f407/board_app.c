@@ -7,15 +7,21 @@
 
 static uint32_t b_micros(void *ctx) { (void)ctx; return board_micros(); }
 static uint32_t b_cycles(void *ctx) { (void)ctx; return board_cycles(); }
+static void b_delay_us(void *ctx, uint32_t us) { (void)ctx; board_delay_us(us); }
 static size_t b_uart_read(void *ctx, uint8_t *out, size_t cap) { (void)ctx; return board_uart_read(out, cap); }
 static void b_uart_hold(void *ctx) { (void)ctx; board_uart_hold(); }
 static void b_uart_kick(void *ctx) { (void)ctx; uart_link_kick(); }
-static int b_imu(void *ctx, int16_t g[3], int16_t a[3]) { (void)ctx; return board_imu(g, a); }
+static void b_uart_lost(void *ctx, uint32_t lost[2]) { (void)ctx; board_uart_lost(lost); }
+static int b_spi(void *ctx, uint32_t hz, uint8_t *buf, size_t n) { (void)ctx; return board_spi(hz, buf, n); }
 static void b_encoders(void *ctx, int32_t c[2]) { (void)ctx; board_encoders(c); }
 static void b_currents(void *ctx, uint16_t adc[2]) { (void)ctx; board_currents(adc); }
 static int32_t b_pwm_top(void *ctx) { (void)ctx; return board_pwm_top(); }
 static void b_pwm(void *ctx, int motor, int32_t counts) { (void)ctx; board_pwm(motor, counts); }
 static void b_idle(void *ctx) { (void)ctx; __asm__ volatile("wfi"); }  /* until SysTick or the UART */
+static void b_feed(void *ctx) { (void)ctx; board_feed(); }
+static uint8_t b_reset_cause(void *ctx, twr_fault_record_t *r) { (void)ctx; return board_reset_cause(r); }
 
-twr_board_t board_app = {0, 0, b_micros, b_cycles, b_uart_read, b_uart_hold, b_uart_kick, b_imu,
-                         b_encoders, b_currents, b_pwm_top, b_pwm, b_idle, 0};
+twr_board_t board_app = {.micros = b_micros, .cycles = b_cycles, .delay_us = b_delay_us, .uart_read = b_uart_read,
+                         .uart_hold = b_uart_hold, .uart_kick = b_uart_kick, .uart_lost = b_uart_lost,
+                         .spi = b_spi, .encoders = b_encoders, .currents = b_currents, .pwm_top = b_pwm_top,
+                         .pwm = b_pwm, .idle = b_idle, .feed = b_feed, .reset_cause = b_reset_cause};

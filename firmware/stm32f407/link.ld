@@ -14,7 +14,9 @@ SECTIONS
     _data_load = LOADADDR(.data);
     .data : { _data_start = .; *(.data*) . = ALIGN(4); _data_end = .; } > RAM AT > FLASH
     .bss (NOLOAD) : { _bss_start = .; *(.bss*) *(COMMON) . = ALIGN(4); _bss_end = .; } > RAM AT > RAM
+    /* what a reset keeps: the fault handler's record for the next boot (startup clears none of it) */
+    .noinit (NOLOAD) : { *(.noinit*) . = ALIGN(4); _noinit_end = .; } > RAM
     /* the stack: what is left; the build checks 4 KB of it are free */
     _stack_min = 4K;
-    ASSERT(_bss_end + _stack_min <= _stack_top, "no room for the stack")
+    ASSERT(_noinit_end + _stack_min <= _stack_top, "no room for the stack")
 }

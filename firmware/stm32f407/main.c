@@ -78,6 +78,7 @@ static void pil_loop(void)
             twr_tasks_spent(&app.tasks, TWR_TASK_ACCEL, cycles);
             now = (s->tick + 1u) * 1000u;
             twr_pil_actuators_t out = {s->tick, pwm[0], pwm[1], top, cycles};
+            board_feed();  /* each tick is the loop's pass here */
             board_pil_write(frame, twr_pack_pil_actuators(frame, (uint16_t)s->tick, now, &out));
         }
         if (!n) __asm__ volatile("wfi");  /* until the PC's next tick or command */
@@ -87,11 +88,13 @@ static void pil_loop(void)
 
 int main(void)
 {
-    board_init(BOARD_BAUD, TWR_ROBOT == TWR_HELLO_ROBOT_TWIP ? TWR_GYRO_FS_DPS : 500u);
+    board_init(BOARD_BAUD);
     board_app.cpu_hz = board_clock_hz;
+    board_app.clock = board_clock_source;
     uart_link_init(&app.dev);
 #if TWR_PIL
     board_pil_init(BOARD_BAUD);  /* before hello: the PC starts the ticks when it sees hello */
+    board_app.spi = 0;           /* its IMU is the PC's plant's */
 #endif
     twr_app_init(&app, &board_app, TWR_ROBOT, TWR_HELLO_BOARD_STM32F407, board_serial());
 #if TWR_PIL

@@ -33,11 +33,11 @@ static uint64_t now_ns(void)
     return total_us * 1000u;
 }
 
-static int b_imu(void *ctx, int16_t g[3], int16_t a[3])
+static int b_spi(void *ctx, uint32_t hz, uint8_t *buf, size_t n)
 {
     (void)ctx;
     twr_sim_follow(&sim, now_ns());
-    return twr_sim_read_imu(&sim, g, a);
+    return twr_sim_spi(&sim, hz, buf, n);
 }
 static void b_encoders(void *ctx, int32_t c[2])
 {
@@ -99,11 +99,11 @@ static void configure(void)
     m->walk_g = TWR_SIH_GYRO_WALK * deg * gyro_per_rad;
     m->model_gyro_fs_dps = TWR_GYRO_FS_DPS;
     m->model_accel_fs_g = TWR_ACCEL_FS_G;
-    twr_sim_mpu_reset(m);
-    m->reg[0x1A] = 0x01;  /* as board.c sets the part: DLPF 184 Hz, the full scales, 218 Hz */
-    m->reg[0x1B] = 3u << 3;
-    m->reg[0x1C] = 0x08;
-    m->reg[0x1D] = 0x01;
+    m->start_ns = 11000000u;  /* the part's typical start-up; the core's driver resets and sets it */
+    twr_sim_mpu_reset(m, 0);
+    s->follows = 1;
+    s->spi_pclk_hz = 84000000u;
+    s->spi_pow2 = 1;
     s->current_offset_a = TWR_SIH_CURRENT_OFFSET_A;
     s->current_noise_a = TWR_SIH_CURRENT_NOISE_A;
     s->current_lsb_a = (double)(3.3f / 4096.0f / 0.185f);
@@ -113,11 +113,12 @@ static void configure(void)
 
 int main(void)
 {
-    board_init(BOARD_BAUD, TWR_GYRO_FS_DPS);
+    board_init(BOARD_BAUD);
     static twr_board_t board;
     board = board_app;  /* the board's clock, cycles, UART; the simulated board's sensors and motors */
     board.cpu_hz = board_clock_hz;
-    board.imu = b_imu;
+    board.clock = board_clock_source;
+    board.spi = b_spi;
     board.encoders = b_encoders;
     board.currents = b_currents;
     board.pwm = b_pwm;

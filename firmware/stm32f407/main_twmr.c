@@ -16,8 +16,9 @@ static twr_app_t app;
 
 int main(void)
 {
-    board_init(BOARD_BAUD, 500u);
+    board_init(BOARD_BAUD);
     board_app.cpu_hz = board_clock_hz;
+    board_app.clock = board_clock_source;
     uart_link_init(&app.dev);
     twr_app_init(&app, &board_app, TWR_HELLO_ROBOT_TWMR, TWR_HELLO_BOARD_STM32F205, board_serial());
     for (;;) twr_app_step(&app);  /* the core's main loop, the Due's program's tasks */

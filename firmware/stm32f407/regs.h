@@ -15,6 +15,7 @@
 #define RCC_AHB1ENR REG(RCC, 0x30)
 #define RCC_APB1ENR REG(RCC, 0x40)
 #define RCC_APB2ENR REG(RCC, 0x44)
+#define RCC_CSR REG(RCC, 0x74)
 #define FLASH_ACR REG(0x40023C00u, 0x00)
 
 /* GPIO ports A..E */
@@ -68,6 +69,13 @@
 #define SPI_DR(s) REG(s, 0x0C)
 #define SPI_SR_RXNE (1u << 0)
 #define SPI_SR_TXE (1u << 1)
+#define SPI_SR_BSY (1u << 7)
+
+/* the independent watchdog (RM0090 21), on the ~32 kHz LSI */
+#define IWDG_KR REG(0x40003000u, 0x00)
+#define IWDG_PR REG(0x40003000u, 0x04)
+#define IWDG_RLR REG(0x40003000u, 0x08)
+#define DBGMCU_APB1_FZ REG(0xE0042000u, 0x08)
 
 /* ADC1 (APB2): the current sensors */
 #define ADC1 0x40012000u
@@ -85,6 +93,10 @@
 #define SYST_CVR REG(0xE000E010u, 0x08)
 #define NVIC_ISER(n) REG(0xE000E100u, 4u * (n))
 #define SCB_CPACR REG(0xE000ED88u, 0x00)
+#define SCB_AIRCR REG(0xE000ED00u, 0x0C)
+#define SCB_SHCSR REG(0xE000ED00u, 0x24)
+#define SCB_CFSR REG(0xE000ED00u, 0x28)
+#define SCB_HFSR REG(0xE000ED00u, 0x2C)
 #define DEMCR REG(0xE000EDFCu, 0x00)
 #define DWT_CTRL REG(0xE0001000u, 0x00)
 #define DWT_CYCCNT REG(0xE0001000u, 0x04)

@@ -13,6 +13,7 @@ from rich.table import Table
 from twr.common.errors import UserError
 
 from twr.link.bluetooth import AT_BAUD, AtPort, answering_baud, list_ports
+from twr.link.faults import describe_reset
 from twr.link.session import Session
 
 SIM_PORTS = ("sim:twip", "sim:twmr", "sim:motor-rig")
@@ -78,13 +79,18 @@ def cmd_info(args) -> int:
             s.poll(0.05)
         elapsed = time.monotonic() - t0
         stats = s.stats()
+        fault = s.fault()
+        dev_stats = s.latest.get("device_stats") or {}
+        hello = s.latest.get("hello") or hello  # a reset's (a watchdog's, a hard fault's) since the first
+    health = _health_line(hello, fault, dev_stats)
     rates = {k: (v - start.get(k, 0)) / elapsed for k, v in stats["by_message"].items()
              if k not in ("pong", "hello")}
     if args.json:
         print(json.dumps({"port": args.port, "hello": hello, "rates_hz": rates,
                           "rtt_ms": stats["rtt_ms"], "crc_errors": stats["crc_errors"],
                           "framing_errors": stats["framing_errors"], "lost": stats["lost"],
-                          "dialect": stats["dialect"], "state": stats["device_state"]}))
+                          "dialect": stats["dialect"], "state": stats["device_state"],
+                          "fault": fault, "last_reset": describe_reset(hello), "health": health}))
         return 0
     console = Console()
     rtt = "-" if stats["rtt_ms"] is None else f"{stats['rtt_ms']:.1f} ms"
@@ -92,6 +98,7 @@ def cmd_info(args) -> int:
                   f"{hello['firmware']}, protocol {hello['protocol']}, serial {hello['serial']}, "
                   f"{stats['dialect']} dialect, round trip {rtt}, state "
                   f"{stats['device_state'] or 'unknown (no heartbeat yet)'}", highlight=False)
+    console.print(health, highlight=False)
     if stats["device_state"] == "fallen":
         console.print("the pendulum has fallen and its motors are off: stand it up, then "
                       "send `set_mode run` (as `twr log` or your controller does)", highlight=False)
@@ -102,6 +109,18 @@ def cmd_info(args) -> int:
         t.add_row(k, f"{v:.1f}")
     console.print(t)
     return 0
+
+
+def _health_line(hello: dict, fault: str | None, dev_stats: dict) -> str:
+    """The fault (or none), the last reset, the clock and the received bytes lost, in one line."""
+    parts = [fault.replace("the device reports a fault: ", "fault: ") if fault else "no fault",
+             f"last reset: {describe_reset(hello)}"]
+    if "clock" in hello:
+        parts.append(f"clock: {hello['clock'].replace('_', ' ')}, {hello['clock_hz'] / 1e6:g} MHz")
+    if "rx_overruns" in dev_stats:
+        parts.append(f"received bytes lost: {dev_stats['rx_overruns']} (ring full), "
+                     f"{dev_stats['uart_overruns']} (UART overrun)")
+    return "; ".join(parts)
 
 
 # ---------------------------------------------------------------- send

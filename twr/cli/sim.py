@@ -13,7 +13,7 @@ from twr.link.prints import PRINT_DIALECTS
 from twr.common.errors import UserError
 from twr.common.files import check_output_file
 
-from twr.sim_devices.config import SimConfig
+from twr.sim_devices.config import FAULTS, SimConfig
 from twr.sim_devices.device import KINDS
 from twr.sim_devices.hc05 import Hc05
 from twr.sim_devices.ports import Serving, serve
@@ -118,9 +118,14 @@ def _robot_options(p) -> None:
 
 def _fault_options(p) -> None:
     """The link's and the device's faults, injected."""
-    p.add_argument("--fault", choices=("imu", "encoder", "current"),
-                   help="a dead sensor: imu (every MPU9250 register reads 0), encoder (the counts never "
-                        "move), current (the ADC stuck at its zero); the firmware runs on what it reads")
+    p.add_argument("--fault", choices=[f for f in FAULTS if f],
+                   help="what the board gets wrong: a sensor dead from power-up: imu (no MPU9250 answers, "
+                        "every bit reads 0), encoder (the counts never move), current (the ADC stuck at its "
+                        "zero); imu-id (another part's WHO_AM_I), imu-writes (the MPU9250 loses the "
+                        "configuration's writes); from 1 s: imu-stuck (its reading freezes), imu-zeros (it "
+                        "reads zeros), hard-fault (the test hook: the fault handler records it and resets the "
+                        "chip), stall (the main loop stops: the watchdog resets the chip). The firmware "
+                        "checks what it can and reports its fault state")
     p.add_argument("--drop-bytes", type=float, default=0.0, metavar="P",
                    help="drop each byte with probability P")
     p.add_argument("--flip-bits", type=float, default=0.0, metavar="P",
