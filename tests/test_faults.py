@@ -124,3 +124,24 @@ def test_the_mpu9250_model_answers_as_the_datasheet_says():
     buf = ffi.new("uint8_t[]", [0x1B, 0x18])                     # GYRO_CONFIG written at 1 MHz
     lib.twr_sim_mpu_spi(m, rng, 23_000_000, 1_000_000, buf, 2, zero, zero, 0)
     assert read(0x1B, 1, 24_000_000, 1_000_000) == [0x18]
+
+
+def test_the_current_sensors_zero_is_measured_at_boot_and_set_by_the_pc():
+    """The rig's ACS712 reads 20 mA at 0 A (its offset): the zero the firmware measured at
+    boot with the bridges off holds it, set_current_zero sets one, 0 measures it again."""
+    from twr.sim_devices.sensors import CurrentSensor
+
+    lsb = CurrentSensor().lsb_a
+    dev = Device("motor-rig", seed=1, rates={"device_stats": 10.0})
+
+    def zeros(commands=()):
+        stats = [m.fields for m in _run(dev, 1.0, commands) if m.name == "device_stats"]
+        return stats[-1]["current_zero_left"], stats[-1]["current_zero_right"]
+
+    # the mean of 64 conversions of 0.03 A rms noise (6.9 counts): σ 0.86 count, 4σ 3.5
+    measured = np.array(zeros())
+    assert np.all(np.abs(measured - (2048 + 0.020 / lsb)) <= 3.5), measured
+    left, right = zeros([("set_current_zero", {"zero_left": 2100, "zero_right": 0})])
+    assert left == 2100 and abs(right - measured[1]) <= 3.5
+    again = np.array(zeros([("set_current_zero", {"zero_left": 0, "zero_right": 0})]))
+    assert np.all(np.abs(again - measured) <= 3.5), (again, measured)

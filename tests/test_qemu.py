@@ -414,8 +414,9 @@ def test_the_sih_image_balances_the_simulated_pendulum_on_the_emulated_board(sih
     # its first estimates, from the still period's end (0.5 s of readings after its checks,
     # later on a host that starves QEMU): near the 0.4363 rad it was held at
     moved = np.flatnonzero(pitch != 0.0)
-    assert moved.size, (mcap_messages(out)["/twip/hello"], mcap_messages(out)["/twip/heartbeat"][-2:],
-                        mcap_messages(out)["/twip/device_stats"][-1], mcap_messages(out)["/twip/system"][-1])
+    ch = mcap_messages(out)
+    assert moved.size, "never let go: " + json.dumps({k: [b for _, _, b in ch[f"/twip/{k}"]][-2:] for k in
+                                                      ("hello", "heartbeat", "device_stats", "system", "imu_raw")})
     first = moved[0]
     assert t[first] < 1.5 and np.abs(pitch[first:first + 4]).max() > 0.38, (t[first], pitch[first:first + 4])
     assert np.abs(pitch[t >= 3.0]).max() < 0.05, np.abs(pitch[t >= 3.0]).max()

@@ -71,13 +71,26 @@ void twr_app_init(twr_app_t *a, const twr_board_t *board, uint8_t robot, uint8_t
     twr_app_boot(a);
 }
 
+static int faulted(const twr_app_t *a) { return a->dev.state == TWR_HEARTBEAT_STATE_FAULT; }
+
+static void pwm(twr_app_t *a)
+{
+    int32_t top = B(a)->pwm_top(B(a)->ctx);
+    for (int k = 0; k < 2; k++)
+        B(a)->pwm(B(a)->ctx, k, faulted(a) ? 0 : (int32_t)(a->dev.duty[k] * (float)top));
+}
+
 /* each current sensor's reading at 0 A: the mean of TWR_ZERO_READS conversions with the
- * bridges off, kept when it is within TWR_ZERO_TOLERANCE of mid-supply (else the nominal) */
+ * bridges off, kept when it is within TWR_ZERO_TOLERANCE of mid-supply (else the nominal);
+ * at boot both, after set_current_zero those it set to 0 (the bridges off the while: 3 ms) */
 #define TWR_ZERO_READS 64
 #define TWR_ZERO_TOLERANCE 410u  /* ADC counts: a tenth of the range */
-static void current_zero(twr_app_t *a)
+static void current_zero(twr_app_t *a, int boot)
 {
     uint32_t sum[2] = {0, 0};
+    if (!boot && a->dev.current_zero[0] && a->dev.current_zero[1]) return;  /* both set by the PC */
+    for (int k = 0; k < 2; k++) B(a)->pwm(B(a)->ctx, k, 0);
+    if (!boot) B(a)->delay_us(B(a)->ctx, 2000u);  /* the windings' current decays (L/R about 0.5 ms) */
     for (int n = 0; n < TWR_ZERO_READS; n++) {
         uint16_t adc[2];
         B(a)->currents(B(a)->ctx, adc);
@@ -88,8 +101,10 @@ static void current_zero(twr_app_t *a)
     for (int k = 0; k < 2; k++) {
         uint32_t mean = (sum[k] + TWR_ZERO_READS / 2) / TWR_ZERO_READS;
         uint32_t off = mean > TWR_ADC_ZERO_NOMINAL ? mean - TWR_ADC_ZERO_NOMINAL : TWR_ADC_ZERO_NOMINAL - mean;
-        a->dev.current_zero[k] = (uint16_t)(off <= TWR_ZERO_TOLERANCE ? mean : TWR_ADC_ZERO_NOMINAL);
+        if (boot || !a->dev.current_zero[k])
+            a->dev.current_zero[k] = (uint16_t)(off <= TWR_ZERO_TOLERANCE ? mean : TWR_ADC_ZERO_NOMINAL);
     }
+    if (!boot) pwm(a);  /* the duty it had */
 }
 
 /* the boot's checks, in order, the first that fails putting the device in its fault state:
@@ -115,7 +130,7 @@ static void checks(twr_app_t *a)
          * serves whoever streams it) */
         if (fault && !is_rig(a) && d->fault == TWR_HELLO_FAULT_NONE) twr_device_fault(d, (uint8_t)fault, detail);
     }
-    current_zero(a);
+    current_zero(a, 1);
 }
 
 void twr_app_boot(twr_app_t *a)
@@ -150,6 +165,7 @@ static void rx(twr_app_t *a, const uint8_t *bytes, size_t n, uint32_t now_us)
     B(a)->uart_kick(B(a)->ctx);
     int m = twr_device_events(&a->dev, ev, TWR_EVENTS_MAX);
     for (int k = 0; k < m; k++) {
+        if (ev[k].id == TWR_ID_SET_CURRENT_ZERO && ev[k].status == TWR_ACK_STATUS_OK) current_zero(a, 0);
         if (is_twip(a)) twr_twip_event(&a->prog.twip, &a->dev, &ev[k]);
         else if (is_twmr(a)) twr_twmr_event(&a->prog.twmr, &a->dev, &ev[k]);
         else if (ev[k].id == TWR_ID_SET_CALIBRATION) {  /* the rig's attitude through the new model */
@@ -160,15 +176,6 @@ static void rx(twr_app_t *a, const uint8_t *bytes, size_t n, uint32_t now_us)
         }
         if (a->n_recent < TWR_APP_RECENT) a->recent[a->n_recent++] = ev[k];
     }
-}
-
-static int faulted(const twr_app_t *a) { return a->dev.state == TWR_HEARTBEAT_STATE_FAULT; }
-
-static void pwm(twr_app_t *a)
-{
-    int32_t top = B(a)->pwm_top(B(a)->ctx);
-    for (int k = 0; k < 2; k++)
-        B(a)->pwm(B(a)->ctx, k, faulted(a) ? 0 : (int32_t)(a->dev.duty[k] * (float)top));
 }
 
 static int rig_imu_wanted(const twr_app_t *a)

@@ -232,25 +232,32 @@ uint32_t board_ticks(void)
     return ticks;
 }
 
+/* SysTick's ticks and its counter, read together.  A counter that reloaded while its
+ * interrupt waits (PENDSTSET: an interrupt of higher priority, a masked section, an
+ * emulator that QEMU's host starves) is one tick further than ticks says: without it the
+ * time would step back by a tick, and every span measured across it would wrap */
+static uint32_t systick_now(uint32_t *v)
+{
+    uint32_t t0, pending;
+    do {
+        t0 = ticks;
+        *v = SYST_CVR;
+        pending = SCB_ICSR & (1u << 26);
+    } while (t0 != ticks);
+    if (pending && *v > SYST_RVR / 2u) t0++;  /* reloaded since the interrupt fell due */
+    return t0;
+}
+
 uint32_t board_micros(void)
 {
-    uint32_t t0, v;
-    do {  /* a tick between the two reads: read again */
-        t0 = ticks;
-        v = SYST_CVR;
-    } while (t0 != ticks);
-    uint32_t reload = SYST_RVR + 1u;
+    uint32_t v, t0 = systick_now(&v), reload = SYST_RVR + 1u;
     return t0 * BOARD_TICK_US + (uint32_t)((uint64_t)(reload - 1u - v) * BOARD_TICK_US / reload);
 }
 
 uint32_t board_cycles(void)
 {
     if (!board_emulated) return DWT_CYCCNT;
-    uint32_t t0, v;  /* SysTick counts core cycles down from its reload, once per tick */
-    do {
-        t0 = ticks;
-        v = SYST_CVR;
-    } while (t0 != ticks);
+    uint32_t v, t0 = systick_now(&v);  /* SysTick counts core cycles down from its reload, once per tick */
     return t0 * (SYST_RVR + 1u) + (SYST_RVR - v);
 }
 
@@ -477,7 +484,7 @@ static void spi_init(void)
 void board_delay_us(uint32_t us)
 {
     uint32_t start = board_cycles(), span = us * (board_clock_hz / 1000000u);
-    for (uint32_t n = 0; n < 4u * span + SPIN && board_cycles() - start < span; n++) {
+    for (uint32_t n = 0; n < 4u * span + SPIN && (int32_t)(board_cycles() - start) < (int32_t)span; n++) {
     }
 }
 
