@@ -9,3 +9,10 @@ twr.fuzz``.  Importing it imports nothing else.
 In a checkout the packages' folders sit beside this one and only the install maps them
 under ``twr``: work on a checkout through ``pip install -e .``.
 """
+
+import os as _os
+
+# The toolkit's linear algebra is small (3x3 models, short fits): OpenBLAS's worker threads
+# would only spin, about 0.2 s of CPU at every start of a process that imports numpy, and
+# steal a core from a live log.  A user who wants them sets the variable before importing.
+_os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")

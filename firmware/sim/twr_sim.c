@@ -295,11 +295,14 @@ static int mpu_fault(const twr_sim_t *s)
 int twr_sim_spi(twr_sim_t *s, uint32_t hz, uint8_t *buf, size_t n)
 {
     uint32_t f = spi_clock(s, hz);
-    double omega[3] = {0, 0, 0}, force[3] = {0, 0, 0};
     spend(s, (uint64_t)n * 8u * 1000000000ull / f + 1000u);
     uint64_t t = s->t_ns + s->setup_ns;
-    if (!s->setting_up && twr_sim_mpu_sampling(&s->mpu, t)) imu_truth(s, omega, force);  /* only a new sample needs it */
-    twr_sim_mpu_spi(&s->mpu, &s->rng, t, f, buf, (uint32_t)n, omega, force, mpu_fault(s));
+    /* the truth at the sensor, for a new sample: it moves with the physics' 1 ms steps */
+    if (!s->setting_up && twr_sim_mpu_sampling(&s->mpu, t) && s->truth_ns != s->phys_ns + 1u) {
+        imu_truth(s, s->truth_omega, s->truth_force);
+        s->truth_ns = s->phys_ns + 1u;  /* + 1: 0 is none yet */
+    }
+    twr_sim_mpu_spi(&s->mpu, &s->rng, t, f, buf, (uint32_t)n, s->truth_omega, s->truth_force, mpu_fault(s));
     return 1;
 }
 

@@ -145,6 +145,8 @@ typedef struct {
     uint8_t next_cause;        /* what the next boot reads as its reset's cause */
     twr_fault_record_t noinit; /* the fault handler's record, kept over a reset */
     uint8_t struck;            /* the fault that strikes later struck */
+    uint64_t truth_ns;         /* the physics' time + 1 the truth at the sensor was taken at (0: none) */
+    double truth_omega[3], truth_force[3];
     uint32_t hard_faults, watchdog_resets;
     twr_app_t app;
     twr_sim_rng_t rng;

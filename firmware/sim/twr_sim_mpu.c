@@ -110,14 +110,16 @@ static void sample(twr_sim_mpu_t *m, twr_sim_rng_t *rng, uint64_t t_ns, const do
         uint64_t period = gyro_period_ns(m);
         double fs = 250.0 * (double)(1u << ((m->reg[R_GYRO_CONFIG] >> 3) & 3u));
         double k = m->model_gyro_fs_dps / fs, bw = (m->reg[R_GYRO_CONFIG] & 3u) ? 8800.0 : GYRO_BW[m->reg[R_CONFIG] & 7u];
+        /* the bias's random walk, a step a millisecond (the 8 kHz samples share it) */
         double dt = m->reads ? (double)(t_ns - m->last_gyro_ns) * 1e-9 : 0.0;
+        int walk = dt >= 1e-3 || !m->reads;
         for (int i = 0; i < 3; i++) {
-            m->drift_g[i] += m->walk_g * sqrt(dt) * twr_sim_gauss(rng);
+            if (walk) m->drift_g[i] += m->walk_g * sqrt(dt) * twr_sim_gauss(rng);
             double y = m->inv_g[3 * i] * omega[0] + m->inv_g[3 * i + 1] * omega[1] + m->inv_g[3 * i + 2] * omega[2];
             y += m->bias_g[i] + m->drift_g[i] + m->noise_density_g * sqrt(bw) * twr_sim_gauss(rng);
             put(&m->reg[0x43 + 2 * i], y * k);
         }
-        m->last_gyro_ns = t_ns;
+        if (walk) m->last_gyro_ns = t_ns;
         m->next_sample_ns = next_after(t_ns, period);
     }
     if (t_ns >= m->next_accel_ns) {
