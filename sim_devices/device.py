@@ -79,7 +79,8 @@ FAULT_AT_S = 1.0     # when the faults that strike later strike
 # ("stall": the watchdog resets the chip)
 FAULTS = (None, "imu", "encoder", "current", "imu-id", "imu-writes", "imu-stuck", "imu-zeros", "hard-fault",
           "stall")
-_FAULT_ID = {f: k for k, f in enumerate(FAULTS)}
+# the board's numbers for them (twr_sim.h TWR_SIM_FAULT_*)
+_FAULT_ID = {None: 0, **{f: getattr(lib, "TWR_SIM_FAULT_" + f.upper().replace("-", "_")) for f in FAULTS if f}}
 
 
 def boot_rates(kind: str) -> dict[str, float]:

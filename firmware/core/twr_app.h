@@ -12,8 +12,14 @@
  *                      due (the thesis's display task ran at 50 ms, sending 20 Hz; the
  *                      streams here go up to 1 kHz)
  *   system     100 ms  each task's share of the CPU and the overruns, which the system
- *                      stream sends
- * A board's main is its set-up, twr_app_init and `for (;;) twr_app_step(&app);`. */
+ *                      stream sends; the hardware watchdog fed when every task ran
+ *                      since its last feed
+ * A boot checks, in order, the reset's cause (the watchdog's, a hard fault's record), the
+ * MPU9250's start (twr_mpu9250.c) and, bridges off, the current sensors' zero; as it runs
+ * it watches for a reading that stands still 50 ms.  The first check that fails puts the
+ * device in its fault state (twr_device_fault): outputs off, commands but diagnostics
+ * refused, the reason in hello and device_stats.  A board's main is its set-up,
+ * twr_app_init and `for (;;) twr_app_step(&app);`. */
 #ifndef TWR_APP_H
 #define TWR_APP_H
 
