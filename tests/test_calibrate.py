@@ -97,13 +97,16 @@ def test_twr_calibrate_imu_on_a_csv_in_counts_writes_the_model_and_the_report(tm
     md = (rep / "summary.md").read_text()
     assert "\\|g\\| error RMS" in md and "angle random walk" in md
     assert "![Fig C.3: accelerometer, raw, calibrated and filtered](c3_accelerometer.png)" in md
-    # the 30 s initial still period gave the noise. The simulated MPU9250 samples white noise
-    # of σ = density·√(250 Hz) at 8 kHz (DLPF_CFG 0, the gyro's highest filtered rate); the
-    # firmware's reading is the mean of the 125 µs task's eight reads a millisecond, rounded
+    # the 30 s initial still period gave the noise. The simulated MPU9250 samples noise of
+    # σ = density·√(250 Hz) behind its DLPF's pole at 250 Hz, at 8 kHz (DLPF_CFG 0), so
+    # successive samples correlate by a = exp(-2π·250/8000); the firmware's reading is the
+    # mean of the 125 µs task's eight reads a millisecond (variance σ²/64·Σ a^|i-j|), rounded
     # to a count (1 LSB/√12), and imu_raw takes one reading in ten: at 100 Hz the random walk
-    # is that σ/√(100 Hz)
+    # is that reading's σ/√(100 Hz)
     lsb_dps = 1 / GYRO_LSB_PER_DPS[true.gyro_fs_dps]  # the pendulum's gyro runs at ±2000 °/s
-    expected_dps = math.sqrt((0.01 * math.sqrt(250)) ** 2 / 8 + lsb_dps ** 2 / 12) / 10
+    a = math.exp(-2 * math.pi * 250 / 8000)
+    mean_var = sum(a ** abs(i - j) for i in range(8) for j in range(8)) / 64
+    expected_dps = math.sqrt((0.01 * math.sqrt(250)) ** 2 * mean_var + lsb_dps ** 2 / 12) / 10
     arw = np.degrees(doc["noise"]["gyro"]["random_walk"])
     assert np.all(np.abs(arw / expected_dps - 1) < 0.15), arw
 

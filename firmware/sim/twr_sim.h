@@ -74,6 +74,7 @@ typedef struct {
     double bias_g[3], bias_a[3];  /* [count] at the model's full scales */
     double walk_g;             /* the gyro bias's random walk [count/sqrt(s)] */
     double drift_g[3];
+    double lp_g[3];            /* the gyro's noise behind its low-pass (successive samples correlate) */
     double model_gyro_fs_dps, model_accel_fs_g;
     double noise_density_g, noise_density_a;  /* [count/sqrt(Hz)] at the model's full scales */
     uint64_t next_sample_ns, next_accel_ns;  /* when the output registers take a new sample */

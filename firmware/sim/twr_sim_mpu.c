@@ -113,10 +113,15 @@ static void sample(twr_sim_mpu_t *m, twr_sim_rng_t *rng, uint64_t t_ns, const do
         /* the bias's random walk, a step a millisecond (the 8 kHz samples share it) */
         double dt = m->reads ? (double)(t_ns - m->last_gyro_ns) * 1e-9 : 0.0;
         int walk = dt >= 1e-3 || !m->reads;
+        /* white noise of the datasheet's density over the bandwidth, through the DLPF's
+         * first-order pole at it: samples taken faster than the filter passes (8 kHz at
+         * 250 Hz) carry much of the same noise, as a real part's do */
+        double a = exp(-6.283185307179586 * bw * (double)period * 1e-9), sigma = m->noise_density_g * sqrt(bw);
         for (int i = 0; i < 3; i++) {
             if (walk) m->drift_g[i] += m->walk_g * sqrt(dt) * twr_sim_gauss(rng);
+            m->lp_g[i] = a * m->lp_g[i] + sqrt(1.0 - a * a) * sigma * twr_sim_gauss(rng);
             double y = m->inv_g[3 * i] * omega[0] + m->inv_g[3 * i + 1] * omega[1] + m->inv_g[3 * i + 2] * omega[2];
-            y += m->bias_g[i] + m->drift_g[i] + m->noise_density_g * sqrt(bw) * twr_sim_gauss(rng);
+            y += m->bias_g[i] + m->drift_g[i] + m->lp_g[i];
             put(&m->reg[0x43 + 2 * i], y * k);
         }
         if (walk) m->last_gyro_ns = t_ns;
