@@ -24,8 +24,8 @@ from twr.common.errors import UserError
 MACHINE = "netduinoplus2"  # an STM32F405: the F407's Cortex-M4F, USART, SysTick
 # each device: the build folder, the image and the QEMU machine that runs it; the twip's is
 # its simulation-in-hardware image (the board's clock and UART, the simulated board's
-# sensors and plant: QEMU models no MPU9250, so the robot's own image reads zeros there:
-# --image twr-twip.elf boots it); the twmr's is the Due's soft-float core on the STM32 board
+# sensors and plant: QEMU models no MPU9250, so the robot's own image finds none there and
+# stays in its fault state: --image twr-twip.elf boots it); the twmr's is the Due's soft-float core on the STM32 board
 # layer, on the Cortex-M3 of the Netduino 2 (an STM32F205), since QEMU has no SAM3X
 IMAGES = {"twip": ("stm32f407", "twr-twip-sih.elf", MACHINE), "motor-rig": ("stm32f407", "twr-rig.elf", MACHINE),
           "twmr": ("cortex-m3", "twr-twmr.elf", "netduino2")}

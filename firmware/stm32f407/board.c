@@ -11,11 +11,12 @@
  * no MPU9250 and no flash system memory.  The board tells it by a probe a real chip cannot
  * fail: the factory unique id (0x1FFF7A10, present and never all zeros on every STM32F4/F2)
  * faults in QEMU's netduinoplus2, where nothing is mapped there (the fault handler marks the
- * board emulated and steps over the load), and reads zeros in its older netduino2.  The emulator then gives its fixed core clock (168 MHz; 120 MHz on the
- * Cortex-M3 of its STM32F205 machine, -M netduino2, which runs the Due's core through this
- * layer), counts cycles with SysTick, sends each queued byte at once (its USART is
- * synchronous: TXE is always set and raises no interrupt) and takes the ADC's value without
- * waiting for an EOC that QEMU never sets. */
+ * board emulated and steps over the load), and reads zeros in its older netduino2.  The
+ * emulator then gives its fixed core clock (168 MHz; 120 MHz on the Cortex-M3 of its
+ * STM32F205 machine, -M netduino2, which runs the Due's core through this layer), counts
+ * cycles with SysTick, sends each queued byte at once (its USART is synchronous: TXE is
+ * always set and raises no interrupt), takes the ADC's value without waiting for an EOC
+ * that QEMU never sets, and starts no IWDG. */
 #include "board.h"
 
 #include "regs.h"

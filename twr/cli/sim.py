@@ -64,7 +64,8 @@ def _where(p) -> None:
                         "on the Cortex-M3 of -M netduino2 (make -C firmware cortex-m3); the twip's is "
                         "its simulation-in-hardware image (the simulated board's sensors and pendulum "
                         "under the STM32's clock and UART: it balances), the others' sensors read the "
-                        "emulator's idle peripherals")
+                        "emulator's idle peripherals (no MPU9250 answers: the twmr reports its fault "
+                        "state, the rig runs without one)")
     p.add_argument("--pil", action="store_true",
                    help="with --qemu, twip: processor in the loop: boot the PIL image and close the "
                         "virtual twip's plant (--seed) over its USART2 tick by tick, from when a "
