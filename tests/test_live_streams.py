@@ -44,10 +44,10 @@ def test_foxglove_stream_advertises_the_files_channels_and_streams_its_messages(
     pytest.importorskip("foxglove")
     ws_client = pytest.importorskip("websockets.sync.client")
     out = tmp_path / "live.mcap"
-    # 8 s: on a loaded machine the client subscribes to a channel a few seconds after the
-    # server advertises it (4 s once left /twip/attitude with nothing streamed)
+    # 10 s: on a loaded machine the client subscribes to a channel seconds after the server
+    # advertises it (4 s, and once 8 s, left /twip/attitude with nothing streamed)
     proc = subprocess.Popen([sys.executable, "-m", "twr", "log", "sim:twip?seed=2", "--out", str(out),
-                             "--duration", "8", "--quiet", "--foxglove", "127.0.0.1:0"],
+                             "--duration", "10", "--quiet", "--foxglove", "127.0.0.1:0"],
                             cwd=RUN_DIR, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         line = proc.stderr.readline()  # the readiness signal: printed once listening
@@ -61,7 +61,9 @@ def test_foxglove_stream_advertises_the_files_channels_and_streams_its_messages(
             while time.monotonic() < deadline:
                 try:
                     frame = ws.recv(timeout=5)
-                except TimeoutError:
+                except TimeoutError:  # a loaded host's pause, or the log's end
+                    if proc.poll() is None:
+                        continue
                     break
                 except Exception:  # noqa: BLE001 — the server went away with the log's end
                     break
@@ -88,7 +90,8 @@ def test_foxglove_stream_advertises_the_files_channels_and_streams_its_messages(
     assert all(c["encoding"] == "json" and c["schemaEncoding"] == "jsonschema" for c in channels.values())
     # every streamed message is in the file: same bytes, timestamp = the file's publish_time
     held = _mcap_raw_messages(out)
-    assert {"/twip/twip_state", "/twip/imu_raw", "/twip/attitude"} <= set(streamed)
+    assert {"/twip/twip_state", "/twip/imu_raw", "/twip/attitude"} <= set(streamed), (
+        {t: len(m) for t, m in streamed.items()}, sorted((c["id"], c["topic"]) for c in channels.values()))
     n = 0
     for topic, msgs in streamed.items():
         if topic == "/link/stats":
