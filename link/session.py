@@ -23,7 +23,7 @@ from twr.common.errors import UserError
 from .catalog import CATALOG, PROTOCOL_VERSION
 from .clock import DeviceClock
 from .decoder import Decoder
-from .faults import fault_line
+from .faults import describe_fault
 from .frame import Message, encode
 from .prints import PRINT_NAMES, detect
 from .reconnect import Gap, _Reconnecting
@@ -200,24 +200,25 @@ class Session(_Reconnecting):
 
     # ------------------------------------------------------------ the device's health
     def fault(self) -> str | None:
-        """"the device reports a fault: …" when its ``hello`` or latest ``device_stats``
-        carries one, or its heartbeat is in the fault state; else None."""
+        """The fault the device reports, in words (:func:`~twr.link.faults.describe_fault`),
+        from its ``hello`` or latest ``device_stats``, or its heartbeat's fault state; else
+        None."""
         for name in ("hello", "device_stats"):  # the hello since the last boot has the fault's registers
-            line = fault_line(self.latest.get(name) or {})
-            if line is not None:
-                return line
+            what = describe_fault(self.latest.get(name) or {})
+            if what is not None:
+                return what
         if self.device_state == "fault":
-            return "the device reports a fault (its heartbeat's state; the firmware says no more)"
+            return "its heartbeat's state (the firmware says no more)"
         return None
 
     def refuse_fault(self) -> None:
         """Raise UserError (and close) when the device reports a fault: a tool that judges
         a robot gives no verdict on a faulted one."""
-        line = self.fault()
-        if line is not None:
+        what = self.fault()
+        if what is not None:
             self.close()
-            raise UserError(f"{self.port}: {line}; no verdict: its outputs are off until the fault is "
-                            "fixed and the robot power-cycled (`twr info` says the same)")
+            raise UserError(f"{self.port}: the device reports a fault: {what}; no verdict: its outputs are "
+                            "off until the fault is fixed and the robot power-cycled (`twr info` says the same)")
 
     # ------------------------------------------------------------ streaming
     def _read_live(self, timeout: float) -> Chunk | None:

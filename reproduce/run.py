@@ -26,9 +26,8 @@ def run_logged(kind: str, seconds: float, log_path: Path, seed: int, **device) -
     from twr.common.errors import UserError
     from twr.link.decoder import Decoder
     from twr.link.mcaplog import McapLog
-    from twr.link.prints import Sample
     from twr.models.liveness import Liveness
-    from twr.sim_devices.device import BOOT_STILL_S, TRUTH_UNITS, Device
+    from twr.sim_devices.device import BOOT_STILL_S, Device
 
     watch = Liveness()
     dev = Device(kind, seed=seed, rates=dict(RATES[kind]), **device)
@@ -46,10 +45,10 @@ def run_logged(kind: str, seconds: float, log_path: Path, seed: int, **device) -
                 watch.feed(m.name, m.fields)
                 log.add(m, m.t_us, now_ns, t0_ns + m.t_us * 1000)
                 rows.setdefault(m.name, []).append((m.t_us / 1e6, m.fields))
-            true = dev.true_state()
-            t_us = round((dev.t - dev.boot_t) * 1e6)
-            log.sample(Sample("truth", true, t_us, TRUTH_UNITS[kind]), t_us, now_ns, t0_ns + t_us * 1000)
-            rows.setdefault("truth", []).append((t_us / 1e6, true))
+            true = dev.truth_sample()
+            t_us = true.device_us
+            log.sample(true, t_us, now_ns, t0_ns + t_us * 1000)
+            rows.setdefault("truth", []).append((t_us / 1e6, true.fields))
             log.tick(now_ns)
         log.stats(dec.stats, now_ns)
     finally:

@@ -22,7 +22,7 @@ import numpy as np
 from twr.link.catalog import BY_ID, ROBOTS
 from twr.link.frame import Message, decode_frame
 from twr.link.laws import laws_of
-from twr.link.prints import PRINT_DIALECTS
+from twr.link.prints import PRINT_DIALECTS, Sample
 from twr.models import constants
 from twr.firmware._host import ffi, lib
 from twr.models.constants import COUNTS_PER_REV
@@ -67,7 +67,6 @@ SLICE_US = 1_000_000        # the longest C call: the board's UART output holds 
 # states on taken branches)
 BOARD_CLOCKS = {"stm32f407": (84_000_000, 1, 168_000_000), "arduino-due": (84_000_000, 0, 84_000_000)}
 CYCLES_PER_INSTRUCTION = 1.5
-MPU_START_S = 0.011  # the MPU9250's start-up time for register access (typical; 100 ms at most)
 IWDG_S = lib.TWR_IWDG_MS / 1000  # the firmware's hardware watchdog (twr_board.h)
 FAULT_AT_S = 1.0     # when the faults that strike later strike
 # what the board gets wrong: a sensor dead from power-up — "imu" (no MPU9250 answers:
@@ -133,7 +132,7 @@ class Device:
         s.robot, s.fault, s.baud = ROBOT_ID[kind], _FAULT_ID[fault], baud
         s.spi_pclk_hz, s.spi_pow2, s.cpu_hz = BOARD_CLOCKS[self.board]
         s.iwdg_us, s.fault_at_s, s.spi_max_hz = round(IWDG_S * 1e6), FAULT_AT_S, spi_max_hz
-        s.mpu.start_ns = round(MPU_START_S * 1e9)
+        s.mpu.start_ns = lib.TWR_SIM_MPU_START_NS
         s.cycles_per_instruction = CYCLES_PER_INSTRUCTION
         # the pendulum's firmware sets the gyro to ±2000 °/s: catching itself from 0.4363 rad
         # the body turns at up to 15 rad/s (860 °/s), past the ±500 °/s the others use
@@ -358,6 +357,12 @@ class Device:
                     "y_d": float(q_d[1]), "theta_d": float(q_d[2])}
         m = self.plant.motor
         return {"theta_rad": float(m.theta), "omega_radps": float(m.omega), "current_a": float(m.current)}
+
+    def truth_sample(self) -> Sample:
+        """:meth:`true_state` as the ``truth`` topic's sample, stamped with the firmware's
+        clock (since its boot, as its messages' ``t_us``)."""
+        t_us = round((self.t - self.boot_t) * 1e6)
+        return Sample("truth", self.true_state(), t_us, TRUTH_UNITS[self.kind])
 
     def truth(self) -> dict:
         out = {"device": self.kind, "seed": self.seed, "dialect": self.dialect, "t_s": self.t,

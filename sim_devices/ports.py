@@ -211,17 +211,13 @@ class _Server:
     def _log_truth(self) -> None:
         """The true state once the device time passed the next sample's (device clock
         since the firmware's boot, as its messages' ``t_us``)."""
-        from twr.link.prints import Sample
-        from .device import TRUTH_UNITS
-
         dev = self.link.device
         if dev.t < self.truth_next - 1e-9:
             return
         self.truth_next = max(self.truth_next + TRUTH_EVERY_S, dev.t - TRUTH_EVERY_S)  # 50 Hz on average
         now_ns = time.time_ns()
-        t_us = round((dev.t - dev.boot_t) * 1e6)
-        self.truth_log.sample(Sample("truth", dev.true_state(), t_us, TRUTH_UNITS[dev.kind]), t_us,
-                              now_ns, now_ns)
+        sample = dev.truth_sample()
+        self.truth_log.sample(sample, sample.device_us, now_ns, now_ns)
         self.truth_log.tick(now_ns)
 
     def loop(self) -> None:

@@ -451,33 +451,22 @@ void twr_sim_power_up(twr_sim_t *s)
     boot(s, 0, 0);
 }
 
-/* the faults that strike at fault_at_s: the test hook's hard fault, whose handler turns
- * the bridges off, keeps its record and resets the chip; the loop that stops, until the
- * watchdog resets the chip */
+/* the faults that strike at fault_at_s: the test hook's hard fault, whose handler records
+ * it and resets the chip (the reset's boot turns the bridges off); a loop that stops: time
+ * passes without it until the watchdog bites.  1: the loop does not run now */
 static int strike(twr_sim_t *s)
 {
     if (s->struck || now_s(s) < s->fault_at_s) return 0;
     if (s->fault == TWR_SIM_FAULT_HARD_FAULT) {
-        s->struck = 1;
-        s->pwm_counts[0] = s->pwm_counts[1] = 0;
         twr_fault_record_t r = {TWR_FAULT_MAGIC, TWR_SIM_FAULT_PC, 0x08000B3Bu, 0x00010000u};  /* UNDEFINSTR */
+        s->struck = 1;
         s->noinit = r;
         s->hard_faults++;
         twr_sim_reset(s);
         return 1;
     }
-    if (s->fault == TWR_SIM_FAULT_STALL) {  /* time passes, the loop does not */
-        uint64_t bite = s->fed_ns + (uint64_t)s->iwdg_us * 1000u;
-        if (!s->iwdg_us) {
-            pass(s, TICK_NS);
-            return 1;
-        }
-        pass(s, bite > s->t_ns ? bite - s->t_ns : 0);
-        s->struck = 1;
-        s->pwm_counts[0] = s->pwm_counts[1] = 0;  /* a reset releases the bridges */
-        s->next_cause = TWR_HELLO_RESET_CAUSE_WATCHDOG;
-        s->watchdog_resets++;
-        twr_sim_reset(s);
+    if (s->fault == TWR_SIM_FAULT_STALL) {
+        pass(s, TICK_NS);
         return 1;
     }
     return 0;
@@ -488,14 +477,14 @@ uint32_t twr_sim_run(twr_sim_t *s, uint32_t us)
     uint64_t start = s->t_ns, end = s->t_ns + (uint64_t)us * 1000u;
     while (s->t_ns < end) {
         if (s->out_len + 4096u > TWR_SIM_OUT_BYTES || s->out_frames + 64u > TWR_SIM_OUT_FRAMES) break;
-        if (s->fault >= TWR_SIM_FAULT_HARD_FAULT && strike(s)) continue;
         if (s->iwdg_us && s->t_ns > s->fed_ns + (uint64_t)s->iwdg_us * 1000u) {  /* the watchdog bites */
-            s->pwm_counts[0] = s->pwm_counts[1] = 0;
+            s->struck |= s->fault == TWR_SIM_FAULT_STALL;  /* the reset ends the stall */
             s->next_cause = TWR_HELLO_RESET_CAUSE_WATCHDOG;
             s->watchdog_resets++;
             twr_sim_reset(s);
             continue;
         }
+        if (s->fault >= TWR_SIM_FAULT_HARD_FAULT && strike(s)) continue;
         twr_app_step(&s->app);
         if (s->app.n_recent || s->calibrating) twr_sim_watch(s);
     }

@@ -75,6 +75,8 @@ typedef struct {
     double walk_g;             /* the gyro bias's random walk [count/sqrt(s)] */
     double drift_g[3];
     double lp_g[3];            /* the gyro's noise behind its low-pass (successive samples correlate) */
+    double lp_a, lp_b, lp_bw;  /* its AR(1) coefficients, for the bandwidth and period they were for */
+    uint64_t lp_period_ns;
     double model_gyro_fs_dps, model_accel_fs_g;
     double noise_density_g, noise_density_a;  /* [count/sqrt(Hz)] at the model's full scales */
     uint64_t next_sample_ns, next_accel_ns;  /* when the output registers take a new sample */

@@ -116,10 +116,16 @@ static void sample(twr_sim_mpu_t *m, twr_sim_rng_t *rng, uint64_t t_ns, const do
         /* white noise of the datasheet's density over the bandwidth, through the DLPF's
          * first-order pole at it: samples taken faster than the filter passes (8 kHz at
          * 250 Hz) carry much of the same noise, as a real part's do */
-        double a = exp(-6.283185307179586 * bw * (double)period * 1e-9), sigma = m->noise_density_g * sqrt(bw);
+        if (period != m->lp_period_ns || bw != m->lp_bw) {  /* the coefficients, once a setting */
+            double a = exp(-6.283185307179586 * bw * (double)period * 1e-9);
+            m->lp_a = a;
+            m->lp_b = sqrt(1.0 - a * a) * m->noise_density_g * sqrt(bw);
+            m->lp_period_ns = period;
+            m->lp_bw = bw;
+        }
         for (int i = 0; i < 3; i++) {
             if (walk) m->drift_g[i] += m->walk_g * sqrt(dt) * twr_sim_gauss(rng);
-            m->lp_g[i] = a * m->lp_g[i] + sqrt(1.0 - a * a) * sigma * twr_sim_gauss(rng);
+            m->lp_g[i] = m->lp_a * m->lp_g[i] + m->lp_b * twr_sim_gauss(rng);
             double y = m->inv_g[3 * i] * omega[0] + m->inv_g[3 * i + 1] * omega[1] + m->inv_g[3 * i + 2] * omega[2];
             y += m->bias_g[i] + m->drift_g[i] + m->lp_g[i];
             put(&m->reg[0x43 + 2 * i], y * k);

@@ -10,6 +10,7 @@
 #include "twr_sim.h"
 
 #define TWR_MPU_WHO_AM_I_VALUE 0x71
+#define TWR_SIM_MPU_START_NS 11000000  /* its start-up time for register access (typical; 100 ms at most) */
 
 /* the part at power-up or reset at t_ns: its registers' reset values; it answers from its
  * start-up time on (the model's numbers stay) */

@@ -99,7 +99,7 @@ static void configure(void)
     m->walk_g = TWR_SIH_GYRO_WALK * deg * gyro_per_rad;
     m->model_gyro_fs_dps = TWR_GYRO_FS_DPS;
     m->model_accel_fs_g = TWR_ACCEL_FS_G;
-    m->start_ns = 11000000u;  /* the part's typical start-up; the core's driver resets and sets it */
+    m->start_ns = TWR_SIM_MPU_START_NS;  /* the core's driver resets and sets it */
     twr_sim_mpu_reset(m, 0);
     s->follows = 1;
     s->spi_pclk_hz = 84000000u;

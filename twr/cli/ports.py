@@ -90,7 +90,8 @@ def cmd_info(args) -> int:
                           "rtt_ms": stats["rtt_ms"], "crc_errors": stats["crc_errors"],
                           "framing_errors": stats["framing_errors"], "lost": stats["lost"],
                           "dialect": stats["dialect"], "state": stats["device_state"],
-                          "fault": fault, "last_reset": describe_reset(hello), "health": health}))
+                          "fault": fault and f"the device reports a fault: {fault}",
+                          "last_reset": describe_reset(hello), "health": health}))
         return 0
     console = Console()
     rtt = "-" if stats["rtt_ms"] is None else f"{stats['rtt_ms']:.1f} ms"
@@ -113,7 +114,7 @@ def cmd_info(args) -> int:
 
 def _health_line(hello: dict, fault: str | None, dev_stats: dict) -> str:
     """The fault (or none), the last reset, the clock and the received bytes lost, in one line."""
-    parts = [fault.replace("the device reports a fault: ", "fault: ") if fault else "no fault",
+    parts = [f"fault: {fault}" if fault else "no fault",
              f"last reset: {describe_reset(hello)}"]
     if "clock" in hello:
         parts.append(f"clock: {hello['clock'].replace('_', ' ')}, {hello['clock_hz'] / 1e6:g} MHz")
