@@ -73,18 +73,15 @@ FAULT_AT_S = 1.0     # when the faults that strike later strike
 # every bit reads 0, an unpowered or unwired part), "encoder" (the counts never move),
 # "current" (the ADC at its zero); the MPU9250 answering with another part's WHO_AM_I
 # ("imu-id"), losing the configuration's writes ("imu-writes"), its reading stuck
-# ("imu-stuck") or all zeros ("imu-zeros") from FAULT_AT_S; at FAULT_AT_S a hard fault (the
-# test hook: the fault handler records it and resets the chip) or a main loop that stops
-# ("stall": the watchdog resets the chip)
+# ("imu-stuck") or all zeros ("imu-zeros") from FAULT_AT_S; then a hard fault (the test hook:
+# the handler records it, resets the chip) or a stopped loop ("stall": the watchdog resets it)
 FAULTS = (None, "imu", "encoder", "current", "imu-id", "imu-writes", "imu-stuck", "imu-zeros", "hard-fault",
-          "stall")
-# the board's numbers for them (twr_sim.h TWR_SIM_FAULT_*)
+          "stall")  # _FAULT_ID: the board's numbers for them (twr_sim.h)
 _FAULT_ID = {None: 0, **{f: getattr(lib, "TWR_SIM_FAULT_" + f.upper().replace("-", "_")) for f in FAULTS if f}}
 
 
 def boot_rates(kind: str) -> dict[str, float]:
-    """The streams [Hz] the ``kind``'s image boots with (what a virtual one streams unless
-    told otherwise)."""
+    """The streams [Hz] the ``kind``'s image boots with (a virtual one's unless told otherwise)."""
     return dict(Device(kind, rates={}).image_rates)
 
 
