@@ -43,6 +43,7 @@ def _say(msg: str) -> None:
 class LiveResult:
     calibration: ImuCalibration
     verified_error_deg: float | None  # after an upload: device attitude vs calibrated tilt
+    saved: str = ""                   # with save: whether it was saved to the robot's flash, in words
 
 
 class _Deadline:
@@ -61,13 +62,15 @@ FIRST_IMU_S = 3.0              # a device in calibration mode streams imu_raw we
 
 def calibrate_live(port: str, out: Path, *, poses: int = 18, baud: int = 115200,
                    upload: bool = False, timeout_s: float = 600.0, session_log: Path | None = None,
-                   say: Callable[[str], None] = _say) -> LiveResult:
+                   say: Callable[[str], None] = _say, save: bool = False) -> LiveResult:
     """Guide ``poses`` still poses on the device at ``port``, fit, write ``out`` (JSON);
-    with ``upload`` send it and verify the device's attitude.  Every byte of the session
+    with ``upload`` send it and verify the device's attitude (and with ``save`` save it to the
+    robot's flash once verified).  Every byte of the session
     goes to ``session_log`` (MCAP; default ``out`` with ``.session.mcap``), finished on every
     exit path so that an interrupted session can be refitted (``twr calibrate imu``).
     Raises UserError with one line when the device goes away or ``timeout_s`` passes
     without what is needed."""
+    from twr.link.config import save_settings
     from twr.link.mcaplog import McapLog
 
     out = Path(out)
@@ -90,11 +93,12 @@ def calibrate_live(port: str, out: Path, *, poses: int = 18, baud: int = 115200,
                 cal = replace(cal, source=rec.source)
                 atomic_write(out, cal.to_json().encode())
                 err = _upload_and_verify(s, log, port, cal, timeout_s, say, interrupt) if upload else None
+                saved = save_settings(s).line if upload and save else ""
             except BaseException:
                 say(f"the raw session is kept in {session_log} ({log.messages} messages); "
                     f"`twr calibrate imu {session_log} --out CALIB.json` refits it")
                 raise
-    return LiveResult(cal, err)
+    return LiveResult(cal, err, saved)
 
 
 def session_log_path(out: Path) -> Path:

@@ -37,6 +37,7 @@ class UploadResult:
     seconds: float    # device time run
     log: str
     alive: tuple = ()  # the signals checked and found working (models.liveness)
+    saved: str = ""    # whether the gains were saved to the robot's flash (--save), in words
 
     @property
     def relied_on(self) -> str:
@@ -46,7 +47,7 @@ class UploadResult:
         return f"judged on {judged}; alive: {', '.join(self.alive) or 'nothing checked'}"
 
     def line(self) -> str:
-        return f"{self._figure_line()}; {self.relied_on}"
+        return f"{self._figure_line()}; {self.relied_on}" + (f"; {self.saved}" if self.saved else "")
 
     def _figure_line(self) -> str:
         if self.verdict in ("holds the slope pitch", "does not"):
@@ -82,11 +83,12 @@ def load_gains(path: Path) -> dict:
 
 
 def upload_and_run(port: str, gains: dict, log_path: Path, seconds: float | None = None,
-                   baud: int = 115200, slope_pitch_rad: float = 0.0) -> UploadResult:
+                   baud: int = 115200, slope_pitch_rad: float = 0.0, save: bool = False) -> UploadResult:
     """Send ``gains`` (the ``set_gains`` fields), let the robot run ``seconds`` of device
     time (default: 5 s for the pendulum, 12 s for the tracking robot) logged to
     ``log_path``, and judge the run.  The pendulum runs the law of its gains (``set_mode``'s
-    controller) and is judged about ``slope_pitch_rad``, the x2_d of (6.9) of its slope."""
+    controller) and is judged about ``slope_pitch_rad``, the x2_d of (6.9) of its slope.  With
+    ``save`` gains that passed are saved to the robot's flash (which stops it) after the run."""
     law = law_of_gains(gains.get("controller"))
     want = law.robot if law is not None else None
     if want is None:
@@ -106,16 +108,26 @@ def upload_and_run(port: str, gains: dict, log_path: Path, seconds: float | None
             ack, worst, last_s, alive = _run(session, log, port, gains, want, seconds, judged_from,
                                              interrupt, slope_pitch_rad)
         session.refuse_fault()  # one that struck during the run
+        ok = worst <= (BALANCE_RAD if want == "twip" else TRACK_M)
+        saved = _save(session, ok) if save else ("not saved to flash: in force until the robot is switched "
+                                                 "off (--save or twr config PORT save keeps them)")
     if want == "twip":
-        ok = worst <= BALANCE_RAD
         if law.law == "sofc":
             verdict = "holds the slope pitch" if ok else "does not"
         else:
             verdict = "balanced" if ok else "did not balance"
     else:
-        ok = worst <= TRACK_M
         verdict = "tracks" if ok else "does not track"
-    return UploadResult(want, ack, verdict, ok, worst, last_s, str(log_path), tuple(alive))
+    return UploadResult(want, ack, verdict, ok, worst, last_s, str(log_path), tuple(alive), saved)
+
+
+def _save(session: Session, ok: bool) -> str:
+    """Save the gains that passed to the robot's flash; in words, whether they were."""
+    from twr.link.config import save_settings
+
+    if not ok:
+        return "not saved to flash: the gains did not pass (the settings saved before stand)"
+    return save_settings(session).line
 
 
 def _run(session: Session, log: McapLog, port: str, gains: dict, want: str, seconds: float,

@@ -3,13 +3,13 @@
 #   make -C firmware host         the host's core (what the Python binding links)
 #   make -C firmware stm32f407    the STM32F407 images (the motor rig's, the pendulum's and its
 #                                 processor-in-the-loop one), which QEMU's netduinoplus2 boots too
-#   make -C firmware due          the Due's core and its sketch beside it (build/due/twr_due/)
+#   make -C firmware due          the Due's image: the SAM3X8E board layer under the core, the .bin bossac writes
 #   make -C firmware cortex-m3    the Due's core with its twmr program on the STM32 board layer,
 #                                 for QEMU's Cortex-M3 (netduino2; QEMU has no SAM3X)
 # The boards are built for size (-Os), the host for speed (-O2).  The boards need Debian's
 # gcc-arm-none-eabi and libnewlib-arm-none-eabi; each build prints the size of its objects
 # (text = flash, data + bss = RAM) and each image's flash and RAM against its budget.
-CORE := core/twr_laws.c core/twr_mahony.c core/twr_imu.c core/twr_estimators.c core/twr_runtime.c core/twr_version.c core/twr_rx.c core/twr_device.c core/twr_readings.c core/twr_text.c core/twr_sensing.c core/twr_twip.c core/twr_twmr.c core/twr_mpu9250.c core/twr_app.c
+CORE := core/twr_laws.c core/twr_mahony.c core/twr_imu.c core/twr_estimators.c core/twr_runtime.c core/twr_version.c core/twr_rx.c core/twr_device.c core/twr_readings.c core/twr_text.c core/twr_sensing.c core/twr_twip.c core/twr_twmr.c core/twr_mpu9250.c core/twr_settings.c core/twr_app.c
 # hello's firmware field: twr- and the commit, + for a changed tree (firmware/build_core.py does the same)
 VERSION ?= twr-$(shell git rev-parse --short=7 HEAD 2>/dev/null || echo dev)$(shell git diff --quiet HEAD 2>/dev/null || echo +)
 WARN := -std=c99 -Wall -Wextra -Werror -Wdouble-promotion -Wshadow -Wconversion -Wno-sign-conversion
@@ -25,14 +25,15 @@ all: host stm32f407 due cortex-m3
 
 host: $(BUILD)/host/libtwrcore.a
 # the motor rig's image: the board (startup, clock, UART, timers, SPI, ADC) under the core
-STM32_BOARD := stm32f407/startup.c stm32f407/board.c stm32f407/board_app.c stm32f407/uart_link.c stm32f407/main.c
+STM32_BOARD := cortexm/cortexm.c stm32f407/startup.c stm32f407/board.c stm32f407/flash.c stm32f407/board_app.c stm32f407/uart_link.c stm32f407/main.c
 STM32_LINK := -nostartfiles --specs=nano.specs -Wl,--gc-sections -T stm32f407/link.ld -lm
 stm32f407: $(BUILD)/stm32f407/twr-rig.bin $(BUILD)/stm32f407/twr-twip.bin $(BUILD)/stm32f407/twr-twip-pil.bin \
            $(BUILD)/stm32f407/twr-twip-sih.bin
 	$(ARM)size -t $(BUILD)/stm32f407/libtwrcore.a
-	@for image in twr-rig twr-twip twr-twip-pil twr-twip-sih; do $(ARM)size $(BUILD)/stm32f407/$$image.elf | awk -v name=$$image.elf 'NR == 2 { \
-	    printf "%s: flash %d B (of 65536), RAM %d B (of 16384)\n", name, $$1 + $$2, $$2 + $$3; \
-	    if ($$1 + $$2 > 65536 || $$2 + $$3 > 16384) { print name ": over budget"; exit 1 } }' || exit 1; done
+	@for image in twr-rig:65536 twr-twip:65536 twr-twip-pil:65536 twr-twip-sih:98304; do \
+	    name=$${image%%:*}; $(ARM)size $(BUILD)/stm32f407/$$name.elf | awk -v name=$$name.elf -v flash=$${image##*:} 'NR == 2 { \
+	    printf "%s: flash %d B (of %d), RAM %d B (of 16384)\n", name, $$1 + $$2, flash, $$2 + $$3; \
+	    if ($$1 + $$2 > flash || $$2 + $$3 > 16384) { print name ": over budget"; exit 1 } }' || exit 1; done
 # one image per robot: TWR_ROBOT is hello's robot (1 the pendulum, 2 the motor rig); the
 # pendulum's processor-in-the-loop image takes its sensors from the PC's plant on USART2
 PIL := 0
@@ -40,36 +41,43 @@ $(BUILD)/stm32f407/twr-rig.elf: ROBOT := 2
 $(BUILD)/stm32f407/twr-twip.elf: ROBOT := 1
 $(BUILD)/stm32f407/twr-twip-pil.elf: ROBOT := 1
 $(BUILD)/stm32f407/twr-twip-pil.elf: PIL := 1
-$(BUILD)/stm32f407/%.elf: $(STM32_BOARD) stm32f407/*.h stm32f407/link.ld twr_defaults.h $(BUILD)/stm32f407/libtwrcore.a
-	$(ARM)gcc $(WARN) $(OPT) $(STM32_FLAGS) -DTWR_ROBOT=$(ROBOT) -DTWR_PIL=$(PIL) -Icore -Istm32f407 $(STM32_BOARD) \
+$(BUILD)/stm32f407/%.elf: $(STM32_BOARD) cortexm/*.h stm32f407/*.h stm32f407/link.ld twr_defaults.h $(BUILD)/stm32f407/libtwrcore.a
+	$(ARM)gcc $(WARN) $(OPT) $(STM32_FLAGS) -DTWR_ROBOT=$(ROBOT) -DTWR_PIL=$(PIL) -Icore -Icortexm -Istm32f407 $(STM32_BOARD) \
 	    $(BUILD)/stm32f407/libtwrcore.a $(STM32_LINK) -Wl,-Map=$(BUILD)/stm32f407/$*.map -o $@
 # the pendulum's simulation-in-hardware image (as PX4's SIH): the board's clock and UART, the
 # simulated board's sensors, actuators and plant (firmware/sim, its buffers cut to what it uses)
-SIH_BOARD := stm32f407/startup.c stm32f407/board.c stm32f407/board_app.c stm32f407/uart_link.c stm32f407/main_sih.c \
+SIH_BOARD := cortexm/cortexm.c stm32f407/startup.c stm32f407/board.c stm32f407/flash.c stm32f407/board_app.c stm32f407/uart_link.c stm32f407/main_sih.c \
              sim/twr_sim.c sim/twr_sim_plant.c sim/twr_sim_mpu.c
-SIH_SIZES := -DTWR_SIM_SEGMENTS=2 -DTWR_SIM_TRACE=1 -DTWR_SIM_OUT_BYTES=1 -DTWR_SIM_OUT_FRAMES=1 -DTWR_SIM_RX=1
-$(BUILD)/stm32f407/twr-twip-sih.elf: $(SIH_BOARD) sim/*.h stm32f407/*.h stm32f407/link.ld twr_defaults.h $(BUILD)/stm32f407/libtwrcore.a
-	$(ARM)gcc $(WARN) $(OPT) $(STM32_FLAGS) $(SIH_SIZES) -Icore -Istm32f407 -Isim $(SIH_BOARD) \
+# (its flash budget is 96 KB, not a robot image's 64 KB: it carries the simulated board too)
+SIH_SIZES := -DTWR_SIM_SEGMENTS=2 -DTWR_SIM_TRACE=1 -DTWR_SIM_OUT_BYTES=1 -DTWR_SIM_OUT_FRAMES=1 -DTWR_SIM_RX=1 \
+             -DTWR_SIM_FLASH_WORDS=1
+$(BUILD)/stm32f407/twr-twip-sih.elf: $(SIH_BOARD) sim/*.h cortexm/*.h stm32f407/*.h stm32f407/link.ld twr_defaults.h $(BUILD)/stm32f407/libtwrcore.a
+	$(ARM)gcc $(WARN) $(OPT) $(STM32_FLAGS) $(SIH_SIZES) -Icore -Icortexm -Istm32f407 -Isim $(SIH_BOARD) \
 	    $(BUILD)/stm32f407/libtwrcore.a $(STM32_LINK) -Wl,-Map=$(BUILD)/stm32f407/twr-twip-sih.map -o $@
 $(BUILD)/stm32f407/%.bin: $(BUILD)/stm32f407/%.elf
 	$(ARM)objcopy -O binary $< $@
 # the Due's core on a Cortex-M3: the twmr program on the STM32 board layer, soft float, for
 # QEMU's Netduino 2 (an STM32F205; there is no SAM3X in QEMU)
-M3_BOARD := stm32f407/startup.c stm32f407/board.c stm32f407/board_app.c stm32f407/uart_link.c stm32f407/main_twmr.c
+M3_BOARD := cortexm/cortexm.c stm32f407/startup.c stm32f407/board.c stm32f407/flash.c stm32f407/board_app.c stm32f407/uart_link.c stm32f407/main_twmr.c
 cortex-m3: $(BUILD)/cortex-m3/twr-twmr.elf
 	@$(ARM)size $< | awk 'NR == 2 { printf "twr-twmr.elf (Cortex-M3): flash %d B, RAM %d B\n", $$1 + $$2, $$2 + $$3 }'
-$(BUILD)/cortex-m3/twr-twmr.elf: $(M3_BOARD) stm32f407/*.h stm32f407/link.ld twr_defaults.h $(BUILD)/due/libtwrcore.a
+$(BUILD)/cortex-m3/twr-twmr.elf: $(M3_BOARD) cortexm/*.h stm32f407/*.h stm32f407/link.ld twr_defaults.h $(BUILD)/due/libtwrcore.a
 	@mkdir -p $(@D)
-	$(ARM)gcc $(WARN) $(OPT) $(DUE_FLAGS) -Icore -Istm32f407 $(M3_BOARD) $(BUILD)/due/libtwrcore.a $(STM32_LINK) -o $@
-# the Due: its core, and the sketch ready for the Arduino IDE: $(BUILD)/due/twr_due/ holds
-# twr_due.ino and, in src/, the core it compiles
-due: $(BUILD)/due/libtwrcore.a $(BUILD)/due/twr_due/twr_due.ino
-	$(ARM)size -t $<
-$(BUILD)/due/twr_due/twr_due.ino: due/twr_due/twr_due.ino $(CORE) core/*.h twr_link.h twr_defaults.h
-	@mkdir -p $(@D)/src
-	cp $(CORE) core/*.h twr_link.h twr_defaults.h $(@D)/src/
-	sed 's/"twr-unknown"/"$(VERSION)"/' core/twr_version.c > $(@D)/src/twr_version.c
-	cp $< $@
+	$(ARM)gcc $(WARN) $(OPT) $(DUE_FLAGS) -Icore -Icortexm -Istm32f407 $(M3_BOARD) $(BUILD)/due/libtwrcore.a $(STM32_LINK) -o $@
+# the Due: the SAM3X8E board layer (register level, sam3x8e/) under its soft-float core, the
+# .bin that bossac writes at the flash's start (0x80000)
+DUE_BOARD := cortexm/cortexm.c sam3x8e/startup.c sam3x8e/board.c sam3x8e/main.c
+DUE_LINK := -nostartfiles --specs=nano.specs -Wl,--gc-sections -T sam3x8e/link.ld -lm
+due: $(BUILD)/due/twr-twmr.bin
+	$(ARM)size -t $(BUILD)/due/libtwrcore.a
+	@$(ARM)size $(BUILD)/due/twr-twmr.elf | awk 'NR == 2 { \
+	    printf "twr-twmr.elf (Arduino Due): flash %d B (of 65536), RAM %d B (of 16384)\n", $$1 + $$2, $$2 + $$3; \
+	    if ($$1 + $$2 > 65536 || $$2 + $$3 > 16384) { print "twr-twmr.elf: over budget"; exit 1 } }'
+$(BUILD)/due/twr-twmr.elf: $(DUE_BOARD) cortexm/*.h sam3x8e/*.h sam3x8e/link.ld twr_defaults.h $(BUILD)/due/libtwrcore.a
+	$(ARM)gcc $(WARN) $(OPT) $(DUE_FLAGS) -Icore -Icortexm -Isam3x8e $(DUE_BOARD) $(BUILD)/due/libtwrcore.a \
+	    $(DUE_LINK) -Wl,-Map=$(BUILD)/due/twr-twmr.map -o $@
+$(BUILD)/due/twr-twmr.bin: $(BUILD)/due/twr-twmr.elf
+	$(ARM)objcopy -O binary $< $@
 
 $(BUILD)/host/%.o: core/%.c core/*.h twr_link.h
 	@mkdir -p $(@D)

@@ -11,12 +11,12 @@ from cffi import FFI
 CORE = Path(__file__).resolve().parent / "core"
 SIM = CORE.parent / "sim"
 HEADERS = ("twr_laws.h", "twr_mahony.h", "twr_imu.h", "twr_estimators.h", "twr_runtime.h", "twr_version.h",
-           "twr_rx.h", "twr_board.h", "twr_device.h", "twr_readings.h", "twr_text.h", "twr_sensing.h", "twr_twip.h", "twr_twmr.h",
+           "twr_rx.h", "twr_board.h", "twr_device.h", "twr_settings.h", "twr_readings.h", "twr_text.h", "twr_sensing.h", "twr_twip.h", "twr_twmr.h",
            "twr_mpu9250.h", "twr_app.h", "../sim/twr_sim.h", "../sim/twr_sim_plant.h",
            "../sim/twr_sim_mpu.h")
 SOURCES = ("twr_laws.c", "twr_mahony.c", "twr_imu.c", "twr_estimators.c", "twr_runtime.c", "twr_version.c",
            "twr_rx.c", "twr_device.c", "twr_readings.c", "twr_text.c", "twr_sensing.c", "twr_twip.c", "twr_twmr.c",
-           "twr_mpu9250.c", "twr_app.c", "../sim/twr_sim.c", "../sim/twr_sim_plant.c", "../sim/twr_sim_mpu.c")
+           "twr_mpu9250.c", "twr_settings.c", "twr_app.c", "../sim/twr_sim.c", "../sim/twr_sim_plant.c", "../sim/twr_sim_mpu.c")
 
 
 def build_version() -> str:
@@ -40,13 +40,15 @@ def build_version() -> str:
 def _declarations() -> str:
     """The headers less their preprocessor lines, but for integer constants (cdef's own)."""
     text = "\n".join((CORE / h).read_text() for h in HEADERS)
-    keep = []
+    # the settings' count from the generated header, for the device's array of them
+    keep = re.findall(r"^#define TWR_SETTING_COUNT \d+$", (CORE.parent / "twr_link.h").read_text(), re.M)
+    continued = False  # the lines a backslash carries on a preprocessor line
     for line in text.splitlines():
         const = re.match(r"(#define \w+ \d+)\s*(/\*.*\*/)?\s*$", line)
-        if const:
-            keep.append(const.group(1))
-        elif not line.lstrip().startswith("#"):
-            keep.append(line)
+        if continued or (line.lstrip().startswith("#") and not const):
+            continued = line.rstrip().endswith("\\")
+            continue
+        keep.append(const.group(1) if const else line)
     return "\n".join(keep)
 
 

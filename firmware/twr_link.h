@@ -354,8 +354,8 @@ static inline int twr_token_str(const char *p, size_t n, char *out, size_t cap)
 
 /* ---- hello (0x01, device->pc): Sent at boot and on request: who is talking. */
 #define TWR_ID_HELLO 0x01
-#define TWR_SIZE_HELLO 52  /* unstuffed frame bytes */
-#define TWR_SCHEMA_HELLO 0x1c
+#define TWR_SIZE_HELLO 57  /* unstuffed frame bytes */
+#define TWR_SCHEMA_HELLO 0xe6
 #define TWR_HELLO_ROBOT_TWMR 0
 #define TWR_HELLO_ROBOT_TWIP 1
 #define TWR_HELLO_ROBOT_MOTOR_RIG 2
@@ -390,6 +390,13 @@ static const char *const TWR_HELLO_RESET_CAUSE_LABELS[] = {"power_on", "pin", "s
 #define TWR_HELLO_CLOCK_EMULATOR 4
 #define TWR_HELLO_CLOCK_SIMULATED 5
 static const char *const TWR_HELLO_CLOCK_LABELS[] = {"crystal_pll", "crystal", "internal_rc", "internal_pll", "emulator", "simulated"};
+#define TWR_HELLO_SETTINGS_UNKNOWN 0
+#define TWR_HELLO_SETTINGS_LOADED 1
+#define TWR_HELLO_SETTINGS_EMPTY 2
+#define TWR_HELLO_SETTINGS_CORRUPT 3
+#define TWR_HELLO_SETTINGS_OLD_LAYOUT 4
+#define TWR_HELLO_SETTINGS_NO_FLASH 5
+static const char *const TWR_HELLO_SETTINGS_LABELS[] = {"unknown", "loaded", "empty", "corrupt", "old_layout", "no_flash"};
 typedef struct {
     uint8_t robot;  /* robot kind: TWR_*_ROBOT_* */
     uint8_t board;  /* controller board: TWR_*_BOARD_* */
@@ -404,6 +411,8 @@ typedef struct {
     uint32_t fault_cfsr;  /* after a hard fault: the Configurable Fault Status Register [-] */
     uint8_t clock;  /* the core clock's source: TWR_*_CLOCK_* */
     uint32_t clock_hz;  /* the core clock, from the clock tree in force [Hz] */
+    uint8_t settings;  /* what the boot found in flash (twr.link.settings.SETTINGS_WORDS): TWR_*_SETTINGS_* */
+    uint32_t settings_seq;  /* the loaded settings' save count (0: none) [-] */
 } twr_hello_t;
 /* Write one stuffed frame with its delimiter to out (TWR_MAX_ENCODED bytes); returns its length. */
 static inline size_t twr_pack_hello(uint8_t *out, uint16_t seq, uint32_t t_us, const twr_hello_t *m)
@@ -425,6 +434,8 @@ static inline size_t twr_pack_hello(uint8_t *out, uint16_t seq, uint32_t t_us, c
     twr_put_u32(raw + i, m->fault_cfsr); i += 4;
     raw[i] = (uint8_t)m->clock; i += 1;
     twr_put_u32(raw + i, m->clock_hz); i += 4;
+    raw[i] = (uint8_t)m->settings; i += 1;
+    twr_put_u32(raw + i, m->settings_seq); i += 4;
     uint8_t extra = TWR_SCHEMA_HELLO;
     twr_put_u16(raw + i, twr_crc16(twr_crc16(0xFFFF, raw, i), &extra, 1));
     return twr_cobs_encode(raw, i + 2, out);
@@ -446,6 +457,8 @@ static inline void twr_unpack_hello(const uint8_t *raw, twr_hello_t *m)
     m->fault_cfsr = (uint32_t)twr_get_u32(raw + i); i += 4;
     m->clock = raw[i]; i += 1;
     m->clock_hz = (uint32_t)twr_get_u32(raw + i); i += 4;
+    m->settings = raw[i]; i += 1;
+    m->settings_seq = (uint32_t)twr_get_u32(raw + i); i += 4;
     (void)i;
 }
 /* Write one NUL-terminated text line with CRLF to out; returns its length or -1. */
@@ -466,6 +479,8 @@ static inline int twr_text_hello(char *out, size_t cap, uint16_t seq, uint32_t t
     twr_w_char(&w, ','); twr_w_u64(&w, (uint64_t)m->fault_cfsr);
     twr_w_char(&w, ','); twr_w_enum(&w, TWR_HELLO_CLOCK_LABELS, 6u, m->clock);
     twr_w_char(&w, ','); twr_w_u64(&w, (uint64_t)m->clock_hz);
+    twr_w_char(&w, ','); twr_w_enum(&w, TWR_HELLO_SETTINGS_LABELS, 6u, m->settings);
+    twr_w_char(&w, ','); twr_w_u64(&w, (uint64_t)m->settings_seq);
     if (!w.ok) return -1;
     (void)m;
     return twr_text_finish(out, cap, (int)w.n);
@@ -1001,8 +1016,8 @@ static inline int twr_text_system(char *out, size_t cap, uint16_t seq, uint32_t 
 
 /* ---- device_stats (0x0b, device->pc): Link health as seen by the device. */
 #define TWR_ID_DEVICE_STATS 0x0b
-#define TWR_SIZE_DEVICE_STATS 43  /* unstuffed frame bytes */
-#define TWR_SCHEMA_DEVICE_STATS 0x44
+#define TWR_SIZE_DEVICE_STATS 47  /* unstuffed frame bytes */
+#define TWR_SCHEMA_DEVICE_STATS 0x99
 #define TWR_DEVICE_STATS_FAULT_NONE 0
 #define TWR_DEVICE_STATS_FAULT_IMU_NOT_FOUND 1
 #define TWR_DEVICE_STATS_FAULT_IMU_NO_ANSWER 2
@@ -1023,6 +1038,7 @@ typedef struct {
     uint32_t fault_detail;  /* the failed check's numbers (as hello's) [-] */
     uint16_t current_zero_left;  /* left current sensor's ADC counts at 0 A in use (measured at boot with the bridges off; the nominal 2048 when implausible; or set_current_zero's) [count] */
     uint16_t current_zero_right;  /* right current sensor's ADC counts at 0 A in use [count] */
+    float supply_v;  /* the bridges' supply, measured (0: this board does not measure it) [V] */
 } twr_device_stats_t;
 /* Write one stuffed frame with its delimiter to out (TWR_MAX_ENCODED bytes); returns its length. */
 static inline size_t twr_pack_device_stats(uint8_t *out, uint16_t seq, uint32_t t_us, const twr_device_stats_t *m)
@@ -1041,6 +1057,7 @@ static inline size_t twr_pack_device_stats(uint8_t *out, uint16_t seq, uint32_t 
     twr_put_u32(raw + i, m->fault_detail); i += 4;
     twr_put_u16(raw + i, m->current_zero_left); i += 2;
     twr_put_u16(raw + i, m->current_zero_right); i += 2;
+    twr_put_f32(raw + i, m->supply_v); i += 4;
     uint8_t extra = TWR_SCHEMA_DEVICE_STATS;
     twr_put_u16(raw + i, twr_crc16(twr_crc16(0xFFFF, raw, i), &extra, 1));
     return twr_cobs_encode(raw, i + 2, out);
@@ -1059,6 +1076,7 @@ static inline void twr_unpack_device_stats(const uint8_t *raw, twr_device_stats_
     m->fault_detail = (uint32_t)twr_get_u32(raw + i); i += 4;
     m->current_zero_left = (uint16_t)twr_get_u16(raw + i); i += 2;
     m->current_zero_right = (uint16_t)twr_get_u16(raw + i); i += 2;
+    m->supply_v = (float)twr_get_f32(raw + i); i += 4;
     (void)i;
 }
 /* Write one NUL-terminated text line with CRLF to out; returns its length or -1. */
@@ -1076,6 +1094,7 @@ static inline int twr_text_device_stats(char *out, size_t cap, uint16_t seq, uin
     twr_w_char(&w, ','); twr_w_u64(&w, (uint64_t)m->fault_detail);
     twr_w_char(&w, ','); twr_w_u64(&w, (uint64_t)m->current_zero_left);
     twr_w_char(&w, ','); twr_w_u64(&w, (uint64_t)m->current_zero_right);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->supply_v);
     if (!w.ok) return -1;
     (void)m;
     return twr_text_finish(out, cap, (int)w.n);
@@ -1221,6 +1240,47 @@ static inline int twr_text_pil_actuators(char *out, size_t cap, uint16_t seq, ui
     twr_w_char(&w, ','); twr_w_i64(&w, (int64_t)m->pwm_right);
     twr_w_char(&w, ','); twr_w_i64(&w, (int64_t)m->pwm_top);
     twr_w_char(&w, ','); twr_w_u64(&w, (uint64_t)m->cycles);
+    if (!w.ok) return -1;
+    (void)m;
+    return twr_text_finish(out, cap, (int)w.n);
+}
+
+/* ---- setting (0x0f, device->pc): One setting's value in force (answers get_settings). */
+#define TWR_ID_SETTING 0x0f
+#define TWR_SIZE_SETTING 15  /* unstuffed frame bytes */
+#define TWR_SCHEMA_SETTING 0x88
+typedef struct {
+    uint8_t index;  /* the setting's index (twr.link.settings.SETTINGS) [-] */
+    float value;  /* its value, in the setting's unit [-] */
+} twr_setting_t;
+/* Write one stuffed frame with its delimiter to out (TWR_MAX_ENCODED bytes); returns its length. */
+static inline size_t twr_pack_setting(uint8_t *out, uint16_t seq, uint32_t t_us, const twr_setting_t *m)
+{
+    uint8_t raw[TWR_SIZE_SETTING];
+    size_t i = 8;
+    raw[0] = TWR_PROTOCOL_VERSION; raw[1] = TWR_ID_SETTING;
+    twr_put_u16(raw + 2, seq); twr_put_u32(raw + 4, t_us);
+    raw[i] = (uint8_t)m->index; i += 1;
+    twr_put_f32(raw + i, m->value); i += 4;
+    uint8_t extra = TWR_SCHEMA_SETTING;
+    twr_put_u16(raw + i, twr_crc16(twr_crc16(0xFFFF, raw, i), &extra, 1));
+    return twr_cobs_encode(raw, i + 2, out);
+}
+/* Read the fields of an unstuffed frame that twr_check_frame() accepted. */
+static inline void twr_unpack_setting(const uint8_t *raw, twr_setting_t *m)
+{
+    size_t i = 8;
+    m->index = raw[i]; i += 1;
+    m->value = (float)twr_get_f32(raw + i); i += 4;
+    (void)i;
+}
+/* Write one NUL-terminated text line with CRLF to out; returns its length or -1. */
+static inline int twr_text_setting(char *out, size_t cap, uint16_t seq, uint32_t t_us, const twr_setting_t *m)
+{
+    twr_writer_t w = {out, cap, 0, 1};
+    twr_w_str(&w, "$setting,", 64); twr_w_u64(&w, seq); twr_w_char(&w, ','); twr_w_u64(&w, t_us);
+    twr_w_char(&w, ','); twr_w_u64(&w, (uint64_t)m->index);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->value);
     if (!w.ok) return -1;
     (void)m;
     return twr_text_finish(out, cap, (int)w.n);
@@ -1752,6 +1812,167 @@ static inline int twr_text_set_current_zero(char *out, size_t cap, uint16_t seq,
     return twr_text_finish(out, cap, (int)w.n);
 }
 
+/* ---- set_setting (0x48, pc->device): Set one setting now (save_settings keeps it); out of range: ack bad_value. */
+#define TWR_ID_SET_SETTING 0x48
+#define TWR_SIZE_SET_SETTING 15  /* unstuffed frame bytes */
+#define TWR_SCHEMA_SET_SETTING 0xda
+typedef struct {
+    uint8_t index;  /* the setting's index (twr.link.settings.SETTINGS) [-] */
+    float value;  /* its new value, in the setting's unit [-] */
+} twr_set_setting_t;
+/* Write one stuffed frame with its delimiter to out (TWR_MAX_ENCODED bytes); returns its length. */
+static inline size_t twr_pack_set_setting(uint8_t *out, uint16_t seq, uint32_t t_us, const twr_set_setting_t *m)
+{
+    uint8_t raw[TWR_SIZE_SET_SETTING];
+    size_t i = 8;
+    raw[0] = TWR_PROTOCOL_VERSION; raw[1] = TWR_ID_SET_SETTING;
+    twr_put_u16(raw + 2, seq); twr_put_u32(raw + 4, t_us);
+    raw[i] = (uint8_t)m->index; i += 1;
+    twr_put_f32(raw + i, m->value); i += 4;
+    uint8_t extra = TWR_SCHEMA_SET_SETTING;
+    twr_put_u16(raw + i, twr_crc16(twr_crc16(0xFFFF, raw, i), &extra, 1));
+    return twr_cobs_encode(raw, i + 2, out);
+}
+/* Read the fields of an unstuffed frame that twr_check_frame() accepted. */
+static inline void twr_unpack_set_setting(const uint8_t *raw, twr_set_setting_t *m)
+{
+    size_t i = 8;
+    m->index = raw[i]; i += 1;
+    m->value = (float)twr_get_f32(raw + i); i += 4;
+    (void)i;
+}
+/* Write one NUL-terminated text line with CRLF to out; returns its length or -1. */
+static inline int twr_text_set_setting(char *out, size_t cap, uint16_t seq, uint32_t t_us, const twr_set_setting_t *m)
+{
+    twr_writer_t w = {out, cap, 0, 1};
+    twr_w_str(&w, "$set_setting,", 64); twr_w_u64(&w, seq); twr_w_char(&w, ','); twr_w_u64(&w, t_us);
+    twr_w_char(&w, ','); twr_w_u64(&w, (uint64_t)m->index);
+    twr_w_char(&w, ','); twr_w_f32(&w, m->value);
+    if (!w.ok) return -1;
+    (void)m;
+    return twr_text_finish(out, cap, (int)w.n);
+}
+
+/* ---- get_settings (0x49, pc->device): Ask for settings: one setting message each. */
+#define TWR_ID_GET_SETTINGS 0x49
+#define TWR_SIZE_GET_SETTINGS 11  /* unstuffed frame bytes */
+#define TWR_SCHEMA_GET_SETTINGS 0xdf
+typedef struct {
+    uint8_t index;  /* the setting's index, 255 for all [-] */
+} twr_get_settings_t;
+/* Write one stuffed frame with its delimiter to out (TWR_MAX_ENCODED bytes); returns its length. */
+static inline size_t twr_pack_get_settings(uint8_t *out, uint16_t seq, uint32_t t_us, const twr_get_settings_t *m)
+{
+    uint8_t raw[TWR_SIZE_GET_SETTINGS];
+    size_t i = 8;
+    raw[0] = TWR_PROTOCOL_VERSION; raw[1] = TWR_ID_GET_SETTINGS;
+    twr_put_u16(raw + 2, seq); twr_put_u32(raw + 4, t_us);
+    raw[i] = (uint8_t)m->index; i += 1;
+    uint8_t extra = TWR_SCHEMA_GET_SETTINGS;
+    twr_put_u16(raw + i, twr_crc16(twr_crc16(0xFFFF, raw, i), &extra, 1));
+    return twr_cobs_encode(raw, i + 2, out);
+}
+/* Read the fields of an unstuffed frame that twr_check_frame() accepted. */
+static inline void twr_unpack_get_settings(const uint8_t *raw, twr_get_settings_t *m)
+{
+    size_t i = 8;
+    m->index = raw[i]; i += 1;
+    (void)i;
+}
+/* Write one NUL-terminated text line with CRLF to out; returns its length or -1. */
+static inline int twr_text_get_settings(char *out, size_t cap, uint16_t seq, uint32_t t_us, const twr_get_settings_t *m)
+{
+    twr_writer_t w = {out, cap, 0, 1};
+    twr_w_str(&w, "$get_settings,", 64); twr_w_u64(&w, seq); twr_w_char(&w, ','); twr_w_u64(&w, t_us);
+    twr_w_char(&w, ','); twr_w_u64(&w, (uint64_t)m->index);
+    if (!w.ok) return -1;
+    (void)m;
+    return twr_text_finish(out, cap, (int)w.n);
+}
+
+/* ---- save_settings (0x4a, pc->device): Write the settings, IMU calibration, gains and controller to flash (the motors stop and the robot is left idle; the CPU stalls for the erase), or reset them to the defaults and save those; the ack says whether it was saved. */
+#define TWR_ID_SAVE_SETTINGS 0x4a
+#define TWR_SIZE_SAVE_SETTINGS 11  /* unstuffed frame bytes */
+#define TWR_SCHEMA_SAVE_SETTINGS 0x4f
+#define TWR_SAVE_SETTINGS_ACTION_SAVE 0
+#define TWR_SAVE_SETTINGS_ACTION_RESET 1
+static const char *const TWR_SAVE_SETTINGS_ACTION_LABELS[] = {"save", "reset"};
+typedef struct {
+    uint8_t action;  /* save, or reset to the defaults and save: TWR_*_ACTION_* */
+} twr_save_settings_t;
+/* Write one stuffed frame with its delimiter to out (TWR_MAX_ENCODED bytes); returns its length. */
+static inline size_t twr_pack_save_settings(uint8_t *out, uint16_t seq, uint32_t t_us, const twr_save_settings_t *m)
+{
+    uint8_t raw[TWR_SIZE_SAVE_SETTINGS];
+    size_t i = 8;
+    raw[0] = TWR_PROTOCOL_VERSION; raw[1] = TWR_ID_SAVE_SETTINGS;
+    twr_put_u16(raw + 2, seq); twr_put_u32(raw + 4, t_us);
+    raw[i] = (uint8_t)m->action; i += 1;
+    uint8_t extra = TWR_SCHEMA_SAVE_SETTINGS;
+    twr_put_u16(raw + i, twr_crc16(twr_crc16(0xFFFF, raw, i), &extra, 1));
+    return twr_cobs_encode(raw, i + 2, out);
+}
+/* Read the fields of an unstuffed frame that twr_check_frame() accepted. */
+static inline void twr_unpack_save_settings(const uint8_t *raw, twr_save_settings_t *m)
+{
+    size_t i = 8;
+    m->action = raw[i]; i += 1;
+    (void)i;
+}
+/* Write one NUL-terminated text line with CRLF to out; returns its length or -1. */
+static inline int twr_text_save_settings(char *out, size_t cap, uint16_t seq, uint32_t t_us, const twr_save_settings_t *m)
+{
+    twr_writer_t w = {out, cap, 0, 1};
+    twr_w_str(&w, "$save_settings,", 64); twr_w_u64(&w, seq); twr_w_char(&w, ','); twr_w_u64(&w, t_us);
+    twr_w_char(&w, ','); twr_w_enum(&w, TWR_SAVE_SETTINGS_ACTION_LABELS, 2u, m->action);
+    if (!w.ok) return -1;
+    (void)m;
+    return twr_text_finish(out, cap, (int)w.n);
+}
+
+/* ---- bench_step (0x4b, pc->device): What twr check asks of the person at the robot (the firmware only acks it; the simulated board's person does it). */
+#define TWR_ID_BENCH_STEP 0x4b
+#define TWR_SIZE_BENCH_STEP 11  /* unstuffed frame bytes */
+#define TWR_SCHEMA_BENCH_STEP 0xa3
+#define TWR_BENCH_STEP_STEP_NONE 0
+#define TWR_BENCH_STEP_STEP_HOLD_UPRIGHT 1
+#define TWR_BENCH_STEP_STEP_TURN_LEFT_WHEEL_FORWARD 2
+#define TWR_BENCH_STEP_STEP_TURN_RIGHT_WHEEL_FORWARD 3
+#define TWR_BENCH_STEP_STEP_TILT_FORWARD_AND_BACK 4
+static const char *const TWR_BENCH_STEP_STEP_LABELS[] = {"none", "hold_upright", "turn_left_wheel_forward", "turn_right_wheel_forward", "tilt_forward_and_back"};
+typedef struct {
+    uint8_t step;  /* the bring-up step under way: TWR_*_STEP_* */
+} twr_bench_step_t;
+/* Write one stuffed frame with its delimiter to out (TWR_MAX_ENCODED bytes); returns its length. */
+static inline size_t twr_pack_bench_step(uint8_t *out, uint16_t seq, uint32_t t_us, const twr_bench_step_t *m)
+{
+    uint8_t raw[TWR_SIZE_BENCH_STEP];
+    size_t i = 8;
+    raw[0] = TWR_PROTOCOL_VERSION; raw[1] = TWR_ID_BENCH_STEP;
+    twr_put_u16(raw + 2, seq); twr_put_u32(raw + 4, t_us);
+    raw[i] = (uint8_t)m->step; i += 1;
+    uint8_t extra = TWR_SCHEMA_BENCH_STEP;
+    twr_put_u16(raw + i, twr_crc16(twr_crc16(0xFFFF, raw, i), &extra, 1));
+    return twr_cobs_encode(raw, i + 2, out);
+}
+/* Read the fields of an unstuffed frame that twr_check_frame() accepted. */
+static inline void twr_unpack_bench_step(const uint8_t *raw, twr_bench_step_t *m)
+{
+    size_t i = 8;
+    m->step = raw[i]; i += 1;
+    (void)i;
+}
+/* Write one NUL-terminated text line with CRLF to out; returns its length or -1. */
+static inline int twr_text_bench_step(char *out, size_t cap, uint16_t seq, uint32_t t_us, const twr_bench_step_t *m)
+{
+    twr_writer_t w = {out, cap, 0, 1};
+    twr_w_str(&w, "$bench_step,", 64); twr_w_u64(&w, seq); twr_w_char(&w, ','); twr_w_u64(&w, t_us);
+    twr_w_char(&w, ','); twr_w_enum(&w, TWR_BENCH_STEP_STEP_LABELS, 5u, m->step);
+    if (!w.ok) return -1;
+    (void)m;
+    return twr_text_finish(out, cap, (int)w.n);
+}
+
 static inline int twr_check_frame(const uint8_t *raw, size_t n)
 {
     size_t size;
@@ -1772,6 +1993,7 @@ static inline int twr_check_frame(const uint8_t *raw, size_t n)
     case TWR_ID_PONG: size = TWR_SIZE_PONG; extra = TWR_SCHEMA_PONG; break;
     case TWR_ID_ACK: size = TWR_SIZE_ACK; extra = TWR_SCHEMA_ACK; break;
     case TWR_ID_PIL_ACTUATORS: size = TWR_SIZE_PIL_ACTUATORS; extra = TWR_SCHEMA_PIL_ACTUATORS; break;
+    case TWR_ID_SETTING: size = TWR_SIZE_SETTING; extra = TWR_SCHEMA_SETTING; break;
     case TWR_ID_PING: size = TWR_SIZE_PING; extra = TWR_SCHEMA_PING; break;
     case TWR_ID_SET_MODE: size = TWR_SIZE_SET_MODE; extra = TWR_SCHEMA_SET_MODE; break;
     case TWR_ID_SET_DUTY: size = TWR_SIZE_SET_DUTY; extra = TWR_SCHEMA_SET_DUTY; break;
@@ -1780,6 +2002,10 @@ static inline int twr_check_frame(const uint8_t *raw, size_t n)
     case TWR_ID_SET_GAINS: size = TWR_SIZE_SET_GAINS; extra = TWR_SCHEMA_SET_GAINS; break;
     case TWR_ID_PIL_SENSORS: size = TWR_SIZE_PIL_SENSORS; extra = TWR_SCHEMA_PIL_SENSORS; break;
     case TWR_ID_SET_CURRENT_ZERO: size = TWR_SIZE_SET_CURRENT_ZERO; extra = TWR_SCHEMA_SET_CURRENT_ZERO; break;
+    case TWR_ID_SET_SETTING: size = TWR_SIZE_SET_SETTING; extra = TWR_SCHEMA_SET_SETTING; break;
+    case TWR_ID_GET_SETTINGS: size = TWR_SIZE_GET_SETTINGS; extra = TWR_SCHEMA_GET_SETTINGS; break;
+    case TWR_ID_SAVE_SETTINGS: size = TWR_SIZE_SAVE_SETTINGS; extra = TWR_SCHEMA_SAVE_SETTINGS; break;
+    case TWR_ID_BENCH_STEP: size = TWR_SIZE_BENCH_STEP; extra = TWR_SCHEMA_BENCH_STEP; break;
     default: return TWR_RX_UNKNOWN;
     }
     if (n != size) return TWR_RX_FRAMING;
@@ -1788,8 +2014,8 @@ static inline int twr_check_frame(const uint8_t *raw, size_t n)
 }
 
 /* ---- the stuffed sizes (delimiter excluded) of every catalog frame, ascending */
-#define TWR_STUFFED_SIZE_COUNT 17
-static const uint16_t TWR_STUFFED_SIZES[TWR_STUFFED_SIZE_COUNT] = {13, 15, 16, 18, 19, 23, 26, 27, 31, 35, 39, 43, 44, 53, 67, 68, 115};
+#define TWR_STUFFED_SIZE_COUNT 18
+static const uint16_t TWR_STUFFED_SIZES[TWR_STUFFED_SIZE_COUNT] = {12, 13, 15, 16, 18, 19, 23, 26, 27, 31, 35, 39, 43, 48, 58, 67, 68, 115};
 
 /* ---- which robot runs which law (set_mode's controller) with which gains
  * (set_gains' controller, 255: none settable): twr.link.laws.LAWS */
@@ -1802,11 +2028,11 @@ static const uint8_t TWR_LAWS[TWR_LAW_COUNT][3] = {
 };
 
 /* ---- every message: a dense index, names, field counts */
-#define TWR_MESSAGE_COUNT 22
+#define TWR_MESSAGE_COUNT 27
 #define TWR_MAX_FIELDS 26
-static const char *const TWR_MESSAGE_NAMES[TWR_MESSAGE_COUNT] = {"hello", "heartbeat", "imu_raw", "encoders", "motor", "motor_sample", "attitude", "twmr_pose", "twip_state", "system", "device_stats", "pong", "ack", "pil_actuators", "ping", "set_mode", "set_duty", "set_stream_rate", "set_calibration", "set_gains", "pil_sensors", "set_current_zero"};
-static const uint8_t TWR_MESSAGE_IDS[TWR_MESSAGE_COUNT] = {TWR_ID_HELLO, TWR_ID_HEARTBEAT, TWR_ID_IMU_RAW, TWR_ID_ENCODERS, TWR_ID_MOTOR, TWR_ID_MOTOR_SAMPLE, TWR_ID_ATTITUDE, TWR_ID_TWMR_POSE, TWR_ID_TWIP_STATE, TWR_ID_SYSTEM, TWR_ID_DEVICE_STATS, TWR_ID_PONG, TWR_ID_ACK, TWR_ID_PIL_ACTUATORS, TWR_ID_PING, TWR_ID_SET_MODE, TWR_ID_SET_DUTY, TWR_ID_SET_STREAM_RATE, TWR_ID_SET_CALIBRATION, TWR_ID_SET_GAINS, TWR_ID_PIL_SENSORS, TWR_ID_SET_CURRENT_ZERO};
-static const uint8_t TWR_MESSAGE_FIELDS[TWR_MESSAGE_COUNT] = {13, 3, 8, 2, 4, 4, 7, 14, 6, 8, 10, 2, 3, 5, 2, 2, 2, 2, 26, 15, 11, 2};
+static const char *const TWR_MESSAGE_NAMES[TWR_MESSAGE_COUNT] = {"hello", "heartbeat", "imu_raw", "encoders", "motor", "motor_sample", "attitude", "twmr_pose", "twip_state", "system", "device_stats", "pong", "ack", "pil_actuators", "setting", "ping", "set_mode", "set_duty", "set_stream_rate", "set_calibration", "set_gains", "pil_sensors", "set_current_zero", "set_setting", "get_settings", "save_settings", "bench_step"};
+static const uint8_t TWR_MESSAGE_IDS[TWR_MESSAGE_COUNT] = {TWR_ID_HELLO, TWR_ID_HEARTBEAT, TWR_ID_IMU_RAW, TWR_ID_ENCODERS, TWR_ID_MOTOR, TWR_ID_MOTOR_SAMPLE, TWR_ID_ATTITUDE, TWR_ID_TWMR_POSE, TWR_ID_TWIP_STATE, TWR_ID_SYSTEM, TWR_ID_DEVICE_STATS, TWR_ID_PONG, TWR_ID_ACK, TWR_ID_PIL_ACTUATORS, TWR_ID_SETTING, TWR_ID_PING, TWR_ID_SET_MODE, TWR_ID_SET_DUTY, TWR_ID_SET_STREAM_RATE, TWR_ID_SET_CALIBRATION, TWR_ID_SET_GAINS, TWR_ID_PIL_SENSORS, TWR_ID_SET_CURRENT_ZERO, TWR_ID_SET_SETTING, TWR_ID_GET_SETTINGS, TWR_ID_SAVE_SETTINGS, TWR_ID_BENCH_STEP};
+static const uint8_t TWR_MESSAGE_FIELDS[TWR_MESSAGE_COUNT] = {15, 3, 8, 2, 4, 4, 7, 14, 6, 8, 11, 2, 3, 5, 2, 2, 2, 2, 2, 26, 15, 11, 2, 2, 1, 1, 1};
 /* 0 .. TWR_MESSAGE_COUNT - 1 for a catalog id, -1 otherwise */
 static inline int twr_message_index(unsigned id)
 {
@@ -1825,14 +2051,19 @@ static inline int twr_message_index(unsigned id)
     case TWR_ID_PONG: return 11;
     case TWR_ID_ACK: return 12;
     case TWR_ID_PIL_ACTUATORS: return 13;
-    case TWR_ID_PING: return 14;
-    case TWR_ID_SET_MODE: return 15;
-    case TWR_ID_SET_DUTY: return 16;
-    case TWR_ID_SET_STREAM_RATE: return 17;
-    case TWR_ID_SET_CALIBRATION: return 18;
-    case TWR_ID_SET_GAINS: return 19;
-    case TWR_ID_PIL_SENSORS: return 20;
-    case TWR_ID_SET_CURRENT_ZERO: return 21;
+    case TWR_ID_SETTING: return 14;
+    case TWR_ID_PING: return 15;
+    case TWR_ID_SET_MODE: return 16;
+    case TWR_ID_SET_DUTY: return 17;
+    case TWR_ID_SET_STREAM_RATE: return 18;
+    case TWR_ID_SET_CALIBRATION: return 19;
+    case TWR_ID_SET_GAINS: return 20;
+    case TWR_ID_PIL_SENSORS: return 21;
+    case TWR_ID_SET_CURRENT_ZERO: return 22;
+    case TWR_ID_SET_SETTING: return 23;
+    case TWR_ID_GET_SETTINGS: return 24;
+    case TWR_ID_SAVE_SETTINGS: return 25;
+    case TWR_ID_BENCH_STEP: return 26;
     default: return -1;
     }
 }
@@ -1851,6 +2082,10 @@ typedef struct twr_command {
         twr_set_gains_t set_gains;
         twr_pil_sensors_t pil_sensors;
         twr_set_current_zero_t set_current_zero;
+        twr_set_setting_t set_setting;
+        twr_get_settings_t get_settings;
+        twr_save_settings_t save_settings;
+        twr_bench_step_t bench_step;
     } u;
 } twr_command_t;
 
@@ -1867,11 +2102,44 @@ static inline int twr_unpack_command(const uint8_t *raw, int id, twr_command_t *
     case TWR_ID_SET_GAINS: twr_unpack_set_gains(raw, &c->u.set_gains); break;
     case TWR_ID_PIL_SENSORS: twr_unpack_pil_sensors(raw, &c->u.pil_sensors); break;
     case TWR_ID_SET_CURRENT_ZERO: twr_unpack_set_current_zero(raw, &c->u.set_current_zero); break;
+    case TWR_ID_SET_SETTING: twr_unpack_set_setting(raw, &c->u.set_setting); break;
+    case TWR_ID_GET_SETTINGS: twr_unpack_get_settings(raw, &c->u.get_settings); break;
+    case TWR_ID_SAVE_SETTINGS: twr_unpack_save_settings(raw, &c->u.save_settings); break;
+    case TWR_ID_BENCH_STEP: twr_unpack_bench_step(raw, &c->u.bench_step); break;
     default: return 0;
     }
     c->id = (uint8_t)id; c->seq = twr_get_u16(raw + 2); c->t_us = twr_get_u32(raw + 4);
     return 1;
 }
+
+/* ---- the settings a robot keeps (twr.link.settings): index, kind, range, default */
+#define TWR_SETTING_COUNT 14
+#define TWR_SETTING_IMU_ROTATION 0
+#define TWR_SETTING_MOTOR_LEFT_POLARITY 1
+#define TWR_SETTING_MOTOR_RIGHT_POLARITY 2
+#define TWR_SETTING_ENCODER_LEFT_DIRECTION 3
+#define TWR_SETTING_ENCODER_RIGHT_DIRECTION 4
+#define TWR_SETTING_MOTORS_SWAPPED 5
+#define TWR_SETTING_ENCODERS_SWAPPED 6
+#define TWR_SETTING_ENCODER_CPR 7
+#define TWR_SETTING_GEAR_RATIO 8
+#define TWR_SETTING_CURRENT_ZERO_LEFT 9
+#define TWR_SETTING_CURRENT_ZERO_RIGHT 10
+#define TWR_SETTING_CURRENT_SENSITIVITY_LEFT_V_PER_A 11
+#define TWR_SETTING_CURRENT_SENSITIVITY_RIGHT_V_PER_A 12
+#define TWR_SETTING_SUPPLY_DIVIDER 13
+#define TWR_SETTING_KIND_ROTATION 0
+#define TWR_SETTING_KIND_SIGN 1
+#define TWR_SETTING_KIND_FLAG 2
+#define TWR_SETTING_KIND_INTEGER 3
+#define TWR_SETTING_KIND_NUMBER 4
+static const uint8_t TWR_SETTING_KIND[] = {0, 1, 1, 1, 1, 2, 2, 3, 4, 3, 3, 4, 4, 4};
+static const float TWR_SETTING_LOW[] = {0.0f, -1.0f, -1.0f, -1.0f, -1.0f, 0.0f, 0.0f, 1.0f, 1.0f, 0.0f, 0.0f, 0.01f, 0.01f, 1.0f};
+static const float TWR_SETTING_HIGH[] = {23.0f, 1.0f, 1.0f, 1.0f, 1.0f, 1.0f, 1.0f, 10000.0f, 1000.0f, 4095.0f, 4095.0f, 2.0f, 2.0f, 100.0f};
+static const float TWR_SETTING_DEFAULT[] = {0.0f, 1.0f, 1.0f, 1.0f, 1.0f, 0.0f, 0.0f, 64.0f, 30.0f, 0.0f, 0.0f, 0.185f, 0.185f, 11.0f};
+/* the IMU's mountings: body[k] = sign * sensor[|m| - 1] for m = TWR_ROTATION[rotation][k] */
+#define TWR_ROTATION_COUNT 24
+static const int8_t TWR_ROTATION[][3] = {{1, 2, 3}, {1, -3, 2}, {3, 2, -1}, {-2, 1, 3}, {1, -2, -3}, {-1, 2, -3}, {-1, -2, 3}, {1, 3, -2}, {-3, 2, 1}, {2, -1, 3}, {2, -3, -1}, {3, 1, 2}, {-2, 3, -1}, {-1, -3, -2}, {-3, -2, -1}, {-1, 3, 2}, {2, 1, -3}, {-2, -1, -3}, {-2, -3, 1}, {-3, -1, 2}, {-3, 1, -2}, {3, -2, 1}, {2, 3, 1}, {3, -1, -2}};
 
 /* One text line, the bytes after '$' and before CR LF: the command's id, or
  * TWR_RX_IGNORED for a valid line of a device's message, or TWR_RX_FRAMING,
@@ -1995,6 +2263,19 @@ static inline int twr_parse_line(const char *line, size_t n, twr_command_t *c, i
         ok = (twr_token_int(line + at[3], len[3], 0, 65535ULL, &x) && ((c->u.set_current_zero.zero_left = (uint16_t)x), 1)) &&
             (twr_token_int(line + at[4], len[4], 0, 65535ULL, &x) && ((c->u.set_current_zero.zero_right = (uint16_t)x), 1));
         break;
+    case TWR_ID_SET_SETTING:
+        ok = (twr_token_int(line + at[3], len[3], 0, 255ULL, &x) && ((c->u.set_setting.index = (uint8_t)x), 1)) &&
+            twr_token_f32(line + at[4], len[4], &c->u.set_setting.value);
+        break;
+    case TWR_ID_GET_SETTINGS:
+        ok = (twr_token_int(line + at[3], len[3], 0, 255ULL, &x) && ((c->u.get_settings.index = (uint8_t)x), 1));
+        break;
+    case TWR_ID_SAVE_SETTINGS:
+        ok = twr_token_enum(line + at[3], len[3], TWR_SAVE_SETTINGS_ACTION_LABELS, 2u, &c->u.save_settings.action);
+        break;
+    case TWR_ID_BENCH_STEP:
+        ok = twr_token_enum(line + at[3], len[3], TWR_BENCH_STEP_STEP_LABELS, 5u, &c->u.bench_step.step);
+        break;
     default:
         return TWR_RX_IGNORED;
     }
@@ -2028,6 +2309,7 @@ static inline size_t twr_encode_values(int text, unsigned id, uint16_t seq, uint
         twr_pong_t pong;
         twr_ack_t ack;
         twr_pil_actuators_t pil_actuators;
+        twr_setting_t setting;
     } m;
     if (!text && cap < TWR_MAX_ENCODED) return 0;
     switch (id) {
@@ -2058,7 +2340,7 @@ static inline size_t twr_encode_values(int text, unsigned id, uint16_t seq, uint
     case TWR_ID_SYSTEM: m.system.cpu_load = (float)v[0]; m.system.task_gyro = (float)v[1]; m.system.task_accel = (float)v[2]; m.system.task_attitude = (float)v[3]; m.system.task_control = (float)v[4]; m.system.task_telemetry = (float)v[5]; m.system.task_system = (float)v[6]; m.system.overruns = (uint32_t)v[7];
         return text ? twr_text_len(twr_text_system((char *)out, cap, seq, t_us, &m.system))
                     : twr_pack_system(out, seq, t_us, &m.system);
-    case TWR_ID_DEVICE_STATS: m.device_stats.frames_sent = (uint32_t)v[0]; m.device_stats.frames_dropped = (uint32_t)v[1]; m.device_stats.watchdog_trips = (uint32_t)v[2]; m.device_stats.rx_errors = (uint32_t)v[3]; m.device_stats.rx_overruns = (uint32_t)v[4]; m.device_stats.uart_overruns = (uint32_t)v[5]; m.device_stats.fault = (uint8_t)v[6]; m.device_stats.fault_detail = (uint32_t)v[7]; m.device_stats.current_zero_left = (uint16_t)v[8]; m.device_stats.current_zero_right = (uint16_t)v[9];
+    case TWR_ID_DEVICE_STATS: m.device_stats.frames_sent = (uint32_t)v[0]; m.device_stats.frames_dropped = (uint32_t)v[1]; m.device_stats.watchdog_trips = (uint32_t)v[2]; m.device_stats.rx_errors = (uint32_t)v[3]; m.device_stats.rx_overruns = (uint32_t)v[4]; m.device_stats.uart_overruns = (uint32_t)v[5]; m.device_stats.fault = (uint8_t)v[6]; m.device_stats.fault_detail = (uint32_t)v[7]; m.device_stats.current_zero_left = (uint16_t)v[8]; m.device_stats.current_zero_right = (uint16_t)v[9]; m.device_stats.supply_v = (float)v[10];
         return text ? twr_text_len(twr_text_device_stats((char *)out, cap, seq, t_us, &m.device_stats))
                     : twr_pack_device_stats(out, seq, t_us, &m.device_stats);
     case TWR_ID_PONG: m.pong.nonce = (uint32_t)v[0]; m.pong.pc_t_us = (uint64_t)v[1];
@@ -2070,6 +2352,9 @@ static inline size_t twr_encode_values(int text, unsigned id, uint16_t seq, uint
     case TWR_ID_PIL_ACTUATORS: m.pil_actuators.tick = (uint32_t)v[0]; m.pil_actuators.pwm_left = (int32_t)v[1]; m.pil_actuators.pwm_right = (int32_t)v[2]; m.pil_actuators.pwm_top = (int32_t)v[3]; m.pil_actuators.cycles = (uint32_t)v[4];
         return text ? twr_text_len(twr_text_pil_actuators((char *)out, cap, seq, t_us, &m.pil_actuators))
                     : twr_pack_pil_actuators(out, seq, t_us, &m.pil_actuators);
+    case TWR_ID_SETTING: m.setting.index = (uint8_t)v[0]; m.setting.value = (float)v[1];
+        return text ? twr_text_len(twr_text_setting((char *)out, cap, seq, t_us, &m.setting))
+                    : twr_pack_setting(out, seq, t_us, &m.setting);
     default: return 0;
     }
 }
@@ -2124,6 +2409,9 @@ static inline size_t twr_encode_message(int text, unsigned id, uint16_t seq, uin
     case TWR_ID_PIL_ACTUATORS:
         return text ? twr_text_len(twr_text_pil_actuators((char *)out, cap, seq, t_us, (const twr_pil_actuators_t *)m))
                     : twr_pack_pil_actuators(out, seq, t_us, (const twr_pil_actuators_t *)m);
+    case TWR_ID_SETTING:
+        return text ? twr_text_len(twr_text_setting((char *)out, cap, seq, t_us, (const twr_setting_t *)m))
+                    : twr_pack_setting(out, seq, t_us, (const twr_setting_t *)m);
     default: return 0;
     }
 }

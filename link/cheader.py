@@ -15,6 +15,7 @@ from .cdispatch import C_STORE as _C_STORE
 from .cdispatch import encode_message, encode_values, parse_line, tables
 from .cprelude import NUMBERS, PRELUDE
 from .catalog import CATALOG, MAX_FRAME, PROTOCOL_VERSION, Field, MessageDef
+from .settings import ROTATIONS, SETTINGS
 
 DEFAULT_PATH = Path("firmware") / "twr_link.h"  # run from the repository's root
 
@@ -135,6 +136,30 @@ def _message(m: MessageDef) -> str:
     return "\n".join(lines)
 
 
+def _settings() -> str:
+    """The settings' table (twr.link.settings) and the 24 mountings as signed axis maps."""
+    kinds = ("rotation", "sign", "flag", "integer", "number")
+    lines = ["/* ---- the settings a robot keeps (twr.link.settings): index, kind, range, default */",
+             f"#define TWR_SETTING_COUNT {len(SETTINGS)}"]
+    lines += [f"#define TWR_SETTING_{s.name.upper()} {k}" for k, s in enumerate(SETTINGS)]
+    lines += [f"#define TWR_SETTING_KIND_{kind.upper()} {k}" for k, kind in enumerate(kinds)]
+    def floats(vals):
+        return ", ".join(f"{float(v)!r}f" for v in vals)
+    lines += [
+        f"static const uint8_t TWR_SETTING_KIND[] = {{{', '.join(str(kinds.index(s.kind)) for s in SETTINGS)}}};",
+        f"static const float TWR_SETTING_LOW[] = {{{floats(s.low for s in SETTINGS)}}};",
+        f"static const float TWR_SETTING_HIGH[] = {{{floats(s.high for s in SETTINGS)}}};",
+        f"static const float TWR_SETTING_DEFAULT[] = {{{floats(s.default for s in SETTINGS)}}};",
+        "/* the IMU's mountings: body[k] = sign * sensor[|m| - 1] for m = TWR_ROTATION[rotation][k] */",
+        f"#define TWR_ROTATION_COUNT {len(ROTATIONS)}",
+    ]
+    rows = []
+    for r in ROTATIONS.values():
+        rows.append("{" + ", ".join(str(int(r[k, j]) * (j + 1)) for k in range(3) for j in range(3) if r[k, j]) + "}")
+    lines.append(f"static const int8_t TWR_ROTATION[][3] = {{{', '.join(rows)}}};")
+    return "\n".join(lines) + "\n"
+
+
 def render() -> str:
     parts = [PRELUDE % {"version": PROTOCOL_VERSION, "max_frame": MAX_FRAME}, NUMBERS]
     parts += [_message(m) for m in CATALOG.values()]
@@ -156,6 +181,7 @@ def render() -> str:
 }}
 
 {tables()}
+{_settings()}
 {parse_line()}{encode_values()}{encode_message()}
 #endif /* TWR_LINK_H */
 """)

@@ -7,12 +7,13 @@ port strings (their query), with the same range checks for both.
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass
 
 from twr.common.errors import UserError
 from twr.link.laws import laws_of
 
-from .device import FAULTS, KINDS, Device
+from .device import BOARD_FAULTS, FAULTS, KINDS, WIRING_FAULTS, Device
 from .wire import Faults, Link
 
 # field -> the sim: query key (the twr sim option is the field with dashes: --drop-bytes)
@@ -20,7 +21,7 @@ QUERY_KEYS = {"seed": "seed", "dialect": "dialect", "trajectory": "trajectory", 
               "slope_deg": "slope", "poses": "poses", "decay": "decay", "hold": "hold",
               "controller": "controller", "drop_bytes": "drop", "flip_bits": "flip",
               "burst_loss": "burst", "garbage_s": "garbage", "baud": "baud", "speed": "speed",
-              "fast": "fast", "vanish_s": "vanish", "fault": "fault"}
+              "fast": "fast", "vanish_s": "vanish", "fault": "fault", "state": "state"}
 CLI_OPTIONS = {"slope_deg": "--slope", "garbage_s": "--garbage"}
 
 
@@ -30,7 +31,7 @@ def _flag(text: str) -> bool:
 
 # how a sim: query value is read, by field (the others are numbers)
 QUERY_PARSERS = {"seed": int, "poses": int, "baud": int, "hold": _flag, "fast": _flag, "dialect": str,
-                 "trajectory": str, "decay": str, "controller": str, "fault": str}
+                 "trajectory": str, "decay": str, "controller": str, "fault": str, "state": str}
 
 
 @dataclass(frozen=True)
@@ -56,7 +57,8 @@ class SimConfig:
     speed: float = 1.0               # device time per host second
     fast: bool = False               # as fast as the reader takes the bytes
     vanish_s: float | None = None    # device time at which the port goes away (sim: only)
-    fault: str | None = None         # a dead sensor or a board's fault (device.FAULTS)
+    fault: str | None = None         # a dead sensor, a board's fault or a wiring mistake (device.FAULTS)
+    state: str | None = None         # the file its settings flash lives in (None: a new board's)
 
     def check(self, url: bool = False) -> "SimConfig":
         """Refuse a value out of range with one line naming it as ``twr sim`` spells it
@@ -92,9 +94,12 @@ class SimConfig:
         if self.controller not in laws:
             raise bad("controller", f"the {self.kind} runs {' or '.join(laws)}")
         if self.fault not in FAULTS:
-            raise bad("fault", f"a dead sensor or a board's fault: {', '.join(f for f in FAULTS if f)}")
+            raise bad("fault", f"a dead sensor or a board's fault: {', '.join(BOARD_FAULTS)}; or a wiring mistake: "
+                               f"{', '.join(WIRING_FAULTS)}")
         if self.fault is not None and self.fault.startswith("imu") and self.kind == "motor-rig":
             raise bad("fault", "the motor rig runs without an IMU; use encoder, current, hard-fault or stall")
+        if self.state is not None and not os.path.isdir(os.path.dirname(os.path.abspath(self.state))):
+            raise bad("state", "its folder does not exist; give a file in an existing folder")
         if self.vanish_s is not None and not (math.isfinite(self.vanish_s) and self.vanish_s >= 0):
             raise bad("vanish_s", "give a non-negative device time in seconds")
         return self
@@ -103,7 +108,7 @@ class SimConfig:
         return Device(self.kind, seed=self.seed, dialect=self.dialect, trajectory=self.trajectory,
                       disturbance=self.disturb, slope_deg=self.slope_deg, calibration_poses=self.poses,
                       decay=self.decay, hold=self.hold, controller=self.controller, fault=self.fault,
-                      baud=self.baud, **rates)
+                      baud=self.baud, state=self.state, **rates)
 
     def link(self, device: Device | None = None) -> Link:
         """The device behind its wire: a :class:`~twr.sim_devices.wire.Link` with the faults."""

@@ -37,6 +37,7 @@ from .board import SimPlant, print_line, set_fields as _set
 from .firmware import Firmware, Triad, TwipProgram, TwmrProgram
 from .programme import CalibrationProgramme
 from .sensors import CurrentSensor
+from .wiring import WIRING_FAULTS, FlashFile, wire
 
 KINDS = ("twmr", "twip", "motor-rig")
 # the units of :meth:`Device.true_state`'s fields (the rig's: its output shaft)
@@ -49,8 +50,7 @@ TWIP_X0 = SECTION_5_5_X0
 # Mahony's proportional gain in the firmwares [1/s]; while the pendulum balances its
 # accelerometer reads the axle's acceleration too (up to 0.6 g as it catches itself), so at
 # 2 the estimate follows it and the pendulum limit-cycles (#14); 0.3 trusts the gyro for ~3 s
-KP = 2.0
-TWIP_KP = 0.3
+KP, TWIP_KP = 2.0, 0.3
 KI = 0.02  # the integral gain that learns the gyro bias [1/s²]
 # the robot stands still (the pendulum in its stand, tilted at x0, Section 5.5.2) this long
 # after power-up while the firmware measures the gyro's zero-rate output; then it is let go
@@ -61,23 +61,19 @@ SLIP_RAD = 0.004
 GYRO_WALK_DPS_RTHS = 0.002  # the gyro bias's random walk [°/s/√s]
 SLICE_US = 1_000_000        # the longest C call: the board's UART output holds more
 
-# the simulated board's clocks: the SPI's peripheral clock [Hz] and how the board divides it
-# (the STM32's SPI1 on APB2 by a power of two, the SAM3X's by an integer), and the core [Hz];
-# the cycles a Cortex-M takes per instruction of the QEMU counts, between 1 and 2 (flash wait
-# states on taken branches)
+# the simulated board's clocks: the SPI's peripheral clock [Hz], its divider (the STM32's a power
+# of two, the SAM3X's an integer), the core [Hz]; a Cortex-M's cycles per QEMU instruction (1-2)
 BOARD_CLOCKS = {"stm32f407": (84_000_000, 1, 168_000_000), "arduino-due": (84_000_000, 0, 84_000_000)}
 CYCLES_PER_INSTRUCTION = 1.5
 IWDG_S = lib.TWR_IWDG_MS / 1000  # the firmware's hardware watchdog (twr_board.h)
 FAULT_AT_S = 1.0     # when the faults that strike later strike
-# what the board gets wrong: a sensor dead from power-up — "imu" (no MPU9250 answers:
-# every bit reads 0, an unpowered or unwired part), "encoder" (the counts never move),
-# "current" (the ADC at its zero); the MPU9250 answering with another part's WHO_AM_I
-# ("imu-id"), losing the configuration's writes ("imu-writes"), its reading stuck
-# ("imu-stuck") or all zeros ("imu-zeros") from FAULT_AT_S; then a hard fault (the test hook:
-# the handler records it, resets the chip) or a stopped loop ("stall": the watchdog resets it)
-FAULTS = (None, "imu", "encoder", "current", "imu-id", "imu-writes", "imu-stuck", "imu-zeros", "hard-fault",
-          "stall")  # _FAULT_ID: the board's numbers for them (twr_sim.h)
-_FAULT_ID = {None: 0, **{f: getattr(lib, "TWR_SIM_FAULT_" + f.upper().replace("-", "_")) for f in FAULTS if f}}
+# what the board gets wrong: a sensor dead from power-up ("imu": every bit reads 0; "encoder";
+# "current": the ADC at its zero); the MPU9250 with another part's WHO_AM_I, losing its writes,
+# stuck or all zeros from FAULT_AT_S; a hard fault (the test hook) or a stopped loop ("stall")
+BOARD_FAULTS = ("imu", "encoder", "current", "imu-id", "imu-writes", "imu-stuck", "imu-zeros", "hard-fault", "stall")
+FAULTS = (None, *BOARD_FAULTS, *WIRING_FAULTS)  # and the wiring's mistakes (wiring.py)
+_FAULT_ID = {f: getattr(lib, "TWR_SIM_FAULT_" + f.upper().replace("-", "_"), 0) if f in BOARD_FAULTS else 0
+             for f in FAULTS}
 
 
 def boot_rates(kind: str) -> dict[str, float]:
@@ -99,11 +95,12 @@ class Device:
                  slope_deg: float = 0.0, calibration_poses: int = 18, decay: str = "slow",
                  hold: bool = False, controller: str = "smc", fault: str | None = None,
                  baud: int = 115200, robot=None, true_robot=None, true_motor: MotorParams | None = None,
-                 spi_max_hz: int = 0) -> None:
+                 spi_max_hz: int = 0, state=None) -> None:
         """``motor`` and ``robot`` (default the chapter's) are what the firmware is built for; ``true_robot``
         (a TwipParams, or a TwmrParams) and ``true_motor`` the robot it runs on, where they
         differ (a Monte Carlo draw); ``spi_max_hz``: a board that clocks its SPI no faster
-        (the STM32 board before #31 read the sensors at 84 MHz / 128 = 656 kHz), 0: the board's."""
+        (the STM32 board before #31 read the sensors at 84 MHz / 128 = 656 kHz), 0: the board's;
+        ``state``: the file its settings flash lives in (wiring.FlashFile; None: a new board's)."""
         if kind not in KINDS:
             raise ValueError(f"unknown device {kind!r}; use one of {', '.join(KINDS)}")
         if kind != "motor-rig" and controller not in laws_of(kind):
@@ -136,6 +133,8 @@ class Device:
         self.imu_model = ImuErrorModel.draw(self.rng, gyro_fs_dps=2000 if kind == "twip" else 500)
         self._configure_imu()
         self._configure_robot(controller, pwm_hz, decay)
+        wire(s, fault)
+        self.flash = FlashFile(s, state)
         self._programmes = 0
         self._load_programme()
         lib.twr_sim_start(s, seed, self.serial)
@@ -313,6 +312,7 @@ class Device:
             ran = lib.twr_sim_run(s, min(left, SLICE_US))
             left -= ran
             self._take()
+            self.flash.sync()
             if s.programmes_used != self._programmes:
                 self._load_programme()  # the next calibration's poses, drawn afresh
         out, self._out = self._out, []

@@ -138,6 +138,9 @@ class Firmware:
     held = property(lambda self: bool(self._d.held), lambda self, v: setattr(self._d, "held", int(v)))
     watchdog_trips = property(lambda self: self._d.watchdog_trips)
     supply_v = property(lambda self: self._d.supply_v, lambda self, v: setattr(self._d, "supply_v", v))
+    firmware = property(lambda self: ffi.string(self._d.firmware).decode(),
+                        lambda self, v: ffi.memmove(self._d.firmware, v.encode()[:12].ljust(12, b"\0"), 12),
+                        doc="hello's firmware: the image's version (a board flashed with another build)")
     frames_dropped = property(lambda self: self._d.frames_dropped,
                               lambda self, v: setattr(self._d, "frames_dropped", v))
 

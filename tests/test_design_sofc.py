@@ -117,6 +117,7 @@ def test_flat_ground_designs_or_says_what_fails_and_the_fix_it_names_designs(tmp
     for k, v in {"K_T": true.K_T, "K_E": true.K_E, "B_M": true.B_M, "J_M": true.J_M, "T_i": true.T_c,
                  "C_M": true.C_M}.items():
         doc[k]["value"] = v
+    doc["methods"]["drive"]["supply_v"] = true.supply_v  # the rig measures 11.9993 V through its ADC (#32)
     params.write_text(json.dumps(doc))
     r = run_twr("design", "sofc", "--motor", params, "--out", tmp_path / "flat", "--slope", "0")
     assert r.returncode == 0 and "holds the slope pitch" in r.stdout and "x2_d = 0.0000 rad" in r.stdout, r.stderr

@@ -223,12 +223,19 @@ def test_make_builds_the_core_for_both_boards_and_the_rigs_image_with_warnings_a
     assert "-Werror" in r.stdout and "-mfloat-abi=hard" in r.stdout and "-mfloat-abi=soft" in r.stdout
     for board in ("host", "stm32f407", "due"):
         assert (tmp_path / board / "libtwrcore.a").stat().st_size > 1000
-    # the Due's sketch, ready for the Arduino IDE: the .ino and the core in its src/
-    sketch = tmp_path / "due" / "twr_due"
-    assert "twr_app_step(&app)" in (sketch / "twr_due.ino").read_text()  # the core's main loop
-    core = {p.name for p in (ROOT / "firmware" / "core").iterdir()} | {"twr_link.h", "twr_defaults.h"}
-    assert core <= {p.name for p in (sketch / "src").iterdir()}
-    assert '"twr-' in (sketch / "src" / "twr_version.c").read_text()
+    # the Due's image (#32): the SAM3X8E board layer under the core, within budget, its vectors
+    # at the flash's start (0x80000), the core's main loop, its identity for twr flash
+    (report,) = [line for line in r.stdout.splitlines() if line.startswith("twr-twmr.elf (Arduino Due)")]
+    flash, budget, ram, ram_budget = (int(w) for w in re.findall(r"\b\d+\b", report.split(":", 1)[1]))
+    assert 8000 < flash <= budget == 64 * 1024 and 1000 < ram <= ram_budget == 16 * 1024, report
+    due = (tmp_path / "due" / "twr-twmr.bin").read_bytes()
+    stack, reset = np.frombuffer(due[:8], "<u4")
+    assert stack == 0x20088000 and reset & 1 and 0x00080000 < reset < 0x00080000 + len(due)
+    assert b"TWR-IMAGE robot=twmr board=arduino-due variant=robot version=twr-" in due
+    symbols = subprocess.run(["arm-none-eabi-nm", str(tmp_path / "due" / "twr-twmr.elf")],
+                             capture_output=True, text=True, check=True).stdout.split()
+    assert {"twr_app_step", "twr_twmr_control", "usart0_handler", "uart_handler", "board_flash_program"} <= set(symbols)
+    assert not {"malloc", "_malloc_r", "_sbrk", "printf"} & set(symbols)
     sizes = [line for line in r.stdout.splitlines() if "(TOTALS)" in line]
     assert len(sizes) == 2 and all(int(line.split()[0]) < 64 * 1024 for line in sizes)
     # the STM32F407 images, the motor rig's and the pendulum's: their vectors at the start
@@ -238,8 +245,10 @@ def test_make_builds_the_core_for_both_boards_and_the_rigs_image_with_warnings_a
     for image, program in (("twr-rig", "twr_device_rig_sensors"), ("twr-twip", "twr_twip_control"),
                            ("twr-twip-sih", "twr_sim_follow")):
         (report,) = [line for line in r.stdout.splitlines() if line.startswith(f"{image}.elf: flash")]
-        flash, ram = (int(w) for w in report.replace(",", "").split() if w.isdigit())
-        assert 8000 < flash <= 64 * 1024 and 1000 < ram <= 16 * 1024, report
+        flash, budget, ram, _ = (int(w) for w in report.replace(",", "").replace(")", "").split() if w.isdigit())
+        # a robot's image in 64 KB; the SIH one carries the simulated board too: 96 KB (#32)
+        assert budget == (96 if image.endswith("sih") else 64) * 1024, report
+        assert 8000 < flash <= budget and 1000 < ram <= 16 * 1024, report
         binary = (tmp_path / "stm32f407" / f"{image}.bin").read_bytes()
         stack, reset = np.frombuffer(binary[:8], "<u4")
         assert stack == 0x20020000 and reset & 1 and 0x08000000 < reset < 0x08000000 + len(binary)

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from twr import link
+from twr.link.settings import SETTINGS
 from twr.link.catalog import CATALOG, example_fields
 from twr.link.frame import _F32
 from twr.sim_devices.firmware import Firmware
@@ -95,6 +96,9 @@ def test_every_command_in_either_dialect_is_read_as_python_reads_it(dialect):
                     "nonce": fields["nonce"], "pc_t_us": fields["pc_t_us"]}
                 continue
             assert [e.name for e in events] == [name]
+            if name == "save_settings":  # the program writes the flash, then acks (test_settings.py)
+                assert all(r.name != "ack" for r in replies)
+                continue
             ack = replies[-1]
             assert ack.name == "ack" and ack.fields["cmd_id"] == CATALOG[name].msg_id
             assert ack.fields["cmd_seq"] == 40 + k
@@ -113,6 +117,14 @@ def test_every_command_in_either_dialect_is_read_as_python_reads_it(dialect):
             elif name == "set_stream_rate":
                 assert fw.rates["encoders"] == pytest.approx(fields["rate_hz"], rel=1e-4)  # a period in µs
                 assert ack.fields["status"] == "ok"
+            elif name == "set_setting":  # the firmware's range is the catalog's
+                why = SETTINGS[fields["index"]].check(fields["value"]) if fields["index"] < len(SETTINGS) else "none"
+                assert ack.fields["status"] == ("ok" if why is None else "bad_value")
+            elif name == "get_settings":  # the one asked for, before the ack
+                ok = fields["index"] < len(SETTINGS) or fields["index"] == 255
+                assert ack.fields["status"] == ("ok" if ok else "bad_value")
+                assert [r.fields["index"] for r in replies if r.name == "setting"] == (
+                    [fields["index"]] if fields["index"] < len(SETTINGS) else [])
 
 
 def test_bad_values_are_acked_as_such_and_change_nothing():

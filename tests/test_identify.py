@@ -189,9 +189,10 @@ def test_feedforward_constants_match_what_the_true_parameters_give(which):
     true = {"k_s": p.T_c * p.R / p.K_T, "k_v": p.K_E + p.R * p.B_M / p.K_T, "k_a": p.R * p.J_M / p.K_T}
     for k, v in true.items():
         assert abs(ff[k]["value"] / v - 1) < 0.03, (k, ff[k]["value"], v)
-        assert ff["duty"][k] == pytest.approx(ff[k]["value"] / 12.0)
+        assert ff["duty"][k] == pytest.approx(ff[k]["value"] / ff["supply_v"])
     assert ff["quasi_static"]["r2"] > 0.999 and ff["dynamic"]["r2"] > 0.99
-    assert ff["shaft"] == "output" and ff["supply_v"] == pytest.approx(12.0)
+    # the supply the rig measured (#32): 12 V through its divider on the 12-bit ADC, one LSB 8.9 mV
+    assert ff["shaft"] == "output" and ff["supply_v"] == pytest.approx(12.0, abs=3.3 / 4096 * 11)
 
 
 @pytest.mark.parametrize("decay", ["slow", "coast"])

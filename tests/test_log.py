@@ -150,7 +150,8 @@ def test_export_writes_one_csv_per_channel_in_si_with_both_clocks(tmp_path):
     rows = [line.split(",") for line in lines[1:]]
     dt = [float(b[1]) - float(a[1]) for a, b in zip(rows, rows[1:])]
     assert len(dt) > 150 and all(abs(d - 0.01) < 1e-6 for d in dt[1:])  # device clock [s], 100 Hz
-    assert all(float(r[4]) == 0.0 and float(r[7]) == 12.0 for r in rows)  # idle rig: duty 0, 12 V
+    # idle rig: duty 0, its 12 V supply as it measures it (#32: the divider on the 12-bit ADC, 8.9 mV a count)
+    assert all(float(r[4]) == 0.0 and abs(float(r[7]) - 12.0) < 3.3 / 4096 * 11 for r in rows)
 
 
 def test_log_bad_input_is_one_line_and_leaves_nothing(tmp_path):

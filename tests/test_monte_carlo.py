@@ -38,7 +38,8 @@ def test_monte_carlo_runs_the_gains_on_drawn_robots_and_says_what_the_failures_f
     assert "## Monte Carlo" in (out / "report.md").read_text() and "Monte Carlo" in (out / "report.html").read_text()
     # ground truth: the worst draw run again by hand, the board's own seeded generator: the same error
     w, m = mc["worst"], load_motor(params)
-    nominal = MotorParams(K_T=m.K_T, K_E=m.K_E, R=m.R, B_M=m.B_M, J_M=m.J_M, T_c=m.T_i, C_M=0.0)
+    nominal = MotorParams(K_T=m.K_T, K_E=m.K_E, R=m.R, B_M=m.B_M, J_M=m.J_M, T_c=m.T_i, C_M=0.0,
+                          supply_v=m.supply_v)  # the supply the rig measured
     robot = design.robot_with_motor(TwipParams(), m, False)[0]
     true_robot = replace(robot, **{f: getattr(robot, f) * w[f] for f in montecarlo.ROBOT_FIELDS["twip"]})
     true_motor = nominal.with_(**{f: getattr(nominal, f) * w[f] for f in montecarlo.MOTOR_FIELDS})

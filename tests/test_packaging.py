@@ -148,7 +148,7 @@ def test_the_thesis_constants_are_defined_once():
     home = {"models/constants.py", "link/catalog.py"}
     found = []
     for folder in ("common", "link", "models", "calibrate", "identify", "design", "reproduce",
-                   "sim_devices", "twr"):
+                   "sim_devices", "bringup", "twr"):
         for path in (ROOT / folder).rglob("*.py"):
             rel = path.relative_to(ROOT).as_posix()
             for tok in tokenize.generate_tokens(io.StringIO(path.read_text()).readline):

@@ -5,6 +5,7 @@
 #include "twr_defaults.h"
 #include "twr_link.h"
 #include "twr_mpu9250.h"
+#include "twr_settings.h"
 
 #define B(a) ((a)->board)
 
@@ -73,11 +74,102 @@ void twr_app_init(twr_app_t *a, const twr_board_t *board, uint8_t robot, uint8_t
 
 static int faulted(const twr_app_t *a) { return a->dev.state == TWR_HEARTBEAT_STATE_FAULT; }
 
+/* ---- the wiring settings: the board's ports as the robot's left and right, its IMU's axes
+ * as the body's */
+static float setting(const twr_app_t *a, int k) { return a->dev.setting[k]; }
+static int swapped(const twr_app_t *a, int k) { return setting(a, k) != 0.0f; }
+
 static void pwm(twr_app_t *a)
 {
     int32_t top = B(a)->pwm_top(B(a)->ctx);
+    for (int k = 0; k < 2; k++) {
+        float duty = a->dev.duty[k] * setting(a, TWR_SETTING_MOTOR_LEFT_POLARITY + k);
+        int port = swapped(a, TWR_SETTING_MOTORS_SWAPPED) ? 1 - k : k;
+        B(a)->pwm(B(a)->ctx, port, faulted(a) ? 0 : (int32_t)(duty * (float)top));
+    }
+}
+
+static void read_encoders(twr_app_t *a, int32_t counts[2])
+{
+    int32_t port[2];
+    B(a)->encoders(B(a)->ctx, port);
+    int swap = swapped(a, TWR_SETTING_ENCODERS_SWAPPED);
     for (int k = 0; k < 2; k++)
-        B(a)->pwm(B(a)->ctx, k, faulted(a) ? 0 : (int32_t)(a->dev.duty[k] * (float)top));
+        counts[k] = setting(a, TWR_SETTING_ENCODER_LEFT_DIRECTION + k) < 0.0f ? -port[swap ? 1 - k : k]
+                                                                               : port[swap ? 1 - k : k];
+}
+
+/* each current sensor sits on its bridge: it follows the motors' swap */
+static void read_currents(twr_app_t *a, uint16_t adc[2])
+{
+    uint16_t port[2];
+    B(a)->currents(B(a)->ctx, port);
+    int swap = swapped(a, TWR_SETTING_MOTORS_SWAPPED);
+    adc[0] = port[swap ? 1 : 0];
+    adc[1] = port[swap ? 0 : 1];
+}
+
+static void mount(const twr_app_t *a, int16_t v[3])
+{
+    twr_rotate_counts((uint8_t)setting(a, TWR_SETTING_IMU_ROTATION), v, v);
+}
+
+/* the settings in force: the wheels' counts a turn, the current sensors' scale and zero */
+static void apply_settings(twr_app_t *a)
+{
+    twr_device_t *d = &a->dev;
+    int32_t per_rev = (int32_t)(setting(a, TWR_SETTING_ENCODER_CPR) * setting(a, TWR_SETTING_GEAR_RATIO) + 0.5f);
+    if (is_twip(a)) a->prog.twip.counts_per_rev = per_rev;
+    if (is_twmr(a)) a->prog.twmr.odometry.counts_per_rev = per_rev;
+    for (int k = 0; k < 2; k++) {
+        d->current_lsb_a[k] = 3.3f / 4096.0f / setting(a, TWR_SETTING_CURRENT_SENSITIVITY_LEFT_V_PER_A + k);
+        float zero = setting(a, TWR_SETTING_CURRENT_ZERO_LEFT + k);
+        if (zero > 0.0f) d->current_zero[k] = (uint16_t)zero;
+    }
+}
+
+/* what the program does with a command, or with the settings a boot loaded */
+static void program_event(twr_app_t *a, const twr_event_t *ev)
+{
+    if (is_twip(a)) twr_twip_event(&a->prog.twip, &a->dev, ev);
+    else if (is_twmr(a)) twr_twmr_event(&a->prog.twmr, &a->dev, ev);
+    else if (ev->id == TWR_ID_SET_CALIBRATION) {  /* the rig's attitude through the new model */
+        const float *cal = a->dev.calibration;
+        twr_triad_set(&a->prog.rig.accel, cal + 0, cal + 3, 3, cal + 6);
+        twr_triad_set(&a->prog.rig.gyro, cal + 9, cal + 12, 6, cal + 18);
+        twr_mahony_reset_bias(&a->prog.rig.fusion);
+    }
+}
+
+/* the settings from flash, at boot: the wiring now, the calibration and gains as if uploaded */
+static void load_settings(twr_app_t *a)
+{
+    twr_device_t *d = &a->dev;
+    d->settings_state = twr_settings_load(B(a), d);
+    apply_settings(a);
+    if (d->settings_state != TWR_HELLO_SETTINGS_LOADED) return;
+    twr_event_t ev = {TWR_ID_SET_CALIBRATION, d->mode, d->state, TWR_ACK_STATUS_OK, 0};
+    if (d->has_calibration) program_event(a, &ev);
+    ev.id = TWR_ID_SET_GAINS;
+    if (d->has_gains) program_event(a, &ev);
+}
+
+/* save_settings: the motors stop (the erase stalls the CPU), the robot is left idle, the
+ * ack says whether the flash took them */
+static void save_settings(twr_app_t *a, const twr_event_t *ev, uint8_t action, uint32_t now_us)
+{
+    twr_device_t *d = &a->dev;
+    if (action == TWR_SAVE_SETTINGS_ACTION_RESET) {
+        twr_settings_defaults(d);
+        apply_settings(a);
+    }
+    d->mode = TWR_SET_MODE_MODE_IDLE;
+    d->state = TWR_HEARTBEAT_STATE_IDLE;
+    d->duty[0] = d->duty[1] = 0.0f;
+    pwm(a);
+    int saved = twr_settings_save(B(a), d);
+    uint8_t status = saved > 0 ? TWR_ACK_STATUS_OK : saved < 0 ? TWR_ACK_STATUS_UNSUPPORTED : TWR_ACK_STATUS_REJECTED;
+    twr_device_ack(d, ev->id, ev->seq, status, now_us);
 }
 
 /* each current sensor's reading at 0 A: the mean of TWR_ZERO_READS conversions with the
@@ -88,12 +180,13 @@ static void pwm(twr_app_t *a)
 static void current_zero(twr_app_t *a, int boot)
 {
     uint32_t sum[2] = {0, 0};
-    if (!boot && a->dev.current_zero[0] && a->dev.current_zero[1]) return;  /* both set by the PC */
+    const float *set = a->dev.setting + TWR_SETTING_CURRENT_ZERO_LEFT;
+    if (set[0] > 0.0f && set[1] > 0.0f) return;  /* both set by the PC */
     for (int k = 0; k < 2; k++) B(a)->pwm(B(a)->ctx, k, 0);
     if (!boot) B(a)->delay_us(B(a)->ctx, 2000u);  /* the windings' current decays (L/R about 0.5 ms) */
     for (int n = 0; n < TWR_ZERO_READS; n++) {
         uint16_t adc[2];
-        B(a)->currents(B(a)->ctx, adc);
+        read_currents(a, adc);
         sum[0] += adc[0];
         sum[1] += adc[1];
         B(a)->delay_us(B(a)->ctx, 50u);  /* over a few of the sensor's noise periods */
@@ -101,7 +194,7 @@ static void current_zero(twr_app_t *a, int boot)
     for (int k = 0; k < 2; k++) {
         uint32_t mean = (sum[k] + TWR_ZERO_READS / 2) / TWR_ZERO_READS;
         uint32_t off = mean > TWR_ADC_ZERO_NOMINAL ? mean - TWR_ADC_ZERO_NOMINAL : TWR_ADC_ZERO_NOMINAL - mean;
-        if (boot || !a->dev.current_zero[k])
+        if (set[k] <= 0.0f)
             a->dev.current_zero[k] = (uint16_t)(off <= TWR_ZERO_TOLERANCE ? mean : TWR_ADC_ZERO_NOMINAL);
     }
     if (!boot) pwm(a);  /* the duty it had */
@@ -130,6 +223,7 @@ static void checks(twr_app_t *a)
          * serves whoever streams it) */
         if (fault && !is_rig(a) && d->fault == TWR_HELLO_FAULT_NONE) twr_device_fault(d, (uint8_t)fault, detail);
     }
+    load_settings(a);
     current_zero(a, 1);
 }
 
@@ -166,14 +260,9 @@ static void rx(twr_app_t *a, const uint8_t *bytes, size_t n, uint32_t now_us)
     int m = twr_device_events(&a->dev, ev, TWR_EVENTS_MAX);
     for (int k = 0; k < m; k++) {
         if (ev[k].id == TWR_ID_SET_CURRENT_ZERO && ev[k].status == TWR_ACK_STATUS_OK) current_zero(a, 0);
-        if (is_twip(a)) twr_twip_event(&a->prog.twip, &a->dev, &ev[k]);
-        else if (is_twmr(a)) twr_twmr_event(&a->prog.twmr, &a->dev, &ev[k]);
-        else if (ev[k].id == TWR_ID_SET_CALIBRATION) {  /* the rig's attitude through the new model */
-            const float *cal = a->dev.calibration;
-            twr_triad_set(&a->prog.rig.accel, cal + 0, cal + 3, 3, cal + 6);
-            twr_triad_set(&a->prog.rig.gyro, cal + 9, cal + 12, 6, cal + 18);
-            twr_mahony_reset_bias(&a->prog.rig.fusion);
-        }
+        if (ev[k].id == TWR_ID_SET_SETTING && ev[k].status == TWR_ACK_STATUS_OK) apply_settings(a);
+        if (ev[k].id == TWR_ID_SAVE_SETTINGS) save_settings(a, &ev[k], a->dev.save_action, now_us);
+        program_event(a, &ev[k]);
         if (a->n_recent < TWR_APP_RECENT) a->recent[a->n_recent++] = ev[k];
     }
 }
@@ -214,9 +303,15 @@ static void watch_imu(twr_app_t *a, const int16_t g[3], const int16_t acc[3])
 static int imu_read(twr_app_t *a, int16_t g[3], int16_t acc[3])
 {
     const twr_board_t *b = B(a);
-    if (!is_twip(a) || !a->gyro_reads) return twr_mpu_read(b, g, acc);
+    if (!is_twip(a) || !a->gyro_reads) {
+        if (!twr_mpu_read(b, g, acc)) return 0;
+        mount(a, g);
+        mount(a, acc);
+        return 1;
+    }
     if (!twr_mpu_accel(b, acc)) return 0;
-    for (int k = 0; k < 3; k++) g[k] = mean_count(a->gyro_sum[k], a->gyro_reads);
+    mount(a, acc);
+    for (int k = 0; k < 3; k++) g[k] = mean_count(a->gyro_sum[k], a->gyro_reads);  /* each read turned */
     return 1;
 }
 
@@ -241,8 +336,8 @@ static void accel_task(twr_app_t *a)
             else twr_twmr_boot(&a->prog.twmr, a->heading0);
         }
     }
-    B(a)->encoders(B(a)->ctx, r->encoder);
-    B(a)->currents(B(a)->ctx, r->current_adc);
+    read_encoders(a, r->encoder);
+    read_currents(a, r->current_adc);
     if (is_rig(a)) twr_device_rig_sensors(&a->dev, r->encoder[0], r->current_adc[0]);
     pwm(a);
 }
@@ -305,6 +400,7 @@ static void run(twr_app_t *a, int task, uint32_t now_us)
     switch (task) {
     case TWR_TASK_GYRO:
         if (twr_mpu_gyro(B(a), a->last_gyro)) {
+            mount(a, a->last_gyro);
             for (int k = 0; k < 3; k++) a->gyro_sum[k] += a->last_gyro[k];
             a->gyro_reads++;
         }
@@ -323,6 +419,10 @@ static void run(twr_app_t *a, int task, uint32_t now_us)
         break;
     default:
         a->load = twr_tasks_load(&a->tasks, B(a)->cpu_hz, now_us, a->share);
+        if (B(a)->supply) {  /* the battery through its divider, on the 3.3 V 12-bit ADC */
+            a->dev.supply_v = (float)B(a)->supply(B(a)->ctx) * (3.3f / 4096.0f) * setting(a, TWR_SETTING_SUPPLY_DIVIDER);
+            a->dev.supply_measured = 1;
+        }
         /* the hardware watchdog is fed only when every task ran since the last feed: a loop
          * that stops, or starves a task, is reset */
         if ((a->ran & a->tasks.enabled) == a->tasks.enabled) B(a)->feed(B(a)->ctx);

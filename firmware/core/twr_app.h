@@ -15,7 +15,11 @@
  *                      stream sends; the hardware watchdog fed when every task ran
  *                      since its last feed
  * A boot checks, in order, the reset's cause (the watchdog's, a hard fault's record), the
- * MPU9250's start (twr_mpu9250.c) and, bridges off, the current sensors' zero; as it runs
+ * MPU9250's start (twr_mpu9250.c), loads the settings from flash (twr_settings.c: the wiring
+ * in force at once, the calibration and gains as if uploaded) and, bridges off, measures
+ * the current sensors' zero; the wiring settings turn the board's ports into the robot's
+ * left and right (each motor's polarity, each encoder's direction, the swaps) and its IMU's
+ * axes into the body's (the mounting); save_settings writes them back; as it runs
  * it watches for a reading that stands still 50 ms.  The first check that fails puts the
  * device in its fault state (twr_device_fault): outputs off, commands but diagnostics
  * refused, the reason in hello and device_stats.  A board's main is its set-up,

@@ -41,6 +41,15 @@ typedef struct {
     /* what reset the chip last (TWR_HELLO_RESET_CAUSE_*) and, after a hard fault, the
      * record its handler left (twr_fault_record_t, in RAM a reset keeps); read once a boot */
     uint8_t (*reset_cause)(void *ctx, twr_fault_record_t *record);
+    /* the settings' flash (twr_settings.h): two areas (slot 0 and 1) of TWR_SETTINGS_WORDS
+     * words each, read where they are mapped, erased whole (to all ones) and programmed a word
+     * at a time; 1 on success.  The erase keeps the hardware watchdog fed over its stall.
+     * NULL (or an area NULL) on a board that keeps none (the emulator's: no flash controller) */
+    const uint32_t *(*flash_area)(void *ctx, int slot);
+    int (*flash_erase)(void *ctx, int slot);
+    int (*flash_program)(void *ctx, int slot, uint32_t word, uint32_t value);
+    /* the supply's divider on the ADC [count]; NULL where the board does not measure it */
+    uint16_t (*supply)(void *ctx);
     /* NULL on a chip, whose cycle counter measures each task; the simulated board charges
      * a task's instructions (measured on the STM32 image) to its clock here */
     void (*spent)(void *ctx, int task);

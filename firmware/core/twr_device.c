@@ -1,6 +1,7 @@
 #include "twr_device.h"
 
 #include "twr_link.h"
+#include "twr_settings.h"
 #include "twr_version.h"
 
 typedef char twr_messages_check[(TWR_DEVICE_MESSAGES >= TWR_MESSAGE_COUNT) ? 1 : -1];
@@ -15,6 +16,9 @@ void twr_device_init(twr_device_t *d, uint8_t robot, uint8_t board, int text, ui
     d->board = board;
     d->text = (uint8_t)(text != 0);
     d->serial = serial;
+    const char *v = twr_firmware_version();
+    size_t n = strlen(v);
+    memcpy(d->firmware, v, n < sizeof d->firmware ? n : sizeof d->firmware);
     twr_rx_init(&d->rx);
     twr_streams_init(&d->streams);
     twr_watchdog_init(&d->watchdog, watchdog_us);
@@ -22,7 +26,9 @@ void twr_device_init(twr_device_t *d, uint8_t robot, uint8_t board, int text, ui
     d->controller = controller;
     d->held = (uint8_t)(held != 0);
     twr_device_clear_fault(d);
-    d->current_lsb_a = 3.3f / 4096.0f / 0.185f;  /* ACS712-05B (185 mV/A) on a 3.3 V 12-bit ADC */
+    twr_settings_defaults(d);
+    for (int k = 0; k < 2; k++)  /* ACS712-05B (185 mV/A) on a 3.3 V 12-bit ADC */
+        d->current_lsb_a[k] = 3.3f / 4096.0f / d->setting[TWR_SETTING_CURRENT_SENSITIVITY_LEFT_V_PER_A + k];
     d->current_zero[0] = d->current_zero[1] = TWR_ADC_ZERO_NOMINAL;
     d->supply_v = 12.0f;
 }
@@ -36,7 +42,7 @@ void twr_device_init(twr_device_t *d, uint8_t robot, uint8_t board, int text, ui
 
 static int reply(uint8_t id)
 {
-    return id == TWR_ID_ACK || id == TWR_ID_PONG || id == TWR_ID_HELLO;
+    return id == TWR_ID_ACK || id == TWR_ID_PONG || id == TWR_ID_HELLO || id == TWR_ID_SETTING;
 }
 
 static void queue(twr_device_t *d, uint8_t id, const uint8_t *p, size_t n)
@@ -114,9 +120,7 @@ void twr_device_hello(twr_device_t *d, uint32_t now_us)
     memset(&m, 0, sizeof m);
     m.robot = d->robot;
     m.board = d->board;
-    const char *v = twr_firmware_version();
-    size_t n = strlen(v);
-    memcpy(m.firmware, v, n < sizeof m.firmware ? n : sizeof m.firmware);
+    memcpy(m.firmware, d->firmware, sizeof m.firmware);
     m.protocol = TWR_PROTOCOL_VERSION;
     m.serial = d->serial;
     m.fault = d->fault;
@@ -129,6 +133,8 @@ void twr_device_hello(twr_device_t *d, uint32_t now_us)
     }
     m.clock = d->clock;
     m.clock_hz = d->clock_hz;
+    m.settings = d->settings_state;
+    m.settings_seq = d->settings_seq;
     SEND(d, hello, TWR_ID_HELLO, &m, now_us);
 }
 
@@ -187,23 +193,41 @@ static int takes_gains(uint8_t robot, uint8_t gains)
     return 0;
 }
 
+void twr_device_ack(twr_device_t *d, uint8_t id, uint16_t seq, uint8_t status, uint32_t now_us)
+{
+    twr_ack_t a = {id, seq, status};
+    SEND(d, ack, TWR_ID_ACK, &a, now_us);
+}
+
 static void ack(twr_device_t *d, const twr_command_t *c, uint8_t status, uint32_t now_us)
 {
-    twr_ack_t a = {c->id, c->seq, status};
-    SEND(d, ack, TWR_ID_ACK, &a, now_us);
+    twr_device_ack(d, c->id, c->seq, status, now_us);
+}
+
+/* get_settings: one setting message each (255: all) */
+static uint8_t send_settings(twr_device_t *d, uint8_t index, uint32_t now_us)
+{
+    if (index != 255u && index >= TWR_SETTING_COUNT) return TWR_ACK_STATUS_BAD_VALUE;
+    for (uint8_t k = 0; k < TWR_SETTING_COUNT; k++) {
+        if (index != 255u && k != index) continue;
+        twr_setting_t m = {k, d->setting[k]};
+        SEND(d, setting, TWR_ID_SETTING, &m, now_us);
+    }
+    return TWR_ACK_STATUS_OK;
 }
 
 static void command(twr_device_t *d, const twr_command_t *c, uint32_t now_us)
 {
     uint8_t status = TWR_ACK_STATUS_OK;
     twr_watchdog_feed(&d->watchdog, now_us);
-    if (d->state == TWR_HEARTBEAT_STATE_FAULT && c->id != TWR_ID_PING && c->id != TWR_ID_SET_STREAM_RATE) {
+    if (d->state == TWR_HEARTBEAT_STATE_FAULT && c->id != TWR_ID_PING && c->id != TWR_ID_SET_STREAM_RATE &&
+        c->id != TWR_ID_GET_SETTINGS) {
         if (twr_message_index(c->id) >= 0) ack(d, c, TWR_ACK_STATUS_FAULT, now_us);  /* diagnostics only */
         return;
     }
     if (d->state == TWR_HEARTBEAT_STATE_WATCHDOG)  /* the PC is back */
         d->state = d->mode != TWR_SET_MODE_MODE_IDLE ? TWR_HEARTBEAT_STATE_RUNNING : TWR_HEARTBEAT_STATE_IDLE;
-    twr_event_t ev = {c->id, d->mode, d->state, 0};
+    twr_event_t ev = {c->id, d->mode, d->state, 0, c->seq};
     switch (c->id) {
     case TWR_ID_PING: {
         twr_pong_t p = {c->u.ping.nonce, c->u.ping.pc_t_us};
@@ -247,10 +271,11 @@ static void command(twr_device_t *d, const twr_command_t *c, uint32_t now_us)
         d->gains_controller = g->controller;
         memcpy(d->gains, &g->k1, sizeof d->gains);
         if (!takes_gains(d->robot, g->controller)) status = TWR_ACK_STATUS_UNSUPPORTED;
+        else d->keep_gains = 1;
         break;
     }
     case TWR_ID_SET_CALIBRATION:
-        d->has_calibration = 1;
+        d->has_calibration = d->keep_calibration = 1;
         memcpy(d->calibration, &c->u.set_calibration, sizeof d->calibration);
         break;
     case TWR_ID_SET_CURRENT_ZERO: {  /* 0: the board measures it again */
@@ -258,9 +283,27 @@ static void command(twr_device_t *d, const twr_command_t *c, uint32_t now_us)
         for (int k = 0; k < 2; k++)
             if (z[k] > 4095u) status = TWR_ACK_STATUS_BAD_VALUE;
         if (status == TWR_ACK_STATUS_OK)
-            for (int k = 0; k < 2; k++) d->current_zero[k] = z[k];
+            for (int k = 0; k < 2; k++) {
+                d->current_zero[k] = z[k];
+                d->setting[TWR_SETTING_CURRENT_ZERO_LEFT + k] = (float)z[k];  /* a save keeps it */
+            }
         break;
     }
+    case TWR_ID_SET_SETTING:
+        if (twr_settings_check(c->u.set_setting.index, c->u.set_setting.value) != 0) status = TWR_ACK_STATUS_BAD_VALUE;
+        else d->setting[c->u.set_setting.index] = c->u.set_setting.value;  /* the program applies it */
+        break;
+    case TWR_ID_GET_SETTINGS:
+        status = send_settings(d, c->u.get_settings.index, now_us);
+        break;
+    case TWR_ID_SAVE_SETTINGS:  /* the program writes the flash, then acks */
+        d->save_action = c->u.save_settings.action;
+        if (d->n_events < TWR_EVENTS_MAX) d->events[d->n_events++] = ev;
+        else ack(d, c, TWR_ACK_STATUS_REJECTED, now_us);
+        return;
+    case TWR_ID_BENCH_STEP:
+        d->bench_step = c->u.bench_step.step;
+        break;
     case TWR_ID_PIL_SENSORS:  /* a PIL board reads these on its plant's UART, never here */
         status = TWR_ACK_STATUS_UNSUPPORTED;
         break;
@@ -330,7 +373,7 @@ static void rig_sample(twr_device_t *d, uint32_t now_us)
     /* the ADC averaged over the sample period (oversampling behind an anti-alias filter):
      * the PWM's ripple does not alias into the reading */
     float mean = d->adc_n ? (float)d->adc_sum / (float)d->adc_n : (float)d->adc_last;
-    twr_motor_sample_t m = {d->duty[0], (mean - (float)d->current_zero[0]) * d->current_lsb_a, d->encoder[0],
+    twr_motor_sample_t m = {d->duty[0], (mean - (float)d->current_zero[0]) * d->current_lsb_a[0], d->encoder[0],
                             d->supply_v};
     d->adc_sum = 0;
     d->adc_n = 0;
@@ -356,7 +399,8 @@ int twr_device_tick(twr_device_t *d, uint32_t now_us, uint8_t *ids, int max)
         } else if (due[i] == TWR_ID_DEVICE_STATS) {
             twr_device_stats_t m = {twr_device_sent(d, -1), d->frames_dropped, d->watchdog_trips,
                                     twr_device_rx_errors(d), d->rx_overruns, d->uart_overruns, d->fault,
-                                    d->fault_detail, d->current_zero[0], d->current_zero[1]};
+                                    d->fault_detail, d->current_zero[0], d->current_zero[1],
+                                    d->supply_measured ? d->supply_v : 0.0f};
             SEND(d, device_stats, TWR_ID_DEVICE_STATS, &m, now_us);
         } else if (due[i] == TWR_ID_MOTOR_SAMPLE && d->robot == TWR_HELLO_ROBOT_MOTOR_RIG) {
             rig_sample(d, now_us);

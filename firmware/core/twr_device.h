@@ -12,6 +12,7 @@
 #include <stdint.h>
 
 #include "twr_board.h"
+#include "twr_link.h"
 #include "twr_runtime.h"
 #include "twr_rx.h"
 
@@ -28,13 +29,15 @@ typedef struct {
     uint8_t id;          /* the command's msg id */
     uint8_t mode;        /* the device's mode before it (TWR_SET_MODE_MODE_*) */
     uint8_t state;       /* its state before it (TWR_HEARTBEAT_STATE_*) */
-    uint8_t status;      /* what its ack said (TWR_ACK_STATUS_*) */
+    uint8_t status;      /* what its ack said (TWR_ACK_STATUS_*); save_settings: the program acks */
+    uint16_t seq;        /* the command's seq (for an ack the program sends) */
 } twr_event_t;
 
 typedef struct {
     /* who it is (hello) */
     uint8_t robot, board, text;  /* text: speaks the text dialect, else binary */
     uint32_t serial;
+    char firmware[12];           /* hello's: the build's version (twr_version.h) */
     /* the link */
     twr_rx_t rx;
     twr_streams_t streams;
@@ -57,6 +60,11 @@ typedef struct {
     float gains[TWR_GAINS_VALUES];
     uint8_t has_calibration;              /* the last set_calibration */
     float calibration[TWR_CALIBRATION_VALUES];
+    /* the settings (twr_settings.h): each setting's value in force, whether a save keeps the
+     * calibration and gains in force, what the boot found in flash, the bench step asked */
+    float setting[TWR_SETTING_COUNT];
+    uint8_t keep_calibration, keep_gains, settings_state, bench_step, save_action;
+    uint32_t settings_seq;
     twr_event_t events[TWR_EVENTS_MAX];
     uint8_t n_events;
     /* the UART's queue: a byte ring and the frames in it */
@@ -67,7 +75,9 @@ typedef struct {
     uint8_t tx_first, tx_frames;
     /* the motor rig: the current ADC's mean over each sample period */
     int32_t encoder[2];                   /* counts */
-    float current_lsb_a, supply_v;        /* the current sensor's LSB [A], the bridge supply [V] */
+    float current_lsb_a[2];               /* each current sensor's LSB [A] */
+    float supply_v;                       /* the bridges' supply [V]: measured, else the nominal 12 */
+    uint8_t supply_measured;
     uint16_t current_zero[2];             /* each current sensor's ADC counts at 0 A */
     int32_t adc_sum;
     uint16_t adc_n, adc_last;
@@ -100,6 +110,8 @@ int twr_device_send_values(twr_device_t *d, uint8_t id, const double *values, ui
 void twr_device_send(twr_device_t *d, uint8_t id, const void *msg, uint32_t now_us);
 /* queue hello */
 void twr_device_hello(twr_device_t *d, uint32_t now_us);
+/* queue an ack (a command the program finishes: save_settings) */
+void twr_device_ack(twr_device_t *d, uint8_t id, uint16_t seq, uint8_t status, uint32_t now_us);
 /* one queued frame into out (cap bytes): its length and msg id, 0 when none is queued */
 size_t twr_device_pop_frame(twr_device_t *d, uint8_t *out, size_t cap, uint8_t *id);
 /* one queued byte for the UART: 1, or 0 when the queue is empty */

@@ -4,7 +4,7 @@
 
 static float amps(const twr_device_t *d, int k, uint16_t adc)
 {
-    return ((float)adc - (float)d->current_zero[k]) * d->current_lsb_a;
+    return ((float)adc - (float)d->current_zero[k]) * d->current_lsb_a[k];
 }
 
 int twr_readings_send(twr_device_t *d, const twr_mahony_t *fusion, uint8_t id, const twr_readings_t *r,

@@ -82,8 +82,9 @@ void twr_twip_control(twr_twip_t *p, twr_device_t *d, int32_t left, int32_t righ
     int active = d->state == TWR_HEARTBEAT_STATE_RUNNING && !in_hands;
     twr_mahony_euler(&p->fusion, rpy);
     float pitch = rpy[1];
+    /* balancing (not an open-loop motor test, whose wheels may be off the ground) */
     if ((d->state == TWR_HEARTBEAT_STATE_RUNNING || d->state == TWR_HEARTBEAT_STATE_WATCHDOG) && !in_hands &&
-        fabsf(pitch) > p->fallen_rad) {
+        d->mode == TWR_SET_MODE_MODE_RUN && fabsf(pitch) > p->fallen_rad) {
         d->state = TWR_HEARTBEAT_STATE_FALLEN;  /* stop instead of spinning the wheels on the floor */
         active = 0;
     }

@@ -1,10 +1,6 @@
 /* The firmware build's name: see twr_version.h.  The build passes -DTWR_FIRMWARE_VERSION. */
 #include "twr_version.h"
 
-#ifndef TWR_FIRMWARE_VERSION
-#define TWR_FIRMWARE_VERSION "twr-unknown"
-#endif
-
 const char *twr_firmware_version(void)
 {
     return TWR_FIRMWARE_VERSION;

@@ -5,4 +5,16 @@
 
 const char *twr_firmware_version(void);
 
+#ifndef TWR_FIRMWARE_VERSION
+#define TWR_FIRMWARE_VERSION "twr-unknown"
+#endif
+/* The image's identity, where `twr flash` reads it (in the ELF, the .bin, the chip's flash):
+ * one string in its own section, kept by the linker script.  robot and board as hello
+ * names them; variant: robot (the robot's own image), pil, sih or qemu (images for the
+ * PC's plant, the simulated one on the chip, the emulator). */
+#define TWR_IMAGE_MAGIC "TWR-IMAGE "
+#define TWR_IMAGE_ID(robot, board, variant)                                                      \
+    __attribute__((used, section(".twr_id"))) const char twr_image_id[] =                       \
+        TWR_IMAGE_MAGIC "robot=" robot " board=" board " variant=" variant " version=" TWR_FIRMWARE_VERSION
+
 #endif

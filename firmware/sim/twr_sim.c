@@ -78,7 +78,32 @@ static void programme_truth(const twr_sim_t *s, double t, double omega[3], doubl
 
 static int in_hands(const twr_sim_t *s)
 {
-    return s->calibrating || s->app.dev.held || !(s->let_go || twr_app_booted(&s->app));
+    return s->calibrating || (s->bench && s->robot != TWR_HELLO_ROBOT_MOTOR_RIG) || s->app.dev.held || !(s->let_go || twr_app_booted(&s->app));
+}
+
+/* the bench steps' motions (twr check): the person holds the robot upright, wheels off the
+ * ground; turns a wheel forward a quarter turn over 1 s from 0.3 s; tilts it forward
+ * to 0.35 rad and back over 1.6 s from 0.3 s [s since the step, rad, rad/s] */
+#define BENCH_START_S 0.3
+static double bench_s(const twr_sim_t *s) { return now_s(s) - s->bench_start_s - BENCH_START_S; }
+
+static void bench_tilt(const twr_sim_t *s, double *pitch, double *rate)
+{
+    double t = bench_s(s), w = 3.14159265358979 / 1.6;
+    int on = s->bench == TWR_BENCH_STEP_STEP_TILT_FORWARD_AND_BACK && t > 0.0 && t < 1.6;
+    *pitch = on ? 0.35 * sin(w * t) : 0.0;
+    *rate = on ? 0.35 * w * cos(w * t) : 0.0;
+}
+
+/* the truth at the body turned into the sensor's axes as the IMU is mounted: sensor = R^T body */
+static void mounted(const twr_sim_t *s, double v[3])
+{
+    const int8_t *m = TWR_ROTATION[s->wiring.imu_mount < TWR_ROTATION_COUNT ? s->wiring.imu_mount : 0];
+    double body[3] = {v[0], v[1], v[2]};
+    for (int k = 0; k < 3; k++) {
+        int j = (m[k] < 0 ? -m[k] : m[k]) - 1;
+        v[j] = m[k] < 0 ? -body[k] : body[k];
+    }
 }
 
 /* the truth at the IMU now */
@@ -89,11 +114,19 @@ static void imu_truth(const twr_sim_t *s, double omega[3], double force[3])
     force[2] = G_MPS2;  /* level and still */
     if (s->calibrating) {
         programme_truth(s, now_s(s) - s->programme_start_s, omega, force);
+    } else if (s->bench) {  /* held upright, perhaps tilted about its pitch axis */
+        double pitch, rate;
+        bench_tilt(s, &pitch, &rate);
+        omega[1] = rate;
+        force[0] = -sin(pitch) * G_MPS2;
+        force[2] = cos(pitch) * G_MPS2;
     } else if (s->robot == TWR_HELLO_ROBOT_TWIP) {
         twr_sim_twip_imu(&s->twip, omega, force);
     } else if (s->robot == TWR_HELLO_ROBOT_TWMR) {
         omega[2] = s->twmr.w;
     }
+    mounted(s, omega);
+    mounted(s, force);
 }
 
 /* what the person does on a command the robot acted on */
@@ -112,6 +145,10 @@ void twr_sim_watch(twr_sim_t *s)
                 s->calibrating = 1;
                 s->programmes_used++;
             }
+        } else if (ev->id == TWR_ID_BENCH_STEP && ev->status == TWR_ACK_STATUS_OK) {
+            if (!s->bench && d->bench_step && s->robot == TWR_HELLO_ROBOT_TWIP) twr_sim_stand_up(s);
+            s->bench = d->bench_step;  /* lifts it, wheels off the ground; or puts it down */
+            s->bench_start_s = now_s(s);
         } else if (ev->id == TWR_ID_SET_CALIBRATION && s->calibrating) {
             /* "hold it still": the turn under way is finished and that pose kept */
             s->n_active = (uint16_t)(segment_at(s, now_s(s) - s->programme_start_s) + 1u);
@@ -190,10 +227,19 @@ static void step(twr_sim_t *s)
         if (twr_app_booted(&s->app)) trace(s);  /* the estimate (once there is one), the truth */
         s->next_trace_ns += TRACE_NS;
     }
-    if (!in_hands(s)) {
+    if (s->bench && s->robot != TWR_HELLO_ROBOT_MOTOR_RIG) {  /* held up: the wheels turn free */
+        for (int k = 0; k < 2; k++) twr_sim_motor_step(&s->motor[k], duty[k], dt, 0.0);
+    } else if (!in_hands(s)) {
         if (s->robot == TWR_HELLO_ROBOT_TWIP) twr_sim_twip_step(&s->twip, s->motor, duty, dt);
         else if (s->robot == TWR_HELLO_ROBOT_TWMR) twr_sim_twmr_step(&s->twmr, s->motor, duty, dt, s->disturbance > 0.0);
         else twr_sim_motor_step(&s->motor[0], duty[0], dt, 0.0);
+    }
+    int hand = s->bench == TWR_BENCH_STEP_STEP_TURN_LEFT_WHEEL_FORWARD ? 0
+               : s->bench == TWR_BENCH_STEP_STEP_TURN_RIGHT_WHEEL_FORWARD ? 1 : -1;
+    double t = bench_s(s);
+    if (hand >= 0 && t > 0.0 && t < 1.0) {
+        s->motor[hand].theta += 0.5 * 3.14159265358979 * dt;  /* by hand: a quarter turn in 1 s */
+        s->motor[hand].omega = 0.0;
     }
     s->phys_ns += STEP_NS;
 }
@@ -326,9 +372,11 @@ static void b_encoders(void *ctx, int32_t counts[2]) { twr_sim_read_encoders(S(c
 void twr_sim_read_encoders(twr_sim_t *s, int32_t counts[2])
 {
     int motors = s->robot == TWR_HELLO_ROBOT_MOTOR_RIG ? 1 : 2;
-    for (int k = 0; k < 2; k++)
-        counts[k] = (s->fault == TWR_SIM_FAULT_ENCODER || k >= motors) ? 0
-                                                                        : twr_sim_motor_count(&s->motor[k], TWR_COUNTS_PER_REV);
+    for (int k = 0; k < 2; k++) {  /* input k reads the encoder wired to it */
+        int e = s->wiring.encoders_swapped && motors == 2 ? 1 - k : k;
+        int32_t c = (s->fault == TWR_SIM_FAULT_ENCODER || e >= motors) ? 0 : twr_sim_motor_count(&s->motor[e], TWR_COUNTS_PER_REV);
+        counts[k] = s->wiring.encoder_direction[e] < 0 ? -c : c;
+    }
 }
 
 /* the ACS712s on the ADC: the mean current since the last conversion (the board's
@@ -362,7 +410,79 @@ void twr_sim_read_currents(twr_sim_t *s, uint16_t adc[2])
 
 static int32_t b_pwm_top(void *ctx) { return S(ctx)->pwm_top; }
 
-static void b_pwm(void *ctx, int motor, int32_t counts) { S(ctx)->pwm_counts[motor] = counts; }
+/* bridge `port` drives the motor wired to it, through its leads */
+static void b_pwm(void *ctx, int port, int32_t counts)
+{
+    twr_sim_t *s = S(ctx);
+    int m = s->wiring.motors_swapped && s->robot != TWR_HELLO_ROBOT_MOTOR_RIG ? 1 - port : port;
+    s->pwm_counts[m] = s->wiring.motor_polarity[m] < 0 ? -counts : counts;
+}
+
+/* the supply through its divider on the 3.3 V 12-bit ADC: one conversion */
+static uint16_t b_supply(void *ctx)
+{
+    twr_sim_t *s = S(ctx);
+    spend(s, 96u * 1000000000ull / 21000000u);
+    double c = s->motor[0].p.supply_v / s->wiring.supply_divider / 3.3 * 4096.0;
+    return (uint16_t)(c < 0.0 ? 0.0 : c > 4095.0 ? 4095.0 : c + 0.5);
+}
+
+/* ---- the settings' flash: a power cut at operation cut_at leaves it half done and the
+ * board unpowered (every later operation fails) until power-up */
+static int flash_op(twr_sim_t *s)
+{
+    twr_sim_flash_t *f = &s->flash;
+    if (f->off) return 0;
+    f->ops++;
+    if (f->cut_at && f->ops == f->cut_at) {
+        f->off = 1;
+        return -1;  /* half done */
+    }
+    f->writes++;
+    return 1;
+}
+
+static const uint32_t *b_flash_area(void *ctx, int slot) { return S(ctx)->flash.area[slot & 1]; }
+
+static int b_flash_erase(void *ctx, int slot)
+{
+    twr_sim_t *s = S(ctx);
+    uint32_t *a = s->flash.area[slot & 1];
+    int op = flash_op(s);
+    if (!op) return 0;
+    for (uint32_t k = 0; k < TWR_SIM_FLASH_WORDS; k++)
+        if (op > 0 || 2u * k < TWR_SIM_FLASH_WORDS) a[k] = 0xFFFFFFFFu;
+    if (op < 0) return 0;
+    spend(s, TWR_SIM_ERASE_NS);
+    s->fed_ns = s->t_ns;  /* the board stretches its watchdog over the erase */
+    return 1;
+}
+
+static int b_flash_program(void *ctx, int slot, uint32_t word, uint32_t value)
+{
+    twr_sim_t *s = S(ctx);
+    if (word >= TWR_SIM_FLASH_WORDS) return 0;
+    uint32_t *a = &s->flash.area[slot & 1][word];
+    int op = flash_op(s);
+    if (!op) return 0;
+    *a &= op > 0 ? value : value | 0xFFFF0000u;  /* programming clears bits; half done: the low half */
+    spend(s, TWR_SIM_PROGRAM_NS);
+    return op > 0;
+}
+
+void twr_sim_wiring_default(twr_sim_wiring_t *w)
+{
+    memset(w, 0, sizeof *w);
+    w->motor_polarity[0] = w->motor_polarity[1] = 1;
+    w->encoder_direction[0] = w->encoder_direction[1] = 1;
+    w->supply_divider = 11.0;
+}
+
+void twr_sim_flash_blank(twr_sim_flash_t *f)
+{
+    memset(f, 0, sizeof *f);
+    memset(f->area, 0xFF, sizeof f->area);
+}
 
 static void b_idle(void *ctx)
 {
@@ -430,7 +550,9 @@ void twr_sim_start(twr_sim_t *s, uint64_t seed, uint32_t serial)
         .clock = TWR_HELLO_CLOCK_SIMULATED, .micros = b_micros, .cycles = b_cycles, .delay_us = b_delay_us,
         .uart_read = b_uart_read, .uart_hold = b_uart_hold, .uart_kick = b_uart_kick, .uart_lost = b_uart_lost,
         .spi = b_spi, .encoders = b_encoders, .currents = b_currents, .pwm_top = b_pwm_top, .pwm = b_pwm,
-        .idle = b_idle, .feed = b_feed, .reset_cause = b_reset_cause, .spent = b_spent};
+        .idle = b_idle, .feed = b_feed, .reset_cause = b_reset_cause, .spent = b_spent,
+        .flash_area = b_flash_area, .flash_erase = b_flash_erase, .flash_program = b_flash_program,
+        .supply = b_supply};
     twr_sim_seed(&s->rng, seed);
     s->board = sitl;
     s->board.ctx = s;
@@ -445,6 +567,8 @@ void twr_sim_start(twr_sim_t *s, uint64_t seed, uint32_t serial)
 
 void twr_sim_power_up(twr_sim_t *s)
 {
+    s->flash.off = 0;
+    s->flash.ops = 0;
     s->out_len = s->out_frames = 0;  /* the first boot's bytes were never on the wire: it is configured before power-up */
     s->next_cause = TWR_HELLO_RESET_CAUSE_POWER_ON;
     memset(&s->noinit, 0, sizeof s->noinit);

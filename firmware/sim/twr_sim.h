@@ -113,6 +113,30 @@ typedef struct {
 #define TWR_SIM_WRONG_ID 0x12      /* an ICM-20602's WHO_AM_I */
 #define TWR_SIM_FAULT_PC 0x08000C48u  /* the test hook's instruction */
 
+/* the settings' flash: two areas as the STM32's sectors 10 and 11 hold them (erased whole, in
+ * TWR_SIM_ERASE_NS, a word programmed in TWR_SIM_PROGRAM_NS) */
+#ifndef TWR_SIM_FLASH_WORDS
+#define TWR_SIM_FLASH_WORDS 1024
+#endif
+#define TWR_SIM_ERASE_NS 1000000000ull   /* a 128 KB sector: 1 s typical (STM32F407 datasheet) */
+#define TWR_SIM_PROGRAM_NS 16000ull      /* a word at x32 parallelism: 16 us typical */
+typedef struct {
+    uint32_t area[2][TWR_SIM_FLASH_WORDS];
+    uint32_t ops;              /* erases and word programs since power-up */
+    uint32_t cut_at;           /* the operation a power cut interrupts (1: the first; 0: none) */
+    uint8_t off;               /* the cut came: the board is unpowered until power-up */
+    uint32_t writes;           /* operations done, ever (whoever keeps the file watches it) */
+} twr_sim_flash_t;
+
+/* how the robot is wired (what the wiring settings undo): each motor's leads, the bridges'
+ * motors swapped, each encoder's count, the encoder inputs swapped, the IMU's mounting (a
+ * TWR_ROTATION index: sensor = R^T body), the supply's divider [battery V per ADC V] */
+typedef struct {
+    int8_t motor_polarity[2], encoder_direction[2];
+    uint8_t motors_swapped, encoders_swapped, imu_mount;
+    double supply_divider;
+} twr_sim_wiring_t;
+
 typedef struct {
     /* what Python configures before twr_sim_start */
     uint8_t robot;             /* TWR_HELLO_ROBOT_* */
@@ -131,6 +155,8 @@ typedef struct {
     twr_sim_twmr_t twmr;
     uint8_t trajectory;        /* the twmr's, for its disturbance */
     twr_sim_mpu_t mpu;
+    twr_sim_wiring_t wiring;
+    twr_sim_flash_t flash;
     double current_offset_a, current_noise_a, current_lsb_a;
     uint16_t adc_zero;
     double disturbance;        /* 0..1 of the thesis's bounds */
@@ -158,6 +184,8 @@ typedef struct {
     uint64_t adc_read_ns;
     double charge_read[2];     /* each motor's charge at the last conversion */
     /* the person */
+    uint8_t bench;             /* the bench step twr check asked for (TWR_BENCH_STEP_STEP_*) */
+    double bench_start_s;
     uint8_t calibrating;       /* turning it through the programme */
     uint16_t n_active;
     twr_sim_segment_t active[TWR_SIM_SEGMENTS];
@@ -204,6 +232,10 @@ double twr_sim_board_time(const twr_sim_t *s);
 void twr_sim_twip_jacobian(const twr_sim_twip_t *p, const double x[4], double u, double a[16], double b[4]);
 /* the pendulum's accelerations (theta_ddot, psi_ddot) of (6.1) */
 void twr_sim_twip_accel(const twr_sim_twip_t *p, const double x[4], double u, double out[2]);
+/* the wiring as built: every polarity and direction 1, nothing swapped, the IMU square */
+void twr_sim_wiring_default(twr_sim_wiring_t *w);
+/* the settings' flash erased (a new board) */
+void twr_sim_flash_blank(twr_sim_flash_t *f);
 /* put the fallen pendulum upright where it lies */
 void twr_sim_stand_up(twr_sim_t *s);
 

@@ -1,7 +1,7 @@
 /* The STM32F407 board: 168 MHz from the crystal (HSE_HZ, 8 MHz by default), SysTick at the
  * gyro task's 125 us, USART1 with interrupt ring buffers (the Bluetooth module), TIM1's PWM
  * at 20 kHz, TIM2 and TIM4 as quadrature encoders, the MPU9250 on SPI1, the current
- * sensors on ADC1, the independent watchdog, fault handlers that switch the bridges off and
+ * sensors and the supply on ADC1, the independent watchdog, fault handlers that switch the bridges off and
  * leave a record for the next boot.  Register level, RM0090; every wait on the hardware has
  * a bound.  The bus clocks are read back from the RCC configuration in force, so a board on
  * its HSI fallback (no crystal, no PLL lock) runs its UART and PWM at their rates all the
@@ -33,14 +33,12 @@
 
 #define EMULATOR_HZ 168000000u     /* QEMU's netduinoplus2 (Cortex-M4F): the core's clock, fixed */
 #define EMULATOR_M3_HZ 120000000u  /* its netduino2 (an STM32F205, Cortex-M3) */
-#define SCB_CPUID (*(volatile const uint32_t *)0xE000ED00u)
 #define UID ((volatile const uint32_t *)0x1FFF7A10u)  /* the 96-bit unique id */
 
 uint32_t board_clock_hz = HSI_HZ;     /* HCLK: what the core runs at */
 uint8_t board_clock_source;           /* TWR_HELLO_CLOCK_* */
 int board_emulated;                   /* QEMU, told by the probe (see above) */
 static uint32_t apb1, apb2;           /* the buses' clocks [Hz], from the RCC in force */
-static volatile uint32_t ticks;       /* SysTick interrupts since boot, 125 us each */
 static volatile int probing;          /* the unique id's read is under way */
 
 /* what the fault handlers leave for the next boot: a reset does not clear this RAM */
@@ -154,10 +152,7 @@ void board_fault(uint32_t *frame)
     fault_record.lr = frame[5];
     fault_record.cfsr = SCB_CFSR;
     fault_record.magic = TWR_FAULT_MAGIC;
-    __asm__ volatile("dsb" ::: "memory");
-    SCB_AIRCR = (0x5FAu << 16) | (1u << 2);  /* SYSRESETREQ */
-    for (;;) {
-    }
+    cm_system_reset();
 }
 
 uint8_t board_reset_cause(twr_fault_record_t *record)
@@ -223,43 +218,15 @@ static void pin_write(int port, int pin, int high)
 
 /* ---------------------------------------------------------------- time */
 
-void systick_handler(void)
-{
-    ticks++;
-}
+void systick_handler(void) { cm_systick_handler(); }  /* 125 us each (cortexm.c counts them) */
 
-uint32_t board_ticks(void)
-{
-    return ticks;
-}
+uint32_t board_ticks(void) { return cm_ticks(); }
 
-/* SysTick's ticks and its counter, read together.  A counter that reloaded while its
- * interrupt waits (PENDSTSET: an interrupt of higher priority, a masked section, an
- * emulator that QEMU's host starves) is one tick further than ticks says: without it the
- * time would step back by a tick, and every span measured across it would wrap */
-static uint32_t systick_now(uint32_t *v)
-{
-    uint32_t t0, pending;
-    do {
-        t0 = ticks;
-        *v = SYST_CVR;
-        pending = SCB_ICSR & (1u << 26);
-    } while (t0 != ticks);
-    if (pending && *v > SYST_RVR / 2u) t0++;  /* reloaded since the interrupt fell due */
-    return t0;
-}
-
-uint32_t board_micros(void)
-{
-    uint32_t v, t0 = systick_now(&v), reload = SYST_RVR + 1u;
-    return t0 * BOARD_TICK_US + (uint32_t)((uint64_t)(reload - 1u - v) * BOARD_TICK_US / reload);
-}
+uint32_t board_micros(void) { return cm_micros(); }
 
 uint32_t board_cycles(void)
 {
-    if (!board_emulated) return DWT_CYCCNT;
-    uint32_t v, t0 = systick_now(&v);  /* SysTick counts core cycles down from its reload, once per tick */
-    return t0 * (SYST_RVR + 1u) + (SYST_RVR - v);
+    return board_emulated ? cm_systick_cycles() : DWT_CYCCNT;  /* QEMU models no DWT */
 }
 
 /* ---------------------------------------------------------------- UART */
@@ -506,13 +473,16 @@ void board_currents(uint16_t adc[2])
     adc[1] = adc_read(11);  /* PC1 */
 }
 
+uint16_t board_supply(void) { return adc_read(12); }  /* PC2: the battery through its divider */
+
 static void adc_init(void)
 {
     RCC_APB2ENR |= 1u << 8;  /* ADC1 */
     pin_analog(PC, 0);
     pin_analog(PC, 1);
+    pin_analog(PC, 2);
     ADC_CCR = 1u << 16;      /* ADCCLK = APB2 / 4 = 21 MHz */
-    ADC_SMPR1(ADC1) = (4u << 0) | (4u << 3);  /* 84 cycles on channels 10, 11 */
+    ADC_SMPR1(ADC1) = (4u << 0) | (4u << 3) | (4u << 6);  /* 84 cycles on channels 10, 11, 12 */
     ADC_SQR1(ADC1) = 0;      /* one conversion */
     ADC_CR2(ADC1) = 1u;      /* on */
 }
@@ -522,7 +492,7 @@ static void adc_init(void)
 void board_init(uint32_t baud)
 {
     clock_init();
-    SCB_SHCSR |= 7u << 16;   /* MemManage, BusFault, UsageFault: their own vectors (board_fault) */
+    cm_faults_enable();      /* MemManage, BusFault, UsageFault: their own vectors (board_fault) */
     RCC_AHB1ENR |= 0x1Fu;    /* GPIO A..E */
     RCC_APB1ENR |= (1u << 0) | (1u << 2);  /* TIM2, TIM4 */
     pin_af(PA, 15, 1);       /* TIM2_CH1: left encoder A */
@@ -537,8 +507,6 @@ void board_init(uint32_t baud)
     uart_init(baud);
     DEMCR |= 1u << 24;       /* the cycle counter, for the tasks' execution times */
     DWT_CTRL |= 1u;
-    SYST_RVR = board_clock_hz / (1000000u / BOARD_TICK_US) - 1u;
-    SYST_CVR = 0;
-    SYST_CSR = 7u;           /* processor clock, interrupt, on */
+    cm_systick_start(board_clock_hz, BOARD_TICK_US);
     if (!board_emulated) watchdog_init();
 }

@@ -42,5 +42,10 @@ void board_encoders(int32_t counts[2]);
 /* one SPI1 transaction with the MPU9250 (chip select PA4), at most hz: 0 on a timeout */
 int board_spi(uint32_t hz, uint8_t *buf, size_t n);
 void board_currents(uint16_t adc[2]);
+uint16_t board_supply(void);  /* the supply's divider on PC2 (ADC1 channel 12) [count] */
+/* the settings' flash (flash.c): sectors 10 and 11; the emulator's is none (NULL, 0) */
+const uint32_t *board_flash_area(int slot);
+int board_flash_erase(int slot);
+int board_flash_program(int slot, uint32_t word, uint32_t value);
 
 #endif

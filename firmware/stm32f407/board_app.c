@@ -20,8 +20,14 @@ static void b_pwm(void *ctx, int motor, int32_t counts) { (void)ctx; board_pwm(m
 static void b_idle(void *ctx) { (void)ctx; __asm__ volatile("wfi"); }  /* until SysTick or the UART */
 static void b_feed(void *ctx) { (void)ctx; board_feed(); }
 static uint8_t b_reset_cause(void *ctx, twr_fault_record_t *r) { (void)ctx; return board_reset_cause(r); }
+static const uint32_t *b_flash_area(void *ctx, int slot) { (void)ctx; return board_flash_area(slot); }
+static int b_flash_erase(void *ctx, int slot) { (void)ctx; return board_flash_erase(slot); }
+static int b_flash_program(void *ctx, int slot, uint32_t w, uint32_t v) { (void)ctx; return board_flash_program(slot, w, v); }
+static uint16_t b_supply(void *ctx) { (void)ctx; return board_supply(); }
 
 twr_board_t board_app = {.micros = b_micros, .cycles = b_cycles, .delay_us = b_delay_us, .uart_read = b_uart_read,
                          .uart_hold = b_uart_hold, .uart_kick = b_uart_kick, .uart_lost = b_uart_lost,
                          .spi = b_spi, .encoders = b_encoders, .currents = b_currents, .pwm_top = b_pwm_top,
-                         .pwm = b_pwm, .idle = b_idle, .feed = b_feed, .reset_cause = b_reset_cause};
+                         .pwm = b_pwm, .idle = b_idle, .feed = b_feed, .reset_cause = b_reset_cause,
+                         .flash_area = b_flash_area, .flash_erase = b_flash_erase, .flash_program = b_flash_program,
+                         .supply = b_supply};

@@ -8,7 +8,7 @@ MEMORY
 _stack_top = ORIGIN(RAM) + LENGTH(RAM);
 SECTIONS
 {
-    .isr_vector : { KEEP(*(.isr_vector)) } > FLASH
+    .isr_vector : { KEEP(*(.isr_vector)) KEEP(*(.twr_id)) . = ALIGN(4); } > FLASH
     .text : { *(.text*) *(.rodata*) . = ALIGN(4); } > FLASH
     .ARM.exidx : { *(.ARM.exidx*) } > FLASH
     _data_load = LOADADDR(.data);

@@ -19,6 +19,7 @@
 #include "twr_device.h"
 #include "twr_link.h"
 #include "twr_twip.h"
+#include "twr_version.h"
 
 #include "twr_rx.h"
 
@@ -30,6 +31,14 @@
 #endif
 
 static twr_app_t app;
+
+#if TWR_ROBOT == TWR_HELLO_ROBOT_TWIP && TWR_PIL
+TWR_IMAGE_ID("twip", "stm32f407", "pil");
+#elif TWR_ROBOT == TWR_HELLO_ROBOT_TWIP
+TWR_IMAGE_ID("twip", "stm32f407", "robot");
+#else
+TWR_IMAGE_ID("motor-rig", "stm32f407", "robot");
+#endif
 
 /* the board interface over this board layer (board.h) */
 

@@ -15,8 +15,10 @@
 #include "twr_link.h"
 #include "twr_sim.h"
 #include "twr_sim_mpu.h"
+#include "twr_version.h"
 
 static twr_sim_t sim;
+TWR_IMAGE_ID("twip", "stm32f407", "sih");
 static uint32_t last_us;
 static uint64_t total_us;
 

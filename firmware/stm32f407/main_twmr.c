@@ -10,8 +10,10 @@
 #include "uart_link.h"
 #include "twr_app.h"
 #include "twr_link.h"
+#include "twr_version.h"
 
 static twr_app_t app;
+TWR_IMAGE_ID("twmr", "stm32f205", "qemu");
 
 
 int main(void)

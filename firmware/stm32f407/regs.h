@@ -5,6 +5,8 @@
 
 #include <stdint.h>
 
+#include "cortexm.h"  /* the core's own: SysTick, SCB, DWT */
+
 #define REG(base, off) (*(volatile uint32_t *)((base) + (off)))
 
 /* reset and clock control, flash */
@@ -17,6 +19,9 @@
 #define RCC_APB2ENR REG(RCC, 0x44)
 #define RCC_CSR REG(RCC, 0x74)
 #define FLASH_ACR REG(0x40023C00u, 0x00)
+#define FLASH_KEYR REG(0x40023C00u, 0x04)
+#define FLASH_SR REG(0x40023C00u, 0x0C)
+#define FLASH_CR REG(0x40023C00u, 0x10)
 
 /* GPIO ports A..E */
 #define GPIO(port) (0x40020000u + 0x400u * (uint32_t)(port))
@@ -75,6 +80,7 @@
 #define IWDG_KR REG(0x40003000u, 0x00)
 #define IWDG_PR REG(0x40003000u, 0x04)
 #define IWDG_RLR REG(0x40003000u, 0x08)
+#define IWDG_SR REG(0x40003000u, 0x0C)
 #define DBGMCU_APB1_FZ REG(0xE0042000u, 0x08)
 
 /* ADC1 (APB2): the current sensors */
@@ -87,20 +93,6 @@
 #define ADC_DR(a) REG(a, 0x4C)
 #define ADC_CCR REG(0x40012300u, 0x04)
 
-/* the Cortex-M4's own: SysTick, NVIC, the FPU's access, the cycle counter */
-#define SYST_CSR REG(0xE000E010u, 0x00)
-#define SYST_RVR REG(0xE000E010u, 0x04)
-#define SYST_CVR REG(0xE000E010u, 0x08)
-#define NVIC_ISER(n) REG(0xE000E100u, 4u * (n))
-#define SCB_CPACR REG(0xE000ED88u, 0x00)
-#define SCB_ICSR REG(0xE000ED00u, 0x04)
-#define SCB_AIRCR REG(0xE000ED00u, 0x0C)
-#define SCB_SHCSR REG(0xE000ED00u, 0x24)
-#define SCB_CFSR REG(0xE000ED00u, 0x28)
-#define SCB_HFSR REG(0xE000ED00u, 0x2C)
-#define DEMCR REG(0xE000EDFCu, 0x00)
-#define DWT_CTRL REG(0xE0001000u, 0x00)
-#define DWT_CYCCNT REG(0xE0001000u, 0x04)
 
 #define USART1_IRQ 37
 #define USART2_IRQ 38

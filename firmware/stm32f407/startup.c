@@ -17,19 +17,6 @@ static void halt(void)
     }
 }
 
-void board_fault(uint32_t *frame);
-
-/* every fault: the stacked frame (r0 r1 r2 r3 r12 lr pc xpsr) of the stack in use to
- * board_fault, which returns (the probe's fault, stepped over) or resets the chip */
-__attribute__((naked)) static void fault_entry(void)
-{
-    __asm__ volatile("tst lr, #4\n"
-                     "ite eq\n"
-                     "mrseq r0, msp\n"
-                     "mrsne r0, psp\n"
-                     "b board_fault\n");
-}
-
 void reset_handler(void)
 {
     const uint32_t *src = &_data_load;
@@ -48,11 +35,11 @@ typedef void (*vector_t)(void);
 __attribute__((section(".isr_vector"), used)) static const vector_t vectors[16 + 82] = {
     [0] = (vector_t)(uintptr_t)&_stack_top,
     [1] = reset_handler,
-    [2] = fault_entry,   /* NMI */
-    [3] = fault_entry,   /* HardFault */
-    [4] = fault_entry,   /* MemManage */
-    [5] = fault_entry,   /* BusFault */
-    [6] = fault_entry,   /* UsageFault */
+    [2] = cm_fault_entry,   /* NMI: the stacked frame to board_fault (cortexm.c) */
+    [3] = cm_fault_entry,   /* HardFault */
+    [4] = cm_fault_entry,   /* MemManage */
+    [5] = cm_fault_entry,   /* BusFault */
+    [6] = cm_fault_entry,   /* UsageFault */
     [11] = halt,   /* SVCall */
     [14] = halt,   /* PendSV */
     [15] = systick_handler,

@@ -36,6 +36,12 @@ COMMANDS = {
     "identify": ("twr.cli.identify", "DC motor identification: K_T, K_E, B_M, J_M and a report"),
     "design": ("twr.cli.design", "controller gains from identified parameters: wheel PID, "
                                         "pendulum SMC (and LQR); upload and check"),
+    "config": ("twr.cli.bringup", "read, set and save the settings the robot keeps in flash (wiring, "
+                                  "calibration, gains)"),
+    "check": ("twr.cli.bringup", "bring a new robot up step by step: each check's verdict and the setting "
+                                 "that fixes it"),
+    "flash": ("twr.cli.bringup", "write a firmware image to a board with the programmer present, and read "
+                                 "its hello back"),
     "reproduce": ("twr.cli.reproduce", "run the thesis's experiments on the virtual robots into one "
                                    "HTML report beside the thesis's numbers"),
 }

@@ -65,6 +65,9 @@ def register(sub) -> None:
     c.add_argument("--baud", type=int, default=115200, help="serial baud rate [bit/s] (default 115200)")
     c.add_argument("--upload", action="store_true",
                    help="send the result to the robot (set_calibration) and check what it then reports")
+    c.add_argument("--save", action="store_true",
+                   help="with --upload: save the verified calibration to the robot's flash (kept over "
+                        "power-off)")
     c.add_argument("--timeout", type=float, default=600.0, help="give up after S seconds (default 600)")
     c.add_argument("--session", type=Path, metavar="FILE.mcap",
                    help="where to keep the raw session, finished even when the calibration is not "
@@ -80,6 +83,8 @@ def register(sub) -> None:
     c.add_argument("calib", type=Path, metavar="CALIB.json", help="a model from `twr calibrate imu|live`")
     c.add_argument("port", help="port string, e.g. /dev/rfcomm0 or sim:twip")
     c.add_argument("--baud", type=int, default=115200, help="serial baud rate [bit/s] (default 115200)")
+    c.add_argument("--save", action="store_true",
+                   help="save it to the robot's flash too (kept over power-off; the save stops the motors)")
     _firmware_options(c)
     c.set_defaults(func=cmd_upload)
 
@@ -312,7 +317,11 @@ def cmd_export(args) -> int:
 
 # ---------------------------------------------------------------- upload
 
+NOT_SAVED = "not saved to flash: in force until the robot is switched off (--save keeps it)"
+
+
 def cmd_upload(args) -> int:
+    from twr.link.config import save_settings
     from twr.link.session import Session
 
     from twr.calibrate.firmware import set_calibration_fields
@@ -323,10 +332,12 @@ def cmd_upload(args) -> int:
         hello = s.open()
         _warn_other_device(cal, inputs.device_identity(hello), "twr calibrate upload")
         ack = s.command("set_calibration", fields)
-    print(f"set_calibration → the {hello['robot']} on {args.port}: {ack['status']}")
-    if ack["status"] != "ok":
-        raise UserError(f"the {hello['robot']} refused the calibration ({ack['status']})")
-    return 0
+        print(f"set_calibration → the {hello['robot']} on {args.port}: {ack['status']}")
+        if ack["status"] != "ok":
+            raise UserError(f"the {hello['robot']} refused the calibration ({ack['status']})")
+        saved = save_settings(s) if args.save else None
+    print(saved.line if saved else NOT_SAVED)
+    return 0 if saved is None or saved.saved else 1
 
 
 # ---------------------------------------------------------------- live
@@ -343,8 +354,10 @@ def cmd_live(args) -> int:
     check_output_file(args.out, overwrite=args.force)
     session = args.session or session_log_path(args.out)
     check_output_file(session, "--session", overwrite=args.force)
+    if args.save and not args.upload:
+        raise UserError("--save keeps an uploaded calibration: add --upload")
     res = calibrate_live(args.port, args.out, poses=args.poses, baud=args.baud, upload=args.upload,
-                         timeout_s=args.timeout, session_log=session)
+                         timeout_s=args.timeout, session_log=session, save=args.save)
     q = res.calibration.quality
     print(f"calibrated on {len(q['static_intervals'])} poses: |g| error RMS "
           f"{q['g_error_rms_before_mps2']:.4f} -> {q['g_error_rms_after_mps2']:.5f} m/s²; "
@@ -352,4 +365,5 @@ def cmd_live(args) -> int:
     if res.verified_error_deg is not None:
         print("uploaded and verified: the device's attitude points gravity where the calibrated "
               f"accelerometer does, within {res.verified_error_deg:.3f}°")
+        print(res.saved or NOT_SAVED)
     return 0

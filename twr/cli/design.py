@@ -35,6 +35,9 @@ def register(sub) -> None:
         q.add_argument("--seconds", type=float, metavar="S",
                        help="device time to run after the upload (default 5 s twip, 12 s twmr)")
         q.add_argument("--baud", type=int, default=115200, help="serial baud rate for --upload")
+        q.add_argument("--save", action="store_true",
+                       help="with --upload: gains that pass are saved to the robot's flash (it keeps them "
+                            "over power-off; the save stops it)")
         if q.prog.split()[-1] in ("twip", "sofc", "twmr"):
             q.add_argument("--monte-carlo", type=int, metavar="N", default=0,
                            help="run the gains on N robots drawn within --tolerance on the simulated board "
@@ -63,6 +66,9 @@ def _register_upload(dsub) -> None:
                    help="device time to run (default 5 s twip, 12 s twmr)")
     q.add_argument("--baud", type=int, default=115200, help="serial baud rate")
     q.add_argument("--force", action="store_true", help="replace the log if it exists")
+    q.add_argument("--save", action="store_true",
+                   help="gains that pass are saved to the robot's flash (it keeps them over power-off; the "
+                        "save stops it)")
     q.set_defaults(func=cmd_upload)
 
 
@@ -220,7 +226,8 @@ def _upload(args, out: Path, gains: dict, md: str, figures: dict[str, bytes], sl
     as just published) too."""
     from twr.design.upload import upload_and_run
 
-    res = upload_and_run(args.upload, gains, out / "upload.mcap", args.seconds, args.baud, slope_pitch_rad)
+    res = upload_and_run(args.upload, gains, out / "upload.mcap", args.seconds, args.baud, slope_pitch_rad,
+                         save=args.save)
     atomic_write(out / "upload.json", json.dumps({"ack": res.ack, "verdict": res.verdict, "ok": res.ok,
                                                   "figure": res.figure, "seconds": res.seconds},
                                                  indent=1).encode())
@@ -260,7 +267,7 @@ def cmd_upload(args) -> int:
             raise UserError(f"{args.gains}: SOFC gains are judged about the slope's pitch x2_d, which the "
                             f"design.json beside them holds; {beside} is missing (run `twr design sofc` again)")
         slope_pitch = float(Design.load(beside)["x2d_rad"])
-    res = upload_and_run(args.port, gains, log, args.seconds, args.baud, slope_pitch)
+    res = upload_and_run(args.port, gains, log, args.seconds, args.baud, slope_pitch, save=args.save)
     print(res.line())
     return 0 if res.ok else 1
 

@@ -121,6 +121,10 @@ def _health_line(hello: dict, fault: str | None, dev_stats: dict) -> str:
     if "rx_overruns" in dev_stats:
         parts.append(f"received bytes lost: {dev_stats['rx_overruns']} (ring full), "
                      f"{dev_stats['uart_overruns']} (UART overrun)")
+    if "settings" in hello:
+        from twr.link.config import settings_line
+
+        parts.append(settings_line(hello))
     return "; ".join(parts)
 
 

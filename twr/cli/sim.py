@@ -126,7 +126,18 @@ def _fault_options(p) -> None:
                         "configuration's writes); from 1 s: imu-stuck (its reading freezes), imu-zeros (it "
                         "reads zeros), hard-fault (the test hook: the fault handler records it and resets the "
                         "chip), stall (the main loop stops: the watchdog resets the chip). The firmware "
-                        "checks what it can and reports its fault state")
+                        "checks what it can and reports its fault state. A wiring mistake, which the "
+                        "firmware's wiring settings undo (twr check names it, twr config fixes it): "
+                        "motor-left-reversed, motor-right-reversed, motors-swapped, encoder-left-reversed, "
+                        "encoder-right-reversed, encoders-swapped, imu-roll90, imu-pitch90, imu-yaw90, "
+                        "imu-upside-down (the IMU mounted turned), supply-9v")
+    p.add_argument("--bootloader", action="store_true",
+                   help="with --pty: the board starts in its ROM bootloader (the STM32's on USART1, AN3155, "
+                        "for stm32flash; the Due's SAM-BA, its flash blank, for bossac) so `twr flash` can "
+                        "write an image; on Go or reset it runs the robot, saying the image's version")
+    p.add_argument("--state", type=Path, metavar="FILE",
+                   help="keep the board's settings flash in FILE (created blank; written after every "
+                        "save), so the settings saved survive a restart as on the real board")
     p.add_argument("--drop-bytes", type=float, default=0.0, metavar="P",
                    help="drop each byte with probability P")
     p.add_argument("--flip-bits", type=float, default=0.0, metavar="P",
@@ -169,7 +180,7 @@ def _times(text: str) -> list[float]:
 
 
 # what only the virtual device has: with --qemu the firmware runs on the emulated board
-_NOT_WITH_QEMU = ("can", "no_port", "hc05", "capture", "fast", "dialect", "hold", "disturb", "slope",
+_NOT_WITH_QEMU = ("can", "no_port", "state", "bootloader", "hc05", "capture", "fast", "dialect", "hold", "disturb", "slope",
                   "drop_bytes", "flip_bits", "burst_loss", "garbage", "reset_at", "disconnect_at",
                   "stream_rate", "at", "dropouts", "fault", "truth")
 
@@ -255,7 +266,8 @@ def cmd_sim(args) -> int:
                        disturb=args.disturb, slope_deg=args.slope, decay=args.decay, hold=args.hold,
                        controller=args.controller, drop_bytes=args.drop_bytes, flip_bits=args.flip_bits,
                        burst_loss=args.burst_loss, garbage_s=args.garbage, baud=args.baud,
-                       speed=args.speed, fast=args.fast, fault=args.fault).check()
+                       speed=args.speed, fast=args.fast, fault=args.fault,
+                       state=str(args.state) if args.state else None).check()
     if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
         raise UserError(f"--duration {args.duration:g}: give a positive finite number")
     if args.no_port and not args.fast and args.duration is None:
@@ -287,10 +299,21 @@ def cmd_sim(args) -> int:
         raise UserError("--at and --dropouts configure the HC-05; add --hc05")
     if args.boot_on_open and (args.tcp or args.can or args.no_port):
         raise UserError("--boot-on-open needs a pty (the port a program opens); drop --tcp/--can/--no-port")
+    if args.bootloader and (args.tcp or args.can or args.no_port or args.hc05 or args.boot_on_open):
+        raise UserError("--bootloader serves the board's ROM bootloader on a pty: drop --tcp/--can/--no-port/"
+                        "--hc05/--boot-on-open")
     endpoint = _endpoint(args, device)
     run = Serving(speed=args.speed, fast=args.fast, duration=args.duration, capture=args.capture,
                   disconnect_at=tuple(args.disconnect_at or ()), reset_at=tuple(args.reset_at or ()),
                   boot_on_open=args.boot_on_open, truth=args.truth)
+    if args.bootloader:
+        from twr.sim_devices.bootserve import serve_bootloader
+
+        done = serve_bootloader(config, endpoint, run)
+        print(f"twr sim: {args.device} stopped ({done.get('bootloader')}; "
+              + (f"started at 0x{done['started']:08x})" if done.get("started") is not None else "no image started)"),
+              file=sys.stderr)
+        return 0
     truth = serve(link, endpoint, run, hc05=hc05)
     sent = sum(truth["frames_sent"].values())
     intact = sum(truth["frames_intact"].values())

@@ -1,0 +1,439 @@
+"""``twr check``: a new robot's bring-up, step by step, each with one line of verdict and,
+when it fails, the setting that fixes it (QGroundControl's sensor-orientation and motor
+test, on the robot's own link).
+
+The steps, in order: the board and its firmware; the IMU standing upright (its identity,
+its noise, the direction of gravity); the IMU tilted forward (the axis it turns about: with
+gravity, the board's rotation); each wheel turned forward by hand (each encoder's direction,
+left and right swapped); the motor test, wheels off the ground (each motor's polarity, the
+motors swapped, the current sensors' response and zero); the supply.  Each step that needs
+the person at the robot says what to do (``bench_step`` tells the firmware too, and a
+virtual robot's person does it) and waits for the motion with a deadline.  Times are the
+device's (its messages' ``t_us``), so a virtual robot run fast is judged as a real one.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from twr.common.errors import UserError
+from twr.link.catalog import CATALOG
+from twr.link.session import Chunk, Session
+from twr.link.settings import ROTATION_NAMES, ROTATIONS, SETTINGS
+
+from twr.link.config import read_settings, settings_line
+
+DUTY = 0.2             # the motor test's duty, each motor in turn
+DRIVE_S = 0.5          # for this long (device time)
+HAND_S = 8.0           # the person's time to turn a wheel, to tilt the robot [device s]
+MOVED_REV = 1 / 16     # a wheel turned by hand: at least this much of a turn
+TILT_RAD = 0.1         # a tilt seen: at least this much about one axis
+STILL_S = 1.0          # the IMU's still window
+GRAVITY_TOL = 0.12     # |a| within 12 % of 1 g
+GYRO_NOISE_MAX_DPS = 0.3   # the still gyro's standard deviation, at most (MPU9250: 0.01 °/s/√Hz)
+SUPPLY_V = (10.8, 13.8)    # the 12 V motors' supply (Appendix B), a 3S pack from flat to full
+ZERO_TOL = 410         # a current sensor's zero within this of mid-supply [count]
+HOST_SLACK_S = 20.0    # the host's deadline over a step's device time (a loaded PC, a slow link)
+IMU_HZ = 100.0         # imu_raw during the IMU steps (the text dialect's UART carries it beside the rest)
+QUIET_HZ = 10.0        # imu_raw after them: room on the UART for the motor test's streams
+
+
+@dataclass
+class Step:
+    name: str
+    ok: bool | None            # None: skipped
+    verdict: str
+    fix: dict[str, float] = field(default_factory=dict)  # settings that fix it
+
+
+class _Link:
+    """The session's messages with their device times [s], from the last command on: what a
+    port's buffers held from before it (a virtual robot run ahead, an OS queue) is not
+    judged."""
+
+    def __init__(self, session: Session, stop: Callable[[], bool]) -> None:
+        self.s, self.stop = session, stop
+        self.since: float | None = None  # the device time of the last command's ack
+
+    def _chunks(self, deadline: float):
+        while time.monotonic() < deadline:
+            if self.stop():
+                raise KeyboardInterrupt
+            chunk = self.s.poll(0.02)
+            if self.s.ended:
+                raise UserError(f"{self.s.port}: the link ended ({self.s.ended})")
+            if chunk is not None:
+                yield chunk
+
+    def collect(self, names: set[str], device_s: float, until: Callable[[list], bool] | None = None):
+        """(t_s, name, fields) of ``names`` over ``device_s`` of device time from the last
+        command or collection (or until ``until(rows)`` holds), within a host deadline; the
+        next collection starts where this one ended."""
+        rows: list = []
+        for chunk in self._chunks(time.monotonic() + device_s + HOST_SLACK_S):
+            for m, dev_us in zip(chunk.messages, chunk.device_us):
+                t = dev_us * 1e-6
+                if self.since is None:
+                    self.since = t
+                if t < self.since:
+                    continue
+                done = t - self.since >= device_s
+                if m.name in names and not done:
+                    rows.append((t, m.name, m.fields))
+                    done = until is not None and until(rows)
+                if done:
+                    self.since = t
+                    return rows
+        return rows
+
+    def command(self, name: str, **fields) -> str:
+        seq, want = self.s.send(name, fields), CATALOG[name].msg_id
+        for chunk in self._chunks(time.monotonic() + 2.0):
+            for k, (m, dev_us) in enumerate(zip(chunk.messages, chunk.device_us)):
+                if m.name == "ack" and m.fields["cmd_id"] == want and m.fields["cmd_seq"] == seq:
+                    self.since = dev_us * 1e-6
+                    rest = Chunk(b"", chunk.host_ns, chunk.messages[k + 1:], chunk.device_us[k + 1:])
+                    self.s._backlog.insert(0, rest)  # what came after the ack, for the next collection
+                    return m.fields["status"]
+        raise UserError(f"{self.s.port}: no ack for {name} within 2 s")
+
+    def rate(self, name: str, hz: float) -> None:
+        self.command("set_stream_rate", msg_id=CATALOG[name].msg_id, rate_hz=hz)
+
+    def bench(self, step: str) -> None:
+        self.command("bench_step", step=step)
+
+
+def _axis(v: np.ndarray) -> tuple[int, int]:
+    """The dominant axis of v and its sign."""
+    k = int(np.argmax(np.abs(v)))
+    return k, 1 if v[k] > 0 else -1
+
+
+def _rotation_for(g_axis: tuple[int, int], w_axis: tuple[int, int], current: str) -> str | None:
+    """The mounting that turns the measured gravity (+z when upright) and forward tilt (+y)
+    into the body's, after the one in force; None when the two axes coincide."""
+    if g_axis[0] == w_axis[0]:
+        return None
+    g, w = np.zeros(3), np.zeros(3)
+    g[g_axis[0]], w[w_axis[0]] = g_axis[1], w_axis[1]
+    for name, q in ROTATIONS.items():  # body = q @ measured
+        if np.array_equal(q @ g, [0, 0, 1]) and np.array_equal(q @ w, [0, 1, 0]):
+            total = q @ ROTATIONS[current]
+            return next(n for n, r in ROTATIONS.items() if np.array_equal(r, total))
+    return None
+
+
+class Check:
+    """One bring-up on an open session; ``ask(text)`` puts a question to the person at the
+    robot (None: ``--yes``, go on), ``say(text)`` tells them what to do now."""
+
+    def __init__(self, session: Session, ask: Callable[[str], bool] | None, say: Callable[[str], None],
+                 stop: Callable[[], bool] = lambda: False) -> None:
+        self.s, self.ask, self.say = session, ask, say
+        self.link = _Link(session, stop)
+        self.hello = dict(session.hello or {})
+        self.robot = self.hello.get("robot", "?")
+        self.settings: dict[str, float] = {}
+        self.encoder_fix: dict[str, float] = {}  # what the wheel steps found, for the motor test
+        self.gravity: tuple[int, int] | None = None
+        self.gyro_zero = np.zeros(3)
+
+    def run(self, report: Callable[[Step], None]) -> list[Step]:
+        steps = []
+        for step in (self.board, self.imu_upright, self.imu_tilt, self.wheel_left, self.wheel_right,
+                     self.motors, self.supply):
+            result = step()
+            if result is None:
+                continue
+            steps.append(result)
+            report(result)
+            if step == self.board and result.ok is False and self.s.fault():
+                break  # a faulted device takes no command: the rest cannot run
+        self._put_down()
+        return steps
+
+    def _put_down(self) -> None:
+        try:
+            self.link.command("set_duty", duty_left=0.0, duty_right=0.0)
+            self.link.command("set_mode", mode="idle")
+            self.link.bench("none")
+        except UserError:
+            pass
+
+    def _person(self, text: str) -> bool:
+        """Tell the person what to do; with a prompt, wait for their yes."""
+        if self.ask is not None and not self.ask(text):
+            return False
+        self.say(text)
+        return True
+
+    # ------------------------------------------------------------ the steps
+    def board(self) -> Step:
+        from twr.firmware._host import ffi, lib
+
+        h = self.hello
+        ours = ffi.string(lib.twr_firmware_version()).decode()
+        fault = self.s.fault()
+        same = h.get("firmware") == ours
+        where = f"{h.get('robot')} on {h.get('board')}, firmware {h.get('firmware')} " + (
+            "(this toolkit's own)" if same else f"(not this toolkit's {ours}: `twr flash {h.get('robot')} PORT` "
+                                                "puts it on)")
+        if fault:
+            return Step("board", False, f"{where}; fault: {fault}; {self._fault_fix(fault)}")
+        self.settings = read_settings(self.s)
+        self.link.command("set_mode", mode="idle")
+        return Step("board", True, f"{where}; {settings_line(h)}")
+
+    @staticmethod
+    def _fault_fix(fault: str) -> str:
+        if "IMU" in fault or "MPU9250" in fault:
+            return "check the MPU9250's supply and its SPI wiring (README: pin map), then power-cycle"
+        return "power-cycle; if it comes back, see `twr info`"
+
+    def _held_upright(self) -> bool:
+        return self._person("hold the robot upright and still, its wheels off the ground")
+
+    def imu_upright(self) -> Step | None:
+        if self.robot == "motor-rig":
+            return None  # the rig runs without its IMU
+        if not self._held_upright():
+            return Step("imu upright", None, "skipped (not held)")
+        self.link.bench("hold_upright")
+        self.link.rate("imu_raw", IMU_HZ)
+        self.link.collect(set(), 0.5)  # the person's hands settle
+        rows = [f for _, n, f in self.link.collect({"imu_raw"}, STILL_S) if n == "imu_raw"]
+        if len(rows) < IMU_HZ * STILL_S / 4:
+            return Step("imu upright", False, f"only {len(rows)} imu_raw samples in {STILL_S:g} s: the IMU "
+                                              "stream does not run")
+        a = np.array([[f["ax"], f["ay"], f["az"]] for f in rows], float)
+        g = np.array([[f["gx"], f["gy"], f["gz"]] for f in rows], float)
+        per_g = 32768 / rows[0]["accel_fs_g"]
+        dps = rows[0]["gyro_fs_dps"] / 32768
+        mean = a.mean(axis=0) / per_g
+        noise = float(g.std(axis=0).max() * dps)
+        norm = float(np.linalg.norm(mean))
+        self.gravity = _axis(mean)
+        self.gyro_zero = g.mean(axis=0)  # the still gyro's bias, off the tilt's rates
+        what = (f"|a| {norm:.3f} g along {'+-'[self.gravity[1] < 0]}{'xyz'[self.gravity[0]]}, gyro noise "
+                f"{noise:.3f} °/s")
+        if abs(norm - 1) > GRAVITY_TOL:
+            return Step("imu upright", False, f"{what}: not 1 g; the accelerometer's range or scale is wrong "
+                                              "(twr calibrate)")
+        if noise == 0.0 or noise > GYRO_NOISE_MAX_DPS:
+            return Step("imu upright", False, f"{what}: the gyro is {'stuck' if noise == 0 else 'too noisy'}")
+        if self.gravity != (2, 1):
+            return Step("imu upright", False, f"{what}, not +z: the IMU is mounted turned (the tilt step "
+                                              "names the rotation)")
+        return Step("imu upright", True, what)
+
+    def imu_tilt(self) -> Step | None:
+        if self.robot == "motor-rig" or self.gravity is None:
+            return None
+        if not self._person("tilt the robot forward by about 20° (its top toward where it drives) and back"):
+            return Step("imu tilt", None, "skipped")
+        self.link.bench("tilt_forward_and_back")
+        dt = 1 / IMU_HZ
+        seen = {"angle": np.zeros(3), "peak": np.zeros(3)}
+
+        def tilted(rows) -> bool:
+            f = rows[-1][2]
+            if rows[-1][1] == "imu_raw":
+                rate = np.array([f["gx"], f["gy"], f["gz"]], float) - self.gyro_zero
+                seen["angle"] += rate * f["gyro_fs_dps"] / 32768 * dt
+                big = np.abs(seen["angle"]) > np.abs(seen["peak"])
+                seen["peak"][big] = seen["angle"][big]
+            return bool(np.max(np.abs(seen["peak"])) > np.radians(15) and np.max(np.abs(seen["angle"])) <
+                        np.radians(3))  # there and back
+
+        self.link.collect({"imu_raw"}, HAND_S, until=tilted)
+        self.link.bench("hold_upright")
+        self.link.rate("imu_raw", QUIET_HZ)
+        peak = np.radians(seen["peak"])
+        if np.max(np.abs(peak)) < TILT_RAD:
+            return Step("imu tilt", False, "no tilt seen within the time: tilt it forward and back (about 20°)")
+        w = _axis(peak)
+        axis = f"{'+-'[w[1] < 0]}{'xyz'[w[0]]}"
+        current = ROTATION_NAMES[int(self.settings.get("imu_rotation", 0))]
+        if self.gravity == (2, 1) and w == (1, 1):
+            return Step("imu tilt", True, f"turns about {axis} (pitch), {np.degrees(np.max(np.abs(peak))):.0f}°; "
+                                          f"imu_rotation {current}")
+        fix = _rotation_for(self.gravity, w, current)
+        if fix is None:
+            return Step("imu tilt", False, f"turned about {axis}, the axis gravity is on: tilt it forward, "
+                                           "not around")
+        return Step("imu tilt", False, f"turns about {axis}, not +y, with gravity on "
+                                       f"{'+-'[self.gravity[1] < 0]}{'xyz'[self.gravity[0]]}: the IMU is mounted "
+                                       f"turned", {"imu_rotation": float(ROTATION_NAMES.index(fix))})
+
+    def _wheel(self, k: int) -> Step | None:
+        side = ("left", "right")[k]
+        if self.robot == "motor-rig" and k == 1:
+            return None
+        wheel = "the motor's output shaft" if self.robot == "motor-rig" else f"the {side} wheel"
+        if not self._person(f"turn {wheel} forward by hand, about a quarter turn"):
+            return Step(f"{side} encoder", None, "skipped")
+        self.link.rate("encoders", 50.0)  # first: the person turns it from the bench step's ack on
+        self.link.bench(f"turn_{side}_wheel_forward")
+        per_rev = self.settings.get("encoder_cpr", 64) * self.settings.get("gear_ratio", 30)
+        first: list = []
+
+        def moved(rows) -> bool:
+            f = rows[-1][2]
+            first.append((f["left"], f["right"])) if not first else None
+            return max(abs(f["left"] - first[0][0]), abs(f["right"] - first[0][1])) > 1.5 * MOVED_REV * per_rev
+
+        rows = self.link.collect({"encoders"}, HAND_S, until=moved)
+        self.link.collect(set(), 1.2)  # the rest of the turn
+        self.link.bench("hold_upright")
+        if len(rows) < 2:
+            return Step(f"{side} encoder", False, "no encoders stream")
+        d = np.array([rows[-1][2]["left"] - rows[0][2]["left"], rows[-1][2]["right"] - rows[0][2]["right"]], float)
+        d /= per_rev
+        if np.max(np.abs(d)) < MOVED_REV:
+            return Step(f"{side} encoder", False, f"no count moved ({d[0]:+.3f}, {d[1]:+.3f} rev): check the "
+                                                  f"{side} encoder's wiring and supply")
+        other = 1 - k
+        names = ("encoder_left_direction", "encoder_right_direction")
+        if abs(d[k]) >= abs(d[other]):
+            if d[k] > 0:
+                return Step(f"{side} encoder", True, f"counts forward ({d[k]:+.2f} rev)")
+            self.encoder_fix[names[k]] = -self.settings.get(names[k], 1)
+            return Step(f"{side} encoder", False, f"counts backwards ({d[k]:+.2f} rev)", {names[k]: self.encoder_fix[names[k]]})
+        # the wheel is read on the other input: swap them, its direction going with it
+        fix = {"encoders_swapped": 1 - self.settings.get("encoders_swapped", 0)}
+        direction = float(np.sign(d[other])) * self.settings.get(names[other], 1)
+        if direction != self.settings.get(names[k], 1):
+            fix[names[k]] = direction
+        self.encoder_fix.update(fix)
+        return Step(f"{side} encoder", False, f"the {('left', 'right')[other]} count moved ({d[other]:+.2f} rev): "
+                                              "the encoder inputs are swapped", fix)
+
+    def wheel_left(self) -> Step | None:
+        return self._wheel(0)
+
+    def wheel_right(self) -> Step | None:
+        return self._wheel(1)
+
+    def _wheels(self, d: np.ndarray) -> np.ndarray:
+        """The wheels' turns as the encoder settings the wheel steps found would read them."""
+        now = {k: self.settings.get(k, v) for k, v in (("encoders_swapped", 0), ("encoder_left_direction", 1),
+                                                         ("encoder_right_direction", 1))}
+        fixed = {**now, **self.encoder_fix}
+        dirs = ("encoder_left_direction", "encoder_right_direction")
+        port = np.zeros(2)
+        for j in range(2):
+            port[1 - j if now["encoders_swapped"] else j] = now[dirs[j]] * d[j]
+        return np.array([fixed[dirs[k]] * port[1 - k if fixed["encoders_swapped"] else k] for k in range(2)])
+
+    def _drive(self, k: int, per_rev: float) -> tuple[np.ndarray, float]:
+        """Motor k at DUTY for DRIVE_S of device time, then its spin-down: the wheels' turns
+        [rev] and its mean current [A].  Judged on what the device sent, by the duty its
+        motor messages carry (they may reach the PC late: a busy UART queues them)."""
+        duty = [0.0, 0.0]
+        duty[k] = DUTY
+        field = ("duty_left", "duty_right")[k]
+        rows: list = []
+
+        def driven(rows) -> bool:
+            times = [t for t, name, f in rows if name == "motor" and f[field] != 0]
+            return bool(times) and times[-1] - times[0] >= DRIVE_S
+
+        def stopped(rows) -> bool:
+            last_on = max((t for t, name, f in rows if name == "motor" and f[field] != 0), default=None)
+            return last_on is not None and any(name == "motor" and f[field] == 0 and t >= last_on + 0.4
+                                               for t, name, f in rows)
+
+        rows += self.link.collect({"encoders"}, 0.5, until=lambda new: any(n == "encoders" for _, n, _ in new))
+        deadline = time.monotonic() + DRIVE_S + HOST_SLACK_S
+        while not driven(rows) and time.monotonic() < deadline:  # set_duty feeds the command watchdog
+            self.link.command("set_duty", duty_left=duty[0], duty_right=duty[1])
+            rows += self.link.collect({"encoders", "motor"}, 0.1, until=lambda new: driven(rows + new))
+        self.link.command("set_duty", duty_left=0.0, duty_right=0.0)
+        rows += self.link.collect({"encoders", "motor"}, 2.0, until=lambda new: stopped(rows + new))
+        first_on = min((t for t, name, f in rows if name == "motor" and f[field] != 0), default=None)
+        before = [f for t, name, f in rows if name == "encoders" and first_on is not None and t <= first_on]
+        after = [f for _, name, f in rows if name == "encoders"]
+        if first_on is None or not before or not after:
+            raise UserError(f"{self.s.port}: the motor test saw no motor and encoders messages with the duty "
+                            "applied: is the link keeping up?")
+        d = np.array([after[-1]["left"] - before[-1]["left"], after[-1]["right"] - before[-1]["right"]], float)
+        cur = [f[("current_left", "current_right")[k]] for _, name, f in rows if name == "motor" and f[field] != 0]
+        return self._wheels(d / per_rev), float(np.mean(cur))
+
+    def motors(self) -> Step:
+        n = 1 if self.robot == "motor-rig" else 2
+        if self.ask is not None and not self.ask(f"motor test: wheels off the ground, each motor at duty {DUTY:g} "
+                                                 f"for {DRIVE_S:g} s. Start it?"):
+            return Step("motors", None, "skipped (not started)")
+        self.say(f"motor test: each motor at duty {DUTY:g} for {DRIVE_S:g} s")
+        self.link.rate("encoders", 50.0)
+        self.link.rate("motor", 50.0)
+        per_rev = self.settings.get("encoder_cpr", 64) * self.settings.get("gear_ratio", 30)
+        runs = [self._drive(k, per_rev) for k in range(n)]
+        pol = ("motor_left_polarity", "motor_right_polarity")
+        sides = ("left", "right")
+        dead = [k for k in range(n) if np.max(np.abs(runs[k][0])) < MOVED_REV]
+        if dead:
+            return Step("motors", False, "; ".join(
+                f"{sides[k]}: no wheel turned ({runs[k][1]:.2f} A): check the {sides[k]} motor's wiring, its bridge "
+                "and the supply" for k in dead))
+        m = np.array([r[0] for r in runs])  # m[k]: the wheels' turns when motor k drove
+        fix: dict[str, float] = {}
+        if n == 2 and abs(m[0, 1]) > abs(m[0, 0]) and abs(m[1, 0]) > abs(m[1, 1]):
+            fix["motors_swapped"] = 1 - self.settings.get("motors_swapped", 0)
+            for k in range(2):  # motor k now drives the bridge the other one did
+                want = float(np.sign(m[1 - k, k])) * self.settings.get(pol[1 - k], 1)
+                if want != self.settings.get(pol[k], 1):
+                    fix[pol[k]] = want
+            what = "the motors are swapped: the left command turned the right wheel"
+        elif n == 2 and (abs(m[0, 1]) > abs(m[0, 0])) != (abs(m[1, 0]) > abs(m[1, 1])):
+            return Step("motors", False, "both commands turned the same wheel: check the motors' wiring to the bridges")
+        else:
+            for k in range(n):
+                if m[k, k] < 0:
+                    fix[pol[k]] = -self.settings.get(pol[k], 1)
+            what = "; ".join(f"{sides[k]} {'forward' if m[k, k] > 0 else 'backwards'} ({m[k, k]:+.2f} rev, "
+                             f"{runs[k][1]:.2f} A)" for k in range(n))
+        zeros = self._zeros()
+        return Step("motors", not fix and not zeros, what + (f"; {zeros}" if zeros else ""), fix)
+
+    def _zeros(self) -> str | None:
+        stats = self.s.latest.get("device_stats") or {}
+        bad = [f"{side} {stats[f'current_zero_{side}']}" for side in ("left", "right")
+               if f"current_zero_{side}" in stats and abs(stats[f"current_zero_{side}"] - 2048) > ZERO_TOL]
+        if bad:
+            return (f"current sensor zero {', '.join(bad)} counts, far from mid-supply (2048): check the sensor's "
+                    "supply (the firmware uses 2048 instead)")
+        return None
+
+    def supply(self) -> Step:
+        rows = self.link.collect({"device_stats"}, 1.2, until=lambda rows: bool(rows))
+        stats = rows[-1][2] if rows else self.s.latest.get("device_stats") or {}
+        v = stats.get("supply_v", 0.0)
+        if not v:
+            return Step("supply", None, "not measured on this board")
+        low, high = SUPPLY_V
+        if v < low:
+            return Step("supply", False, f"{v:.1f} V: below the 12 V motors' {low:g} V; charge the battery or use a "
+                                         "12 V supply (if the reading is wrong, set supply_divider)")
+        if v > high:
+            return Step("supply", False, f"{v:.1f} V: above {high:g} V, too much for the 12 V motors and the "
+                                         "bridges (if the reading is wrong, set supply_divider)")
+        return Step("supply", True, f"{v:.1f} V")
+
+
+def fix_command(port: str, steps: list[Step]) -> str | None:
+    """The ``twr config`` command that sets every fix the steps named, and saves."""
+    fix: dict[str, float] = {}
+    for s in steps:
+        fix.update(s.fix)
+    if not fix:
+        return None
+    by = {s.name: s for s in SETTINGS}
+    parts = " ".join(f"{k}={by[k].show(v)}" for k, v in fix.items())
+    return f"twr config {port} set {parts} save"

@@ -1,0 +1,37 @@
+/* The Arduino Due's SAM3X8E board layer (board.c): what main.c hands the core. */
+#ifndef TWR_SAM3X_BOARD_H
+#define TWR_SAM3X_BOARD_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "twr_board.h"
+
+extern uint32_t board_clock_hz;     /* MCK, as the clock set-up left it */
+extern uint8_t board_clock_source;  /* TWR_HELLO_CLOCK_* */
+
+typedef int (*board_tx_source_t)(uint8_t *byte);  /* the next byte to send: 1, or 0 when none */
+
+void board_init(void);
+void board_feed(void);
+uint8_t board_reset_cause(twr_fault_record_t *record);
+uint32_t board_micros(void);
+uint32_t board_cycles(void);
+void board_delay_us(uint32_t us);
+size_t board_uart_read(uint8_t *out, size_t cap);
+void board_uart_lost(uint32_t lost[2]);
+void board_uart_hold(void);
+void board_uart_kick(board_tx_source_t source);
+int board_spi(uint32_t hz, uint8_t *buf, size_t n);
+void board_encoders(int32_t counts[2]);
+void board_currents(uint16_t adc[2]);
+uint16_t board_supply(void);
+int32_t board_pwm_top(void);
+void board_pwm(int motor, int32_t counts);
+const uint32_t *board_flash_area(int slot);
+int board_flash_erase(int slot);
+int board_flash_program(int slot, uint32_t word, uint32_t value);
+void usart0_handler(void);
+void uart_handler(void);
+
+#endif

@@ -1,0 +1,71 @@
+"""``twr sim DEVICE --bootloader``: the virtual board on a pseudo-terminal starts in its ROM
+bootloader (the STM32's AN3155 with BOOT0 high; the Due's SAM-BA, its flash blank), so a
+programmer writes an image to it; on Go (or the reset after) the board runs what was
+written: the virtual robot, saying in hello the version the image carries, if the image is
+the robot's; otherwise nothing a twr link understands (a foreign image, or none)."""
+
+from __future__ import annotations
+
+import hashlib
+import signal
+import sys
+import time
+
+from twr.firmware._host import lib
+
+from .bootloaders import An3155, SamBa
+from .ports import Serving, serve
+
+MAGIC = b"TWR-IMAGE "
+
+
+def image_identity(flash: bytes) -> dict[str, str] | None:
+    at = flash.find(MAGIC)
+    if at < 0:
+        return None
+    end = flash.find(b"\0", at)
+    text = flash[at + len(MAGIC):end].decode("ascii", "replace")
+    return dict(part.split("=", 1) for part in text.split() if "=" in part)
+
+
+def serve_bootloader(config, endpoint, run: Serving, out=None) -> dict:
+    """The bootloader on ``endpoint`` until the image starts, then the robot it is (or
+    silence), until signalled or ``run.duration``."""
+    out = out or sys.stdout
+    board = "arduino-due" if config.kind == "twmr" else "stm32f407"
+    proto = SamBa() if board == "arduino-due" else An3155()
+    stop: list[int] = []
+    old = {s: signal.signal(s, lambda *_: stop.append(1)) for s in (signal.SIGINT, signal.SIGTERM)}
+    name = "SAM-BA" if board == "arduino-due" else "the STM32 ROM bootloader (AN3155)"
+    print(f"port: {endpoint.announce}", file=out, flush=True)
+    print(f"bootloader: {name}; waiting for an image", file=out, flush=True)
+    start = time.monotonic()
+    try:
+        while not stop and proto.started is None:
+            if run.duration is not None and time.monotonic() - start > run.duration:
+                return {"bootloader": name, "started": None}
+            answer = proto.feed(endpoint.poll(0.05))
+            if answer:
+                endpoint.send(answer, True)
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
+    if stop:
+        return {"bootloader": name, "started": None}
+    flash = proto.image()
+    ident = image_identity(flash)
+    written = flash.rstrip(b"\xff")  # up to the last byte programmed
+    print(f"bootloader: started at 0x{proto.started:08x}: " + (
+        f"{ident.get('robot')}'s image {ident.get('version')}" if ident else "no twr image") +
+        f"; {len(written)} B written, sha256 {hashlib.sha256(written).hexdigest()}", file=out, flush=True)
+    if not ident or ident.get("robot") != config.kind or ident.get("board") != board:
+        while not stop:  # it runs something else: silence on the wire
+            endpoint.poll(0.05)
+        return {"bootloader": name, "started": proto.started, "image": ident}
+    device = config.device()
+    device.fw.firmware = ident["version"]
+    dev = device._s.app.dev  # the board boots what was written, its hello the first on the wire
+    dev.tx_len = dev.tx_frames = dev.tx_head = dev.tx_first = 0
+    lib.twr_sim_power_up(device._s)
+    truth = serve(config.link(device), endpoint, run, out=out)
+    return {**truth, "bootloader": name, "started": proto.started, "image": ident}

@@ -1,0 +1,186 @@
+"""#32 item 1: `twr flash` against each real programmer: stm32flash on the simulated STM32 ROM
+bootloader (AN3155) and bossac on the simulated SAM-BA, both on a pty, the bytes written
+equal to the image's and the hello read back naming the image's version; st-flash, openocd
+and dfu-util through stand-ins on PATH that record their command line."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import random
+import shutil
+import signal
+import stat
+import sys
+
+import pytest
+
+from conftest import refused, run_twr, start_sim
+
+pytestmark = pytest.mark.xdist_group("flash")
+
+
+def _image(tmp_path, robot: str, board: str, version: str, variant: str = "robot", size: int = 20_000) -> bytes:
+    """An image as `make -C firmware` writes one: bytes, the TWR-IMAGE identity among them."""
+    rng = random.Random(size)
+    body = bytearray(rng.randbytes(size))
+    ident = f"TWR-IMAGE robot={robot} board={board} variant={variant} version={version}\0".encode()
+    body[1024:1024 + len(ident)] = ident
+    body[-1] = 0x5A  # the last byte programmed (the bootloader's digest counts to it)
+    path = tmp_path / f"{robot}.bin"
+    path.write_bytes(bytes(body))
+    return bytes(body)
+
+
+def _tool(name: str):
+    if shutil.which(name) is None:
+        if shutil.which("apt-get") is None:
+            pytest.skip(f"{name} absent and no apt-get to install it from")
+        pytest.fail(f"{name} absent: .ci/run installs it (apt-get install {name})")
+
+
+def _flash_through_the_simulated_bootloader(tmp_path, robot: str, board: str, tool: str):
+    image = _image(tmp_path, robot, board, "twr-f1a5h01")
+    proc, port = start_sim(robot, "--bootloader")
+    try:
+        r = run_twr("flash", tmp_path / f"{robot}.bin", port, timeout=120)
+    finally:
+        proc.send_signal(signal.SIGTERM)
+        out, err = proc.communicate(timeout=15)
+    assert r.returncode == 0, r.stdout + r.stderr + err
+    assert f"+ {tool} " in r.stdout and f"the {robot} on {port} now runs twr-f1a5h01" in r.stdout, r.stdout
+    return r, out, image
+
+
+def test_stm32flash_writes_the_image_through_the_rom_bootloader_and_its_hello_says_its_version(tmp_path):
+    _tool("stm32flash")
+    r, out, image = _flash_through_the_simulated_bootloader(tmp_path, "twip", "stm32f407", "stm32flash")
+    assert "-m 8n1" in r.stdout  # a pty carries no parity (the chip's bootloader is 8E1)
+    digest = hashlib.sha256(image).hexdigest()
+    assert f"started at 0x08000000: twip's image twr-f1a5h01; {len(image)} B written, sha256 {digest}" in out, out
+
+
+def test_bossac_writes_the_image_through_sam_ba_after_the_1200_baud_touch(tmp_path):
+    _tool("bossac")
+    r, out, _ = _flash_through_the_simulated_bootloader(tmp_path, "twmr", "arduino-due", "bossac")
+    assert "1200-baud touch" in r.stdout and "--usb-port=0 -e -w -v -b" in r.stdout
+    assert "started at 0x00080000: twmr's image twr-f1a5h01" in out  # from flash: GPNVM1 set by -b, reset by -R
+
+
+def _serve(proto, stop):
+    """A bootloader on a pty, in a thread, until it runs the image or stop is set."""
+    import select
+    import threading
+    import tty
+
+    master, slave = os.openpty()
+    tty.setraw(master)
+    tty.setraw(slave)
+
+    def loop():
+        while not stop.is_set() and proto.started is None:
+            if select.select([master], [], [], 0.05)[0]:
+                answer = proto.feed(os.read(master, 4096))
+                if answer:
+                    os.write(master, answer)
+
+    t = threading.Thread(target=loop, daemon=True)
+    t.start()
+    return os.ttyname(slave), t, (master, slave)
+
+
+@pytest.mark.parametrize("tool", ["stm32flash", "bossac"])
+def test_the_command_twr_flash_prints_writes_exactly_the_image(tmp_path, tool):
+    """The command line `twr flash --dry-run` prints, run as printed against the simulated
+    bootloader: every byte of the image lands at the board's flash base, as the real tool
+    wrote it (bossac fills the rest of its last page from its buffer)."""
+    import shlex
+    import subprocess
+    import threading
+
+    from twr.sim_devices.bootloaders import An3155, SamBa
+
+    _tool(tool)
+    robot, board = ("twip", "stm32f407") if tool == "stm32flash" else ("twmr", "arduino-due")
+    image = _image(tmp_path, robot, board, "twr-bytes01", size=70_001)
+    proto = An3155() if tool == "stm32flash" else SamBa()
+    stop = threading.Event()
+    port, thread, fds = _serve(proto, stop)
+    try:
+        r = run_twr("flash", tmp_path / f"{robot}.bin", port, "--dry-run")
+        (line,) = [x for x in r.stdout.splitlines() if x.startswith("+ ")]
+        done = subprocess.run(shlex.split(line[2:]), capture_output=True, text=True, timeout=120)
+        assert done.returncode == 0, done.stdout + done.stderr
+        thread.join(5)
+    finally:
+        stop.set()
+        for fd in fds:
+            os.close(fd)
+    assert proto.started == (0x08000000 if tool == "stm32flash" else 0x00080000)
+    assert proto.image()[:len(image)] == image
+
+
+STAND_IN = """#!{python}
+import json, sys
+with open({log!r}, "a") as f:
+    f.write(json.dumps(sys.argv[1:]) + "\\n")
+"""
+
+
+def _stand_ins(tmp_path, names) -> dict:
+    """Programmers that record their command line, alone on PATH (with the interpreter)."""
+    bin_dir = tmp_path / "bin"
+    bin_dir.mkdir()
+    log = tmp_path / "argv.jsonl"
+    for name in names:
+        p = bin_dir / name
+        p.write_text(STAND_IN.format(python=sys.executable, log=str(log)))
+        p.chmod(p.stat().st_mode | stat.S_IEXEC)
+    return {"PATH": f"{bin_dir}{os.pathsep}{os.path.dirname(sys.executable)}"}
+
+
+def _calls(tmp_path) -> list[list[str]]:
+    return [json.loads(line) for line in (tmp_path / "argv.jsonl").read_text().splitlines()]
+
+
+@pytest.mark.parametrize("tool, want", [
+    ("st-flash", ["--reset", "write", "{bin}", "0x08000000"]),
+    ("openocd", ["-f", "interface/stlink.cfg", "-f", "target/stm32f4x.cfg", "-c",
+                 "program {bin} 0x08000000 verify reset exit"]),
+    ("dfu-util", ["-a", "0", "-d", "0483:df11", "-s", "0x08000000:leave", "-D", "{bin}"]),
+])
+def test_the_probe_tools_get_the_exact_command_line(tmp_path, tool, want):
+    _image(tmp_path, "twip", "stm32f407", "twr-probe01")
+    env = _stand_ins(tmp_path, [tool])
+    binary = str(tmp_path / "twip.bin")
+    r = run_twr("flash", binary, "--probe", env=env)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert _calls(tmp_path) == [[w.format(bin=binary) for w in want]]
+    assert f"written with {tool}; pass --port PORT to read the robot's hello back" in r.stdout
+    assert f"+ {tool} " in r.stdout
+
+
+def test_the_first_probe_tool_on_path_is_used_and_dry_run_runs_nothing(tmp_path):
+    _image(tmp_path, "twip", "stm32f407", "twr-probe02")
+    env = _stand_ins(tmp_path, ["openocd", "dfu-util"])
+    r = run_twr("flash", tmp_path / "twip.bin", "--probe", "--dry-run", env=env)
+    assert r.returncode == 0 and "+ openocd -f interface/stlink.cfg" in r.stdout
+    assert not (tmp_path / "argv.jsonl").exists()
+
+
+def test_refusals_each_one_line(tmp_path):
+    _image(tmp_path, "twip", "stm32f407", "twr-sih0001", variant="sih")
+    env = _stand_ins(tmp_path, [])
+    refused(run_twr("flash", tmp_path / "twip.bin", "--probe", env=env),
+            "simulation-in-hardware image", "--force")
+    _image(tmp_path, "twip", "stm32f407", "twr-ok00001")
+    line = refused(run_twr("flash", tmp_path / "twip.bin", "--probe", env=env), "no programmer for the stm32f407")
+    assert all(pkg in line for pkg in ("stlink-tools", "openocd", "dfu-util"))
+    line = refused(run_twr("flash", tmp_path / "twip.bin", "/dev/ttyUSB9", env=env), "apt-get install")
+    assert "stm32flash" in line
+    (tmp_path / "junk.bin").write_bytes(b"\x00" * 100)
+    refused(run_twr("flash", tmp_path / "junk.bin", "--probe"), "not a twr image")
+    refused(run_twr("flash", tmp_path / "twip.bin"), "give the board's serial port")
+    refused(run_twr("flash", tmp_path / "twip.bin", "--probe", "--tool", "bossac", env=env),
+            "--tool bossac: the stm32f407 is flashed with")

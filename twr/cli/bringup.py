@@ -1,0 +1,225 @@
+"""``twr config`` (the settings a robot keeps), ``twr check`` (the bring-up, step by step) and
+``twr flash`` (an image onto a board, with the programmer present)."""
+
+from __future__ import annotations
+
+import json
+import sys
+
+from twr.common.errors import UserError
+
+
+def _settings_epilog() -> str:
+    from twr.link.settings import ROTATION_NAMES, SETTINGS
+
+    rows = [f"  {s.name} [{s.unit}] {s.range_text() if s.kind != 'rotation' else 'a mounting'}, "
+            f"default {s.show(s.default)}: {s.meaning}" for s in SETTINGS]
+    return ("settings:\n" + "\n".join(rows) + "\nmountings (imu_rotation; body = R sensor, roll first):\n  " +
+            ", ".join(ROTATION_NAMES))
+
+
+def register(sub) -> None:
+    import argparse
+
+    p = sub.add_parser("config", formatter_class=argparse.RawDescriptionHelpFormatter,
+                       description="Read and write the settings the robot keeps in flash: the wiring "
+                                   "(IMU mounting, motor polarity, encoder direction, swaps, encoder "
+                                   "resolution and gearbox, current sensors, supply divider), saved with "
+                                   "the uploaded IMU calibration, gains and controller. `get` (the "
+                                   "default) prints them; `set NAME=VALUE …` sets them now (the device "
+                                   "refuses a value out of range); `save` writes what is in force to "
+                                   "flash (it stops the motors); `reset` saves the defaults.",
+                       epilog=_settings_epilog())
+    p.add_argument("port", help="port string (see `twr log --help`)")
+    p.add_argument("action", nargs="*", metavar="ACTION",
+                   help="get [NAME …] | set NAME=VALUE … [save] | save | reset")
+    p.add_argument("--baud", type=int, default=115200, help="serial baud rate [bit/s] (default 115200)")
+    p.add_argument("--json", action="store_true", help="the settings as one JSON object on stdout")
+    p.set_defaults(func=cmd_config)
+
+    p = sub.add_parser("check",
+                       description="The bring-up, step by step: the board and firmware; the IMU upright "
+                                   "(noise, gravity) and tilted forward (its mounting); each wheel turned "
+                                   "forward by hand (encoder direction, swap); a motor test with the "
+                                   "wheels off the ground (polarity, swap, current sensors); the supply. "
+                                   "Each step prints one verdict and, when it fails, the setting that "
+                                   "fixes it; the last line is the `twr config … save` that sets them "
+                                   "all. Exit 0 when every step passed, 1 when one failed.")
+    p.add_argument("port", help="port string (see `twr log --help`)")
+    p.add_argument("--yes", action="store_true",
+                   help="no prompts: say each step and wait for it (a virtual robot's person does "
+                        "the hand steps); the motor test starts without asking")
+    p.add_argument("--baud", type=int, default=115200, help="serial baud rate [bit/s] (default 115200)")
+    p.add_argument("--json", action="store_true", help="the steps as one JSON object on stdout")
+    p.set_defaults(func=cmd_check)
+
+    p = sub.add_parser("flash",
+                       description="Write a firmware image to a board with the programmer on PATH: the "
+                                   "STM32F407 through its ROM bootloader on USART1 (stm32flash; BOOT0 high, "
+                                   "reset) or, with --probe, an ST-LINK (st-flash, openocd) or USB DFU "
+                                   "(dfu-util); the Arduino Due through its programming port (bossac, after "
+                                   "the 1200-baud touch). The image's identity (robot, board, version) is read "
+                                   "from it and checked; the command is printed before it runs; after, the "
+                                   "board's hello is read back and its firmware version printed.")
+    p.add_argument("image", metavar="IMAGE|ROBOT",
+                   help="an image (.elf or .bin of `make -C firmware`), or a robot (twip, motor-rig, twmr) "
+                        "for its image in firmware/build")
+    p.add_argument("port", nargs="?", help="the board's serial port (its bootloader's, or the Due's "
+                                           "programming port)")
+    p.add_argument("--probe", action="store_true",
+                   help="through an ST-LINK (st-flash or openocd) or USB DFU (dfu-util) instead of a port")
+    p.add_argument("--tool", choices=("st-flash", "openocd", "stm32flash", "dfu-util", "bossac"),
+                   help="this programmer, not the first found")
+    p.add_argument("--port", dest="hello_port", metavar="PORT",
+                   help="with --probe: the robot's link, to read its hello back after")
+    p.add_argument("--baud", type=int, default=115200, help="the link's baud rate for the hello [bit/s]")
+    p.add_argument("--dry-run", action="store_true", help="print the command, run nothing")
+    p.add_argument("--force", action="store_true",
+                   help="write a test image (PIL, SIH, QEMU) or another robot's anyway")
+    p.set_defaults(func=cmd_flash)
+
+
+# ---------------------------------------------------------------- config
+
+def _parse_actions(words: list[str]) -> tuple[str, list[str], bool]:
+    """(verb, its words, save after)."""
+    if not words:
+        return "get", [], False
+    verb, rest = words[0], words[1:]
+    if verb == "get":
+        return "get", rest, False
+    if verb == "set":
+        save = bool(rest) and rest[-1] == "save"
+        items = rest[:-1] if save else rest
+        if not items:
+            raise UserError("set: give NAME=VALUE … (twr config --help lists the settings)")
+        return "set", items, save
+    if verb in ("save", "reset"):
+        if rest:
+            raise UserError(f"{verb} takes nothing after it; set values with `set NAME=VALUE … save`")
+        return verb, [], False
+    raise UserError(f"{verb}: use get, set NAME=VALUE … [save], save or reset")
+
+
+def cmd_config(args) -> int:
+    from twr.link.config import parse_assignment, read_settings, save_settings, set_setting, settings_line
+    from twr.link.session import Session
+    from twr.link.settings import BY_NAME, SETTINGS
+
+    verb, items, save = _parse_actions(args.action)
+    wanted = [(name, value) for name, value in map(parse_assignment, items)] if verb == "set" else []
+    if verb == "get":
+        for name in items:
+            parse_assignment(f"{name}=0") if name not in BY_NAME else None
+    with Session(args.port, baud=args.baud, reconnect=False) as s:
+        hello = s.open()
+        before = read_settings(s)
+        out: dict = {"port": args.port, "robot": hello["robot"], "settings_state": hello.get("settings", "unknown")}
+        if verb == "set":
+            for name, value in wanted:
+                set_setting(s, name, value)
+                print(f"{name} = {BY_NAME[name].show(value)} (was {BY_NAME[name].show(before[name])})")
+        if verb in ("save", "reset") or save:
+            result = save_settings(s, "reset" if verb == "reset" else "save")
+            print(result.line)
+            out["saved"] = result.saved
+            if not result.saved:
+                return 1
+        elif verb == "set":
+            print("in force until power-off: add `save` to keep them (twr config PORT save)")
+        now = read_settings(s) if verb != "get" else before
+    if verb != "get":
+        return 0
+    shown = [st for st in SETTINGS if not items or st.name in items]
+    if args.json:
+        out["settings"] = {st.name: now[st.name] for st in shown}
+        print(json.dumps(out))
+        return 0
+    from rich.console import Console
+    from rich.table import Table
+
+    console = Console()
+    print(f"{hello['robot']} on {args.port}: {settings_line(hello)}")
+    t = Table()
+    for col in ("setting", "value", "unit", "range", "default"):
+        t.add_column(col)
+    for st in shown:
+        mark = "" if now[st.name] == st.default or abs(now[st.name] - st.default) < 1e-6 else " *"
+        t.add_row(st.name, st.show(now[st.name]) + mark, st.unit, st.range_text() if st.kind != "rotation"
+                  else "24 mountings", st.show(st.default))
+    console.print(t)
+    return 0
+
+
+# ---------------------------------------------------------------- check
+
+def cmd_check(args) -> int:
+    from twr.bringup.check import Check, fix_command
+    from twr.link.session import Session
+    from twr.link.settings import BY_NAME
+
+    def ask(text: str) -> bool:
+        try:
+            answer = input(f"{text} — Enter when ready, n to skip: " if not text.endswith("?")
+                           else f"{text} [y/N] ")
+        except EOFError:
+            raise UserError("no answer on stdin: run it at a terminal, or pass --yes") from None
+        return answer.strip().lower() in (("y", "yes") if text.endswith("?") else ("", "y", "yes"))
+
+    def say(text: str) -> None:
+        if not args.json:
+            print(f"  → {text}", flush=True)
+
+    marks = {True: "ok  ", False: "FAIL", None: "skip"}
+
+    def report(step) -> None:
+        if args.json:
+            return
+        fix = ", ".join(f"{k}={BY_NAME[k].show(v)}" for k, v in step.fix.items())
+        print(f"{marks[step.ok]} {step.name}: {step.verdict}" + (f" → set {fix}" if fix else ""), flush=True)
+
+    with Session(args.port, baud=args.baud, reconnect=False) as s:
+        s.open()
+        check = Check(s, None if args.yes else ask, say)
+        steps = check.run(report)
+    failed = [st for st in steps if st.ok is False]
+    fix = fix_command(args.port, steps)
+    if args.json:
+        print(json.dumps({"port": args.port, "passed": not failed, "fix": fix,
+                          "steps": [{"name": st.name, "ok": st.ok, "verdict": st.verdict, "fix": st.fix}
+                                    for st in steps]}))
+    elif failed:
+        print(f"{len(failed)} of {len(steps)} steps failed" + (f"; to fix them: {fix}" if fix else ""))
+    else:
+        print(f"all {len(steps)} steps passed", file=sys.stdout)
+    return 1 if failed else 0
+
+
+# ---------------------------------------------------------------- flash
+
+def cmd_flash(args) -> int:
+    from pathlib import Path
+
+    from twr.bringup.flash import ROBOT_IMAGES, find_image, flash, read_image
+
+    if args.port is not None and args.probe:
+        raise UserError(f"{args.port}: with --probe the board is reached through the probe; give the robot's "
+                        "link as --port PORT to read its hello back")
+    path = find_image(args.image) if args.image in ROBOT_IMAGES and not Path(args.image).exists() else Path(args.image)
+    image = read_image(path)
+    done = flash(image, args.port, probe=args.probe, tool=args.tool, dry_run=args.dry_run, force=args.force,
+                 hello_port=args.hello_port, baud=args.baud)
+    if args.dry_run:
+        return 0
+    if done.hello is None:
+        where = args.hello_port or args.port
+        print(f"written with {done.tool}; " + (f"no hello on {where} yet: power-cycle the board (BOOT0 low) and "
+                                              f"`twr info {where}`" if where else
+                                              "pass --port PORT to read the robot's hello back"))
+        return 0
+    fw = done.hello.get("firmware")
+    if fw != image.version:
+        raise UserError(f"written with {done.tool}, but the board says it runs {fw}, not the image's "
+                        f"{image.version}: is BOOT0 still high, or the write not taken?")
+    print(f"written with {done.tool}; the {done.hello['robot']} on {args.hello_port or args.port} now runs {fw}")
+    return 0
