@@ -97,7 +97,7 @@ class _Link:
                 if m.name == "ack" and m.fields["cmd_id"] == want and m.fields["cmd_seq"] == seq:
                     self.since = dev_us * 1e-6
                     rest = Chunk(b"", chunk.host_ns, chunk.messages[k + 1:], chunk.device_us[k + 1:])
-                    self.s._backlog.insert(0, rest)  # what came after the ack, for the next collection
+                    self.s.unread(rest)  # what came after the ack, for the next collection
                     return m.fields["status"]
         raise UserError(f"{self.s.port}: no ack for {name} within 2 s")
 

@@ -70,3 +70,18 @@ void cm_system_reset(void)
     for (;;) {
     }
 }
+
+extern uint32_t _data_load, _data_start, _data_end, _bss_start, _bss_end;
+
+void cm_init_ram(void)
+{
+    const uint32_t *src = &_data_load;
+    for (uint32_t *dst = &_data_start; dst < &_data_end;) *dst++ = *src++;
+    for (uint32_t *dst = &_bss_start; dst < &_bss_end;) *dst++ = 0;
+}
+
+void cm_halt(void)
+{
+    for (;;) {
+    }
+}

@@ -38,5 +38,10 @@ void board_fault(uint32_t *frame);
 /* every interrupt enabled with the fault handlers' own vectors (not escalated to HardFault) */
 void cm_faults_enable(void);
 __attribute__((noreturn)) void cm_system_reset(void);
+/* power-up: .data copied from flash, .bss zeroed (the link scripts' _data_load, _data_start,
+ * _data_end, _bss_start, _bss_end) */
+void cm_init_ram(void);
+/* where an exception without a handler, or main's return, ends */
+void cm_halt(void);
 
 #endif

@@ -5,24 +5,16 @@
 #include "board.h"
 #include "cortexm.h"
 
-extern uint32_t _stack_top, _data_load, _data_start, _data_end, _bss_start, _bss_end;
+extern uint32_t _stack_top;
 int main(void);
 void reset_handler(void);
 
-static void halt(void)
-{
-    for (;;) {
-    }
-}
-
 void reset_handler(void)
 {
-    const uint32_t *src = &_data_load;
-    for (uint32_t *dst = &_data_start; dst < &_data_end;) *dst++ = *src++;
-    for (uint32_t *dst = &_bss_start; dst < &_bss_end;) *dst++ = 0;
+    cm_init_ram();
     SCB_VTOR = 0x00080000u;
     main();
-    halt();
+    cm_halt();
 }
 
 /* 16 system exceptions, then the 45 peripheral interrupts (by peripheral id) */
@@ -35,8 +27,8 @@ __attribute__((section(".isr_vector"), used)) static const vector_t vectors[16 +
     [4] = cm_fault_entry,  /* MemManage */
     [5] = cm_fault_entry,  /* BusFault */
     [6] = cm_fault_entry,  /* UsageFault */
-    [11] = halt,           /* SVCall */
-    [14] = halt,           /* PendSV */
+    [11] = cm_halt,           /* SVCall */
+    [14] = cm_halt,           /* PendSV */
     [15] = cm_systick_handler,
     [16 + 8] = uart_handler,     /* UART: the programming port */
     [16 + 17] = usart0_handler,  /* USART0: the HC-05 */

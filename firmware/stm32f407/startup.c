@@ -4,30 +4,22 @@
 
 #include "regs.h"
 
-extern uint32_t _stack_top, _data_load, _data_start, _data_end, _bss_start, _bss_end;
+extern uint32_t _stack_top;
 int main(void);
 void reset_handler(void);
 void systick_handler(void);
 void usart1_handler(void);
 void usart2_handler(void);
 
-static void halt(void)
-{
-    for (;;) {
-    }
-}
-
 void reset_handler(void)
 {
-    const uint32_t *src = &_data_load;
-    for (uint32_t *dst = &_data_start; dst < &_data_end;) *dst++ = *src++;
-    for (uint32_t *dst = &_bss_start; dst < &_bss_end;) *dst++ = 0;
+    cm_init_ram();
 #if defined(__ARM_FP)
     SCB_CPACR |= 0xFu << 20;  /* CP10, CP11: full access to the FPU (a Cortex-M3 build has none) */
     __asm__ volatile("dsb\n isb");
 #endif
     main();
-    halt();
+    cm_halt();
 }
 
 /* 16 system exceptions, then the 82 interrupts of the F407 */
@@ -40,8 +32,8 @@ __attribute__((section(".isr_vector"), used)) static const vector_t vectors[16 +
     [4] = cm_fault_entry,   /* MemManage */
     [5] = cm_fault_entry,   /* BusFault */
     [6] = cm_fault_entry,   /* UsageFault */
-    [11] = halt,   /* SVCall */
-    [14] = halt,   /* PendSV */
+    [11] = cm_halt,   /* SVCall */
+    [14] = cm_halt,   /* PendSV */
     [15] = systick_handler,
     [16 + USART1_IRQ] = usart1_handler,
     [16 + USART2_IRQ] = usart2_handler,
