@@ -2113,7 +2113,7 @@ static inline int twr_unpack_command(const uint8_t *raw, int id, twr_command_t *
 }
 
 /* ---- the settings a robot keeps (twr.link.settings): index, kind, range, default */
-#define TWR_SETTING_COUNT 14
+#define TWR_SETTING_COUNT 17
 #define TWR_SETTING_IMU_ROTATION 0
 #define TWR_SETTING_MOTOR_LEFT_POLARITY 1
 #define TWR_SETTING_MOTOR_RIGHT_POLARITY 2
@@ -2128,15 +2128,18 @@ static inline int twr_unpack_command(const uint8_t *raw, int id, twr_command_t *
 #define TWR_SETTING_CURRENT_SENSITIVITY_LEFT_V_PER_A 11
 #define TWR_SETTING_CURRENT_SENSITIVITY_RIGHT_V_PER_A 12
 #define TWR_SETTING_SUPPLY_DIVIDER 13
+#define TWR_SETTING_MAHONY_KP 14
+#define TWR_SETTING_MAHONY_KI 15
+#define TWR_SETTING_MAHONY_KP_BALANCE 16
 #define TWR_SETTING_KIND_ROTATION 0
 #define TWR_SETTING_KIND_SIGN 1
 #define TWR_SETTING_KIND_FLAG 2
 #define TWR_SETTING_KIND_INTEGER 3
 #define TWR_SETTING_KIND_NUMBER 4
-static const uint8_t TWR_SETTING_KIND[] = {0, 1, 1, 1, 1, 2, 2, 3, 4, 3, 3, 4, 4, 4};
-static const float TWR_SETTING_LOW[] = {0.0f, -1.0f, -1.0f, -1.0f, -1.0f, 0.0f, 0.0f, 1.0f, 1.0f, 0.0f, 0.0f, 0.01f, 0.01f, 1.0f};
-static const float TWR_SETTING_HIGH[] = {23.0f, 1.0f, 1.0f, 1.0f, 1.0f, 1.0f, 1.0f, 10000.0f, 1000.0f, 4095.0f, 4095.0f, 2.0f, 2.0f, 100.0f};
-static const float TWR_SETTING_DEFAULT[] = {0.0f, 1.0f, 1.0f, 1.0f, 1.0f, 0.0f, 0.0f, 64.0f, 30.0f, 0.0f, 0.0f, 0.185f, 0.185f, 11.0f};
+static const uint8_t TWR_SETTING_KIND[] = {0, 1, 1, 1, 1, 2, 2, 3, 4, 3, 3, 4, 4, 4, 4, 4, 4};
+static const float TWR_SETTING_LOW[] = {0.0f, -1.0f, -1.0f, -1.0f, -1.0f, 0.0f, 0.0f, 1.0f, 1.0f, 0.0f, 0.0f, 0.01f, 0.01f, 1.0f, 0.0f, 0.0f, 0.0f};
+static const float TWR_SETTING_HIGH[] = {23.0f, 1.0f, 1.0f, 1.0f, 1.0f, 1.0f, 1.0f, 10000.0f, 1000.0f, 4095.0f, 4095.0f, 2.0f, 2.0f, 100.0f, 20.0f, 2.0f, 20.0f};
+static const float TWR_SETTING_DEFAULT[] = {0.0f, 1.0f, 1.0f, 1.0f, 1.0f, 0.0f, 0.0f, 64.0f, 30.0f, 0.0f, 0.0f, 0.185f, 0.185f, 11.0f, 0.0f, 0.0f, 0.0f};
 /* the IMU's mountings: body[k] = sign * sensor[|m| - 1] for m = TWR_ROTATION[rotation][k] */
 #define TWR_ROTATION_COUNT 24
 static const int8_t TWR_ROTATION[][3] = {{1, 2, 3}, {1, -3, 2}, {3, 2, -1}, {-2, 1, 3}, {1, -2, -3}, {-1, 2, -3}, {-1, -2, 3}, {1, 3, -2}, {-3, 2, 1}, {2, -1, 3}, {2, -3, -1}, {3, 1, 2}, {-2, 3, -1}, {-1, -3, -2}, {-3, -2, -1}, {-1, 3, 2}, {2, 1, -3}, {-2, -1, -3}, {-2, -3, 1}, {-3, -1, 2}, {-3, 1, -2}, {3, -2, 1}, {2, 3, 1}, {3, -1, -2}};

@@ -128,6 +128,11 @@ SETTINGS: tuple[Setting, ...] = (
       "(ACS712-05B: 0.185)"),
     S("current_sensitivity_right_v_per_a", "V/A", "number", 0.01, 2.0, 0.185, "right current sensor's sensitivity"),
     S("supply_divider", "-", "number", 1, 100, 11, "the supply's voltage divider: battery volts per ADC volt"),
+    S("mahony_kp", "1/s", "number", 0, 20, 0, "the attitude filter's proportional gain (the pendulum's while held; "
+      "0: the image's own, 2)"),
+    S("mahony_ki", "1/s^2", "number", 0, 2, 0, "its integral gain (0: the image's own, 0.02)"),
+    S("mahony_kp_balance", "1/s", "number", 0, 20, 0, "the pendulum's proportional gain while it balances "
+      "(0: the image's own, 0.3)"),
 )
 BY_NAME = {s.name: s for s in SETTINGS}
 GET_ALL = 255  # get_settings' index for every setting

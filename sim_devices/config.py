@@ -21,7 +21,7 @@ QUERY_KEYS = {"seed": "seed", "dialect": "dialect", "trajectory": "trajectory", 
               "slope_deg": "slope", "poses": "poses", "decay": "decay", "hold": "hold",
               "controller": "controller", "drop_bytes": "drop", "flip_bits": "flip",
               "burst_loss": "burst", "garbage_s": "garbage", "baud": "baud", "speed": "speed",
-              "fast": "fast", "vanish_s": "vanish", "fault": "fault", "state": "state"}
+              "fast": "fast", "vanish_s": "vanish", "fault": "fault", "state": "state", "ideal_imu": "ideal_imu"}
 CLI_OPTIONS = {"slope_deg": "--slope", "garbage_s": "--garbage"}
 
 
@@ -31,7 +31,7 @@ def _flag(text: str) -> bool:
 
 # how a sim: query value is read, by field (the others are numbers)
 QUERY_PARSERS = {"seed": int, "poses": int, "baud": int, "hold": _flag, "fast": _flag, "dialect": str,
-                 "trajectory": str, "decay": str, "controller": str, "fault": str, "state": str}
+                 "trajectory": str, "decay": str, "controller": str, "fault": str, "state": str, "ideal_imu": _flag}
 
 
 @dataclass(frozen=True)
@@ -59,6 +59,7 @@ class SimConfig:
     vanish_s: float | None = None    # device time at which the port goes away (sim: only)
     fault: str | None = None         # a dead sensor, a board's fault or a wiring mistake (device.FAULTS)
     state: str | None = None         # the file its settings flash lives in (None: a new board's)
+    ideal_imu: bool = False          # an MPU9250 without calibration errors (noise and drift kept)
 
     def check(self, url: bool = False) -> "SimConfig":
         """Refuse a value out of range with one line naming it as ``twr sim`` spells it
@@ -108,7 +109,7 @@ class SimConfig:
         return Device(self.kind, seed=self.seed, dialect=self.dialect, trajectory=self.trajectory,
                       disturbance=self.disturb, slope_deg=self.slope_deg, calibration_poses=self.poses,
                       decay=self.decay, hold=self.hold, controller=self.controller, fault=self.fault,
-                      baud=self.baud, state=self.state, **rates)
+                      baud=self.baud, state=self.state, ideal_imu=self.ideal_imu, **rates)
 
     def link(self, device: Device | None = None) -> Link:
         """The device behind its wire: a :class:`~twr.sim_devices.wire.Link` with the faults."""

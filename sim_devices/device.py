@@ -95,12 +95,12 @@ class Device:
                  slope_deg: float = 0.0, calibration_poses: int = 18, decay: str = "slow",
                  hold: bool = False, controller: str = "smc", fault: str | None = None,
                  baud: int = 115200, robot=None, true_robot=None, true_motor: MotorParams | None = None,
-                 spi_max_hz: int = 0, state=None) -> None:
+                 spi_max_hz: int = 0, state=None, ideal_imu: bool = False) -> None:
         """``motor`` and ``robot`` (default the chapter's) are what the firmware is built for; ``true_robot``
         (a TwipParams, or a TwmrParams) and ``true_motor`` the robot it runs on, where they
-        differ (a Monte Carlo draw); ``spi_max_hz``: a board that clocks its SPI no faster
-        (the STM32 board before #31 read the sensors at 84 MHz / 128 = 656 kHz), 0: the board's;
-        ``state``: the file its settings flash lives in (wiring.FlashFile; None: a new board's)."""
+        differ (a Monte Carlo draw); ``spi_max_hz``: a board that clocks its SPI no faster (#31's at 656 kHz);
+        ``state``: the file its settings flash lives in (wiring.FlashFile; None: a new board's);
+        ``ideal_imu``: an MPU9250 without scale, misalignment or bias errors (its noise and drift kept)."""
         if kind not in KINDS:
             raise ValueError(f"unknown device {kind!r}; use one of {', '.join(KINDS)}")
         if kind != "motor-rig" and controller not in laws_of(kind):
@@ -128,9 +128,9 @@ class Device:
         s.iwdg_us, s.fault_at_s, s.spi_max_hz = round(IWDG_S * 1e6), FAULT_AT_S, spi_max_hz
         s.mpu.start_ns = lib.TWR_SIM_MPU_START_NS
         s.cycles_per_instruction = CYCLES_PER_INSTRUCTION
-        # the pendulum's firmware sets the gyro to ±2000 °/s: catching itself from 0.4363 rad
-        # the body turns at up to 15 rad/s (860 °/s), past the ±500 °/s the others use
-        self.imu_model = ImuErrorModel.draw(self.rng, gyro_fs_dps=2000 if kind == "twip" else 500)
+        # the pendulum's firmware sets the gyro to ±2000 °/s (catching itself from 0.4363 rad it turns at 860 °/s)
+        fs = 2000 if kind == "twip" else 500
+        self.imu_model = ImuErrorModel.nominal(fs) if ideal_imu else ImuErrorModel.draw(self.rng, gyro_fs_dps=fs)
         self._configure_imu()
         self._configure_robot(controller, pwm_hz, decay)
         wire(s, fault)

@@ -121,6 +121,19 @@ static void apply_settings(twr_app_t *a)
     int32_t per_rev = (int32_t)(setting(a, TWR_SETTING_ENCODER_CPR) * setting(a, TWR_SETTING_GEAR_RATIO) + 0.5f);
     if (is_twip(a)) a->prog.twip.counts_per_rev = per_rev;
     if (is_twmr(a)) a->prog.twmr.odometry.counts_per_rev = per_rev;
+    /* the attitude filter's gains where a setting gives them (0: the image's own) */
+    float kp = setting(a, TWR_SETTING_MAHONY_KP), ki = setting(a, TWR_SETTING_MAHONY_KI);
+    float kp_balance = setting(a, TWR_SETTING_MAHONY_KP_BALANCE);
+    twr_mahony_t *f = is_twip(a) ? &a->prog.twip.fusion : is_twmr(a) ? &a->prog.twmr.fusion : &a->prog.rig.fusion;
+    if (kp > 0.0f) {
+        f->kp = kp;
+        if (is_twip(a)) a->prog.twip.kp_still = kp;
+    }
+    if (ki > 0.0f) {
+        f->ki = ki;
+        if (is_twip(a)) a->prog.twip.ki = ki;
+    }
+    if (kp_balance > 0.0f && is_twip(a)) a->prog.twip.kp_balance = kp_balance;
     for (int k = 0; k < 2; k++) {
         d->current_lsb_a[k] = 3.3f / 4096.0f / setting(a, TWR_SETTING_CURRENT_SENSITIVITY_LEFT_V_PER_A + k);
         float zero = setting(a, TWR_SETTING_CURRENT_ZERO_LEFT + k);

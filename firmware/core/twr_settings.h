@@ -19,7 +19,7 @@
 #include "twr_device.h"
 
 #define TWR_SETTINGS_MAGIC 0x53525754u  /* "TWRS" */
-#define TWR_SETTINGS_LAYOUT 1u          /* the payload's layout: a change ignores older blocks */
+#define TWR_SETTINGS_LAYOUT 2u          /* the payload's layout: a change ignores older blocks (2: the filter's gains) */
 #define TWR_SETTINGS_PAYLOAD (TWR_SETTING_COUNT + 1 + TWR_CALIBRATION_VALUES + TWR_GAINS_VALUES)
 #define TWR_SETTINGS_WORDS (3 + TWR_SETTINGS_PAYLOAD + 1)  /* header, payload, CRC */
 

@@ -32,7 +32,8 @@ def register(sub) -> None:
                        epilog=_settings_epilog())
     p.add_argument("port", help="port string (see `twr log --help`)")
     p.add_argument("action", nargs="*", metavar="ACTION",
-                   help="get [NAME …] | set NAME=VALUE … [save] | save | reset")
+                   help="get [NAME …] | set NAME=VALUE … [save] | load FILE.json [save] (a file of "
+                        "{\"settings\": {NAME: VALUE}}, as `twr fuse --tune` writes) | save | reset")
     p.add_argument("--baud", type=int, default=115200, help="serial baud rate [bit/s] (default 115200)")
     p.add_argument("--json", action="store_true", help="the settings as one JSON object on stdout")
     p.set_defaults(func=cmd_config)
@@ -94,11 +95,27 @@ def _parse_actions(words: list[str]) -> tuple[str, list[str], bool]:
         if not items:
             raise UserError("set: give NAME=VALUE … (twr config --help lists the settings)")
         return "set", items, save
+    if verb == "load":
+        save = len(rest) == 2 and rest[1] == "save"
+        if len(rest) != 1 + save:
+            raise UserError("load: give one FILE.json (and save after it to keep what it sets)")
+        return "set", _settings_file(rest[0]), save
     if verb in ("save", "reset"):
         if rest:
             raise UserError(f"{verb} takes nothing after it; set values with `set NAME=VALUE … save`")
         return verb, [], False
-    raise UserError(f"{verb}: use get, set NAME=VALUE … [save], save or reset")
+    raise UserError(f"{verb}: use get, set NAME=VALUE … [save], load FILE.json [save], save or reset")
+
+
+def _settings_file(path: str) -> list[str]:
+    """A settings file's NAME=VALUE items ({"settings": {NAME: VALUE, …}})."""
+    from twr.common.files import read_json
+
+    doc = read_json(path, "a settings file", "a JSON file of {\"settings\": {NAME: VALUE}} (twr fuse --tune writes one)")
+    items = doc.get("settings") if isinstance(doc, dict) else None
+    if not isinstance(items, dict) or not items or not all(isinstance(v, (int, float)) for v in items.values()):
+        raise UserError(f"{path}: no \"settings\" object of numbers in it (twr fuse --tune writes one)")
+    return [f"{k}={v}" for k, v in items.items()]
 
 
 def cmd_config(args) -> int:

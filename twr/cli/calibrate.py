@@ -100,15 +100,28 @@ def register(sub) -> None:
 
 def _register_fuse(sub) -> None:
     f = sub.add_parser("fuse",
-                       description="Run the Mahony filter over a recording; writes "
-                                   "t,qw,qx,qy,qz,roll,pitch,yaw (quaternion sensor→earth, z up; "
-                                   "angles intrinsic z-y-x in rad).")
+                       description="Run an attitude filter over a recording (the firmware's Mahony, or "
+                                   "VQF with --filter vqf); writes t,qw,qx,qy,qz,roll,pitch,yaw "
+                                   "(quaternion sensor→earth, z up; angles intrinsic z-y-x in rad). "
+                                   "--compare sets a log's on-board pitch beside the reference computed "
+                                   "from its own raw IMU; --tune finds the firmware filter's gains that "
+                                   "come closest to it.")
     f.add_argument("input", type=Path, help="MCAP log, CSV t,ax,ay,az,gx,gy,gz, or a BROAD .mat trial")
     f.add_argument("--out", type=Path, required=True, metavar="ATTITUDE.csv",
                    help="t,qw,qx,qy,qz,roll,pitch,yaw (s, quaternion, rad)")
     f.add_argument("--calib", type=Path, metavar="CALIB.json", help="calibrate first")
-    f.add_argument("--kp", type=float, default=0.15, help="proportional gain [1/s] (default 0.15)")
-    f.add_argument("--ki", type=float, default=0.001, help="integral gain [1/s²] (default 0.001)")
+    f.add_argument("--filter", choices=("mahony", "vqf"), default="mahony",
+                   help="mahony (default: the thesis's, as the firmware runs it) or vqf (the vqf package: 6D, "
+                        "offline, its own bias estimation and rest detection)")
+    f.add_argument("--compare", action="store_true",
+                   help="an MCAP log: the robot's own pitch (twip_state or attitude) against the reference from "
+                        "its imu_raw (VQF when installed), over device time: RMS, worst; --out gets "
+                        "t,onboard,reference,error (rad), --report a figure")
+    f.add_argument("--tune", action="store_true",
+                   help="the firmware filter's kp and ki that bring it closest to the reference on INPUT; --out "
+                        "gets them as settings for `twr config PORT load FILE.json save`")
+    f.add_argument("--kp", type=float, default=None, help="proportional gain [1/s] (default 0.15)")
+    f.add_argument("--ki", type=float, default=None, help="integral gain [1/s²] (default 0.001)")
     f.add_argument("--sample-rate", type=float, metavar="HZ", help="override the rate found in the data")
     f.add_argument("--plain", action="store_true", help="the paper's filter: no rest detection, no start-up schedule")
     f.add_argument("--report", type=Path, metavar="DIR",
@@ -235,6 +248,15 @@ def _positive_finite(value: float | None, flag: str, zero_ok: bool = False) -> N
 
 
 def cmd_fuse(args) -> int:
+    if args.compare and args.tune:
+        raise UserError("--compare and --tune: one at a time")
+    if args.filter == "vqf" and (args.kp is not None or args.ki is not None or args.plain):
+        raise UserError("--kp, --ki and --plain are Mahony's; VQF sets its own: drop them with --filter vqf")
+    if args.compare:
+        return _fuse_compare(args)
+    firmware = (2.0, 0.02)  # the firmware's own gains: --tune starts from them
+    args.kp = (firmware[0] if args.tune else 0.15) if args.kp is None else args.kp
+    args.ki = (firmware[1] if args.tune else 0.001) if args.ki is None else args.ki
     _positive_finite(args.kp, "--kp", zero_ok=True)
     _positive_finite(args.ki, "--ki", zero_ok=True)
     _positive_finite(args.sample_rate, "--sample-rate")
@@ -267,14 +289,84 @@ def cmd_fuse(args) -> int:
                   f"{' or drop --plain: rest detection learns the bias' if args.plain else ''}",
                   file=sys.stderr)
     fs = args.sample_rate or fs
-    f = Mahony.plain(args.kp, args.ki, fs) if args.plain else Mahony(args.kp, args.ki, fs)
-    dt = np.diff(t, prepend=t[0] - 1.0 / fs) if args.sample_rate is None else None
-    q = f.run(gyr, acc, dt)
+    if args.tune:
+        return _fuse_tune(args, gyr, acc, fs)
+    if args.filter == "vqf":
+        from twr.calibrate.reference import vqf_attitude
+
+        q = vqf_attitude(gyr, acc, fs)
+    else:
+        f = Mahony.plain(args.kp, args.ki, fs) if args.plain else Mahony(args.kp, args.ki, fs)
+        dt = np.diff(t, prepend=t[0] - 1.0 / fs) if args.sample_rate is None else None
+        q = f.run(gyr, acc, dt)
     inputs.write_csv(args.out, ("t", "qw", "qx", "qy", "qz", "roll", "pitch", "yaw"),
                      np.column_stack([t, q, euler(q)]))
-    print(f"twr fuse: {len(t)} attitudes written to {args.out}")
+    print(f"twr fuse: {len(t)} attitudes ({'VQF' if args.filter == 'vqf' else 'Mahony'}) written to {args.out}")
     if args.report:
         _fuse_report(args, t, raw_acc, raw_gyr, fs, cal)
+    return 0
+
+
+def _fuse_compare(args) -> int:
+    """The log's on-board pitch beside the reference from its raw IMU."""
+    from twr.calibrate.reference import compare_log
+
+    check_output_file(args.out, overwrite=args.force, inputs=(args.input, args.calib))
+    if args.report:
+        check_output_dir(args.report, "--report", overwrite=args.force, inputs=(args.input,))
+    c = compare_log(args.input, ImuCalibration.load(args.calib) if args.calib else None)
+    inputs.write_csv(args.out, ("t", "onboard", "reference", "error"),
+                     np.column_stack([c.t, c.onboard_rad, c.reference_rad, c.error_rad]))
+    line = (f"on-board pitch against {c.reference} from the log's imu_raw: RMS {c.rms_deg():.3f}°, worst "
+            f"{c.worst_deg():.3f}° over {c.t[-1] - c.t[0]:.1f} s of device time from its first estimate "
+            f"(t = {c.t[0]:.2f} s)")
+    print(f"twr fuse: {line}; {len(c.t)} samples written to {args.out}")
+    if args.report:
+        _compare_report(args, c, line)
+    return 0
+
+
+def _compare_report(args, c, line: str) -> None:
+    from twr.common.reporting import html_from_markdown, png_bytes, pyplot
+
+    plt = pyplot()
+    fig, ax = plt.subplots(2, 1, figsize=(9, 5.5), sharex=True)
+    ax[0].plot(c.t, np.degrees(c.onboard_rad), lw=0.8, label="on board")
+    ax[0].plot(c.t, np.degrees(c.reference_rad), lw=0.8, label=c.reference)
+    ax[0].set_ylabel("pitch [°]")
+    ax[0].legend(fontsize=8)
+    ax[1].plot(c.t, np.degrees(c.error_rad), lw=0.8, color="C3")
+    ax[1].set_ylabel("on board − reference [°]")
+    ax[1].set_xlabel("device time [s]")
+    for a in ax:
+        a.grid(True, alpha=0.3)
+    figs = {"compare.png": png_bytes(fig)}
+    md = "\n".join([f"# twr fuse --compare: {args.input.name}", "", line + ".", "", "![](compare.png)", ""])
+    tmp = new_dir(args.report)
+    try:
+        for name, data in {**figs, "report.md": md.encode(),
+                           "report.html": html_from_markdown(md, figs, "twr fuse --compare").encode()}.items():
+            atomic_write(tmp / name, data)
+        publish_dir(tmp, args.report)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    print(f"report: {args.report / 'report.html'}")
+
+
+def _fuse_tune(args, gyr, acc, fs: float) -> int:
+    """The firmware filter's gains closest to the reference, as settings to load."""
+    from twr.calibrate.reference import tune_mahony
+
+    r = tune_mahony(gyr, acc, fs, kp0=args.kp, ki0=args.ki)
+    doc = {"settings": {"mahony_kp": round(r.kp, 5), "mahony_ki": round(r.ki, 6)},
+           "tuned_on": str(args.input), "reference": r.reference,
+           "inclination_rms_deg": {"before": round(r.before_deg, 4), "after": round(r.after_deg, 4)}}
+    atomic_write(args.out, (json.dumps(doc, indent=1) + "\n").encode())
+    print(f"twr fuse: the firmware filter against {r.reference}: inclination RMS {r.before_deg:.3f}° at kp "
+          f"{args.kp:g}, ki {args.ki:g} -> "
+          f"{r.after_deg:.3f}° at kp {r.kp:.4g}, ki {r.ki:.4g}; written to {args.out} "
+          f"(`twr config PORT load {args.out} save` sends them)")
     return 0
 
 
@@ -283,7 +375,12 @@ def _fuse_report(args, t, acc, gyr, fs: float, cal) -> None:
     from twr.calibrate import appendix_c
     from twr.common.reporting import html_from_markdown
 
-    f = Mahony.plain(args.kp, args.ki, fs) if args.plain else Mahony(args.kp, args.ki, fs)
+    if args.filter == "vqf":
+        from twr.calibrate.reference import VqfFilter
+
+        f = VqfFilter(fs)  # online, for the bias it has learnt at each point
+    else:
+        f = Mahony.plain(args.kp, args.ki, fs) if args.plain else Mahony(args.kp, args.ki, fs)
     ch = appendix_c.chain(t, acc, gyr, fs, cal, f)
     figs = appendix_c.figures(ch)
     note = f" {args.out.name} holds the same filter's attitude from the data unfiltered."
