@@ -1,6 +1,50 @@
 """The firmware's core, compiled for the host at install (cffi); everything else is in
-pyproject.toml."""
+pyproject.toml.
+
+The core is optional: where no C compiler works (Windows without the build tools, a locked-
+down image, a Raspberry Pi without build-essential), the install goes on without it and
+keeps the reason in ``twr/firmware/_host_missing.txt``; the commands that run the core
+(twr sim, design, reproduce, demo's virtual robots, sim: ports) say so in one line, and
+everything else works.  A wheel (cibuildwheel, abi3) carries the core compiled."""
+
+import sys
 
 from setuptools import setup
+from setuptools.command.build_ext import build_ext
 
-setup(cffi_modules=["firmware/build_core.py:ffibuilder"])
+MISSING = "_host_missing.txt"
+
+
+class OptionalCore(build_ext):
+    def run(self):
+        try:
+            super().run()
+        except Exception as e:  # CompileError, CCompilerError, PlatformError: no working compiler
+            self._left_out(e)
+
+    def build_extension(self, ext):
+        try:
+            super().build_extension(ext)
+        except Exception as e:
+            self._left_out(e)
+
+    def _left_out(self, error: Exception) -> None:
+        import re
+
+        text = " ".join(str(error).split()) or type(error).__name__
+        command = re.search(r"Command '\['([^']+)'", text)  # the compiler's own command line: its name
+        reason = f"the C compiler {command.group(1)} failed" if command else text[:200]
+        line = (f"twr-toolkit: the firmware core (twr.firmware._host) was left out: no working C compiler "
+                f"({reason}); twr sim, design, reproduce, demo's virtual robots and sim: ports need it")
+        print(line, file=sys.stderr)
+        for root in (self.build_lib, "firmware") if self.inplace else (self.build_lib,):
+            import os
+
+            folder = os.path.join(root, "twr", "firmware") if root == self.build_lib else root
+            os.makedirs(folder, exist_ok=True)
+            with open(os.path.join(folder, MISSING), "w") as f:
+                f.write(reason + "\n")
+
+
+setup(cffi_modules=["firmware/build_core.py:ffibuilder"], cmdclass={"build_ext": OptionalCore},
+      options={"bdist_wheel": {"py_limited_api": "cp310"}})  # one wheel a platform, CPython 3.10 and later

@@ -198,3 +198,23 @@ def test_the_readme_leaves_the_images_sizes_to_the_build():
     stale = re.findall(r"[\d,]{4,} B (?:of (?:flash|RAM)|\|)|\| [\d,]{4,} B \|", text)
     assert not stale, stale
     assert "64 KB of flash" in text and "make -C firmware" in text
+
+
+def test_the_pc_side_packages_never_load_the_compiled_core():
+    """#34: an install without a C compiler has no twr.firmware._host; logging, export,
+    decoding, calibration, fusion, identification and bring-up's flash and settings import
+    without it (a fresh interpreter, the core's import blocked)."""
+    code = """
+import sys
+class Block:
+    def find_spec(self, name, path=None, target=None):
+        if name == "twr.firmware._host":
+            raise ModuleNotFoundError("No module named 'twr.firmware._host'", name=name)
+sys.meta_path.insert(0, Block())
+import twr.link.session, twr.link.mcaplog, twr.link.config, twr.calibrate, twr.calibrate.reference
+import twr.identify, twr.bringup.flash, twr.cli
+from twr.firmware import missing_core
+print(missing_core() is not None, "twr.firmware._host" in sys.modules)
+"""
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60, cwd=RUN_DIR)
+    assert r.returncode == 0 and r.stdout.split() == ["True", "False"], r.stdout + r.stderr

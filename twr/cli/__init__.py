@@ -171,7 +171,10 @@ def _join_list_values(argv: list[str]) -> list[str]:
 def main(argv: list[str] | None = None) -> int:
     argv = _join_list_values(sys.argv[1:] if argv is None else list(argv))
     command = _chosen(argv)
-    parser = build_parser(command) if command else build_parser("")
+    try:
+        parser = build_parser(command) if command else build_parser("")
+    except ImportError as exc:  # the command's module runs the core, which this install lacks
+        return _no_core(command, exc)
     parser.argv_words = argv
     try:
         args = parser.parse_args(argv)
@@ -189,6 +192,8 @@ def main(argv: list[str] | None = None) -> int:
     except UserError as exc:
         print(f"twr {args.command}: error: {exc}", file=sys.stderr)
         return 2
+    except ImportError as exc:
+        return _no_core(args.command, exc)
     except KeyboardInterrupt:
         print(f"twr {args.command}: interrupted", file=sys.stderr)
         return 130
@@ -197,6 +202,18 @@ def main(argv: list[str] | None = None) -> int:
     finally:
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
+
+
+def _no_core(command: str | None, exc: ImportError) -> int:
+    """One line for a command that runs the firmware's compiled core on an install without
+    it (pip install . where no C compiler works); any other ImportError goes on up."""
+    if getattr(exc, "name", None) != "twr.firmware._host":
+        raise exc
+    from twr.firmware import CORE_HOWTO, missing_core
+
+    print(f"twr {command}: error: this needs the firmware core (twr.firmware._host), which this install "
+          f"lacks ({missing_core() or exc}); {CORE_HOWTO}", file=sys.stderr)
+    return 2
 
 
 def _terminated(signum, frame):
