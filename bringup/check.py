@@ -166,9 +166,9 @@ class Check:
             pass
 
     def _person(self, text: str) -> bool:
-        """Tell the person what to do; with a prompt, wait for their yes."""
-        if self.ask is not None and not self.ask(text):
-            return False
+        """Tell the person what to do: a prompt that waits for their yes, or (--yes) a line."""
+        if self.ask is not None:
+            return self.ask(text)
         self.say(text)
         return True
 
@@ -370,7 +370,8 @@ class Check:
         if self.ask is not None and not self.ask(f"motor test: wheels off the ground, each motor at duty {DUTY:g} "
                                                  f"for {DRIVE_S:g} s. Start it?"):
             return Step("motors", None, "skipped (not started)")
-        self.say(f"motor test: each motor at duty {DUTY:g} for {DRIVE_S:g} s")
+        if self.ask is None:
+            self.say(f"motor test: each motor at duty {DUTY:g} for {DRIVE_S:g} s")
         self.link.rate("encoders", 50.0)
         self.link.rate("motor", 50.0)
         per_rev = self.settings.get("encoder_cpr", 64) * self.settings.get("gear_ratio", 30)
