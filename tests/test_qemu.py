@@ -71,7 +71,8 @@ def test_the_stm32_image_boots_in_qemu_finds_no_imu_and_keeps_its_motors_off(twi
     proc, port = start_sim("twip", "--qemu", "--image", twip_image)
     try:
         assert port.startswith("socket://127.0.0.1:")
-        r = run_twr("info", port, timeout=60)
+        # 2.5 s: a 1 Hz heartbeat (the state) falls in it though a loaded host slows QEMU to 0.7
+        r = run_twr("info", port, "--seconds", "2.5", timeout=60)
         assert r.returncode == 0, r.stderr
         assert "board stm32f407" in r.stdout and "firmware twr-" in r.stdout and "state fault" in r.stdout, r.stdout
         health = " ".join(r.stdout.split())  # rich wraps the line at the terminal's width
