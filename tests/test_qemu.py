@@ -400,7 +400,8 @@ def test_the_sih_image_balances_the_simulated_pendulum_on_the_emulated_board(sih
     proc, port = start_sim("twip", "--qemu", "--image", sih_image, "--boot-on-open")
     out = tmp_path / "sih.mcap"
     try:
-        r = run_twr("log", port, "--out", out, "--duration", "12", "--json", timeout=90)
+        # 16 s of host time: a loaded host runs QEMU at 0.66 of real time, and the balance is judged to 8 s
+        r = run_twr("log", port, "--out", out, "--duration", "16", "--json", timeout=90)
     finally:
         stop_sim(proc)
     assert r.returncode == 0, r.stderr
@@ -409,7 +410,7 @@ def test_the_sih_image_balances_the_simulated_pendulum_on_the_emulated_board(sih
     states = [m for _, _, m in mcap_messages(out)["/twip/twip_state"]]
     t = np.array([m["t_us"] for m in states]) / 1e6
     pitch = np.array([m["x3"] for m in states])
-    # logged from its boot (the release at 0.5 s is in it); the log's 12 s of host time hold
+    # logged from its boot (the release at 0.5 s is in it); the log's 16 s of host time hold
     # QEMU's start and the handshake too, more than a second on a loaded host
     assert t[0] < 1.0 and t[-1] > 8.0, (t[0], t[-1])
     # its first estimates, from the still period's end (0.5 s of readings after its checks,
