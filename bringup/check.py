@@ -22,7 +22,7 @@ import numpy as np
 
 from twr.common.errors import UserError
 from twr.link.catalog import CATALOG
-from twr.link.session import Chunk, Session
+from twr.link.session import Session
 from twr.link.settings import ROTATION_NAMES, ROTATIONS, SETTINGS
 
 from twr.link.config import read_settings, settings_line
@@ -91,21 +91,21 @@ class _Link:
         return rows
 
     def command(self, name: str, **fields) -> str:
-        seq, want = self.s.send(name, fields), CATALOG[name].msg_id
-        for chunk in self._chunks(time.monotonic() + 2.0):
-            for k, (m, dev_us) in enumerate(zip(chunk.messages, chunk.device_us)):
-                if m.name == "ack" and m.fields["cmd_id"] == want and m.fields["cmd_seq"] == seq:
-                    self.since = dev_us * 1e-6
-                    rest = Chunk(b"", chunk.host_ns, chunk.messages[k + 1:], chunk.device_us[k + 1:])
-                    self.s.unread(rest)  # what came after the ack, for the next collection
-                    return m.fields["status"]
-        raise UserError(f"{self.s.port}: no ack for {name} within 2 s")
+        """Send a command and wait for its ack; what the device sends after it is judged."""
+        status = self.s.command(name, fields, timeout=2.0)["status"]
+        self.since = self.s.reply_device_us * 1e-6
+        return status
 
     def rate(self, name: str, hz: float) -> None:
         self.command("set_stream_rate", msg_id=CATALOG[name].msg_id, rate_hz=hz)
 
     def bench(self, step: str) -> None:
         self.command("bench_step", step=step)
+
+
+def _axis_name(axis: tuple[int, int]) -> str:
+    """(1, -1) -> "-y"."""
+    return f"{'+-'[axis[1] < 0]}{'xyz'[axis[0]]}"
 
 
 def _axis(v: np.ndarray) -> tuple[int, int]:
@@ -195,13 +195,14 @@ class Check:
             return "check the MPU9250's supply and its SPI wiring (README: pin map), then power-cycle"
         return "power-cycle; if it comes back, see `twr info`"
 
-    def _held_upright(self) -> bool:
-        return self._person("hold the robot upright and still, its wheels off the ground")
+    def _per_rev(self) -> float:
+        """Encoder counts a wheel turn, as the settings in force say."""
+        return self.settings["encoder_cpr"] * self.settings["gear_ratio"]
 
     def imu_upright(self) -> Step | None:
         if self.robot == "motor-rig":
             return None  # the rig runs without its IMU
-        if not self._held_upright():
+        if not self._person("hold the robot upright and still, its wheels off the ground"):
             return Step("imu upright", None, "skipped (not held)")
         self.link.bench("hold_upright")
         self.link.rate("imu_raw", IMU_HZ)
@@ -219,7 +220,7 @@ class Check:
         norm = float(np.linalg.norm(mean))
         self.gravity = _axis(mean)
         self.gyro_zero = g.mean(axis=0)  # the still gyro's bias, off the tilt's rates
-        what = (f"|a| {norm:.3f} g along {'+-'[self.gravity[1] < 0]}{'xyz'[self.gravity[0]]}, gyro noise "
+        what = (f"|a| {norm:.3f} g along {_axis_name(self.gravity)}, gyro noise "
                 f"{noise:.3f} °/s")
         if abs(norm - 1) > GRAVITY_TOL:
             return Step("imu upright", False, f"{what}: not 1 g; the accelerometer's range or scale is wrong "
@@ -257,8 +258,8 @@ class Check:
         if np.max(np.abs(peak)) < TILT_RAD:
             return Step("imu tilt", False, "no tilt seen within the time: tilt it forward and back (about 20°)")
         w = _axis(peak)
-        axis = f"{'+-'[w[1] < 0]}{'xyz'[w[0]]}"
-        current = ROTATION_NAMES[int(self.settings.get("imu_rotation", 0))]
+        axis = _axis_name(w)
+        current = ROTATION_NAMES[int(self.settings["imu_rotation"])]
         if self.gravity == (2, 1) and w == (1, 1):
             return Step("imu tilt", True, f"turns about {axis} (pitch), {np.degrees(np.max(np.abs(peak))):.0f}°; "
                                           f"imu_rotation {current}")
@@ -267,7 +268,7 @@ class Check:
             return Step("imu tilt", False, f"turned about {axis}, the axis gravity is on: tilt it forward, "
                                            "not around")
         return Step("imu tilt", False, f"turns about {axis}, not +y, with gravity on "
-                                       f"{'+-'[self.gravity[1] < 0]}{'xyz'[self.gravity[0]]}: the IMU is mounted "
+                                       f"{_axis_name(self.gravity)}: the IMU is mounted "
                                        f"turned", {"imu_rotation": float(ROTATION_NAMES.index(fix))})
 
     def _wheel(self, k: int) -> Step | None:
@@ -279,13 +280,11 @@ class Check:
             return Step(f"{side} encoder", None, "skipped")
         self.link.rate("encoders", 50.0)  # first: the person turns it from the bench step's ack on
         self.link.bench(f"turn_{side}_wheel_forward")
-        per_rev = self.settings.get("encoder_cpr", 64) * self.settings.get("gear_ratio", 30)
-        first: list = []
+        per_rev = self._per_rev()
 
         def moved(rows) -> bool:
-            f = rows[-1][2]
-            first.append((f["left"], f["right"])) if not first else None
-            return max(abs(f["left"] - first[0][0]), abs(f["right"] - first[0][1])) > 1.5 * MOVED_REV * per_rev
+            a, b = rows[0][2], rows[-1][2]
+            return max(abs(b["left"] - a["left"]), abs(b["right"] - a["right"])) > 1.5 * MOVED_REV * per_rev
 
         rows = self.link.collect({"encoders"}, HAND_S, until=moved)
         self.link.collect(set(), 1.2)  # the rest of the turn
@@ -302,12 +301,12 @@ class Check:
         if abs(d[k]) >= abs(d[other]):
             if d[k] > 0:
                 return Step(f"{side} encoder", True, f"counts forward ({d[k]:+.2f} rev)")
-            self.encoder_fix[names[k]] = -self.settings.get(names[k], 1)
+            self.encoder_fix[names[k]] = -self.settings[names[k]]
             return Step(f"{side} encoder", False, f"counts backwards ({d[k]:+.2f} rev)", {names[k]: self.encoder_fix[names[k]]})
         # the wheel is read on the other input: swap them, its direction going with it
-        fix = {"encoders_swapped": 1 - self.settings.get("encoders_swapped", 0)}
-        direction = float(np.sign(d[other])) * self.settings.get(names[other], 1)
-        if direction != self.settings.get(names[k], 1):
+        fix = {"encoders_swapped": 1 - self.settings["encoders_swapped"]}
+        direction = float(np.sign(d[other])) * self.settings[names[other]]
+        if direction != self.settings[names[k]]:
             fix[names[k]] = direction
         self.encoder_fix.update(fix)
         return Step(f"{side} encoder", False, f"the {('left', 'right')[other]} count moved ({d[other]:+.2f} rev): "
@@ -321,8 +320,7 @@ class Check:
 
     def _wheels(self, d: np.ndarray) -> np.ndarray:
         """The wheels' turns as the encoder settings the wheel steps found would read them."""
-        now = {k: self.settings.get(k, v) for k, v in (("encoders_swapped", 0), ("encoder_left_direction", 1),
-                                                         ("encoder_right_direction", 1))}
+        now = {k: self.settings[k] for k in ("encoders_swapped", "encoder_left_direction", "encoder_right_direction")}
         fixed = {**now, **self.encoder_fix}
         dirs = ("encoder_left_direction", "encoder_right_direction")
         port = np.zeros(2)
@@ -374,7 +372,7 @@ class Check:
             self.say(f"motor test: each motor at duty {DUTY:g} for {DRIVE_S:g} s")
         self.link.rate("encoders", 50.0)
         self.link.rate("motor", 50.0)
-        per_rev = self.settings.get("encoder_cpr", 64) * self.settings.get("gear_ratio", 30)
+        per_rev = self._per_rev()
         runs = [self._drive(k, per_rev) for k in range(n)]
         pol = ("motor_left_polarity", "motor_right_polarity")
         sides = ("left", "right")
@@ -386,10 +384,10 @@ class Check:
         m = np.array([r[0] for r in runs])  # m[k]: the wheels' turns when motor k drove
         fix: dict[str, float] = {}
         if n == 2 and abs(m[0, 1]) > abs(m[0, 0]) and abs(m[1, 0]) > abs(m[1, 1]):
-            fix["motors_swapped"] = 1 - self.settings.get("motors_swapped", 0)
+            fix["motors_swapped"] = 1 - self.settings["motors_swapped"]
             for k in range(2):  # motor k now drives the bridge the other one did
-                want = float(np.sign(m[1 - k, k])) * self.settings.get(pol[1 - k], 1)
-                if want != self.settings.get(pol[k], 1):
+                want = float(np.sign(m[1 - k, k])) * self.settings[pol[1 - k]]
+                if want != self.settings[pol[k]]:
                     fix[pol[k]] = want
             what = "the motors are swapped: the left command turned the right wheel"
         elif n == 2 and (abs(m[0, 1]) > abs(m[0, 0])) != (abs(m[1, 0]) > abs(m[1, 1])):
@@ -397,7 +395,7 @@ class Check:
         else:
             for k in range(n):
                 if m[k, k] < 0:
-                    fix[pol[k]] = -self.settings.get(pol[k], 1)
+                    fix[pol[k]] = -self.settings[pol[k]]
             what = "; ".join(f"{sides[k]} {'forward' if m[k, k] > 0 else 'backwards'} ({m[k, k]:+.2f} rev, "
                              f"{runs[k][1]:.2f} A)" for k in range(n))
         zeros = self._zeros()

@@ -55,16 +55,23 @@ class Image:
     is_elf: bool
 
 
-def _identity(data: bytes, path: Path) -> dict[str, str]:
+def image_identity(data: bytes) -> dict[str, str] | None:
+    """The TWR-IMAGE identity an image (or a flash's content) carries: its fields, or None."""
     at = data.find(MAGIC)
     if at < 0:
-        raise UserError(f"{path}: not a twr image (no TWR-IMAGE identity in it); build one with "
-                        "`make -C firmware` or give the .elf/.bin it wrote")
+        return None
     end = data.find(b"\0", at)
     text = data[at + len(MAGIC):end if end > 0 else at + 200].decode("ascii", "replace")
-    fields = dict(part.split("=", 1) for part in text.split() if "=" in part)
+    return dict(part.split("=", 1) for part in text.split() if "=" in part)
+
+
+def _identity(data: bytes, path: Path) -> dict[str, str]:
+    fields = image_identity(data)
+    if fields is None:
+        raise UserError(f"{path}: not a twr image (no TWR-IMAGE identity in it); build one with "
+                        "`make -C firmware` or give the .elf/.bin it wrote")
     if not {"robot", "board", "version"} <= set(fields):
-        raise UserError(f"{path}: its TWR-IMAGE identity is incomplete ({text!r})")
+        raise UserError(f"{path}: its TWR-IMAGE identity is incomplete ({fields})")
     return fields
 
 

@@ -17,6 +17,8 @@ from twr.common.errors import UserError
 
 from .mahony import Mahony, euler
 
+# the firmware's own Mahony gains (twr_defaults.h's TWR_MAHONY_KP, TWR_MAHONY_KI): where --tune starts
+FIRMWARE_KP, FIRMWARE_KI = 2.0, 0.02
 VQF_MISSING = "the vqf package is not installed: pip install vqf (or pip install 'twr-toolkit[vqf]')"
 
 
@@ -114,7 +116,8 @@ class Tuned:
     reference: str
 
 
-def tune_mahony(gyr, acc, fs: float, kp0: float = 2.0, ki0: float = 0.02, skip_s: float = 2.0) -> Tuned:
+def tune_mahony(gyr, acc, fs: float, kp0: float = FIRMWARE_KP, ki0: float = FIRMWARE_KI,
+                skip_s: float = 2.0) -> Tuned:
     """The firmware filter's kp, ki that bring its attitude closest to the reference (the
     inclination RMS after ``skip_s``, its start-up), by Nelder-Mead on their logarithms."""
     from scipy.optimize import minimize

@@ -208,3 +208,18 @@ def publish_dir(tmp: Path, out: Path) -> None:
     _fsync_dir(_parent(out))
     if old is not None:
         shutil.rmtree(old, ignore_errors=True)
+
+
+def write_dir(out: Path, files: dict[str, bytes]) -> None:
+    """A folder of ``files`` (name -> bytes) at ``out``, built aside and swapped in whole
+    (:func:`publish_dir`); nothing is left behind when a write fails."""
+    tmp = new_dir(out)
+    try:
+        for name, data in files.items():
+            atomic_write(tmp / name, data)
+        publish_dir(tmp, out)
+    except BaseException:
+        import shutil
+
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise

@@ -44,20 +44,26 @@ def read_settings(session: Session, timeout: float = REPLY_TIMEOUT_S) -> dict[st
     return {SETTINGS[k].name: v for k, v in sorted(got.items())}
 
 
-def parse_assignment(text: str, check: bool = False) -> tuple[str, float]:
-    """``NAME=VALUE``: (name, value), or UserError; the range is the firmware's to refuse
-    (``check``: the catalog's, here)."""
-    name, eq, value = text.partition("=")
-    if not eq:
-        raise UserError(f"{text}: give NAME=VALUE (twr config PORT get lists the names)")
+def setting_named(name: str):
+    """The catalog's setting called ``name`` (:class:`twr.link.settings.Setting`), or a
+    UserError naming the closest one."""
     if name not in BY_NAME:
         import difflib
 
         close = difflib.get_close_matches(name, list(BY_NAME), n=1)
         hint = f"; did you mean {close[0]}?" if close else "; twr config --help lists them"
         raise UserError(f"{name}: no such setting{hint}")
+    return BY_NAME[name]
+
+
+def parse_assignment(text: str, check: bool = False) -> tuple[str, float]:
+    """``NAME=VALUE``: (name, value), or UserError; the range is the firmware's to refuse
+    (``check``: the catalog's, here)."""
+    name, eq, value = text.partition("=")
+    if not eq:
+        raise UserError(f"{text}: give NAME=VALUE (twr config PORT get lists the names)")
     try:
-        return name, BY_NAME[name].parse(value.strip(), check=check)
+        return name, setting_named(name).parse(value.strip(), check=check)
     except ValueError as e:
         raise UserError(str(e)) from None
 

@@ -64,11 +64,6 @@ class _Reconnecting:
     def _reconnected(self) -> None:
         """A hook: what a new connection resets."""
 
-    def unread(self, chunk) -> None:
-        """Put ``chunk`` back: the next ``poll`` returns it first (what a caller looking for
-        one message read past it)."""
-        self._backlog.insert(0, chunk)
-
     def poll(self, timeout: float = 0.05):
         """The next chunk (None if nothing came within ``timeout``).  Never raises on a
         disconnect: with ``reconnect`` it reopens the port with back-off, otherwise it sets

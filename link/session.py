@@ -97,6 +97,7 @@ class Session(_Reconnecting):
         self.pongs_received = 0
         self.device_state: str | None = None  # from the last heartbeat
         self.latest: dict[str, dict] = {}  # message -> the fields it last carried (live tables)
+        self.reply_device_us: int | None = None  # device time of the ack or pong command()/ping() last waited for
         self._handshake_bytes = bytearray()  # what came before hello, to explain a failure
         self._lines_checked = 0  # newlines in it when prints.detect last looked
         self._retry = 0
@@ -356,8 +357,9 @@ class Session(_Reconnecting):
             if chunk is None:
                 continue
             self._backlog.append(chunk)
-            for m in chunk.messages:
+            for m, device_us in zip(chunk.messages, chunk.device_us):
                 if wanted(m):
+                    self.reply_device_us = device_us
                     return dict(m.fields)
         raise UserError(f"{self.port}: {missing} within {timeout:g} s")
 

@@ -17,12 +17,13 @@ flash from its base.  Memory nobody wrote reads as erased flash or zeros.
 from __future__ import annotations
 
 import struct
+from abc import ABC, abstractmethod
 from typing import Generator
 
 ACK, NACK = 0x79, 0x1F
 
 
-class _Protocol:
+class _Protocol(ABC):
     """A byte protocol as a generator: it yields how many bytes it needs next and is sent
     them; what it answers goes to ``out``."""
 
@@ -33,9 +34,9 @@ class _Protocol:
         self._gen = self._run()
         self._need = next(self._gen)
 
+    @abstractmethod
     def _run(self) -> Generator[int, bytes, None]:
-        raise NotImplementedError
-        yield 0
+        """The protocol: ``chunk = yield n`` for each next n bytes."""
 
     def feed(self, data: bytes) -> bytes:
         self._buf += data

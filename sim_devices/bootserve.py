@@ -11,21 +11,11 @@ import signal
 import sys
 import time
 
+from twr.bringup.flash import image_identity
 from twr.firmware._host import lib
 
 from .bootloaders import An3155, SamBa
 from .ports import Serving, serve
-
-MAGIC = b"TWR-IMAGE "
-
-
-def image_identity(flash: bytes) -> dict[str, str] | None:
-    at = flash.find(MAGIC)
-    if at < 0:
-        return None
-    end = flash.find(b"\0", at)
-    text = flash[at + len(MAGIC):end].decode("ascii", "replace")
-    return dict(part.split("=", 1) for part in text.split() if "=" in part)
 
 
 def serve_bootloader(config, endpoint, run: Serving, out=None) -> dict:

@@ -51,8 +51,7 @@ def test_tune_on_one_trial_lowers_the_firmware_filters_error_on_the_others(tmp_p
     from twr.calibrate import Mahony, broad
 
     paths = broad.trials(BROAD)
-    if len(paths) < 3:
-        pytest.skip("fewer than three BROAD trials here")
+    assert len(paths) >= 3, paths  # the shared data holds 16
     out = tmp_path / "tuned.json"
     r = run_twr("fuse", paths[0], "--tune", "--out", out)
     assert r.returncode == 0 and "inclination RMS" in r.stdout, r.stderr
@@ -67,6 +66,13 @@ def test_tune_on_one_trial_lowers_the_firmware_filters_error_on_the_others(tmp_p
     before, after = np.array(before), np.array(after)
     assert after.mean() < 0.9 * before.mean(), (before.mean(), after.mean())
     assert (after < before).sum() >= 0.75 * len(before), list(zip(before.round(2), after.round(2)))
+
+
+def test_tune_starts_from_the_gains_the_firmware_boots_with():
+    from twr.calibrate.reference import FIRMWARE_KI, FIRMWARE_KP
+    from twr.sim_devices import device
+
+    assert (FIRMWARE_KP, FIRMWARE_KI) == (device.KP, device.KI)  # what twr_defaults.h is generated from
 
 
 def test_tuned_gains_go_to_the_robot_through_twr_config_load(tmp_path):

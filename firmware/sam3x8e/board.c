@@ -196,9 +196,11 @@ void board_uart_kick(board_tx_source_t source)
     US_IER(USART0) = 2u;  /* TXRDY: the handler sends until the queue is empty */
 }
 
-static void port_init(uint32_t u, uint32_t id)
+static void port_init(uint32_t u, uint32_t id, uint32_t rx_pin, uint32_t tx_pin)
 {
     enable(id);
+    pin_periph(PIOA, rx_pin, 0);
+    pin_periph(PIOA, tx_pin, 0);
     US_CR(u) = (1u << 2) | (1u << 3) | (1u << 5) | (1u << 7);  /* reset and disable both ways */
     US_MR(u) = (3u << 6) | (4u << 9);                           /* 8 bits, no parity, 1 stop */
     US_BRGR(u) = (board_clock_hz + 8u * BAUD) / (16u * BAUD);
@@ -235,9 +237,11 @@ static void pwm_init(void)
 
 /* TC0 (TIOA0 PB25, TIOB0 PB27) and TC2 (TIOA6 PC25, TIOB6 PC26) as quadrature decoders:
  * every edge of both phases counted, up or down, in their channel 0's counter */
-static void encoder_init(uint32_t tc, uint32_t id)
+static void encoder_init(uint32_t tc, uint32_t id, uint32_t pio, uint32_t pin_a, uint32_t pin_b)
 {
     enable(id);
+    pin_periph(pio, pin_a, 1);
+    pin_periph(pio, pin_b, 1);
     TC_CMR(tc) = 5u | (1u << 8) | (1u << 10);  /* XC0, rising trigger edge, TIOA as trigger */
     TC_BMR(tc) = (1u << 8) | (1u << 9) | (1u << 12) | (1u << 20);  /* QDEN, POSEN, EDGPHA, MAXFILT 1 */
     TC_CCR(tc) = 1u | 4u;  /* CLKEN, SWTRG */
@@ -352,21 +356,13 @@ void board_init(void)
     enable(ID_PIOA);
     enable(ID_PIOB);
     enable(ID_PIOC);
-    pin_periph(PIOB, 25u, 1);  /* TIOA0 */
-    pin_periph(PIOB, 27u, 1);  /* TIOB0 */
-    pin_periph(PIOC, 25u, 1);  /* TIOA6 */
-    pin_periph(PIOC, 26u, 1);  /* TIOB6 */
-    encoder_init(TC0, ID_TC0);
-    encoder_init(TC2, ID_TC6);
+    encoder_init(TC0, ID_TC0, PIOB, 25u, 27u);  /* TIOA0, TIOB0 */
+    encoder_init(TC2, ID_TC6, PIOC, 25u, 26u);  /* TIOA6, TIOB6 */
     pwm_init();
     adc_init();
     spi_init();
-    pin_periph(PIOA, 8u, 0);   /* URXD */
-    pin_periph(PIOA, 9u, 0);   /* UTXD */
-    pin_periph(PIOA, 10u, 0);  /* RXD0 */
-    pin_periph(PIOA, 11u, 0);  /* TXD0 */
-    port_init(UART, ID_UART);
-    port_init(USART0, ID_USART0);
+    port_init(UART, ID_UART, 8u, 9u);       /* URXD, UTXD */
+    port_init(USART0, ID_USART0, 10u, 11u); /* RXD0, TXD0 */
     DEMCR |= 1u << 24;  /* the cycle counter, where the core has one */
     DWT_CTRL |= 1u;
     cm_systick_start(board_clock_hz, TICK_US);

@@ -119,15 +119,15 @@ def _settings_file(path: str) -> list[str]:
 
 
 def cmd_config(args) -> int:
-    from twr.link.config import parse_assignment, read_settings, save_settings, set_setting, settings_line
+    from twr.link.config import (parse_assignment, read_settings, save_settings, set_setting, setting_named,
+                                 settings_line)
     from twr.link.session import Session
     from twr.link.settings import BY_NAME, SETTINGS
 
     verb, items, save = _parse_actions(args.action)
-    wanted = [(name, value) for name, value in map(parse_assignment, items)] if verb == "set" else []
-    if verb == "get":
-        for name in items:
-            parse_assignment(f"{name}=0") if name not in BY_NAME else None
+    wanted = [parse_assignment(item) for item in items] if verb == "set" else []
+    for name in items if verb == "get" else ():
+        setting_named(name)  # an unknown name is refused before the port is opened
     with Session(args.port, baud=args.baud, reconnect=False) as s:
         hello = s.open()
         before = read_settings(s)

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from twr.common.errors import UserError
-from twr.common.files import atomic_write, check_output_dir, check_output_file, new_dir, publish_dir
+from twr.common.files import atomic_write, check_output_dir, check_output_file, new_dir, publish_dir, write_dir
 
 from twr.calibrate import ferraris, inputs, multipos
 from twr.calibrate.biquad import Biquad, design
@@ -254,9 +254,10 @@ def cmd_fuse(args) -> int:
         raise UserError("--kp, --ki and --plain are Mahony's; VQF sets its own: drop them with --filter vqf")
     if args.compare:
         return _fuse_compare(args)
-    firmware = (2.0, 0.02)  # the firmware's own gains: --tune starts from them
-    args.kp = (firmware[0] if args.tune else 0.15) if args.kp is None else args.kp
-    args.ki = (firmware[1] if args.tune else 0.001) if args.ki is None else args.ki
+    from twr.calibrate.reference import FIRMWARE_KI, FIRMWARE_KP  # --tune starts from the firmware's gains
+
+    args.kp = (FIRMWARE_KP if args.tune else 0.15) if args.kp is None else args.kp
+    args.ki = (FIRMWARE_KI if args.tune else 0.001) if args.ki is None else args.ki
     _positive_finite(args.kp, "--kp", zero_ok=True)
     _positive_finite(args.ki, "--ki", zero_ok=True)
     _positive_finite(args.sample_rate, "--sample-rate")
@@ -342,15 +343,8 @@ def _compare_report(args, c, line: str) -> None:
         a.grid(True, alpha=0.3)
     figs = {"compare.png": png_bytes(fig)}
     md = "\n".join([f"# twr fuse --compare: {args.input.name}", "", line + ".", "", "![](compare.png)", ""])
-    tmp = new_dir(args.report)
-    try:
-        for name, data in {**figs, "report.md": md.encode(),
-                           "report.html": html_from_markdown(md, figs, "twr fuse --compare").encode()}.items():
-            atomic_write(tmp / name, data)
-        publish_dir(tmp, args.report)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
+    write_dir(args.report, {**figs, "report.md": md.encode(),
+                            "report.html": html_from_markdown(md, figs, "twr fuse --compare").encode()})
     print(f"report: {args.report / 'report.html'}")
 
 
@@ -385,15 +379,8 @@ def _fuse_report(args, t, acc, gyr, fs: float, cal) -> None:
     figs = appendix_c.figures(ch)
     note = f" {args.out.name} holds the same filter's attitude from the data unfiltered."
     md = "\n".join([f"# twr fuse: {args.input.name}", "", *appendix_c.markdown(ch, list(figs), note)])
-    tmp = new_dir(args.report)
-    try:
-        for name, data in {**figs, "report.md": md.encode(),
-                           "report.html": html_from_markdown(md, figs, "twr fuse").encode()}.items():
-            atomic_write(tmp / name, data)
-        publish_dir(tmp, args.report)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
+    write_dir(args.report, {**figs, "report.md": md.encode(),
+                            "report.html": html_from_markdown(md, figs, "twr fuse").encode()})
     print(f"report: Figs C.3-C.7 in {args.report} ({args.report / 'report.html'})")
 
 

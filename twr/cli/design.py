@@ -9,7 +9,7 @@ from pathlib import Path
 
 
 from twr.common.errors import UserError
-from twr.common.files import atomic_write, check_output_dir, new_dir, publish_dir
+from twr.common.files import atomic_write, check_output_dir, write_dir
 
 from twr import design
 from twr.design import report
@@ -167,13 +167,6 @@ def _poles(text: str | None):
         raise UserError(f"--poles {text}: give three numbers separated by commas, e.g. -4,-5,-6") from None
 
 
-def _publish(out: Path, files: dict[str, bytes]) -> None:
-    tmp = new_dir(out)
-    for name, data in files.items():
-        atomic_write(tmp / name, data)
-    publish_dir(tmp, out)
-
-
 def _publish_design(out: Path, d, md: str, figures: dict[str, bytes], extra: dict | None = None) -> None:
     """design.json, the report and its figures, and gains.json unless the design's own
     simulation failed (then a UserError says why, after the report is written)."""
@@ -181,7 +174,7 @@ def _publish_design(out: Path, d, md: str, figures: dict[str, bytes], extra: dic
              "report.html": report.html(md, figures).encode(), **(extra or {})}
     if not d.failure:
         files["gains.json"] = json.dumps(d["gains"], indent=1).encode()
-    _publish(out, files)
+    write_dir(out, files)
     if d.failure:
         raise UserError(f"{d.failure}; no gains.json written (the report is in {out})")
 
@@ -292,7 +285,7 @@ def cmd_wheel_pid(args) -> int:
     settling = report.settling_text(s)
     md, png = report.wheel_pid_report(d, args.motor, args.bandwidth, args.period)
     _warn(d["warnings"])
-    _publish(args.out, {"gains.json": json.dumps(g, indent=1).encode(),
+    write_dir(args.out, {"gains.json": json.dumps(g, indent=1).encode(),
                         "design.json": d.to_json().encode(),
                         "report.md": md.encode(), "step.png": png,
                         "report.html": report.html(md, {"step.png": png}).encode()})
