@@ -28,6 +28,7 @@ from .session import PrintsDetected, Session
 
 STATS_PERIOD_S = 1.0
 POLL_S = 0.05
+LAST_PONGS_S = 0.5  # a round trip over Bluetooth takes tens of ms; well inside a second of Ctrl-C
 # a run whose device was gone for more than this share of it is not a log of the device:
 # `twr log` exits 1 (the log is finished and kept)
 MAX_ABSENT_SHARE = 0.2
@@ -231,12 +232,27 @@ def _record(session, log: McapLog, duration_s: float | None, on_second, stop: St
                 if on_second is not None:
                     on_second(session, rates, now - t0)
             log.tick(time.time_ns())
+        if isinstance(session, Session) and not session.ended:
+            _last_pongs(session, log)
     finally:
         try:
             _stats(log, session, rates)
         finally:
             session.close()
     return reason, rates
+
+
+def _last_pongs(session: Session, log: McapLog) -> None:
+    """Log on without pinging until the pings in flight are answered (at most
+    ``LAST_PONGS_S``), so the last stats do not count a ping sent just before the end as
+    unanswered."""
+    session.pinging = False
+    deadline = time.monotonic() + LAST_PONGS_S
+    while session.pings_pending and not session.ended and time.monotonic() < deadline:
+        chunk = session.poll(POLL_S)
+        if chunk is not None:
+            log.chunk(chunk, session.clock.to_host_ns)
+            log.tick(time.time_ns())
 
 
 class SafeInterrupt:

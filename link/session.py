@@ -87,6 +87,7 @@ class Session(_Reconnecting):
         self.last_frame_ns: int | None = None
         self._backlog: list[Chunk] = []
         self._pings: dict[int, int] = {}  # nonce -> host ns sent
+        self.pinging = True  # heartbeats go out; off while a caller waits for the last pongs
         self._nonce = 0
         self._next_ping = 0.0
         self._dev_us = 0          # device time of the newest frame (unwrapped)
@@ -275,7 +276,7 @@ class Session(_Reconnecting):
         device time."""
         now = time.monotonic()
         due_device = self._dev_us - self._dev_ping_us >= self.heartbeat_s * 1e6
-        if now >= self._next_ping or due_device or self._dev_us < self._dev_ping_us:
+        if self.pinging and (now >= self._next_ping or due_device or self._dev_us < self._dev_ping_us):
             self._dev_ping_us = self._dev_us
             self._nonce = self._nonce % 0xFFFFFFFE + 1  # 0 is reserved: it asks for hello
             self._send_ping(self._nonce)
@@ -374,6 +375,10 @@ class Session(_Reconnecting):
             return None
 
     # ------------------------------------------------------------ statistics
+    @property
+    def pings_pending(self) -> int:
+        return len(self._pings)  # sent and not answered yet (at most PENDING_PINGS_MAX)
+
     def stats(self) -> dict:
         """Decoder counters (the keys of ``twr decode --json``) plus link health."""
         s = self.decoder.stats
@@ -388,6 +393,7 @@ class Session(_Reconnecting):
             "device_resets": self.clock.resets,
             "pings_sent": self.pings_sent,
             "pongs_received": self.pongs_received,
+            "pings_pending": self.pings_pending,
             "link_state": self.link_state,
             "device_state": self.device_state,
         })

@@ -106,7 +106,8 @@ def test_twmr_over_a_pty_and_through_an_hc05_keeps_moving(tmp_path):
     for (out, err), p, log in zip(results, procs, logs):
         assert p.returncode == 0, err
         s = json.loads(out)
-        assert s["pongs_received"] >= s["pings_sent"] - 2 and s["pings_sent"] >= 45
+        # every ping answered: the logger waits for the pongs in flight at the end
+        assert s["pongs_received"] == s["pings_sent"] >= 45 and s["pings_pending"] == 0, s
         speeds, trips, silences = _pose_speeds_and_trips(log)
         # a trip only where the logger was descheduled past the watchdog (a loaded host)
         assert max(trips) <= silences and speeds and min(speeds) > 0.1, (max(trips), silences)

@@ -102,6 +102,20 @@ def test_logger_error_counters_equal_the_devices_ground_truth(tmp_path):
     mcap_messages(out)  # the file was finished although the device vanished
 
 
+def test_a_ping_in_flight_at_the_end_is_answered_not_counted_lost(tmp_path):
+    """A device at a tenth of real time answers in ~70 ms of host time, so the last
+    heartbeat is always in flight when the duration ends (the QEMU image's log once read
+    49 pongs for 50 pings): the logger waits for it, without pinging, well inside a second."""
+    out = tmp_path / "slow.mcap"
+    r = run_twr("log", "sim:twmr?speed=0.1", "--out", out, "--duration", "1.5", "--json")
+    assert r.returncode == 0, r.stderr
+    s = json.loads(r.stdout)
+    assert s["pongs_received"] == s["pings_sent"] >= 7 and s["pings_pending"] == 0, s
+    assert s["duration_s"] < 1.5 + 0.5, s
+    last = mcap_messages(out)["/link/stats"][-1][2]
+    assert last["pongs_received"] == last["pings_sent"] == s["pings_sent"], last
+
+
 def test_tcp_disconnect_gives_one_gap_and_no_duplicate(tmp_path):
     out = tmp_path / "tcp.mcap"
     sim, port = start_sim("motor-rig", "--tcp", loopback(), "--disconnect-at", "2.0")
