@@ -21,11 +21,11 @@ from typing import Callable
 import numpy as np
 
 from twr.common.errors import UserError
-from twr.link.catalog import CATALOG
+from twr.link.config import read_settings, settings_line
 from twr.link.session import Session
 from twr.link.settings import ROTATION_NAMES, ROTATIONS, SETTINGS
 
-from twr.link.config import read_settings, settings_line
+from .bench import HOST_SLACK_S, BenchLink
 
 DUTY = 0.2             # the motor test's duty, each motor in turn
 DRIVE_S = 0.5          # for this long (device time)
@@ -37,7 +37,6 @@ GRAVITY_TOL = 0.12     # |a| within 12 % of 1 g
 GYRO_NOISE_MAX_DPS = 0.3   # the still gyro's standard deviation, at most (MPU9250: 0.01 °/s/√Hz)
 SUPPLY_V = (10.8, 13.8)    # the 12 V motors' supply (Appendix B), a 3S pack from flat to full
 ZERO_TOL = 410         # a current sensor's zero within this of mid-supply [count]
-HOST_SLACK_S = 20.0    # the host's deadline over a step's device time (a loaded PC, a slow link)
 IMU_HZ = 100.0         # imu_raw during the IMU steps (the text dialect's UART carries it beside the rest)
 QUIET_HZ = 10.0        # imu_raw after them: room on the UART for the motor test's streams
 
@@ -48,59 +47,6 @@ class Step:
     ok: bool | None            # None: skipped
     verdict: str
     fix: dict[str, float] = field(default_factory=dict)  # settings that fix it
-
-
-class _Link:
-    """The session's messages with their device times [s], from the last command on: what a
-    port's buffers held from before it (a virtual robot run ahead, an OS queue) is not
-    judged."""
-
-    def __init__(self, session: Session, stop: Callable[[], bool]) -> None:
-        self.s, self.stop = session, stop
-        self.since: float | None = None  # the device time of the last command's ack
-
-    def _chunks(self, deadline: float):
-        while time.monotonic() < deadline:
-            if self.stop():
-                raise KeyboardInterrupt
-            chunk = self.s.poll(0.02)
-            if self.s.ended:
-                raise UserError(f"{self.s.port}: the link ended ({self.s.ended})")
-            if chunk is not None:
-                yield chunk
-
-    def collect(self, names: set[str], device_s: float, until: Callable[[list], bool] | None = None):
-        """(t_s, name, fields) of ``names`` over ``device_s`` of device time from the last
-        command or collection (or until ``until(rows)`` holds), within a host deadline; the
-        next collection starts where this one ended."""
-        rows: list = []
-        for chunk in self._chunks(time.monotonic() + device_s + HOST_SLACK_S):
-            for m, dev_us in zip(chunk.messages, chunk.device_us):
-                t = dev_us * 1e-6
-                if self.since is None:
-                    self.since = t
-                if t < self.since:
-                    continue
-                done = t - self.since >= device_s
-                if m.name in names and not done:
-                    rows.append((t, m.name, m.fields))
-                    done = until is not None and until(rows)
-                if done:
-                    self.since = t
-                    return rows
-        return rows
-
-    def command(self, name: str, **fields) -> str:
-        """Send a command and wait for its ack; what the device sends after it is judged."""
-        status = self.s.command(name, fields, timeout=2.0)["status"]
-        self.since = self.s.reply_device_us * 1e-6
-        return status
-
-    def rate(self, name: str, hz: float) -> None:
-        self.command("set_stream_rate", msg_id=CATALOG[name].msg_id, rate_hz=hz)
-
-    def bench(self, step: str) -> None:
-        self.command("bench_step", step=step)
 
 
 def _axis_name(axis: tuple[int, int]) -> str:
@@ -135,7 +81,7 @@ class Check:
     def __init__(self, session: Session, ask: Callable[[str], bool] | None, say: Callable[[str], None],
                  stop: Callable[[], bool] = lambda: False) -> None:
         self.s, self.ask, self.say = session, ask, say
-        self.link = _Link(session, stop)
+        self.link = BenchLink(session, stop)
         self.hello = dict(session.hello or {})
         self.robot = self.hello.get("robot", "?")
         self.settings: dict[str, float] = {}
@@ -267,9 +213,11 @@ class Check:
         if fix is None:
             return Step("imu tilt", False, f"turned about {axis}, the axis gravity is on: tilt it forward, "
                                            "not around")
-        return Step("imu tilt", False, f"turns about {axis}, not +y, with gravity on "
-                                       f"{_axis_name(self.gravity)}: the IMU is mounted "
-                                       f"turned", {"imu_rotation": float(ROTATION_NAMES.index(fix))})
+        wrong = [f"turns about {axis}, not +y"] if w != (1, 1) else []
+        if self.gravity != (2, 1):
+            wrong.append(f"gravity on {_axis_name(self.gravity)}, not +z")
+        return Step("imu tilt", False, f"{' and '.join(wrong)}: the IMU is mounted turned",
+                    {"imu_rotation": float(ROTATION_NAMES.index(fix))})
 
     def _wheel(self, k: int) -> Step | None:
         side = ("left", "right")[k]

@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-LIBRARIES = ("common", "link", "models", "calibrate", "identify", "design", "reproduce", "sim_devices")
+LIBRARIES = ("common", "link", "models", "calibrate", "identify", "design", "reproduce", "sim_devices",
+             "bringup")
 LONG_FUNCTION = 80
 LONG_MODULE = 400
 
