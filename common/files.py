@@ -5,8 +5,9 @@ of an ordinary write.
   starts, so a bad ``--out`` costs one line, not the work (a whole calibration session).
 * :func:`atomic_write` — readers see the old file or the whole new one, never a part.
 * :func:`is_mcap` — whether an input is an MCAP log or something else (a CSV).
-* :func:`new_dir` / :func:`publish_dir` — a report folder is built aside and replaces the
-  old one as a whole (no file of an earlier run is left beside the new ones).
+* :func:`building_dir` (:func:`new_dir` / :func:`publish_dir`) — a report folder is built
+  aside and replaces the old one as a whole (no file of an earlier run is left beside the
+  new ones); :func:`write_dir` writes one from a dict of files.
 
 ``mkstemp`` and ``mkdtemp`` create 0600 files and 0700 folders; the results get
 0666/0777 less the umask instead (0644/0755 under the usual 022), as ``open`` would.
@@ -17,6 +18,7 @@ from __future__ import annotations
 import os
 import shutil
 import tempfile
+from contextlib import contextmanager
 from pathlib import Path
 
 from .errors import UserError
@@ -210,16 +212,22 @@ def publish_dir(tmp: Path, out: Path) -> None:
         shutil.rmtree(old, ignore_errors=True)
 
 
-def write_dir(out: Path, files: dict[str, bytes]) -> None:
-    """A folder of ``files`` (name -> bytes) at ``out``, built aside and swapped in whole
-    (:func:`publish_dir`); nothing is left behind when a write fails."""
+@contextmanager
+def building_dir(out: Path):
+    """A fresh folder beside ``out`` to write into, published as ``out`` whole
+    (:func:`publish_dir`) when the block ends and removed when it raises: nothing is left
+    behind when a write fails."""
     tmp = new_dir(out)
     try:
-        for name, data in files.items():
-            atomic_write(tmp / name, data)
+        yield tmp
         publish_dir(tmp, out)
     except BaseException:
-        import shutil
-
         shutil.rmtree(tmp, ignore_errors=True)
         raise
+
+
+def write_dir(out: Path, files: dict[str, bytes]) -> None:
+    """A folder of ``files`` (name -> bytes) at ``out``, built aside and swapped in whole."""
+    with building_dir(out) as tmp:
+        for name, data in files.items():
+            atomic_write(tmp / name, data)

@@ -19,7 +19,7 @@ from typing import Callable
 import numpy as np
 
 from twr.common.errors import UserError
-from twr.common.files import atomic_write, check_output_dir, new_dir, publish_dir
+from twr.common.files import atomic_write, building_dir, check_output_dir, new_dir, publish_dir
 from twr.models.constants import COUNTS_PER_REV
 
 from . import analysis, data, protocol, report
@@ -45,15 +45,13 @@ def write_report(out: Path, rec: data.Recording, sheet: Datasheet, work: Path | 
     """Identify ``rec`` and publish the report as the folder ``out``; ``work`` is a folder
     from :func:`twr.common.files.new_dir` that already holds files of the run (its log)."""
     res = analysis.identify(rec, sheet, progress=progress)
-    tmp = work or new_dir(out)
-    try:
-        progress("writing the report")
-        report.write(tmp, rec, res, sheet)
-        publish_dir(tmp, out)
-    except BaseException:
-        if work is None:  # a caller's work folder is the caller's to keep or drop
-            shutil.rmtree(tmp, ignore_errors=True)
-        raise
+    progress("writing the report")
+    if work is None:
+        with building_dir(out) as tmp:
+            report.write(tmp, rec, res, sheet)
+    else:  # a caller's work folder is the caller's to keep or drop
+        report.write(work, rec, res, sheet)
+        publish_dir(work, out)
     return res
 
 

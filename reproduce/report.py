@@ -4,11 +4,10 @@ its self-contained HTML, published with the logs and the figures' data as one fo
 from __future__ import annotations
 
 import json
-import shutil
 import time
 from pathlib import Path
 
-from twr.common.files import atomic_write, new_dir, publish_dir
+from twr.common.files import atomic_write, building_dir
 
 from .experiments import (
     DURATIONS,
@@ -61,8 +60,7 @@ def reproduce(out: Path, quick: bool = False, seed: int = 1, say=lambda msg: Non
 
     pick = 1 if quick else 0
     start = time.monotonic()
-    work = new_dir(out)
-    try:
+    with building_dir(out) as work:
         exps = [twmr_experiment(traj, DURATIONS[traj][pick], seed, work, say) for traj in TWMR_CASES]
         exps.append(balance_experiment(DURATIONS["balance"][pick], seed, work, say))
         exps.append(slope_experiment(DURATIONS["slope"][pick], seed, work, say))
@@ -76,8 +74,4 @@ def reproduce(out: Path, quick: bool = False, seed: int = 1, say=lambda msg: Non
                  **{k: v for e in exps for k, v in e.csvs.items()}}
         for name, data in files.items():
             atomic_write(work / name, data)
-        publish_dir(work, out)
-    except BaseException:
-        shutil.rmtree(work, ignore_errors=True)
-        raise
     return numbers

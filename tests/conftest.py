@@ -1,5 +1,6 @@
 import json
 import os
+import shutil
 import subprocess
 import sys
 import time
@@ -30,6 +31,17 @@ def _unshadow() -> None:
 _unshadow()
 SHARED_DATA = ROOT.parent / "shared" / "data"
 RUN_DIR = ROOT / "tests"  # where subprocesses run: no file of theirs lands in the checkout
+BROAD = SHARED_DATA / "broad"
+needs_broad = pytest.mark.skipif(not BROAD.is_dir(), reason="../shared/data/broad is absent")
+
+
+def require_tools(tools, packages: str) -> None:
+    """Skip only where ``tools`` are absent and there is no apt-get to install them from (not
+    Debian); where apt is there, .ci/run has installed ``packages``, so a missing tool fails."""
+    missing = [t for t in tools if shutil.which(t) is None]
+    if missing and shutil.which("apt-get") is None:
+        pytest.skip(f"{', '.join(missing)} absent and no apt-get to install them from")
+    assert not missing, f"{', '.join(missing)} absent: apt-get install {packages} (.ci/run does, as root)"
 
 
 def run_twr(*args, timeout=120, env=None, cwd=RUN_DIR, process=False):

@@ -4,7 +4,6 @@ against twr.calibrate.Mahony on a BROAD trial, and built for both boards."""
 
 import math
 import re
-import shutil
 import subprocess
 
 import numpy as np
@@ -12,7 +11,7 @@ import pytest
 
 from twr import link
 from twr.firmware._host import ffi, lib
-from conftest import SHARED_DATA
+from conftest import BROAD, needs_broad, require_tools
 
 from twr.models import laws
 from twr.models.drive import TwmrParams
@@ -20,7 +19,6 @@ from twr.models.motor import MotorParams
 from twr.models.pendulum import TABLE_5_1, slope_bounds
 
 ROOT = __import__("pathlib").Path(__file__).resolve().parents[1]
-BROAD = SHARED_DATA / "broad"
 FLOAT_REL = 2e-5  # single precision against double, through a few operations
 
 
@@ -132,7 +130,7 @@ def test_the_pid_baseline_the_wheel_pid_and_the_duty_inversion():
         assert laws.torque_to_duty(u_total, rel, m, comp) == pytest.approx(ref, abs=1e-6)
 
 
-@pytest.mark.skipif(not BROAD.is_dir(), reason="../shared/data/broad is absent")
+@needs_broad
 def test_the_firmwares_mahony_follows_twr_calibrate_on_a_broad_trial():
     """The C filter in single precision against the Python one in double, sample by sample,
     on a whole BROAD trial (the paper's filter, the firmware's gains)."""
@@ -212,11 +210,7 @@ def test_the_virtual_robots_are_the_firmwares_main_loop_on_the_simulated_board(m
 def test_make_builds_the_core_for_both_boards_and_the_rigs_image_with_warnings_as_errors(tmp_path):
     """Skips only where apt is absent (no Debian to install the toolchain from); where it is
     there, .ci/run has installed it, so a missing compiler fails."""
-    missing = [tool for tool in ("arm-none-eabi-gcc", "make") if shutil.which(tool) is None]
-    if missing and shutil.which("apt-get") is None:
-        pytest.skip(f"{', '.join(missing)} absent and no apt-get to install them from")
-    assert not missing, (f"{', '.join(missing)} absent: apt-get install gcc-arm-none-eabi "
-                         "libnewlib-arm-none-eabi make (.ci/run does, as root)")
+    require_tools(("arm-none-eabi-gcc", "make"), "gcc-arm-none-eabi libnewlib-arm-none-eabi make")
     r = subprocess.run(["make", "-C", str(ROOT / "firmware"), f"BUILD={tmp_path}"], capture_output=True,
                        text=True, timeout=240)
     assert r.returncode == 0, r.stdout + r.stderr

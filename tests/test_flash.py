@@ -9,14 +9,13 @@ import hashlib
 import json
 import os
 import random
-import shutil
 import signal
 import stat
 import sys
 
 import pytest
 
-from conftest import refused, run_twr, start_sim
+from conftest import refused, require_tools, run_twr, start_sim
 
 pytestmark = pytest.mark.xdist_group("flash")
 
@@ -33,11 +32,11 @@ def _image(tmp_path, robot: str, board: str, version: str, variant: str = "robot
     return bytes(body)
 
 
+PACKAGES = {"stm32flash": "stm32flash", "bossac": "bossa-cli"}  # the Debian package of each tool
+
+
 def _tool(name: str):
-    if shutil.which(name) is None:
-        if shutil.which("apt-get") is None:
-            pytest.skip(f"{name} absent and no apt-get to install it from")
-        pytest.fail(f"{name} absent: .ci/run installs it (apt-get install {name})")
+    require_tools((name,), PACKAGES[name])
 
 
 def _flash_through_the_simulated_bootloader(tmp_path, robot: str, board: str, tool: str):

@@ -5,11 +5,8 @@ import math
 import numpy as np
 import pytest
 import twr.calibrate.mahony as mahony_mod
-from conftest import SHARED_DATA, run_twr
+from conftest import BROAD, needs_broad, run_twr
 from twr.calibrate import Mahony, allan, biquad, broad
-
-BROAD = SHARED_DATA / "broad"
-needs_broad = pytest.mark.skipif(not BROAD.is_dir(), reason="../shared/data/broad is absent")
 
 
 def _motion(n=4000, fs=200.0, seed=0):

@@ -2,14 +2,13 @@
 through its USART1 by the toolkit's own commands, as a lab drives the board."""
 
 import json
-import shutil
 import subprocess
 import time
 
 import numpy as np
 import pytest
 import serial
-from conftest import ROOT, mcap_messages, run_twr, start_sim, stop_sim
+from conftest import ROOT, mcap_messages, require_tools, run_twr, start_sim, stop_sim
 
 from twr import link
 
@@ -20,11 +19,8 @@ pytestmark = pytest.mark.xdist_group("qemu")
 def _image(tmp_path_factory, name, folder="stm32f407"):
     """An STM32 image, built here with warnings as errors.  Skips only where apt is absent;
     where it is there, .ci/run has installed the toolchain and QEMU."""
-    missing = [t for t in ("arm-none-eabi-gcc", "make", "qemu-system-arm") if shutil.which(t) is None]
-    if missing and shutil.which("apt-get") is None:
-        pytest.skip(f"{', '.join(missing)} absent and no apt-get to install them from")
-    assert not missing, (f"{', '.join(missing)} absent: apt-get install gcc-arm-none-eabi "
-                         "libnewlib-arm-none-eabi qemu-system-arm make (.ci/run does, as root)")
+    require_tools(("arm-none-eabi-gcc", "make", "qemu-system-arm"),
+                  "gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm make")
     build = tmp_path_factory.mktemp("firmware")
     elf = build / folder / name
     r = subprocess.run(["make", "-C", str(ROOT / "firmware"), f"BUILD={build}", str(elf)],

@@ -10,10 +10,7 @@ import sys
 import numpy as np
 import pytest
 
-from conftest import SHARED_DATA, refused, run_twr
-
-BROAD = SHARED_DATA / "broad"
-needs_broad = pytest.mark.skipif(not BROAD.is_dir(), reason="../shared/data/broad is absent")
+from conftest import BROAD, needs_broad, refused, run_twr
 
 
 def _csv(path):

@@ -44,4 +44,15 @@ void cm_init_ram(void);
 /* where an exception without a handler, or main's return, ends */
 void cm_halt(void);
 
+/* a vector table's 16 system exceptions, the same on every board here: the stack's top (the
+ * link scripts' _stack_top), reset, NMI and the four faults to cm_fault_entry, SVCall and
+ * PendSV to cm_halt, SysTick; the board's table adds its interrupts after them */
+typedef void (*cm_vector_t)(void);
+extern uint32_t _stack_top;
+#define CM_SYSTEM_VECTORS(reset, systick)                                        \
+    [0] = (cm_vector_t)(uintptr_t)&_stack_top, [1] = (reset),                   \
+    [2] = cm_fault_entry, [3] = cm_fault_entry, [4] = cm_fault_entry,           \
+    [5] = cm_fault_entry, [6] = cm_fault_entry, [11] = cm_halt, [14] = cm_halt, \
+    [15] = (systick)
+
 #endif

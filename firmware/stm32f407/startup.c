@@ -4,7 +4,6 @@
 
 #include "regs.h"
 
-extern uint32_t _stack_top;
 int main(void);
 void reset_handler(void);
 void systick_handler(void);
@@ -23,18 +22,8 @@ void reset_handler(void)
 }
 
 /* 16 system exceptions, then the 82 interrupts of the F407 */
-typedef void (*vector_t)(void);
-__attribute__((section(".isr_vector"), used)) static const vector_t vectors[16 + 82] = {
-    [0] = (vector_t)(uintptr_t)&_stack_top,
-    [1] = reset_handler,
-    [2] = cm_fault_entry,   /* NMI: the stacked frame to board_fault (cortexm.c) */
-    [3] = cm_fault_entry,   /* HardFault */
-    [4] = cm_fault_entry,   /* MemManage */
-    [5] = cm_fault_entry,   /* BusFault */
-    [6] = cm_fault_entry,   /* UsageFault */
-    [11] = cm_halt,   /* SVCall */
-    [14] = cm_halt,   /* PendSV */
-    [15] = systick_handler,
+__attribute__((section(".isr_vector"), used)) static const cm_vector_t vectors[16 + 82] = {
+    CM_SYSTEM_VECTORS(reset_handler, systick_handler),  /* faults: the stacked frame to board_fault */
     [16 + USART1_IRQ] = usart1_handler,
     [16 + USART2_IRQ] = usart2_handler,
 };

@@ -8,6 +8,8 @@ import sys
 
 from twr.common.errors import UserError
 
+from .options import add_baud
+
 
 def _settings_epilog() -> str:
     from twr.link.settings import ROTATION_NAMES, SETTINGS
@@ -34,7 +36,7 @@ def register(sub) -> None:
     p.add_argument("action", nargs="*", metavar="ACTION",
                    help="get [NAME …] | set NAME=VALUE … [save] | load FILE.json [save] (a file of "
                         "{\"settings\": {NAME: VALUE}}, as `twr fuse --tune` writes) | save | reset")
-    p.add_argument("--baud", type=int, default=115200, help="serial baud rate [bit/s] (default 115200)")
+    add_baud(p)
     p.add_argument("--json", action="store_true", help="the settings as one JSON object on stdout")
     p.set_defaults(func=cmd_config)
 
@@ -50,7 +52,7 @@ def register(sub) -> None:
     p.add_argument("--yes", action="store_true",
                    help="no prompts: say each step and wait for it (a virtual robot's person does "
                         "the hand steps); the motor test starts without asking")
-    p.add_argument("--baud", type=int, default=115200, help="serial baud rate [bit/s] (default 115200)")
+    add_baud(p)
     p.add_argument("--json", action="store_true", help="the steps as one JSON object on stdout")
     p.set_defaults(func=cmd_check)
 

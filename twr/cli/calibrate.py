@@ -4,14 +4,13 @@ from __future__ import annotations
 
 import json
 import math
-import shutil
 import sys
 from pathlib import Path
 
 import numpy as np
 
 from twr.common.errors import UserError
-from twr.common.files import atomic_write, check_output_dir, check_output_file, new_dir, publish_dir, write_dir
+from twr.common.files import atomic_write, building_dir, check_output_dir, check_output_file, write_dir
 
 from twr.calibrate import ferraris, inputs, multipos
 from twr.calibrate.biquad import Biquad, design
@@ -19,6 +18,8 @@ from twr.calibrate.mahony import Mahony, euler
 from twr.calibrate.fitting import fit, with_noise
 from twr.calibrate.model import ImuCalibration
 from twr.models.imu import ACCEL_LSB_PER_G, GYRO_LSB_PER_DPS, G
+
+from .options import add_baud
 
 MIN_POSES = multipos.MIN_DIRECTIONS
 
@@ -62,7 +63,7 @@ def register(sub) -> None:
                    help="where to write the fitted model (JSON)")
     c.add_argument("--poses", type=int, default=18,
                    help=f"static poses to capture, at least {MIN_POSES} (default 18)")
-    c.add_argument("--baud", type=int, default=115200, help="serial baud rate [bit/s] (default 115200)")
+    add_baud(c)
     c.add_argument("--upload", action="store_true",
                    help="send the result to the robot (set_calibration) and check what it then reports")
     c.add_argument("--save", action="store_true",
@@ -82,7 +83,7 @@ def register(sub) -> None:
                                   "calibration was fitted on another device.")
     c.add_argument("calib", type=Path, metavar="CALIB.json", help="a model from `twr calibrate imu|live`")
     c.add_argument("port", help="port string, e.g. /dev/rfcomm0 or sim:twip")
-    c.add_argument("--baud", type=int, default=115200, help="serial baud rate [bit/s] (default 115200)")
+    add_baud(c)
     c.add_argument("--save", action="store_true",
                    help="save it to the robot's flash too (kept over power-off; the save stops the motors)")
     _firmware_options(c)
@@ -200,13 +201,8 @@ def cmd_imu(args) -> int:
         from twr.calibrate import report
 
         _progress("writing the report")
-        tmp = new_dir(args.report)
-        try:
+        with building_dir(args.report) as tmp:
             files = report.write(tmp, rec, cal)
-            publish_dir(tmp, args.report)
-        except BaseException:
-            shutil.rmtree(tmp, ignore_errors=True)
-            raise
         print(f"report: {len(files)} {'file' if len(files) == 1 else 'files'} in {args.report} ({args.report / 'summary.md'})")
     return 0
 

@@ -16,6 +16,8 @@ from twr.link.bluetooth import AT_BAUD, AtPort, answering_baud, list_ports
 from twr.link.faults import describe_reset
 from twr.link.session import Session
 
+from .options import add_baud
+
 SIM_PORTS = ("sim:twip", "sim:twmr", "sim:motor-rig")
 
 
@@ -24,7 +26,7 @@ def register(sub) -> None:
                        description="Connect, print the device's hello, and count one second of "
                                    "telemetry per message.")
     p.add_argument("port", help="port string (see `twr log --help`)")
-    p.add_argument("--baud", type=int, default=115200, help="serial baud rate [bit/s] (default 115200)")
+    add_baud(p)
     p.add_argument("--seconds", type=float, default=1.0, help="how long to count rates (default 1)")
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
     p.set_defaults(func=cmd_info)
@@ -41,7 +43,7 @@ def register(sub) -> None:
                         "msg_id=imu_raw (a name or a number)")
     p.add_argument("--rest-zero", action="store_true",
                    help="fields left out are 0 (set_gains for one controller)")
-    p.add_argument("--baud", type=int, default=115200, help="serial baud rate [bit/s] (default 115200)")
+    add_baud(p)
     p.add_argument("--timeout", type=float, default=1.0, metavar="S",
                    help="how long to wait for the ack (default 1 s)")
     p.add_argument("--json", action="store_true", help="the ack as one JSON object on stdout")
